@@ -1,0 +1,311 @@
+"""Contact models: grasp-matrix blocks, friction cones and their dual cones.
+
+The four contact models of the paper (Section 2 and 4.4):
+
+========  ====  ==============================================  ======================================
+type      q_i   friction cone {f_i}                             dual cone {d_i}
+========  ====  ==============================================  ======================================
+FPC       1     f_n ≥ 0                                (16)     d_n ≥ 0                          (36)
+PCwF      3     ‖(f_o,f_t)‖ ≤ μ f_n                    (17)     μ‖(d_o,d_t)‖ ≤ d_n               (37)
+SFCl      4     ‖(f_o,f_t)‖/μ + |f_s|/μ_s ≤ f_n        (18)     μ‖(d_o,d_t)‖ ≤ d_n, μ_s|d_s| ≤ d_n (38)
+SFCe      4     √(‖(f_o,f_t)‖²/μ² + f_s²/μ_s²) ≤ f_n  (19)     √(μ²‖(d_o,d_t)‖² + μ_s² d_s²) ≤ d_n (39)
+========  ====  ==============================================  ======================================
+
+The per-contact margin of Algorithm 1 is the signed distance-like quantity
+
+    ζ_i = d_n − μ‖(d_o, d_t)‖                         (PCwF)
+    ζ_i = d_n − √(μ²‖(d_o, d_t)‖² + μ_s² d_s²)        (SFCe)
+    ζ_i = d_n − max(μ‖(d_o, d_t)‖, μ_s |d_s|)         (SFCl, from (38))
+    ζ_i = d_n                                        (FPC)
+
+with ζ_i ≥ 0 exactly when d_i lies in its dual cone. It equals the minimum of
+f·d_i over the forces of the friction cone with unit normal force, which makes
+ζ_i concave and positively homogeneous in d_i. It depends on the tangent
+vectors o, t only through ‖(d_o, d_t)‖, so it is computed from the normal alone.
+
+μ_s has units of length (the paper: μ_s0 = 0.2 mm), so that μ_s d_s has the
+units of d_n.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .tolerances import DEFAULT
+
+
+class ContactType(str, enum.Enum):
+    """The four contact models of the paper."""
+
+    FPC = "FPC"    #: frictionless point contact
+    PCWF = "PCwF"  #: point contact with friction
+    SFCL = "SFCl"  #: soft finger contact, linear torsion/tangential coupling
+    SFCE = "SFCe"  #: soft finger contact, elliptic coupling
+
+    @property
+    def q(self) -> int:
+        """Number of contact-force components q_i (1, 3 or 4)."""
+        return {"FPC": 1, "PCwF": 3, "SFCl": 4, "SFCe": 4}[self.value]
+
+    @property
+    def has_friction(self) -> bool:
+        return self is not ContactType.FPC
+
+    @property
+    def is_soft(self) -> bool:
+        return self in (ContactType.SFCL, ContactType.SFCE)
+
+    @classmethod
+    def parse(cls, value, field_name: str = "type") -> "ContactType":
+        """Read a contact type, case-insensitively (``"pcwf"`` → PCwF)."""
+        if isinstance(value, ContactType):
+            return value
+        if not isinstance(value, str):
+            raise InputError(field_name, f"must be one of FPC, PCwF, SFCl, SFCe, got {value!r}")
+        for member in cls:
+            if member.value.lower() == value.strip().lower():
+                return member
+        raise InputError(field_name, f"unknown contact type {value!r} (expected FPC, PCwF, SFCl or SFCe)")
+
+
+def as_vector(value, n: int, field_name: str) -> np.ndarray:
+    """Turn ``value`` into a finite float vector of length ``n`` or raise.
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not numeric, has the wrong length or is not finite.
+    """
+    if isinstance(value, (str, bytes)):
+        raise InputError(field_name, f"must be a list of {n} numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field_name, f"must be a list of {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise InputError(field_name, f"must have {n} components, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field_name, "must be finite (no NaN or inf)")
+    return arr
+
+
+def as_scalar(value, field_name: str, minimum: float | None = None, allow_inf: bool = False) -> float:
+    """Turn ``value`` into a float, checking finiteness and a lower bound."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(field_name, f"must be a number, got {value!r}")
+    x = float(value)
+    if math.isnan(x) or (math.isinf(x) and not allow_inf):
+        raise InputError(field_name, "must be finite")
+    if minimum is not None and x < minimum:
+        raise InputError(field_name, f"must be >= {minimum:g}, got {x:g}")
+    return x
+
+
+def unit_normal(value, field_name: str = "normal") -> np.ndarray:
+    """Validate and normalise an inward normal.
+
+    Raises
+    ------
+    InputError
+        If the vector is zero (or too short to carry a direction).
+    """
+    n = as_vector(value, 3, field_name)
+    norm = float(np.linalg.norm(n))
+    if norm < 1e-9:
+        raise InputError(field_name, "must be a non-zero vector")
+    return n / norm
+
+
+def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (o, t) with n = o × t (paper, after eq. (5)).
+
+    Parameters
+    ----------
+    n : (3,) float
+        Unit normal.
+
+    Returns
+    -------
+    o, t : (3,) float
+    """
+    n = np.asarray(n, dtype=float)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    o = np.cross(helper, n)
+    o /= np.linalg.norm(o)
+    t = np.cross(n, o)
+    return o, t
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact of a grasp, with nominal friction.
+
+    Parameters
+    ----------
+    type : ContactType or str
+        FPC, PCwF, SFCl or SFCe.
+    position : (3,) float
+        Contact point r_0i (length units).
+    normal : (3,) float
+        Inward unit normal n_i (into the object); normalised on construction.
+    mu : float
+        Nominal tangential friction μ_0i ≥ 0 (ignored for FPC).
+    mu_s : float
+        Nominal torsional friction μ_s0i ≥ 0, in length units (SFC only).
+    name : str
+        Label used in reports (``"C1"``).
+    """
+
+    type: ContactType
+    position: np.ndarray
+    normal: np.ndarray
+    mu: float = 0.0
+    mu_s: float = 0.0
+    name: str = ""
+    where: str = field(default="contact", compare=False, repr=False)
+
+    def __post_init__(self):
+        f = self.where
+        ctype = ContactType.parse(self.type, f"{f}.type")
+        object.__setattr__(self, "type", ctype)
+        object.__setattr__(self, "position", as_vector(self.position, 3, f"{f}.position"))
+        object.__setattr__(self, "normal", unit_normal(self.normal, f"{f}.normal"))
+        mu = as_scalar(self.mu, f"{f}.mu", minimum=0.0) if ctype.has_friction else 0.0
+        mu_s = as_scalar(self.mu_s, f"{f}.mu_s", minimum=0.0) if ctype.is_soft else 0.0
+        object.__setattr__(self, "mu", mu)
+        object.__setattr__(self, "mu_s", mu_s)
+
+    @property
+    def q(self) -> int:
+        return self.type.q
+
+    def moved(self, position, normal=None) -> "Contact":
+        """The same contact model placed at another point (and normal)."""
+        return Contact(self.type, position, self.normal if normal is None else normal,
+                       self.mu, self.mu_s, self.name, self.where)
+
+
+def effective_friction(mu0: float, mu_s0: float, kappa: float) -> tuple[float, float]:
+    """Friction after the reduction rate κ, eq. (10): μ = μ0/κ, μ_s = μ_s0/κ.
+
+    κ = inf gives the frictionless limit.
+    """
+    if math.isinf(kappa):
+        return 0.0, 0.0
+    return mu0 / kappa, mu_s0 / kappa
+
+
+def grasp_block(ctype: ContactType, r: np.ndarray, n: np.ndarray,
+                o: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
+    """Grasp-matrix block G_i, eqs. (3)-(5).
+
+    Parameters
+    ----------
+    ctype : ContactType
+    r, n : (3,) float
+        Contact position and unit inward normal.
+    o, t : (3,) float, optional
+        Tangents with n = o × t; chosen by :func:`tangent_frame` if omitted.
+
+    Returns
+    -------
+    (6, q_i) float
+        Columns [n; r×n], [o; r×o], [t; r×t] and, for SFC, [0; n].
+    """
+    if ctype is ContactType.FPC:
+        return np.concatenate([n, np.cross(r, n)])[:, None]
+    if o is None or t is None:
+        o, t = tangent_frame(n)
+    cols = [np.concatenate([v, np.cross(r, v)]) for v in (n, o, t)]
+    if ctype.is_soft:
+        cols.append(np.concatenate([np.zeros(3), n]))
+    return np.stack(cols, axis=1)
+
+
+def margin_from_movement(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
+    """Per-contact margin ζ_i from the functional movement d_i (Algorithm 1, step 2).
+
+    Parameters
+    ----------
+    d : (q_i,) float
+        [d_n, d_o, d_t, d_s] truncated to the contact's q_i.
+    """
+    d = np.asarray(d, dtype=float)
+    if ctype is ContactType.FPC:
+        return float(d[0])
+    dt = math.hypot(d[1], d[2])
+    if ctype is ContactType.PCWF:
+        return float(d[0] - mu * dt)
+    if ctype is ContactType.SFCE:
+        return float(d[0] - math.hypot(mu * dt, mu_s * d[3]))
+    return float(d[0] - max(mu * dt, mu_s * abs(d[3])))
+
+
+def friction_cone_violation(ctype: ContactType, f: np.ndarray, mu: float, mu_s: float) -> float:
+    """How far f_i is outside its friction cone (16)-(19); 0 inside.
+
+    The violation is measured in units of normal force: the amount by which
+    f_n falls short of the cone's requirement.
+    """
+    f = np.asarray(f, dtype=float)
+    fn = f[0]
+    if ctype is ContactType.FPC:
+        return float(max(0.0, -fn))
+    ft = math.hypot(f[1], f[2])
+    if ctype is ContactType.PCWF:
+        need = ft / mu if mu > 0 else (math.inf if ft > 0 else 0.0)
+    else:
+        a = ft / mu if mu > 0 else (math.inf if ft > 0 else 0.0)
+        b = abs(f[3]) / mu_s if mu_s > 0 else (math.inf if f[3] != 0 else 0.0)
+        need = a + b if ctype is ContactType.SFCL else math.hypot(a, b)
+    return float(max(0.0, -fn, need - fn))
+
+
+def dual_cone_violation(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
+    """How far d_i is outside its dual cone (36)-(39): max(0, -ζ_i)."""
+    return max(0.0, -margin_from_movement(ctype, d, mu, mu_s))
+
+
+# ---------------------------------------------------------------------------
+# Vectorised margins over many contacts (the hot path of the searches)
+# ---------------------------------------------------------------------------
+
+TYPE_CODES = {ContactType.FPC: 0, ContactType.PCWF: 1, ContactType.SFCL: 2, ContactType.SFCE: 3}
+
+
+def margins(u: np.ndarray, positions: np.ndarray, normals: np.ndarray,
+            codes: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
+    """ζ_i(u) for many contacts at once, from positions and normals.
+
+    Parameters
+    ----------
+    u : (6,) float
+        Twist [ε; φ].
+    positions, normals : (m, 3) float
+    codes : (m,) int
+        :data:`TYPE_CODES` of each contact.
+    mu, mu_s : (m,) float
+        Effective friction (after κ).
+
+    Returns
+    -------
+    (m,) float
+    """
+    eps, phi = u[:3], u[3:]
+    delta = eps[None, :] + np.cross(phi[None, :], positions)  # eq. (12)
+    dn = np.einsum("ij,ij->i", delta, normals)
+    dt = np.linalg.norm(delta - dn[:, None] * normals, axis=1)
+    ds = normals @ phi
+    z = dn.copy()
+    pc = codes == 1
+    z[pc] -= mu[pc] * dt[pc]
+    sl = codes == 2
+    z[sl] -= np.maximum(mu[sl] * dt[sl], mu_s[sl] * np.abs(ds[sl]))
+    se = codes == 3
+    z[se] -= np.hypot(mu[se] * dt[se], mu_s[se] * ds[se])
+    return z

@@ -1,0 +1,532 @@
+"""Certified force-closure test for a grasp with fixed contacts.
+
+For fixed contacts the question is convex (Theorem 3 with the exact cones
+(36)-(39)). Two second-order cone programs answer it, solved by Clarabel
+directly (the hot path; the same programs are built in cvxpy by
+:func:`build_closure_problem` for inspection and cross-checking):
+
+*Closure program* (force-closure evidence). With v_1..v_7 the vertices of a
+regular simplex around the origin of wrench space,
+
+    maximise s  subject to  Ĝ x_j = s v_j,  x_j ∈ cones,  Σ_j Σ_i f_in^(j) ≤ 1.
+
+s* > 0 means every v_j is a feasible resultant wrench; their convex hull holds
+the origin in its interior, so the grasp is force-closure (Section 1.1.3). The
+forces f^(j) = x_j / s* are the certificate.
+
+*Distance program* (non-force-closure evidence and ζ*). With W_i the wrenches
+of contact i with unit normal force and K = conv(∪ W_i),
+
+    minimise ½‖Ĝ x‖²  subject to  Σ_i f_in = 1,  x ∈ cones,
+
+gives the point w* of K nearest the origin. If w* ≠ 0 the twist u* = w*/‖w*‖
+satisfies Gᵀu* ∈ {d} with min_i ζ_i(u*) = ‖w*‖ = ζ* > 0 (Theorem 3): a
+consistent infinitesimal motion. Rank-deficient grasps are caught through a
+null vector of Gᵀ, for which d = 0 exactly.
+
+When the grasp is force-closure, ζ* = max_{‖u‖=1} min_i ζ_i(u) < 0 equals
+minus the exact-cone Ferrari–Canny (L1) quality. It is found by ascent on the
+unit sphere: each step solves the SOCP ``max t s.t. ζ_i(v) ≥ t, u_kᵀv = 1``
+and renormalises, which never decreases min_i ζ_i (ζ_i is positively
+homogeneous and the step's optimum is negative). Starts come from the dual of
+the closure program. The bracket [ζ_lower, ζ_upper] is certified: ζ_lower is
+attained by the reported twist, ζ_upper follows from the certificate forces.
+
+Every result re-checks itself in plain numpy with :meth:`OracleResult.verify`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from .conic import Layout, layout_of
+from .contacts import (ContactType, friction_cone_violation, margin_from_movement,
+                       tangent_frame)
+from .errors import SolverError
+from .grasp import Grasp, check_kappa
+from .tolerances import DEFAULT, Tolerances
+
+
+def regular_simplex(dim: int = 6) -> np.ndarray:
+    """(dim+1, dim) float: vertices of a regular simplex, centroid 0, circumradius 1.
+
+    Its inradius is 1/dim.
+    """
+    E = np.eye(dim + 1) - 1.0 / (dim + 1)
+    # orthonormal basis of the complement of the all-ones vector
+    U, _, _ = np.linalg.svd(E)
+    V = E @ U[:, :dim]
+    return V / np.linalg.norm(V, axis=1, keepdims=True)
+
+
+SIMPLEX = regular_simplex(6)
+SIMPLEX_INRADIUS = 1.0 / 6.0
+
+# ---------------------------------------------------------------------------
+# Clarabel plumbing
+# ---------------------------------------------------------------------------
+
+_OK = {"Solved"}
+_ALMOST = {"AlmostSolved"}
+
+
+def _settings(tol: Tolerances) -> "clarabel.DefaultSettings":
+    s = clarabel.DefaultSettings()
+    s.verbose = False
+    s.tol_gap_abs = tol.solver_eps
+    s.tol_gap_rel = tol.solver_eps
+    s.tol_feas = tol.solver_eps
+    s.max_iter = 200
+    s.presolve_enable = False
+    return s
+
+
+def _solve(P, q, A, b, cones, tol: Tolerances):
+    """Solve a Clarabel problem; return (solution, status string)."""
+    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), np.asarray(q, float),
+                                    sp.csc_matrix(A), np.asarray(b, float), cones, _settings(tol))
+    sol = solver.solve()
+    status = str(sol.status).split(".")[-1]
+    if status not in _OK and status not in _ALMOST:
+        if status in ("PrimalInfeasible", "DualInfeasible", "AlmostPrimalInfeasible",
+                      "AlmostDualInfeasible"):
+            return sol, status
+        raise SolverError("clarabel", status)
+    return sol, status
+
+
+def _cone_block(layout: Layout, nblocks: int, block_len: int, offset_fn):
+    """Cone rows (A, cones) making each of ``nblocks`` copies of x feasible."""
+    nonneg, socs = layout.cone_rows()
+    rows_nn, rows_soc, cones_soc = [], [], []
+    for j in range(nblocks):
+        off = offset_fn(j)
+        for r in nonneg:
+            row = np.zeros(block_len); row[off:off + layout.n] = r
+            rows_nn.append(-row)
+        for idx in socs:
+            for k in idx:
+                row = np.zeros(block_len); row[off + k] = 1.0
+                rows_soc.append(-row)
+            cones_soc.append(clarabel.SecondOrderConeT(len(idx)))
+    return rows_nn, rows_soc, cones_soc
+
+
+class _Programs:
+    """Precomputed structure of the closure and distance programs for one layout."""
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        n = layout.n
+        J = SIMPLEX.shape[0]
+        self.J = J
+        # closure program: variables [x_1 .. x_J, s]
+        self.nc = J * n + 1
+        nn, soc, cones_soc = _cone_block(layout, J, self.nc, lambda j: j * n)
+        norm_row = np.zeros(self.nc)
+        for j in range(J):
+            norm_row[j * n + layout.normal_index] = 1.0
+        self.closure_fixed = np.array([norm_row] + nn + soc)
+        self.closure_cones_tail = ([clarabel.NonnegativeConeT(1 + len(nn))] + cones_soc)
+        self.closure_b_tail = np.concatenate([[1.0], np.zeros(len(nn) + len(soc))])
+        # distance program: variables x
+        nn, soc, cones_soc = _cone_block(layout, 1, n, lambda j: 0)
+        self.dist_rows = np.array(nn + soc).reshape(-1, n)
+        self.dist_cones = cones_soc
+        self.dist_nn = len(nn)
+        sumrow = np.zeros(n); sumrow[layout.normal_index] = 1.0
+        self.sumrow = sumrow
+
+    def closure(self, Gh: np.ndarray, tol: Tolerances):
+        n, J = self.layout.n, self.J
+        top = np.zeros((6 * J, self.nc))
+        for j in range(J):
+            top[6 * j:6 * j + 6, j * n:(j + 1) * n] = Gh
+            top[6 * j:6 * j + 6, -1] = -SIMPLEX[j]
+        A = np.vstack([top, self.closure_fixed])
+        b = np.concatenate([np.zeros(6 * J), self.closure_b_tail])
+        cones = [clarabel.ZeroConeT(6 * J)] + self.closure_cones_tail
+        q = np.zeros(self.nc); q[-1] = -1.0
+        sol, status = _solve(sp.csc_matrix((self.nc, self.nc)), q, A, b, cones, tol)
+        x = np.array(sol.x)
+        z = np.array(sol.z)
+        X = x[:-1].reshape(J, n)
+        duals = z[:6 * J].reshape(J, 6)
+        return float(x[-1]), X, duals, status, float(sol.solve_time)
+
+    def distance(self, Gh: np.ndarray, tol: Tolerances):
+        n = self.layout.n
+        P = Gh.T @ Gh
+        A = np.vstack([self.sumrow[None, :], self.dist_rows])
+        b = np.concatenate([[1.0], np.zeros(self.dist_rows.shape[0])])
+        cones = [clarabel.ZeroConeT(1)]
+        if self.dist_nn:
+            cones.append(clarabel.NonnegativeConeT(self.dist_nn))
+        cones += self.dist_cones
+        sol, status = _solve(P, np.zeros(n), A, b, cones, tol)
+        return np.array(sol.x), status, float(sol.solve_time)
+
+    def twist_step(self, Gh: np.ndarray, u0: np.ndarray, tol: Tolerances, radius: float = 10.0):
+        """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t)."""
+        lay = self.layout
+        rows_nn, rows_soc, cones_soc = [], [], []
+        nv = 7  # v (6) and t
+
+        def row_of(col, t_coef=0.0, sign=1.0):
+            r = np.zeros(nv); r[:6] = sign * Gh[:, col]; r[6] = t_coef
+            return r
+
+        for i, ty in enumerate(lay.types):
+            k = lay.offsets[i]
+            if ty is ContactType.FPC:
+                rows_nn.append(row_of(k, -1.0))
+            elif ty in (ContactType.PCWF, ContactType.SFCE):
+                rows_soc.append(row_of(k, -1.0))
+                for c in range(1, 3 if ty is ContactType.PCWF else 4):
+                    rows_soc.append(row_of(k + c))
+                cones_soc.append(clarabel.SecondOrderConeT(3 if ty is ContactType.PCWF else 4))
+            else:  # SFCl
+                rows_soc += [row_of(k, -1.0), row_of(k + 1), row_of(k + 2)]
+                cones_soc.append(clarabel.SecondOrderConeT(3))
+                for sign in (1.0, -1.0):
+                    r = row_of(k, -1.0) + sign * row_of(k + 3)
+                    r[6] = -1.0
+                    rows_nn.append(r)
+        # s = b - A v  must lie in the cone, with s = row·[v,t]  →  A = -row
+        ball = [np.zeros(nv)] + [np.eye(nv)[c] for c in range(6)]
+        A = np.vstack([np.concatenate([u0, [0.0]])[None, :],
+                       -np.array(rows_nn).reshape(-1, nv),
+                       -np.array(rows_soc).reshape(-1, nv),
+                       np.array(ball)])
+        b = np.concatenate([[1.0], np.zeros(len(rows_nn) + len(rows_soc)), [radius], np.zeros(6)])
+        cones = [clarabel.ZeroConeT(1)]
+        if rows_nn:
+            cones.append(clarabel.NonnegativeConeT(len(rows_nn)))
+        cones += cones_soc + [clarabel.SecondOrderConeT(7)]
+        q = np.zeros(nv); q[6] = -1.0
+        sol, status = _solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol)
+        x = np.array(sol.x)
+        return x[:6], float(x[6]), status
+
+
+_PROGRAM_CACHE: dict = {}
+
+
+def _programs(layout: Layout) -> _Programs:
+    prog = _PROGRAM_CACHE.get(layout.types)
+    if prog is None:
+        prog = _PROGRAM_CACHE[layout.types] = _Programs(layout)
+    return prog
+
+
+# ---------------------------------------------------------------------------
+# Results
+# ---------------------------------------------------------------------------
+
+@dataclass
+class Verification:
+    """Outcome of re-checking a certificate in plain numpy.
+
+    Attributes
+    ----------
+    ok : bool
+        The certificate proves the verdict.
+    kind : str
+        ``"forces"`` (force-closure), ``"twist"`` (not force-closure) or ``"none"``.
+    wrench_residual : float
+        max_j ‖G f^(j) - v_j‖ after lifting each f^(j) into its cone (forces).
+    cone_violation : float
+        Largest cone violation of the raw certificate forces, relative to Σ f_n.
+    twist_margin : float
+        min_i ζ_i(u) of the unit certificate twist, from d = Gᵀu (twist).
+    twist_norm_error : float
+        |‖u‖ - 1|.
+    message : str
+    """
+
+    ok: bool
+    kind: str
+    wrench_residual: float = math.nan
+    cone_violation: float = math.nan
+    twist_margin: float = math.nan
+    twist_norm_error: float = math.nan
+    message: str = ""
+
+
+@dataclass
+class OracleResult:
+    """Force-closure verdict for fixed contacts, with its evidence.
+
+    Attributes
+    ----------
+    grasp : Grasp
+        The grasp tested (contacts at the tested placement).
+    kappa : float
+    force_closure : bool or None
+        True / False when certified, None when undecided.
+    zeta_star : float
+        Best value of ζ* = max_{‖u‖=1} min_i ζ_i(u).
+    zeta_lower, zeta_upper : float
+        Certified bracket of ζ*.
+    twist : (6,) float
+        Unit twist u attaining ``zeta_lower`` (the consistent motion when not
+        force-closure).
+    forces : (7, q) float or None
+        Contact forces realising the simplex vertices (force-closure evidence).
+    closure_margin : float
+        s* of the closure program (> 0 for force-closure).
+    status : str
+    solve_time : float
+        Seconds spent in Clarabel.
+    """
+
+    grasp: Grasp
+    kappa: float
+    force_closure: bool | None
+    zeta_star: float
+    zeta_lower: float
+    zeta_upper: float
+    twist: np.ndarray
+    forces: np.ndarray | None
+    closure_margin: float
+    status: str
+    solve_time: float
+    tol: Tolerances = field(default=DEFAULT, repr=False)
+
+    @property
+    def verdict(self) -> str:
+        return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
+
+    def verify(self) -> Verification:
+        """Re-check the evidence with numpy only (no solver)."""
+        return verify_certificate(self.grasp, self.kappa, self.force_closure, self.twist,
+                                  self.forces, self.tol)
+
+
+def lift_into_cones(grasp: Grasp, kappa: float, f: np.ndarray) -> np.ndarray:
+    """Raise each f_n just enough that every f_i lies in its cone (exactly)."""
+    mu, mu_s = grasp.friction(kappa)
+    f = np.array(f, dtype=float)
+    for i, sl in enumerate(grasp.block_slices()):
+        c = grasp.contacts[i]
+        fi = f[sl]
+        viol = friction_cone_violation(c.type, fi, mu[i], mu_s[i])
+        if viol > 0:
+            fi[0] += viol
+        f[sl] = fi
+    return f
+
+
+def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
+                       tol: Tolerances = DEFAULT) -> Verification:
+    """Plain-numpy check of a force-closure or consistent-twist certificate.
+
+    Force-closure: the forces, lifted into their cones, must realise wrenches
+    within half the simplex inradius of each simplex vertex, so that the
+    origin lies inside their convex hull. Not force-closure: the unit twist
+    must give min_i ζ_i(u) ≥ -zero_margin·scale, computed from d = Gᵀu.
+    """
+    G = grasp.grasp_matrix()
+    mu, mu_s = grasp.friction(kappa)
+    if force_closure is True:
+        if forces is None:
+            return Verification(False, "forces", message="no forces given")
+        worst_res, worst_cone = 0.0, 0.0
+        for j, f in enumerate(forces):
+            total = sum(f[sl][0] for sl in grasp.block_slices())
+            for i, sl in enumerate(grasp.block_slices()):
+                c = grasp.contacts[i]
+                worst_cone = max(worst_cone, friction_cone_violation(c.type, f[sl], mu[i], mu_s[i])
+                                 / max(total, 1e-300))
+            fl = lift_into_cones(grasp, kappa, f)
+            worst_res = max(worst_res, float(np.linalg.norm(G @ fl - SIMPLEX[j])))
+        ok = worst_res < 0.5 * SIMPLEX_INRADIUS
+        return Verification(ok, "forces", wrench_residual=worst_res, cone_violation=worst_cone,
+                            message="origin inside the realised simplex" if ok else
+                            "realised wrenches too far from the simplex")
+    if force_closure is False:
+        u = np.asarray(twist, dtype=float)
+        nerr = abs(float(np.linalg.norm(u)) - 1.0)
+        d = G.T @ u
+        z = min(margin_from_movement(c.type, d[sl], mu[i], mu_s[i])
+                for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.block_slices())))
+        ok = z >= -tol.zero_margin * grasp.scale() and nerr < 1e-9
+        return Verification(ok, "twist", twist_margin=float(z), twist_norm_error=nerr,
+                            message="G^T u lies in the dual cones" if ok else
+                            "twist is not consistent")
+    return Verification(False, "none", message="undecided: no certificate either way")
+
+
+# ---------------------------------------------------------------------------
+# The oracle
+# ---------------------------------------------------------------------------
+
+def _zeta(grasp: Grasp, kappa: float, u: np.ndarray) -> float:
+    n = np.linalg.norm(u)
+    return grasp.margin(u / n, kappa) if n > 0 else -math.inf
+
+
+def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 100,
+                 tol: Tolerances = DEFAULT, Gh: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
+    """Local ascent of ζ(u) = min_i ζ_i(u) on the unit sphere from u0.
+
+    Each step solves ``max t s.t. ζ_i(v) ≥ t, u_kᵀv = 1`` and sets
+    u_{k+1} = v/‖v‖; while ζ < 0 this never decreases ζ.
+
+    Returns
+    -------
+    u : (6,) float
+        Unit twist reached.
+    zeta : float
+        ζ(u).
+    iterations : int
+    """
+    layout = layout_of(grasp)
+    prog = _programs(layout)
+    if Gh is None:
+        from .conic import scaled_matrix
+        Gh = scaled_matrix(grasp, kappa)
+    u = np.asarray(u0, dtype=float)
+    u = u / np.linalg.norm(u)
+    z = _zeta(grasp, kappa, u)
+    step_tol = 1e-13 * grasp.scale()
+    for it in range(1, max_iter + 1):
+        if z >= 0:
+            return u, z, it - 1
+        v, t, status = prog.twist_step(Gh, u, tol)
+        if status not in _OK and status not in _ALMOST:
+            return u, z, it
+        unew = v / np.linalg.norm(v)
+        znew = _zeta(grasp, kappa, unew)
+        if znew <= z + step_tol:
+            if znew > z:
+                u, z = unew, znew
+            return u, z, it
+        u, z = unew, znew
+    return u, z, max_iter
+
+
+class Oracle:
+    """Certified fixed-contact force-closure oracle (Clarabel, exact cones).
+
+    Parameters
+    ----------
+    tol : Tolerances
+    value : bool
+        Also compute ζ* when force-closure (local ascent); otherwise only the
+        verdict and the certified bracket are returned.
+    extra_starts : int
+        Random extra starts for the ζ* ascent (with ``rng``).
+    rng : numpy.random.Generator or int or None
+    """
+
+    def __init__(self, tol: Tolerances = DEFAULT, value: bool = True, extra_starts: int = 4,
+                 rng=0):
+        self.tol = tol
+        self.value = value
+        self.extra_starts = extra_starts
+        self.rng = np.random.default_rng(rng)
+
+    def test(self, grasp: Grasp, kappa: float = 1.0) -> OracleResult:
+        """Decide force-closure of ``grasp`` (fixed contacts) under reduction rate κ."""
+        kappa = check_kappa(kappa)
+        tol = self.tol
+        layout = layout_of(grasp)
+        prog = _programs(layout)
+        mu, mu_s = grasp.friction(kappa)
+        frames = grasp.frames()
+        Gh = layout.scaled_matrix(grasp.positions, grasp.normals, frames, mu, mu_s)
+        scale = grasp.scale()
+        t0 = time.perf_counter()
+        s, X, duals, status, t_solve = prog.closure(Gh, tol)
+        if s > tol.decision:
+            forces = np.array([np.concatenate(layout.unscale(X[j] / s, mu, mu_s))
+                               for j in range(X.shape[0])])
+            ver = verify_certificate(grasp, kappa, True, None, forces, tol)
+            if ver.ok:
+                # certified upper bound on ζ*: ball of radius s/(6 max_j N_j) lies in K
+                N = max(float(sum(f[sl][0] for sl in grasp.block_slices())) for f in forces)
+                upper = -SIMPLEX_INRADIUS / N
+                starts = [-d for d in duals if np.linalg.norm(d) > 0]
+                starts += list(self.rng.standard_normal((self.extra_starts, 6)))
+                best_u, best_z = None, -math.inf
+                if self.value:
+                    for u0 in starts:
+                        u, z, _ = ascend_twist(grasp, kappa, u0, tol=tol, Gh=Gh)
+                        if z > best_z:
+                            best_u, best_z = u, z
+                else:
+                    for u0 in starts:
+                        z = _zeta(grasp, kappa, u0)
+                        if z > best_z:
+                            best_u, best_z = u0 / np.linalg.norm(u0), z
+                t_solve = time.perf_counter() - t0
+                return OracleResult(grasp, kappa, True, best_z, best_z, upper, best_u, forces, s,
+                                    status, t_solve, tol)
+        # not (verifiably) force-closure: nearest point of K to the origin
+        x, dstatus, _ = prog.distance(Gh, tol)
+        w = Gh @ x
+        dist = float(np.linalg.norm(w))
+        candidates = []
+        if dist > 0:
+            candidates.append(w / dist)
+        G = grasp.grasp_matrix()
+        U, S, _ = np.linalg.svd(G)
+        if S[-1] < tol.rank * max(S[0], 1.0) or G.shape[1] < 6:
+            candidates.append(U[:, -1])
+        candidates += [-d / np.linalg.norm(d) for d in duals if np.linalg.norm(d) > 0]
+        scored = [(_zeta(grasp, kappa, u), u) for u in candidates]
+        z, u = max(scored, key=lambda p: p[0])
+        t_solve = time.perf_counter() - t0
+        if z >= -tol.zero_margin * scale:
+            # ζ* ≤ ‖w*‖ because w* ∈ K; ζ* ≥ ζ(u)
+            return OracleResult(grasp, kappa, False, max(z, 0.0), z, max(dist, z), u, None, s,
+                                dstatus, t_solve, tol)
+        return OracleResult(grasp, kappa, None, z, z, max(dist, 0.0), u, None, s,
+                            f"undecided (closure s*={s:.3g}, distance {dist:.3g})", t_solve, tol)
+
+
+def check_fixed(grasp: Grasp, kappa: float = 1.0, **kwargs) -> OracleResult:
+    """Convenience: ``Oracle(**kwargs).test(grasp, kappa)``."""
+    return Oracle(**kwargs).test(grasp, kappa)
+
+
+# ---------------------------------------------------------------------------
+# cvxpy formulation (inspection, cross-check)
+# ---------------------------------------------------------------------------
+
+def build_closure_problem(grasp: Grasp, kappa: float = 1.0):
+    """The closure program in cvxpy, with the scaled grasp matrix as a Parameter.
+
+    Returns
+    -------
+    problem : cvxpy.Problem
+    G_param : cvxpy.Parameter
+        (6, n) scaled grasp matrix; assign ``G_param.value`` and re-solve to
+        test another placement without recompiling (DPP).
+    s : cvxpy.Variable
+    """
+    import cvxpy as cp
+    from .conic import scaled_matrix
+
+    layout = layout_of(grasp)
+    n, J = layout.n, SIMPLEX.shape[0]
+    Gp = cp.Parameter((6, n), name="G_scaled")
+    Gp.value = scaled_matrix(grasp, kappa)
+    X = cp.Variable((n, J), name="x")
+    s = cp.Variable(name="s")
+    cons = [Gp @ X[:, j] == s * SIMPLEX[j] for j in range(J)]
+    nonneg, socs = layout.cone_rows()
+    for j in range(J):
+        for r in nonneg:
+            cons.append(r @ X[:, j] >= 0)
+        for idx in socs:
+            cons.append(cp.SOC(X[idx[0], j], X[idx[1:], j]))
+    cons.append(cp.sum(X[layout.normal_index, :]) <= 1)
+    return cp.Problem(cp.Maximize(s), cons), Gp, s

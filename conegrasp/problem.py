@@ -1,0 +1,87 @@
+"""A grasp under uncertainty: contacts, the surfaces they may slide on, κ and ρ.
+
+:class:`UncertainGrasp` ties a :class:`~conegrasp.grasp.Grasp` (nominal
+contacts and friction) to one optional :class:`~conegrasp.surfaces.Surface`
+per contact. A contact without a surface stays where it is for every ρ.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .grasp import Grasp, check_rho
+from .surfaces import FixedRegion, Region, Surface
+
+
+@dataclass(frozen=True)
+class UncertainGrasp:
+    """Nominal grasp plus the surfaces of its contacts.
+
+    Parameters
+    ----------
+    grasp : Grasp
+        Planned contacts r0_i with nominal friction μ0_i, μ_s0_i.
+    surfaces : tuple of (Surface or None)
+        One per contact.
+    rho_upper_hint : float, optional
+        A radius bound to use for Algorithm 2 when the user gives none (the
+        paper's choice for its examples). Never larger than the regular bound.
+    name : str
+    allow_singular : bool
+        Let regions extend past singular points of their surfaces (meshes).
+    """
+
+    grasp: Grasp
+    surfaces: tuple = ()
+    rho_upper_hint: float | None = None
+    name: str = ""
+    allow_singular: bool = False
+    meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        s = tuple(self.surfaces) if self.surfaces else (None,) * self.grasp.m
+        if len(s) != self.grasp.m:
+            raise ValueError("one surface (or None) per contact")
+        object.__setattr__(self, "surfaces", s)
+
+    @property
+    def m(self) -> int:
+        return self.grasp.m
+
+    def regions(self, rho: float) -> list[Region]:
+        """The regions R_i for radius ρ (fixed contacts get a :class:`FixedRegion`)."""
+        rho = check_rho(rho)
+        out = []
+        for i, (c, s) in enumerate(zip(self.grasp.contacts, self.surfaces)):
+            if s is None or rho == 0:
+                out.append(FixedRegion(c.position, c.normal) if s is None else
+                           s.region(c.position, 0.0, f"contacts[{i}]", self.allow_singular))
+            else:
+                out.append(s.region(c.position, rho, f"contacts[{i}]", self.allow_singular))
+        return out
+
+    def rho_upper_regular(self) -> float:
+        """ρ^U: the largest radius keeping every region regular (inf if unbounded)."""
+        vals = [s.rho_upper(c.position) for c, s in zip(self.grasp.contacts, self.surfaces)
+                if s is not None]
+        return min(vals) if vals else math.inf
+
+    def rho_upper_per_contact(self) -> list[float]:
+        return [math.inf if s is None else s.rho_upper(c.position)
+                for c, s in zip(self.grasp.contacts, self.surfaces)]
+
+    def default_rho_upper(self) -> float:
+        """ρ^U used by Algorithm 2 when none is given."""
+        ru = self.rho_upper_regular()
+        if self.rho_upper_hint is not None:
+            return min(self.rho_upper_hint, ru)
+        if math.isinf(ru):
+            return self.grasp.scale()
+        return ru
+
+    @property
+    def movable(self) -> bool:
+        return any(s is not None for s in self.surfaces)

@@ -1,0 +1,388 @@
+"""Algorithm 1 (Problem 1): the worst placement in the contact regions.
+
+    ζ* = max  min_i ζ_i(u, r_i)   subject to  ‖u‖ = 1,  r_i ∈ R_i        (40)
+
+Two searches are provided; both finish by confirming their verdict with the
+certified fixed-contact oracle at the placement r* they found.
+
+``method="nlp"`` — the paper's formulation (40) in epigraph form
+    (maximise t s.t. ζ_i(u, r_i(p_i)) ≥ t, ‖u‖² = 1, p_i ∈ R_i), solved by
+    SLSQP with exact gradients from several starts (multistart local NLP).
+
+``method="decoupled"`` — block ascent that exploits the structure: for a fixed
+    u the maximisation over placements decouples per contact,
+    max_r min_i ζ_i = min_i max_{r_i ∈ R_i} ζ_i(u, r_i), and on a plane each
+    inner problem is a small exact SOCP; for fixed placements the best u is
+    the fixed-contact ζ* (exact distance SOCP when not force-closure, sphere
+    ascent by SOCP steps otherwise). Alternating the two never decreases ζ;
+    the best point is polished by the NLP.
+
+A force-closure answer from a local search is *not* a proof over the whole
+regions (``certified`` is False); the global method of
+:mod:`conegrasp.bounds` gives one. A not-force-closure answer is certified by
+the oracle's twist at r*.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .contacts import TYPE_CODES, margins as _margins
+from .errors import InputError
+from .grasp import Grasp, check_kappa, check_rho
+from .margins import margin_grad
+from .oracle import Oracle, OracleResult, ascend_twist
+from .problem import UncertainGrasp
+from .tolerances import DEFAULT, Tolerances
+
+METHODS = ("decoupled", "nlp", "sample", "global")
+"""Algorithm-1 methods: ``sample`` lives in :mod:`conegrasp.sampler`,
+``global`` (certified bounds) in :mod:`conegrasp.bounds`."""
+
+
+@dataclass
+class Problem1Result:
+    """Answer to Problem 1 for given κ and ρ.
+
+    Attributes
+    ----------
+    force_closure : bool or None
+        True: no placement in the regions found that breaks force-closure;
+        False: a verified non-force-closure placement r*; None: undecided.
+    certified : bool
+        The verdict is proven (always True for a verified False; True for a
+        force-closure verdict only when a global method proved it).
+    zeta_star : float
+        max min_i ζ_i found (ζ* of (40)).
+    twist : (6,) float
+        u*.
+    placement : (m, 3) float
+        r*.
+    normals : (m, 3) float
+        Inward normals at r*.
+    params : list of (dim_i,) float
+        Local parameters of r* in each region.
+    kappa, rho : float
+    method : str
+    oracle : OracleResult
+        Fixed-contact oracle at r* (the confirmation).
+    zeta_lower, zeta_upper : float
+        Bracket of ζ*: a lower bound attained at (u*, r*); the upper bound is
+        +inf for local methods unless the global method ran.
+    time : float
+        Wall-clock seconds.
+    starts : int
+        Local searches run.
+    """
+
+    force_closure: bool | None
+    certified: bool
+    zeta_star: float
+    twist: np.ndarray
+    placement: np.ndarray
+    normals: np.ndarray
+    params: list
+    kappa: float
+    rho: float
+    method: str
+    oracle: OracleResult
+    zeta_lower: float
+    zeta_upper: float = math.inf
+    time: float = 0.0
+    starts: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> str:
+        return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
+
+    def verify(self, problem: UncertainGrasp, tol: float = 1e-6) -> dict:
+        """Re-check in numpy: placements in their regions, oracle certificate at r*."""
+        ok_place = []
+        for i, (c, s) in enumerate(zip(problem.grasp.contacts, problem.surfaces)):
+            r = self.placement[i]
+            dist_ball = float(np.linalg.norm(r - c.position))
+            if s is None:
+                ok_place.append(dist_ball <= tol)
+            else:
+                _, _, d_surf = s.closest(r)
+                ok_place.append(dist_ball <= self.rho + tol and d_surf <= tol * max(1.0, np.linalg.norm(r)))
+        v = self.oracle.verify()
+        return {"placements_in_regions": bool(all(ok_place)), "per_contact": ok_place,
+                "certificate": v}
+
+
+# ---------------------------------------------------------------------------
+# shared helpers
+# ---------------------------------------------------------------------------
+
+class _Evaluator:
+    """ζ_i for contacts placed by region parameters; caches the friction arrays."""
+
+    def __init__(self, problem: UncertainGrasp, kappa: float, regions):
+        self.problem = problem
+        self.grasp = problem.grasp
+        self.regions = regions
+        self.mu, self.mu_s = self.grasp.friction(kappa)
+        self.codes = self.grasp.codes
+        self.types = self.grasp.types
+        self.dims = [rg.dim for rg in regions]
+        self.offsets = np.concatenate([[0], np.cumsum(self.dims)]).astype(int)
+        self.np = int(self.offsets[-1])
+
+    def split(self, p):
+        return [p[self.offsets[i]:self.offsets[i + 1]] for i in range(len(self.regions))]
+
+    def placement(self, ps):
+        R, N = [], []
+        for rg, p in zip(self.regions, ps):
+            r, n, _, _ = rg.evaluate(p)
+            R.append(r); N.append(n)
+        return np.array(R), np.array(N)
+
+    def zetas(self, u, ps):
+        R, N = self.placement(ps)
+        return _margins(u, R, N, self.codes, self.mu, self.mu_s)
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def _progress(msg: str, enabled: bool):
+    if enabled:
+        print(msg, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------
+# NLP (paper's formulation)
+# ---------------------------------------------------------------------------
+
+def nlp_local(ev: _Evaluator, u0, ps0, maxiter: int = 300):
+    """One local solve of the epigraph NLP from (u0, p0). Returns (u, ps, zeta)."""
+    m = len(ev.regions)
+    nu, npar = 6, ev.np
+
+    def unpack(z):
+        return z[:6], ev.split(z[6:6 + npar]), z[-1]
+
+    def cons_zeta(z):
+        u, ps, t = unpack(z)
+        return ev.zetas(u, ps) - t
+
+    def cons_zeta_jac(z):
+        u, ps, t = unpack(z)
+        J = np.zeros((m, z.size))
+        for i, (rg, p) in enumerate(zip(ev.regions, ps)):
+            r, n, dr, dn = rg.evaluate(p)
+            _, gu, gr, gn = margin_grad(ev.types[i], ev.mu[i], ev.mu_s[i], u, r, n)
+            J[i, :6] = gu
+            if rg.dim:
+                J[i, 6 + ev.offsets[i]:6 + ev.offsets[i + 1]] = gr @ dr + gn @ dn
+            J[i, -1] = -1.0
+        return J
+
+    def cons_ball(z):
+        _, ps, _ = unpack(z)
+        return np.array([rg.ball_gap(p)[0] for rg, p in zip(ev.regions, ps) if rg.dim])
+
+    def cons_ball_jac(z):
+        _, ps, _ = unpack(z)
+        rows = []
+        for i, (rg, p) in enumerate(zip(ev.regions, ps)):
+            if rg.dim:
+                row = np.zeros(z.size)
+                row[6 + ev.offsets[i]:6 + ev.offsets[i + 1]] = rg.ball_gap(p)[1]
+                rows.append(row)
+        return np.array(rows).reshape(-1, z.size)
+
+    cons = [{"type": "ineq", "fun": cons_zeta, "jac": cons_zeta_jac},
+            {"type": "eq", "fun": lambda z: np.array([z[:6] @ z[:6] - 1.0]),
+             "jac": lambda z: np.concatenate([2 * z[:6], np.zeros(z.size - 6)])[None, :]}]
+    if any(rg.dim for rg in ev.regions):
+        cons.append({"type": "ineq", "fun": cons_ball, "jac": cons_ball_jac})
+    bounds = [(None, None)] * 6
+    for rg in ev.regions:
+        bounds += list(rg.bounds())
+    bounds.append((None, None))
+    u0 = _unit(u0)
+    p0 = np.concatenate([np.asarray(p, float) for p in ps0]) if npar else np.zeros(0)
+    t0 = float(np.min(ev.zetas(u0, ev.split(p0))))
+    z0 = np.concatenate([u0, p0, [t0]])
+    obj = np.zeros(z0.size); obj[-1] = -1.0
+    res = minimize(lambda z: -z[-1], z0, jac=lambda z: obj, method="SLSQP", bounds=bounds,
+                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
+    z = res.x
+    u, ps, _ = unpack(z)
+    u = _unit(u)
+    ps = [np.asarray(p, float) for p in ps]
+    # keep the parameters feasible (tiny SLSQP violations)
+    ps = [_pull_inside(rg, p) for rg, p in zip(ev.regions, ps)]
+    return u, ps, float(np.min(ev.zetas(u, ps)))
+
+
+def _pull_inside(rg, p):
+    if rg.dim == 0:
+        return p
+    lo = np.array([b[0] if b[0] is not None else -np.inf for b in rg.bounds()])
+    hi = np.array([b[1] if b[1] is not None else np.inf for b in rg.bounds()])
+    p = np.clip(p, lo, hi)
+    if rg.ball_gap(p)[0] >= 0:
+        return p
+    # bisect towards the centre parameters
+    c = rg.initial()
+    a, b = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        if rg.ball_gap(c + mid * (p - c))[0] >= 0:
+            a = mid
+        else:
+            b = mid
+    return c + a * (p - c)
+
+
+# ---------------------------------------------------------------------------
+# decoupled block ascent
+# ---------------------------------------------------------------------------
+
+def best_placements(ev: _Evaluator, u, ps_start=None):
+    """Per-contact maximisation of ζ_i(u, r_i) over R_i (the decoupled inner problem)."""
+    out = []
+    for i, rg in enumerate(ev.regions):
+        p, _ = rg.best_placement(u, ev.types[i], ev.mu[i], ev.mu_s[i],
+                                 None if ps_start is None else ps_start[i])
+        out.append(np.asarray(p, float))
+    return out
+
+
+def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int = 3):
+    """Improve u for fixed contacts: exact when not force-closure, SOCP ascent otherwise."""
+    z0 = grasp.margin(_unit(u0), kappa)
+    if z0 >= 0:
+        res = oracle.test(grasp, kappa)
+        if res.force_closure is False and res.zeta_lower >= z0:
+            return res.twist, res.zeta_lower
+        return _unit(u0), z0
+    u, z, _ = ascend_twist(grasp, kappa, u0, max_iter=ascent_iter, tol=oracle.tol)
+    return u, z
+
+
+def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: int = 200):
+    """Block ascent from u0. Returns (u, ps, zeta, iterations)."""
+    u = _unit(u0)
+    ps = best_placements(ev, u)
+    z = float(np.min(ev.zetas(u, ps)))
+    stall = 1e-12 * ev.grasp.scale()
+    it = 0
+    for it in range(1, max_iter + 1):
+        R, N = ev.placement(ps)
+        g = ev.grasp.placed(R, N)
+        u_new, _ = best_twist(g, kappa, u, oracle)
+        ps_new = best_placements(ev, u_new, ps)
+        z_new = float(np.min(ev.zetas(u_new, ps_new)))
+        if z_new <= z + stall:
+            if z_new > z:
+                u, ps, z = u_new, ps_new, z_new
+            break
+        u, ps, z = u_new, ps_new, z_new
+    return u, ps, z, it
+
+
+# ---------------------------------------------------------------------------
+# driver
+# ---------------------------------------------------------------------------
+
+def _starts(ev: _Evaluator, kappa: float, n_starts: int, rng, warm) -> list:
+    """Initial twists: warm starts, the nominal fixed-contact ζ* twist, then random."""
+    nominal = Oracle(tol=DEFAULT, value=True, rng=rng).test(ev.grasp, kappa)
+    starts = [np.asarray(w, float) for w in (warm or [])] + [nominal.twist]
+    while len(starts) < n_starts:
+        starts.append(rng.standard_normal(6))
+    return starts
+
+
+def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
+                   method: str = "decoupled", n_starts: int | None = None, rng=0,
+                   warm: list | None = None, tol: Tolerances = DEFAULT,
+                   progress: bool = False) -> Problem1Result:
+    """Algorithm 1: is the grasp force-closure for every placement within ρ?
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    kappa : float
+        Friction reduction rate κ ≥ 1 (``inf``: frictionless).
+    rho : float
+        Region radius ρ ≥ 0 (length units).
+    method : {"decoupled", "nlp"}
+    n_starts : int, optional
+        Local searches (default 8 for ``decoupled``, 24 for ``nlp``).
+    rng : numpy.random.Generator or int
+        Seeds the random starts.
+    warm : list of (6,) float, optional
+        Twists to start from first (e.g. from a neighbouring ρ).
+    progress : bool
+        Print one line per start on stderr.
+
+    Returns
+    -------
+    Problem1Result
+    """
+    kappa = check_kappa(kappa)
+    rho = check_rho(rho)
+    if method not in METHODS:
+        raise InputError("method", f"unknown method {method!r} (expected one of {', '.join(METHODS)})")
+    if method == "sample":
+        from .sampler import solve_problem1_sample
+        return solve_problem1_sample(problem, kappa, rho, rng=rng, warm=warm, tol=tol,
+                                     progress=progress)
+    if method == "global":
+        from .bounds import solve_problem1_global
+        return solve_problem1_global(problem, kappa, rho, tol=tol, progress=progress)
+    rng = np.random.default_rng(rng)
+    t_start = time.perf_counter()
+    regions = problem.regions(rho)
+    ev = _Evaluator(problem, kappa, regions)
+    oracle = Oracle(tol=tol, value=False, rng=rng)
+    if n_starts is None:
+        n_starts = 8 if method == "decoupled" else 24
+    starts = _starts(ev, kappa, n_starts, rng, warm)
+    best = (None, None, -math.inf)
+    for k, u0 in enumerate(starts):
+        if method == "decoupled":
+            u, ps, z, _ = decoupled_local(ev, kappa, u0, oracle)
+            # joint polish (KKT of (40)); keep it only if it improves
+            u2, ps2, z2 = nlp_local(ev, u, ps)
+            if z2 > z:
+                u, ps, z = u2, ps2, z2
+        else:
+            ps0 = [rg.initial() if k == 0 or rg.dim == 0 else rg.sample(1, rng)[0] for rg in regions]
+            u, ps, z = nlp_local(ev, u0, ps0)
+        if z > best[2]:
+            best = (u, ps, z)
+        _progress(f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
+                  progress)
+    u, ps, z = best
+    R, N = ev.placement(ps)
+    g_star = problem.grasp.placed(R, N)
+    conf = Oracle(tol=tol, value=True, rng=rng).test(g_star, kappa)
+    scale = problem.grasp.scale()
+    # the oracle's global max over u at r* can only improve the search's value
+    if conf.zeta_lower > z:
+        u, z = conf.twist, conf.zeta_lower
+    if conf.force_closure is False:
+        verdict, certified = False, True
+    elif conf.force_closure is True and z < -tol.decision * scale:
+        verdict, certified = True, False
+    else:
+        verdict, certified = None, False
+    return Problem1Result(verdict, certified, float(z), u, R, N, ps, kappa, rho, method, conf,
+                          zeta_lower=float(z), time=time.perf_counter() - t_start,
+                          starts=len(starts))

@@ -1,0 +1,185 @@
+"""Surfaces a contact can slide on, and the contact regions R_i of eq. (11).
+
+A :class:`Surface` knows its geometry; :meth:`Surface.region` cuts out the
+region R_i = {r ∈ S : ‖r − r0_i‖ ≤ ρ} around a planned point. A
+:class:`Region` is what the searches of Algorithm 1 work with. Its points are
+given by local parameters p (``dim`` of them) through :meth:`Region.evaluate`,
+which also returns the inward normal and both Jacobians, so that the paper's
+NLP (40) can be solved with exact gradients.
+
+Regions must stay in the regular part of the surface (the paper's ρ^U):
+:meth:`Surface.rho_upper` gives the largest admissible radius and
+:meth:`Surface.region` raises :class:`~conegrasp.errors.RegionError` past it.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ..contacts import ContactType, margins as _margins, TYPE_CODES
+from ..errors import InputError, RegionError
+
+
+class Region(ABC):
+    """A contact region R_i (eq. (11)), parametrised locally.
+
+    Attributes
+    ----------
+    center : (3,) float
+        Planned contact point r0_i.
+    center_normal : (3,) float
+        Inward normal at r0_i.
+    rho : float
+        Radius ρ of the ball.
+    dim : int
+        Number of local parameters (0: the contact cannot move).
+    """
+
+    center: np.ndarray
+    center_normal: np.ndarray
+    rho: float
+    dim: int = 2
+
+    @abstractmethod
+    def initial(self) -> np.ndarray:
+        """(dim,) float: parameters of the planned point."""
+
+    @abstractmethod
+    def evaluate(self, p: np.ndarray):
+        """Point, inward unit normal and their Jacobians at parameters p.
+
+        Returns
+        -------
+        r : (3,) float
+        n : (3,) float
+        dr : (3, dim) float
+        dn : (3, dim) float
+        """
+
+    def bounds(self) -> list[tuple[float, float]]:
+        """Box bounds on the parameters (``None`` entries for unbounded)."""
+        return [(None, None)] * self.dim
+
+    def ball_gap(self, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """ρ² − ‖r(p) − r0‖² (≥ 0 inside the region) and its gradient in p."""
+        r, _, dr, _ = self.evaluate(p)
+        e = r - self.center
+        return self.rho ** 2 - float(e @ e), -2.0 * (dr.T @ e)
+
+    def contains(self, point: np.ndarray, tol: float = 1e-6) -> bool:
+        """Is a point (already on the surface) within the ball?"""
+        return float(np.linalg.norm(np.asarray(point) - self.center)) <= self.rho + tol
+
+    @abstractmethod
+    def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        """(k, dim) float: parameters of points spread over the region, boundary included."""
+
+    def best_placement(self, u: np.ndarray, ctype: ContactType, mu: float, mu_s: float,
+                       p_start: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """Maximise ζ_i(u, r) over the region for a fixed twist u.
+
+        The default samples the region and refines the best sample with
+        SLSQP; subclasses with convex structure override it with an exact
+        solution.
+
+        Returns
+        -------
+        p : (dim,) float
+        zeta : float
+        """
+        from scipy.optimize import minimize
+
+        if self.dim == 0:
+            r, n, _, _ = self.evaluate(np.zeros(0))
+            return np.zeros(0), self.margin(u, ctype, mu, mu_s, np.zeros(0))
+        rng = np.random.default_rng(0)
+        cands = [self.initial()] + list(self.sample(64, rng))
+        if p_start is not None:
+            cands.append(np.asarray(p_start, float))
+        vals = [self.margin(u, ctype, mu, mu_s, p) for p in cands]
+        p0 = cands[int(np.argmax(vals))]
+        res = minimize(lambda p: -self.margin(u, ctype, mu, mu_s, p), p0, method="SLSQP",
+                       bounds=self.bounds(),
+                       constraints=[{"type": "ineq", "fun": lambda p: self.ball_gap(p)[0],
+                                     "jac": lambda p: self.ball_gap(p)[1]}],
+                       options={"ftol": 1e-14, "maxiter": 200})
+        p = res.x if self.ball_gap(res.x)[0] >= -1e-9 else p0
+        z = self.margin(u, ctype, mu, mu_s, p)
+        best = float(max(vals))
+        return (p, z) if z >= best else (p0, best)
+
+    def margin(self, u, ctype: ContactType, mu: float, mu_s: float, p) -> float:
+        """ζ_i(u) for this contact placed at parameters p."""
+        r, n, _, _ = self.evaluate(np.asarray(p, dtype=float))
+        return float(_margins(np.asarray(u, float), r[None, :], n[None, :],
+                              np.array([TYPE_CODES[ctype]]), np.array([mu]), np.array([mu_s]))[0])
+
+
+class Surface(ABC):
+    """Geometry on which a contact slides."""
+
+    kind: str = "surface"
+
+    @abstractmethod
+    def closest(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Closest surface point, its inward normal, and the distance to ``point``."""
+
+    @abstractmethod
+    def rho_upper(self, center: np.ndarray) -> float:
+        """Largest ρ for which the region around ``center`` holds only regular points."""
+
+    @abstractmethod
+    def _make_region(self, center: np.ndarray, normal: np.ndarray, rho: float) -> Region:
+        """Build the region (inputs already validated)."""
+
+    def region(self, center, rho: float, where: str = "contact", allow_singular: bool = False,
+               on_surface_tol: float = 1e-6) -> Region:
+        """The region R of radius ρ around ``center`` (eq. (11)).
+
+        Raises
+        ------
+        InputError
+            If ``center`` is farther than ``on_surface_tol`` from the surface.
+        RegionError
+            If ρ exceeds :meth:`rho_upper` (unless ``allow_singular``).
+        """
+        center = np.asarray(center, dtype=float)
+        pt, n, dist = self.closest(center)
+        if dist > on_surface_tol * max(1.0, float(np.linalg.norm(center))):
+            raise InputError(f"{where}.position", f"is {dist:.3g} away from its {self.kind} surface")
+        if not allow_singular:
+            ru = self.rho_upper(pt)
+            if rho > ru * (1 + 1e-12):
+                raise RegionError(f"{where}.rho", f"radius {rho:g} leaves the regular part of the "
+                                  f"{self.kind} surface (rho^U = {ru:.6g})", ru)
+        return self._make_region(pt, n, float(rho))
+
+    def to_spec(self) -> dict:
+        """Grasp-file representation (see :mod:`conegrasp.io`)."""
+        raise NotImplementedError
+
+
+class FixedRegion(Region):
+    """A contact that stays where it is (no surface given)."""
+
+    dim = 0
+
+    def __init__(self, center, normal):
+        self.center = np.asarray(center, float)
+        self.center_normal = np.asarray(normal, float)
+        self.rho = 0.0
+
+    def initial(self):
+        return np.zeros(0)
+
+    def evaluate(self, p):
+        return self.center, self.center_normal, np.zeros((3, 0)), np.zeros((3, 0))
+
+    def sample(self, k, rng):
+        return np.zeros((k, 0))
+
+    def best_placement(self, u, ctype, mu, mu_s, p_start=None):
+        return np.zeros(0), self.margin(u, ctype, mu, mu_s, np.zeros(0))

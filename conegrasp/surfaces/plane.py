@@ -1,0 +1,206 @@
+"""Planar contact surfaces (Example 1): regions are discs of radius ρ.
+
+On a plane the normal is constant and the contact point is affine in the two
+in-plane parameters p, r = r0 + E p with E = [e1 e2]. For a fixed twist u the
+functional movement is affine in p, so ζ_i(u, r) is concave in p and its
+maximum over the disc (optionally cut by linear constraints, as for a
+triangle of a mesh) is a small SOCP, solved exactly by
+:func:`max_margin_affine`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from ..contacts import ContactType, as_vector, tangent_frame, unit_normal
+from .base import Region, Surface
+
+
+def _settings():
+    s = clarabel.DefaultSettings()
+    s.verbose = False
+    s.tol_gap_abs = 1e-11
+    s.tol_gap_rel = 1e-11
+    s.tol_feas = 1e-11
+    s.presolve_enable = False
+    return s
+
+
+def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, rho: float,
+                      lin_A=None, lin_b=None) -> tuple[np.ndarray, float]:
+    """max over p of ζ_i(u, r0 + E p) with ‖p‖ ≤ ρ (and lin_A p ≤ lin_b).
+
+    Parameters
+    ----------
+    u : (6,) float
+    r0 : (3,) float
+    E : (3, k) float
+        In-plane directions (orthonormal columns).
+    n : (3,) float
+        Inward normal of the plane.
+    rho : float
+    lin_A : (l, k) float, optional
+    lin_b : (l,) float, optional
+
+    Returns
+    -------
+    p : (k,) float
+    zeta : float
+        ζ_i at the maximiser (recomputed, not the solver's objective).
+    """
+    u = np.asarray(u, float)
+    eps, phi = u[:3], u[3:]
+    E = np.asarray(E, float)
+    k = E.shape[1]
+    delta0 = eps + np.cross(phi, r0)
+    D = np.stack([np.cross(phi, E[:, j]) for j in range(k)], axis=1)  # dδ/dp
+    o, t = tangent_frame(n)
+    dn0, dn1 = float(n @ delta0), n @ D
+    ds = float(n @ phi)
+
+    def zeta_at(p):
+        delta = delta0 + D @ p
+        d_n = float(n @ delta)
+        d_t = math.hypot(o @ delta, t @ delta)
+        if ctype is ContactType.FPC:
+            return d_n
+        if ctype is ContactType.PCWF:
+            return d_n - mu * d_t
+        if ctype is ContactType.SFCE:
+            return d_n - math.hypot(mu * d_t, mu_s * ds)
+        return d_n - max(mu * d_t, mu_s * abs(ds))
+
+    if ctype is ContactType.FPC and lin_A is None:
+        g = dn1
+        ng = float(np.linalg.norm(g))
+        p = rho * g / ng if ng > 0 else np.zeros(k)
+        return p, zeta_at(p)
+    # variables [p (k), t]; s = b - A x in cones
+    nv = k + 1
+    rows_z = []  # unused
+    A_nn, b_nn, A_soc, b_soc, cones = [], [], [], [], []
+    if lin_A is not None:
+        for a, bb in zip(np.atleast_2d(lin_A), np.atleast_1d(lin_b)):
+            A_nn.append(np.concatenate([a, [0.0]])); b_nn.append(bb)
+    # d_n(p) - t = dn0 + dn1·p - t  (≥ 0 or head of SOC)
+    head = np.concatenate([-dn1, [1.0]]), dn0
+    if ctype is ContactType.FPC:
+        A_nn.append(head[0]); b_nn.append(head[1])
+    else:
+        to, tt = o @ D, t @ D
+        so, st = float(o @ delta0), float(t @ delta0)
+        rows = [head, (np.concatenate([-mu * to, [0.0]]), mu * so),
+                (np.concatenate([-mu * tt, [0.0]]), mu * st)]
+        if ctype is ContactType.SFCE:
+            rows.append((np.zeros(nv), mu_s * ds))
+        for a, bb in rows:
+            A_soc.append(a); b_soc.append(bb)
+        cones.append(clarabel.SecondOrderConeT(len(rows)))
+        if ctype is ContactType.SFCL:
+            for sign in (1.0, -1.0):
+                A_nn.append(head[0]); b_nn.append(head[1] + sign * mu_s * ds)
+    # ‖p‖ ≤ rho
+    A_soc.append(np.zeros(nv)); b_soc.append(rho)
+    for j in range(k):
+        a = np.zeros(nv); a[j] = -1.0
+        A_soc.append(a); b_soc.append(0.0)
+    cones.append(clarabel.SecondOrderConeT(k + 1))
+    all_cones = ([clarabel.NonnegativeConeT(len(A_nn))] if A_nn else []) + cones
+    A = np.array(A_nn + A_soc)
+    b = np.array(b_nn + b_soc)
+    q = np.zeros(nv); q[-1] = -1.0
+    solver = clarabel.DefaultSolver(sp.csc_matrix((nv, nv)), q, sp.csc_matrix(A), b, all_cones,
+                                    _settings())
+    sol = solver.solve()
+    p = np.array(sol.x[:k])
+    nrm = float(np.linalg.norm(p))
+    if nrm > rho:
+        p *= rho / nrm
+    return p, zeta_at(p)
+
+
+class Plane(Surface):
+    """A plane through ``point`` with inward normal ``normal``.
+
+    Parameters
+    ----------
+    point : (3,) float
+    normal : (3,) float
+        Inward unit normal (normalised here).
+    polygon : (k, 3) float, optional
+        Vertices of the face outline, in order. The face's edges are singular
+        points: ρ^U is the distance from the planned point to the nearest
+        edge. Without an outline the plane is unbounded and ρ^U = inf.
+    """
+
+    kind = "plane"
+
+    def __init__(self, point, normal, polygon=None, where: str = "surface"):
+        self.point = as_vector(point, 3, f"{where}.point")
+        self.normal = unit_normal(normal, f"{where}.normal")
+        self.e1, self.e2 = tangent_frame(self.normal)
+        self.polygon = None if polygon is None else np.asarray(polygon, float)
+
+    def closest(self, point):
+        point = np.asarray(point, float)
+        h = float((point - self.point) @ self.normal)
+        return point - h * self.normal, self.normal.copy(), abs(h)
+
+    def rho_upper(self, center) -> float:
+        if self.polygon is None:
+            return math.inf
+        P = self.polygon
+        best = math.inf
+        for a, b in zip(P, np.roll(P, -1, axis=0)):
+            ab = b - a
+            s = np.clip((center - a) @ ab / (ab @ ab), 0.0, 1.0)
+            best = min(best, float(np.linalg.norm(center - (a + s * ab))))
+        return best
+
+    def _make_region(self, center, normal, rho):
+        return DiscRegion(center, self.normal, self.e1, self.e2, rho)
+
+    def to_spec(self) -> dict:
+        return {"type": "plane"}
+
+
+class DiscRegion(Region):
+    """Disc of radius ρ in a plane: r = r0 + p1 e1 + p2 e2, ‖p‖ ≤ ρ."""
+
+    dim = 2
+
+    def __init__(self, center, normal, e1, e2, rho):
+        self.center = np.asarray(center, float)
+        self.center_normal = np.asarray(normal, float)
+        self.E = np.stack([e1, e2], axis=1)
+        self.rho = float(rho)
+
+    def initial(self):
+        return np.zeros(2)
+
+    def evaluate(self, p):
+        p = np.asarray(p, float)
+        return self.center + self.E @ p, self.center_normal, self.E, np.zeros((3, 2))
+
+    def ball_gap(self, p):
+        p = np.asarray(p, float)
+        return self.rho ** 2 - float(p @ p), -2.0 * p
+
+    def sample(self, k, rng):
+        k_in = k // 2
+        rad = self.rho * np.sqrt(rng.random(k_in))
+        ang = 2 * np.pi * rng.random(k_in)
+        ang_b = 2 * np.pi * (np.arange(k - k_in) + rng.random()) / max(k - k_in, 1)
+        inner = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
+        bnd = self.rho * np.stack([np.cos(ang_b), np.sin(ang_b)], axis=1)
+        return np.vstack([inner, bnd])
+
+    def best_placement(self, u, ctype, mu, mu_s, p_start=None):
+        if self.rho == 0:
+            return np.zeros(2), self.margin(u, ctype, mu, mu_s, np.zeros(2))
+        return max_margin_affine(u, ctype, mu, mu_s, self.center, self.E, self.center_normal,
+                                 self.rho)
