@@ -1,6 +1,40 @@
-"""Contact surfaces and regions R_i (eq. (11)): planes, parametric patches, meshes."""
+"""Contact surfaces and regions R_i (eq. (11)): planes, parametric patches, meshes.
 
+Grasp files name a contact's surface either as a string (``surface: plane``) or
+as a mapping with a ``type`` key (``surface: {type: cylinder, ...}``).
+:data:`SURFACE_TYPES` maps each type name to a parser
+``parser(spec: dict, where: str, position, normal) -> Surface``; modules that
+add surface kinds register themselves here.
+"""
+
+from __future__ import annotations
+
+from ..errors import InputError
 from .base import FixedRegion, Region, Surface
 from .plane import DiscRegion, Plane, max_margin_affine
 
-__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "max_margin_affine"]
+
+def _parse_plane(spec: dict, where: str, position, normal) -> Plane:
+    if normal is None:
+        raise InputError(f"{where}.normal", "a plane surface needs the contact's normal")
+    return Plane(spec.get("point", position), spec.get("normal", normal), spec.get("polygon"), where)
+
+
+SURFACE_TYPES = {"plane": _parse_plane}
+
+
+def parse_surface(spec, where: str, position, normal) -> Surface:
+    """Build a contact's surface from its grasp-file entry (see module docstring)."""
+    if isinstance(spec, str):
+        spec = {"type": spec}
+    if not isinstance(spec, dict) or "type" not in spec:
+        raise InputError(where, "must be a surface name or a mapping with a 'type'")
+    kind = str(spec["type"]).lower()
+    if kind not in SURFACE_TYPES:
+        raise InputError(f"{where}.type", f"unknown surface {spec['type']!r} "
+                         f"(known: {', '.join(sorted(SURFACE_TYPES))})")
+    return SURFACE_TYPES[kind](spec, where, position, normal)
+
+
+__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "max_margin_affine",
+           "SURFACE_TYPES", "parse_surface"]
