@@ -301,8 +301,9 @@ def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: 
 
 def _starts(ev: _Evaluator, kappa: float, n_starts: int, rng, warm) -> list:
     """Initial twists: warm starts, the nominal fixed-contact ζ* twist, then random."""
-    nominal = Oracle(tol=DEFAULT, value=True, rng=rng).test(ev.grasp, kappa)
-    starts = [np.asarray(w, float) for w in (warm or [])] + [nominal.twist]
+    starts = [np.asarray(w, float) for w in (warm or [])]
+    if not starts:
+        starts.append(Oracle(tol=DEFAULT, value=True, rng=rng).test(ev.grasp, kappa).twist)
     while len(starts) < n_starts:
         starts.append(rng.standard_normal(6))
     return starts
@@ -327,7 +328,8 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     rng : numpy.random.Generator or int
         Seeds the random starts.
     warm : list of (6,) float, optional
-        Twists to start from first (e.g. from a neighbouring ρ).
+        Twists to start from (e.g. from a neighbouring ρ); without them the
+        first start is the nominal grasp's fixed-contact ζ* twist.
     progress : bool
         Print one line per start on stderr.
 
@@ -358,10 +360,6 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     for k, u0 in enumerate(starts):
         if method == "decoupled":
             u, ps, z, _ = decoupled_local(ev, kappa, u0, oracle)
-            # joint polish (KKT of (40)); keep it only if it improves
-            u2, ps2, z2 = nlp_local(ev, u, ps)
-            if z2 > z:
-                u, ps, z = u2, ps2, z2
         else:
             ps0 = [rg.initial() if k == 0 or rg.dim == 0 else rg.sample(1, rng)[0] for rg in regions]
             u, ps, z = nlp_local(ev, u0, ps0)
@@ -370,6 +368,11 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         _progress(f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
                   progress)
     u, ps, z = best
+    if method == "decoupled":
+        # joint polish of the best point (a KKT point of (40)); kept only if it improves
+        u2, ps2, z2 = nlp_local(ev, u, ps)
+        if z2 > z:
+            u, ps, z = u2, ps2, z2
     R, N = ev.placement(ps)
     g_star = problem.grasp.placed(R, N)
     conf = Oracle(tol=tol, value=True, rng=rng).test(g_star, kappa)
