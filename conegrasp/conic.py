@@ -18,6 +18,7 @@ cones (36)-(39) are again standard cones. μ = 0 (the frictionless limit
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -114,9 +115,189 @@ class Layout:
                 nonneg.append(r)
         return nonneg, socs
 
+    # -- vectorised hot path (used by the oracle) ----------------------------
+    @cached_property
+    def index(self) -> "LayoutIndex":
+        """Index arrays of this layout, computed once (see :class:`LayoutIndex`)."""
+        return LayoutIndex.of(self.types, self.offsets)
+
+    def matrices(self, positions: np.ndarray, normals: np.ndarray, mu: np.ndarray,
+                 mu_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The grasp matrix G (3)-(5) and the scaled Ĝ in one vectorised pass.
+
+        The tangents are those of :func:`conegrasp.contacts.tangent_frame`, so
+        G equals :meth:`conegrasp.grasp.Grasp.grasp_matrix` (to round-off).
+
+        Parameters
+        ----------
+        positions, normals : (m, 3) float
+            Contact points and unit inward normals.
+        mu, mu_s : (m,) float
+            Effective friction (after κ, eq. (10)).
+
+        Returns
+        -------
+        G : (6, q) float
+        Gh : (6, n) float
+        """
+        ix = self.index
+        P = np.asarray(positions, dtype=float)
+        N = np.asarray(normals, dtype=float)
+        O, T = tangent_frames(N)
+        G = np.zeros((6, ix.q))
+        G[:3, ix.qn] = N.T
+        G[3:, ix.qn] = cross_rows(P, N).T
+        fr = ix.fric
+        if fr.size:
+            Pf = P[fr]
+            G[:3, ix.qo] = O[fr].T
+            G[3:, ix.qo] = cross_rows(Pf, O[fr]).T
+            G[:3, ix.qt] = T[fr].T
+            G[3:, ix.qt] = cross_rows(Pf, T[fr]).T
+        if ix.soft.size:
+            G[3:, ix.qs] = N[ix.soft].T
+        Gh = np.zeros((6, self.n))
+        Gh[:, ix.x_of_q] = G * ix.column_scale(mu, mu_s)
+        return G, Gh
+
+    def margins_scaled(self, Gh: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """ζ_i for one or many twists, from the scaled movement Ĝᵀu.
+
+        Ĝᵀu = [d_n, μd_o, μd_t, μ_s d_s] per contact, so (Algorithm 1, step 2)
+        ζ_i = d_n − ‖(μd_o, μd_t)‖ (PCwF), d_n − ‖(μd_o, μd_t, μ_s d_s)‖ (SFCe),
+        d_n − max(‖(μd_o, μd_t)‖, μ_s|d_s|) (SFCl), d_n (FPC); the same values as
+        :func:`conegrasp.contacts.margins`.
+
+        Parameters
+        ----------
+        Gh : (6, n) float
+        U : (6,) or (k, 6) float
+            Twists (not normalised here).
+
+        Returns
+        -------
+        (m,) or (k, m) float
+        """
+        ix = self.index
+        U = np.asarray(U, dtype=float)
+        D = np.atleast_2d(U) @ Gh
+        Z = D[:, ix.xn].copy()
+        if ix.fric.size:
+            tang = np.hypot(D[:, ix.xo], D[:, ix.xt])
+            pen = tang
+            if ix.soft.size:
+                pen = tang.copy()
+                ds = D[:, ix.xs]
+                pen[:, ix.soft_in_fric_e] = np.hypot(tang[:, ix.soft_in_fric_e], ds[:, ix.e_in_soft])
+                pen[:, ix.soft_in_fric_l] = np.maximum(tang[:, ix.soft_in_fric_l],
+                                                       np.abs(ds[:, ix.l_in_soft]))
+            Z[:, ix.fric] -= pen
+        return Z[0] if U.ndim == 1 else Z
+
+    def forces_from_scaled(self, X: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
+        """Physical forces (…, q) from scaled variables (…, n); vectorised :meth:`unscale`."""
+        ix = self.index
+        return np.asarray(X)[..., ix.x_of_q] * ix.column_scale(mu, mu_s)
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (m, 3) arrays (cheaper than ``np.cross`` for small m)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`conegrasp.contacts.tangent_frame`: (m, 3) normals → O, T (m, 3)."""
+    N = np.asarray(normals, dtype=float)
+    helper = np.zeros_like(N)
+    use_x = np.abs(N[:, 0]) < 0.9
+    helper[use_x, 0] = 1.0
+    helper[~use_x, 1] = 1.0
+    O = cross_rows(helper, N)
+    O /= np.sqrt(np.einsum("ij,ij->i", O, O))[:, None]
+    return O, cross_rows(N, O)
+
+
+@dataclass(frozen=True)
+class LayoutIndex:
+    """Index arrays of a layout, for vectorised assembly.
+
+    Attributes
+    ----------
+    q : int
+        Number of physical force components (columns of G).
+    qn, qo, qt, qs : int arrays
+        Columns of G holding n-, o-, t- and torsion columns (qo, qt for the
+        frictional contacts ``fric``; qs for the soft contacts ``soft``).
+    xn, xo, xt, xs : int arrays
+        The same columns in Ĝ / the scaled variables x.
+    x_of_q : (q,) int
+        Column of Ĝ of each column of G.
+    fric, soft : int arrays
+        Contacts with friction / soft contacts.
+    """
+
+    q: int
+    qn: np.ndarray
+    qo: np.ndarray
+    qt: np.ndarray
+    qs: np.ndarray
+    xn: np.ndarray
+    xo: np.ndarray
+    xt: np.ndarray
+    xs: np.ndarray
+    x_of_q: np.ndarray
+    fric: np.ndarray
+    soft: np.ndarray
+    soft_in_fric_e: np.ndarray
+    soft_in_fric_l: np.ndarray
+    e_in_soft: np.ndarray
+    l_in_soft: np.ndarray
+
+    @classmethod
+    def of(cls, types, offsets) -> "LayoutIndex":
+        qn, qo, qt, qs, xn, xo, xt, xs, x_of_q = ([] for _ in range(9))
+        fric, soft, se, sl, e_s, l_s = [], [], [], [], [], []
+        qk = 0
+        for i, (t, k) in enumerate(zip(types, offsets)):
+            qn.append(qk); xn.append(k); x_of_q.append(k)
+            if t.has_friction:
+                if t.is_soft:
+                    (se if t is ContactType.SFCE else sl).append(len(fric))
+                    (e_s if t is ContactType.SFCE else l_s).append(len(soft))
+                    soft.append(i)
+                    qs.append(qk + 3); xs.append(k + 3)
+                fric.append(i)
+                qo.append(qk + 1); qt.append(qk + 2); xo.append(k + 1); xt.append(k + 2)
+                x_of_q += [k + 1, k + 2] + ([k + 3] if t.is_soft else [])
+            qk += t.q
+        a = lambda v: np.array(v, dtype=int)  # noqa: E731
+        return cls(qk, a(qn), a(qo), a(qt), a(qs), a(xn), a(xo), a(xt), a(xs), a(x_of_q),
+                   a(fric), a(soft), a(se), a(sl), a(e_s), a(l_s))
+
+    def column_scale(self, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
+        """(q,) float: 1 on normal columns, μ_i on tangential, μ_si on torsional ones."""
+        s = np.ones(self.q)
+        mu = np.asarray(mu, dtype=float)
+        s[self.qo] = mu[self.fric]
+        s[self.qt] = mu[self.fric]
+        s[self.qs] = np.asarray(mu_s, dtype=float)[self.soft]
+        return s
+
+
+_LAYOUTS: dict = {}
+
 
 def layout_of(grasp: Grasp) -> Layout:
-    return Layout.of(grasp.types)
+    """The (shared, immutable) layout of a grasp's contact types."""
+    types = grasp.types
+    lay = _LAYOUTS.get(types)
+    if lay is None:
+        lay = _LAYOUTS[types] = Layout.of(types)
+    return lay
 
 
 def scaled_matrix(grasp: Grasp, kappa: float, positions=None, normals=None) -> np.ndarray:

@@ -92,13 +92,18 @@ def _solve(P, q, A, b, cones, tol: Tolerances):
     solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), np.asarray(q, float),
                                     sp.csc_matrix(A), np.asarray(b, float), cones, _settings(tol))
     sol = solver.solve()
+    return sol, _status(sol)
+
+
+def _status(sol) -> str:
+    """Clarabel's status as a string; raise :class:`SolverError` if there is no answer."""
     status = str(sol.status).split(".")[-1]
     if status not in _OK and status not in _ALMOST:
         if status in ("PrimalInfeasible", "DualInfeasible", "AlmostPrimalInfeasible",
                       "AlmostDualInfeasible"):
-            return sol, status
+            return status
         raise SolverError("clarabel", status)
-    return sol, status
+    return status
 
 
 def _cone_block(layout: Layout, nblocks: int, block_len: int, offset_fn):
@@ -142,18 +147,97 @@ class _Programs:
         self.dist_nn = len(nn)
         sumrow = np.zeros(n); sumrow[layout.normal_index] = 1.0
         self.sumrow = sumrow
+        self._closure_template()
+        self._closure_solver = None
+        self._twist_template()
+        self._tw_solver = None
+
+    def _closure_template(self):
+        """CSC structure of the closure program's A, with slots for the Ĝ entries.
+
+        A = [blockdiag(Ĝ, ..., Ĝ) | -v ; fixed rows]. Every Ĝ entry is kept as an
+        explicit (possibly zero) entry so that the sparsity pattern does not
+        depend on the placement and Clarabel can update the data in place.
+        """
+        n, J, nc = self.layout.n, self.J, self.nc
+        jj, rr, cc = np.meshgrid(np.arange(J), np.arange(6), np.arange(n), indexing="ij")
+        g_rows = (6 * jj + rr).ravel()
+        g_cols = (jj * n + cc).ravel()
+        s_rows = np.arange(6 * J)
+        s_cols = np.full(6 * J, nc - 1)
+        s_vals = -SIMPLEX.ravel()
+        F = sp.coo_matrix(self.closure_fixed)
+        rows = np.concatenate([g_rows, s_rows, F.row + 6 * J])
+        cols = np.concatenate([g_cols, s_cols, F.col])
+        vals = np.concatenate([np.zeros(g_rows.size), s_vals, F.data])
+        order = np.lexsort((rows, cols))            # CSC order: by column, then row
+        self._A_indices = rows[order].astype(np.int64)
+        self._A_indptr = np.searchsorted(cols[order], np.arange(nc + 1)).astype(np.int64)
+        self._A_data = vals[order]
+        inv = np.empty_like(order); inv[order] = np.arange(order.size)
+        self._A_gslot = inv[:g_rows.size]           # data position of each tiled Ĝ entry
+        self._A_shape = (6 * J + self.closure_fixed.shape[0], nc)
+        self._closure_b = np.concatenate([np.zeros(6 * J), self.closure_b_tail])
+        self._closure_cones = [clarabel.ZeroConeT(6 * J)] + self.closure_cones_tail
+        self._closure_q = np.zeros(nc); self._closure_q[-1] = -1.0
+        self._closure_P = sp.csc_matrix((nc, nc))
+
+    def _closure_data(self, Gh: np.ndarray) -> np.ndarray:
+        data = self._A_data.copy()
+        data[self._A_gslot] = np.tile(Gh.ravel(), self.J)
+        return data
+
+    def _twist_template(self):
+        """Rows of the twist-step SOCP as a linear map of Ĝ (see :meth:`twist_step`)."""
+        lay = self.layout
+        sel, tcoef, cones_soc, n_nn = [], [], [], 0
+
+        def row(cols_signs, t):
+            r = np.zeros(lay.n)
+            for c, sg in cols_signs:
+                r[c] += sg
+            sel.append(r); tcoef.append(t)
+
+        nn_rows, soc_rows = [], []
+        for i, ty in enumerate(lay.types):
+            k = lay.offsets[i]
+            if ty is ContactType.FPC:
+                nn_rows.append(([(k, 1.0)], -1.0))
+            elif ty in (ContactType.PCWF, ContactType.SFCE):
+                nq = 3 if ty is ContactType.PCWF else 4
+                soc_rows.append(([(k, 1.0)], -1.0))
+                soc_rows += [([(k + c, 1.0)], 0.0) for c in range(1, nq)]
+                cones_soc.append(clarabel.SecondOrderConeT(nq))
+            else:  # SFCl
+                soc_rows += [([(k, 1.0)], -1.0), ([(k + 1, 1.0)], 0.0), ([(k + 2, 1.0)], 0.0)]
+                cones_soc.append(clarabel.SecondOrderConeT(3))
+                for sign in (1.0, -1.0):
+                    nn_rows.append(([(k, 1.0), (k + 3, sign)], -1.0))
+        for cs, t in nn_rows + soc_rows:
+            row(cs, t)
+        self._tw_S = np.array(sel).reshape(-1, lay.n)
+        self._tw_t = np.array(tcoef)
+        self._tw_nn = len(nn_rows)
+        cones = [clarabel.ZeroConeT(1)]
+        if nn_rows:
+            cones.append(clarabel.NonnegativeConeT(len(nn_rows)))
+        self._tw_cones = cones + cones_soc + [clarabel.SecondOrderConeT(7)]
 
     def closure(self, Gh: np.ndarray, tol: Tolerances):
         n, J = self.layout.n, self.J
-        top = np.zeros((6 * J, self.nc))
-        for j in range(J):
-            top[6 * j:6 * j + 6, j * n:(j + 1) * n] = Gh
-            top[6 * j:6 * j + 6, -1] = -SIMPLEX[j]
-        A = np.vstack([top, self.closure_fixed])
-        b = np.concatenate([np.zeros(6 * J), self.closure_b_tail])
-        cones = [clarabel.ZeroConeT(6 * J)] + self.closure_cones_tail
-        q = np.zeros(self.nc); q[-1] = -1.0
-        sol, status = _solve(sp.csc_matrix((self.nc, self.nc)), q, A, b, cones, tol)
+        data = self._closure_data(Gh)
+        solver = self._closure_solver
+        if solver is not None and solver[0] is tol:
+            solver[1].update(A=data)
+            sol = solver[1].solve()
+        else:
+            A = sp.csc_matrix((data, self._A_indices, self._A_indptr), shape=self._A_shape)
+            cl = clarabel.DefaultSolver(self._closure_P, self._closure_q, A, self._closure_b,
+                                        self._closure_cones, _settings(tol))
+            sol = cl.solve()
+            if cl.is_data_update_allowed():
+                self._closure_solver = (tol, cl)
+        status = _status(sol)
         x = np.array(sol.x)
         z = np.array(sol.z)
         X = x[:-1].reshape(J, n)
@@ -173,44 +257,34 @@ class _Programs:
         return np.array(sol.x), status, float(sol.solve_time)
 
     def twist_step(self, Gh: np.ndarray, u0: np.ndarray, tol: Tolerances, radius: float = 10.0):
-        """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t)."""
-        lay = self.layout
-        rows_nn, rows_soc, cones_soc = [], [], []
-        nv = 7  # v (6) and t
+        """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t).
 
-        def row_of(col, t_coef=0.0, sign=1.0):
-            r = np.zeros(nv); r[:6] = sign * Gh[:, col]; r[6] = t_coef
-            return r
-
-        for i, ty in enumerate(lay.types):
-            k = lay.offsets[i]
-            if ty is ContactType.FPC:
-                rows_nn.append(row_of(k, -1.0))
-            elif ty in (ContactType.PCWF, ContactType.SFCE):
-                rows_soc.append(row_of(k, -1.0))
-                for c in range(1, 3 if ty is ContactType.PCWF else 4):
-                    rows_soc.append(row_of(k + c))
-                cones_soc.append(clarabel.SecondOrderConeT(3 if ty is ContactType.PCWF else 4))
-            else:  # SFCl
-                rows_soc += [row_of(k, -1.0), row_of(k + 1), row_of(k + 2)]
-                cones_soc.append(clarabel.SecondOrderConeT(3))
-                for sign in (1.0, -1.0):
-                    r = row_of(k, -1.0) + sign * row_of(k + 3)
-                    r[6] = -1.0
-                    rows_nn.append(r)
-        # s = b - A v  must lie in the cone, with s = row·[v,t]  →  A = -row
-        ball = [np.zeros(nv)] + [np.eye(nv)[c] for c in range(6)]
-        A = np.vstack([np.concatenate([u0, [0.0]])[None, :],
-                       -np.array(rows_nn).reshape(-1, nv),
-                       -np.array(rows_soc).reshape(-1, nv),
-                       np.array(ball)])
-        b = np.concatenate([[1.0], np.zeros(len(rows_nn) + len(rows_soc)), [radius], np.zeros(6)])
-        cones = [clarabel.ZeroConeT(1)]
-        if rows_nn:
-            cones.append(clarabel.NonnegativeConeT(len(rows_nn)))
-        cones += cones_soc + [clarabel.SecondOrderConeT(7)]
-        q = np.zeros(nv); q[6] = -1.0
-        sol, status = _solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol)
+        Variables [v (6), t]; each cone row is (selection of Ĝᵀv) + coef·t, in
+        Clarabel's s = b − A [v, t] form (A = −row).
+        """
+        nv = 7
+        rows = np.hstack([self._tw_S @ Gh.T, self._tw_t[:, None]])
+        A = np.vstack([np.concatenate([u0, [0.0]])[None, :], -rows,
+                       np.zeros((1, nv)), np.eye(nv)[:6]])
+        # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
+        data = A.ravel(order="F")          # A is stored dense, column by column
+        key = (tol, radius)
+        cached = self._tw_solver
+        if cached is not None and cached[0] == key:
+            cached[1].update(A=data)
+            sol = cached[1].solve()
+        else:
+            nr = A.shape[0]
+            Acsc = sp.csc_matrix((data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr)),
+                                 shape=(nr, nv))
+            b = np.concatenate([[1.0], np.zeros(rows.shape[0]), [radius], np.zeros(6)])
+            q = np.zeros(nv); q[6] = -1.0
+            cl = clarabel.DefaultSolver(sp.csc_matrix((nv, nv)), q, Acsc, b, self._tw_cones,
+                                        _settings(tol))
+            sol = cl.solve()
+            if cl.is_data_update_allowed():
+                self._tw_solver = (key, cl)
+        status = _status(sol)
         x = np.array(sol.x)
         return x[:6], float(x[6]), status
 
@@ -323,35 +397,86 @@ def lift_into_cones(grasp: Grasp, kappa: float, f: np.ndarray) -> np.ndarray:
     return f
 
 
+def cone_violations(layout: Layout, F: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`conegrasp.contacts.friction_cone_violation` (cones (16)-(19)).
+
+    Parameters
+    ----------
+    layout : Layout
+    F : (k, q) float
+        k force vectors in physical components [f_n, f_o, f_t(, f_s)] per contact.
+    mu, mu_s : (m,) float
+        Effective friction.
+
+    Returns
+    -------
+    (k, m) float
+        max(0, −f_n, need − f_n) per contact, need the normal force the
+        tangential/torsional components require (inf if μ = 0 and they are not 0).
+    """
+    ix = layout.index
+    F = np.atleast_2d(np.asarray(F, dtype=float))
+    fn = F[:, ix.qn]
+    viol = np.maximum(0.0, -fn)
+    if ix.fric.size:
+        ft = np.hypot(F[:, ix.qo], F[:, ix.qt])
+        muf = np.asarray(mu, dtype=float)[ix.fric]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            need = np.where(muf > 0, ft / np.where(muf > 0, muf, 1.0), np.where(ft > 0, np.inf, 0.0))
+            if ix.soft.size:
+                fs = np.abs(F[:, ix.qs])
+                mus = np.asarray(mu_s, dtype=float)[ix.soft]
+                b = np.where(mus > 0, fs / np.where(mus > 0, mus, 1.0), np.where(fs > 0, np.inf, 0.0))
+                e, l_ = ix.soft_in_fric_e, ix.soft_in_fric_l
+                need[:, e] = np.hypot(need[:, e], b[:, ix.e_in_soft])
+                need[:, l_] = need[:, l_] + b[:, ix.l_in_soft]
+        viol[:, ix.fric] = np.maximum(viol[:, ix.fric], need - fn[:, ix.fric])
+    return viol
+
+
 def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
-                       tol: Tolerances = DEFAULT) -> Verification:
+                       tol: Tolerances = DEFAULT, *, G: np.ndarray | None = None) -> Verification:
     """Plain-numpy check of a force-closure or consistent-twist certificate.
 
     Force-closure: the forces, lifted into their cones, must realise wrenches
     within half the simplex inradius of each simplex vertex, so that the
     origin lies inside their convex hull. Not force-closure: the unit twist
     must give min_i ζ_i(u) ≥ -zero_margin·scale, computed from d = Gᵀu.
+
+    Parameters
+    ----------
+    G : (6, q) float, optional
+        The grasp matrix, if already at hand (the oracle passes the one it
+        assembled); by default it is rebuilt block by block with
+        :meth:`Grasp.grasp_matrix`, independently of the solver path.
     """
-    G = grasp.grasp_matrix()
+    if G is None:
+        G = grasp.grasp_matrix()
     mu, mu_s = grasp.friction(kappa)
+    layout = layout_of(grasp)
+    ix = layout.index
     if force_closure is True:
         if forces is None:
             return Verification(False, "forces", message="no forces given")
-        worst_res, worst_cone = 0.0, 0.0
-        for j, f in enumerate(forces):
-            total = sum(f[sl][0] for sl in grasp.block_slices())
-            for i, sl in enumerate(grasp.block_slices()):
-                c = grasp.contacts[i]
-                worst_cone = max(worst_cone, friction_cone_violation(c.type, f[sl], mu[i], mu_s[i])
-                                 / max(total, 1e-300))
-            fl = lift_into_cones(grasp, kappa, f)
-            worst_res = max(worst_res, float(np.linalg.norm(G @ fl - SIMPLEX[j])))
-        ok = worst_res < 0.5 * SIMPLEX_INRADIUS
+        F = np.asarray(forces, dtype=float)
+        if F.shape != (SIMPLEX.shape[0], ix.q):
+            return Verification(False, "forces", message=f"forces must be {(SIMPLEX.shape[0], ix.q)}, "
+                                f"got {F.shape}")
+        viol = cone_violations(layout, F, mu, mu_s)              # (J, m)
+        total = F[:, ix.qn].sum(axis=1)                          # Σ_i f_in per vertex
+        worst_cone = float(np.max(viol / np.maximum(total, 1e-300)[:, None]))
+        Fl = F.copy()
+        Fl[:, ix.qn] += viol                                     # lift into the cones
+        res = np.linalg.norm(Fl @ G.T - SIMPLEX, axis=1)
+        worst_res = float(np.max(res)) if np.all(np.isfinite(res)) else math.inf
+        ok = bool(worst_res < 0.5 * SIMPLEX_INRADIUS)
         return Verification(ok, "forces", wrench_residual=worst_res, cone_violation=worst_cone,
                             message="origin inside the realised simplex" if ok else
                             "realised wrenches too far from the simplex")
     if force_closure is False:
-        u = np.asarray(twist, dtype=float)
+        u = np.asarray(twist, dtype=float) if twist is not None else np.full(6, np.nan)
+        if u.shape != (6,) or not np.all(np.isfinite(u)):
+            return Verification(False, "twist", message="twist must be 6 finite numbers")
         nerr = abs(float(np.linalg.norm(u)) - 1.0)
         d = G.T @ u
         z = min(margin_from_movement(c.type, d[sl], mu[i], mu_s[i])
@@ -370,6 +495,12 @@ def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
 def _zeta(grasp: Grasp, kappa: float, u: np.ndarray) -> float:
     n = np.linalg.norm(u)
     return grasp.margin(u / n, kappa) if n > 0 else -math.inf
+
+
+def _zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
+    """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (same value as :func:`_zeta`)."""
+    n = math.sqrt(float(u @ u))
+    return float(np.min(layout.margins_scaled(Gh, u / n))) if n > 0 else -math.inf
 
 
 def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 100,
@@ -394,7 +525,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         Gh = scaled_matrix(grasp, kappa)
     u = np.asarray(u0, dtype=float)
     u = u / np.linalg.norm(u)
-    z = _zeta(grasp, kappa, u)
+    z = _zeta_scaled(layout, Gh, u)
     step_tol = 1e-13 * grasp.scale()
     for it in range(1, max_iter + 1):
         if z >= 0:
@@ -403,7 +534,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         if status not in _OK and status not in _ALMOST:
             return u, z, it
         unew = v / np.linalg.norm(v)
-        znew = _zeta(grasp, kappa, unew)
+        znew = _zeta_scaled(layout, Gh, unew)
         if znew <= z + step_tol:
             if znew > z:
                 u, z = unew, znew
@@ -440,20 +571,20 @@ class Oracle:
         layout = layout_of(grasp)
         prog = _programs(layout)
         mu, mu_s = grasp.friction(kappa)
-        frames = grasp.frames()
-        Gh = layout.scaled_matrix(grasp.positions, grasp.normals, frames, mu, mu_s)
+        G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
+        ix = layout.index
         scale = grasp.scale()
         t0 = time.perf_counter()
         s, X, duals, status, t_solve = prog.closure(Gh, tol)
+        dnorm = np.linalg.norm(duals, axis=1)
         if s > tol.decision:
-            forces = np.array([np.concatenate(layout.unscale(X[j] / s, mu, mu_s))
-                               for j in range(X.shape[0])])
-            ver = verify_certificate(grasp, kappa, True, None, forces, tol)
+            forces = layout.forces_from_scaled(X / s, mu, mu_s)          # (7, q)
+            ver = verify_certificate(grasp, kappa, True, None, forces, tol, G=G)
             if ver.ok:
                 # certified upper bound on ζ*: ball of radius s/(6 max_j N_j) lies in K
-                N = max(float(sum(f[sl][0] for sl in grasp.block_slices())) for f in forces)
+                N = float(np.max(forces[:, ix.qn].sum(axis=1)))
                 upper = -SIMPLEX_INRADIUS / N
-                starts = [-d for d in duals if np.linalg.norm(d) > 0]
+                starts = [-d for d, dn in zip(duals, dnorm) if dn > 0]
                 starts += list(self.rng.standard_normal((self.extra_starts, 6)))
                 best_u, best_z = None, -math.inf
                 if self.value:
@@ -462,10 +593,11 @@ class Oracle:
                         if z > best_z:
                             best_u, best_z = u, z
                 else:
-                    for u0 in starts:
-                        z = _zeta(grasp, kappa, u0)
-                        if z > best_z:
-                            best_u, best_z = u0 / np.linalg.norm(u0), z
+                    U0 = np.array(starts)
+                    U0 = U0 / np.linalg.norm(U0, axis=1, keepdims=True)
+                    Z = np.min(layout.margins_scaled(Gh, U0), axis=1)
+                    k = int(np.argmax(Z))
+                    best_u, best_z = U0[k], float(Z[k])
                 t_solve = time.perf_counter() - t0
                 return OracleResult(grasp, kappa, True, best_z, best_z, upper, best_u, forces, s,
                                     status, t_solve, tol)
@@ -476,12 +608,11 @@ class Oracle:
         candidates = []
         if dist > 0:
             candidates.append(w / dist)
-        G = grasp.grasp_matrix()
         U, S, _ = np.linalg.svd(G)
         if S[-1] < tol.rank * max(S[0], 1.0) or G.shape[1] < 6:
             candidates.append(U[:, -1])
-        candidates += [-d / np.linalg.norm(d) for d in duals if np.linalg.norm(d) > 0]
-        scored = [(_zeta(grasp, kappa, u), u) for u in candidates]
+        candidates += [-d / dn for d, dn in zip(duals, dnorm) if dn > 0]
+        scored = [(_zeta_scaled(layout, Gh, u), u) for u in candidates]
         z, u = max(scored, key=lambda p: p[0])
         t_solve = time.perf_counter() - t0
         if z >= -tol.zero_margin * scale:
