@@ -12,6 +12,9 @@ from __future__ import annotations
 from ..errors import InputError
 from .base import FixedRegion, Region, Surface
 from .plane import DiscRegion, Plane, max_margin_affine
+from .mesh import MeshRegion, MeshSurface, load_mesh_object, parse_mesh_surface
+from .parametric import (Cylinder, ParametricSurface, PatchRegion, Sphere, Torus,
+                         parse_cylinder, parse_sphere, parse_torus)
 
 
 def _parse_plane(spec: dict, where: str, position, normal) -> Plane:
@@ -20,7 +23,10 @@ def _parse_plane(spec: dict, where: str, position, normal) -> Plane:
     return Plane(spec.get("point", position), spec.get("normal", normal), spec.get("polygon"), where)
 
 
-SURFACE_TYPES = {"plane": _parse_plane}
+SURFACE_TYPES = {"plane": _parse_plane, "cylinder": parse_cylinder, "sphere": parse_sphere,
+                 "torus": parse_torus}
+"""Surface kinds of grasp files; the keys of the curved ones are documented in
+:mod:`conegrasp.surfaces.parametric`."""
 
 
 def parse_surface(spec, where: str, position, normal) -> Surface:
@@ -37,4 +43,5 @@ def parse_surface(spec, where: str, position, normal) -> Surface:
 
 
 __all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "max_margin_affine",
-           "SURFACE_TYPES", "parse_surface"]
+           "SURFACE_TYPES", "parse_surface",
+           "ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere"]
