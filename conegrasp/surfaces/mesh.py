@@ -421,8 +421,11 @@ class MeshRegion(Region):
     def _in_triangle(self, j, pts2d):
         return np.all(pts2d @ self.lin_A[j].T <= self.lin_b[j][None, :] + 1e-12, axis=1)
 
-    def sample_points(self, k: int, rng, boundary_fraction: float = 0.5) -> np.ndarray:
+    def sample_points(self, k: int, rng, boundary_fraction: float = 0.5,
+                      return_normals: bool = False):
         """(k, 3) points of the region: uniform by area, plus its rim.
+
+        With ``return_normals`` also the (k, 3) inward normals of their faces.
 
         ``round(k * boundary_fraction)`` points lie on the rim ‖r − r0‖ = ρ
         (uniform by arc length), the rest are uniform by area. Each face's
@@ -431,10 +434,12 @@ class MeshRegion(Region):
         """
         rng = np.random.default_rng(rng)
         if k <= 0 or self.rho == 0:
-            return np.repeat(self.center[None, :], max(k, 0), axis=0)
+            pts = np.repeat(self.center[None, :], max(k, 0), axis=0)
+            nrm = np.repeat(self.center_normal[None, :], max(k, 0), axis=0)
+            return (pts, nrm) if return_normals else pts
         k_b = int(round(k * boundary_fraction))
         k_a = k - k_b
-        out = []
+        out, out_n = [], []
         for kk, rim in ((k_a, False), (k_b, True)):
             if kk == 0:
                 continue
@@ -442,8 +447,9 @@ class MeshRegion(Region):
             total = float(np.sum(meas))
             if total <= 0:
                 out.append(np.repeat(self.center[None, :], kk, axis=0))
+                out_n.append(np.repeat(self.center_normal[None, :], kk, axis=0))
                 continue
-            got = []
+            got, got_n = [], []
             lam = 2.0 * kk / total
             for _ in range(20):
                 for j in range(len(self.faces)):
@@ -456,16 +462,23 @@ class MeshRegion(Region):
                     ok = self._in_triangle(j, p2)
                     if np.any(ok):
                         got.append(self.disc_center[j] + p2[ok] @ self.frames[j].T)
+                        got_n.append(np.repeat(self.normals[j][None, :], int(ok.sum()), axis=0))
                 if got and sum(len(g) for g in got) >= kk:
                     break
                 lam *= 2.0
-            pts = np.vstack(got) if got else np.repeat(self.center[None, :], kk, axis=0)
+            if got:
+                pts, nrm = np.vstack(got), np.vstack(got_n)
+            else:
+                pts = np.repeat(self.center[None, :], kk, axis=0)
+                nrm = np.repeat(self.center_normal[None, :], kk, axis=0)
             idx = rng.permutation(len(pts))[:kk]
-            pts = pts[idx]
+            pts, nrm = pts[idx], nrm[idx]
             if len(pts) < kk:
                 pts = np.vstack([pts, np.repeat(self.center[None, :], kk - len(pts), axis=0)])
-            out.append(pts)
-        return np.vstack(out)
+                nrm = np.vstack([nrm, np.repeat(self.center_normal[None, :], kk - len(nrm), axis=0)])
+            out.append(pts); out_n.append(nrm)
+        pts, nrm = np.vstack(out), np.vstack(out_n)
+        return (pts, nrm) if return_normals else pts
 
     def sample(self, k, rng):
         """(k, 3) chart parameters of points spread over the region, rim included."""

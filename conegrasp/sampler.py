@@ -1,0 +1,258 @@
+"""Algorithm 1 by sampling and local search around the certified oracle.
+
+``method="sample"`` of :func:`conegrasp.search.solve_problem1`. Instead of
+solving the non-convex program (40) directly, it looks for a placement of the
+contacts inside their regions at which the fixed-contact oracle
+(:class:`conegrasp.oracle.Oracle`, an SOCP solved by Clarabel, exact cones)
+proves non-force-closure:
+
+1. **Sample.** Each round draws points in every region R_i — half uniform by
+   area, half on the rim ‖r − r0_i‖ = ρ, where the worst case usually lies
+   (ζ_i is concave along a flat face, so for a fixed twist its maximum over
+   a disc is on the rim unless it is interior) — and combines them into joint
+   placements. Each round also adds, for every twist u found so far, the
+   exact per-contact maximiser of ζ_i(u, ·) over R_i (the decoupled inner
+   problem).
+2. **Screen.** Joint placements are scored by max_u min_i ζ_i(u, r) over the
+   twists found so far (a cheap vectorised lower bound on ζ* at that
+   placement); the most dangerous ones are checked by the oracle. Every
+   oracle answer is certified: a non-force-closure answer comes with a
+   consistent twist, which joins the twist pool.
+3. **Refine.** From the most dangerous checked placements, block ascent
+   (:func:`conegrasp.search.decoupled_local`: exact best placements for fixed
+   u, oracle twist for fixed placements) climbs ζ; the best point is polished
+   by the paper's NLP and confirmed by the oracle at r*.
+
+It stops at the first round that yields a verified non-force-closure witness
+(after refining that witness, so ζ* is a local maximum, not just any positive
+value), or when the :class:`SampleBudget` is spent. A force-closure answer is
+"no witness found within the budget": ``certified`` is False.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .contacts import margins as _margins
+from .errors import InputError
+from .grasp import check_kappa, check_rho
+from .oracle import Oracle
+from .problem import UncertainGrasp
+from .search import Problem1Result, _Evaluator, _progress, _unit, decoupled_local, nlp_local
+from .tolerances import DEFAULT, Tolerances
+
+
+@dataclass(frozen=True)
+class SampleBudget:
+    """Work limits of the sampler.
+
+    Attributes
+    ----------
+    rounds : int
+        Sampling rounds at most.
+    samples : int
+        Joint placements screened per round.
+    per_contact : int
+        Points drawn in each region per round (half on the rim).
+    oracle_checks : int
+        Placements checked by the oracle per round (the most dangerous ones).
+    refine : int
+        Local searches (block ascent) from the most dangerous checked
+        placements at the end.
+    time_limit : float
+        Seconds; no new round starts after it (refinement still runs).
+    """
+
+    rounds: int = 3
+    samples: int = 512
+    per_contact: int = 64
+    oracle_checks: int = 12
+    refine: int = 3
+    time_limit: float = 60.0
+
+    def __post_init__(self):
+        for name in ("rounds", "samples", "per_contact", "oracle_checks", "refine"):
+            v = getattr(self, name)
+            if int(v) != v or v < (0 if name == "refine" else 1):
+                raise InputError(f"budget.{name}", "must be a positive integer")
+        if not self.time_limit > 0:
+            raise InputError("budget.time_limit", "must be > 0 seconds")
+
+
+def _as_budget(budget) -> SampleBudget:
+    if budget is None:
+        return SampleBudget()
+    if isinstance(budget, SampleBudget):
+        return budget
+    if isinstance(budget, dict):
+        unknown = set(budget) - set(SampleBudget.__dataclass_fields__)
+        if unknown:
+            raise InputError(f"budget.{sorted(unknown)[0]}", "unknown budget field")
+        return SampleBudget(**budget)
+    raise InputError("budget", "must be a SampleBudget or a mapping of its fields")
+
+
+def _region_points(rg, k: int, rng):
+    """Parameters, points and normals of k points in a region (rim included)."""
+    if rg.dim == 0:
+        r, n, _, _ = rg.evaluate(np.zeros(0))
+        return np.zeros((k, 0)), np.repeat(r[None], k, 0), np.repeat(n[None], k, 0)
+    if hasattr(rg, "sample_points"):  # meshes: normals come with the samples
+        pts, nrm = rg.sample_points(k, rng, return_normals=True)
+        return pts - rg.center[None, :], pts, nrm
+    P = rg.sample(k, rng)
+    R, N = zip(*[rg.evaluate(p)[:2] for p in P])
+    return P, np.array(R), np.array(N)
+
+
+def _score(ev: _Evaluator, twists, R, N):
+    """max over twists of min_i ζ_i for joint placements R, N of shape (s, m, 3).
+
+    Returns the (s,) scores and the (s,) index of the twist attaining each.
+    """
+    s, m, _ = R.shape
+    Rf, Nf = R.reshape(-1, 3), N.reshape(-1, 3)
+    codes = np.tile(ev.codes, s)
+    mu, mu_s = np.tile(ev.mu, s), np.tile(ev.mu_s, s)
+    Z = np.stack([_margins(u, Rf, Nf, codes, mu, mu_s).reshape(s, m).min(axis=1)
+                  for u in twists])
+    which = np.argmax(Z, axis=0)
+    return Z[which, np.arange(s)], which
+
+
+def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
+                          rng=0, warm: list | None = None, tol: Tolerances = DEFAULT,
+                          progress: bool = False, budget=None) -> Problem1Result:
+    """Problem 1 by sampling the regions, oracle checks and local search.
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    kappa : float
+        Friction reduction rate κ ≥ 1.
+    rho : float
+        Region radius ρ ≥ 0 (length units).
+    rng : numpy.random.Generator or int
+    warm : list of (6,) float, optional
+        Twists to seed the pool (e.g. from a neighbouring ρ).
+    tol : Tolerances
+    progress : bool
+        One line per round on stderr.
+    budget : SampleBudget or dict, optional
+
+    Returns
+    -------
+    Problem1Result
+        ``method == "sample"``; ``extra`` holds ``oracle_checks``,
+        ``oracle_time`` (s), ``placements_per_second`` (oracle checks per
+        second of oracle time), ``screened``, ``rounds``, ``witness_round``
+        (None if no witness) and the budget.
+    """
+    kappa = check_kappa(kappa)
+    rho = check_rho(rho)
+    budget = _as_budget(budget)
+    rng = np.random.default_rng(rng)
+    t_start = time.perf_counter()
+    regions = problem.regions(rho)
+    ev = _Evaluator(problem, kappa, regions)
+    m = problem.m
+    grasp = problem.grasp
+    scale = grasp.scale()
+    fast = Oracle(tol=tol, value=False, rng=rng)
+    nominal = Oracle(tol=tol, value=True, rng=rng).test(grasp, kappa)
+    twists = [_unit(w) for w in (warm or [])] + [nominal.twist]
+    checked = []  # (zeta_lower, u, params list, force_closure)
+    n_checks, t_oracle, screened = 0, 0.0, 0
+    witness_round = None
+    rounds_done = 0
+
+    def check(ps, R, N, z_screen, u_screen):
+        nonlocal n_checks, t_oracle
+        t0 = time.perf_counter()
+        res = fast.test(grasp.placed(R, N), kappa)
+        t_oracle += time.perf_counter() - t0
+        n_checks += 1
+        z, u = float(res.zeta_lower), _unit(res.twist)
+        if z_screen > z:  # the pool's twist does better than the oracle's quick one
+            z, u = z_screen, u_screen
+        checked.append((z, u, [np.array(p) for p in ps], res.force_closure))
+        if res.force_closure is False:
+            twists.append(_unit(res.twist))
+        return res
+
+    for rnd in range(budget.rounds):
+        if rnd > 0 and time.perf_counter() - t_start > budget.time_limit:
+            break
+        rounds_done += 1
+        # exact per-contact maximisers for the most recent twists
+        cand = []
+        for u in twists[-budget.oracle_checks // 2 or None:] if rnd else twists:
+            ps = [rg.best_placement(u, ev.types[i], ev.mu[i], ev.mu_s[i])[0]
+                  for i, rg in enumerate(regions)]
+            R, N = ev.placement(ps)
+            cand.append((float(np.min(ev.zetas(u, ps))), u, ps, R, N))
+        # random joint placements, screened by the twist pool
+        per = [_region_points(rg, budget.per_contact, rng) for rg in regions]
+        idx = rng.integers(0, budget.per_contact, size=(budget.samples, m))
+        R = np.stack([per[i][1][idx[:, i]] for i in range(m)], axis=1)
+        N = np.stack([per[i][2][idx[:, i]] for i in range(m)], axis=1)
+        score, which = _score(ev, twists, R, N)
+        screened += budget.samples
+        n_rand = max(budget.oracle_checks - len(cand), budget.oracle_checks // 2)
+        top = np.argsort(-score)[:n_rand]
+        for s in top:
+            ps = [per[i][0][idx[s, i]] for i in range(m)]
+            cand.append((float(score[s]), twists[which[s]], ps, R[s], N[s]))
+        cand.sort(key=lambda c: -c[0])
+        found = False
+        for zc, uc, ps, Rc, Nc in cand[:budget.oracle_checks]:
+            res = check(ps, Rc, Nc, zc, uc)
+            found |= res.force_closure is False
+        best_now = max(c[0] for c in checked)
+        _progress(f"  [sample] round {rnd + 1}: {n_checks} oracle checks, best zeta "
+                  f"{best_now:.6e}{' (witness)' if found else ''}", progress)
+        if found:
+            witness_round = rnd + 1
+            break
+
+    # refine the most dangerous placements by block ascent (exact inner problems)
+    checked.sort(key=lambda c: -c[0])
+    n_ref = 1 if witness_round is not None else budget.refine
+    best = (checked[0][1], checked[0][2], checked[0][0])
+    seen = []
+    starts = [(-math.inf, nominal.twist, None, None)] + checked
+    for z0, u0, ps0, _ in starts:
+        if len(seen) >= n_ref:
+            break
+        if any(abs(float(u0 @ s)) > 1 - 1e-6 for s in seen):
+            continue
+        seen.append(u0)
+        u, ps, z, _ = decoupled_local(ev, kappa, u0, fast)
+        if z > best[2]:
+            best = (u, ps, z)
+        _progress(f"  [sample] refine {len(seen)}: zeta {z0:.6e} -> {z:.6e}", progress)
+    u, ps, z = best
+    u2, ps2, z2 = nlp_local(ev, u, ps)
+    if z2 > z:
+        u, ps, z = u2, ps2, z2
+    R, N = ev.placement(ps)
+    conf = Oracle(tol=tol, value=True, rng=rng).test(grasp.placed(R, N), kappa)
+    if conf.zeta_lower > z:
+        u, z = conf.twist, conf.zeta_lower
+    if conf.force_closure is False:
+        verdict, certified = False, True
+    elif conf.force_closure is True and z < -tol.decision * scale:
+        verdict, certified = True, False
+    else:
+        verdict, certified = None, False
+    extra = {"oracle_checks": n_checks, "oracle_time": t_oracle,
+             "placements_per_second": n_checks / t_oracle if t_oracle > 0 else math.nan,
+             "screened": screened, "rounds": rounds_done, "witness_round": witness_round,
+             "refine_starts": len(seen), "budget": asdict(budget)}
+    return Problem1Result(verdict, certified, float(z), u, R, N, ps, kappa, rho, "sample", conf,
+                          zeta_lower=float(z), time=time.perf_counter() - t_start,
+                          starts=len(seen), extra=extra)
