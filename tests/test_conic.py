@@ -1,0 +1,113 @@
+"""Scaled conic form: Ĝ, layouts, vectorised assembly and margins (conegrasp.conic)."""
+
+import math
+
+import numpy as np
+import pytest
+from _randgrasps import random_grasp
+
+from conegrasp.conic import NVARS, Layout, layout_of, scaled_matrix, tangent_frames
+from conegrasp.contacts import ContactType, friction_cone_violation, tangent_frame
+from conegrasp.examples import wedge_problem
+from conegrasp.oracle import cone_violations
+
+MIXED = ["SFCe", "PCwF", "FPC", "SFCl", "PCwF", "SFCl", "FPC", "SFCe"]
+
+
+def test_layout_offsets():
+    g = random_grasp(0, types=MIXED)
+    lay = layout_of(g)
+    assert lay.n == sum(NVARS[t] for t in g.types) == 4 + 3 + 1 + 6 + 3 + 6 + 1 + 4
+    assert lay.offsets[0] == 0 and lay.offsets[1] == 4 and lay.offsets[3] == 8
+    assert lay is layout_of(g)               # shared per type tuple
+
+
+@pytest.mark.parametrize("kappa", [1.0, 2.5, math.inf])
+def test_scaled_matrix_columns(kappa):
+    """Ĝ: normal columns of G, tangential ones times μ, torsional ones times μ_s (eq. (10))."""
+    g = random_grasp(1, types=MIXED)
+    lay = layout_of(g)
+    G = g.grasp_matrix()
+    Gh = scaled_matrix(g, kappa)
+    mu, mu_s = g.friction(kappa)
+    for i, (c, sl) in enumerate(zip(g.contacts, g.block_slices())):
+        k = lay.offsets[i]
+        assert np.allclose(Gh[:, k], G[:, sl.start])
+        if c.type.has_friction:
+            assert np.allclose(Gh[:, k + 1:k + 3], mu[i] * G[:, sl.start + 1:sl.start + 3])
+        if c.type.is_soft:
+            assert np.allclose(Gh[:, k + 3], mu_s[i] * G[:, sl.start + 3])
+        if c.type is ContactType.SFCL:
+            assert np.all(Gh[:, k + 4:k + 6] == 0)      # auxiliary a, b
+    # the vectorised assembly gives the same G and Ĝ
+    G2, Gh2 = lay.matrices(g.positions, g.normals, mu, mu_s)
+    assert np.allclose(G2, G, atol=1e-14) and np.allclose(Gh2, Gh, atol=1e-14)
+
+
+def test_tangent_frames_match_scalar():
+    rng = np.random.default_rng(2)
+    N = rng.standard_normal((50, 3)); N /= np.linalg.norm(N, axis=1, keepdims=True)
+    N[0] = [1, 0, 0]; N[1] = [0.9, 0.43588989, 0]
+    O, T = tangent_frames(N)
+    for n, o, t in zip(N, O, T):
+        o2, t2 = tangent_frame(n)
+        assert np.allclose(o, o2, atol=1e-15) and np.allclose(t, t2, atol=1e-15)
+
+
+def test_margins_scaled_match_grasp_margins():
+    g = random_grasp(3, types=MIXED)
+    lay = layout_of(g)
+    rng = np.random.default_rng(3)
+    for kappa in (1.0, 4.0, math.inf):
+        mu, mu_s = g.friction(kappa)
+        _, Gh = lay.matrices(g.positions, g.normals, mu, mu_s)
+        U = rng.standard_normal((7, 6))
+        Z = lay.margins_scaled(Gh, U)
+        assert Z.shape == (7, g.m)
+        assert np.allclose(Z, [g.margins(u, kappa) for u in U], atol=1e-12)
+        assert np.allclose(lay.margins_scaled(Gh, U[0]), g.margins(U[0], kappa), atol=1e-12)
+
+
+def test_cone_rows_describe_cones():
+    """x feasible for cone_rows ⇔ unscaled forces in the friction cones (16)-(19)."""
+    g = random_grasp(4, types=MIXED)
+    lay = layout_of(g)
+    mu, mu_s = g.friction(1.0)
+    nonneg, socs = lay.cone_rows()
+    rng = np.random.default_rng(4)
+
+    def feasible(x):
+        return (all(r @ x >= -1e-12 for r in nonneg)
+                and all(x[i[0]] >= np.linalg.norm(x[i[1:]]) - 1e-12 for i in socs))
+
+    for _ in range(200):
+        x = rng.standard_normal(lay.n)
+        x[list(lay.offsets)] = np.abs(x[list(lay.offsets)]) * 3
+        for i, t in enumerate(lay.types):          # SFCl: tightest auxiliaries
+            if t is ContactType.SFCL:
+                k = lay.offsets[i]
+                x[k + 4] = np.linalg.norm(x[k + 1:k + 3]); x[k + 5] = abs(x[k + 3])
+        forces = lay.unscale(x, mu, mu_s)
+        in_cones = all(friction_cone_violation(t, f, mu[i], mu_s[i]) <= 1e-12
+                       for i, (t, f) in enumerate(zip(lay.types, forces)))
+        assert feasible(x) == in_cones
+        f_vec = lay.forces_from_scaled(x, mu, mu_s)
+        assert np.allclose(f_vec, np.concatenate(forces))
+
+
+def test_vectorised_cone_violations():
+    g = random_grasp(5, types=MIXED)
+    lay = layout_of(g)
+    rng = np.random.default_rng(5)
+    for kappa in (1.0, math.inf):
+        mu, mu_s = g.friction(kappa)
+        F = rng.standard_normal((9, g.q))
+        V = cone_violations(lay, F, mu, mu_s)
+        for j in range(9):
+            for i, (c, sl) in enumerate(zip(g.contacts, g.block_slices())):
+                assert V[j, i] == pytest.approx(friction_cone_violation(c.type, F[j, sl], mu[i], mu_s[i]))
+
+
+def test_wedge_layout_is_fixed_size():
+    lay = layout_of(wedge_problem().grasp)
+    assert isinstance(lay, Layout) and lay.n == 14
