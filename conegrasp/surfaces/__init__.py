@@ -24,7 +24,7 @@ def _parse_plane(spec: dict, where: str, position, normal) -> Plane:
 
 
 SURFACE_TYPES = {"plane": _parse_plane, "cylinder": parse_cylinder, "sphere": parse_sphere,
-                 "torus": parse_torus}
+                 "torus": parse_torus, "mesh": parse_mesh_surface}
 """Surface kinds of grasp files; the keys of the curved ones are documented in
 :mod:`conegrasp.surfaces.parametric`."""
 
@@ -43,5 +43,5 @@ def parse_surface(spec, where: str, position, normal) -> Surface:
 
 
 __all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "max_margin_affine",
-           "SURFACE_TYPES", "parse_surface",
+           "SURFACE_TYPES", "parse_surface", "MeshSurface", "MeshRegion", "load_mesh_object",
            "ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere"]
