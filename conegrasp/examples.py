@@ -4,7 +4,9 @@
   contact (C1), two PCwF (C2, C3) and four FPC (C4-C7); μ0 = 0.2,
   μ_s0 = 0.2 mm; every contact slides in the plane of its face, the faces'
   edges bounding the regular part (the paper takes ρ^U = 4).
-* ``pipe`` — Example 2 (see :func:`pipe`).
+* ``pipe`` — Example 2: an L-shaped pipe of tube radius 10 (two straight
+  pieces S1, S3 joined by a quarter torus S2 of major radius 40) grasped by
+  three PCwF contacts, μ0 = 0.4 (see :func:`pipe_problem`).
 
 The paper's reported numbers are *not* here: they live in the tests and in
 ``paper_repro/expected.py`` as expectations.
@@ -20,7 +22,7 @@ from .contacts import Contact
 from .errors import InputError
 from .grasp import Grasp
 from .problem import UncertainGrasp
-from .surfaces import Plane
+from .surfaces import Cylinder, Plane, Torus
 
 S3 = math.sqrt(3.0)
 
@@ -67,7 +69,48 @@ def wedge_problem() -> UncertainGrasp:
                           name="wedge")
 
 
-EXAMPLES = {"wedge": wedge_problem}
+def pipe_surfaces() -> tuple:
+    """The paper's patches S1, S2, S3 of Example 2 with its parametrisations.
+
+    S1: r = (10 cos φ1, ϕ1, 10 sin φ1 + 40), 0 ≤ ϕ1 ≤ 40 (cylinder, axis y);
+    S2: r = (10 sin φ2, (10 cos φ2 + 40) cos ϕ2, (10 cos φ2 + 40) sin ϕ2),
+    π/2 ≤ ϕ2 ≤ π (torus, axis x; the paper prints the second range with the
+    symbol φ2, a typo); S3: r = (10 cos φ3, 10 sin φ3 − 40, ϕ3), −50 ≤ ϕ3 ≤ 0.
+    Contacts touch the outside of the pipe; inward normals point to the
+    tube's centre line.
+    """
+    s1 = Cylinder(center=(0.0, 0.0, 40.0), axis=(0.0, 1.0, 0.0), radius=10.0,
+                  x_dir=(1.0, 0.0, 0.0), y_dir=(0.0, 0.0, 1.0), length_range=(0.0, 40.0))
+    s2 = Torus(center=(0.0, 0.0, 0.0), axis=(1.0, 0.0, 0.0), major_radius=40.0, minor_radius=10.0,
+               x_dir=(0.0, 1.0, 0.0), y_dir=(0.0, 0.0, 1.0), sweep_range=(math.pi / 2, math.pi))
+    s3 = Cylinder(center=(0.0, -40.0, 0.0), axis=(0.0, 0.0, 1.0), radius=10.0,
+                  x_dir=(1.0, 0.0, 0.0), y_dir=(0.0, 1.0, 0.0), length_range=(-50.0, 0.0))
+    return s1, s2, s3
+
+
+#: planned parameters (φ0i, ϕ0i) of the pipe's contacts (paper, Example 2)
+PIPE_PARAMS = ((math.pi / 2, 30.0), (math.pi, 3 * math.pi / 4), (-math.pi / 2, -40.0))
+
+
+def pipe_problem() -> UncertainGrasp:
+    """Example 2 of the paper (L-shaped pipe, three PCwF, μ0 = 0.4) as an :class:`UncertainGrasp`.
+
+    The planned points are r(φ0i, ϕ0i) on S1..S3: r01 = (0, 30, 50),
+    r02 = (0, −21.2132, 21.2132), r03 = (0, −50, −40). The paper takes
+    ρ^U = 3 (``rho_upper_hint``); the patches' own regular bound is 10 (the
+    balls reach the ends of S1 and S3).
+    """
+    mu0 = 0.4
+    contacts, surfaces = [], []
+    for i, (surf, p) in enumerate(zip(pipe_surfaces(), PIPE_PARAMS)):
+        r, n, _, _ = surf.frame(p)
+        contacts.append(Contact("PCwF", r, n, mu0, 0.0, name=f"C{i + 1}", where=f"contacts[{i}]"))
+        surfaces.append(surf)
+    return UncertainGrasp(Grasp(tuple(contacts), "pipe"), tuple(surfaces), rho_upper_hint=3.0,
+                          name="pipe")
+
+
+EXAMPLES = {"wedge": wedge_problem, "pipe": pipe_problem}
 
 
 def example(name: str) -> UncertainGrasp:
