@@ -245,16 +245,24 @@ class _Programs:
         return float(x[-1]), X, duals, status, float(sol.solve_time)
 
     def distance(self, Gh: np.ndarray, tol: Tolerances):
+        """min ‖Ĝx‖ s.t. Σ f_n = 1, x ∈ cones, as an SOCP in (x, τ): min τ, ‖Ĝx‖ ≤ τ.
+
+        (The epigraph of the norm, not ½‖Ĝx‖²: solver tolerances then bound the
+        distance itself rather than its square.)
+        """
         n = self.layout.n
-        P = Gh.T @ Gh
-        A = np.vstack([self.sumrow[None, :], self.dist_rows])
-        b = np.concatenate([[1.0], np.zeros(self.dist_rows.shape[0])])
+        nv = n + 1
+        pad = lambda M: np.hstack([M, np.zeros((M.shape[0], 1))])
+        soc = np.vstack([np.concatenate([np.zeros(n), [-1.0]])[None, :], pad(-Gh)])
+        A = np.vstack([pad(self.sumrow[None, :]), pad(self.dist_rows), soc])
+        b = np.concatenate([[1.0], np.zeros(self.dist_rows.shape[0] + 7)])
         cones = [clarabel.ZeroConeT(1)]
         if self.dist_nn:
             cones.append(clarabel.NonnegativeConeT(self.dist_nn))
-        cones += self.dist_cones
-        sol, status = _solve(P, np.zeros(n), A, b, cones, tol)
-        return np.array(sol.x), status, float(sol.solve_time)
+        cones += self.dist_cones + [clarabel.SecondOrderConeT(7)]
+        q = np.zeros(nv); q[-1] = 1.0
+        sol, status = _solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol)
+        return np.array(sol.x)[:n], status, float(sol.solve_time)
 
     def twist_step(self, Gh: np.ndarray, u0: np.ndarray, tol: Tolerances, radius: float = 10.0):
         """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t).
@@ -564,8 +572,18 @@ class Oracle:
         self.extra_starts = extra_starts
         self.rng = np.random.default_rng(rng)
 
-    def test(self, grasp: Grasp, kappa: float = 1.0) -> OracleResult:
-        """Decide force-closure of ``grasp`` (fixed contacts) under reduction rate κ."""
+    def test(self, grasp: Grasp, kappa: float = 1.0, hints=None) -> OracleResult:
+        """Decide force-closure of ``grasp`` (fixed contacts) under reduction rate κ.
+
+        Parameters
+        ----------
+        hints : sequence of (6,) float, optional
+            Twists known to the caller (e.g. the worst twist of a search at
+            this placement). They are scored as consistent-motion certificates
+            and used as ascent starts; they never change a certified verdict.
+        """
+        hints = [np.asarray(h, float) / np.linalg.norm(h) for h in (hints or [])
+                 if np.linalg.norm(h) > 0]
         kappa = check_kappa(kappa)
         tol = self.tol
         layout = layout_of(grasp)
@@ -584,7 +602,7 @@ class Oracle:
                 # certified upper bound on ζ*: ball of radius s/(6 max_j N_j) lies in K
                 N = float(np.max(forces[:, ix.qn].sum(axis=1)))
                 upper = -SIMPLEX_INRADIUS / N
-                starts = [-d for d, dn in zip(duals, dnorm) if dn > 0]
+                starts = [-d for d, dn in zip(duals, dnorm) if dn > 0] + hints
                 starts += list(self.rng.standard_normal((self.extra_starts, 6)))
                 best_u, best_z = None, -math.inf
                 if self.value:
@@ -612,6 +630,7 @@ class Oracle:
         if S[-1] < tol.rank * max(S[0], 1.0) or G.shape[1] < 6:
             candidates.append(U[:, -1])
         candidates += [-d / dn for d, dn in zip(duals, dnorm) if dn > 0]
+        candidates += hints
         scored = [(_zeta_scaled(layout, Gh, u), u) for u in candidates]
         z, u = max(scored, key=lambda p: p[0])
         t_solve = time.perf_counter() - t0

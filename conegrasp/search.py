@@ -375,7 +375,7 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
             u, ps, z = u2, ps2, z2
     R, N = ev.placement(ps)
     g_star = problem.grasp.placed(R, N)
-    conf = Oracle(tol=tol, value=True, rng=rng).test(g_star, kappa)
+    conf = Oracle(tol=tol, value=True, rng=rng).test(g_star, kappa, hints=[u])
     scale = problem.grasp.scale()
     # the oracle's global max over u at r* can only improve the search's value
     if conf.zeta_lower > z:

@@ -1,0 +1,69 @@
+"""Algorithm 1 on the wedge (paper Example 1): both searches find the global maximum."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conegrasp.errors import InputError
+from conegrasp.examples import wedge_problem
+from conegrasp.search import solve_problem1
+
+# The paper's values (Example 1, Table 1), as expectations.
+PAPER_ZETA = {0.0: -6.1697e-2, 2.0: -1.1853e-2, 2.25: -0.5891e-2, 3.0: 1.8513e-2, 4.0: 5.6618e-2}
+PAPER_U_RHO4 = np.array([9.9138, 0.6496, 1.0336, 0.0, -0.4674, 0.0834]) * 1e-1
+ZETA_TOL = 2e-5
+
+
+@pytest.fixture(scope="module")
+def wedge():
+    return wedge_problem()
+
+
+@pytest.mark.parametrize("method", ["decoupled", "nlp"])
+@pytest.mark.parametrize("rho", sorted(PAPER_ZETA))
+def test_wedge_zeta_star_matches_paper(wedge, method, rho):
+    res = solve_problem1(wedge, 1.0, rho, method=method, rng=1)
+    assert abs(res.zeta_star - PAPER_ZETA[rho]) < ZETA_TOL
+    # force-closure exactly when zeta* < 0, and the oracle at r* agrees
+    assert res.force_closure is (PAPER_ZETA[rho] < 0)
+    assert res.oracle.force_closure is res.force_closure
+    check = res.verify(wedge)
+    assert check["placements_in_regions"]
+    assert check["certificate"].ok
+
+
+def test_wedge_rho4_twist_and_placement(wedge):
+    res = solve_problem1(wedge, 1.0, 4.0)
+    assert res.force_closure is False and res.certified
+    assert np.allclose(res.twist, PAPER_U_RHO4 / np.linalg.norm(PAPER_U_RHO4), atol=2e-4)
+    for c, r in zip(wedge.grasp.contacts, res.placement):
+        assert np.linalg.norm(r - c.position) <= 4.0 + 1e-8
+        # stays in the plane of its face
+        assert abs((r - c.position) @ c.normal) < 1e-9
+    # the certificate is a consistent twist: every zeta_i >= 0 at r*
+    g = wedge.grasp.placed(res.placement, res.normals)
+    assert g.margins(res.twist).min() >= -1e-10
+
+
+def test_larger_rho_never_lowers_zeta(wedge):
+    vals = [solve_problem1(wedge, 1.0, rho).zeta_star for rho in (0.5, 1.0, 1.5)]
+    assert vals[0] <= vals[1] + 1e-9 <= vals[2] + 2e-9
+
+
+def test_larger_kappa_never_lowers_zeta(wedge):
+    a = solve_problem1(wedge, 1.0, 1.0).zeta_star
+    b = solve_problem1(wedge, 2.0, 1.0).zeta_star
+    c = solve_problem1(wedge, math.inf, 1.0).zeta_star
+    assert a <= b + 1e-9 <= c + 2e-9
+
+
+def test_bad_inputs(wedge):
+    with pytest.raises(InputError, match="rho"):
+        solve_problem1(wedge, 1.0, -1.0)
+    with pytest.raises(InputError, match="kappa"):
+        solve_problem1(wedge, 0.5, 1.0)
+    with pytest.raises(InputError, match="method"):
+        solve_problem1(wedge, 1.0, 1.0, method="magic")
+    with pytest.raises(InputError, match="rho"):
+        solve_problem1(wedge, 1.0, 6.0)  # past the wedge's regular bound (5.31: C3 near an edge)

@@ -1,0 +1,74 @@
+"""Algorithms 2 and 3 on the wedge (paper Example 1, Table 1, Figure 10)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conegrasp.errors import InputError
+from conegrasp.examples import wedge_problem
+from conegrasp.tolerance import critical_kappa, solve_problem2, solve_problem3
+
+PAPER_RHO_S = 2.5000
+PAPER_FORM_CLOSURE_LIMIT = 1.3175
+# Table 1: (rho1, rho2, rho) of the first loops; loop 9 prints rho1 = 2.8444, a typo for 2.4844
+PAPER_TABLE1 = [(0, 4, 2.0), (2.0, 4, 3.0), (2.0, 3.0, 2.5), (2.0, 2.5, 2.25), (2.25, 2.5, 2.375),
+                (2.375, 2.5, 2.4375), (2.4375, 2.5, 2.4688), (2.4688, 2.5, 2.4844),
+                (2.4844, 2.5, 2.4922), (2.4922, 2.5, 2.4961)]
+
+
+@pytest.fixture(scope="module")
+def wedge():
+    return wedge_problem()
+
+
+@pytest.fixture(scope="module")
+def bisection(wedge):
+    return solve_problem2(wedge, 1.0, 4.0, 1e-4)
+
+
+def test_rho_s_bisection(bisection):
+    assert abs(bisection.rho_s - PAPER_RHO_S) < 2e-4
+    assert bisection.rho2 - bisection.rho1 <= 1e-4
+    assert len(bisection.iterations) == 16
+    assert bisection.witness is not None and bisection.witness.oracle.verify().ok
+
+
+def test_iteration_table_follows_table1(bisection):
+    for it, (r1, r2, r) in zip(bisection.iterations, PAPER_TABLE1):
+        assert it["rho1"] == pytest.approx(r1, abs=1e-4)
+        assert it["rho2"] == pytest.approx(r2, abs=1e-4)
+        assert it["rho"] == pytest.approx(r, abs=1e-4)
+    # zeta* values of Table 1 (units 1e-2) at rho = 2, 3, 2.25
+    z = {round(it["rho"], 4): it["zeta_star"] for it in bisection.iterations}
+    assert z[2.0] == pytest.approx(-1.1853e-2, abs=2e-5)
+    assert z[3.0] == pytest.approx(1.8513e-2, abs=2e-5)
+    assert z[2.25] == pytest.approx(-0.5891e-2, abs=2e-5)
+
+
+def test_secant_same_answer_fewer_runs(wedge, bisection):
+    res = solve_problem2(wedge, 1.0, 4.0, 1e-4, root="secant")
+    assert abs(res.rho_s - bisection.rho_s) < 1e-4
+    assert res.rho2 - res.rho1 <= 1e-4
+    assert res.evaluations < bisection.evaluations
+
+
+def test_form_closure_limit(wedge):
+    res = solve_problem2(wedge, 1e4, 4.0, 1e-4, root="secant")
+    assert abs(res.rho_s - PAPER_FORM_CLOSURE_LIMIT) < 5e-4
+    assert critical_kappa(wedge) == math.inf
+
+
+def test_curve_non_increasing(wedge):
+    res = solve_problem3(wedge, [1.0, 2.0, 5.0, math.inf], 4.0, 1e-3, root="secant")
+    assert all(a >= b - 1e-3 for a, b in zip(res.rho_s, res.rho_s[1:]))
+    assert res.form_closure is True
+
+
+def test_bad_inputs(wedge):
+    with pytest.raises(InputError, match="rho_upper"):
+        solve_problem2(wedge, 1.0, 10.0)
+    with pytest.raises(InputError, match="eps_rho"):
+        solve_problem2(wedge, 1.0, 4.0, 0.0)
+    with pytest.raises(InputError, match="kappa"):
+        solve_problem3(wedge, [1.0, 0.2])
