@@ -1,0 +1,82 @@
+"""Grasp files: the wedge as a file gives the built-in results; bad files name the field."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from conegrasp.errors import InputError
+from conegrasp.examples import wedge_problem
+from conegrasp.io import load_spec, problem_from_dict
+from conegrasp.search import solve_problem1
+
+
+def wedge_dict():
+    P = wedge_problem()
+    out = {"name": "wedge-file", "rho_upper": 4.0, "contacts": []}
+    for c in P.grasp.contacts:
+        out["contacts"].append({"type": c.type.value, "position": c.position.tolist(),
+                                "normal": c.normal.tolist(), "mu": c.mu, "mu_s": 0.2,
+                                "surface": "plane"})
+    return out
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+def test_file_round_trip(tmp_path, suffix):
+    d = wedge_dict()
+    path = tmp_path / f"w{suffix}"
+    path.write_text(json.dumps(d) if suffix == ".json" else yaml.safe_dump(d))
+    P = load_spec(str(path))
+    assert P.m == 7 and P.name == "wedge-file"
+    assert P.default_rho_upper() == 4.0
+    res = solve_problem1(P, 1.0, 4.0)
+    assert res.zeta_star == pytest.approx(5.6618e-2, abs=2e-5)
+    # unbounded planes: the file does not give the face outlines
+    assert np.isinf(P.rho_upper_regular())
+
+
+def test_fixed_contact_without_surface():
+    d = wedge_dict()
+    for c in d["contacts"]:
+        del c["surface"]
+    P = problem_from_dict(d)
+    res = solve_problem1(P, 1.0, 4.0)  # nothing moves: the nominal grasp
+    assert res.zeta_star == pytest.approx(-6.1697e-2, abs=2e-5)
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: d["contacts"][0].update(type="XYZ"), "contacts[0].type"),
+    (lambda d: d["contacts"][1].update(normal=[0, 0, 0]), "contacts[1].normal"),
+    (lambda d: d["contacts"][1].update(normal=[1, 0]), "contacts[1].normal"),
+    (lambda d: d["contacts"][2].update(position=[0, float("nan"), 0]), "contacts[2].position"),
+    (lambda d: d["contacts"][2].update(mu=-0.1), "contacts[2].mu"),
+    (lambda d: d["contacts"][0].update(mu_s="a"), "contacts[0].mu_s"),
+    (lambda d: d["contacts"][0].pop("position"), "contacts[0].position"),
+    (lambda d: d["contacts"][0].update(colour="red"), "contacts[0].colour"),
+    (lambda d: d["contacts"][0].update(surface="blob"), "contacts[0].surface.type"),
+    (lambda d: d.update(contacts=[]), "contacts"),
+    (lambda d: d.update(rho_upper=-1), "rho_upper"),
+])
+def test_bad_fields_are_named(mutate, field):
+    d = wedge_dict()
+    mutate(d)
+    with pytest.raises(InputError) as exc:
+        problem_from_dict(d)
+    assert exc.value.field == field
+    assert "\n" not in str(exc.value)
+
+
+def test_unreadable_and_malformed(tmp_path):
+    with pytest.raises(InputError, match="spec"):
+        load_spec(str(tmp_path / "missing.yaml"))
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(InputError, match="malformed JSON"):
+        load_spec(str(bad))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("contacts: [\n  - {type: FPC,\n")
+    with pytest.raises(InputError, match="malformed YAML"):
+        load_spec(str(bad))
+    with pytest.raises(InputError, match="directory"):
+        load_spec(str(tmp_path))
