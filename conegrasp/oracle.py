@@ -262,7 +262,11 @@ class _Programs:
         cones += self.dist_cones + [clarabel.SecondOrderConeT(7)]
         q = np.zeros(nv); q[-1] = 1.0
         sol, status = _solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol)
-        return np.array(sol.x)[:n], status, float(sol.solve_time)
+        # multiplier of ‖Ĝx‖ ≤ τ: its tail is (up to sign) the dual twist u with
+        # ζ_i(u) ≥ distance, accurate to the solver's tolerance even when the
+        # direction of the primal point Ĝx is not (square-root sensitivity)
+        u_dual = -np.array(sol.z)[-6:]
+        return np.array(sol.x)[:n], status, float(sol.solve_time), u_dual
 
     def twist_step(self, Gh: np.ndarray, u0: np.ndarray, tol: Tolerances, radius: float = 10.0):
         """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t).
@@ -620,12 +624,15 @@ class Oracle:
                 return OracleResult(grasp, kappa, True, best_z, best_z, upper, best_u, forces, s,
                                     status, t_solve, tol)
         # not (verifiably) force-closure: nearest point of K to the origin
-        x, dstatus, _ = prog.distance(Gh, tol)
+        x, dstatus, _, u_dual = prog.distance(Gh, tol)
         w = Gh @ x
         dist = float(np.linalg.norm(w))
         candidates = []
         if dist > 0:
             candidates.append(w / dist)
+        nd = float(np.linalg.norm(u_dual))
+        if nd > 0:
+            candidates += [u_dual / nd, -u_dual / nd]
         U, S, _ = np.linalg.svd(G)
         if S[-1] < tol.rank * max(S[0], 1.0) or G.shape[1] < 6:
             candidates.append(U[:, -1])
