@@ -46,8 +46,9 @@ Chart (for the paper's NLP, ``method="nlp"``)
     at a vertex; dn/dp = 0 because normals are piecewise constant), so the
     NLP sees kinks at edges and zero gradient in the normal direction; a
     point exactly on an edge takes the normal of the lowest-numbered nearest
-    triangle (the exact per-face maximiser moves its answers a hair inside
-    their face, :data:`FACE_NUDGE`, to avoid that ambiguity).
+    triangle. The exact per-face maximiser therefore moves its answers a hair
+    inside their face (:data:`FACE_NUDGE`) and *pins* them, so that
+    ``evaluate`` returns exactly the face it optimised over.
 """
 
 from __future__ import annotations
@@ -84,6 +85,9 @@ FACE_NUDGE = 1e-9
 """Relative distance (times the region radius) by which exact maximisers on a
 face edge are moved into their face, so that the chart picks that face's
 normal."""
+
+PIN_LIMIT = 100_000
+"""Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
 
 LENGTH_UNITS = {"m": 1000.0, "cm": 10.0, "mm": 1.0, "um": 1e-3, "in": 25.4, "ft": 304.8}
 """Length units accepted in grasp files, in millimetres."""
@@ -379,6 +383,10 @@ class MeshRegion(Region):
                 nrm /= np.linalg.norm(nrm)
                 A.append(nrm); b.append(float(nrm @ p0))
             self.lin_A.append(np.array(A)); self.lin_b.append(np.array(b)); self.tri2d.append(P)
+        self._A = np.array(self.lin_A).reshape(-1, 3, 2)
+        self._b = np.array(self.lin_b).reshape(-1, 3)
+        self._cache = {}
+        self._pinned = {}
 
     # -- chart ---------------------------------------------------------------
 
@@ -386,14 +394,50 @@ class MeshRegion(Region):
         return np.zeros(3)
 
     def _closest(self, q):
+        """Closest point of the region's triangles to q: (local face index, point).
+
+        Fast exact path: if q projects into some triangle at a distance not
+        larger than its distance to every other triangle's plane, that
+        projection is the closest point. Otherwise trimesh's point-triangle
+        query decides.
+        """
+        rel = q[None, :] - self.disc_center                      # (k, 3)
+        h = np.einsum("ij,ij->i", rel, self.normals)
+        p2 = np.einsum("ij,ijk->ik", rel, self.frames)           # (k, 2)
+        inside = np.all(np.einsum("ijk,ik->ij", self._A, p2) <= self._b + 1e-12, axis=1)
+        ah = np.abs(h)
+        if np.any(inside):
+            j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
+            if ah[j] <= np.min(ah[~inside], initial=math.inf):
+                return j, q - h[j] * self.normals[j]
         k = len(self.faces)
         cp = trimesh.triangles.closest_point(self.tris, np.repeat(q[None, :], k, axis=0))
         d = np.linalg.norm(cp - q[None, :], axis=1)
         j = int(np.argmin(d))
         return j, cp[j]
 
+    def _pin(self, p, r, j: int):
+        """Make evaluate(p) answer the point r on local face j (exact maximisers
+        may lie on an edge, where the nearest face is ambiguous)."""
+        n = self.normals[j]
+        if len(self._pinned) > PIN_LIMIT:
+            self._pinned.clear()
+        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), n.copy(),
+                                                        np.eye(3) - np.outer(n, n), np.zeros((3, 3)))
+
     def evaluate(self, p):
         p = np.asarray(p, float)
+        key = p.tobytes()
+        hit = self._pinned.get(key) or self._cache.get(key)
+        if hit is None:
+            hit = self._evaluate(p)
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = hit
+        r, n, dr, dn = hit
+        return r.copy(), n.copy(), dr.copy(), dn.copy()
+
+    def _evaluate(self, p):
         q = self.center + p
         if not np.any(p):
             n = self.center_normal
@@ -414,7 +458,9 @@ class MeshRegion(Region):
         return r, n.copy(), dr, np.zeros((3, 3))
 
     def bounds(self):
-        return [(-self.rho, self.rho)] * 3
+        # unbounded: the ball constraint ρ² − ‖r(p) − r0‖² ≥ 0 keeps p in place, and box
+        # bounds make SLSQP markedly slower
+        return [(None, None)] * 3
 
     # -- sampling ------------------------------------------------------------
 
@@ -486,6 +532,59 @@ class MeshRegion(Region):
 
     # -- exact inner maximisation -------------------------------------------
 
+    def _face_bounds(self, u, ctype: ContactType, mu: float, mu_s: float) -> np.ndarray:
+        """(k,) upper bounds of ζ_i(u, ·) over each face's disc (supergradient bound)."""
+        eps, phi = u[:3], u[3:]
+        n = self.normals
+        delta = eps[None, :] + np.cross(phi[None, :], self.disc_center)          # (k, 3)
+        D = np.cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
+        dn = np.einsum("ij,ij->i", delta, n)
+        g = np.einsum("ikj,ij->ik", D, n)                                         # ∂d_n/∂p
+        if ctype is not ContactType.FPC:
+            dt = delta - dn[:, None] * n
+            ndt = np.linalg.norm(dt, axis=1)
+            gt = np.einsum("ikj,ij->ik", D, dt)      # ∂(½‖d_t‖²)/∂p = d_tᵀ D (D ⟂ n part)
+            ds = n @ phi
+            if ctype is ContactType.SFCE:
+                root = np.hypot(mu * ndt, mu_s * ds)
+                zeta = dn - root
+                w = np.where(root > 0, mu ** 2 / np.where(root > 0, root, 1.0), 0.0)
+                g = g - w[:, None] * gt
+            else:
+                fr = mu * ndt
+                if ctype is ContactType.SFCL:
+                    tor = mu_s * np.abs(ds)
+                    zeta = dn - np.maximum(fr, tor)
+                    use = fr >= tor
+                else:
+                    zeta = dn - fr
+                    use = np.ones(len(dn), bool)
+                w = np.where(use & (ndt > 0), mu / np.where(ndt > 0, ndt, 1.0), 0.0)
+                g = g - w[:, None] * gt
+                # at d_t = 0 the supergradient set of −μ‖d_t‖ contains 0: g = ∂d_n/∂p is valid
+        else:
+            zeta = dn
+        return zeta + np.linalg.norm(g, axis=1) * self.disc_radius
+
+    def _into_face(self, j: int, p2, slack: float):
+        """Move in-face coordinates p2 towards the centroid until every edge of
+        triangle j holds with ``slack`` (the solver's answer may sit on or a hair
+        outside an edge), then back into the disc."""
+        A, b = self.lin_A[j], self.lin_b[j]
+        cen = self.tri2d[j].mean(axis=0)
+        gc = A @ cen - b                              # < 0 strictly
+        for _ in range(8):
+            gp = A @ p2 - b
+            need = (gp + slack) / np.where(gp - gc > 0, gp - gc, np.inf)
+            t = float(np.clip(np.max(need, initial=0.0), 0.0, 1.0))
+            p2 = p2 + t * (cen - p2)
+            nr = float(np.linalg.norm(p2))
+            if nr > self.disc_radius[j]:
+                p2 = p2 * (self.disc_radius[j] / nr)
+            if np.all(A @ p2 - b <= -0.5 * slack):
+                break
+        return p2
+
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact SOCP per clipped triangle, best face.
 
@@ -499,22 +598,21 @@ class MeshRegion(Region):
             return np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3))
         best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
         nudge = FACE_NUDGE * self.rho
-        for j in range(len(self.faces)):
+        # ζ_i is concave on each face's plane, so its tangent plane at the disc centre
+        # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
+        # best bound first and skipped once the bound cannot beat the best value found.
+        bound = self._face_bounds(np.asarray(u, float), ctype, mu, mu_s)
+        for j in np.argsort(-bound):
             if self.disc_radius[j] <= 0:
                 continue
+            if bound[j] <= best[1]:
+                break
             p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
                                       self.normals[j], float(self.disc_radius[j]),
                                       self.lin_A[j], self.lin_b[j])
-            # move a hair into the face (towards its centroid), stay in the disc
-            cen = self.tri2d[j].mean(axis=0)
-            dvec = cen - p2
-            dn = float(np.linalg.norm(dvec))
-            if dn > 0:
-                p2 = p2 + min(nudge, dn) * dvec / dn
-            nr = float(np.linalg.norm(p2))
-            if nr > self.disc_radius[j]:
-                p2 *= self.disc_radius[j] / nr
+            p2 = self._into_face(j, p2, nudge)
             r = self.disc_center[j] + self.frames[j] @ p2
+            self._pin(r - self.center, r, j)
             z = self.margin(u, ctype, mu, mu_s, r - self.center)
             if z > best[1]:
                 best = (r - self.center, z)

@@ -1,0 +1,341 @@
+"""Meshed objects: validation, snapping, singular points, regions, exact inner problem."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from conegrasp.contacts import ContactType
+from conegrasp.errors import InputError, RegionError
+from conegrasp.examples import wedge_problem
+from conegrasp.meshes import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
+                              pipe_mesh, pipe_mesh_problem, wedge_mesh, wedge_mesh_problem)
+from conegrasp.search import solve_problem1
+from conegrasp.surfaces import SURFACE_TYPES, DiscRegion, parse_surface
+from conegrasp.surfaces.mesh import (SHARP_ANGLE_DEG, MeshRegion, MeshSurface, load_mesh_object,
+                                     validate_mesh)
+
+# paper, Example 1 (expectations only)
+ZETA_WEDGE_0 = -6.1698e-2
+ZETA_WEDGE_4 = 5.6618e-2
+
+
+@pytest.fixture(scope="module")
+def wedge_surface():
+    return MeshSurface(wedge_mesh())
+
+
+@pytest.fixture(scope="module")
+def wedge_mesh_prob():
+    return wedge_mesh_problem()
+
+
+# -- generators and validation ---------------------------------------------
+
+@pytest.mark.parametrize("name", sorted(MESHES))
+def test_generators_give_valid_meshes(name):
+    mesh = MESHES[name]()
+    validate_mesh(mesh)
+    assert mesh.volume > 0
+
+
+def test_wedge_mesh_is_the_six_vertices():
+    m = wedge_mesh()
+    assert len(m.vertices) == 6 and len(m.faces) == 8
+    assert m.volume == pytest.approx(50 * 50 * 50 * math.sqrt(3) / 2, rel=1e-12)
+
+
+def test_pipe_mesh_vertices_on_the_paper_surfaces():
+    m = pipe_mesh(16)
+    V = m.vertices
+    # distance to the pipe's axis (piecewise: S1, S2, S3) is the tube radius, or less on the caps
+    def axis_dist(p):
+        x, y, z = p
+        if y >= 0:
+            return math.hypot(x, z - 40.0)
+        if z <= 0 and y <= -40 + 1e-9 or z < 0:
+            return math.hypot(x, y + 40.0)
+        return math.hypot(x, math.hypot(y, z) - 40.0)
+    d = np.array([axis_dist(p) for p in V])
+    assert np.all(d <= 10 + 1e-9)
+    assert np.sum(np.isclose(d, 10.0)) == len(V) - 2   # all but the two cap centres
+
+
+def _broken(kind):
+    m = box_mesh()
+    if kind == "open":
+        return trimesh.Trimesh(m.vertices, m.faces[1:], process=False), "not closed"
+    if kind == "inward":
+        return trimesh.Trimesh(m.vertices, m.faces[:, ::-1], process=False), "oriented inward"
+    if kind == "winding":
+        f = m.faces.copy()
+        f[0] = f[0][::-1]
+        return trimesh.Trimesh(m.vertices, f, process=False), "not consistently oriented"
+    if kind == "degenerate":
+        V = np.vstack([m.vertices, m.vertices[:1]])
+        f = np.vstack([m.faces, [[0, 1, 0]]])
+        return trimesh.Trimesh(V, f, process=False), "degenerate"
+    if kind == "empty":
+        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), int), process=False), "no faces"
+    raise ValueError(kind)
+
+
+@pytest.mark.parametrize("kind", ["open", "inward", "winding", "degenerate", "empty"])
+def test_bad_meshes_give_one_line_errors(kind):
+    mesh, words = _broken(kind)
+    with pytest.raises(InputError) as e:
+        MeshSurface(mesh)
+    msg = str(e.value)
+    assert "\n" not in msg and words in msg and msg.startswith("object.mesh:")
+
+
+# -- files ------------------------------------------------------------------
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply", "off", "glb"])
+def test_load_mesh_object_formats(tmp_path, ext):
+    wedge_mesh().export(tmp_path / f"w.{ext}")
+    s = load_mesh_object({"mesh": f"w.{ext}"}, tmp_path)
+    assert isinstance(s, MeshSurface)
+    assert s.mesh.volume == pytest.approx(wedge_mesh().volume, rel=1e-6)
+
+
+def test_load_mesh_object_scale_and_units(tmp_path):
+    wedge_mesh().export(tmp_path / "w.stl")
+    s = load_mesh_object({"mesh": "w.stl", "scale": 0.001, "units": "m"}, tmp_path)
+    assert s.mesh.extents == pytest.approx(wedge_mesh().extents, rel=1e-6)  # STL is float32
+    s = load_mesh_object({"mesh": str(tmp_path / "w.stl"), "scale": 2}, "/nonexistent")
+    assert s.mesh.extents == pytest.approx(2 * wedge_mesh().extents, rel=1e-6)
+
+
+@pytest.mark.parametrize("spec, field", [
+    ({"mesh": "missing.stl"}, "object.mesh"),
+    ({}, "object.mesh"),
+    ({"mesh": "w.stl", "scale": -1}, "object.scale"),
+    ({"mesh": "w.stl", "scale": "big"}, "object.scale"),
+    ({"mesh": "w.stl", "units": "furlong"}, "object.units"),
+    ({"mesh": "w.stl", "sharp_angle": 200}, "object.mesh.sharp_angle"),
+    ({"mesh": "w.stl", "colour": "red"}, "object.colour"),
+    ({"mesh": "junk.stl"}, "object.mesh"),
+    ({"mesh": "open.stl"}, "object.mesh"),
+])
+def test_load_mesh_object_errors(tmp_path, spec, field):
+    wedge_mesh().export(tmp_path / "w.stl")
+    (tmp_path / "junk.stl").write_bytes(b"this is not a mesh\x00\x01")
+    _broken("open")[0].export(tmp_path / "open.stl")
+    with pytest.raises(InputError) as e:
+        load_mesh_object(spec, tmp_path)
+    assert e.value.field == field and "\n" not in str(e.value)
+
+
+def test_mesh_surface_registered(tmp_path):
+    assert "mesh" in SURFACE_TYPES
+    wedge_mesh().export(tmp_path / "w.off")
+    s = parse_surface({"type": "mesh", "mesh": str(tmp_path / "w.off")}, "contacts[0].surface",
+                      None, None)
+    assert isinstance(s, MeshSurface)
+
+
+# -- snapping ---------------------------------------------------------------
+
+def test_snap_returns_point_and_inward_normal(wedge_surface):
+    p, n = wedge_surface.snap([-25.3, 25.0, 15.0], where="contacts[0]")
+    assert p == pytest.approx([-25.0, 25.0, 15.0])
+    assert n == pytest.approx([1.0, 0.0, 0.0])
+
+
+def test_snap_too_far_names_the_contact(wedge_surface):
+    with pytest.raises(InputError) as e:
+        wedge_surface.snap([-40.0, 25.0, 15.0], where="contacts[3]")
+    assert e.value.field == "contacts[3].position" and "snap tolerance" in str(e.value)
+    # an explicit tolerance
+    p, _ = wedge_surface.snap([-40.0, 25.0, 15.0], tol=20.0)
+    assert p[0] == pytest.approx(-25.0)
+
+
+def test_wedge_mesh_contacts_match_example_1(wedge_mesh_prob):
+    ref = wedge_problem()
+    assert wedge_mesh_prob.grasp.positions == pytest.approx(ref.grasp.positions, abs=1e-9)
+    assert wedge_mesh_prob.grasp.normals == pytest.approx(ref.grasp.normals, abs=1e-12)
+
+
+# -- singular points and rho^U ------------------------------------------------
+
+def test_sharp_edges_box_and_wedge():
+    assert len(MeshSurface(box_mesh()).sharp_edges) == 12        # diagonals are not sharp
+    assert len(MeshSurface(wedge_mesh()).sharp_edges) == 9
+    assert len(MeshSurface(MESHES["icosphere"]()).sharp_edges) == 0
+    cyl = MeshSurface(cylinder_mesh(sections=48))
+    assert len(cyl.sharp_edges) == 2 * 48                       # the two rims only
+    # the threshold is documented and adjustable
+    assert SHARP_ANGLE_DEG == 30.0
+    assert len(MeshSurface(cylinder_mesh(sections=48), sharp_angle=5.0).sharp_edges) > 2 * 48
+
+
+def test_rho_upper_wedge_matches_face_outlines(wedge_mesh_prob):
+    ref = wedge_problem()
+    assert wedge_mesh_prob.rho_upper_per_contact() == pytest.approx(ref.rho_upper_per_contact(),
+                                                                     rel=1e-12)
+
+
+def test_rho_upper_cylinder_side_is_distance_to_rim():
+    s = MeshSurface(cylinder_mesh(radius=15.0, height=60.0, sections=48))
+    p, _ = s.snap([15.0, 0.0, 20.0], tol=1.0)
+    ru, feat = s.rho_upper_info(p)
+    assert ru == pytest.approx(10.0, rel=1e-9) and feat["kind"] in ("edge", "vertex")
+    if feat["kind"] == "edge":
+        assert feat["dihedral_deg"] == pytest.approx(90.0, abs=1e-6)
+
+
+def test_region_past_sharp_edge_raises_unless_allowed():
+    s = MeshSurface(box_mesh((60.0, 40.0, 30.0)))
+    c = np.array([25.0, 0.0, 15.0])        # top face, 5 from the x = 30 edge
+    assert s.rho_upper(c) == pytest.approx(5.0)
+    with pytest.raises(RegionError) as e:
+        s.region(c, 6.0, where="contacts[1]")
+    assert e.value.field == "contacts[1].rho" and e.value.rho_upper == pytest.approx(5.0)
+    assert "sharp edge" in str(e.value)
+    rg = s.region(c, 6.0, allow_singular=True)
+    normals = {tuple(np.round(n, 9)) for n in rg.normals}
+    assert (0.0, 0.0, -1.0) in normals and (-1.0, 0.0, 0.0) in normals
+    # exact maximiser may use the side face with its own normal
+    u = np.array([-1.0, 0, 0, 0, 0, 0])
+    p, z = rg.best_placement(u, ContactType.FPC, 0.0, 0.0)
+    r, n, _, _ = rg.evaluate(p)
+    assert n == pytest.approx([-1.0, 0.0, 0.0]) and z == pytest.approx(1.0)
+
+
+def test_region_keeps_only_the_connected_part():
+    # a thin plate: the opposite wall is inside the ball but not connected to it
+    s = MeshSurface(box_mesh((60.0, 40.0, 2.0)))
+    rg = s.region([0.0, 0.0, 1.0], 5.0, allow_singular=True)
+    assert np.all(rg.normals[:, 2] < -0.5)
+    pts = rg.sample_points(200, 0)
+    assert np.allclose(pts[:, 2], 1.0)
+
+
+# -- regions: sampling, chart, exact inner problem -----------------------------
+
+def test_sample_points_in_region_and_on_rim(wedge_surface):
+    rg = wedge_surface.region([-25.0, 25.0, 15.0], 4.0)
+    pts, nrm = rg.sample_points(400, np.random.default_rng(1), return_normals=True)
+    d = np.linalg.norm(pts - rg.center, axis=1)
+    assert np.all(d <= 4.0 + 1e-9) and np.allclose(pts[:, 0], -25.0)
+    assert np.sum(np.isclose(d, 4.0)) >= 200
+    assert np.allclose(nrm, [1.0, 0.0, 0.0])
+    # the area part is uniform: mean radius² of a uniform disc is ρ²/2
+    inner = d[~np.isclose(d, 4.0)]
+    assert np.mean(inner ** 2) == pytest.approx(8.0, rel=0.15)
+
+
+def test_sample_is_reproducible(wedge_surface):
+    rg = wedge_surface.region([25.0, 50.0, 15.0], 4.0)
+    assert np.array_equal(rg.sample(50, 3), rg.sample(50, 3))
+
+
+def test_chart_reproduces_surface_points_and_jacobian():
+    s = MeshSurface(pipe_mesh(16))
+    pt, _ = s.snap(PIPE_CONTACTS[0])
+    rg = s.region(pt, 3.0)
+    for p in rg.sample(20, 2):
+        r, n, dr, dn = rg.evaluate(p)
+        assert r == pytest.approx(rg.center + p, abs=1e-9)
+        assert np.allclose(dn, 0.0)
+        # finite differences of r along the face (interior points)
+        h = 1e-6
+        for j in range(3):
+            e = np.zeros(3); e[j] = h
+            fd = (rg.evaluate(p + e)[0] - rg.evaluate(p - e)[0]) / (2 * h)
+            assert fd == pytest.approx(dr[:, j], abs=1e-5)
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_best_placement_matches_disc_on_flat_face(ctype, wedge_surface):
+    # C1 of the wedge: the whole disc of radius 4 lies in the face x = -25
+    rg = wedge_surface.region([-25.0, 25.0, 15.0], 4.0)
+    disc = DiscRegion(rg.center, rg.center_normal, np.array([0.0, 1, 0]), np.array([0.0, 0, 1]), 4.0)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        _, z_mesh = rg.best_placement(u, ctype, 0.2, 0.2)
+        _, z_disc = disc.best_placement(u, ctype, 0.2, 0.2)
+        assert z_mesh == pytest.approx(z_disc, abs=1e-8)
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_best_placement_beats_every_sample_on_curved_mesh(ctype):
+    s = MeshSurface(pipe_mesh(32))
+    pt, _ = s.snap(PIPE_CONTACTS[1])
+    rg = s.region(pt, 3.0)
+    assert len(rg.faces) > 8
+    rng = np.random.default_rng(3)
+    for _ in range(8):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        p, z = rg.best_placement(u, ctype, 0.4, 0.3)
+        assert rg.ball_gap(p)[0] >= -1e-9
+        # the chart reproduces the maximiser and its face's normal
+        assert rg.margin(u, ctype, 0.4, 0.3, p) == z
+        zs = [rg.margin(u, ctype, 0.4, 0.3, q) for q in rg.sample(300, rng)]
+        assert z >= max(zs) - 1e-9
+
+
+def test_region_zero_radius_is_the_point(wedge_surface):
+    rg = wedge_surface.region([25.0, 25.0, 25.0], 0.0)
+    p, z = rg.best_placement(np.array([1.0, 0, 0, 0, 0, 0]), ContactType.PCWF, 0.2, 0.0)
+    assert np.allclose(p, 0.0)
+
+
+def test_region_off_surface_center_raises(wedge_surface):
+    with pytest.raises(InputError) as e:
+        wedge_surface.region([-24.0, 25.0, 15.0], 1.0, where="contacts[0]")
+    assert e.value.field == "contacts[0].position"
+
+
+# -- Problem 1 on the wedge mesh (Example 1) ------------------------------------
+
+def test_wedge_mesh_problem1_matches_planes(wedge_mesh_prob):
+    r0 = solve_problem1(wedge_mesh_prob, 1.0, 0.0)
+    assert r0.force_closure is True and r0.zeta_star == pytest.approx(ZETA_WEDGE_0, abs=1e-5)
+    r4 = solve_problem1(wedge_mesh_prob, 1.0, 4.0)
+    assert r4.force_closure is False and r4.certified
+    assert r4.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)
+    ver = r4.verify(wedge_mesh_prob)
+    assert ver["placements_in_regions"] and ver["certificate"].ok
+    surf = wedge_mesh_prob.surfaces[0]
+    for r, c in zip(r4.placement, wedge_mesh_prob.grasp.positions):
+        assert np.linalg.norm(r - c) <= 4.0 + 1e-9
+        assert surf.closest(r)[2] <= 1e-9
+
+
+def test_nlp_runs_on_meshes(wedge_mesh_prob):
+    r = solve_problem1(wedge_mesh_prob, 1.0, 4.0, method="nlp", n_starts=2, rng=1)
+    assert r.force_closure is False and r.verify(wedge_mesh_prob)["certificate"].ok
+    assert r.zeta_star > 0
+
+
+def test_rigid_motion_keeps_verdict_and_rotation_keeps_zeta():
+    # ζ* depends on where the origin is (u = [ε; φ] is normalised as a whole),
+    # so a rotation about the origin keeps it and a translation keeps the verdict.
+    ref = wedge_problem()
+    for angle, shift in ((0.7, (0.0, 0.0, 0.0)), (0.0, (10.0, -5.0, 3.0))):
+        T = trimesh.transformations.rotation_matrix(angle, [1.0, 2.0, -0.5])
+        T[:3, 3] = shift
+        moved = wedge_mesh().apply_transform(T)
+        specs = [{"type": c.type, "position": T[:3, :3] @ c.position + T[:3, 3], "mu": c.mu,
+                  "mu_s": c.mu_s} for c in ref.grasp.contacts]
+        r = solve_problem1(mesh_problem(moved, specs), 1.0, 4.0)
+        assert r.force_closure is False
+        if not any(shift):
+            assert r.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)
+
+
+@pytest.mark.slow
+def test_pipe_mesh_rho_s_converges():
+    from conegrasp.tolerance import solve_problem2
+    errs = []
+    for n in (16, 32, 64):
+        res = solve_problem2(pipe_mesh_problem(n), 1.0, eps_rho=1e-3)
+        errs.append(abs(res.rho_s - 1.8880))
+    assert errs[-1] < errs[0] and errs[-1] < 0.05
