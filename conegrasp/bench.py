@@ -1,0 +1,230 @@
+"""Benchmark: the oracle, Algorithm 1 and Algorithm 2 on the wedge, side by side.
+
+Run ``python -m conegrasp.bench`` (or ``conegrasp bench``, or
+``python experiments/bench.py``); ``--json`` prints one JSON object instead of
+the text tables. This is a benchmark, not a timed test: it reports medians
+over repeats after warm-up runs and never fails on a slow machine.
+
+Sections
+--------
+(a) fixed-contact oracle on the wedge (Example 1) at ρ = 0 (force-closure) and
+    at the paper's worst placement for ρ = 4 (not force-closure): verdict only
+    (``Oracle(value=False)``) and with ζ* (``Oracle(value=True)``), against the
+    independent qhull Ferrari–Canny with 16-edge inscribed/circumscribed cones
+    (:mod:`conegrasp.linearized`);
+(b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``;
+(c) Algorithm 2 on the wedge (κ = 1, ρ^U = 4, ε_ρ = 1e-4), beside the paper's
+    ρ^S = 2.5000 in 13.84 s (Pentium IV).
+
+The paper's numbers appear here only as reference columns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from .examples import wedge_problem
+from .linearized import ferrari_canny_bracket
+from .oracle import Oracle
+
+#: Example 1 of the paper (reference columns only)
+PAPER = {
+    "zeta_rho0": -6.1697e-2,
+    "zeta_rho4": 5.6618e-2,
+    "alg1_time_rho4": 1.02,
+    "rho_s": 2.5000,
+    "alg2_time": 13.84,
+    "machine": "Pentium IV (2006)",
+}
+
+#: the paper's r* at ρ = 4, with r6* read as x = −4.0000 (the printed −2.5999 is a typo:
+#: every other r_i* lies on its region's boundary, and only x = −4 does for r6*)
+PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
+                         [25.0, 50.7033, 18.9377], [-1.0, 0.0, 15.0003],
+                         [-1.0, 25.0002, 0.0], [-4.0, 25.9808, 35.0],
+                         [-4.0, 60.6219, 14.9999]])
+
+
+def _timed(fn, repeats: int, warmup: int):
+    """Run ``fn`` warm-up + repeats times; return (last result, median s, min s)."""
+    out = None
+    for _ in range(warmup):
+        out = fn()
+    ts = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return out, statistics.median(ts), min(ts)
+
+
+def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> list[dict]:
+    """Section (a): oracle (verdict; with ζ*) vs qhull linearized Ferrari–Canny, per grasp."""
+    base = wedge_problem().grasp
+    grasps = {"wedge rho=0": base, "wedge r*(rho=4)": base.placed(PAPER_R_RHO4)}
+    rows = []
+    for name, g in grasps.items():
+        for label, value in (("oracle verdict", False), ("oracle zeta*", True)):
+            o = Oracle(value=value)
+            r, med, best = _timed(lambda: o.test(g), repeats, warmup=5)
+            rows.append({"grasp": name, "method": label, "median_ms": 1e3 * med,
+                         "min_ms": 1e3 * best, "force_closure": r.force_closure,
+                         "zeta_star": r.zeta_star, "zeta_lower": r.zeta_lower,
+                         "zeta_upper": r.zeta_upper, "verified": r.verify().ok})
+        b, med, best = _timed(lambda: ferrari_canny_bracket(g, 1.0, edges), qhull_repeats, warmup=1)
+        rows.append({"grasp": name, "method": f"qhull FC {edges}-edge", "median_ms": 1e3 * med,
+                     "min_ms": 1e3 * best, "force_closure": b.force_closure,
+                     "zeta_star": 0.5 * (b.lower + b.upper), "zeta_lower": b.lower,
+                     "zeta_upper": b.upper, "verified": None,
+                     "points": b.points_circumscribed})
+    return rows
+
+
+def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float = 4.0) -> list[dict]:
+    """Section (b): Algorithm 1 on the wedge at ρ (default 4), per method."""
+    from .search import solve_problem1
+
+    problem = wedge_problem()
+    rows = []
+    for m in methods:
+        reps = repeats if m != "nlp" else max(1, min(repeats, 1))
+        r, med, best = _timed(lambda: solve_problem1(problem, 1.0, rho, method=m, rng=0),
+                              reps, warmup=1 if m != "nlp" else 0)
+        rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best, "repeats": reps,
+                     "force_closure": r.force_closure, "certified": r.certified,
+                     "zeta_star": r.zeta_star, "paper_zeta_star": PAPER["zeta_rho4"],
+                     "paper_time_s": PAPER["alg1_time_rho4"]})
+    return rows
+
+
+def bench_algorithm2(roots=("bisection", "secant"), repeats: int = 1,
+                     method: str = "decoupled") -> list[dict]:
+    """Section (c): Algorithm 2 (ρ^S) on the wedge, κ = 1, ρ^U = 4, ε_ρ = 1e-4."""
+    from .tolerance import solve_problem2
+
+    problem = wedge_problem()
+    rows = []
+    for root in roots:
+        r, med, best = _timed(lambda: solve_problem2(problem, 1.0, 4.0, 1e-4, method=method,
+                                                     root=root, rng=0),
+                              repeats, warmup=1 if repeats > 1 else 0)
+        rows.append({"root": root, "method": method, "median_s": med, "min_s": best,
+                     "repeats": repeats, "rho_s": r.rho_s, "loops": len(r.iterations),
+                     "evaluations": r.evaluations, "status": r.status,
+                     "paper_rho_s": PAPER["rho_s"], "paper_time_s": PAPER["alg2_time"]})
+    return rows
+
+
+def _fmt(x, spec):
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float) and math.isnan(x):
+        return "nan"
+    return format(x, spec)
+
+
+def _verdict(fc):
+    return {True: "FC", False: "not FC", None: "undecided"}[fc]
+
+
+def render(report: dict) -> str:
+    """Text tables of a benchmark report."""
+    L = [f"conegrasp benchmark  ({report['machine']})", ""]
+    if "oracle" in report:
+        L.append("(a) fixed-contact oracle vs qhull Ferrari-Canny (linearized cones), wedge, kappa = 1")
+        L.append(f"  {'grasp':<17}{'method':<20}{'median ms':>10}{'min ms':>9}  {'verdict':<10}"
+                 f"{'zeta*':>14}  {'bracket':<28}  verified")
+        for r in report["oracle"]:
+            br = f"[{r['zeta_lower']:+.6e}, {r['zeta_upper']:+.6e}]"
+            L.append(f"  {r['grasp']:<17}{r['method']:<20}{r['median_ms']:>10.3f}{r['min_ms']:>9.3f}  "
+                     f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+14.6e}  {br:<28}  "
+                     f"{_fmt(r['verified'], '')}")
+        L.append(f"  paper: zeta*(rho=0) = {PAPER['zeta_rho0']:+.4e}, "
+                 f"zeta*(rho=4) = {PAPER['zeta_rho4']:+.4e}; target <= 2 ms for the verdict")
+        L.append("")
+    if "algorithm1" in report:
+        L.append("(b) Algorithm 1, wedge, kappa = 1, rho = 4")
+        L.append(f"  {'method':<12}{'median s':>10}{'min s':>9}{'reps':>6}  {'verdict':<10}"
+                 f"{'zeta*':>13}{'paper zeta*':>13}{'paper s':>9}")
+        for r in report["algorithm1"]:
+            L.append(f"  {r['method']:<12}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['repeats']:>6}  "
+                     f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+13.6e}"
+                     f"{r['paper_zeta_star']:>+13.4e}{r['paper_time_s']:>9.2f}")
+        L.append("")
+    if "algorithm2" in report:
+        L.append("(c) Algorithm 2 (rho^S), wedge, kappa = 1, rho^U = 4, eps_rho = 1e-4")
+        L.append(f"  {'root':<11}{'median s':>10}{'min s':>9}{'loops':>7}{'evals':>7}"
+                 f"{'rho^S':>10}{'paper rho^S':>13}{'paper s':>9}  status")
+        for r in report["algorithm2"]:
+            L.append(f"  {r['root']:<11}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['loops']:>7}"
+                     f"{r['evaluations']:>7}{r['rho_s']:>10.5f}{r['paper_rho_s']:>13.4f}"
+                     f"{r['paper_time_s']:>9.2f}  {r['status']}")
+        L.append(f"  (paper machine: {PAPER['machine']})")
+    return "\n".join(L)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="conegrasp bench", description=__doc__.split("\n")[0])
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--repeats", type=int, default=50, help="oracle repeats (median)")
+    p.add_argument("--qhull-repeats", type=int, default=5)
+    p.add_argument("--edges", type=int, default=16, help="edges of the linearized cones")
+    p.add_argument("--alg1-repeats", type=int, default=3, help="Algorithm 1 repeats (nlp: 1)")
+    p.add_argument("--alg2-repeats", type=int, default=1, help="Algorithm 2 repeats")
+    p.add_argument("--methods", nargs="+", default=["decoupled", "nlp"],
+                   help="Algorithm 1 methods (decoupled, nlp, sample, global)")
+    p.add_argument("--roots", nargs="+", default=["bisection", "secant"],
+                   choices=["bisection", "secant"], help="Algorithm 2 root finders")
+    p.add_argument("--only", nargs="+", choices=["oracle", "algorithm1", "algorithm2"],
+                   help="run only these sections")
+    return p
+
+
+def run(args) -> dict:
+    """Run the selected sections; return the report dict."""
+    sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
+    report = {"machine": f"{platform.processor() or platform.machine()}, "
+                         f"Python {platform.python_version()}"}
+    if "oracle" in sections:
+        report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
+    if "algorithm1" in sections:
+        report["algorithm1"] = bench_algorithm1(tuple(args.methods), args.alg1_repeats)
+    if "algorithm2" in sections:
+        report["algorithm2"] = bench_algorithm2(tuple(args.roots), args.alg2_repeats)
+    report["paper"] = PAPER
+    return report
+
+
+def main(argv=None) -> int:
+    """Entry point of ``conegrasp bench``; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if args.repeats < 1 or args.qhull_repeats < 1 or args.alg1_repeats < 1 or args.alg2_repeats < 1:
+        print("repeats: must be >= 1", file=sys.stderr)
+        return 2
+    if args.edges < 3:
+        print("edges: must be >= 3", file=sys.stderr)
+        return 2
+    report = run(args)
+    if args.json:
+        print(json.dumps(report, indent=2, default=float))
+    else:
+        print(render(report))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
