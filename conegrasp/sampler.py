@@ -65,6 +65,9 @@ class SampleBudget:
         placements at the end.
     time_limit : float
         Seconds; no new round starts after it (refinement still runs).
+    polish_iter : int
+        SLSQP iterations of the final joint NLP polish of (40) (0: none;
+        skipped at ρ = 0, where the oracle's answer is already exact).
     """
 
     rounds: int = 3
@@ -73,11 +76,12 @@ class SampleBudget:
     oracle_checks: int = 12
     refine: int = 3
     time_limit: float = 60.0
+    polish_iter: int = 40
 
     def __post_init__(self):
-        for name in ("rounds", "samples", "per_contact", "oracle_checks", "refine"):
+        for name in ("rounds", "samples", "per_contact", "oracle_checks", "refine", "polish_iter"):
             v = getattr(self, name)
-            if int(v) != v or v < (0 if name == "refine" else 1):
+            if int(v) != v or v < (0 if name in ("refine", "polish_iter") else 1):
                 raise InputError(f"budget.{name}", "must be a positive integer")
         if not self.time_limit > 0:
             raise InputError("budget.time_limit", "must be > 0 seconds")
@@ -236,9 +240,10 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
             best = (u, ps, z)
         _progress(f"  [sample] refine {len(seen)}: zeta {z0:.6e} -> {z:.6e}", progress)
     u, ps, z = best
-    u2, ps2, z2 = nlp_local(ev, u, ps)
-    if z2 > z:
-        u, ps, z = u2, ps2, z2
+    if budget.polish_iter and rho > 0:
+        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget.polish_iter)
+        if z2 > z:
+            u, ps, z = u2, ps2, z2
     R, N = ev.placement(ps)
     conf = Oracle(tol=tol, value=True, rng=rng).test(grasp.placed(R, N), kappa)
     if conf.zeta_lower > z:
