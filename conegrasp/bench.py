@@ -143,11 +143,11 @@ def render(report: dict) -> str:
     if "oracle" in report:
         L.append("(a) fixed-contact oracle vs qhull Ferrari-Canny (linearized cones), wedge, kappa = 1")
         L.append(f"  {'grasp':<17}{'method':<20}{'median ms':>10}{'min ms':>9}  {'verdict':<10}"
-                 f"{'zeta*':>14}  {'bracket':<28}  verified")
+                 f"{'zeta*':>14}  {'bracket':<32}  verified")
         for r in report["oracle"]:
             br = f"[{r['zeta_lower']:+.6e}, {r['zeta_upper']:+.6e}]"
             L.append(f"  {r['grasp']:<17}{r['method']:<20}{r['median_ms']:>10.3f}{r['min_ms']:>9.3f}  "
-                     f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+14.6e}  {br:<28}  "
+                     f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+14.6e}  {br:<32}  "
                      f"{_fmt(r['verified'], '')}")
         L.append(f"  paper: zeta*(rho=0) = {PAPER['zeta_rho0']:+.4e}, "
                  f"zeta*(rho=4) = {PAPER['zeta_rho4']:+.4e}; target <= 2 ms for the verdict")

@@ -301,9 +301,11 @@ def layout_of(grasp: Grasp) -> Layout:
 
 
 def scaled_matrix(grasp: Grasp, kappa: float, positions=None, normals=None) -> np.ndarray:
-    """Ĝ of a grasp (optionally at other positions/normals) with friction after κ."""
+    """Ĝ of a grasp (optionally at other positions/normals) with friction after κ.
+
+    Normals passed here are used as given (unit length expected), as before.
+    """
     mu, mu_s = grasp.friction(kappa)
-    P = grasp.positions if positions is None else positions
-    N = grasp.normals if normals is None else normals
-    frames = [tangent_frame(n) for n in N]
-    return layout_of(grasp).scaled_matrix(P, N, frames, mu, mu_s)
+    P = grasp.positions if positions is None else np.asarray(positions, dtype=float)
+    N = grasp.normals if normals is None else np.asarray(normals, dtype=float)
+    return layout_of(grasp).matrices(P, N, mu, mu_s)[1]
