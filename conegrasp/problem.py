@@ -54,14 +54,9 @@ class UncertainGrasp:
     def regions(self, rho: float) -> list[Region]:
         """The regions R_i for radius ρ (fixed contacts get a :class:`FixedRegion`)."""
         rho = check_rho(rho)
-        out = []
-        for i, (c, s) in enumerate(zip(self.grasp.contacts, self.surfaces)):
-            if s is None or rho == 0:
-                out.append(FixedRegion(c.position, c.normal) if s is None else
-                           s.region(c.position, 0.0, f"contacts[{i}]", self.allow_singular))
-            else:
-                out.append(s.region(c.position, rho, f"contacts[{i}]", self.allow_singular))
-        return out
+        return [FixedRegion(c.position, c.normal) if s is None else
+                s.region(c.position, rho, f"contacts[{i}]", self.allow_singular)
+                for i, (c, s) in enumerate(zip(self.grasp.contacts, self.surfaces))]
 
     def rho_upper_regular(self) -> float:
         """ρ^U: the largest radius keeping every region regular (inf if unbounded)."""
@@ -81,6 +76,13 @@ class UncertainGrasp:
         if math.isinf(ru):
             return self.grasp.scale()
         return ru
+
+    def transformed(self, rotation, translation) -> "UncertainGrasp":
+        """The whole scene (contacts and surfaces) after the rigid motion x → R x + p."""
+        R, p = np.asarray(rotation, float), np.asarray(translation, float)
+        surfaces = tuple(None if s is None else s.transformed(R, p) for s in self.surfaces)
+        return UncertainGrasp(self.grasp.transformed(R, p), surfaces, self.rho_upper_hint,
+                              self.name, self.allow_singular, dict(self.meta))
 
     @property
     def movable(self) -> bool:

@@ -305,8 +305,22 @@ def _starts(ev: _Evaluator, kappa: float, n_starts: int, rng, warm) -> list:
     if not starts:
         starts.append(Oracle(tol=DEFAULT, value=True, rng=rng).test(ev.grasp, kappa).twist)
     while len(starts) < n_starts:
-        starts.append(rng.standard_normal(6))
+        starts.append(random_twist(ev.grasp, rng))
     return starts
+
+
+def random_twist(grasp: Grasp, rng) -> np.ndarray:
+    """A random unit twist, drawn isotropically in the grasp's own frame.
+
+    The velocity at the contacts' centroid c and the rotation (times the
+    grasp's characteristic length L) are standard normal; the twist is then
+    expressed at the origin (ε = v_c − φ × c). Starts drawn this way do not
+    depend on where the user put the origin.
+    """
+    c = grasp.positions.mean(axis=0)
+    L = grasp.scale()
+    v_c, w = rng.standard_normal(3), rng.standard_normal(3) / L
+    return _unit(np.concatenate([v_c - np.cross(w, c), w]))
 
 
 def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,

@@ -93,13 +93,14 @@ class _ZetaOfRho:
         self.n_starts, self.n_starts_warm = n_starts, n_starts_warm
         self.results: list[Problem1Result] = []
 
-    def __call__(self, rho: float) -> Problem1Result:
+    def __call__(self, rho: float, fresh: bool = False) -> Problem1Result:
         warm = None
         n = self.n_starts
-        if self.results and self.method in ("decoupled", "nlp", "sample"):
+        if self.results and self.method in ("decoupled", "nlp", "sample") and not fresh:
+            # worst twists at the two nearest radii and at rho = 0, plus fresh random starts
             near = sorted(self.results, key=lambda r: abs(r.rho - rho))[:2]
-            warm = [r.twist for r in near]
-            n = self.n_starts_warm
+            warm = [r.twist for r in near] + [self.results[0].twist]
+            n = len(warm) + self.n_starts_warm
         res = solve_problem1(self.problem, self.kappa, rho, method=self.method, n_starts=n,
                              rng=self.rng, warm=warm, tol=self.tol)
         self.results.append(res)
@@ -134,7 +135,8 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         The paper's bisection, or the straddling false-position search.
     rng : seed or Generator
     n_starts, n_starts_warm : int
-        Fresh starts for the first evaluations, and for the warm-started ones.
+        Starts of the first evaluation; random starts added to the warm ones
+        (worst twists at the nearest radii and at ρ = 0) in later evaluations.
 
     Returns
     -------
@@ -169,7 +171,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                               status="force-closure up to rho^U", rho1=0.0, rho2=0.0,
                               time=time.perf_counter() - t0, evaluations=1, results=f.results,
                               **common)
-    rU = f(rho_upper)
+    rU = f(rho_upper, fresh=True)
     if _negative(rU, problem, tol):
         return Problem2Result(rho_upper, [], zeta0=r0.zeta_star, zeta_upper=rU.zeta_star,
                               status="force-closure up to rho^U", rho1=rho_upper, rho2=rho_upper,

@@ -72,3 +72,20 @@ def test_bad_inputs(wedge):
         solve_problem2(wedge, 1.0, 4.0, 0.0)
     with pytest.raises(InputError, match="kappa"):
         solve_problem3(wedge, [1.0, 0.2])
+
+
+from hypothesis import given, settings, strategies as st
+from scipy.spatial.transform import Rotation
+
+
+@settings(max_examples=3, deadline=None)
+@given(st.integers(min_value=0, max_value=2**31 - 1))
+def test_rigid_motion_keeps_rho_s(seed):
+    """ζ* depends on the origin (u mixes translation and rotation), its sign does not:
+    ρ^S is invariant under a rigid motion of the whole scene."""
+    rng = np.random.default_rng(seed)
+    R = Rotation.random(random_state=seed).as_matrix()
+    p = rng.uniform(-100, 100, 3)
+    base = solve_problem2(wedge_problem(), 1.0, 4.0, 1e-3, root="secant")
+    moved = solve_problem2(wedge_problem().transformed(R, p), 1.0, 4.0, 1e-3, root="secant")
+    assert abs(moved.rho_s - base.rho_s) <= 1e-3

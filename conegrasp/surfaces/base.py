@@ -161,6 +161,10 @@ class Surface(ABC):
         """Grasp-file representation (see :mod:`conegrasp.io`)."""
         raise NotImplementedError
 
+    def transformed(self, rotation: np.ndarray, translation: np.ndarray) -> "Surface":
+        """The surface after the rigid motion x → R x + p."""
+        raise NotImplementedError(f"{type(self).__name__} does not support rigid motions yet")
+
 
 class FixedRegion(Region):
     """A contact that stays where it is (no surface given)."""

@@ -167,6 +167,11 @@ class Plane(Surface):
     def to_spec(self) -> dict:
         return {"type": "plane"}
 
+    def transformed(self, rotation, translation) -> "Plane":
+        R, p = np.asarray(rotation, float), np.asarray(translation, float)
+        poly = None if self.polygon is None else self.polygon @ R.T + p
+        return Plane(R @ self.point + p, R @ self.normal, poly)
+
 
 class DiscRegion(Region):
     """Disc of radius ρ in a plane: r = r0 + p1 e1 + p2 e2, ‖p‖ ≤ ρ."""
