@@ -53,16 +53,26 @@ PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
                          [-4.0, 60.6219, 14.9999]])
 
 
+#: CPU seconds of this process per timed section (median), filled by :func:`_timed`
+_LAST_CPU: list = [math.nan]
+
+
 def _timed(fn, repeats: int, warmup: int):
-    """Run ``fn`` warm-up + repeats times; return (last result, median s, min s)."""
+    """Run ``fn`` warm-up + repeats times; return (last result, median s, min s).
+
+    Wall-clock times; the median CPU time of this process is left in
+    ``_LAST_CPU[0]`` (less sensitive to other processes on a loaded machine).
+    """
     out = None
     for _ in range(warmup):
         out = fn()
-    ts = []
+    ts, cs = [], []
     for _ in range(max(1, repeats)):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         ts.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    _LAST_CPU[0] = statistics.median(cs)
     return out, statistics.median(ts), min(ts)
 
 
@@ -76,12 +86,12 @@ def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> 
             o = Oracle(value=value)
             r, med, best = _timed(lambda: o.test(g), repeats, warmup=5)
             rows.append({"grasp": name, "method": label, "median_ms": 1e3 * med,
-                         "min_ms": 1e3 * best, "force_closure": r.force_closure,
+                         "min_ms": 1e3 * best, "cpu_ms": 1e3 * _LAST_CPU[0], "force_closure": r.force_closure,
                          "zeta_star": r.zeta_star, "zeta_lower": r.zeta_lower,
                          "zeta_upper": r.zeta_upper, "verified": r.verify().ok})
         b, med, best = _timed(lambda: ferrari_canny_bracket(g, 1.0, edges), qhull_repeats, warmup=1)
         rows.append({"grasp": name, "method": f"qhull FC {edges}-edge", "median_ms": 1e3 * med,
-                     "min_ms": 1e3 * best, "force_closure": b.force_closure,
+                     "min_ms": 1e3 * best, "cpu_ms": 1e3 * _LAST_CPU[0], "force_closure": b.force_closure,
                      "zeta_star": 0.5 * (b.lower + b.upper), "zeta_lower": b.lower,
                      "zeta_upper": b.upper, "verified": None,
                      "points": b.points_circumscribed})
@@ -98,7 +108,8 @@ def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float 
         reps = repeats if m != "nlp" else max(1, min(repeats, 1))
         r, med, best = _timed(lambda: solve_problem1(problem, 1.0, rho, method=m, rng=0),
                               reps, warmup=1 if m != "nlp" else 0)
-        rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best, "repeats": reps,
+        rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best,
+                     "cpu_s": _LAST_CPU[0], "repeats": reps,
                      "force_closure": r.force_closure, "certified": r.certified,
                      "zeta_star": r.zeta_star, "paper_zeta_star": PAPER["zeta_rho4"],
                      "paper_time_s": PAPER["alg1_time_rho4"]})
@@ -117,6 +128,7 @@ def bench_algorithm2(roots=("bisection", "secant"), repeats: int = 1,
                                                      root=root, rng=0),
                               repeats, warmup=1 if repeats > 1 else 0)
         rows.append({"root": root, "method": method, "median_s": med, "min_s": best,
+                     "cpu_s": _LAST_CPU[0],
                      "repeats": repeats, "rho_s": r.rho_s, "loops": len(r.iterations),
                      "evaluations": r.evaluations, "status": r.status,
                      "paper_rho_s": PAPER["rho_s"], "paper_time_s": PAPER["alg2_time"]})
@@ -139,14 +151,16 @@ def _verdict(fc):
 
 def render(report: dict) -> str:
     """Text tables of a benchmark report."""
-    L = [f"conegrasp benchmark  ({report['machine']})", ""]
+    L = [f"conegrasp benchmark  ({report['machine']}; load average {report['load']})",
+         "  wall-clock medians after warm-up; 'cpu' = CPU time of this process", ""]
     if "oracle" in report:
         L.append("(a) fixed-contact oracle vs qhull Ferrari-Canny (linearized cones), wedge, kappa = 1")
-        L.append(f"  {'grasp':<17}{'method':<20}{'median ms':>10}{'min ms':>9}  {'verdict':<10}"
+        L.append(f"  {'grasp':<17}{'method':<20}{'median ms':>10}{'min ms':>9}{'cpu ms':>9}  {'verdict':<10}"
                  f"{'zeta*':>14}  {'bracket':<32}  verified")
         for r in report["oracle"]:
             br = f"[{r['zeta_lower']:+.6e}, {r['zeta_upper']:+.6e}]"
-            L.append(f"  {r['grasp']:<17}{r['method']:<20}{r['median_ms']:>10.3f}{r['min_ms']:>9.3f}  "
+            L.append(f"  {r['grasp']:<17}{r['method']:<20}{r['median_ms']:>10.3f}{r['min_ms']:>9.3f}"
+                     f"{r['cpu_ms']:>9.3f}  "
                      f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+14.6e}  {br:<32}  "
                      f"{_fmt(r['verified'], '')}")
         L.append(f"  paper: zeta*(rho=0) = {PAPER['zeta_rho0']:+.4e}, "
@@ -154,19 +168,19 @@ def render(report: dict) -> str:
         L.append("")
     if "algorithm1" in report:
         L.append("(b) Algorithm 1, wedge, kappa = 1, rho = 4")
-        L.append(f"  {'method':<12}{'median s':>10}{'min s':>9}{'reps':>6}  {'verdict':<10}"
+        L.append(f"  {'method':<12}{'median s':>10}{'min s':>9}{'cpu s':>9}{'reps':>6}  {'verdict':<10}"
                  f"{'zeta*':>13}{'paper zeta*':>13}{'paper s':>9}")
         for r in report["algorithm1"]:
-            L.append(f"  {r['method']:<12}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['repeats']:>6}  "
+            L.append(f"  {r['method']:<12}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['cpu_s']:>9.3f}{r['repeats']:>6}  "
                      f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+13.6e}"
                      f"{r['paper_zeta_star']:>+13.4e}{r['paper_time_s']:>9.2f}")
         L.append("")
     if "algorithm2" in report:
         L.append("(c) Algorithm 2 (rho^S), wedge, kappa = 1, rho^U = 4, eps_rho = 1e-4")
-        L.append(f"  {'root':<11}{'median s':>10}{'min s':>9}{'loops':>7}{'evals':>7}"
+        L.append(f"  {'root':<11}{'median s':>10}{'min s':>9}{'cpu s':>9}{'loops':>7}{'evals':>7}"
                  f"{'rho^S':>10}{'paper rho^S':>13}{'paper s':>9}  status")
         for r in report["algorithm2"]:
-            L.append(f"  {r['root']:<11}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['loops']:>7}"
+            L.append(f"  {r['root']:<11}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['cpu_s']:>9.3f}{r['loops']:>7}"
                      f"{r['evaluations']:>7}{r['rho_s']:>10.5f}{r['paper_rho_s']:>13.4f}"
                      f"{r['paper_time_s']:>9.2f}  {r['status']}")
         L.append(f"  (paper machine: {PAPER['machine']})")
@@ -190,11 +204,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _load() -> str:
+    try:
+        import os
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except (OSError, AttributeError):
+        return "n/a"
+
+
 def run(args) -> dict:
     """Run the selected sections; return the report dict."""
     sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
     report = {"machine": f"{platform.processor() or platform.machine()}, "
-                         f"Python {platform.python_version()}"}
+                         f"Python {platform.python_version()}",
+              "load": _load()}
     if "oracle" in sections:
         report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
     if "algorithm1" in sections:
