@@ -478,7 +478,9 @@ class PatchRegion(Region):
         Evaluates ζ_i on the cached samples (p0, boundary and interior
         points), the optional ``p_start``, then runs SLSQP with the exact
         gradient (ζ_i's gradient through the point and normal Jacobians) under
-        the ball constraint from the :data:`N_REFINE` best distinct candidates.
+        the ball constraint from the :data:`N_REFINE` best distinct candidates
+        and from ``p_start`` (only from ``p_start`` when it beats every sample,
+        as in the later rounds of the decoupled ascent).
         Regions are small, so ζ_i is close to concave over them and this
         finds the maximum reliably (checked against dense sampling in the tests).
         """
@@ -497,8 +499,12 @@ class PatchRegion(Region):
                 picks.append(j)
             if len(picks) == self.n_refine:
                 break
-        if p_start is not None and np.size(p_start) == 2 and len(C) - 1 not in picks:
-            picks.append(len(C) - 1)
+        if p_start is not None and np.size(p_start) == 2:
+            j_s = len(C) - 1
+            if vals[j_s] >= vals[order[0]] - 1e-12:
+                picks = [j_s]              # the warm start is the best candidate: refine it only
+            elif j_s not in picks:
+                picks.append(j_s)
         best_p, best_z = C[order[0]].copy(), float(vals[order[0]])
 
         def f(p):

@@ -1,0 +1,91 @@
+"""`conegrasp reproduce` in quick mode: every file is written and the numbers are sane.
+
+The full run (paper settings) is marked slow.
+"""
+
+import csv
+import math
+
+import matplotlib.image as mpimg
+import pytest
+
+from conegrasp.reproduce import _load_expected, main, reproduce
+
+FILES = ["fig08_wedge_zeta_rho.png", "fig09_wedge_r1_trajectory.png", "fig10_wedge_rho_kappa.png",
+         "fig12_pipe_zeta_rho.png", "fig13_pipe_rho_kappa.png", "table1_wedge.csv",
+         "table1_wedge.md", "table2_pipe.csv", "table2_pipe.md", "report.md", "results.json"]
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    return out, reproduce(out, progress=False, quick=True)
+
+
+def test_files_written(quick):
+    out, r = quick
+    for f in FILES:
+        assert (out / f).exists() and (out / f).stat().st_size > 0, f
+    for f in FILES[:5]:
+        img = mpimg.imread(out / f)
+        assert img.shape[0] > 300 and img.shape[1] > 500      # a real figure, not a stub
+
+
+def test_numbers_in_quick_mode(quick):
+    _, r = quick
+    ex = _load_expected()
+    W, P = r["results"]["wedge"], r["results"]["pipe"]
+    assert W["p1"]["0"]["zeta_star"] == pytest.approx(ex.WEDGE["zeta_rho0"]["value"], abs=2e-6)
+    assert W["p1"]["4"]["zeta_star"] == pytest.approx(ex.WEDGE["zeta_rho4"]["value"], abs=2e-6)
+    assert P["p1"]["0"]["zeta_star"] == pytest.approx(ex.PIPE["zeta_rho0"]["value"], abs=2e-5)
+    assert P["p1"]["3"]["zeta_star"] == pytest.approx(ex.PIPE["zeta_rho3"]["value"], abs=2e-5)
+    for rec in (W["p1"]["4"], P["p1"]["3"]):
+        assert rec["certificate_ok"] and rec["placements_in_regions"]
+    # coarse bisection still brackets the paper's rho^S
+    for res, exp in ((W, ex.WEDGE), (P, ex.PIPE)):
+        a2 = res["alg2"]
+        assert a2["rho1"] <= exp["rho_s"]["value"] + 1e-4 and exp["rho_s"]["value"] <= a2["rho2"] + 1e-4
+    assert 11.2 < P["critical_kappa"] < 11.4 and math.isinf(W["critical_kappa"])
+    inf_w = [p for p in W["alg3"] if math.isinf(p["kappa"])][0]
+    assert inf_w["rho_s"] > 1.2                                   # form-closure
+    assert [p for p in P["alg3"] if math.isinf(p["kappa"])][0]["rho_s"] == 0.0
+    # the paper's r6* typo is detected by recomputation
+    pc = W["paper_point"]
+    assert pc["zeta_i_paper_u"][5] < 0 < pc["zeta_i_fixed_r6"][5]
+
+
+def test_tables_and_report(quick):
+    out, _ = quick
+    with open(out / "table2_pipe.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) >= 15 and rows[0]["paper_rho"] == "1.5"
+    assert float(rows[0]["zeta_star_scaled"]) == pytest.approx(-0.4673, abs=2e-4)
+    text = (out / "report.md").read_text()
+    for needle in ("Quick mode", "typo", "2.4844", "not unique", "Pentium", "13.84", "24.81",
+                   "1.02", "1.52", "κ at which ρ^S reaches 0", "mirror"):
+        assert needle in text, needle
+
+
+def test_main_writes_and_reports(tmp_path, capsys, monkeypatch):
+    import conegrasp.reproduce as rp
+
+    calls = {}
+
+    def fake(out, progress, quick, jobs):
+        calls.update(out=out, progress=progress, quick=quick, jobs=jobs)
+        return {"out_dir": str(out), "files": [], "results": {}, "time": 0.0}
+
+    monkeypatch.setattr(rp, "reproduce", fake)
+    assert main(["--out", str(tmp_path), "--quick", "--quiet", "--jobs", "1"]) == 0
+    assert calls == {"out": str(tmp_path), "progress": False, "quick": True, "jobs": 1}
+    assert "report" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_full_reproduction(tmp_path):
+    r = reproduce(tmp_path, progress=False)
+    ex = _load_expected()
+    P = r["results"]["pipe"]
+    assert P["alg2"]["rho_s"] == pytest.approx(ex.PIPE["rho_s"]["value"], abs=3e-4)
+    assert r["results"]["wedge"]["alg2"]["rho_s"] == pytest.approx(ex.WEDGE["rho_s"]["value"], abs=3e-4)
+    assert len(P["alg2"]["iterations"]) == len(ex.TABLE2)
