@@ -272,3 +272,14 @@ def test_frictionless_cube_is_exact():
     assert b.force_closure is True and r.force_closure is True
     assert b.lower == pytest.approx(b.upper, abs=1e-12)
     assert r.zeta_star == pytest.approx(b.upper, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_cross_check_many_grasps_16_edges():
+    """The issue's 16-edge cones on many more random grasps (slow: pytest -m slow)."""
+    decided = 0
+    for seed in range(1000, 1060):
+        g = random_grasp(seed)
+        b, r = _check_against_bracket(g, (1.0, 2.0)[seed % 2], 16)
+        decided += b.force_closure is not None
+    assert decided >= 55
