@@ -51,18 +51,18 @@ from .tolerance import critical_kappa, solve_problem2
 CONFIG = {
     "wedge": {
         "method": "decoupled", "rho_upper": 4.0, "eps_rho": 1e-4,
-        "curve": np.linspace(0.0, 4.0, 41), "radii": [0.0, 4.0],
+        "curve": np.linspace(0.0, 4.0, 33), "radii": [0.0, 4.0],
         "zeta_scale": 1e-2, "unit": "mm",
-        "kappas": [1.0, 1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0, 20.0, 100.0, 1e4],
+        "kappas": [1.0, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, 1e4],
         "trajectory_contact": 0,
     },
     "pipe": {
         "method": "decoupled", "rho_upper": 3.0, "eps_rho": 1e-4,
-        "curve": np.linspace(0.0, 3.0, 31), "radii": [0.0, 3.0],
+        "curve": np.linspace(0.0, 3.0, 25), "radii": [0.0, 3.0],
         "check_radii": [1.5, 2.25, 1.875],
         "zeta_scale": 1e-1, "unit": "length units",
-        "kappas": [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0],
-        "kappa_near_critical": [0.97, 0.99, 0.999],
+        "kappas": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 11.0, 12.0, 13.0],
+        "kappa_near_critical": [0.99],
         "trajectory_contact": None,
     },
 }
@@ -342,13 +342,14 @@ def _figures(out: Path, res: dict, ex) -> dict:
         r = res[name]
         fin = [p for p in r["alg3"] if math.isfinite(p["kappa"])]
         inf = [p for p in r["alg3"] if math.isinf(p["kappa"])]
-        show = [p for p in fin if p["kappa"] <= (25.0 if name == "wedge" else 15.0)]
+        show = fin if name == "wedge" else [p for p in fin if p["kappa"] <= 15.0]
         lim = inf[0]["rho_s"] if inf else None
         figs[fig] = str(plot.plot_rho_kappa(
             out / fig, [p["kappa"] for p in show], [p["rho_s"] for p in show],
             limit=lim, limit_label=(None if lim is None else
                                     f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f}"),
             critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
+            log_x=(name == "wedge"),
             paper_limit=ex.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None))
     return figs
 
@@ -654,17 +655,36 @@ def reproduce(out_dir="repro_out", *, progress: bool = True, quick: bool = False
             res = {n: f.result() for n, f in futs.items()}
     else:
         res = {n: _run_example(n, quick, progress) for n in names}
-    _say("figures and tables", progress)
-    figs = _figures(out, res, ex)
-    _write_table(out, "table1_wedge", res["wedge"], ex.TABLE1, ex.TABLE1_ZETA_SCALE)
-    _write_table(out, "table2_pipe", res["pipe"], ex.TABLE2, ex.TABLE2_ZETA_SCALE)
     wall = time.perf_counter() - t0
-    _report(out, res, ex, figs, wall, jobs)
     with open(out / "results.json", "w") as fh:
-        json.dump(res, fh, indent=1, default=_json_default)
+        json.dump({"results": res, "wall": wall, "jobs": jobs}, fh, indent=1, default=_json_default)
+    _say("figures and tables", progress)
+    render(out, res, wall=wall, jobs=jobs)
     files = sorted(str(p) for p in out.iterdir())
     _say(f"done in {wall:.1f} s; report: {out / 'report.md'}", progress)
     return {"out_dir": str(out), "files": files, "results": res, "time": wall}
+
+
+def render(out_dir, results: dict | None = None, *, wall: float | None = None,
+           jobs: int | None = None) -> str:
+    """Write the figures, tables and report from computed results.
+
+    Without ``results`` they are read from ``out_dir/results.json`` (so the
+    outputs can be re-rendered without recomputing). Returns the report text.
+    """
+    out = Path(out_dir)
+    if results is None:
+        saved = json.loads((out / "results.json").read_text())
+        results, wall, jobs = saved["results"], saved.get("wall", math.nan), saved.get("jobs", 1)
+    for r in results.values():  # JSON turns inf into a string via _json_default
+        for p in r.get("alg3", []):
+            p["kappa"] = float(p["kappa"])
+        r["critical_kappa"] = float(r["critical_kappa"])
+    ex = _load_expected()
+    figs = _figures(out, results, ex)
+    _write_table(out, "table1_wedge", results["wedge"], ex.TABLE1, ex.TABLE1_ZETA_SCALE)
+    _write_table(out, "table2_pipe", results["pipe"], ex.TABLE2, ex.TABLE2_ZETA_SCALE)
+    return _report(out, results, ex, figs, math.nan if wall is None else wall, jobs or 1)
 
 
 def _json_default(o):
@@ -678,14 +698,20 @@ def _json_default(o):
 
 
 def main(argv=None) -> int:
-    """``conegrasp reproduce [--out DIR] [--quick] [--jobs N] [--quiet]``."""
+    """``conegrasp reproduce [--out DIR] [--quick] [--jobs N] [--quiet] [--render-only]``."""
     ap = argparse.ArgumentParser(prog="conegrasp reproduce",
                                  description="Regenerate the paper's figures, tables and a report.")
     ap.add_argument("--out", default="repro_out", help="output directory (default repro_out)")
     ap.add_argument("--quick", action="store_true", help="coarse smoke-test run")
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2 on 2+ cores)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("--render-only", action="store_true",
+                    help="redraw figures, tables and report from DIR/results.json")
     args = ap.parse_args(argv)
+    if args.render_only:
+        render(args.out)
+        print(f"re-rendered {Path(args.out) / 'report.md'}")
+        return 0
     r = reproduce(args.out, progress=not args.quiet, quick=args.quick, jobs=args.jobs)
     print(f"wrote {len(r['files'])} files to {r['out_dir']} in {r['time']:.1f} s "
           f"(report: {Path(r['out_dir']) / 'report.md'})")
