@@ -675,6 +675,8 @@ def render(out_dir, results: dict | None = None, *, wall: float | None = None,
     out = Path(out_dir)
     if results is None:
         saved = json.loads((out / "results.json").read_text())
+        if "results" not in saved:  # an older file holding the results only
+            saved = {"results": saved}
         results, wall, jobs = saved["results"], saved.get("wall", math.nan), saved.get("jobs", 1)
     for r in results.values():  # JSON turns inf into a string via _json_default
         for p in r.get("alg3", []):
