@@ -71,7 +71,7 @@ SCIP_FEASTOL = 1e-9
 SCIP_GAP = 1e-9
 """SCIP ``limits/gap`` and ``limits/absgap`` (relative / absolute)."""
 
-SAFETY = 1e-8
+SAFETY = 1e-9
 """Relative safety margin added to SCIP's dual bound, times (1 + B)."""
 
 DEFAULT_TIME_LIMIT = 120.0
@@ -115,6 +115,10 @@ class GlobalModel:
     bound : float
         B, the a-priori bound |t| ≤ B (Cauchy–Schwarz).
     kappa, rho : float
+    origin : (3,) float
+        Origin of the model's frame (0 unless ``balanced``).
+    length : float
+        Length unit of the model's frame (1 unless ``balanced``).
     """
 
     model: object
@@ -127,6 +131,40 @@ class GlobalModel:
     kappa: float
     rho: float
     problem: UncertainGrasp = field(repr=False, default=None)
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    length: float = 1.0
+
+    def to_world(self, u, ps):
+        """Map a model solution (ũ, p̃) to the world twist and region parameters.
+
+        Returns
+        -------
+        u : (6,) float
+            [ε; φ] with ε = ε̃ − φ × c, φ = φ̃ / L (not normalised).
+        ps : list of (dim_i,) float
+        """
+        u = np.asarray(u, float)
+        phi = u[3:] / self.length
+        eps = u[:3] - np.cross(phi, self.origin)
+        return np.concatenate([eps, phi]), [np.asarray(p, float) * self.length for p in ps]
+
+    def twist_map(self) -> np.ndarray:
+        """(6, 6) float: M with ũ = M u (identity unless ``balanced``)."""
+        c = self.origin
+        cx = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+        M = np.eye(6)
+        M[:3, 3:] = -cx
+        M[3:, 3:] *= self.length
+        return M
+
+    def world_bound(self, t_upper: float) -> float:
+        """A bound on ζ* (unit world twists) from a bound t_upper on the model's optimum.
+
+        ζ_i is positively homogeneous, so ζ(u) = ‖Mu‖ ζ(Mu/‖Mu‖); for t_upper < 0
+        this gives ζ* ≤ σ_min(M) t_upper, for t_upper ≥ 0 ζ* ≤ σ_max(M) t_upper.
+        """
+        sv = np.linalg.svd(self.twist_map(), compute_uv=False)
+        return float((sv[-1] if t_upper < 0 else sv[0]) * t_upper)
 
 
 def _check_regions(regions):
@@ -139,18 +177,19 @@ def _check_regions(regions):
                          f"contact {i} lies on a {type(rg).__name__}")
 
 
-def _t_bound(regions, mu, mu_s, rho_max: float) -> float:
+def _t_bound(centers, mu, mu_s, rho_max: float) -> float:
     """B ≥ |ζ_i(u, r)| for ‖u‖ ≤ 1 and r in the regions (Cauchy–Schwarz)."""
     B = 0.0
-    for rg, m, ms in zip(regions, mu, mu_s):
-        R = float(np.linalg.norm(rg.center)) + rho_max
+    for c, m, ms in zip(centers, mu, mu_s):
+        R = float(np.linalg.norm(c)) + rho_max
         B = max(B, (1.0 + m) * math.sqrt(1.0 + R * R) + ms)
     return B
 
 
 def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                        rho_variable: bool = False, rho_max: float | None = None,
-                       zeta_floor: float = 0.0, verbose: bool = False) -> GlobalModel:
+                       zeta_floor: float = 0.0, balanced: bool = False,
+                       world_norm: bool = False, verbose: bool = False) -> GlobalModel:
     """Build the SCIP model of Problem 1 (epigraph form of (40)) without solving it.
 
     Parameters
@@ -168,6 +207,18 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         Upper bound on the radius variable (default: ``rho``).
     zeta_floor : float
         Right-hand side of ζ_i ≥ zeta_floor in the direct model.
+    balanced : bool
+        Pose the model in the *balanced frame*: origin at the contacts'
+        centroid c, lengths divided by L = :meth:`Grasp.scale`, twist
+        ũ = [ε + φ × c; L φ] (so that δ_i, hence every ζ_i, is unchanged).
+        The map u ↦ ũ is a linear bijection, so the *sign* of the optimum
+        (force-closure or not) is the same as for (40), but ‖ũ‖ = 1 is a
+        different normalisation and t is not ζ*. Better conditioned; used for
+        sign decisions. :meth:`GlobalModel.to_world` maps solutions back.
+    world_norm : bool
+        With ``balanced``, keep the world normalisation ‖u‖ = 1 of (40),
+        written as ‖M⁻¹ũ‖² = 1 in the balanced variables: t is then ζ*
+        itself, with the better-conditioned variables.
     verbose : bool
         Let SCIP print its log.
 
@@ -188,7 +239,14 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     _check_regions(regions)
     grasp = problem.grasp
     mu, mu_s = grasp.friction(kappa)
-    B = _t_bound(regions, mu, mu_s, rmax)
+    if balanced:
+        origin, L = grasp.positions.mean(axis=0), grasp.scale()
+    else:
+        origin, L = np.zeros(3), 1.0
+    mu_s = mu_s / L
+    B = _t_bound([(rg.center - origin) / L for rg in regions], mu, mu_s, rmax / L)
+    if balanced and world_norm:  # t is ζ* of unit world twists
+        B = _t_bound([rg.center for rg in regions], mu, mu_s * L, rmax)
 
     m = pyscipopt.Model("conegrasp-global")
     if not verbose:
@@ -197,13 +255,26 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     m.setParam("limits/gap", SCIP_GAP)
     m.setParam("limits/absgap", SCIP_GAP)
 
-    u = [m.addVar(f"u{j}", lb=-1.0, ub=1.0) for j in range(6)]
+    tmp = GlobalModel(None, [], None, [], None, regions, 0.0, kappa, rho, problem, origin, L)
+    M = tmp.twist_map()
+    umax = float(np.linalg.norm(M, 2)) if (world_norm and balanced) else 1.0  # bound on ‖ũ‖
+    if world_norm and balanced:
+        # ‖M⁻¹ũ‖² = 1: the world normalisation of (40) written in the balanced variables
+        Minv = np.linalg.inv(M)
+        Q = Minv.T @ Minv
+        box = np.linalg.norm(M, axis=1)
+        u = [m.addVar(f"u{j}", lb=-box[j], ub=box[j]) for j in range(6)]
+        norm2 = pyscipopt.quicksum(float(Q[a, b]) * u[a] * u[b] for a in range(6) for b in range(6)
+                                   if abs(Q[a, b]) > 0.0)
+    else:
+        u = [m.addVar(f"u{j}", lb=-1.0, ub=1.0) for j in range(6)]
+        norm2 = pyscipopt.quicksum(x * x for x in u)
     eps, phi = u[:3], u[3:]
-    m.addCons(pyscipopt.quicksum(x * x for x in u) <= 1.0, name="unit_le")
-    m.addCons(pyscipopt.quicksum(x * x for x in u) >= 1.0, name="unit_ge")
+    m.addCons(norm2 <= 1.0, name="unit_le")
+    m.addCons(norm2 >= 1.0, name="unit_ge")
     if rho_variable:
         t = None
-        rho_var = m.addVar("rho", lb=0.0, ub=rmax)
+        rho_var = m.addVar("rho", lb=0.0, ub=rmax / L)
         m.setObjective(rho_var, sense="minimize")
     else:
         rho_var = None
@@ -213,21 +284,21 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     ps = []
     for i, (c, rg) in enumerate(zip(grasp.contacts, regions)):
         n = np.asarray(rg.center_normal, float)
-        r0 = np.asarray(rg.center, float)
+        r0 = (np.asarray(rg.center, float) - origin) / L
         movable = isinstance(rg, DiscRegion) and (rho_variable or rg.rho > 0)
         if movable:
-            lim = rmax if rho_variable else rg.rho
+            lim = (rmax if rho_variable else rg.rho) / L
             p = [m.addVar(f"p{i}_{j}", lb=-lim, ub=lim) for j in range(2)]
             if rho_variable:
                 m.addCons(p[0] * p[0] + p[1] * p[1] <= rho_var * rho_var, name=f"ball{i}")
             else:
-                m.addCons(p[0] * p[0] + p[1] * p[1] <= rg.rho ** 2, name=f"ball{i}")
+                m.addCons(p[0] * p[0] + p[1] * p[1] <= lim ** 2, name=f"ball{i}")
             E = rg.E
         else:
             p, E = [], np.zeros((3, 0))
         ps.append(p)
         R = float(np.linalg.norm(r0)) + (rmax if movable else 0.0)
-        dbound = math.sqrt(1.0 + R * R)
+        dbound = umax * math.sqrt(1.0 + R * R)
 
         def movement(v, name):
             expr = pyscipopt.quicksum(float(v[a]) * eps[a] for a in range(3))
@@ -255,14 +326,14 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         quad = mu[i] ** 2 * (do * do + dt * dt)
         ds = pyscipopt.quicksum(float(n[a]) * phi[a] for a in range(3))
         if c.type is ContactType.SFCE:
-            dsv = m.addVar(f"ds{i}", lb=-1.0, ub=1.0)
+            dsv = m.addVar(f"ds{i}", lb=-umax, ub=umax)
             m.addCons(dsv == ds, name=f"def_ds{i}")
             quad = quad + mu_s[i] ** 2 * dsv * dsv
         m.addCons(quad <= s * s, name=f"cone{i}")
         if c.type is ContactType.SFCL:
             m.addCons(mu_s[i] * ds <= s, name=f"tors{i}+")
             m.addCons(-mu_s[i] * ds <= s, name=f"tors{i}-")
-    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem)
+    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem, origin, L)
 
 
 def safety_margin(gm: GlobalModel) -> float:
@@ -345,6 +416,7 @@ def run_scip(gm: GlobalModel, *, time_limit: float = DEFAULT_TIME_LIMIT, gap: fl
         sol = m.getBestSol()
         u = np.array([m.getSolVal(sol, x) for x in gm.u])
         ps = [np.array([m.getSolVal(sol, x) for x in p]) for p in gm.p]
+        u, ps = gm.to_world(u, ps)
         primal = (u, ps, float(m.getSolObjVal(sol)))
     try:
         g = float(m.getGap())
@@ -448,7 +520,7 @@ def verify_witness(problem: UncertainGrasp, kappa: float, rho: float, u, ps, *,
 def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                           tol: Tolerances = DEFAULT, progress: bool = False,
                           time_limit: float = DEFAULT_TIME_LIMIT, gap: float = 1e-3,
-                          abs_gap: float = 1e-6, rng=0) -> Problem1Result:
+                          abs_gap: float = 1e-6, balanced: bool = True, rng=0) -> Problem1Result:
     """Proven bounds on ζ*(κ, ρ) over whole regions (Problem 1, eq. (40)).
 
     Parameters
@@ -462,6 +534,9 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         Seconds for SCIP; on timeout the bounds reached so far are returned.
     gap, abs_gap : float
         Relative / absolute gap between the bounds at which SCIP stops.
+    balanced : bool
+        Pose the model in the balanced frame with the world normalisation
+        (see :func:`build_global_model`); the bounds are on ζ* either way.
     progress : bool
         One line on stderr when done.
 
@@ -478,7 +553,7 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     t_start = time.perf_counter()
     kappa = check_kappa(kappa)
     rho = check_rho(rho)
-    gm = build_global_model(problem, kappa, rho)
+    gm = build_global_model(problem, kappa, rho, balanced=balanced, world_norm=True)
     pad = safety_margin(gm)
     out = run_scip(gm, time_limit=time_limit, gap=gap, abs_gap=abs_gap)
     if out.primal is None:  # no SCIP solution: start from the nominal twist
@@ -506,3 +581,237 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     return Problem1Result(verdict, certified, float(w.zeta), w.twist, w.placement, w.normals,
                           w.params, kappa, rho, "global", w.oracle, zeta_lower=float(w.zeta),
                           zeta_upper=float(upper), time=elapsed, starts=1, extra=extra)
+
+
+# ---------------------------------------------------------------------------
+# Problem 2: sign decisions
+# ---------------------------------------------------------------------------
+
+@dataclass
+class SignDecision:
+    """Outcome of deciding the sign of ζ*(κ, ρ) globally.
+
+    Attributes
+    ----------
+    rho : float
+    decision : str
+        ``"force-closure"`` (proved: padded ζ* upper bound < 0 over the whole
+        regions), ``"witness"`` (a verified non-force-closure placement) or
+        ``"undecided"`` (time limit, or |ζ*| within the safety margin).
+    zeta_lower, zeta_upper : float
+        What is proven about ζ*(ρ): the witness value (or -inf) and the padded
+        bound (or +inf).
+    witness : Witness or None
+    time : float
+    scip_status : str
+    nodes : int
+    """
+
+    rho: float
+    decision: str
+    zeta_lower: float
+    zeta_upper: float
+    witness: Witness | None
+    time: float
+    scip_status: str
+    nodes: int
+
+
+def decide_sign(problem: UncertainGrasp, kappa: float, rho: float, *,
+                time_limit: float = DEFAULT_TIME_LIMIT, tol: Tolerances = DEFAULT,
+                balanced: bool = True, rng=0) -> SignDecision:
+    """Prove ζ*(κ, ρ) < 0 or exhibit a verified placement with ζ ≥ 0.
+
+    SCIP runs with the objective limit −2·pad (pad = :func:`safety_margin`):
+    "infeasible" then proves ζ* ≤ −2·pad, i.e. the padded bound −pad < 0; any
+    solution found stops the search and is re-verified (:func:`verify_witness`);
+    if it is not a non-force-closure witness, SCIP continues from where it
+    stopped until the next better solution.
+    """
+    t0 = time.perf_counter()
+    gm = build_global_model(problem, kappa, rho, balanced=balanced)
+    pad = safety_margin(gm)
+    limit = -2.0 * pad
+    nsol = 1
+    lower, upper, wit = -math.inf, math.inf, None
+    remaining = time_limit
+    while True:
+        out = run_scip(gm, time_limit=max(remaining, 0.01),
+                       objlimit=limit if nsol == 1 else None, solution_limit=nsol)
+        remaining = time_limit - (time.perf_counter() - t0)
+        if out.status == "infeasible":
+            upper = min(upper, gm.world_bound(limit + pad))
+            decision = "force-closure"
+            break
+        if out.primal is not None:
+            w = verify_witness(problem, kappa, rho, out.primal[0], out.primal[1], tol=tol, rng=rng)
+            if w.zeta > lower:
+                lower, wit = w.zeta, w
+            if w.non_force_closure:
+                decision = "witness"
+                break
+        if out.status != "sollimit" or remaining <= 0:
+            if math.isfinite(out.dual_bound):
+                upper = min(upper, gm.world_bound(out.dual_bound + pad))
+            decision = "force-closure" if upper < 0 else "undecided"
+            break
+        nsol += 1
+    return SignDecision(rho, decision, lower, max(upper, lower), wit,
+                        time.perf_counter() - t0, out.status, out.nodes)
+
+
+@dataclass
+class Problem2GlobalResult:
+    """Certified bracket of ρ^S (Problem 2).
+
+    Attributes
+    ----------
+    rho_s_lower : float
+        Every radius ≤ rho_s_lower is proven force-closure (−inf if not even ρ = 0 is).
+    rho_s_upper : float
+        A verified non-force-closure placement exists within this radius
+        (+inf if none was found up to ρ^U).
+    iterations : list of dict
+        One per decision: ``loop, rho1, rho2, rho, decision, zeta_lower, zeta_upper, time``
+        (rho1, rho2: the bracket before the decision).
+    rho_upper : float
+        ρ^U used.
+    kappa, eps_rho : float
+    status : str
+    time : float
+    witness : Witness or None
+        The witness at rho_s_upper.
+    """
+
+    rho_s_lower: float
+    rho_s_upper: float
+    iterations: list
+    rho_upper: float
+    kappa: float
+    eps_rho: float
+    status: str
+    time: float
+    witness: Witness | None = None
+
+    @property
+    def rho_s(self) -> float:
+        """Midpoint of the bracket (for reports that want one number)."""
+        if math.isfinite(self.rho_s_lower) and math.isfinite(self.rho_s_upper):
+            return 0.5 * (self.rho_s_lower + self.rho_s_upper)
+        return self.rho_s_lower if math.isfinite(self.rho_s_lower) else self.rho_s_upper
+
+    @property
+    def width(self) -> float:
+        return self.rho_s_upper - self.rho_s_lower
+
+
+def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
+                          eps_rho: float = 1e-4, *, progress: bool = False,
+                          time_limit: float = DEFAULT_TIME_LIMIT, screen_time: float = 2.0,
+                          total_time_limit: float = 600.0, tol: Tolerances = DEFAULT,
+                          rng=0) -> Problem2GlobalResult:
+    """Certified bracket [rho_s_lower, rho_s_upper] of ρ^S(κ) by sign decisions.
+
+    Regions are nested in ρ, so a proof of force-closure at ρ covers every
+    smaller radius and a witness at ρ (lying within radius ρ_w ≤ ρ) proves
+    ρ^S ≤ ρ_w. Finding a witness above ρ^S takes SCIP a fraction of a second,
+    while proving force-closure costs roughly in proportion to 1/|ζ*(ρ)|, so
+    the work is split in two phases:
+
+    1. *Screening* — bisection in which each decision gets only
+       ``screen_time`` seconds. A witness moves ``rho_s_upper`` down; a proof
+       moves ``rho_s_lower`` up; a timeout counts as "probably force-closure"
+       for choosing the next trial only (it proves nothing).
+    2. *Proof* — once the screening bracket is narrower than ε_ρ, one full
+       decision at ``rho_s_upper − 0.9 ε_ρ`` (``time_limit`` seconds). A
+       witness there sends the search back to phase 1.
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    kappa : float
+        κ ≥ 1.
+    rho_upper : float, optional
+        ρ^U (default :meth:`UncertainGrasp.default_rho_upper`).
+    eps_rho : float
+        Target bracket width (length units).
+    time_limit : float
+        Seconds for each proving decision.
+    screen_time : float
+        Seconds for each screening decision.
+    total_time_limit : float
+        Seconds for the whole bracket; the bracket reached is returned.
+    progress : bool
+        One line per decision on stderr.
+
+    Returns
+    -------
+    Problem2GlobalResult
+        ``status`` is ``"bracketed"`` when the width is ≤ ε_ρ, otherwise it says why not.
+    """
+    t0 = time.perf_counter()
+    kappa = check_kappa(kappa)
+    ru = problem.default_rho_upper() if rho_upper is None else check_rho(rho_upper, "rho_upper")
+    eps_rho = as_positive(eps_rho, "eps_rho")
+    if math.isinf(ru):
+        raise InputError("rho_upper", "the global method needs a finite rho^U")
+    st = {"lo": -math.inf, "hi": math.inf, "guess": -math.inf, "wit": None}
+    iterations = []
+
+    def decide(rho, limit, phase):
+        left = total_time_limit - (time.perf_counter() - t0)
+        d = decide_sign(problem, kappa, rho, time_limit=max(0.1, min(limit, left)), tol=tol,
+                        rng=rng)
+        row = {"loop": len(iterations) + 1, "rho1": st["lo"], "rho2": st["hi"], "rho": rho,
+               "decision": d.decision, "zeta_lower": d.zeta_lower, "zeta_upper": d.zeta_upper,
+               "time": d.time, "phase": phase}
+        iterations.append(row)
+        if d.decision == "force-closure":
+            st["lo"] = max(st["lo"], rho)
+        elif d.decision == "witness":
+            r_w = min(rho, d.witness.radius)
+            if r_w < st["hi"]:
+                st["hi"], st["wit"] = r_w, d.witness
+        else:
+            st["guess"] = max(st["guess"], rho)
+        if st["guess"] >= st["hi"]:
+            st["guess"] = -math.inf
+        _progress(f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
+                  f"{d.decision} (zeta in [{d.zeta_lower:.3e}, {d.zeta_upper:.3e}], "
+                  f"{d.time:.2f} s); bracket [{st['lo']:.6g}, {st['hi']:.6g}]", progress)
+        return d.decision
+
+    status = "bracketed"
+    if decide(ru, time_limit, "end") == "force-closure":
+        status = "force-closure up to rho^U"
+    elif decide(0.0, time_limit, "end") == "witness":
+        status = "not force-closure at rho = 0"
+    elif st["lo"] < 0:
+        status = "undecided at rho = 0"
+    else:
+        while st["hi"] - st["lo"] > eps_rho:
+            if time.perf_counter() - t0 >= total_time_limit:
+                status = "time limit"
+                break
+            if len(iterations) > 200:
+                status = "iteration limit"
+                break
+            hi = st["hi"] if math.isfinite(st["hi"]) else ru
+            a = max(st["lo"], st["guess"], 0.0)
+            if hi - a > eps_rho:
+                decide(0.5 * (a + hi), screen_time, "screen")
+                continue
+            trial = hi - 0.9 * eps_rho
+            if decide(trial, time_limit, "proof") == "undecided":
+                status = "proof not reached (time limit or zeta* within the safety margin)"
+                break
+    return Problem2GlobalResult(st["lo"], st["hi"], iterations, ru, kappa, eps_rho, status,
+                                time.perf_counter() - t0, st["wit"])
+
+
+def as_positive(x, name):
+    from .contacts import as_scalar
+    v = as_scalar(x, name)
+    if not v > 0:
+        raise InputError(name, f"must be > 0, got {v:g}")
+    return v
