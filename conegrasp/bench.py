@@ -57,6 +57,55 @@ PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
 _LAST_CPU: list = [math.nan]
 
 
+_BLAS_SET = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+             "openblas_set_num_threads64_", "openblas_set_num_threads")
+_BLAS_GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads",
+             "openblas_get_num_threads64_", "openblas_get_num_threads")
+
+
+def limit_blas_threads(n: int | None) -> list[dict]:
+    """Set the thread count of every loaded OpenBLAS (numpy's and scipy's) to ``n``.
+
+    The searches call BLAS on tiny matrices (SLSQP on ~20 variables); a
+    multi-threaded OpenBLAS then spends most of its time waking threads. On a
+    loaded 2-core machine SLSQP ran ~10× slower with 2 BLAS threads than with 1.
+    Setting ``OPENBLAS_NUM_THREADS=1`` before numpy is imported has the same
+    effect; this does it at run time through ctypes (Linux, OpenBLAS only).
+
+    Parameters
+    ----------
+    n : int or None
+        Threads per library; None leaves them alone (and only reports).
+
+    Returns
+    -------
+    list of dict
+        ``{"library", "before", "after"}`` per OpenBLAS found.
+    """
+    import ctypes
+
+    out = []
+    try:
+        with open("/proc/self/maps") as fh:
+            libs = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and ".so" in ln})
+    except OSError:
+        return out
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        get = next((getattr(lib, g) for g in _BLAS_GET if hasattr(lib, g)), None)
+        put = next((getattr(lib, g) for g in _BLAS_SET if hasattr(lib, g)), None)
+        if get is None or put is None:
+            continue
+        before = int(get())
+        if n is not None:
+            put(ctypes.c_int(int(n)))
+        out.append({"library": path.rsplit("/", 1)[-1], "before": before, "after": int(get())})
+    return out
+
+
 def _timed(fn, repeats: int, warmup: int):
     """Run ``fn`` warm-up + repeats times; return (last result, median s, min s).
 
@@ -152,7 +201,10 @@ def _verdict(fc):
 def render(report: dict) -> str:
     """Text tables of a benchmark report."""
     L = [f"conegrasp benchmark  ({report['machine']}; load average {report['load']})",
-         "  wall-clock medians after warm-up; 'cpu' = CPU time of this process", ""]
+         "  wall-clock medians after warm-up; 'cpu' = CPU time of this process",
+         "  OpenBLAS threads: " + (", ".join(f"{b['library']} {b['before']}->{b['after']}"
+                                             for b in report.get("blas_threads", [])) or "n/a"),
+         ""]
     if "oracle" in report:
         L.append("(a) fixed-contact oracle vs qhull Ferrari-Canny (linearized cones), wedge, kappa = 1")
         L.append(f"  {'grasp':<17}{'method':<20}{'median ms':>10}{'min ms':>9}{'cpu ms':>9}  {'verdict':<10}"
@@ -201,6 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=["bisection", "secant"], help="Algorithm 2 root finders")
     p.add_argument("--only", nargs="+", choices=["oracle", "algorithm1", "algorithm2"],
                    help="run only these sections")
+    p.add_argument("--blas-threads", type=int, default=1,
+                   help="OpenBLAS threads during the benchmark (0: leave as configured)")
     return p
 
 
@@ -215,9 +269,10 @@ def _load() -> str:
 def run(args) -> dict:
     """Run the selected sections; return the report dict."""
     sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
+    blas = limit_blas_threads(args.blas_threads if args.blas_threads > 0 else None)
     report = {"machine": f"{platform.processor() or platform.machine()}, "
                          f"Python {platform.python_version()}",
-              "load": _load()}
+              "load": _load(), "blas_threads": blas}
     if "oracle" in sections:
         report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
     if "algorithm1" in sections:
@@ -237,6 +292,9 @@ def main(argv=None) -> int:
         return int(exc.code or 0)
     if args.repeats < 1 or args.qhull_repeats < 1 or args.alg1_repeats < 1 or args.alg2_repeats < 1:
         print("repeats: must be >= 1", file=sys.stderr)
+        return 2
+    if args.blas_threads < 0:
+        print("blas-threads: must be >= 0", file=sys.stderr)
         return 2
     if args.edges < 3:
         print("edges: must be >= 3", file=sys.stderr)

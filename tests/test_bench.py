@@ -29,3 +29,15 @@ def test_bench_text_and_bad_args(capsys):
     assert main(["--edges", "2"]) == 2
     assert main(["--repeats", "0"]) == 2
     assert main(["--no-such-option"]) == 2
+
+
+def test_limit_blas_threads_roundtrip():
+    from conegrasp.bench import limit_blas_threads
+
+    info = limit_blas_threads(None)
+    for b in info:
+        assert b["before"] == b["after"] >= 1
+    if info:
+        before = info[0]["before"]
+        assert all(b["after"] == 1 for b in limit_blas_threads(1))
+        assert all(b["after"] == before for b in limit_blas_threads(before))
