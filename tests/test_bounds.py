@@ -1,0 +1,167 @@
+"""Tests of conegrasp.bounds: certified ζ* bounds (SCIP) and the certified ρ^S bracket."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from conegrasp.bounds import (build_global_model, decide_sign, solve_problem1_global,
+                              solve_problem2_global, verify_witness)
+from conegrasp.contacts import Contact, tangent_frame
+from conegrasp.errors import InputError
+from conegrasp.examples import wedge_problem
+from conegrasp.grasp import Grasp
+from conegrasp.problem import UncertainGrasp
+
+pytest.importorskip("pyscipopt")
+
+# the paper's Table 1 (Example 1), as expectations
+WEDGE_ZETA = {2.0: -1.1853e-2, 3.0: 1.8513e-2}
+WEDGE_RHO_S = 2.5
+
+
+@pytest.fixture(scope="module")
+def wedge():
+    return wedge_problem()
+
+
+def test_model_is_inspectable(wedge):
+    gm = build_global_model(wedge, 1.0, 2.0)
+    names = {v.name for v in gm.model.getVars()}
+    assert {f"u{j}" for j in range(6)} <= names and "t" in names
+    # every contact of the wedge slides in its face: two parameters each
+    assert [len(p) for p in gm.p] == [2] * 7
+    cons = {c.name for c in gm.model.getConss()}
+    assert {"unit_le", "unit_ge", "cone0", "cone1", "cone2", "zeta3"} <= cons
+    assert gm.bound > 0
+
+
+def test_balanced_frame_maps_back(wedge):
+    gm = build_global_model(wedge, 1.0, 2.0, balanced=True)
+    rng = np.random.default_rng(1)
+    u = rng.standard_normal(6)
+    ut = gm.twist_map() @ u
+    back, _ = gm.to_world(ut, [])
+    assert np.allclose(back, u)
+
+
+@pytest.mark.parametrize("rho", [2.0, 3.0])
+def test_wedge_problem1_bounds_contain_paper(wedge, rho):
+    res = solve_problem1_global(wedge, 1.0, rho, time_limit=60)
+    assert res.method == "global"
+    assert res.zeta_lower <= res.zeta_upper
+    z = WEDGE_ZETA[rho]
+    assert res.zeta_lower <= z + 5e-7 and z - 5e-7 <= res.zeta_upper
+    assert res.zeta_upper - res.zeta_lower < 1e-4
+    assert res.certified
+    if rho == 2.0:
+        assert res.force_closure is True and res.zeta_upper < 0
+    else:
+        assert res.force_closure is False
+        assert res.oracle.verify().ok
+        chk = res.verify(wedge)
+        assert chk["placements_in_regions"]
+    # the lower bound is attained at the reported twist and placement
+    g = wedge.grasp.placed(res.placement, res.normals)
+    assert g.margin(res.twist) == pytest.approx(res.zeta_lower, abs=1e-12)
+    assert np.linalg.norm(res.twist) == pytest.approx(1.0)
+
+
+def test_wedge_rho_s_bracket(wedge):
+    res = solve_problem2_global(wedge, 1.0, eps_rho=1e-3, time_limit=60)
+    assert res.status == "bracketed"
+    assert res.rho_s_lower <= WEDGE_RHO_S <= res.rho_s_upper + 1e-9
+    assert res.width <= 1e-3
+    assert res.witness is not None and res.witness.non_force_closure
+    assert res.witness.radius <= res.rho_s_upper + 1e-12
+    for row in res.iterations:
+        assert {"loop", "rho1", "rho2", "rho", "decision", "zeta_lower", "zeta_upper",
+                "time"} <= set(row)
+
+
+def test_sign_decisions_agree_with_bounds(wedge):
+    assert decide_sign(wedge, 1.0, 2.4).decision == "force-closure"
+    d = decide_sign(wedge, 1.0, 2.6)
+    assert d.decision == "witness" and d.zeta_lower >= 0
+
+
+def test_witness_is_projected_into_regions(wedge):
+    rho = 3.0
+    ps = [np.array([10.0, 0.0])] * 7  # far outside the discs
+    w = verify_witness(wedge, 1.0, rho, np.ones(6), ps, polish=False)
+    assert all(np.linalg.norm(p) <= rho + 1e-12 for p in w.params)
+    g = wedge.grasp.placed(w.placement, w.normals)
+    assert g.margin(w.twist) == pytest.approx(w.zeta, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# fixed contacts: an independent bracket from qhull on polygonal cones
+# ---------------------------------------------------------------------------
+
+def _qhull_bracket(grasp: Grasp, k: int = 48):
+    """[−d_out, −d_in]: ζ* from inscribed / circumscribed k-gon cones (PCwF/FPC only)."""
+    def dist(scale):
+        pts = []
+        for c in grasp.contacts:
+            n, r = c.normal, c.position
+            if c.mu == 0:
+                f_list = [n]
+            else:
+                o, t = tangent_frame(n)
+                th = 2 * np.pi * np.arange(k) / k
+                f_list = [n + scale * c.mu * (np.cos(a) * o + np.sin(a) * t) for a in th]
+            pts += [np.concatenate([f, np.cross(r, f)]) for f in f_list]
+        hull = ConvexHull(np.array(pts))
+        off = -hull.equations[:, -1]  # unit normals: a·x + b ≤ 0 inside, distance of 0 is −b
+        return float(np.min(off))
+    d_in, d_out = dist(1.0), dist(1.0 / math.cos(math.pi / k))
+    return -d_out, -d_in
+
+
+def _random_fc_grasp(seed):
+    rng = np.random.default_rng(seed)
+    while True:
+        m = int(rng.integers(4, 7))
+        contacts = []
+        for i in range(m):
+            r = rng.normal(size=3)
+            r *= 2.0 / np.linalg.norm(r)
+            n = -r / np.linalg.norm(r) + 0.3 * rng.normal(size=3)
+            typ = "FPC" if rng.random() < 0.3 else "PCwF"
+            contacts.append(Contact(typ, r, n, mu=float(rng.uniform(0.2, 0.8)), name=f"C{i}"))
+        g = Grasp(tuple(contacts))
+        lo, hi = _qhull_bracket(g, k=8)
+        if hi < -1e-3:  # force-closure with some margin
+            return g
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fixed_contacts_contain_qhull_bracket(seed):
+    g = _random_fc_grasp(seed)
+    prob = UncertainGrasp(g, (None,) * g.m)
+    res = solve_problem1_global(prob, 1.0, 0.0, time_limit=30, gap=1e-6, abs_gap=1e-9)
+    q_lo, q_hi = _qhull_bracket(g)
+    # both brackets hold ζ*: the verified value is below the circumscribed-hull
+    # value, the proven bound above the inscribed-hull value
+    assert res.zeta_lower <= q_hi + 1e-9
+    assert res.zeta_upper >= q_lo - 1e-9
+    assert res.zeta_lower >= q_lo - 1e-6  # and SCIP's witness is essentially optimal
+    assert res.force_closure is True and res.certified
+
+
+def test_unsupported_region_raises():
+    from conegrasp.examples import EXAMPLES
+    if "pipe" not in EXAMPLES:
+        pytest.skip("no curved example available")
+    with pytest.raises(InputError) as exc:
+        build_global_model(EXAMPLES["pipe"](), 1.0, 1.0)
+    assert exc.value.field == "method"
+
+
+def test_bad_eps_rho(wedge):
+    with pytest.raises(InputError) as exc:
+        solve_problem2_global(wedge, 1.0, eps_rho=0.0)
+    assert exc.value.field == "eps_rho"
