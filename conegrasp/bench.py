@@ -57,11 +57,6 @@ PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
 _LAST_CPU: list = [math.nan]
 
 
-_BLAS_SET = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
-             "openblas_set_num_threads64_", "openblas_set_num_threads")
-_BLAS_GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads",
-             "openblas_get_num_threads64_", "openblas_get_num_threads")
-
 
 def limit_blas_threads(n: int | None) -> list[dict]:
     """Set the thread count of every loaded OpenBLAS (numpy's and scipy's) to ``n``.
@@ -70,7 +65,7 @@ def limit_blas_threads(n: int | None) -> list[dict]:
     multi-threaded OpenBLAS then spends most of its time waking threads. On a
     loaded 2-core machine SLSQP ran ~10× slower with 2 BLAS threads than with 1.
     Setting ``OPENBLAS_NUM_THREADS=1`` before numpy is imported has the same
-    effect; this does it at run time through ctypes (Linux, OpenBLAS only).
+    effect; this does it at run time through threadpoolctl (any BLAS).
 
     Parameters
     ----------
@@ -82,28 +77,17 @@ def limit_blas_threads(n: int | None) -> list[dict]:
     list of dict
         ``{"library", "before", "after"}`` per OpenBLAS found.
     """
-    import ctypes
+    from threadpoolctl import threadpool_info, threadpool_limits
 
-    out = []
-    try:
-        with open("/proc/self/maps") as fh:
-            libs = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and ".so" in ln})
-    except OSError:
-        return out
-    for path in libs:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        get = next((getattr(lib, g) for g in _BLAS_GET if hasattr(lib, g)), None)
-        put = next((getattr(lib, g) for g in _BLAS_SET if hasattr(lib, g)), None)
-        if get is None or put is None:
-            continue
-        before = int(get())
-        if n is not None:
-            put(ctypes.c_int(int(n)))
-        out.append({"library": path.rsplit("/", 1)[-1], "before": before, "after": int(get())})
-    return out
+    def blas():
+        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    before = blas()
+    if n is not None:
+        threadpool_limits(limits=int(n), user_api="blas")
+    after = blas()
+    return [{"library": path.rsplit("/", 1)[-1], "before": before[path], "after": after.get(path)}
+            for path in before]
 
 
 def _timed(fn, repeats: int, warmup: int):

@@ -39,6 +39,7 @@ from .grasp import Grasp, check_kappa, check_rho
 from .margins import margin_grad
 from .oracle import Oracle, OracleResult, ascend_twist
 from .problem import UncertainGrasp
+from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
 
 METHODS = ("decoupled", "nlp", "sample", "global")
@@ -323,6 +324,7 @@ def random_twist(grasp: Grasp, rng) -> np.ndarray:
     return _unit(np.concatenate([v_c - np.cross(w, c), w]))
 
 
+@single_blas_thread
 def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                    method: str = "decoupled", n_starts: int | None = None, rng=0,
                    warm: list | None = None, tol: Tolerances = DEFAULT,

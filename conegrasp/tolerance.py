@@ -34,6 +34,7 @@ from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
 from .search import Problem1Result, solve_problem1
+from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
 
 
@@ -114,6 +115,7 @@ def _negative(res: Problem1Result, problem: UncertainGrasp, tol: Tolerances) -> 
     return res.zeta_star < -tol.zero_margin * problem.grasp.scale()
 
 
+@single_blas_thread
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
@@ -256,6 +258,7 @@ class CurveResult:
     critical_kappa: float | None = None
 
 
+@single_blas_thread
 def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, with_critical: bool = False, tol: Tolerances = DEFAULT,
