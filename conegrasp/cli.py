@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 
@@ -340,10 +341,12 @@ def main(argv=None) -> int:
         print(f"conegrasp: internal error: {exc.__class__.__name__}: {exc} (rerun with --debug)",
               file=sys.stderr)
         return EXIT_INTERNAL
-    if args.json:
-        print(json.dumps(_jsonable(out), indent=2))
-    else:
-        print(cmd[1](out))
+    try:
+        print(json.dumps(_jsonable(out), indent=2) if args.json else cmd[1](out))
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. piped into `head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return 0
 
 
