@@ -22,11 +22,16 @@ branch-and-bound solver, solves it globally. What each bound rests on:
 * **Upper bound** ``zeta_upper`` — SCIP's dual bound, which covers every unit
   twist and every placement in the regions. It is exact up to SCIP's own
   floating-point tolerances (feasibility tolerance :data:`SCIP_FEASTOL`,
-  absolute/relative gap :data:`SCIP_GAP`); it is not an interval-arithmetic
-  proof. To cover constraint violations up to the feasibility tolerance, the
-  reported bound adds the safety margin :data:`SAFETY` × (1 + B), B the bound
-  on |t| from Cauchy–Schwarz. Force-closure over the whole regions is declared
-  (``certified=True``) only when this padded upper bound is below zero.
+  absolute/relative gap :data:`SCIP_GAP`; SCIP's LP tolerances); SCIP
+  prunes a node only when it is infeasible by more than the feasibility
+  tolerance, so genuine placements are never cut off, but its LP bounds are
+  computed in floating point without a safe (directed-rounding) correction:
+  this is *not* an interval-arithmetic proof (SCIP's exact mode covers linear
+  problems only). As a cushion against that round-off the reported bound adds
+  :data:`SAFETY` × (1 + B) (B: the Cauchy–Schwarz bound on |t|; 1.2e-7 on the
+  wedge) — a heuristic margin, not derived. Force-closure over the whole
+  regions is declared (``certified=True``) only when this padded upper bound
+  is below zero; the bound is at least the verified witness value.
 * **Lower bound** ``zeta_lower`` — a witness re-verified in numpy: SCIP's (or a
   local search's) twist is normalised, its placement is projected into the
   regions, and min_i ζ_i is recomputed with :func:`conegrasp.contacts.margins`.
@@ -35,16 +40,31 @@ branch-and-bound solver, solves it globally. What each bound rests on:
   itself checked in numpy.
 
 Problem 2 (ρ^S) is handled by :func:`solve_problem2_global` through *sign
-decisions*: at each radius SCIP only needs to prove ζ* < 0 (objective limit
-just below zero, nothing better can exist) or to exhibit a placement with
-ζ ≥ 0 (stop at the first such solution), which is much faster than closing
-the gap. Nested regions make both answers monotone in ρ: a proof at ρ covers
-every smaller radius (``rho_s_lower``), a witness at ρ bounds ρ^S from above
-(``rho_s_upper``).
+decisions* (:func:`decide_sign`): at each radius SCIP only needs to prove
+ζ* < 0 (objective limit −2·pad, "infeasible" is the proof) or to exhibit a
+placement with ζ ≥ 0 (stop at the first such solution), which is much faster
+than closing the gap. The sign does not depend on how twists are normalised
+or where the origin is, so sign decisions use a *balanced frame* (origin at
+the contacts' centroid, lengths in units of :meth:`Grasp.scale`), in which
+SCIP's proofs near ρ^S were 30–70× faster on the wedge (1–2 s instead of
+50–120 s at ρ^S − 10⁻³). Nested regions make both answers monotone in ρ: a
+proof at ρ covers every smaller radius (``rho_s_lower``), a witness at ρ
+bounds ρ^S from above (``rho_s_upper``).
+
+Measured on the wedge (2 cores): Problem 1 at ρ = 0, 2, 3, 4 in 0.4–3.3 s
+(relative gap 10⁻³); the ρ^S bracket of width 10⁻³ in ≈ 11 s and of width
+10⁻⁴ in ≈ 28 s. Posing ρ^S directly as one problem (``rho_variable=True``:
+minimise ρ such that some placement admits a unit twist with every ζ_i ≥ 0)
+also works but needed 51 s to close an absolute gap of 10⁻³ (world frame), so
+the bisection on sign decisions is the default.
 
 Where the method applies: contacts that stay fixed (:class:`FixedRegion`) and
-planar discs (:class:`~conegrasp.surfaces.plane.DiscRegion`). Other regions
-raise :class:`~conegrasp.errors.InputError` on the field ``method``.
+planar discs (:class:`~conegrasp.surfaces.plane.DiscRegion`). Curved
+parametric patches (cylinder, torus, sphere: the pipe of Example 2) and mesh
+regions are not modelled yet and raise :class:`~conegrasp.errors.InputError`
+on the field ``method`` (a cylinder or torus patch could be written with
+auxiliary c = cos θ, s = sin θ, c² + s² = 1, which makes δ_i trilinear; a
+mesh region as a disjunction over triangles with one binary per triangle).
 """
 
 from __future__ import annotations
@@ -56,7 +76,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contacts import ContactType, margins as _margins, tangent_frame
+from .contacts import ContactType, as_scalar, tangent_frame
 from .errors import InputError, SolverError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
@@ -556,6 +576,8 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     gm = build_global_model(problem, kappa, rho, balanced=balanced, world_norm=True)
     pad = safety_margin(gm)
     out = run_scip(gm, time_limit=time_limit, gap=gap, abs_gap=abs_gap)
+    if out.status == "infeasible":  # (40) always has feasible points: a numerical failure
+        raise SolverError("scip", out.status, "the epigraph model of (40) cannot be infeasible")
     if out.primal is None:  # no SCIP solution: start from the nominal twist
         u0 = Oracle(tol=tol, value=True, rng=rng).test(problem.grasp, kappa).twist
         cand = (u0, [rg.initial() for rg in gm.regions])
@@ -809,8 +831,8 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
                                 time.perf_counter() - t0, st["wit"])
 
 
-def as_positive(x, name):
-    from .contacts import as_scalar
+def as_positive(x, name: str) -> float:
+    """A finite number > 0 or :class:`InputError` naming ``name``."""
     v = as_scalar(x, name)
     if not v > 0:
         raise InputError(name, f"must be > 0, got {v:g}")

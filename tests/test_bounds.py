@@ -165,3 +165,12 @@ def test_bad_eps_rho(wedge):
     with pytest.raises(InputError) as exc:
         solve_problem2_global(wedge, 1.0, eps_rho=0.0)
     assert exc.value.field == "eps_rho"
+
+
+@pytest.mark.slow
+def test_direct_rho_s_model_brackets_paper(wedge):
+    from conegrasp.bounds import run_scip
+    gm = build_global_model(wedge, 1.0, 0.0, rho_variable=True, rho_max=4.0)
+    out = run_scip(gm, time_limit=60, gap=0.0, abs_gap=1e-2)
+    assert out.dual_bound <= WEDGE_RHO_S + 1e-6
+    assert out.primal is not None and out.primal[2] >= WEDGE_RHO_S - 1e-2
