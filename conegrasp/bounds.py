@@ -694,8 +694,9 @@ class Problem2GlobalResult:
         A verified non-force-closure placement exists within this radius
         (+inf if none was found up to ρ^U).
     iterations : list of dict
-        One per decision: ``loop, rho1, rho2, rho, decision, zeta_lower, zeta_upper, time``
-        (rho1, rho2: the bracket before the decision).
+        One per decision: ``loop, rho1, rho2, rho, decision, zeta_lower, zeta_upper, time,
+        phase`` (rho1, rho2: the bracket before the decision, None while unknown;
+        zeta_lower/zeta_upper: what the decision proved about ζ*(ρ), ±inf when nothing).
     rho_upper : float
         ρ^U used.
     kappa, eps_rho : float
@@ -784,7 +785,8 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
         left = total_time_limit - (time.perf_counter() - t0)
         d = decide_sign(problem, kappa, rho, time_limit=max(0.1, min(limit, left)), tol=tol,
                         rng=rng)
-        row = {"loop": len(iterations) + 1, "rho1": st["lo"], "rho2": st["hi"], "rho": rho,
+        row = {"loop": len(iterations) + 1, "rho1": _finite(st["lo"]), "rho2": _finite(st["hi"]),
+               "rho": rho,
                "decision": d.decision, "zeta_lower": d.zeta_lower, "zeta_upper": d.zeta_upper,
                "time": d.time, "phase": phase}
         iterations.append(row)
@@ -829,6 +831,11 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
                 break
     return Problem2GlobalResult(st["lo"], st["hi"], iterations, ru, kappa, eps_rho, status,
                                 time.perf_counter() - t0, st["wit"])
+
+
+def _finite(x: float):
+    """x, or None when it is ±inf (an end of the bracket not yet known; JSON-safe)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def as_positive(x, name: str) -> float:
