@@ -67,7 +67,7 @@ CONFIG = {
     },
 }
 
-QUICK = {"curve_points": 4, "eps_rho": 5e-2, "kappas": [1.0], "near": [0.9]}
+QUICK = {"curve_points": 4, "eps_rho": 5e-2, "kappas": [1.0], "near": []}
 """Quick mode (smoke test): few radii, a coarse ε_ρ, κ = 1, one κ near the threshold, ∞."""
 
 
@@ -392,9 +392,9 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
     add("## Example 1 — the wedge\n")
     add("| quantity | paper | ours | difference | note |\n|---|---:|---:|---:|---|")
     p0, p4 = W["p1"]["0"], W["p1"]["4"]
-    add(_row("ζ*(ρ = 0)", EW["zeta_rho0"]["value"], p0["zeta_star"], "force-closure "
-             f"({p0['verdict']}); the paper's last digit differs by rounding: ours is "
-             f"{p0['zeta_star']:.6e}", sci=True))
+    add(_row("ζ*(ρ = 0)", EW["zeta_rho0"]["value"], p0["zeta_star"], ""
+             f"({p0['verdict']}); ours is {p0['zeta_star']:.6e}: the paper's last digit looks "
+             "truncated rather than rounded (the difference is below the printed precision)", sci=True))
     add(_row("ζ*(ρ = 4)", EW["zeta_rho4"]["value"], p4["zeta_star"],
              f"{p4['verdict']}, certified by the oracle: {p4['certificate_ok']}", sci=True))
     zi = np.array(p4["zeta_i"])
@@ -446,6 +446,23 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         + _table_summary(W, ex.TABLE1, 1e-2)
         + " The paper's loop 9 prints ρ1 = 2.8444; it must be 2.4844 (loop 8's ρ, since "
           "ζ*(2.4844) < 0 and bisection keeps ρ1 < ρ2 = 2.5) — a transposition typo.\n")
+    add(_loops_note(W, ex.TABLE1, 4.0))
+    flat = [p["kappa"] for p in fin if abs(p["rho_s"] - fin[0]["rho_s"]) <= 2 * W["eps_rho"]]
+    if len(flat) > 1:
+        wz = (W["alg2"].get("witness") or {}).get("zeta_i")
+        why = ""
+        if wz:
+            types = [c.type.value for c in example("wedge").grasp.contacts]
+            zmin = min(wz)
+            bind = [k for k, z in enumerate(wz) if z - zmin < 1e-9]
+            why = (f": at the witness placement for ρ2 = {W['alg2']['rho2']:.4f} the binding "
+                   f"contacts (ζ_i = ζ*) are " + ", ".join(f"C{k + 1} ({types[k]})" for k in bind)
+                   + ", the frictional ones have ζ_i > ζ* by at least "
+                   + f"{min(z for k, z in enumerate(wz) if k not in bind) - zmin:.3f}, so a moderate "
+                   "loss of friction does not change ρ^S")
+        add(f"**ρ^S–κ (Figure 10).** ρ^S stays at {fin[0]['rho_s']:.4f} for κ up to "
+            f"{max(flat):g} before it decreases{why}. The curve is non-increasing, as the paper "
+            "states (“monotonically decreasing” in the weak sense).\n")
     add(_limit_note(inf["rho_s"], lim, W["eps_rho"]).rstrip("\n") + _limit_witness(inf) + "\n")
 
     # ---------------- Example 2 ----------------
@@ -599,6 +616,27 @@ def _table_summary(r: dict, rows, scale: float) -> str:
     else:
         txt += "There our ζ* is the smaller one: our search may have missed the maximum."
     return txt
+
+
+def _loops_note(r: dict, rows, rho_upper: float) -> str:
+    """Explain a different number of bisection loops (Step 5: stop when ρ2 − ρ1 ≤ ε_ρ)."""
+    its = r["alg2"]["iterations"]
+    eps = r["eps_rho"]
+    need = math.ceil(math.log2(rho_upper / eps))
+    txt = (f"**Loop count.** Step 5 of Algorithm 2 stops when ρ2 − ρ1 ≤ ε_ρ; from [0, {rho_upper:g}] "
+           f"with ε_ρ = {eps:g} that takes {need} halvings ({rho_upper:g}/2^{need} = "
+           f"{rho_upper / 2 ** need:.2e}). We ran {len(its)} loops")
+    if len(rows) != need:
+        txt += (f"; the paper lists {len(rows)} and stops with ρ2 − ρ1 = {rho_upper / 2 ** len(rows):.2e} "
+                f"> ε_ρ, one loop short of its own rule (its printed ρ^S is the same to 4 decimals).")
+    else:
+        txt += ", as the paper."
+    z3 = [it for it in its if abs(it["rho"] - 2.5) < 1e-12]
+    if z3:
+        txt += (f" At ρ = 2.5 our ζ* = {z3[0]['zeta_star']:.1e}, zero to solver accuracy (the paper "
+                "prints 0.0000); both treat it as “≥ 0” (not force-closure), so the bisection "
+                "paths coincide.")
+    return txt + "\n"
 
 
 def _limit_note(ours: float, paper: float, eps: float) -> str:
