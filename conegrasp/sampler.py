@@ -18,7 +18,8 @@ proves non-force-closure:
    placement); the most dangerous ones are checked by the oracle. Every
    oracle answer is certified: a non-force-closure answer comes with a
    consistent twist, which joins the twist pool.
-3. **Refine.** From the most dangerous checked placements, block ascent
+3. **Refine.** From the most dangerous checked placements (and a few random
+   twists, :attr:`SampleBudget.random_starts`), block ascent
    (:func:`conegrasp.search.decoupled_local`: exact best placements for fixed
    u, oracle twist for fixed placements) climbs ζ; the best point is polished
    by the paper's NLP and confirmed by the oracle at r*.
@@ -65,6 +66,10 @@ class SampleBudget:
         placements at the end.
     time_limit : float
         Seconds; no new round starts after it (refinement still runs).
+    random_starts : int
+        Extra block-ascent starts from random twists (the worst case on a
+        faceted mesh often sits where several contacts jump to a neighbouring
+        face's normal at once, which the sampled placements rarely combine).
     polish_iter : int
         SLSQP iterations of the final joint NLP polish of (40) (0: none;
         skipped at ρ = 0, where the oracle's answer is already exact).
@@ -76,12 +81,14 @@ class SampleBudget:
     oracle_checks: int = 12
     refine: int = 3
     time_limit: float = 60.0
+    random_starts: int = 4
     polish_iter: int = 40
 
     def __post_init__(self):
-        for name in ("rounds", "samples", "per_contact", "oracle_checks", "refine", "polish_iter"):
+        for name in ("rounds", "samples", "per_contact", "oracle_checks", "refine", "random_starts",
+                     "polish_iter"):
             v = getattr(self, name)
-            if int(v) != v or v < (0 if name in ("refine", "polish_iter") else 1):
+            if int(v) != v or v < (0 if name in ("refine", "random_starts", "polish_iter") else 1):
                 raise InputError(f"budget.{name}", "must be a positive integer")
         if not self.time_limit > 0:
             raise InputError("budget.time_limit", "must be > 0 seconds")
@@ -225,15 +232,19 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
 
     # refine the most dangerous placements by block ascent (exact inner problems)
     checked.sort(key=lambda c: -c[0])
-    n_ref = 1 if witness_round is not None else budget.refine
+    n_ref = budget.refine
     best = (checked[0][1], checked[0][2], checked[0][0])
     seen = []
     starts = [(-math.inf, nominal.twist, None, None)] + checked
+    picked = []
     for z0, u0, ps0, _ in starts:
-        if len(seen) >= n_ref:
+        if len(picked) >= n_ref:
             break
-        if any(abs(float(u0 @ s)) > 1 - 1e-6 for s in seen):
+        if any(abs(float(u0 @ s)) > 1 - 1e-6 for _, s in picked):
             continue
+        picked.append((z0, u0))
+    picked += [(-math.inf, _unit(rng.standard_normal(6))) for _ in range(budget.random_starts)]
+    for z0, u0 in picked:
         seen.append(u0)
         u, ps, z, _ = decoupled_local(ev, kappa, u0, fast)
         if z > best[2]:

@@ -160,7 +160,7 @@ def singular_report(cases) -> list[dict]:
 
     rows = []
     for case in cases:
-        P, ru_used, _ = build(case)
+        P, ru_used, rhos = build(case)
         for i, (c, s) in enumerate(zip(P.grasp.contacts, P.surfaces)):
             if not isinstance(s, MeshSurface):
                 continue
@@ -168,7 +168,7 @@ def singular_report(cases) -> list[dict]:
             rows.append({"case": case, "contact": c.name, "type": c.type.value, "rho_upper": ru,
                          "feature": feat.get("kind", "-"),
                          "dihedral_deg": feat.get("dihedral_deg", math.nan),
-                         "crosses_at_rho_S_bracket": bool(ru < ru_used),
+                         "crosses_in_problem1": bool(ru < max(rhos)), "rho_max": max(rhos),
                          "rho_upper_used": ru_used, "allow_singular": P.allow_singular})
     return rows
 
@@ -242,6 +242,8 @@ def main(argv=None):
     for case in cases:
         # the expensive ρ^S jobs first, so that the pool stays busy
         for method in ("sample", "decoupled"):
+            if method == "decoupled" and case.startswith("pipe-mesh-") and int(case.rsplit("-", 1)[1]) > 64:
+                continue  # time budget: the finest pipe mesh with the sampler only
             jobs.append((job_problem2, (case, method, eps, quick, args.root)))
     for case in cases:
         _, _, rhos = build(case)
@@ -361,15 +363,17 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
             L.append(f"| {case} | {rho:g} | {s['verdict']} | {s['time_s']:.2f} | {s['oracle_checks']} | "
                      f"{s['placements_per_s']:.0f} | {f(n and n['time_s'], '{:.2f}')} | {f(n and n['verdict'])} |")
     L += ["", "## Singular points: per-contact ρ^U on the meshes", "",
-          f"Sharp edge: dihedral angle above {_sharp():g}°. A contact whose ρ^U is below the ρ^U used "
-          "for ρ^S would cross a singular point inside the bracket: the run stops there (RegionError) "
-          "unless the case allows crossing, as the box does (each face keeps its own normal).", "",
-          "| case | contact | type | ρ^U | feature | dihedral (°) | region would cross below ρ^U used | ρ^U used | crossing allowed |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          f"Sharp edge: dihedral angle above {_sharp():g}°. ρ^U is the radius at which the contact's "
+          "region first reaches a sharp edge or singular vertex. A region with ρ^U below the largest "
+          "Problem-1 radius of its case crosses it there: without crossing allowed the run stops with "
+          "a RegionError naming the contact and ρ^U; the box allows crossing (each face keeps its own "
+          "normal). Algorithm 2's bracket [0, ρ^U used] never exceeds the regular bound.", "",
+          "| case | contact | type | ρ^U | feature | dihedral (°) | crosses at ρ ≤ max Problem-1 ρ | max ρ | crossing allowed | ρ^U used for ρ^S |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in sing:
         L.append(f"| {r['case']} | {r['contact']} | {r['type']} | {f(r['rho_upper'], '{:.4f}')} | {r['feature']} | "
-                 f"{f(r['dihedral_deg'], '{:.1f}')} | {r['crosses_at_rho_S_bracket']} | {f(r['rho_upper_used'])} | "
-                 f"{r['allow_singular']} |")
+                 f"{f(r['dihedral_deg'], '{:.1f}')} | {'**yes**' if r['crosses_in_problem1'] else 'no'} | "
+                 f"{f(r['rho_max'])} | {r['allow_singular']} | {f(r['rho_upper_used'])} |")
     L += ["", "## Bad meshes and off-surface contacts: one-line errors", ""]
     for what, msg in bad:
         L.append(f"- `{what}` → `{msg}`")

@@ -62,7 +62,10 @@ def test_dispatch_and_reproducible():
     a = solve_problem1(P, 1.0, 3.0, method="sample", rng=11)
     b = solve_problem1_sample(P, 1.0, 3.0, rng=11)
     assert a.method == "sample" and a.force_closure is False
-    assert a.zeta_star == b.zeta_star and np.array_equal(a.placement, b.placement)
+    # same seed, same search (Clarabel's cached programs may differ in the last bits)
+    assert a.zeta_star == pytest.approx(b.zeta_star, abs=1e-12)
+    assert np.allclose(a.placement, b.placement, atol=1e-9)
+    assert a.extra["oracle_checks"] == b.extra["oracle_checks"]
 
 
 def test_budget_limits_and_validation():
