@@ -148,6 +148,9 @@ def _run_example(name: str, quick: bool, progress: bool) -> dict:
         res = solve_problem1(problem, 1.0, float(rho), method=method, rng=k,
                              n_starts=3, warm=warm[-2:] or None)
         warm.append(res.twist)
+        if (k + 1) % 8 == 0 or k + 1 == len(curve):
+            _say(f"{name}:   curve {k + 1}/{len(curve)} (rho = {rho:.3f}, zeta* = {res.zeta_star:.4e})",
+                 progress)
         pts.append({"rho": float(rho), "zeta_star": float(res.zeta_star), "verdict": res.verdict,
                     "placement": np.asarray(res.placement).tolist(),
                     "twist": [float(x) for x in res.twist]})
