@@ -221,3 +221,21 @@ def test_grasp_file_parsing():
     # to_spec round trip
     s2 = parse_surface(s.to_spec(), "s", None, None)
     assert np.allclose(s2.frame(np.array([0.3, 4.0]))[0], s.frame(np.array([0.3, 4.0]))[0])
+
+
+def test_general_patch_finds_singular_points():
+    """A sphere from callables: the grid scan finds the poles, so ρ^U is the chord to a pole."""
+    R = 2.0
+    r = lambda t, p: R * np.array([math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)])
+    rt = lambda t, p: R * np.array([math.cos(t) * math.cos(p), math.cos(t) * math.sin(p), -math.sin(t)])
+    rp = lambda t, p: R * np.array([-math.sin(t) * math.sin(p), math.sin(t) * math.cos(p), 0.0])
+    g = ParametricSurface(r, rt, rp, ((0.0, math.pi), (0.0, 2 * math.pi)), orientation=-1,
+                          periodic=(False, True))
+    S = g.singular_points()
+    assert len(S) and np.allclose(np.abs(S[:, 2]), R)
+    c = r(0.3, 1.0)
+    # the domain edges theta = 0, pi are the poles themselves
+    assert g.rho_upper(c) == pytest.approx(2 * R * math.sin(0.15), rel=1e-6)
+    assert np.allclose(g.frame(np.array([0.3, 1.0]))[1], -c / R)    # inward normal of a ball
+    with pytest.raises(RegionError):
+        g.region(c, 0.7)
