@@ -58,13 +58,20 @@ minimise ρ such that some placement admits a unit twist with every ζ_i ≥ 0)
 also works but needed 51 s to close an absolute gap of 10⁻³ (world frame), so
 the bisection on sign decisions is the default.
 
-Where the method applies: contacts that stay fixed (:class:`FixedRegion`) and
-planar discs (:class:`~conegrasp.surfaces.plane.DiscRegion`). Curved
-parametric patches (cylinder, torus, sphere: the pipe of Example 2) and mesh
-regions are not modelled yet and raise :class:`~conegrasp.errors.InputError`
-on the field ``method`` (a cylinder or torus patch could be written with
-auxiliary c = cos θ, s = sin θ, c² + s² = 1, which makes δ_i trilinear; a
-mesh region as a disjunction over triangles with one binary per triangle).
+Where the method applies: contacts that stay fixed (:class:`FixedRegion`),
+planar discs (:class:`~conegrasp.surfaces.plane.DiscRegion`) and patches of
+:class:`~conegrasp.surfaces.parametric.Cylinder` and
+:class:`~conegrasp.surfaces.parametric.Torus` (the pipe of Example 2). A curved
+point is written algebraically with auxiliary unit-circle variables
+(c, s) = (cos θ, sin θ), c² + s² = 1, an exact arc cut, and for the torus the
+products w = c_tube·(c, s)_sweep; then δ_i, d_n = n·δ_i, the tangential part
+δ_i − d_n n and d_s = n·φ are bilinear definitions, the cones are written in
+norm form ‖μ δ_t‖ ≤ d_n − t (with the squared form SCIP's points could
+overstate ζ by √feastol), and the region is ‖r(z) − r0‖² ≤ ρ² inside the
+patch's parameter box. Spheres, general parametric patches and mesh regions
+raise :class:`~conegrasp.errors.InputError` on the field ``method`` (a mesh
+region would need a disjunction over triangles, one binary per triangle); so
+does the direct ρ^S model (``rho_variable``) for curved regions.
 """
 
 from __future__ import annotations
@@ -87,6 +94,18 @@ from .tolerances import DEFAULT, Tolerances
 
 SCIP_FEASTOL = 1e-9
 """SCIP ``numerics/feastol``: allowed violation of each constraint."""
+
+SCIP_FEASTOL_CURVED = 1e-6
+"""``numerics/feastol`` for bounds on ζ* with cylinder/torus regions: at 1e-9 SCIP's
+LPs hit "numerical troubles" there and the dual bound stalled (pipe, ρ = 1: no
+progress in 60 s); at 1e-6 the same model closes in 1-4 s. A looser feasibility
+tolerance only enlarges the relaxed feasible set, so the dual bound stays an
+upper bound; witnesses are re-verified in numpy either way."""
+
+SCIP_FEASTOL_CURVED_SIGN = 1e-7
+"""``numerics/feastol`` for sign decisions with cylinder/torus regions: at 1e-6
+SCIP's points overstated ζ by ~1e-4 near ρ^S, so it kept returning
+non-witnesses; 1e-7 proves ρ = 1.5 on the pipe in 7 s."""
 
 SCIP_GAP = 1e-9
 """SCIP ``limits/gap`` and ``limits/absgap`` (relative / absolute)."""
@@ -153,6 +172,7 @@ class GlobalModel:
     problem: UncertainGrasp = field(repr=False, default=None)
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
     length: float = 1.0
+    param_maps: list = field(default_factory=list, repr=False)
 
     def to_world(self, u, ps):
         """Map a model solution (ũ, p̃) to the world twist and region parameters.
@@ -166,7 +186,10 @@ class GlobalModel:
         u = np.asarray(u, float)
         phi = u[3:] / self.length
         eps = u[:3] - np.cross(phi, self.origin)
-        return np.concatenate([eps, phi]), [np.asarray(p, float) * self.length for p in ps]
+        maps = self.param_maps or [None] * len(ps)
+        out = [np.asarray(p, float) * self.length if f is None else f(np.asarray(p, float))
+               for p, f in zip(ps, maps)]
+        return np.concatenate([eps, phi]), out
 
     def twist_map(self) -> np.ndarray:
         """(6, 6) float: M with ũ = M u (identity unless ``balanced``)."""
@@ -187,14 +210,110 @@ class GlobalModel:
         return float((sv[-1] if t_upper < 0 else sv[0]) * t_upper)
 
 
-def _check_regions(regions):
+def _curved_kind(rg) -> str | None:
+    """``"cylinder"`` / ``"torus"`` for a patch region of those surfaces, else None."""
+    if type(rg).__name__ != "PatchRegion":
+        return None
+    from .surfaces.parametric import Cylinder, Torus
+    if isinstance(rg.surface, Cylinder):
+        return "cylinder"
+    if isinstance(rg.surface, Torus):
+        return "torus"
+    return None
+
+
+def _check_regions(regions, rho_variable: bool = False):
     for i, rg in enumerate(regions):
-        if isinstance(rg, FixedRegion):
+        if isinstance(rg, (FixedRegion, DiscRegion)) or getattr(rg, "dim", None) == 0:
             continue
-        if isinstance(rg, DiscRegion) or (getattr(rg, "dim", None) == 0):
+        if _curved_kind(rg) is not None and not rho_variable:
             continue
-        raise InputError("method", f"the global method supports fixed contacts and planar discs; "
-                         f"contact {i} lies on a {type(rg).__name__}")
+        where = type(rg).__name__
+        if type(rg).__name__ == "PatchRegion":
+            where += f" of a {type(rg.surface).__name__}"
+        raise InputError("method", "the global method supports fixed contacts, planar discs and "
+                         "cylinder/torus patches (the direct rho^S model: planar discs only); "
+                         f"contact {i} lies on a {where}")
+
+
+def _angle_box(lo: float, hi: float) -> tuple[float, float, float, float]:
+    """Bounds (cmin, cmax, smin, smax) of cos and sin over the angle interval [lo, hi]."""
+    if hi - lo >= 2 * math.pi:
+        return -1.0, 1.0, -1.0, 1.0
+    ang = [lo, hi] + [k * math.pi / 2 for k in range(math.floor(lo / (math.pi / 2)),
+                                                      math.ceil(hi / (math.pi / 2)) + 1)
+                      if lo <= k * math.pi / 2 <= hi]
+    cs, sn = [math.cos(x) for x in ang], [math.sin(x) for x in ang]
+    return min(cs), max(cs), min(sn), max(sn)
+
+
+def _unit_circle(m, pyscipopt, name, lo, hi):
+    """Variables (c, s) = (cos θ, sin θ) for θ ∈ [lo, hi]: c² + s² = 1 and the arc cut.
+
+    On the unit circle, m·(c, s) ≥ cos(w/2) (m the arc's mid direction, w its
+    width ≤ 2π) holds exactly on the arc.
+    """
+    cmin, cmax, smin, smax = _angle_box(lo, hi)
+    c = m.addVar(f"{name}_c", lb=cmin, ub=cmax)
+    s = m.addVar(f"{name}_s", lb=smin, ub=smax)
+    m.addCons(c * c + s * s <= 1.0, name=f"{name}_le")
+    m.addCons(c * c + s * s >= 1.0, name=f"{name}_ge")
+    if hi - lo < 2 * math.pi:
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        m.addCons(math.cos(mid) * c + math.sin(mid) * s >= math.cos(half), name=f"{name}_arc")
+    return c, s
+
+
+def _wrap_near(angle: float, ref: float) -> float:
+    return ref + (angle - ref + math.pi) % (2 * math.pi) - math.pi
+
+
+def _curved_point(m, pyscipopt, rg, i):
+    """Aux variables z, point r(z) and normal n(z) (expressions) of a cylinder/torus patch.
+
+    Cylinder: r = c + R (C x + S y) + s a, n = −σ (C x + S y), C² + S² = 1.
+    Torus: r = c + R (cv x + sv y) + a (w1 x + w2 y) + a sp·axis,
+    n = −σ (w1 x + w2 y + sp·axis), with w1 = cp·cv, w2 = cp·sv and two unit
+    circles (cp, sp), (cv, sv) for the tube and sweep angles. Angles are
+    limited to the region's parameter box (an enclosure of the ball).
+
+    Returns
+    -------
+    z : list of Variable
+    r, n : list of 3 Expr
+    to_params : callable (values of z) -> (2,) region parameters
+    """
+    surf = rg.surface
+    (a0, a1), (b0, b1) = rg.bounds()
+    p0 = rg.p0
+    sg = surf._sgn
+    x, y, ax, ctr = surf.x_dir, surf.y_dir, surf.axis, surf.center
+    if _curved_kind(rg) == "cylinder":
+        C, S = _unit_circle(m, pyscipopt, f"cyl{i}", a0, a1)
+        sv_ = m.addVar(f"cyl{i}_len", lb=b0, ub=b1)
+        R = surf.radius
+        r = [float(ctr[k]) + R * float(x[k]) * C + R * float(y[k]) * S + float(ax[k]) * sv_
+             for k in range(3)]
+        n = [-sg * float(x[k]) * C - sg * float(y[k]) * S for k in range(3)]
+
+        def to_params(v):
+            return np.array([_wrap_near(math.atan2(v[1], v[0]), p0[0]), v[2]])
+        return [C, S, sv_], r, n, to_params
+    R, a = surf.major_radius, surf.minor_radius
+    cp, sp = _unit_circle(m, pyscipopt, f"tor{i}_tube", a0, a1)
+    cv, sv = _unit_circle(m, pyscipopt, f"tor{i}_sweep", b0, b1)
+    w1 = m.addVar(f"tor{i}_w1", lb=-1.0, ub=1.0)
+    w2 = m.addVar(f"tor{i}_w2", lb=-1.0, ub=1.0)
+    m.addCons(w1 == cp * cv, name=f"tor{i}_w1def")
+    m.addCons(w2 == cp * sv, name=f"tor{i}_w2def")
+    r = [float(ctr[k]) + R * float(x[k]) * cv + R * float(y[k]) * sv + a * float(x[k]) * w1
+         + a * float(y[k]) * w2 + a * float(ax[k]) * sp for k in range(3)]
+    n = [-sg * (float(x[k]) * w1 + float(y[k]) * w2 + float(ax[k]) * sp) for k in range(3)]
+
+    def to_params(v):
+        return np.array([_wrap_near(math.atan2(v[1], v[0]), p0[0]),
+                         _wrap_near(math.atan2(v[3], v[2]), p0[1])])
+    return [cp, sp, cv, sv, w1, w2], r, n, to_params
 
 
 def _t_bound(centers, mu, mu_s, rho_max: float) -> float:
@@ -209,7 +328,8 @@ def _t_bound(centers, mu, mu_s, rho_max: float) -> float:
 def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                        rho_variable: bool = False, rho_max: float | None = None,
                        zeta_floor: float = 0.0, balanced: bool = False,
-                       world_norm: bool = False, verbose: bool = False) -> GlobalModel:
+                       world_norm: bool = False, feastol: float | None = None,
+                       verbose: bool = False) -> GlobalModel:
     """Build the SCIP model of Problem 1 (epigraph form of (40)) without solving it.
 
     Parameters
@@ -239,6 +359,9 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         With ``balanced``, keep the world normalisation ‖u‖ = 1 of (40),
         written as ‖M⁻¹ũ‖² = 1 in the balanced variables: t is then ζ*
         itself, with the better-conditioned variables.
+    feastol : float, optional
+        SCIP ``numerics/feastol`` (default :data:`SCIP_FEASTOL`, or
+        :data:`SCIP_FEASTOL_CURVED` with cylinder/torus regions).
     verbose : bool
         Let SCIP print its log.
 
@@ -256,7 +379,7 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     rho = check_rho(rho)
     rmax = rho if rho_max is None else check_rho(rho_max, "rho_max")
     regions = problem.regions(rmax if rho_variable else rho)
-    _check_regions(regions)
+    _check_regions(regions, rho_variable)
     grasp = problem.grasp
     mu, mu_s = grasp.friction(kappa)
     if balanced:
@@ -271,7 +394,10 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     m = pyscipopt.Model("conegrasp-global")
     if not verbose:
         m.hideOutput()
-    m.setParam("numerics/feastol", SCIP_FEASTOL)
+    curved = any(_curved_kind(rg) is not None and rg.rho > 0 for rg in regions)
+    if feastol is None:
+        feastol = SCIP_FEASTOL_CURVED if curved else SCIP_FEASTOL
+    m.setParam("numerics/feastol", float(feastol))
     m.setParam("limits/gap", SCIP_GAP)
     m.setParam("limits/absgap", SCIP_GAP)
 
@@ -301,8 +427,15 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         t = m.addVar("t", lb=-B, ub=B)
         m.setObjective(t, sense="maximize")
 
-    ps = []
+    ps, maps = [], []
     for i, (c, rg) in enumerate(zip(grasp.contacts, regions)):
+        if _curved_kind(rg) is not None and rg.rho > 0:
+            z, to_params = _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L,
+                                               umax, B, mu[i], mu_s[i])
+            ps.append(z)
+            maps.append(to_params)
+            continue
+        maps.append(None if isinstance(rg, DiscRegion) else (lambda v: np.asarray(v, float)))
         n = np.asarray(rg.center_normal, float)
         r0 = (np.asarray(rg.center, float) - origin) / L
         movable = isinstance(rg, DiscRegion) and (rho_variable or rg.rho > 0)
@@ -353,7 +486,60 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         if c.type is ContactType.SFCL:
             m.addCons(mu_s[i] * ds <= s, name=f"tors{i}+")
             m.addCons(-mu_s[i] * ds <= s, name=f"tors{i}-")
-    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem, origin, L)
+    for i, rg in enumerate(regions):  # a curved region at rho = 0 has parameters too
+        if not ps[i] and rg.dim:
+            maps[i] = (lambda p0: (lambda v: p0.copy()))(np.asarray(rg.initial(), float))
+    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem, origin, L, maps)
+
+
+def _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L, umax, B, mu, mu_s):
+    """Constraints ζ_i(u, r(z)) ≥ t for a contact on a cylinder/torus patch.
+
+    With r(z), n(z) from :func:`_curved_point` (world frame) and r̃ = (r − c)/L
+    in the model's frame: δ = ε + φ × r̃ (bilinear), d_n = n·δ, the tangential
+    part δ_t = δ − d_n n (‖δ_t‖ = ‖(d_o, d_t)‖ since ‖n‖ = 1), d_s = n·φ, and
+    the cones of :func:`build_global_model` on (d_n − t, δ_t, d_s); the region is
+    ‖r(z) − r0‖² ≤ ρ².
+    """
+    z, r, n, to_params = _curved_point(m, pyscipopt, rg, i)
+    r0 = rg.center
+    m.addCons(pyscipopt.quicksum((r[k] - float(r0[k])) * (r[k] - float(r0[k])) for k in range(3))
+              <= rg.rho ** 2, name=f"ball{i}")
+    rt = [(r[k] - float(origin[k])) * (1.0 / L) for k in range(3)]
+    Rb = (float(np.linalg.norm(r0 - origin)) + rg.rho) / L
+    dbound = umax * math.sqrt(1.0 + Rb * Rb)
+    cross = [phi[1] * rt[2] - phi[2] * rt[1], phi[2] * rt[0] - phi[0] * rt[2],
+             phi[0] * rt[1] - phi[1] * rt[0]]
+    delta = []
+    for k in range(3):
+        dk = m.addVar(f"delta{i}_{k}", lb=-dbound, ub=dbound)
+        m.addCons(dk == eps[k] + cross[k], name=f"def_delta{i}_{k}")
+        delta.append(dk)
+    dn = m.addVar(f"dn{i}", lb=-dbound, ub=dbound)
+    m.addCons(dn == pyscipopt.quicksum(n[k] * delta[k] for k in range(3)), name=f"def_dn{i}")
+    lhs = dn - t
+    if c.type is ContactType.FPC:
+        m.addCons(lhs >= 0.0, name=f"zeta{i}")
+        return z, to_params
+    dtan = []
+    for k in range(3):
+        v = m.addVar(f"dtan{i}_{k}", lb=-dbound, ub=dbound)
+        m.addCons(v == delta[k] - dn * n[k], name=f"def_dtan{i}_{k}")
+        dtan.append(v)
+    s = m.addVar(f"s{i}", lb=0.0, ub=2 * B + dbound)
+    m.addCons(s == lhs, name=f"slack{i}")
+    quad = mu ** 2 * pyscipopt.quicksum(v * v for v in dtan)
+    if c.type.is_soft:
+        dsv = m.addVar(f"ds{i}", lb=-umax, ub=umax)
+        m.addCons(dsv == pyscipopt.quicksum(n[k] * phi[k] for k in range(3)), name=f"def_ds{i}")
+        if c.type is ContactType.SFCE:
+            quad = quad + (mu_s ** 2) * dsv * dsv
+        else:
+            m.addCons(mu_s * dsv <= s, name=f"tors{i}+")
+            m.addCons(-mu_s * dsv <= s, name=f"tors{i}-")
+    # norm form: a violation within feastol is a violation of ζ_i, not of its square
+    m.addCons(pyscipopt.sqrt(quad) <= s, name=f"cone{i}")
+    return z, to_params
 
 
 def safety_margin(gm: GlobalModel) -> float:
@@ -598,7 +784,8 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     extra = {"scip_status": out.status, "scip_nodes": out.nodes, "scip_time": out.time,
              "scip_dual_bound": out.dual_bound, "scip_gap": out.gap,
              "scip_primal": None if out.primal is None else out.primal[2],
-             "safety_margin": pad, "feastol": SCIP_FEASTOL, "gap_limit": gap,
+             "safety_margin": pad, "feastol": gm.model.getParam("numerics/feastol"),
+             "gap_limit": gap,
              "abs_gap_limit": abs_gap, "t_bound": gm.bound}
     return Problem1Result(verdict, certified, float(w.zeta), w.twist, w.placement, w.normals,
                           w.params, kappa, rho, "global", w.oracle, zeta_lower=float(w.zeta),
@@ -651,7 +838,10 @@ def decide_sign(problem: UncertainGrasp, kappa: float, rho: float, *,
     stopped until the next better solution.
     """
     t0 = time.perf_counter()
-    gm = build_global_model(problem, kappa, rho, balanced=balanced)
+    regions = problem.regions(rho)
+    curved = any(_curved_kind(rg) is not None and rg.rho > 0 for rg in regions)
+    gm = build_global_model(problem, kappa, rho, balanced=balanced,
+                            feastol=SCIP_FEASTOL_CURVED_SIGN if curved else SCIP_FEASTOL)
     pad = safety_margin(gm)
     limit = -2.0 * pad
     nsol = 1

@@ -153,12 +153,37 @@ def test_fixed_contacts_contain_qhull_bracket(seed):
 
 
 def test_unsupported_region_raises():
-    from conegrasp.examples import EXAMPLES
-    if "pipe" not in EXAMPLES:
-        pytest.skip("no curved example available")
+    from conegrasp.surfaces.parametric import Sphere
+    sph = Sphere(center=(0.0, 0.0, 0.0), radius=10.0)
+    r, n, _, _ = sph.frame(np.array([math.pi / 2, 0.0]))
+    c = Contact("PCwF", r, n, mu=0.5, name="C1")
+    prob = UncertainGrasp(Grasp((c,)), (sph,))
     with pytest.raises(InputError) as exc:
-        build_global_model(EXAMPLES["pipe"](), 1.0, 1.0)
+        build_global_model(prob, 1.0, 1.0)
     assert exc.value.field == "method"
+
+
+# the paper's Example 2 (L-pipe: cylinder and torus patches), as expectations
+PIPE_ZETA = {0.0: -1.4525e-1, 3.0: 1.4032e-1}
+
+
+@pytest.mark.parametrize("rho", [0.0, 3.0])
+def test_pipe_problem1_bounds_contain_paper(rho):
+    from conegrasp.examples import pipe_problem
+    pipe = pipe_problem()
+    res = solve_problem1_global(pipe, 1.0, rho, time_limit=60)
+    z = PIPE_ZETA[rho]
+    assert res.zeta_lower <= z + 5e-6 and z - 5e-6 <= res.zeta_upper
+    assert res.zeta_upper - res.zeta_lower < 1e-3
+    assert res.certified and res.force_closure is (rho == 0.0)
+    assert res.verify(pipe)["placements_in_regions"]
+
+
+def test_pipe_model_has_circle_variables():
+    from conegrasp.examples import pipe_problem
+    gm = build_global_model(pipe_problem(), 1.0, 1.0)
+    names = {v.name for v in gm.model.getVars()}
+    assert {"cyl0_c", "cyl0_s", "tor1_tube_c", "tor1_sweep_s", "tor1_w1", "cyl2_len"} <= names
 
 
 def test_bad_eps_rho(wedge):
