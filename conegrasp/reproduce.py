@@ -45,6 +45,7 @@ from .contacts import margins as _margins
 from .examples import example
 from .oracle import Oracle
 from .search import solve_problem1
+from .threads import single_blas_thread
 from .tolerance import critical_kappa, solve_problem2
 
 #: Run configuration per example (full mode; ``quick`` coarsens it).
@@ -109,6 +110,7 @@ def _p1_record(problem, res) -> dict:
             "time": float(res.time), "starts": int(res.starts), "method": res.method}
 
 
+@single_blas_thread
 def _run_example(name: str, quick: bool, progress: bool) -> dict:
     """All computations for one example; returns plain data (picklable)."""
     cfg = dict(CONFIG[name])
@@ -578,9 +580,17 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         "on this machine, with one example per process. They are not comparable as a measure of "
         "algorithmic speed: different hardware (roughly an order of magnitude), language and "
         "solvers, and our Algorithm 1 runs several starts plus a certified SOCP confirmation "
-        "per call while the paper does not say how many starts it used. Our Algorithm 1 is "
-        "slower than the paper's on the pipe (local searches on curved patches with "
-        "multistart); Algorithm 2 is warm-started.\n")
+        "per call while the paper does not say how many starts it used.")
+    slower = [k for k, (ours, paper) in {
+        "wedge Algorithm 1": (W["p1"]["4"]["cpu"], EW["cpu_alg1"]["value"]),
+        "wedge Algorithm 2": (W["alg2"]["cpu"], EW["cpu_alg2"]["value"]),
+        "pipe Algorithm 1": (P["p1"]["3"]["cpu"], EP["cpu_alg1"]["value"]),
+        "pipe Algorithm 2": (P["alg2"]["cpu"], EP["cpu_alg2"]["value"])}.items() if ours > paper]
+    add(" In CPU seconds ours is slower than the paper's for: " + (", ".join(slower) if slower else
+        "none of the four") + ". On the pipe each evaluation of Algorithm 1 runs local "
+        "searches on the curved patches (SLSQP per contact inside a block ascent, then the joint "
+        "NLP) from several starts; Algorithm 2 warm-starts each evaluation from the worst twists "
+        "found so far.\n")
     add("## Figures\n")
     for f in sorted(figs):
         add(f"- `{f}`")

@@ -377,12 +377,24 @@ class PatchRegion(Region):
         self._dr0 = dr0
         self._box = surface.param_box(self.p0, self.rho)
         self._cache = None
+        self._last = None
 
     def initial(self):
         return self.p0.copy()
 
     def evaluate(self, p):
-        return self.surface.frame(np.asarray(p, float))
+        # SLSQP asks for the objective and the ball constraint at the same point: keep the
+        # last frame (callers get fresh copies, so the cache cannot be altered through them)
+        p = np.asarray(p, float)
+        key = p.tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.surface.frame(p))
+        return tuple(a.copy() for a in self._last[1])
+
+    def ball_gap(self, p):
+        r, _, dr, _ = self.evaluate(p)
+        e = r - self.center
+        return self.rho ** 2 - float(e @ e), -2.0 * (dr.T @ e)
 
     def bounds(self):
         return list(self._box)
@@ -508,7 +520,7 @@ class PatchRegion(Region):
         best_p, best_z = C[order[0]].copy(), float(vals[order[0]])
 
         def f(p):
-            r, n, dr, dn = self.surface.frame(p)
+            r, n, dr, dn = self.evaluate(p)
             z, _, gr, gn = margin_grad(ctype, mu, mu_s, u, r, n)
             return -z, -(gr @ dr + gn @ dn)
 
