@@ -8,12 +8,12 @@ bounds instead. Problem (40) in epigraph form,
 
 is a small non-convex quadratically constrained program (QCQP) when the
 regions are planar discs: the movement δ_i = ε + φ × r_i (12) is bilinear in
-(u, r_i), and each ζ_i ≥ t is written in smooth quadratic form,
+(u, r_i), and each ζ_i ≥ t is written with second-order cones on auxiliary variables,
 
     FPC   d_n − t ≥ 0                                           (36)
-    PCwF  s = d_n − t ≥ 0,  μ²(d_o² + d_t²) ≤ s²                  (37)
-    SFCl  s ≥ 0,  μ²(d_o² + d_t²) ≤ s²,  μ_s|d_s| ≤ s             (38)
-    SFCe  s ≥ 0,  μ²(d_o² + d_t²) + μ_s² d_s² ≤ s²                (39)
+    PCwF  s = d_n − t ≥ 0,  √(μ²(d_o² + d_t²)) ≤ s                (37)
+    SFCl  s ≥ 0,  √(μ²(d_o² + d_t²)) ≤ s,  μ_s|d_s| ≤ s           (38)
+    SFCe  s ≥ 0,  √(μ²(d_o² + d_t²) + μ_s² d_s²) ≤ s              (39)
 
 with d_v = v·ε + (r0×v)·φ + Σ_j p_j (E_j×v)·φ for the region point
 r = r0 + E p, ‖p‖ ≤ ρ. SCIP (through ``pyscipopt``), a spatial
@@ -482,7 +482,7 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
             dsv = m.addVar(f"ds{i}", lb=-umax, ub=umax)
             m.addCons(dsv == ds, name=f"def_ds{i}")
             quad = quad + mu_s[i] ** 2 * dsv * dsv
-        m.addCons(quad <= s * s, name=f"cone{i}")
+        m.addCons(pyscipopt.sqrt(quad) <= s, name=f"cone{i}")  # norm form, see module doc
         if c.type is ContactType.SFCL:
             m.addCons(mu_s[i] * ds <= s, name=f"tors{i}+")
             m.addCons(-mu_s[i] * ds <= s, name=f"tors{i}-")

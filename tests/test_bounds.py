@@ -199,3 +199,11 @@ def test_direct_rho_s_model_brackets_paper(wedge):
     out = run_scip(gm, time_limit=60, gap=0.0, abs_gap=1e-2)
     assert out.dual_bound <= WEDGE_RHO_S + 1e-6
     assert out.primal is not None and out.primal[2] >= WEDGE_RHO_S - 1e-2
+
+
+@pytest.mark.slow
+def test_pipe_rho_s_bracket():
+    from conegrasp.examples import pipe_problem
+    res = solve_problem2_global(pipe_problem(), 1.0, eps_rho=1e-3, time_limit=300)
+    assert res.status == "bracketed" and res.width <= 1e-3
+    assert res.rho_s_lower <= 1.8880 <= res.rho_s_upper
