@@ -207,3 +207,13 @@ def test_pipe_rho_s_bracket():
     res = solve_problem2_global(pipe_problem(), 1.0, eps_rho=1e-3, time_limit=300)
     assert res.status == "bracketed" and res.width <= 1e-3
     assert res.rho_s_lower <= 1.8880 <= res.rho_s_upper
+
+
+@pytest.mark.parametrize("kappa", [2.0, math.inf])
+def test_local_search_never_beats_the_certified_bound(wedge, kappa):
+    from conegrasp.search import solve_problem1
+    g = solve_problem1_global(wedge, kappa, 1.0, time_limit=60)
+    loc = solve_problem1(wedge, kappa, 1.0, method="decoupled", rng=0)
+    assert loc.zeta_star <= g.zeta_upper + 1e-12
+    assert g.zeta_lower <= g.zeta_upper
+    assert g.zeta_lower >= loc.zeta_star - 1e-6  # the witness is as good as the local optimum
