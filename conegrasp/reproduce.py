@@ -420,8 +420,9 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
             add(_row(f"r{k + 1}* {ax}", rp[j], ro[j], note if j == 0 else ""))
     for j, (a, b) in enumerate(zip(EW["u_star_rho4"]["value"], p4["twist"])):
         add(_row(f"u*[{j + 1}]", a, b, "", nd=5))
-    add(_row("CPU time, Algorithm 1 once at ρ = 4 (s)", EW["cpu_alg1"]["value"], p4["time"],
-             f"ours: {p4['starts']} starts, wall-clock on this machine; the paper: MATLAB on a Pentium IV", nd=2))
+    add(_row("CPU time, Algorithm 1 once at ρ = 4 (s)", EW["cpu_alg1"]["value"], p4["cpu"],
+             f"ours: {p4['starts']} starts, {p4['time']:.2f} s wall-clock on this machine; the "
+             "paper: MATLAB on a Pentium IV (see Timings)", nd=2))
     a2 = W["alg2"]
     add(_row("ρ^S (κ = 1)", EW["rho_s"]["value"], a2["rho_s"], f"ρ^U = 4, ε_ρ = {W['eps_rho']:g}"))
     add(_row("final ρ1", EW["rho1_final"]["value"], a2["rho1"]))
@@ -429,8 +430,8 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
     if a2["iterations"]:
         add(_row("ζ* of the last loop", EW["zeta_at_rho_s"]["value"], a2["iterations"][-1]["zeta_star"],
                  "", sci=True))
-    add(_row("CPU time, Algorithm 2 (s)", EW["cpu_alg2"]["value"], a2["time"],
-             f"{a2['evaluations']} runs of Algorithm 1, warm-started", nd=2))
+    add(_row("CPU time, Algorithm 2 (s)", EW["cpu_alg2"]["value"], a2["cpu"],
+             f"{a2['evaluations']} runs of Algorithm 1, warm-started; {a2['time']:.2f} s wall", nd=2))
     inf = [p for p in W["alg3"] if math.isinf(p["kappa"])][0]
     big = [p for p in W["alg3"] if math.isfinite(p["kappa"]) and p["kappa"] >= 1e4]
     lim = EW["rho_s_limit"]["value"]
@@ -517,10 +518,12 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         f"{', '.join(f'{d:.6f}' for d in pc['dist_to_r0'])} from r0_i (just outside ρ = 3, by "
         f"rounding); projected onto the surfaces and into the balls they give "
         f"{pc['oracle_zeta_at_projected_paper_r']:.6e} ≤ ours {q3['zeta_star']:.6e}. The small "
-        "differences in r1*, r3* (up to 7e-3 in the axial coordinate) are where ζ* is flat: "
-        "they change ζ* by less than 2e-7 |")
-    add(_row("CPU time, Algorithm 1 once at ρ = 3 (s)", EP["cpu_alg1"]["value"], q3["time"],
-             f"ours: {q3['starts']} cold starts", nd=2))
+        "differences in r1*, r3* (up to "
+        f"{max(abs(a - b) for ra, rb in zip(EP['r_star_rho3']['value'], rec['placement']) for a, b in zip(ra, rb)):.1e}"
+        " in a coordinate) are where ζ* is flat: the paper's placement, made feasible, is worse "
+        f"than ours by only {q3['zeta_star'] - pc['oracle_zeta_at_projected_paper_r']:.1e} |")
+    add(_row("CPU time, Algorithm 1 once at ρ = 3 (s)", EP["cpu_alg1"]["value"], q3["cpu"],
+             f"ours: {q3['starts']} cold starts, {q3['time']:.2f} s wall", nd=2))
     if P["p1_other"]:
         for rho, r in P["p1_other"].items():
             add(f"| ζ*(ρ = {rho}), method `{r['method']}` | — | {r['zeta_star']:.6e} | "
@@ -535,8 +538,8 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         ok = EP["zeta_at_rho_s"]["value"][0] < zl < 0
         add(f"| ζ* of the last loop | (−0.0001e-1, 0) | {zl:.4e} | | inside the paper's interval: "
             f"{'yes' if ok else 'no'} |")
-    add(_row("CPU time, Algorithm 2 (s)", EP["cpu_alg2"]["value"], b2["time"],
-             f"{b2['evaluations']} runs of Algorithm 1, warm-started", nd=2))
+    add(_row("CPU time, Algorithm 2 (s)", EP["cpu_alg2"]["value"], b2["cpu"],
+             f"{b2['evaluations']} runs of Algorithm 1, warm-started; {b2['time']:.2f} s wall", nd=2))
     kc = P["critical_kappa"]
     add(_row("κ at which ρ^S reaches 0", EP["kappa_zero"]["value"], kc,
              "see below"))
@@ -556,8 +559,8 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         + ". So ρ^S is already 0 for every κ ≥ "
         f"{kc:.4f}, including κ = 12 and 13. The paper's 13 is not the exact threshold; it is "
         "consistent with a ρ^S–κ curve sampled on a coarse grid of κ whose first point past "
-        f"{kc:.2f} is 13 (the paper does not give its sampling). Our Figure 13 samples κ up to 13 "
-        "and densely just below κc.\n")
+        f"{kc:.2f} is 13 (the paper does not give its sampling). Our Figure 13 samples κ up to 13, "
+        "with extra points at 0.99 κc and just above κc.\n")
 
     # ---------------- timings ----------------
     add("## Timings\n")
@@ -621,8 +624,9 @@ def _table_summary(r: dict, rows, scale: float) -> str:
     higher = all(its[k]["zeta_star"] / scale > rows[k][4] for k in big)
     txt += ("beyond the last printed digit in loop(s) " + ", ".join(str(k + 1) for k in big) + ". ")
     if higher:
-        txt += ("There our ζ* is the larger one. ζ* is a maximum and our value is attained by a "
-                "placement and twist re-verified in numpy (a lower bound on the true ζ*), so the "
+        txt += ("There our ζ* is the larger one. ζ* is a maximum and our value is attained at a "
+                "concrete unit twist and placement inside the regions (so it is a lower bound on "
+                "the true ζ*), so the "
                 "paper's local NLP stopped short of the maximum in those loops; our values also lie "
                 "on the straight line through the neighbouring loops (ζ*(ρ) is nearly linear "
                 "there, Figure 8), the paper's do not. The verdicts, hence ρ^S, are unaffected.")
