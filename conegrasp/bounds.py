@@ -51,9 +51,10 @@ SCIP's proofs near ρ^S were 30–70× faster on the wedge (1–2 s instead of
 proof at ρ covers every smaller radius (``rho_s_lower``), a witness at ρ
 bounds ρ^S from above (``rho_s_upper``).
 
-Measured on the wedge (2 cores): Problem 1 at ρ = 0, 2, 3, 4 in 0.4–3.3 s
-(relative gap 10⁻³); the ρ^S bracket of width 10⁻³ in ≈ 11 s and of width
-10⁻⁴ in ≈ 28 s. Posing ρ^S directly as one problem (``rho_variable=True``:
+Measured (2 cores, ``experiments/bench_global.py``): wedge Problem 1 at
+ρ = 0..4 in 0.4–2.4 s (relative gap 10⁻³), its ρ^S bracket [2.49902, 2.5]
+(width 10⁻³) in ≈ 10 s and of width 10⁻⁴ in ≈ 28 s; pipe Problem 1 at ρ = 0
+and 3 in 1.7 and 9 s, its ρ^S bracket [1.88728, 1.88818] in ≈ 45 s. Posing ρ^S directly as one problem (``rho_variable=True``:
 minimise ρ such that some placement admits a unit twist with every ζ_i ≥ 0)
 also works but needed 51 s to close an absolute gap of 10⁻³ (world frame), so
 the bisection on sign decisions is the default.
