@@ -53,7 +53,7 @@ bounds ρ^S from above (``rho_s_upper``).
 
 Measured (2 cores, ``experiments/bench_global.py``): wedge Problem 1 at
 ρ = 0..4 in 0.4–2.4 s (relative gap 10⁻³), its ρ^S bracket [2.49902, 2.5]
-(width 10⁻³) in ≈ 10 s and of width 10⁻⁴ in ≈ 28 s; pipe Problem 1 at ρ = 0
+(width 10⁻³) in ≈ 10 s and of width 10⁻⁴ in ≈ 32 s; pipe Problem 1 at ρ = 0
 and 3 in 1.7 and 9 s, its ρ^S bracket [1.88728, 1.88818] in ≈ 45 s. Posing ρ^S directly as one problem (``rho_variable=True``:
 minimise ρ such that some placement admits a unit twist with every ζ_i ≥ 0)
 also works but needed 51 s to close an absolute gap of 10⁻³ (world frame), so
