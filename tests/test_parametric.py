@@ -239,3 +239,10 @@ def test_general_patch_finds_singular_points():
     assert np.allclose(g.frame(np.array([0.3, 1.0]))[1], -c / R)    # inward normal of a ball
     with pytest.raises(RegionError):
         g.region(c, 0.7)
+
+
+def test_singular_point_scan_on_analytic_shapes():
+    s1, s2, _ = pipe_surfaces()
+    assert len(s1.singular_points()) == 0 and len(s2.singular_points()) == 0
+    S = Sphere((0, 0, 0), 1.0).singular_points()
+    assert len(S) and np.allclose(np.abs(S[:, 2]), 1.0)

@@ -173,6 +173,8 @@ class ParametricSurface(Surface):
     """
 
     kind = "parametric"
+    _grid_cache = None
+    _ru = _rv = None
 
     def __init__(self, r, r_u, r_v, domain, orientation: int = 1, *, periodic=(False, False),
                  second=None, singular_points=None, name: str = "patch", where: str = "surface"):
@@ -296,7 +298,11 @@ class ParametricSurface(Surface):
     def singular_points(self) -> np.ndarray:
         """(k, 3) singular points known or found on the grid scan (‖r_u × r_v‖ ≈ 0)."""
         P, X = self._grid()
-        nN = np.array([np.linalg.norm(np.cross(self._ru(a, b), self._rv(a, b))) for a, b in P])
+        if self._ru is not None:   # a patch from callables
+            nN = np.array([np.linalg.norm(np.cross(self._ru(a, b), self._rv(a, b))) for a, b in P])
+        else:                      # analytic subclasses: the point Jacobian of frame()
+            with np.errstate(invalid="ignore", divide="ignore"):
+                nN = np.array([np.linalg.norm(np.cross(*self.frame(p)[2].T)) for p in P])
         bad = nN <= SINGULAR_REL * max(float(nN.max()), 1e-300)
         return np.vstack([self._singular_extra, X[bad]])
 
