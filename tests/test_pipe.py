@@ -218,3 +218,38 @@ def test_curve_pipe_falls_to_zero():
     assert all(a >= b - 2e-4 for a, b in zip(rs, rs[1:]))
     assert rs[0] == pytest.approx(PIPE["rho_s"]["value"], abs=3e-4)
     assert rs[-1] == 0.0 and rs[-2] == 0.0 and rs[3] > 0
+
+
+def _moved_pipe(R, t):
+    """The pipe after the rigid motion x -> R x + t (surfaces and contacts)."""
+    from conegrasp.examples import pipe_surfaces
+    from conegrasp.problem import UncertainGrasp
+    from conegrasp.surfaces.parametric import Cylinder, Torus
+
+    base = pipe_problem()
+    surfs = []
+    for s in pipe_surfaces():
+        kw = dict(center=R @ s.center + t, axis=R @ s.axis, x_dir=R @ s.x_dir, y_dir=R @ s.y_dir,
+                  side=s.side)
+        if isinstance(s, Torus):
+            surfs.append(Torus(major_radius=s.major_radius, minor_radius=s.minor_radius,
+                               sweep_range=s.sweep_range, **kw))
+        else:
+            surfs.append(Cylinder(radius=s.radius, length_range=s.length_range, **kw))
+    return UncertainGrasp(base.grasp.transformed(R, t), tuple(surfs), rho_upper_hint=3.0)
+
+
+def test_rigid_motion_keeps_zeta_and_verdict(at3):
+    """A rotation keeps ζ* (u rotates with the scene); a translation keeps the verdict."""
+    from scipy.spatial.transform import Rotation
+
+    for seed in (1, 2):
+        R = Rotation.random(random_state=seed).as_matrix()
+        moved = _moved_pipe(R, np.zeros(3))
+        res = solve_problem1(moved, 1.0, 3.0, rng=seed)
+        assert res.zeta_star == pytest.approx(at3.zeta_star, abs=1e-7)
+        _assert_evidence(moved, res)
+    moved = _moved_pipe(np.eye(3), np.array([5.0, -3.0, 2.0]))
+    r0 = solve_problem1(moved, 1.0, 0.0)
+    assert r0.force_closure is True and r0.zeta_star < 0
+    assert solve_problem1(moved, 1.0, 3.0).force_closure is False
