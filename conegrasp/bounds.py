@@ -77,7 +77,9 @@ does the direct ρ^S model (``rho_variable``) for curved regions.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -578,6 +580,32 @@ class ScipOutcome:
     gap: float
 
 
+@contextlib.contextmanager
+def _quiet_native_stderr():
+    """Silence what SCIP's LP solver writes straight to file descriptor 2.
+
+    SoPlex prints "Cannot set feasibility tolerance to small value ... without
+    GMP" when SCIP retries an LP with tightened tolerances; the message is
+    harmless (the tolerance used is reported in ``extra``) and would otherwise
+    break the command line's one-line-error promise on stderr.
+    """
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
+
+
 def run_scip(gm: GlobalModel, *, time_limit: float = DEFAULT_TIME_LIMIT, gap: float | None = None,
              abs_gap: float | None = None, objlimit: float | None = None,
              solution_limit: int | None = None) -> ScipOutcome:
@@ -606,7 +634,8 @@ def run_scip(gm: GlobalModel, *, time_limit: float = DEFAULT_TIME_LIMIT, gap: fl
         m.setParam("limits/solutions", int(solution_limit))
     t0 = time.perf_counter()
     try:
-        m.optimize()
+        with _quiet_native_stderr():
+            m.optimize()
     except Exception as exc:  # SCIP raises plain Exceptions on internal errors
         raise SolverError("scip", "error", str(exc)) from exc
     elapsed = time.perf_counter() - t0

@@ -166,17 +166,15 @@ def cmd_tolerance(args) -> dict:
     if args.method == "global":
         from .bounds import solve_problem2_global
 
-        res = solve_problem2_global(problem, kappa, args.rho_upper, args.tol,
-                                    progress=not args.quiet)
-        out = {"spec": problem.name, "kappa": kappa, "method": "global",
-               "rho_s": 0.5 * (res.rho_s_lower + res.rho_s_upper),
-               "rho_s_lower": res.rho_s_lower, "rho_s_upper": res.rho_s_upper,
-               "iterations": res.iterations, "time": res.time}
-        for k in ("rho_upper", "eps_rho", "status"):
-            if hasattr(res, k):
-                out[k] = getattr(res, k)
-        return out
-    res = solve_problem2(problem, kappa, args.rho_upper, args.tol, method=args.method,
+        eps = 1e-3 if args.tol is None else args.tol
+        res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet)
+        return {"spec": problem.name, "kappa": kappa, "method": "global", "rho_s": res.rho_s,
+                "rho_s_lower": res.rho_s_lower, "rho_s_upper": res.rho_s_upper,
+                "width": res.rho_s_upper - res.rho_s_lower, "rho_upper": res.rho_upper,
+                "eps_rho": res.eps_rho, "status": res.status, "iterations": res.iterations,
+                "time": res.time}
+    res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
+                         method=args.method,
                          root=args.root, rng=args.seed, progress=not args.quiet)
     return problem2_dict(problem, res)
 
@@ -193,7 +191,8 @@ def cmd_curve(args) -> dict:
         kappas += list(np.linspace(lo, hi, int(num)))
     if not kappas:
         kappas = [1.0, 1.5, 2.0, 3.0, 5.0, 10.0, math.inf]
-    res = solve_problem3(problem, kappas, args.rho_upper, args.tol, method=args.method,
+    res = solve_problem3(problem, kappas, args.rho_upper, 1e-4 if args.tol is None else args.tol,
+                         method=args.method,
                          root=args.root, rng=args.seed, with_critical=True,
                          progress=not args.quiet)
     return {"spec": problem.name, "kappa": res.kappa, "rho_s": res.rho_s,
@@ -237,7 +236,8 @@ def text_check(d) -> str:
 
 def text_tolerance(d) -> str:
     if d.get("method") == "global":
-        return (f"{d['spec']}: rho^S in [{d['rho_s_lower']:.6f}, {d['rho_s_upper']:.6f}] (certified), "
+        return (f"{d['spec']}: rho^S in [{d['rho_s_lower']:.6f}, {d['rho_s_upper']:.6f}] (certified: "
+                f"force-closure proven below, verified witness at the top; {d['status']}), "
                 f"kappa = {d['kappa']}, time = {d['time']:.2f} s")
     lines = [f"{d['spec']}: rho^S = {d['rho_s']:.4f}  (kappa = {d['kappa']}, rho^U = {d['rho_upper']}, "
              f"eps = {d['eps_rho']}, {d['status']}, {d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)"]
@@ -296,7 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
                             metavar=("START", "STOP", "NUM"), help="NUM evenly spaced rates")
         st.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                         help="rho^U (default: the example's, else the regular bound)")
-        st.add_argument("--tol", type=_float("tol"), default=1e-4, help="eps_rho (bracket width)")
+        st.add_argument("--tol", type=_float("tol"), default=None,
+                        help="eps_rho, the bracket width (default 1e-4; 1e-3 for --method global)")
         st.add_argument("--method", choices=METHODS, default="decoupled")
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
