@@ -18,8 +18,9 @@ one-line errors of bad meshes, and a throughput benchmark.
 
 Usage::
 
-    python experiments/compare_methods.py            # full run (~10 min, 2 cores)
-    python experiments/compare_methods.py --quick    # ~2-3 min
+    python experiments/compare_methods.py            # default run (~10 min, 2 cores)
+    python experiments/compare_methods.py --quick    # ~4 min
+    python experiments/compare_methods.py --fine     # + pipe meshes with 128 and 256 facets
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ OTHER_GRASPS = {
         {"type": "PCwF", "position": [-7.5, 15 * S3, 5.0], "mu": 0.3},
         {"type": "PCwF", "position": [-7.5, -15 * S3, 5.0], "mu": 0.3},
         {"type": "FPC", "position": [0.0, 0.0, -30.0]}]),
-    "icosphere": dict(mesh=("icosphere", {}), allow_singular=False, rho_upper=8.0, rhos=(2.0, 6.0),
+    "icosphere": dict(mesh=("icosphere", {}), allow_singular=False, rho_upper=6.5, rhos=(2.0, 6.0),
                       contacts=[
         {"type": "SFCe", "position": [25.0, 0.0, 0.0], "mu": 0.3, "mu_s": 0.3},
         {"type": "PCwF", "position": [-12.5, 25 * S3, 0.0], "mu": 0.3},
@@ -223,6 +224,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer cases and resolutions (~2-3 min)")
     ap.add_argument("--out", default=str(HERE / "out"))
+    ap.add_argument("--fine", action="store_true",
+                    help="add the 128- and 256-facet pipe meshes (sampler only; +10 min)")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--root", default="secant", choices=["bisection", "secant"],
                     help="root finder of Algorithm 2 (default: secant, fewer Problem-1 calls)")
@@ -232,7 +235,7 @@ def main(argv=None):
     quick = args.quick
     t_all = time.perf_counter()
 
-    pipe_res = (16, 32) if quick else (16, 32, 64, 128)
+    pipe_res = (16, 32) if quick else (16, 32, 64) + ((128, 256) if args.fine else ())
     others = ["box", "cylinder"] if quick else ["box", "cylinder", "icosphere", "ring"]
     cases = ["wedge-planes", "wedge-mesh", "pipe-patches"] + [f"pipe-mesh-{n}" for n in pipe_res] + others
     p1_methods = ("nlp", "decoupled", "sample")
@@ -242,7 +245,7 @@ def main(argv=None):
     for case in cases:
         # the expensive ρ^S jobs first, so that the pool stays busy
         for method in ("sample", "decoupled"):
-            if method == "decoupled" and case.startswith("pipe-mesh-") and int(case.rsplit("-", 1)[1]) > 64:
+            if method == "decoupled" and case.startswith("pipe-mesh-") and int(case.rsplit("-", 1)[1]) >= 64:
                 continue  # time budget: the finest pipe mesh with the sampler only
             jobs.append((job_problem2, (case, method, eps, quick, args.root)))
     for case in cases:
