@@ -42,6 +42,10 @@ from .problem import UncertainGrasp
 from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
 
+#: block ascent stops when a round gains less than STALL × the grasp's size; the NLP polish
+#: of the best point then converges the rest (a KKT point of (40))
+STALL = 1e-8
+
 METHODS = ("decoupled", "nlp", "sample", "global")
 """Algorithm-1 methods: ``sample`` lives in :mod:`conegrasp.sampler`,
 ``global`` (certified bounds) in :mod:`conegrasp.bounds`."""
@@ -280,7 +284,7 @@ def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: 
     u = _unit(u0)
     ps = best_placements(ev, u)
     z = float(np.min(ev.zetas(u, ps)))
-    stall = 1e-12 * ev.grasp.scale()
+    stall = STALL * ev.grasp.scale()
     it = 0
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
