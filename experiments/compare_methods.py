@@ -271,7 +271,9 @@ def main(argv=None):
         for k, job in enumerate(jobs):
             rows.append(_run(job))
     sing = singular_report([c for c in cases if c not in ("wedge-planes", "pipe-patches")])
-    bad = bad_mesh_report(out / "bad_meshes")
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        bad = bad_mesh_report(pathlib.Path(tmp))
     write_outputs(out, rows, sing, bad, pipe_res, time.perf_counter() - t_all, quick, args.root)
 
 
@@ -318,7 +320,7 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
             return "-"
         return fmt.format(x) if isinstance(x, (float, int, np.floating)) and not isinstance(x, bool) else str(x)
 
-    L = [f"# Non-convex Algorithm 1 vs sampler + SOCP oracle ({'quick' if quick else 'full'} run)", "",
+    L = [f"# Non-convex Algorithm 1 vs sampler + SOCP oracle ({'quick' if quick else 'default'} run)", "",
          f"Total wall time {total:.0f} s on {os.cpu_count()} cores. Methods: `nlp` (paper's multistart "
          "SLSQP on (40)), `decoupled` (structured local search on (40), exact inner SOCPs, NLP polish), "
          "`sample` (region sampling + certified oracle checks + local search). "
