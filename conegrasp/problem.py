@@ -69,8 +69,12 @@ class UncertainGrasp:
                 for c, s in zip(self.grasp.contacts, self.surfaces)]
 
     def default_rho_upper(self) -> float:
-        """ρ^U used by Algorithm 2 when none is given."""
-        ru = self.rho_upper_regular()
+        """ρ^U used by Algorithm 2 when none is given.
+
+        The file's or example's hint, capped by the regular bound; regions that may
+        cross singular points (``allow_singular``) are capped by the hint only.
+        """
+        ru = math.inf if self.allow_singular else self.rho_upper_regular()
         if self.rho_upper_hint is not None:
             return min(self.rho_upper_hint, ru)
         if math.isinf(ru):

@@ -154,7 +154,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     if rho_upper is None:
         rho_upper = problem.default_rho_upper()
     rho_upper = check_rho(rho_upper, "rho_upper")
-    if rho_upper > ru_regular * (1 + 1e-12):
+    if rho_upper > ru_regular * (1 + 1e-12) and not problem.allow_singular:
         raise InputError("rho_upper", f"{rho_upper:g} exceeds the regular bound rho^U = "
                          f"{ru_regular:.6g} of the contact surfaces")
     t0 = time.perf_counter()
