@@ -393,19 +393,30 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         u2, ps2, z2 = nlp_local(ev, u, ps)
         if z2 > z:
             u, ps, z = u2, ps2, z2
+    return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,
+                   t_start=t_start, starts=len(starts))
+
+
+def confirm(problem: UncertainGrasp, ev: _Evaluator, kappa: float, rho: float, method: str,
+            u, ps, z: float, *, tol: Tolerances = DEFAULT, rng=0, t_start: float | None = None,
+            starts: int = 0, extra: dict | None = None) -> Problem1Result:
+    """Finish a local search: confirm (u, r*) with the oracle and state the verdict.
+
+    The oracle's global maximum over u at r* can only improve ζ. Not
+    force-closure needs the oracle's verified twist; force-closure needs the
+    oracle's verified forces at r* and ζ* below the decision tolerance, and is
+    not a proof over the regions (``certified`` False); anything else is undecided.
+    """
     R, N = ev.placement(ps)
-    g_star = problem.grasp.placed(R, N)
-    conf = Oracle(tol=tol, value=True, rng=rng).test(g_star, kappa, hints=[u])
-    scale = problem.grasp.scale()
-    # the oracle's global max over u at r* can only improve the search's value
+    conf = Oracle(tol=tol, value=True, rng=rng).test(problem.grasp.placed(R, N), kappa, hints=[u])
     if conf.zeta_lower > z:
         u, z = conf.twist, conf.zeta_lower
     if conf.force_closure is False:
         verdict, certified = False, True
-    elif conf.force_closure is True and z < -tol.decision * scale:
+    elif conf.force_closure is True and z < -tol.decision * problem.grasp.scale():
         verdict, certified = True, False
     else:
         verdict, certified = None, False
+    elapsed = 0.0 if t_start is None else time.perf_counter() - t_start
     return Problem1Result(verdict, certified, float(z), u, R, N, ps, kappa, rho, method, conf,
-                          zeta_lower=float(z), time=time.perf_counter() - t_start,
-                          starts=len(starts))
+                          zeta_lower=float(z), time=elapsed, starts=starts, extra=extra or {})
