@@ -149,7 +149,8 @@ MESHES = {"wedge": wedge_mesh, "pipe": pipe_mesh, "box": box_mesh, "cylinder": c
 # ---------------------------------------------------------------------------
 
 def mesh_problem(mesh, contacts, name: str = "", rho_upper_hint: float | None = None,
-                 allow_singular: bool = False, snap_tol: float | None = None):
+                 allow_singular: bool = False, snap_tol: float | None = None,
+                 normals: str = "faces"):
     """An :class:`~conegrasp.problem.UncertainGrasp` with every contact on one mesh.
 
     Parameters
@@ -158,13 +159,17 @@ def mesh_problem(mesh, contacts, name: str = "", rho_upper_hint: float | None = 
     contacts : list of dict
         Each with ``type``, ``position`` (snapped onto the mesh), optional
         ``mu``, ``mu_s``, ``normal`` (default: the mesh's inward normal there).
+    normals : {"faces", "smooth"}
+        Normal mode of the :class:`MeshSurface` built from a trimesh (ignored
+        when ``mesh`` already is a MeshSurface).
     """
     from .contacts import Contact
     from .grasp import Grasp
     from .problem import UncertainGrasp
     from .surfaces.mesh import MeshSurface
 
-    surf = mesh if isinstance(mesh, MeshSurface) else MeshSurface(mesh, snap_tol=snap_tol, name=name)
+    surf = mesh if isinstance(mesh, MeshSurface) else MeshSurface(mesh, snap_tol=snap_tol, name=name,
+                                                                        normals=normals)
     cs = []
     for i, c in enumerate(contacts):
         where = f"contacts[{i}]"
@@ -190,8 +195,13 @@ PIPE_CONTACTS = [(0.0, 30.0, 50.0), (0.0, -30.0 * math.sqrt(0.5), 30.0 * math.sq
 """Planned contacts r01, r02, r03 of Example 2 (mm), all PCwF with μ0 = 0.4."""
 
 
-def pipe_mesh_problem(n_around: int = 32, n_bend: int | None = None):
-    """Example 2 on :func:`pipe_mesh` (ρ^U hint 3, as the paper's Algorithm 2 run)."""
+def pipe_mesh_problem(n_around: int = 32, n_bend: int | None = None, normals: str = "faces"):
+    """Example 2 on :func:`pipe_mesh` (ρ^U hint 3, as the paper's Algorithm 2 run).
+
+    ``normals="smooth"`` uses Phong normals (see :mod:`conegrasp.surfaces.mesh`),
+    with which ρ^S approaches the smooth pipe's value as ``n_around`` grows.
+    """
     specs = [{"type": "PCwF", "position": p, "mu": 0.4} for p in PIPE_CONTACTS]
-    return mesh_problem(pipe_mesh(n_around, n_bend), specs, name=f"pipe-mesh-{n_around}",
-                        rho_upper_hint=3.0)
+    suffix = "" if normals == "faces" else f"-{normals}"
+    return mesh_problem(pipe_mesh(n_around, n_bend), specs, name=f"pipe-mesh-{n_around}{suffix}",
+                        rho_upper_hint=3.0, normals=normals)

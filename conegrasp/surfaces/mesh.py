@@ -4,6 +4,21 @@ A :class:`MeshSurface` wraps a validated, closed, outward-oriented
 :class:`trimesh.Trimesh`. Its inward normal on a face is minus the face's
 outward normal; normals are piecewise constant.
 
+Normal modes (``normals=``)
+    ``faces`` (default): the inward normal on a face is the face's own
+    normal; normals are piecewise constant and jump at every edge. On a
+    faceted smooth object (a tube with n facets around) a contact then meets
+    the neighbouring facet's normal about π·a/n early, and the worst case of
+    Problem 1 exploits these jumps, so ρ^S does not converge with resolution.
+    ``smooth``: Phong normals. Each face corner gets the angle-weighted mean
+    of the normals of the faces in its *smoothing group* (the faces around
+    the vertex joined to it across non-sharp edges); on a face the normal is
+    the normalised barycentric blend of its three corner normals, so it is
+    continuous across smooth edges and still jumps at sharp edges (a vertex
+    on a sharp edge has one normal per smooth side; a face bounded only by
+    sharp edges, like every face of the wedge, keeps its own normal). Contact
+    *positions* stay on the flat faces in both modes.
+
 Singular points
     An edge is *sharp* when the angle between the normals of its two faces
     exceeds the dihedral threshold ``sharp_angle`` (default
@@ -34,7 +49,14 @@ Exact inner maximisation
     maximum of ζ_i over triangle ∩ ball is a small SOCP solved exactly by
     :func:`~conegrasp.surfaces.plane.max_margin_affine` with the triangle's
     three edge half-planes; :meth:`MeshRegion.best_placement` takes the best
-    face.
+    face. Faces are pruned by a supergradient upper bound. In ``smooth`` mode
+    the normal varies over a face and ζ_i is no longer concave: the flat-
+    normal SOCP optimum starts a local SLSQP solve with the Phong normal on
+    that face (exact derivatives, :func:`conegrasp.margins.margin_grad`), and
+    the pruning bound adds L·max‖n − n_f‖ (ζ_i is L-Lipschitz in the normal,
+    the deviation from the face normal n_f is largest at a corner), so it
+    stays an upper bound. The per-face smooth maximum is then local, not
+    certified (the perturbation is O(facet angle)).
 
 Chart (for the paper's NLP, ``method="nlp"``)
     A :class:`MeshRegion` has ``dim = 3``: the parameters p are a point
@@ -43,7 +65,8 @@ Chart (for the paper's NLP, ``method="nlp"``)
     themselves, so placements found by sampling or by the exact per-face
     maximisation are reproduced exactly. Limits: the map is only piecewise
     smooth (dr/dp is the projection onto the face, onto an edge line or zero
-    at a vertex; dn/dp = 0 because normals are piecewise constant), so the
+    at a vertex; dn/dp = 0 with face normals, the Phong normal's Jacobian
+    times dr/dp in ``smooth`` mode), so the
     NLP sees kinks at edges and zero gradient in the normal direction; a
     point exactly on an edge takes the normal of the lowest-numbered nearest
     triangle. The exact per-face maximiser therefore moves its answers a hair
@@ -63,6 +86,7 @@ import trimesh
 from ..contacts import ContactType, as_vector, tangent_frame
 from ..errors import InputError, RegionError
 from .base import Region, Surface
+from ..margins import margin_grad
 from .plane import max_margin_affine
 
 SHARP_ANGLE_DEG = 30.0
@@ -85,6 +109,17 @@ FACE_NUDGE = 1e-9
 """Relative distance (times the region radius) by which exact maximisers on a
 face edge are moved into their face, so that the chart picks that face's
 normal."""
+
+NORMAL_MODES = ("faces", "smooth")
+"""Normal fields of a mesh: ``faces`` (piecewise constant, each face's own
+normal) or ``smooth`` (Phong: interpolated vertex normals, continuous across
+smooth edges, split at sharp edges)."""
+
+SMOOTH_POLISH_ITER = 50
+"""SLSQP iterations of the per-face polish of ζ_i with interpolated normals."""
+
+SMOOTH_POLISH_FTOL = 1e-13
+"""SLSQP ``ftol`` of that polish."""
 
 PIN_LIMIT = 100_000
 """Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
@@ -154,14 +189,29 @@ class MeshSurface(Surface):
     name : str
     where : str
         Field prefix for error messages.
+    normals : {"faces", "smooth"}
+        Normal field (:data:`NORMAL_MODES`). ``faces``: each face's own
+        normal. ``smooth``: Phong normals for meshes approximating smooth
+        surfaces — see the module docstring.
+
+    Attributes
+    ----------
+    corner_normals : (F, 3, 3) float
+        Inward unit normal at each corner of each face (all equal to the face
+        normal in ``faces`` mode).
     """
 
     kind = "mesh"
 
     def __init__(self, mesh: trimesh.Trimesh, sharp_angle: float = SHARP_ANGLE_DEG,
-                 snap_tol: float | None = None, name: str = "", where: str = "object.mesh"):
+                 snap_tol: float | None = None, name: str = "", where: str = "object.mesh",
+                 normals: str = "faces"):
         if not isinstance(mesh, trimesh.Trimesh):
             raise InputError(where, "must be a triangle mesh")
+        if normals not in NORMAL_MODES:
+            raise InputError(f"{where.rsplit('.', 1)[0] if '.' in where else where}.normals",
+                             f"must be one of {', '.join(NORMAL_MODES)} (got {normals!r})")
+        self.normal_mode = normals
         sharp_angle = float(sharp_angle)
         if not 0.0 < sharp_angle < 180.0:
             raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
@@ -192,6 +242,53 @@ class MeshSurface(Surface):
         self._nb_face = other[order]
         self._nb_row = rows[order]
         self._nb_ptr = np.searchsorted(owner[order], np.arange(F + 1))
+        self.corner_normals = (self._smooth_corner_normals() if normals == "smooth"
+                               else np.repeat(self.inward[:, None, :], 3, axis=1))  # (F, 3, 3)
+
+    def _smooth_corner_normals(self) -> np.ndarray:
+        """(F, 3, 3) inward unit normals at each face's three corners (Phong).
+
+        The faces around a vertex are split into *smoothing groups*: faces
+        joined through non-sharp edges at that vertex. A corner's normal is
+        the angle-weighted mean of the face normals of its group, so a vertex
+        on a sharp edge has one normal per smooth side and a face whose edges
+        are all sharp keeps its own normal at every corner.
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        faces = np.asarray(self.mesh.faces, int)
+        F = len(faces)
+        keep = ~self.sharp
+        fa, fb = self.adj[keep, 0], self.adj[keep, 1]
+        ii, jj = [], []
+        for col in (0, 1):
+            v = self.adj_edges[keep, col]
+            ka = np.argmax(faces[fa] == v[:, None], axis=1)
+            kb = np.argmax(faces[fb] == v[:, None], axis=1)
+            ii.append(3 * fa + ka); jj.append(3 * fb + kb)
+        ii, jj = np.concatenate(ii), np.concatenate(jj)
+        g = coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(3 * F, 3 * F))
+        _, label = connected_components(g, directed=False)
+        w = np.asarray(self.mesh.face_angles, float).reshape(-1)            # (3F,)
+        contrib = w[:, None] * np.repeat(self.inward, 3, axis=0)            # (3F, 3)
+        acc = np.zeros((label.max() + 1, 3))
+        np.add.at(acc, label, contrib)
+        acc /= np.linalg.norm(acc, axis=1, keepdims=True)
+        return acc[label].reshape(F, 3, 3)
+
+    def normal_at(self, point, face: int) -> np.ndarray:
+        """(3,) inward unit normal at a point of a face (its own normal in ``faces`` mode).
+
+        In ``smooth`` mode: the normalised barycentric interpolation of the
+        face's corner normals (Phong normal), continuous across smooth edges.
+        """
+        if self.normal_mode == "faces":
+            return self.inward[face].copy()
+        bary = trimesh.triangles.points_to_barycentric(self.triangles[face][None],
+                                                       np.asarray(point, float)[None])[0]
+        m = bary @ self.corner_normals[face]
+        return m / np.linalg.norm(m)
 
     # -- geometry ----------------------------------------------------------
 
@@ -210,7 +307,8 @@ class MeshSurface(Surface):
         point = np.asarray(point, float).reshape(1, 3)
         cp, dist, tri = trimesh.proximity.closest_point(self.mesh, point)
         f = int(tri[0])
-        return np.asarray(cp[0], float), self.inward[f].copy(), float(dist[0]), f
+        pt = np.asarray(cp[0], float)
+        return pt, self.normal_at(pt, f), float(dist[0]), f
 
     def snap(self, position, where: str = "contact", tol: float | None = None):
         """Snap a planned contact position onto the mesh.
@@ -338,7 +436,7 @@ class MeshSurface(Surface):
         return self.region(center, rho, allow_singular=True)
 
     def to_spec(self) -> dict:
-        return {"type": "mesh"}
+        return {"type": "mesh"} if self.normal_mode == "faces" else {"type": "mesh", "normals": "smooth"}
 
 
 class MeshRegion(Region):
@@ -387,6 +485,53 @@ class MeshRegion(Region):
         self._b = np.array(self.lin_b).reshape(-1, 3)
         self._cache = {}
         self._pinned = {}
+        # smooth normals: m(p2) = mA p2 + mb (the barycentric blend of the corner normals is
+        # affine in the in-face coordinates p2), n = m / ‖m‖
+        self.smooth = surface.normal_mode == "smooth"
+        Nc = surface.corner_normals[self.faces]                         # (k, 3, 3) corner × xyz
+        M = np.concatenate([np.transpose(np.array(self.tri2d).reshape(-1, 3, 2), (0, 2, 1)),
+                            np.ones((len(self.faces), 1, 3))], axis=1)  # (k, 3, 3)
+        W = np.linalg.inv(M)                                            # bary = W [p2; 1]
+        self._mA = np.einsum("jcx,jcd->jxd", Nc, W[:, :, :2])           # (k, 3, 2)
+        self._mb = np.einsum("jcx,jc->jx", Nc, W[:, :, 2])              # (k, 3)
+        # largest distance of the smooth normal from the face normal over each face (attained
+        # at a corner: the normals of a face form a spherical triangle inside a small cap)
+        self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
+        self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
+
+    # -- normals -------------------------------------------------------------
+
+    def face_normal(self, j: int, p2):
+        """Inward normal on local face j at in-face coordinates p2 and its Jacobian.
+
+        Returns
+        -------
+        n : (3,) float
+            Face normal (``faces`` mode) or Phong normal (``smooth`` mode).
+        dn : (3, 2) float
+            ∂n/∂p2 (zero in ``faces`` mode).
+        """
+        if not self.smooth:
+            return self.normals[j].copy(), np.zeros((3, 2))
+        m = self._mA[j] @ p2 + self._mb[j]
+        nm = float(np.linalg.norm(m))
+        n = m / nm
+        return n, (np.eye(3) - np.outer(n, n)) @ self._mA[j] / nm
+
+    def _normals_on_face(self, j: int, pts):
+        """(k, 3) inward normals at points (k, 3) of local face j."""
+        if not self.smooth:
+            return np.repeat(self.normals[j][None, :], len(pts), axis=0)
+        p2 = (pts - self.disc_center[j][None, :]) @ self.frames[j]
+        m = p2 @ self._mA[j].T + self._mb[j][None, :]
+        return m / np.linalg.norm(m, axis=1, keepdims=True)
+
+    def _point_normal(self, j: int, r, dr):
+        """Normal at point r of local face j and dn/dp for the chart Jacobian dr = dr/dp."""
+        if not self.smooth:
+            return self.normals[j].copy(), np.zeros((3, 3))
+        n, dn2 = self.face_normal(j, self.frames[j].T @ (r - self.disc_center[j]))
+        return n, dn2 @ self.frames[j].T @ dr
 
     # -- chart ---------------------------------------------------------------
 
@@ -419,11 +564,12 @@ class MeshRegion(Region):
     def _pin(self, p, r, j: int):
         """Make evaluate(p) answer the point r on local face j (exact maximisers
         may lie on an edge, where the nearest face is ambiguous)."""
-        n = self.normals[j]
+        nf = self.normals[j]
+        dr = np.eye(3) - np.outer(nf, nf)
+        n, dn = self._point_normal(j, np.asarray(r, float), dr)
         if len(self._pinned) > PIN_LIMIT:
             self._pinned.clear()
-        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), n.copy(),
-                                                        np.eye(3) - np.outer(n, n), np.zeros((3, 3)))
+        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), n, dr, dn)
 
     def evaluate(self, p):
         p = np.asarray(p, float)
@@ -440,8 +586,10 @@ class MeshRegion(Region):
     def _evaluate(self, p):
         q = self.center + p
         if not np.any(p):
-            n = self.center_normal
-            return self.center.copy(), n, np.eye(3) - np.outer(n, n), np.zeros((3, 3))
+            nf = self.normals[self._j0]
+            dr = np.eye(3) - np.outer(nf, nf)
+            _, dn = self._point_normal(self._j0, self.center, dr)
+            return self.center.copy(), self.center_normal.copy(), dr, dn
         j, r = self._closest(q)
         n = self.normals[j]
         bary = trimesh.triangles.points_to_barycentric(self.tris[j][None], r[None])[0]
@@ -455,7 +603,8 @@ class MeshRegion(Region):
             dr = np.outer(t, t)
         else:
             dr = np.zeros((3, 3))
-        return r, n.copy(), dr, np.zeros((3, 3))
+        n, dn = self._point_normal(j, r, dr)
+        return r, n, dr, dn
 
     def bounds(self):
         # unbounded: the ball constraint ρ² − ‖r(p) − r0‖² ≥ 0 keeps p in place, and box
@@ -507,8 +656,9 @@ class MeshRegion(Region):
                     p2 = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
                     ok = self._in_triangle(j, p2)
                     if np.any(ok):
-                        got.append(self.disc_center[j] + p2[ok] @ self.frames[j].T)
-                        got_n.append(np.repeat(self.normals[j][None, :], int(ok.sum()), axis=0))
+                        pts_j = self.disc_center[j] + p2[ok] @ self.frames[j].T
+                        got.append(pts_j)
+                        got_n.append(self._normals_on_face(j, pts_j))
                 if got and sum(len(g) for g in got) >= kk:
                     break
                 lam *= 2.0
@@ -564,7 +714,17 @@ class MeshRegion(Region):
                 # at d_t = 0 the supergradient set of −μ‖d_t‖ contains 0: g = ∂d_n/∂p is valid
         else:
             zeta = dn
-        return zeta + np.linalg.norm(g, axis=1) * self.disc_radius
+        bound = zeta + np.linalg.norm(g, axis=1) * self.disc_radius
+        if self.smooth:
+            # ζ_i is Lipschitz in n: |Δd_n| ≤ ‖δ‖‖Δn‖, ‖Δd_t‖ ≤ 2‖δ‖‖Δn‖, |Δd_s| ≤ ‖φ‖‖Δn‖,
+            # and ‖δ‖ ≤ ‖δ(c_f)‖ + ‖φ‖ a_f on the disc; ‖Δn‖ ≤ normal_dev (vs the face normal)
+            dmax = np.linalg.norm(delta, axis=1) + np.linalg.norm(phi) * self.disc_radius
+            if ctype is ContactType.FPC:
+                lip = dmax
+            else:
+                lip = (1.0 + 2.0 * mu) * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
+            bound = bound + lip * self.normal_dev
+        return bound
 
     def _into_face(self, j: int, p2, slack: float):
         """Move in-face coordinates p2 towards the centroid until every edge of
@@ -584,6 +744,46 @@ class MeshRegion(Region):
             if np.all(A @ p2 - b <= -0.5 * slack):
                 break
         return p2
+
+    def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
+        """ζ_i and its gradient in the in-face coordinates p2 of local face j (smooth normal)."""
+        r = self.disc_center[j] + self.frames[j] @ p2
+        n, dn2 = self.face_normal(j, p2)
+        z, _, g_r, g_n = margin_grad(ctype, mu, mu_s, u, r, n)
+        return z, self.frames[j].T @ g_r + dn2.T @ g_n
+
+    def _polish_smooth(self, u, ctype, mu, mu_s, j: int, p2):
+        """Local max of ζ_i with the interpolated normal over triangle j ∩ disc, from p2.
+
+        ``p2`` is the exact maximiser with the face's flat normal (a concave
+        problem); with the Phong normal ζ_i is a small perturbation of it on
+        one face, so a local SLSQP solve from there is taken as the face's
+        maximum. Returns the better of start and polished point.
+        """
+        from scipy.optimize import minimize
+
+        u = np.asarray(u, float)
+        A, b, a2 = self.lin_A[j], self.lin_b[j], float(self.disc_radius[j]) ** 2
+        z0 = self._zeta_face(u, ctype, mu, mu_s, j, p2)[0]
+
+        def fun(x):
+            z, g = self._zeta_face(u, ctype, mu, mu_s, j, x)
+            return -z, -g
+
+        cons = [{"type": "ineq", "fun": lambda x: b - A @ x, "jac": lambda x: -A},
+                {"type": "ineq", "fun": lambda x: np.array([a2 - x @ x]),
+                 "jac": lambda x: -2.0 * x[None, :]}]
+        try:
+            res = minimize(fun, np.asarray(p2, float), jac=True, method="SLSQP", constraints=cons,
+                           options={"maxiter": SMOOTH_POLISH_ITER, "ftol": SMOOTH_POLISH_FTOL})
+        except (ValueError, np.linalg.LinAlgError):
+            return p2
+        x = res.x
+        scale = math.sqrt(a2) + 1.0
+        if (not np.all(np.isfinite(x)) or np.any(A @ x - b > 1e-9 * scale)
+                or x @ x > a2 * (1 + 1e-9) + 1e-18):
+            return p2
+        return x if -res.fun > z0 else p2
 
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact SOCP per clipped triangle, best face.
@@ -610,6 +810,8 @@ class MeshRegion(Region):
             p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
                                       self.normals[j], float(self.disc_radius[j]),
                                       self.lin_A[j], self.lin_b[j])
+            if self.smooth:
+                p2 = self._polish_smooth(u, ctype, mu, mu_s, j, p2)
             p2 = self._into_face(j, p2, nudge)
             r = self.disc_center[j] + self.frames[j] @ p2
             self._pin(r - self.center, r, j)
@@ -624,7 +826,7 @@ class MeshRegion(Region):
 # ---------------------------------------------------------------------------
 
 _OBJECT_KEYS = {"mesh", "scale", "units", "grasp_units", "sharp_angle", "snap_tolerance",
-                "name", "type"}
+                "normals", "name", "type"}
 
 
 def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
@@ -646,6 +848,11 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         Dihedral threshold for sharp edges, degrees (default 30).
     snap_tolerance : float, optional
         Largest contact distance from the mesh, grasp units.
+    normals : str, optional
+        ``faces`` (default: each face's own normal, piecewise constant) or
+        ``smooth`` (interpolated vertex normals, for meshes that approximate
+        smooth surfaces; sharp edges still split them). See
+        :class:`MeshSurface`.
 
     Raises
     ------
@@ -658,6 +865,11 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
     unknown = sorted(set(obj_spec) - _OBJECT_KEYS)
     if unknown:
         raise InputError(f"{where}.{unknown[0]}", f"unknown key (known: {', '.join(sorted(_OBJECT_KEYS - {'type'}))})")
+    normals = obj_spec.get("normals", "faces")
+    if not isinstance(normals, str) or normals.lower() not in NORMAL_MODES:
+        raise InputError(f"{where}.normals", f"must be one of {', '.join(NORMAL_MODES)} "
+                         f"(got {normals!r})")
+    normals = normals.lower()
     if "mesh" not in obj_spec or not isinstance(obj_spec["mesh"], (str, pathlib.Path)):
         raise InputError(f"{where}.mesh", "missing mesh file path")
     path = pathlib.Path(obj_spec["mesh"])
@@ -701,7 +913,8 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         if not (st >= 0):
             raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
         kw["snap_tol"] = st
-    return MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh", **kw)
+    return MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
+                       normals=normals, **kw)
 
 
 def parse_mesh_surface(spec: dict, where: str, position, normal) -> MeshSurface:
