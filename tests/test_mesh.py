@@ -346,3 +346,140 @@ def test_pipe_mesh_rho_s_within_facet_envelope():
                              method="sample", root="secant")
         assert abs(res.rho_s - 1.8880) <= math.pi * 10.0 / n
         assert res.witness is not None and res.witness.force_closure is False
+
+
+# -- smooth (Phong) normals -----------------------------------------------------
+
+@pytest.fixture(scope="module")
+def smooth_pipe():
+    return MeshSurface(pipe_mesh(16), normals="smooth")
+
+
+def test_smooth_normals_continuous_across_smooth_edges(smooth_pipe):
+    s = smooth_pipe
+    V = s.mesh.vertices
+    n_checked = 0
+    for row in np.flatnonzero(~s.sharp)[:200]:
+        f, g = s.adj[row]
+        a, b = s.adj_edges[row]
+        for t in (0.0, 0.3, 0.5, 1.0):
+            x = (1 - t) * V[a] + t * V[b]
+            assert s.normal_at(x, f) == pytest.approx(s.normal_at(x, g), abs=1e-12)
+        n_checked += 1
+    assert n_checked > 50
+    # face normals jump there (16 facets around: 22.5 degrees between neighbours)
+    f, g = s.adj[np.flatnonzero(~s.sharp)[0]]
+    assert float(s.inward[f] @ s.inward[g]) < 1 - 1e-6
+
+
+def test_smooth_normals_split_at_sharp_edges(smooth_pipe):
+    s = smooth_pipe
+    row = np.flatnonzero(s.sharp)[0]          # a cap rim edge: 90 degrees
+    f, g = s.adj[row]
+    x = s.mesh.vertices[s.adj_edges[row, 0]]
+    nf, ng = s.normal_at(x, f), s.normal_at(x, g)
+    assert float(nf @ ng) == pytest.approx(0.0, abs=0.2)   # still about 90 degrees apart
+    cap = f if np.abs(s.inward[f] @ np.array([0.0, 1, 0])) > 0.99 else g
+    assert s.normal_at(x, cap) == pytest.approx(s.inward[cap], abs=1e-12)
+
+
+def test_smooth_normals_are_face_normals_on_flat_meshes():
+    for mesh in (wedge_mesh(), box_mesh()):
+        s = MeshSurface(mesh, normals="smooth")
+        assert np.allclose(s.corner_normals, s.inward[:, None, :], atol=1e-12)
+
+
+def test_smooth_normal_approximates_the_cylinder():
+    s_f = MeshSurface(cylinder_mesh(sections=48), normals="faces")
+    s_s = MeshSurface(cylinder_mesh(sections=48), normals="smooth")
+    rng = np.random.default_rng(0)
+    ang = rng.uniform(0, 2 * math.pi, 50)
+    err_f, err_s = [], []
+    for a in ang:
+        q = np.array([15 * math.cos(a), 15 * math.sin(a), rng.uniform(-20, 20)])
+        true = -np.array([math.cos(a), math.sin(a), 0.0])
+        err_f.append(np.linalg.norm(s_f.closest(q)[1] - true))
+        err_s.append(np.linalg.norm(s_s.closest(q)[1] - true))
+    assert max(err_s) < 0.1 * max(err_f)
+
+
+def test_smooth_chart_dn_matches_finite_differences(smooth_pipe):
+    s = smooth_pipe
+    pt, _ = s.snap(PIPE_CONTACTS[1])
+    rg = s.region(pt, 3.0)
+    assert rg.smooth
+    h = 1e-6
+    for p in rg.sample(20, 5):
+        r, n, dr, dn = rg.evaluate(p)
+        assert np.linalg.norm(n) == pytest.approx(1.0)
+        if not np.allclose(dr, np.eye(3) - np.outer(rg.normals[rg._closest(rg.center + p)[0]],
+                                                     rg.normals[rg._closest(rg.center + p)[0]])):
+            continue  # on an edge (rim samples may be)
+        for j in range(3):
+            e = np.zeros(3); e[j] = h
+            fd = (rg.evaluate(p + e)[1] - rg.evaluate(p - e)[1]) / (2 * h)
+            assert fd == pytest.approx(dn[:, j], abs=1e-5)
+    assert np.any(np.abs(dn) > 1e-3)
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_smooth_best_placement_beats_every_sample(ctype, smooth_pipe):
+    pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
+    rg = smooth_pipe.region(pt, 3.0)
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        p, z = rg.best_placement(u, ctype, 0.4, 0.3)
+        assert rg.ball_gap(p)[0] >= -1e-9
+        assert rg.margin(u, ctype, 0.4, 0.3, p) == pytest.approx(z, abs=1e-12)
+        pts, nrm = rg.sample_points(400, rng, return_normals=True)
+        for q, nq in zip(pts[:5], nrm[:5]):
+            assert rg.evaluate(q - rg.center)[1] == pytest.approx(nq, abs=1e-9)
+        zs = [rg.margin(u, ctype, 0.4, 0.3, q - rg.center) for q in pts]
+        assert z >= max(zs) - 1e-9
+
+
+def test_smooth_wedge_mesh_unchanged(wedge_mesh_prob):
+    surf = MeshSurface(wedge_mesh(), normals="smooth")
+    specs = [{"type": c.type, "position": c.position, "mu": c.mu, "mu_s": c.mu_s}
+             for c in wedge_mesh_prob.grasp.contacts]
+    P = mesh_problem(surf, specs)
+    r = solve_problem1(P, 1.0, 4.0, method="decoupled", rng=0)
+    assert r.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)
+
+
+@pytest.mark.parametrize("value", ["phong", 3, None])
+def test_normals_key_bad_value(tmp_path, value):
+    wedge_mesh().export(tmp_path / "w.stl")
+    with pytest.raises(InputError) as e:
+        load_mesh_object({"mesh": "w.stl", "normals": value}, tmp_path)
+    assert e.value.field == "object.normals" and "\n" not in str(e.value)
+
+
+def test_normals_key_smooth_loads(tmp_path):
+    pipe_mesh(16).export(tmp_path / "p.stl")
+    s = load_mesh_object({"mesh": "p.stl", "normals": "smooth"}, tmp_path)
+    assert s.normal_mode == "smooth"
+    assert load_mesh_object({"mesh": "p.stl"}, tmp_path).normal_mode == "faces"
+    with pytest.raises(InputError) as e:
+        MeshSurface(pipe_mesh(16), normals="vertex")
+    assert e.value.field == "object.normals"
+
+
+@pytest.mark.slow
+def test_pipe_mesh_smooth_rho_s_converges():
+    """With Phong normals ρ^S of the meshed L-pipe approaches 1.8880 (paper, Table 2).
+
+    Measured (secant, ε_ρ = 1e-3): 16 facets 1.8602, 32 facets 1.8820. Stated
+    bound: the error shrinks from 16 to 32 facets and is at most 0.015 at 32
+    (half the 16-facet error, i.e. at least first-order convergence, with
+    slack for ε_ρ).
+    """
+    from conegrasp.tolerance import solve_problem2
+    err = {}
+    for n in (16, 32):
+        res = solve_problem2(pipe_mesh_problem(n, normals="smooth"), 1.0, rho_upper=3.0,
+                             eps_rho=1e-3, method="decoupled", root="secant")
+        err[n] = abs(res.rho_s - 1.8880)
+    assert err[32] < err[16]
+    assert err[32] <= 0.015
