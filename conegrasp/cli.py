@@ -18,7 +18,6 @@ import json
 import math
 import os
 import sys
-import time
 
 import numpy as np
 
@@ -76,7 +75,7 @@ def problem1_dict(problem, res) -> dict:
     cert = ver["certificate"]
     g = problem.grasp
     mu, mu_s = g.friction(res.kappa)
-    from .contacts import margins, TYPE_CODES
+    from .contacts import margins
     zi = margins(res.twist, res.placement, res.normals, g.codes, mu, mu_s)
     per = []
     for i, c in enumerate(g.contacts):

@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .contacts import ContactType, grasp_block, tangent_frame
+from .contacts import ContactType, grasp_block
 from .grasp import Grasp
 
 #: number of scaled variables per contact type

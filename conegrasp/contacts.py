@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .tolerances import DEFAULT
 
 
 class ContactType(str, enum.Enum):

@@ -7,7 +7,6 @@ effective friction μ = μ0/κ, μ_s = μ_s0/κ.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,6 +137,3 @@ class Grasp:
     def margin(self, u: np.ndarray, kappa: float = 1.0) -> float:
         """ζ(u) = min_i ζ_i(u) for a twist u (not normalised here)."""
         return float(np.min(self.margins(u, kappa)))
-
-    def kappa_label(self, kappa: float) -> str:
-        return "inf" if math.isinf(kappa) else f"{kappa:g}"

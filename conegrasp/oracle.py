@@ -46,8 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .conic import Layout, layout_of
-from .contacts import (ContactType, friction_cone_violation, margin_from_movement,
-                       tangent_frame)
+from .contacts import (ContactType, friction_cone_violation, margin_from_movement)
 from .errors import SolverError
 from .grasp import Grasp, check_kappa
 from .tolerances import DEFAULT, Tolerances
@@ -190,7 +189,7 @@ class _Programs:
     def _twist_template(self):
         """Rows of the twist-step SOCP as a linear map of Ĝ (see :meth:`twist_step`)."""
         lay = self.layout
-        sel, tcoef, cones_soc, n_nn = [], [], [], 0
+        sel, tcoef, cones_soc = [], [], []
 
         def row(cols_signs, t):
             r = np.zeros(lay.n)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .grasp import Grasp, check_rho
-from .surfaces import FixedRegion, Region, Surface
+from .surfaces import FixedRegion, Region
 
 
 @dataclass(frozen=True)

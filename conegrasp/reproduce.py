@@ -81,7 +81,9 @@ def _load_expected():
         path = Path(__file__).resolve().parents[1] / "paper_repro" / "expected.py"
         spec = importlib.util.spec_from_file_location("paper_repro_expected", path)
         if spec is None or not path.exists():
-            raise FileNotFoundError(f"paper_repro/expected.py not found next to the package ({path})")
+            from .errors import InputError
+            raise InputError("paper_repro", f"expected.py not found next to the package ({path}); "
+                             "run from a checkout or an editable install (pip install -e .)")
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
         return mod
@@ -698,7 +700,7 @@ def reproduce(out_dir="repro_out", *, progress: bool = True, quick: bool = False
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ex = _load_expected()
+    _load_expected()  # fail before any work if the paper's numbers are missing
     if jobs is None:
         jobs = 2 if (os.cpu_count() or 1) >= 2 else 1
     t0 = time.perf_counter()

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from .contacts import TYPE_CODES, margins as _margins
+from .contacts import margins as _margins
 from .errors import InputError
 from .grasp import Grasp, check_kappa, check_rho
 from .margins import margin_grad
@@ -173,7 +173,7 @@ def _progress(msg: str, enabled: bool):
 def nlp_local(ev: _Evaluator, u0, ps0, maxiter: int = 300):
     """One local solve of the epigraph NLP from (u0, p0). Returns (u, ps, zeta)."""
     m = len(ev.regions)
-    nu, npar = 6, ev.np
+    npar = ev.np
 
     def unpack(z):
         return z[:6], ev.split(z[6:6 + npar]), z[-1]

@@ -14,7 +14,6 @@ Regions must stay in the regular part of the surface (the paper's ρ^U):
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 
 import numpy as np

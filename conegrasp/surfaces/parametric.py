@@ -625,7 +625,6 @@ class Cylinder(ParametricSurface):
 
     def rho_upper(self, center):
         phi, s = self.params_of(center)
-        r0 = self.points(np.array([[phi, s]]))[0]
         best = min(abs(s - self.length_range[0]), abs(self.length_range[1] - s))
         if self.angle_range is not None:
             for b in self.angle_range:  # the edge line nearest point is at the same s

@@ -81,7 +81,6 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         return p, zeta_at(p)
     # variables [p (k), t]; s = b - A x in cones
     nv = k + 1
-    rows_z = []  # unused
     A_nn, b_nn, A_soc, b_soc, cones = [], [], [], [], []
     if lin_A is not None:
         for a, bb in zip(np.atleast_2d(lin_A), np.atleast_1d(lin_b)):
