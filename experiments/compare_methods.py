@@ -11,16 +11,20 @@ Runs, on the same cases,
 and writes ``experiments/out/compare.csv``, ``compare.md`` and PNG plots:
 ζ*, verdicts, ρ^S, times, and how often each method misses the worst case
 found by the other. Cases: the wedge (analytic planes and its 6-vertex mesh),
-the L-pipe (analytic patches and meshes at several resolutions), and four
-other meshed objects with mixed contact types (box, cylinder, icosphere,
-ring). Also: per-contact ρ^U with the singular feature it reaches, the
-one-line errors of bad meshes, and a throughput benchmark.
+the L-pipe (analytic patches and meshes at several resolutions, with face
+normals and with smooth Phong normals, ``pipe-mesh-<n>`` / ``pipe-mesh-<n>-smooth``),
+and four other meshed objects with mixed contact types (box, cylinder,
+icosphere, ring). For the cases the certified method supports (planar discs,
+the pipe's cylinder/torus patches) the local methods' ζ* is compared with the
+proven bounds of :func:`conegrasp.bounds.solve_problem1_global`. Also:
+per-contact ρ^U with the singular feature it reaches, the one-line errors of
+bad meshes, and a throughput benchmark.
 
 Usage::
 
     python experiments/compare_methods.py            # default run (~10 min, 2 cores)
     python experiments/compare_methods.py --quick    # ~4 min
-    python experiments/compare_methods.py --fine     # + pipe meshes with 128 and 256 facets
+    python experiments/compare_methods.py --fine     # + pipe meshes with 128 (and smooth 256) facets
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ sys.path.insert(0, str(HERE.parent))
 S3 = math.sqrt(3) / 2
 PAPER = {"wedge_rho_s": 2.5000, "pipe_rho_s": 1.8880}  # expectations (paper, Tables 1 and 2)
 MISS_TOL = 1e-6   # ζ* gap (relative to the grasp scale) that counts as a missed worst case
+GLOBAL_TIME_LIMIT = 60.0  # s of SCIP per certified-bounds run
 
 
 # ---------------------------------------------------------------------------
@@ -78,6 +83,12 @@ OTHER_GRASPS = {
 }
 
 
+def _pipe_case(name: str) -> tuple[int, str]:
+    """``pipe-mesh-<n>[-smooth]`` → (facets around, normal mode)."""
+    parts = name.split("-")
+    return int(parts[2]), (parts[3] if len(parts) > 3 else "faces")
+
+
 def build(name: str):
     """(problem, rho_upper for ρ^S, ρ values for Problem 1) of a case by name."""
     from conegrasp.examples import pipe_problem, wedge_problem
@@ -90,7 +101,8 @@ def build(name: str):
     if name == "pipe-patches":
         return pipe_problem(), 3.0, (1.0, 3.0)
     if name.startswith("pipe-mesh-"):
-        return pipe_mesh_problem(int(name.rsplit("-", 1)[1])), 3.0, (1.0, 3.0)
+        n, normals = _pipe_case(name)
+        return pipe_mesh_problem(n, normals=normals), 3.0, (1.0, 3.0)
     spec = OTHER_GRASPS[name]
     mname, kw = spec["mesh"]
     P = mesh_problem(MESHES[mname](**kw), spec["contacts"], name=name,
@@ -129,6 +141,24 @@ def job_problem1(case: str, method: str, rho: float, quick: bool) -> dict:
         row["witness_ok"] = bool(ver["placements_in_regions"] and ver["certificate"].ok)
         row["max_move"] = float(np.max(np.linalg.norm(r.placement - P.grasp.positions, axis=1)))
     return row
+
+
+def job_global(case: str, rho: float, time_limit: float) -> dict:
+    """Certified bounds on ζ* (SCIP); meshes are not supported (InputError → n/a)."""
+    from conegrasp.bounds import solve_problem1_global
+    from conegrasp.errors import InputError
+
+    P, _, _ = build(case)
+    t = time.perf_counter()
+    try:
+        r = solve_problem1_global(P, 1.0, rho, time_limit=time_limit)
+    except InputError as exc:
+        return {"kind": "global", "case": case, "rho": rho, "supported": False,
+                "reason": str(exc), "time_s": time.perf_counter() - t}
+    return {"kind": "global", "case": case, "rho": rho, "supported": True,
+            "zeta_lower": r.zeta_lower, "zeta_upper": r.zeta_upper,
+            "status": r.extra.get("scip_status", r.extra.get("status")),
+            "time_s": time.perf_counter() - t}
 
 
 def job_problem2(case: str, method: str, eps: float, quick: bool, root: str) -> dict:
@@ -225,7 +255,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer cases and resolutions (~2-3 min)")
     ap.add_argument("--out", default=str(HERE / "out"))
     ap.add_argument("--fine", action="store_true",
-                    help="add the 128- and 256-facet pipe meshes (sampler only; +10 min)")
+                    help="add the 128-facet pipe meshes (both normal modes) and the 256-facet "
+                         "smooth one (decoupled only; +15 min)")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--root", default="secant", choices=["bisection", "secant"],
                     help="root finder of Algorithm 2 (default: secant, fewer Problem-1 calls)")
@@ -235,26 +266,37 @@ def main(argv=None):
     quick = args.quick
     t_all = time.perf_counter()
 
-    pipe_res = (16, 32) if quick else (16, 32, 64) + ((128, 256) if args.fine else ())
+    pipe_res = (16, 32) if quick else (16, 32, 64) + ((128,) if args.fine else ())
+    smooth_res = pipe_res + ((256,) if args.fine else ())
     others = ["box", "cylinder"] if quick else ["box", "cylinder", "icosphere", "ring"]
-    cases = ["wedge-planes", "wedge-mesh", "pipe-patches"] + [f"pipe-mesh-{n}" for n in pipe_res] + others
+    pipe_cases = ([f"pipe-mesh-{n}" for n in pipe_res]
+                  + [f"pipe-mesh-{n}-smooth" for n in smooth_res])
+    cases = ["wedge-planes", "wedge-mesh", "pipe-patches"] + pipe_cases + others
     p1_methods = ("nlp", "decoupled", "sample")
     eps = 1e-3
 
+    def p2_methods(case):
+        if not case.startswith("pipe-mesh-"):
+            return ("sample", "decoupled")
+        n, normals = _pipe_case(case)
+        if normals == "smooth":  # time budget: decoupled everywhere, the sampler up to 32 facets
+            return ("sample", "decoupled") if n <= 32 else ("decoupled",)
+        return ("sample", "decoupled") if n < 64 else ("sample",)
+
     jobs = []
-    for case in cases:
-        # the expensive ρ^S jobs first, so that the pool stays busy
-        for method in ("sample", "decoupled"):
-            if method == "decoupled" and case.startswith("pipe-mesh-") and int(case.rsplit("-", 1)[1]) >= 64:
-                continue  # time budget: the finest pipe mesh with the sampler only
+    # the expensive ρ^S jobs first (finest meshes first), so that the pool stays busy
+    for case in sorted(cases, key=lambda c: -_pipe_case(c)[0] if c.startswith("pipe-mesh-") else 0):
+        for method in p2_methods(case):
             jobs.append((job_problem2, (case, method, eps, quick, args.root)))
     for case in cases:
         _, _, rhos = build(case)
         for rho in rhos:
             for method in p1_methods:
-                if method == "nlp" and case.startswith("pipe-mesh-") and int(case.rsplit("-", 1)[1]) > 32:
-                    continue  # the multistart NLP is slow on fine meshes
+                if case.startswith("pipe-mesh-") and (
+                        (method == "nlp" and _pipe_case(case)[0] > 32) or _pipe_case(case)[0] > 64):
+                    continue  # the multistart NLP is slow on fine meshes; Problem 1 up to 64 facets
                 jobs.append((job_problem1, (case, method, rho, quick)))
+            jobs.append((job_global, (case, rho, GLOBAL_TIME_LIMIT)))
     if not quick:
         jobs.append((job_problem2, ("wedge-mesh", "nlp", eps, quick, args.root)))
 
@@ -274,7 +316,7 @@ def main(argv=None):
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
         bad = bad_mesh_report(pathlib.Path(tmp))
-    write_outputs(out, rows, sing, bad, pipe_res, time.perf_counter() - t_all, quick, args.root)
+    write_outputs(out, rows, sing, bad, smooth_res, time.perf_counter() - t_all, quick, args.root)
 
 
 def _misses(p1: list[dict]) -> list[dict]:
@@ -305,10 +347,17 @@ def _misses(p1: list[dict]) -> list[dict]:
 def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
     p1 = [r for r in rows if r.get("kind") == "problem1"]
     p2 = [r for r in rows if r.get("kind") == "problem2"]
+    glob = {(r["case"], r["rho"]): r for r in rows if r.get("kind") == "global"}
+    for r in p1:  # distance of the local answer from the certified bounds
+        g = glob.get((r["case"], r["rho"]))
+        if g is not None and g["supported"]:
+            r["global_lower"], r["global_upper"] = g["zeta_lower"], g["zeta_upper"]
+            r["lower_minus_local"] = g["zeta_lower"] - r["zeta_star"]
     errs = [r for r in rows if r.get("kind") == "error"]
     keys = ["kind", "case", "method", "rho", "zeta_star", "verdict", "certified", "witness_ok",
             "max_move", "rho_upper", "rho_s", "evaluations", "status", "time_s", "oracle_checks",
-            "placements_per_s", "eps_rho", "root"]
+            "placements_per_s", "eps_rho", "root", "global_lower", "global_upper",
+            "lower_minus_local"]
     with open(out / "compare.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -333,25 +382,57 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
     # paper checks
     L += ["", "Paper: wedge ρ^S = 2.5000, pipe ρ^S = 1.8880.", ""]
     L += ["## Pipe: ρ^S against mesh resolution", "",
-          "| facets around | faces | method | ρ^S | error vs 1.8880 | error vs patches |", "|---|---|---|---|---|---|"]
+          "Normals `faces`: each facet's own normal (piecewise constant; the worst case exploits the "
+          "jumps between facets, ρ^S does not converge). Normals `smooth`: Phong normals (interpolated "
+          "angle-weighted vertex normals, split at sharp edges), positions still on the flat facets.", "",
+          "| facets around | faces | normals | method | ρ^S | error vs 1.8880 | error vs patches | time (s) |",
+          "|---|---|---|---|---|---|---|---|"]
     patches = {r["method"]: r["rho_s"] for r in p2 if r["case"] == "pipe-patches"}
     from conegrasp.meshes import pipe_mesh
     conv = {}
-    for n in pipe_res:
-        nf = len(pipe_mesh(n).faces)
-        for r in p2:
-            if r["case"] == f"pipe-mesh-{n}":
+    for normals in ("faces", "smooth"):
+        for n in pipe_res:
+            case = f"pipe-mesh-{n}" + ("" if normals == "faces" else "-smooth")
+            rs = sorted((r for r in p2 if r["case"] == case), key=lambda r: r["method"])
+            if not rs:
+                continue
+            nf = len(pipe_mesh(n).faces)
+            for r in rs:
                 e = r["rho_s"] - PAPER["pipe_rho_s"]
                 ep = r["rho_s"] - patches.get(r["method"], math.nan)
-                conv.setdefault(r["method"], []).append((n, abs(e)))
-                L.append(f"| {n} | {nf} | {r['method']} | {r['rho_s']:.4f} | {e:+.4f} | {ep:+.4f} |")
+                conv.setdefault(f"{normals}, {r['method']}", []).append((n, abs(e)))
+                L.append(f"| {n} | {nf} | {normals} | {r['method']} | {r['rho_s']:.4f} | {e:+.4f} | "
+                         f"{ep:+.4f} | {r['time_s']:.0f} |")
     L += ["", "## Problem 1: ζ*, verdicts, time", "",
-          "| case | ρ | method | ζ* | verdict | certified | witness verified | max ‖r*−r0‖ | time (s) | oracle checks | placements/s |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "Certified bounds: `conegrasp.bounds.solve_problem1_global` (SCIP, "
+          f"{GLOBAL_TIME_LIMIT:g} s limit) proves ζ_lower ≤ ζ* ≤ ζ_upper over the whole regions; "
+          "`lower − local` = ζ_lower − the local method's ζ* (≤ 0 up to solver tolerance: the local "
+          "method found the certified worst case or better; > 0: it missed it by that much). Meshes are "
+          "not supported by the certified method: n/a.", "",
+          "| case | ρ | method | ζ* | verdict | certified | witness verified | max ‖r*−r0‖ | time (s) | "
+          "oracle checks | placements/s | certified ζ_upper | lower − local |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(p1, key=lambda r: (r["case"], r["rho"], r["method"])):
+        g = glob.get((r["case"], r["rho"]))
+        if g is None:
+            gu = gd = "-"
+        elif not g["supported"]:
+            gu = gd = "n/a"
+        else:
+            gu, gd = f"{g['zeta_upper']:.5e}", f"{r['lower_minus_local']:+.2e}"
         L.append(f"| {r['case']} | {r['rho']:g} | {r['method']} | {r['zeta_star']:.5e} | {r['verdict']} | "
                  f"{r['certified']} | {f(r.get('witness_ok'))} | {f(r.get('max_move'), '{:.4f}')} | "
-                 f"{r['time_s']:.2f} | {f(r.get('oracle_checks'))} | {f(r.get('placements_per_s'), '{:.0f}')} |")
+                 f"{r['time_s']:.2f} | {f(r.get('oracle_checks'))} | {f(r.get('placements_per_s'), '{:.0f}')} | "
+                 f"{gu} | {gd} |")
+    sup = [g for g in glob.values() if g["supported"]]
+    if sup:
+        L += ["", "Certified runs: " + ", ".join(
+            f"{g['case']} ρ={g['rho']:g}: [{g['zeta_lower']:.6e}, {g['zeta_upper']:.6e}] "
+            f"({g['time_s']:.1f} s, {g['status']})" for g in sorted(sup, key=lambda g: (g['case'], g['rho'])))
+            + "."]
+    uns = [g for g in glob.values() if not g["supported"]]
+    if uns:
+        L += ["", f"Certified method on meshes: `{uns[0]['reason']}`."]
     L += ["", f"## Misses (a method's ζ* below the other's by more than {MISS_TOL:g}·scale)", "",
           "| method | vs | compared | worst case missed | verdict missed |", "|---|---|---|---|---|"]
     for m in _misses(p1):
@@ -403,7 +484,8 @@ def plots(out, p1, conv):
         fig, ax = plt.subplots(figsize=(5, 3.6))
         for method, pts in conv.items():
             n, e = zip(*pts)
-            ax.loglog(n, np.maximum(e, 1e-5), "o-", label=method)
+            ax.loglog(n, np.maximum(e, 1e-5), "o-" if method.startswith("smooth") else "s--",
+                      label=method)
         ax.set_xlabel("facets around the tube")
         ax.set_ylabel("|ρ^S − 1.8880|")
         ax.set_title("L-pipe mesh: ρ^S error vs resolution")

@@ -105,3 +105,19 @@ def test_rho_s_wedge_mesh_with_sampler():
     from conegrasp.tolerance import solve_problem2
     res = solve_problem2(wedge_mesh_problem(), 1.0, eps_rho=1e-3, method="sample")
     assert res.rho_s == pytest.approx(RHO_S_WEDGE, abs=2e-3)
+
+
+def test_smooth_pipe_mesh_witness_uses_phong_normals():
+    from conegrasp.meshes import pipe_mesh_problem
+    P = pipe_mesh_problem(16, normals="smooth")
+    r = solve_problem1_sample(P, 1.0, 3.0, rng=0)
+    d = solve_problem1(P, 1.0, 3.0, method="decoupled", rng=0)
+    assert r.force_closure is False and r.certified
+    assert r.zeta_star >= d.zeta_star - 1e-6 * P.grasp.scale()
+    surf = P.surfaces[0]
+    for rr, nn in zip(r.placement, r.normals):
+        pt, n, dist = surf.closest(rr)
+        assert dist < 1e-9 and nn == pytest.approx(n, abs=1e-7)
+    # Phong normals, not face normals (the worst case lies off the facet centres)
+    assert not all(np.any(np.all(np.isclose(surf.inward, nn, atol=1e-9), axis=1))
+                   for nn in r.normals)
