@@ -251,8 +251,11 @@ def text_curve(d) -> str:
     lines = [f"{d['spec']}: rho^S - kappa curve ({d['time']:.1f} s)", "    kappa      rho^S"]
     for k, r in zip(d["kappa"], d["rho_s"]):
         lines.append(f"  {k!s:>8}   {r:.4f}")
-    lines.append(f"  form-closure (kappa -> inf): {d['form_closure']}")
-    lines.append(f"  nominal grasp force-closure up to kappa = {d['critical_kappa']}")
+    fc = {True: "yes", False: "no", None: "unknown"}[d["form_closure"]]
+    lines.append(f"  form-closure (rho^S > 0 as kappa -> inf): {fc}")
+    ck = d["critical_kappa"]
+    lines.append("  the nominal grasp stays force-closure for every kappa" if ck == math.inf else
+                 f"  the nominal grasp stops being force-closure at kappa = {ck:.6f}")
     return "\n".join(lines)
 
 

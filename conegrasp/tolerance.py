@@ -245,7 +245,8 @@ class CurveResult:
     rho_s : list of float
     per_kappa : list of Problem2Result
     form_closure : bool or None
-        ρ^S(κ = inf) > 0 (Remark 4), when κ = inf was part of the curve.
+        ρ^S(κ → ∞) > 0 (Remark 4): from the curve when κ = inf is on it, else from
+        :func:`critical_kappa` when it was computed.
     critical_kappa : float or None
         κ at which the nominal grasp stops being force-closure (if computed).
     """
@@ -285,6 +286,9 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     if any(math.isinf(k) for k in ks):
         fc = [r for k, r in zip(ks, out) if math.isinf(k)][0].rho_s > 0
     crit = critical_kappa(problem, tol=tol) if with_critical else None
+    if fc is None and crit is not None:
+        # ρ^S(∞) > 0 exactly when the frictionless nominal grasp is force-closure (Remark 4)
+        fc = math.isinf(crit)
     return CurveResult(ks, [r.rho_s for r in out], out, time.perf_counter() - t0, fc, crit)
 
 
