@@ -24,7 +24,7 @@ Usage::
 
     python experiments/compare_methods.py            # default run (~10 min, 2 cores)
     python experiments/compare_methods.py --quick    # ~4 min
-    python experiments/compare_methods.py --fine     # + pipe meshes with 128 (and smooth 256) facets
+    python experiments/compare_methods.py --fine     # + pipe meshes: 128 facets (face normals), 256 (smooth)
 """
 
 from __future__ import annotations
@@ -255,8 +255,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer cases and resolutions (~2-3 min)")
     ap.add_argument("--out", default=str(HERE / "out"))
     ap.add_argument("--fine", action="store_true",
-                    help="add the 128-facet pipe meshes (both normal modes) and the 256-facet "
-                         "smooth one (decoupled only; +15 min)")
+                    help="add the 128-facet pipe mesh with face normals (sampler) and the "
+                         "256-facet one with smooth normals (decoupled; +5 min)")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--root", default="secant", choices=["bisection", "secant"],
                     help="root finder of Algorithm 2 (default: secant, fewer Problem-1 calls)")
@@ -267,7 +267,7 @@ def main(argv=None):
     t_all = time.perf_counter()
 
     pipe_res = (16, 32) if quick else (16, 32, 64) + ((128,) if args.fine else ())
-    smooth_res = pipe_res + ((256,) if args.fine else ())
+    smooth_res = (16, 32) if quick else (16, 32, 64, 128) + ((256,) if args.fine else ())
     others = ["box", "cylinder"] if quick else ["box", "cylinder", "icosphere", "ring"]
     pipe_cases = ([f"pipe-mesh-{n}" for n in pipe_res]
                   + [f"pipe-mesh-{n}-smooth" for n in smooth_res])
@@ -316,7 +316,8 @@ def main(argv=None):
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
         bad = bad_mesh_report(pathlib.Path(tmp))
-    write_outputs(out, rows, sing, bad, smooth_res, time.perf_counter() - t_all, quick, args.root)
+    write_outputs(out, rows, sing, bad, sorted(set(pipe_res) | set(smooth_res)),
+                  time.perf_counter() - t_all, quick, args.root)
 
 
 def _misses(p1: list[dict]) -> list[dict]:
@@ -391,7 +392,7 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
     from conegrasp.meshes import pipe_mesh
     conv = {}
     for normals in ("faces", "smooth"):
-        for n in pipe_res:
+        for n in sorted(set(pipe_res)):
             case = f"pipe-mesh-{n}" + ("" if normals == "faces" else "-smooth")
             rs = sorted((r for r in p2 if r["case"] == case), key=lambda r: r["method"])
             if not rs:

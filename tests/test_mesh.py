@@ -407,14 +407,14 @@ def test_smooth_chart_dn_matches_finite_differences(smooth_pipe):
     s = smooth_pipe
     pt, _ = s.snap(PIPE_CONTACTS[1])
     rg = s.region(pt, 3.0)
-    assert rg.smooth
+    assert isinstance(rg, MeshRegion) and rg.smooth
     h = 1e-6
     for p in rg.sample(20, 5):
         r, n, dr, dn = rg.evaluate(p)
         assert np.linalg.norm(n) == pytest.approx(1.0)
-        if not np.allclose(dr, np.eye(3) - np.outer(rg.normals[rg._closest(rg.center + p)[0]],
-                                                     rg.normals[rg._closest(rg.center + p)[0]])):
-            continue  # on an edge (rim samples may be)
+        nf = rg.normals[rg._closest(rg.center + p)[0]]
+        if not np.allclose(dr, np.eye(3) - np.outer(nf, nf)):
+            continue  # on an edge (rim samples may be): one-sided derivatives
         for j in range(3):
             e = np.zeros(3); e[j] = h
             fd = (rg.evaluate(p + e)[1] - rg.evaluate(p - e)[1]) / (2 * h)
