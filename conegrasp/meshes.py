@@ -51,7 +51,7 @@ def _ring(center, e1, e2, radius, angles):
                                        + np.sin(angles)[:, None] * e2[None, :])
 
 
-def pipe_mesh(n_around: int = 32, n_bend: int | None = None) -> trimesh.Trimesh:
+def pipe_mesh(n_around: int = 32, n_bend: int | None = None, n_straight: int = 1) -> trimesh.Trimesh:
     """The L-shaped pipe of Example 2 as a closed triangle mesh.
 
     The tube's cross-section is a regular ``n_around``-gon inscribed in the
@@ -60,8 +60,10 @@ def pipe_mesh(n_around: int = 32, n_bend: int | None = None) -> trimesh.Trimesh:
     when ``n_around`` is a multiple of 4. The bend (a quarter torus,
     φ ∈ [π/2, π] in the paper's S2) is divided into ``n_bend`` segments (odd
     by default, so that C2 at φ = 3π/4 lies mid-segment). Straight parts are
-    a single segment each (a prism is exact along its axis); the two ends are
-    closed by flat caps (fans), whose rims are sharp 90° edges.
+    ``n_straight`` segments each (default 1: a prism is exact along its axis;
+    with smooth normals, more segments confine the tilt of the vertex normals
+    at the straight/bend junction to the segments next to it); the two ends
+    are closed by flat caps (fans), whose rims are sharp 90° edges.
 
     Parameters
     ----------
@@ -69,6 +71,8 @@ def pipe_mesh(n_around: int = 32, n_bend: int | None = None) -> trimesh.Trimesh:
         Facets around the tube (≥ 6).
     n_bend : int, optional
         Segments along the bend (default ``2 * (n_around // 4) + 1``).
+    n_straight : int
+        Segments along each straight part (≥ 1).
 
     Returns
     -------
@@ -81,20 +85,24 @@ def pipe_mesh(n_around: int = 32, n_bend: int | None = None) -> trimesh.Trimesh:
     n_bend = 2 * (n_around // 4) + 1 if n_bend is None else int(n_bend)
     if n_bend < 1:
         raise InputError("n_bend", "must be an integer >= 1")
+    if int(n_straight) != n_straight or n_straight < 1:
+        raise InputError("n_straight", "must be an integer >= 1")
+    n_straight = int(n_straight)
     a = PIPE_TUBE_RADIUS
     R = PIPE_BEND_RADIUS
     theta = 2 * math.pi * (np.arange(n_around) + 0.5) / n_around
     ex = np.array([1.0, 0.0, 0.0])
     rings = []
     # S1: axis (0, y, 40), y from 40 to 0; radial direction +z
-    for y in (40.0, 0.0):
+    for y in np.linspace(40.0, 0.0, n_straight + 1):
         rings.append(_ring(np.array([0.0, y, R]), ex, np.array([0.0, 0.0, 1.0]), a, theta))
     # S2: axis 40 (0, cos φ, sin φ), φ from π/2 to π; radial direction (0, cos φ, sin φ)
     for phi in np.linspace(math.pi / 2, math.pi, n_bend + 1)[1:]:
         erad = np.array([0.0, math.cos(phi), math.sin(phi)])
         rings.append(_ring(R * erad, ex, erad, a, theta))
     # S3: axis (0, -40, z), z from 0 to -50; radial direction -y
-    rings.append(_ring(np.array([0.0, -R, -50.0]), ex, np.array([0.0, -1.0, 0.0]), a, theta))
+    for z in np.linspace(0.0, -50.0, n_straight + 1)[1:]:
+        rings.append(_ring(np.array([0.0, -R, z]), ex, np.array([0.0, -1.0, 0.0]), a, theta))
     V = np.vstack(rings)
     nr = len(rings)
     faces = []
@@ -195,7 +203,8 @@ PIPE_CONTACTS = [(0.0, 30.0, 50.0), (0.0, -30.0 * math.sqrt(0.5), 30.0 * math.sq
 """Planned contacts r01, r02, r03 of Example 2 (mm), all PCwF with μ0 = 0.4."""
 
 
-def pipe_mesh_problem(n_around: int = 32, n_bend: int | None = None, normals: str = "faces"):
+def pipe_mesh_problem(n_around: int = 32, n_bend: int | None = None, normals: str = "faces",
+                      n_straight: int = 1):
     """Example 2 on :func:`pipe_mesh` (ρ^U hint 3, as the paper's Algorithm 2 run).
 
     ``normals="smooth"`` uses Phong normals (see :mod:`conegrasp.surfaces.mesh`),
@@ -203,5 +212,5 @@ def pipe_mesh_problem(n_around: int = 32, n_bend: int | None = None, normals: st
     """
     specs = [{"type": "PCwF", "position": p, "mu": 0.4} for p in PIPE_CONTACTS]
     suffix = "" if normals == "faces" else f"-{normals}"
-    return mesh_problem(pipe_mesh(n_around, n_bend), specs, name=f"pipe-mesh-{n_around}{suffix}",
+    return mesh_problem(pipe_mesh(n_around, n_bend, n_straight), specs, name=f"pipe-mesh-{n_around}{suffix}",
                         rho_upper_hint=3.0, normals=normals)

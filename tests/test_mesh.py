@@ -48,8 +48,10 @@ def test_wedge_mesh_is_the_six_vertices():
     assert m.volume == pytest.approx(50 * 50 * 50 * math.sqrt(3) / 2, rel=1e-12)
 
 
-def test_pipe_mesh_vertices_on_the_paper_surfaces():
-    m = pipe_mesh(16)
+@pytest.mark.parametrize("n_straight", [1, 3])
+def test_pipe_mesh_vertices_on_the_paper_surfaces(n_straight):
+    m = pipe_mesh(16, n_straight=n_straight)
+    assert len(m.faces) == 2 * 16 * (2 * n_straight + 9) + 2 * 16
     V = m.vertices
     # distance to the pipe's axis (piecewise: S1, S2, S3) is the tube radius, or less on the caps
     def axis_dist(p):
@@ -446,6 +448,12 @@ def test_smooth_wedge_mesh_unchanged(wedge_mesh_prob):
     P = mesh_problem(surf, specs)
     r = solve_problem1(P, 1.0, 4.0, method="decoupled", rng=0)
     assert r.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)
+
+
+def test_pipe_mesh_n_straight_validated():
+    with pytest.raises(InputError) as e:
+        pipe_mesh(16, n_straight=0)
+    assert e.value.field == "n_straight"
 
 
 @pytest.mark.parametrize("value", ["phong", 3, None])
