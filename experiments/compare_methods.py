@@ -487,6 +487,10 @@ def plots(out, p1, conv):
             n, e = zip(*pts)
             ax.loglog(n, np.maximum(e, 1e-5), "o-" if method.startswith("smooth") else "s--",
                       label=method)
+        ticks = sorted({n for pts in conv.values() for n, _ in pts})
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([str(t) for t in ticks])
+        ax.minorticks_off()
         ax.set_xlabel("facets around the tube")
         ax.set_ylabel("|ρ^S − 1.8880|")
         ax.set_title("L-pipe mesh: ρ^S error vs resolution")
