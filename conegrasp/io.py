@@ -9,6 +9,7 @@ A grasp file::
       mesh: part.stl              # path, relative to the grasp file
       scale: 1.0                  # optional
       units: mm                   # optional
+      normals: faces              # optional: faces (each facet's normal) | smooth (Phong)
     contacts:
       - type: SFCe                # FPC | PCwF | SFCl | SFCe (case-insensitive)
         position: [-25, 25, 15]

@@ -43,7 +43,8 @@ from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
-from .search import Problem1Result, _Evaluator, _progress, _unit, decoupled_local, nlp_local
+from .search import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local,
+                     nlp_local, random_twist)
 from .tolerances import DEFAULT, Tolerances
 
 
@@ -172,7 +173,6 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     ev = _Evaluator(problem, kappa, regions)
     m = problem.m
     grasp = problem.grasp
-    scale = grasp.scale()
     fast = Oracle(tol=tol, value=False, rng=rng)
     nominal = Oracle(tol=tol, value=True, rng=rng).test(grasp, kappa)
     twists = [_unit(w) for w in (warm or [])] + [nominal.twist]
@@ -243,7 +243,7 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         if any(abs(float(u0 @ s)) > 1 - 1e-6 for _, s in picked):
             continue
         picked.append((z0, u0))
-    picked += [(-math.inf, _unit(rng.standard_normal(6))) for _ in range(budget.random_starts)]
+    picked += [(-math.inf, random_twist(grasp, rng)) for _ in range(budget.random_starts)]
     for z0, u0 in picked:
         seen.append(u0)
         u, ps, z, _ = decoupled_local(ev, kappa, u0, fast)
@@ -255,20 +255,9 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget.polish_iter)
         if z2 > z:
             u, ps, z = u2, ps2, z2
-    R, N = ev.placement(ps)
-    conf = Oracle(tol=tol, value=True, rng=rng).test(grasp.placed(R, N), kappa)
-    if conf.zeta_lower > z:
-        u, z = conf.twist, conf.zeta_lower
-    if conf.force_closure is False:
-        verdict, certified = False, True
-    elif conf.force_closure is True and z < -tol.decision * scale:
-        verdict, certified = True, False
-    else:
-        verdict, certified = None, False
     extra = {"oracle_checks": n_checks, "oracle_time": t_oracle,
              "placements_per_second": n_checks / t_oracle if t_oracle > 0 else math.nan,
              "screened": screened, "rounds": rounds_done, "witness_round": witness_round,
              "refine_starts": len(seen), "budget": asdict(budget)}
-    return Problem1Result(verdict, certified, float(z), u, R, N, ps, kappa, rho, "sample", conf,
-                          zeta_lower=float(z), time=time.perf_counter() - t_start,
-                          starts=len(seen), extra=extra)
+    return confirm(problem, ev, kappa, rho, "sample", u, ps, z, tol=tol, rng=rng,
+                   t_start=t_start, starts=len(seen), extra=extra)
