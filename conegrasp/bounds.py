@@ -91,7 +91,7 @@ from .errors import InputError, SolverError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
-from .search import Problem1Result, _Evaluator, _pull_inside, decoupled_local
+from .search import Problem1Result, _Evaluator, _progress, _pull_inside, decoupled_local
 from .surfaces import DiscRegion, FixedRegion
 from .tolerances import DEFAULT, Tolerances
 
@@ -118,11 +118,6 @@ SAFETY = 1e-9
 
 DEFAULT_TIME_LIMIT = 120.0
 """Seconds SCIP may spend on one model."""
-
-
-def _progress(msg: str, enabled: bool):
-    if enabled:
-        print(msg, file=sys.stderr, flush=True)
 
 
 def _require_scip():

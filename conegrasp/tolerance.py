@@ -23,7 +23,6 @@ reduction rate at which the nominal grasp itself stops being force-closure
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -33,7 +32,7 @@ from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
-from .search import Problem1Result, solve_problem1
+from .search import Problem1Result, _progress, solve_problem1
 from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
 
@@ -79,11 +78,6 @@ class Problem2Result:
     results: list = field(default_factory=list, repr=False)
 
 
-def _say(msg, progress):
-    if progress:
-        print(msg, file=sys.stderr, flush=True)
-
-
 class _ZetaOfRho:
     """ζ*(ρ) by Algorithm 1, warm-started from earlier worst twists."""
 
@@ -105,7 +99,7 @@ class _ZetaOfRho:
         res = solve_problem1(self.problem, self.kappa, rho, method=self.method, n_starts=n,
                              rng=self.rng, warm=warm, tol=self.tol)
         self.results.append(res)
-        _say(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
+        _progress(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
              self.progress)
         return res
 
@@ -159,7 +153,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                          f"{ru_regular:.6g} of the contact surfaces")
     t0 = time.perf_counter()
     f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress)
-    _say(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
+    _progress(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
          progress)
     r0 = f(0.0)
     common = dict(rho_upper=rho_upper, eps_rho=eps_rho, kappa=kappa, method=method)
@@ -279,7 +273,7 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     t0 = time.perf_counter()
     out = []
     for i, k in enumerate(ks):
-        _say(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", progress)
+        _progress(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", progress)
         out.append(solve_problem2(problem, k, rho_upper, eps_rho, method=method, root=root,
                                   rng=rng, tol=tol, progress=progress))
     fc = None
