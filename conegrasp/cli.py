@@ -304,13 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
 
-    sr = sub.add_parser("reproduce", help="regenerate the paper's tables and figures with a report")
-    sr.add_argument("--out", default="repro_out", help="output directory")
-    sr.add_argument("--quick", action="store_true", help="coarser curves (for a smoke test)")
-    sr.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2 on 2+ cores)")
-    sr.add_argument("--quiet", action="store_true", help="no progress lines")
-    sr.add_argument("--render-only", action="store_true",
-                    help="redraw figures, tables and report from DIR/results.json")
+    from .reproduce import add_arguments as reproduce_arguments
+
+    reproduce_arguments(sub.add_parser("reproduce", help="regenerate the paper's tables and "
+                                       "figures with a report"))
 
     sb = sub.add_parser("bench", help="benchmarks (oracle, Algorithms 1 and 2) against baselines")
     sb.add_argument("rest", nargs=argparse.REMAINDER)
@@ -328,11 +325,8 @@ def main(argv=None) -> int:
         return EXIT_INPUT
     try:
         if args.command == "reproduce":
-            from .reproduce import main as repro_main
-            argv_r = ["--out", args.out] + (["--quick"] if args.quick else [])
-            argv_r += (["--jobs", str(args.jobs)] if args.jobs else []) + (["--quiet"] if args.quiet else [])
-            argv_r += ["--render-only"] if args.render_only else []
-            return int(repro_main(argv_r) or 0)
+            from .reproduce import run as reproduce_run
+            return int(reproduce_run(args) or 0)
         if args.command == "bench":
             from .bench import main as bench_main
             return int(bench_main(args.rest) or 0)

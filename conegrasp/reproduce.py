@@ -756,17 +756,18 @@ def _json_default(o):
     return str(o)
 
 
-def main(argv=None) -> int:
-    """``conegrasp reproduce [--out DIR] [--quick] [--jobs N] [--quiet] [--render-only]``."""
-    ap = argparse.ArgumentParser(prog="conegrasp reproduce",
-                                 description="Regenerate the paper's figures, tables and a report.")
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``conegrasp reproduce`` (shared by :func:`main` and the CLI)."""
     ap.add_argument("--out", default="repro_out", help="output directory (default repro_out)")
     ap.add_argument("--quick", action="store_true", help="coarse smoke-test run")
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2 on 2+ cores)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     ap.add_argument("--render-only", action="store_true",
                     help="redraw figures, tables and report from DIR/results.json")
-    args = ap.parse_args(argv)
+
+
+def run(args) -> int:
+    """Carry out ``conegrasp reproduce`` for parsed options (see :func:`add_arguments`)."""
     if args.render_only:
         render(args.out)
         print(f"re-rendered {Path(args.out) / 'report.md'}")
@@ -775,6 +776,14 @@ def main(argv=None) -> int:
     print(f"wrote {len(r['files'])} files to {r['out_dir']} in {r['time']:.1f} s "
           f"(report: {Path(r['out_dir']) / 'report.md'})")
     return 0
+
+
+def main(argv=None) -> int:
+    """``conegrasp reproduce [--out DIR] [--quick] [--jobs N] [--quiet] [--render-only]``."""
+    ap = argparse.ArgumentParser(prog="conegrasp reproduce",
+                                 description="Regenerate the paper's figures, tables and a report.")
+    add_arguments(ap)
+    return run(ap.parse_args(argv))
 
 
 if __name__ == "__main__":  # pragma: no cover
