@@ -46,7 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .conic import Layout, layout_of
-from .contacts import (ContactType, friction_cone_violation, margin_from_movement)
+from .contacts import (ContactType, margin_from_movement)
 from .errors import SolverError
 from .grasp import Grasp, check_kappa
 from .tolerances import DEFAULT, Tolerances
@@ -394,20 +394,6 @@ class OracleResult:
                                   self.forces, self.tol)
 
 
-def lift_into_cones(grasp: Grasp, kappa: float, f: np.ndarray) -> np.ndarray:
-    """Raise each f_n just enough that every f_i lies in its cone (exactly)."""
-    mu, mu_s = grasp.friction(kappa)
-    f = np.array(f, dtype=float)
-    for i, sl in enumerate(grasp.block_slices()):
-        c = grasp.contacts[i]
-        fi = f[sl]
-        viol = friction_cone_violation(c.type, fi, mu[i], mu_s[i])
-        if viol > 0:
-            fi[0] += viol
-        f[sl] = fi
-    return f
-
-
 def cone_violations(layout: Layout, F: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
     """Vectorised :func:`conegrasp.contacts.friction_cone_violation` (cones (16)-(19)).
 
@@ -502,11 +488,6 @@ def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
 # ---------------------------------------------------------------------------
 # The oracle
 # ---------------------------------------------------------------------------
-
-def _zeta(grasp: Grasp, kappa: float, u: np.ndarray) -> float:
-    n = np.linalg.norm(u)
-    return grasp.margin(u / n, kappa) if n > 0 else -math.inf
-
 
 def _zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (same value as :func:`_zeta`)."""
