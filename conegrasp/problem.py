@@ -8,7 +8,7 @@ per contact. A contact without a surface stays where it is for every ρ.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,7 +39,6 @@ class UncertainGrasp:
     rho_upper_hint: float | None = None
     name: str = ""
     allow_singular: bool = False
-    meta: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         s = tuple(self.surfaces) if self.surfaces else (None,) * self.grasp.m
@@ -86,8 +85,4 @@ class UncertainGrasp:
         R, p = np.asarray(rotation, float), np.asarray(translation, float)
         surfaces = tuple(None if s is None else s.transformed(R, p) for s in self.surfaces)
         return UncertainGrasp(self.grasp.transformed(R, p), surfaces, self.rho_upper_hint,
-                              self.name, self.allow_singular, dict(self.meta))
-
-    @property
-    def movable(self) -> bool:
-        return any(s is not None for s in self.surfaces)
+                              self.name, self.allow_singular)
