@@ -804,14 +804,16 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     else:
         verdict, certified = None, False
     elapsed = time.perf_counter() - t_start
+    hit = " - time limit reached, bounds not closed" if out.status == "timelimit" else ""
     _progress(f"  [global] rho={rho:g}: zeta* in [{w.zeta:.6e}, {upper:.6e}] "
-              f"({out.status}, {out.nodes} nodes, {elapsed:.2f} s)", progress)
+              f"({out.status}, {out.nodes} nodes, {elapsed:.2f} s{hit})", progress)
     extra = {"scip_status": out.status, "scip_nodes": out.nodes, "scip_time": out.time,
              "scip_dual_bound": out.dual_bound, "scip_gap": out.gap,
              "scip_primal": None if out.primal is None else out.primal[2],
              "safety_margin": pad, "feastol": gm.model.getParam("numerics/feastol"),
              "gap_limit": gap,
-             "abs_gap_limit": abs_gap, "t_bound": gm.bound}
+             "abs_gap_limit": abs_gap, "t_bound": gm.bound,
+             "time_limit": time_limit, "time_limit_hit": out.status == "timelimit"}
     return Problem1Result(verdict, certified, float(w.zeta), w.twist, w.placement, w.normals,
                           w.params, kappa, rho, "global", w.oracle, zeta_lower=float(w.zeta),
                           zeta_upper=float(upper), time=elapsed, starts=1, extra=extra)
@@ -917,8 +919,10 @@ class Problem2GlobalResult:
     kappa, eps_rho : float
     status : str
     time : float
-    witness : Witness or None
+    witness : Witness or Problem1Result or None
         The witness at rho_s_upper.
+    time_limit_hit : bool
+        The total time limit stopped the search before the bracket reached ε_ρ.
     """
 
     rho_s_lower: float
@@ -929,40 +933,67 @@ class Problem2GlobalResult:
     eps_rho: float
     status: str
     time: float
-    witness: Witness | None = None
+    witness: object = None
+    time_limit_hit: bool = False
 
     @property
     def rho_s(self) -> float:
-        """Midpoint of the bracket (for reports that want one number)."""
-        if math.isfinite(self.rho_s_lower) and math.isfinite(self.rho_s_upper):
-            return 0.5 * (self.rho_s_lower + self.rho_s_upper)
-        return self.rho_s_lower if math.isfinite(self.rho_s_lower) else self.rho_s_upper
+        """The headline ρ^S: the proven lower end (0.0 when not even ρ = 0 is proven)."""
+        return max(self.rho_s_lower, 0.0) if math.isfinite(self.rho_s_lower) else 0.0
+
+    @property
+    def rho_s_upper_certified(self) -> float:
+        return self.rho_s_upper
+
+    @property
+    def rho_s_lower_certified(self) -> float:
+        return self.rho_s_lower
 
     @property
     def width(self) -> float:
         return self.rho_s_upper - self.rho_s_lower
 
+    @property
+    def proven(self) -> str:
+        """Which side is proven, in words."""
+        lo, hi = self.rho_s_lower, self.rho_s_upper
+        lo_txt = (f"force-closure proven for every placement up to rho = {lo:.6g}"
+                  if math.isfinite(lo) else "force-closure not proven even at rho = 0")
+        hi_txt = (f"a verified not-force-closure placement within rho = {hi:.6g}"
+                  if math.isfinite(hi) else f"no not-force-closure placement up to rho^U = "
+                  f"{self.rho_upper:.6g}")
+        return f"{lo_txt}; {hi_txt}"
+
+
+#: seconds of one proving decision when no other limit applies
+PROOF_TIME_LIMIT = 60.0
+
 
 def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                           eps_rho: float = 1e-4, *, progress: bool = False,
-                          time_limit: float = DEFAULT_TIME_LIMIT, screen_time: float = 2.0,
+                          time_limit: float = PROOF_TIME_LIMIT, screen_time: float = 2.0,
                           total_time_limit: float = 600.0, tol: Tolerances = DEFAULT,
                           rng=0) -> Problem2GlobalResult:
-    """Certified bracket [rho_s_lower, rho_s_upper] of ρ^S(κ) by sign decisions.
+    """Certified bracket [rho_s_lower, rho_s_upper] of ρ^S(κ).
 
     Regions are nested in ρ, so a proof of force-closure at ρ covers every
-    smaller radius and a witness at ρ (lying within radius ρ_w ≤ ρ) proves
-    ρ^S ≤ ρ_w. Finding a witness above ρ^S takes SCIP a fraction of a second,
-    while proving force-closure costs roughly in proportion to 1/|ζ*(ρ)|, so
-    the work is split in two phases:
+    smaller radius and a witness lying within radius ρ_w proves ρ^S ≤ ρ_w.
+    Witnesses are cheap and proofs are expensive (roughly in proportion to
+    1/|ζ*(ρ)|, so hardest near the root), hence:
 
-    1. *Screening* — bisection in which each decision gets only
-       ``screen_time`` seconds. A witness moves ``rho_s_upper`` down; a proof
-       moves ``rho_s_lower`` up; a timeout counts as "probably force-closure"
-       for choosing the next trial only (it proves nothing).
-    2. *Proof* — once the screening bracket is narrower than ε_ρ, one full
-       decision at ``rho_s_upper − 0.9 ε_ρ`` (``time_limit`` seconds). A
-       witness there sends the search back to phase 1.
+    1. *Upper end* — the local Algorithm 2 (block ascent, every witness
+       re-verified in numpy) gives the smallest radius with a verified
+       not-force-closure placement; a SCIP sign decision at ρ^U covers the
+       case where it finds none.
+    2. *Proofs from below* — force-closure at ρ = 0 is the certified oracle's;
+       then SCIP proves force-closure at trial radii that climb from well
+       below the upper end towards it (each trial halves the distance to the
+       upper end). A trial that runs out of time (``time_limit`` seconds) is
+       retried halfway down; a witness that SCIP finds moves the upper end.
+
+    The search stops when the bracket is narrower than ε_ρ, or when
+    ``total_time_limit`` is reached (``time_limit_hit``), returning the
+    bracket proven so far.
 
     Parameters
     ----------
@@ -976,76 +1007,108 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
     time_limit : float
         Seconds for each proving decision.
     screen_time : float
-        Seconds for each screening decision.
+        Seconds for the decision at ρ^U when the local search found no witness.
     total_time_limit : float
-        Seconds for the whole bracket; the bracket reached is returned.
+        Seconds for the whole bracket.
     progress : bool
         One line per decision on stderr.
 
     Returns
     -------
     Problem2GlobalResult
-        ``status`` is ``"bracketed"`` when the width is ≤ ε_ρ, otherwise it says why not.
+        ``rho_s`` is the proven lower end. ``status`` is ``"bracketed"`` when the
+        width is ≤ ε_ρ, otherwise it says why not.
     """
+    from .tolerance import solve_problem2
+
     t0 = time.perf_counter()
     kappa = check_kappa(kappa)
     ru = problem.default_rho_upper() if rho_upper is None else check_rho(rho_upper, "rho_upper")
     eps_rho = as_positive(eps_rho, "eps_rho")
+    total_time_limit = as_positive(total_time_limit, "time_limit")
     if math.isinf(ru):
         raise InputError("rho_upper", "the global method needs a finite rho^U")
-    st = {"lo": -math.inf, "hi": math.inf, "guess": -math.inf, "wit": None}
+    _check_regions(problem.regions(ru))
+    st = {"lo": -math.inf, "hi": math.inf, "wit": None}
     iterations = []
 
-    def decide(rho, limit, phase):
-        left = total_time_limit - (time.perf_counter() - t0)
-        d = decide_sign(problem, kappa, rho, time_limit=max(0.1, min(limit, left)), tol=tol,
-                        rng=rng)
+    def left() -> float:
+        return total_time_limit - (time.perf_counter() - t0)
+
+    def record(rho, decision, zl, zu, t, phase):
         row = {"loop": len(iterations) + 1, "rho1": _finite(st["lo"]), "rho2": _finite(st["hi"]),
-               "rho": rho,
-               "decision": d.decision, "zeta_lower": d.zeta_lower, "zeta_upper": d.zeta_upper,
-               "time": d.time, "phase": phase}
+               "rho": rho, "decision": decision, "zeta_lower": zl, "zeta_upper": zu,
+               "time": t, "phase": phase}
         iterations.append(row)
-        if d.decision == "force-closure":
+        if decision == "force-closure":
             st["lo"] = max(st["lo"], rho)
-        elif d.decision == "witness":
+        _progress(f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
+                  f"{decision} (zeta in [{zl:.3e}, {zu:.3e}], {t:.2f} s); bracket "
+                  f"[{st['lo']:.6g}, {st['hi']:.6g}], {max(left(), 0):.0f} s left", progress)
+
+    def decide(rho, limit, phase):
+        d = decide_sign(problem, kappa, rho, time_limit=max(0.1, min(limit, left())), tol=tol,
+                        rng=rng)
+        if d.decision == "witness":
             r_w = min(rho, d.witness.radius)
             if r_w < st["hi"]:
                 st["hi"], st["wit"] = r_w, d.witness
-        else:
-            st["guess"] = max(st["guess"], rho)
-        if st["guess"] >= st["hi"]:
-            st["guess"] = -math.inf
-        _progress(f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
-                  f"{d.decision} (zeta in [{d.zeta_lower:.3e}, {d.zeta_upper:.3e}], "
-                  f"{d.time:.2f} s); bracket [{st['lo']:.6g}, {st['hi']:.6g}]", progress)
+        record(rho, d.decision, d.zeta_lower, d.zeta_upper, d.time, phase)
         return d.decision
 
+    # ρ = 0: the certified fixed-contact oracle
+    t1 = time.perf_counter()
+    o0 = Oracle(tol=tol, value=False, rng=rng).test(problem.grasp, kappa)
+    v0 = o0.verify().ok
+    dec0 = ("force-closure" if o0.force_closure is True and v0 else
+            "witness" if o0.force_closure is False and v0 else "undecided")
+    if dec0 == "witness":
+        st["hi"] = 0.0
+    record(0.0, dec0, o0.zeta_lower, o0.zeta_upper, time.perf_counter() - t1, "oracle")
     status = "bracketed"
-    if decide(ru, time_limit, "end") == "force-closure":
-        status = "force-closure up to rho^U"
-    elif decide(0.0, time_limit, "end") == "witness":
+    limit_hit = False
+    if dec0 == "witness":
         status = "not force-closure at rho = 0"
-    elif st["lo"] < 0:
+    elif dec0 == "undecided":
         status = "undecided at rho = 0"
     else:
-        while st["hi"] - st["lo"] > eps_rho:
-            if time.perf_counter() - t0 >= total_time_limit:
-                status = "time limit"
+        # 1. the upper end from the local Algorithm 2 (verified witnesses only)
+        t1 = time.perf_counter()
+        loc = solve_problem2(problem, kappa, ru, max(eps_rho, 1e-6 * max(ru, 1.0)), rng=rng,
+                             tol=tol)
+        if loc.witness is not None and loc.rho_s_upper_certified < st["hi"]:
+            st["hi"], st["wit"] = loc.rho_s_upper_certified, loc.witness
+        record(loc.rho_s_upper_certified, "witness" if loc.witness is not None else "undecided",
+               -math.inf if loc.witness is None else loc.witness.zeta_star, math.inf,
+               time.perf_counter() - t1, "local")
+        if not math.isfinite(st["hi"]) and decide(ru, max(screen_time, time_limit), "end") \
+                == "force-closure":
+            status = "force-closure up to rho^U"
+        # 2. proofs from below, climbing towards the upper end
+        cap = st["hi"] if math.isfinite(st["hi"]) else ru
+        while status == "bracketed" and st["hi"] - st["lo"] > eps_rho:
+            if left() <= 0.1:
+                status, limit_hit = "time limit", True
                 break
             if len(iterations) > 200:
                 status = "iteration limit"
                 break
-            hi = st["hi"] if math.isfinite(st["hi"]) else ru
-            a = max(st["lo"], st["guess"], 0.0)
-            if hi - a > eps_rho:
-                decide(0.5 * (a + hi), screen_time, "screen")
-                continue
-            trial = hi - 0.9 * eps_rho
-            if decide(trial, time_limit, "proof") == "undecided":
-                status = "proof not reached (time limit or zeta* within the safety margin)"
+            hi = min(cap, st["hi"]) if math.isfinite(st["hi"]) else cap
+            lo = max(st["lo"], 0.0)
+            if hi - lo <= eps_rho:  # the proofs stalled just below a failed trial
+                status = "proof not reached (time limit per decision, or zeta* within the " \
+                         "safety margin)"
                 break
+            trial = lo + 0.5 * (hi - lo) if hi - lo > 2 * eps_rho else hi - 0.9 * eps_rho
+            if math.isfinite(st["hi"]) and st["hi"] - lo <= 2 * eps_rho:
+                trial = st["hi"] - 0.9 * eps_rho
+            d = decide(trial, time_limit, "proof")
+            if d == "undecided":
+                cap = trial
+            elif d == "witness":
+                cap = min(cap, st["hi"])
     return Problem2GlobalResult(st["lo"], st["hi"], iterations, ru, kappa, eps_rho, status,
-                                time.perf_counter() - t0, st["wit"])
+                                time.perf_counter() - t0, st["wit"], limit_hit)
 
 
 def _finite(x: float):

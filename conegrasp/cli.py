@@ -121,6 +121,11 @@ def problem1_dict(problem, res) -> dict:
     return out
 
 
+def _inf_none(x):
+    """JSON: an unknown (infinite) end of a bracket is null."""
+    return None if x is None or (isinstance(x, float) and math.isinf(x)) else x
+
+
 def problem2_dict(problem, res) -> dict:
     out = {
         "spec": problem.name, "rho_s": res.rho_s, "rho1": res.rho1, "rho2": res.rho2,
@@ -128,6 +133,10 @@ def problem2_dict(problem, res) -> dict:
         "method": res.method, "root": res.status, "status": res.status,
         "zeta_star_at_0": res.zeta0, "zeta_star_at_rho_upper": res.zeta_upper,
         "iterations": res.iterations, "evaluations": res.evaluations, "time": res.time,
+        "rho_s_upper_certified": _inf_none(res.rho_s_upper_certified),
+        "rho_s_lower_certified": res.rho_s_lower_certified,
+        "proven": res.proven, "undecided_from": res.undecided_from,
+        "rechecks": res.rechecks, "recheck_iterations": res.recheck_iterations,
     }
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
@@ -152,7 +161,9 @@ def cmd_check(args) -> dict:
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
     problem = _load(args)
     res = solve_problem1(problem, kappa, rho, method=args.method, rng=args.seed,
-                         n_starts=args.starts, progress=args.progress)
+                         n_starts=args.starts, progress=args.progress or (
+                             args.method == "global" and not args.quiet),
+                         time_limit=args.time_limit)
     return problem1_dict(problem, res)
 
 
@@ -166,12 +177,16 @@ def cmd_tolerance(args) -> dict:
         from .bounds import solve_problem2_global
 
         eps = 1e-3 if args.tol is None else args.tol
-        res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet)
+        kw = {} if args.time_limit is None else {"total_time_limit": args.time_limit}
+        res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet,
+                                    **kw)
         return {"spec": problem.name, "kappa": kappa, "method": "global", "rho_s": res.rho_s,
-                "rho_s_lower": res.rho_s_lower, "rho_s_upper": res.rho_s_upper,
-                "width": res.rho_s_upper - res.rho_s_lower, "rho_upper": res.rho_upper,
-                "eps_rho": res.eps_rho, "status": res.status, "iterations": res.iterations,
-                "time": res.time}
+                "rho_s_lower": _inf_none(res.rho_s_lower), "rho_s_upper": _inf_none(res.rho_s_upper),
+                "rho_s_lower_certified": _inf_none(res.rho_s_lower),
+                "rho_s_upper_certified": _inf_none(res.rho_s_upper),
+                "width": _inf_none(res.rho_s_upper - res.rho_s_lower), "rho_upper": res.rho_upper,
+                "eps_rho": res.eps_rho, "status": res.status, "time_limit_hit": res.time_limit_hit,
+                "proven": res.proven, "iterations": res.iterations, "time": res.time}
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method,
                          root=args.root, rng=args.seed, progress=not args.quiet)
@@ -235,11 +250,15 @@ def text_check(d) -> str:
 
 def text_tolerance(d) -> str:
     if d.get("method") == "global":
-        return (f"{d['spec']}: rho^S in [{d['rho_s_lower']:.6f}, {d['rho_s_upper']:.6f}] (certified: "
-                f"force-closure proven below, verified witness at the top; {d['status']}), "
-                f"kappa = {d['kappa']}, time = {d['time']:.2f} s")
+        lo, hi = d["rho_s_lower"], d["rho_s_upper"]
+        return (f"{d['spec']}: rho^S = {_fmt(d['rho_s'], '.6f')} (the proven lower end); "
+                f"bracket [{_fmt(lo, '.6f')}, {_fmt(hi, '.6f')}], status: {d['status']}, "
+                f"kappa = {d['kappa']}, time = {d['time']:.2f} s\n  proven: {d['proven']}")
     lines = [f"{d['spec']}: rho^S = {d['rho_s']:.4f}  (kappa = {d['kappa']}, rho^U = {d['rho_upper']}, "
-             f"eps = {d['eps_rho']}, {d['status']}, {d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)"]
+             f"eps = {d['eps_rho']}, {d['status']}, {d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)",
+             f"  proven: {d['proven']}"]
+    if d.get("undecided_from") is not None:
+        lines.append(f"  undecided (counted as not force-closure) from rho = {d['undecided_from']:.6g}")
     if d["iterations"]:
         lines.append("  loop    rho1      rho2      rho       zeta*")
         for it in d["iterations"]:
@@ -286,6 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--method", choices=METHODS, default="decoupled")
     sc.add_argument("--starts", type=int, default=None, help="number of local searches")
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
+    sc.add_argument("--time-limit", type=_float("time_limit"), default=None,
+                    help="seconds for --method global (SCIP; default 120)")
 
     for name, hlp in (("tolerance", "Problem 2 (Algorithm 2): rho^S for a given kappa"),
                       ("curve", "Problem 3 (Algorithm 3): the rho^S - kappa curve")):
@@ -303,6 +324,10 @@ def build_parser() -> argparse.ArgumentParser:
         st.add_argument("--method", choices=METHODS, default="decoupled")
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
+        if name == "tolerance":
+            st.add_argument("--time-limit", type=_float("time_limit"), default=None,
+                            help="seconds for the whole certified bracket (--method global; "
+                                 "default 600)")
 
     from .reproduce import add_arguments as reproduce_arguments
 

@@ -22,6 +22,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .linalg import cross
+
 from .contacts import ContactType, grasp_block
 from .grasp import Grasp
 
@@ -200,13 +202,8 @@ class Layout:
         return np.asarray(X)[..., ix.x_of_q] * ix.column_scale(mu, mu_s)
 
 
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (m, 3) arrays (cheaper than ``np.cross`` for small m)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+cross_rows = cross
+"""Row-wise cross product of (m, 3) arrays (:func:`conegrasp.linalg.cross`)."""
 
 
 def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .linalg import cross as _cross
+
 from .errors import InputError
 
 
@@ -134,9 +136,9 @@ def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     n = np.asarray(n, dtype=float)
     helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    o = np.cross(helper, n)
+    o = _cross(helper, n)
     o /= np.linalg.norm(o)
-    t = np.cross(n, o)
+    t = _cross(n, o)
     return o, t
 
 
@@ -182,6 +184,16 @@ class Contact:
     @property
     def q(self) -> int:
         return self.type.q
+
+    def _placed(self, position: np.ndarray, normal: np.ndarray) -> "Contact":
+        """:meth:`moved` for a position and unit normal that come from the package's own
+        geometry (already checked arrays): skips re-validation in the search loops."""
+        c = object.__new__(Contact)
+        for k, v in (("type", self.type), ("position", position), ("normal", normal),
+                     ("mu", self.mu), ("mu_s", self.mu_s), ("name", self.name),
+                     ("where", self.where)):
+            object.__setattr__(c, k, v)
+        return c
 
     def moved(self, position, normal=None) -> "Contact":
         """The same contact model placed at another point (and normal)."""
@@ -296,7 +308,7 @@ def margins(u: np.ndarray, positions: np.ndarray, normals: np.ndarray,
     (m,) float
     """
     eps, phi = u[:3], u[3:]
-    delta = eps[None, :] + np.cross(phi[None, :], positions)  # eq. (12)
+    delta = eps[None, :] + _cross(phi[None, :], positions)  # eq. (12)
     dn = np.einsum("ij,ij->i", delta, normals)
     dt = np.linalg.norm(delta - dn[:, None] * normals, axis=1)
     ds = normals @ phi

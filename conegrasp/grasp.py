@@ -94,10 +94,17 @@ class Grasp:
         p = self.positions
         return 1.0 + float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
 
-    def placed(self, positions, normals=None) -> "Grasp":
-        """The same contacts at other positions (and normals)."""
+    def placed(self, positions, normals=None, *, trusted: bool = False) -> "Grasp":
+        """The same contacts at other positions (and normals).
+
+        ``trusted`` skips the per-contact validation, for (m, 3) float arrays
+        of points and unit normals produced by the package's own regions.
+        """
         positions = np.asarray(positions, dtype=float)
         normals = self.normals if normals is None else np.asarray(normals, dtype=float)
+        if trusted and positions.shape == normals.shape == (self.m, 3):
+            return Grasp(tuple(c._placed(p, n) for c, p, n in
+                               zip(self.contacts, positions, normals)), self.name)
         return Grasp(tuple(c.moved(p, n) for c, p, n in zip(self.contacts, positions, normals)),
                      self.name)
 

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from .linalg import cross
+
 from .contacts import ContactType
 
 
@@ -36,7 +38,7 @@ def margin_grad(ctype: ContactType, mu: float, mu_s: float, u: np.ndarray, r: np
     g_n : (3,) float
     """
     eps, phi = u[:3], u[3:]
-    delta = eps + np.cross(phi, r)
+    delta = eps + cross(phi, r)
     d_n = float(n @ delta)
     # gradient pieces wrt (delta, n) for d_n
     gd_delta = n.copy()

@@ -222,11 +222,17 @@ class _Programs:
             cones.append(clarabel.NonnegativeConeT(len(nn_rows)))
         self._tw_cones = cones + cones_soc + [clarabel.SecondOrderConeT(7)]
 
-    def closure(self, Gh: np.ndarray, tol: Tolerances):
+    def closure(self, Gh: np.ndarray, tol: Tolerances, fresh: bool = False):
+        """The closure program. A solver is kept per magnitude class of Ĝ and reused by
+        updating its data in place; Clarabel keeps its equilibration scaling across
+        such updates, so a grasp of another magnitude gets a solver of its own, and
+        ``fresh`` builds a new one (the fallback after a numerical failure)."""
         n, J = self.layout.n, self.J
         data = self._closure_data(Gh)
-        solver = self._closure_solver
-        if solver is not None and solver[0] is tol:
+        big = float(np.max(np.abs(Gh))) if Gh.size else 1.0
+        key = (tol, int(round(math.log2(big))) if big > 0 and math.isfinite(big) else 0)
+        solver = None if fresh else self._closure_solver
+        if solver is not None and solver[0] == key:
             solver[1].update(A=data)
             sol = solver[1].solve()
         else:
@@ -234,8 +240,8 @@ class _Programs:
             cl = clarabel.DefaultSolver(self._closure_P, self._closure_q, A, self._closure_b,
                                         self._closure_cones, _settings(tol))
             sol = cl.solve()
-            if cl.is_data_update_allowed():
-                self._closure_solver = (tol, cl)
+            if cl.is_data_update_allowed() and not fresh:
+                self._closure_solver = (key, cl)
         status = _status(sol)
         x = np.array(sol.x)
         z = np.array(sol.z)
@@ -279,7 +285,8 @@ class _Programs:
                        np.zeros((1, nv)), np.eye(nv)[:6]])
         # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
         data = A.ravel(order="F")          # A is stored dense, column by column
-        key = (tol, radius)
+        big = float(np.max(np.abs(rows))) if rows.size else 1.0
+        key = (tol, radius, int(round(math.log2(big))) if big > 0 and math.isfinite(big) else 0)
         cached = self._tw_solver
         if cached is not None and cached[0] == key:
             cached[1].update(A=data)
@@ -464,12 +471,20 @@ def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
         worst_cone = float(np.max(viol / np.maximum(total, 1e-300)[:, None]))
         Fl = F.copy()
         Fl[:, ix.qn] += viol                                     # lift into the cones
-        res = np.linalg.norm(Fl @ G.T - SIMPLEX, axis=1)
+        W = Fl @ G.T                                             # (J, 6) realised wrenches
+        res = np.linalg.norm(W - SIMPLEX, axis=1)
         worst_res = float(np.max(res)) if np.all(np.isfinite(res)) else math.inf
         ok = bool(worst_res < 0.5 * SIMPLEX_INRADIUS)
+        msg = "origin inside the realised simplex"
+        if not ok and np.all(np.isfinite(W)):
+            # evidence mapped from another frame: the realised wrenches need not be the
+            # reference simplex; the origin must still have positive barycentric coordinates
+            lam = _barycentric_origin(W)
+            if lam is not None and float(np.min(lam)) > tol.barycentric:
+                ok, msg = True, (f"origin inside the realised simplex (barycentric coordinates "
+                                 f">= {float(np.min(lam)):.2e})")
         return Verification(ok, "forces", wrench_residual=worst_res, cone_violation=worst_cone,
-                            message="origin inside the realised simplex" if ok else
-                            "realised wrenches too far from the simplex")
+                            message=msg if ok else "realised wrenches too far from the simplex")
     if force_closure is False:
         u = np.asarray(twist, dtype=float) if twist is not None else np.full(6, np.nan)
         if u.shape != (6,) or not np.all(np.isfinite(u)):
@@ -483,6 +498,50 @@ def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
                             message="G^T u lies in the dual cones" if ok else
                             "twist is not consistent")
     return Verification(False, "none", message="undecided: no certificate either way")
+
+
+def _barycentric_origin(W: np.ndarray) -> np.ndarray | None:
+    """Barycentric coordinates of the origin w.r.t. the simplex with vertices W (7, 6).
+
+    Solves [Wᵀ; 1ᵀ] λ = [0; 1]; None when the vertices are affinely dependent
+    (condition number past 1e12) so the coordinates mean nothing.
+    """
+    M = np.vstack([W.T, np.ones(W.shape[0])])
+    try:
+        if np.linalg.cond(M) > 1e12:
+            return None
+        return np.linalg.solve(M, np.concatenate([np.zeros(W.shape[1]), [1.0]]))
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
+    """Last fallback: the closure program in cvxpy, solved by SCS (another conic solver).
+
+    Gives force-closure evidence only (forces, re-verified in numpy); any
+    other outcome is reported as undecided.
+    """
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    problem, _, s = build_closure_problem(grasp, kappa)
+    try:
+        problem.solve(solver=cp.SCS, eps=1e-8, max_iters=5000)
+    except cp.error.SolverError as exc:
+        raise SolverError("scs", "failed", str(exc)) from exc
+    layout = layout_of(grasp)
+    mu, mu_s = grasp.friction(kappa)
+    X = next(v.value for v in problem.variables() if v.name() == "x")
+    sv = float(s.value) if s.value is not None else math.nan
+    t = time.perf_counter() - t0
+    if X is not None and sv > tol.decision:
+        forces = layout.forces_from_scaled(np.asarray(X).T / sv, mu, mu_s)
+        ver = verify_certificate(grasp, kappa, True, None, forces, tol)
+        if ver.ok:
+            return OracleResult(grasp, kappa, True, math.nan, -math.inf, 0.0, np.full(6, np.nan),
+                                forces, sv, f"cvxpy/SCS {problem.status}", t, tol)
+    return OracleResult(grasp, kappa, None, math.nan, -math.inf, math.inf, np.full(6, np.nan),
+                        None, sv, f"cvxpy/SCS {problem.status} (s = {sv:.3g})", t, tol)
 
 
 # ---------------------------------------------------------------------------
@@ -522,8 +581,12 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     for it in range(1, max_iter + 1):
         if z >= 0:
             return u, z, it - 1
-        v, t, status = prog.twist_step(Gh, u, tol)
-        if status not in _OK and status not in _ALMOST:
+        try:
+            v, t, status = prog.twist_step(Gh, u, tol)
+        except SolverError:  # an ascent step that fails keeps the point reached
+            prog._tw_solver = None
+            return u, z, it
+        if status not in _OK and status not in _ALMOST or not np.all(np.isfinite(v)):
             return u, z, it
         unew = v / np.linalg.norm(v)
         znew = _zeta_scaled(layout, Gh, unew)
@@ -559,6 +622,16 @@ class Oracle:
     def test(self, grasp: Grasp, kappa: float = 1.0, hints=None) -> OracleResult:
         """Decide force-closure of ``grasp`` (fixed contacts) under reduction rate κ.
 
+        Never raises on a valid grasp. When Clarabel fails numerically or its
+        answer does not re-verify, the test falls back, in order, to a freshly
+        built solver, then to the same grasp translated to its centroid and
+        scaled to unit size (force-closure is invariant under both; the
+        evidence is mapped back and re-verified on the grasp as given), then
+        to the closure program in cvxpy with SCS. If none gives verified
+        evidence the result is undecided, with the failures in ``status``.
+        A borderline grasp whose programs solve but decide nothing (closure
+        margin and distance both within tolerance) is undecided at once.
+
         Parameters
         ----------
         hints : sequence of (6,) float, optional
@@ -567,8 +640,79 @@ class Oracle:
             and used as ascent starts; they never change a certified verdict.
         """
         hints = [np.asarray(h, float) / np.linalg.norm(h) for h in (hints or [])
-                 if np.linalg.norm(h) > 0]
+                 if np.linalg.norm(h) > 0 and np.all(np.isfinite(h))]
         kappa = check_kappa(kappa)
+        failures = []
+        res = None
+        for attempt in ("cached", "fresh", "rescaled", "cvxpy"):
+            try:
+                if attempt == "rescaled":
+                    res = self._rescaled(grasp, kappa, hints)
+                elif attempt == "cvxpy":
+                    res = _cvxpy_closure(grasp, kappa, self.tol)
+                else:
+                    res = self._attempt(grasp, kappa, hints, fresh=attempt == "fresh")
+            except (SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                failures.append(f"{attempt}: {exc}")
+                continue
+            if res.force_closure is None:
+                break  # a documented undecided: the programs solved, the grasp is borderline
+            if res.verify().ok:
+                break
+            failures.append(f"{attempt}: evidence did not re-verify ({res.status})")
+        else:
+            t = 0.0 if res is None else res.solve_time
+            z = -math.inf if res is None else res.zeta_lower
+            u = np.full(6, np.nan) if res is None else res.twist
+            return OracleResult(grasp, kappa, None, z, z, math.inf, u, None, math.nan,
+                                "undecided: " + "; ".join(failures), t, self.tol)
+        if failures:
+            res.status = f"{res.status} (after {'; '.join(failures)})"
+        return res
+
+    def _rescaled(self, grasp: Grasp, kappa: float, hints) -> OracleResult:
+        """The test on the grasp moved to its centroid and scaled to unit size.
+
+        With positions r' = (r − c)/L and torsional friction μ_s' = μ_s/L, a twist
+        u' = [ε'; φ'] of the scaled grasp and u = [ε' − φ × c; φ'/L] give the same
+        contact movements, and contact forces map by f_s = L f_s'; both are
+        mapped back and re-verified on the original grasp.
+        """
+        from .contacts import Contact
+
+        c = grasp.positions.mean(axis=0)
+        L = grasp.scale()
+        scaled = Grasp(tuple(Contact(k.type, (k.position - c) / L, k.normal, k.mu, k.mu_s / L,
+                                     k.name, k.where) for k in grasp.contacts), grasp.name)
+        hints_s = [np.concatenate([h[:3] + np.cross(h[3:], c), h[3:] * L]) for h in hints]
+        r = self._attempt(scaled, kappa, hints_s, fresh=True)
+        layout = layout_of(grasp)
+        mu, mu_s = grasp.friction(kappa)
+        G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
+
+        def back(u_s):
+            phi = u_s[3:] / L
+            u = np.concatenate([u_s[:3] - np.cross(phi, c), phi])
+            return u / np.linalg.norm(u)
+
+        u = back(r.twist) if np.all(np.isfinite(r.twist)) else r.twist
+        z = _zeta_scaled(layout, Gh, u) if np.all(np.isfinite(u)) else -math.inf
+        forces = None
+        if r.forces is not None:
+            forces = np.array(r.forces, float)
+            forces[:, layout.index.qs] *= L
+        status = f"{r.status} (rescaled)"
+        if r.force_closure is True:
+            return OracleResult(grasp, kappa, True, z, z, 0.0, u, forces, r.closure_margin,
+                                status, r.solve_time, self.tol)
+        if r.force_closure is False and z >= -self.tol.zero_margin * grasp.scale():
+            return OracleResult(grasp, kappa, False, max(z, 0.0), z, math.inf, u, None,
+                                r.closure_margin, status, r.solve_time, self.tol)
+        return OracleResult(grasp, kappa, None, z, z, math.inf, u, None, r.closure_margin,
+                            status, r.solve_time, self.tol)
+
+    def _attempt(self, grasp: Grasp, kappa: float, hints, fresh: bool = False) -> OracleResult:
+        """One run of the closure and distance programs (see the module docstring)."""
         tol = self.tol
         layout = layout_of(grasp)
         prog = _programs(layout)
@@ -577,7 +721,7 @@ class Oracle:
         ix = layout.index
         scale = grasp.scale()
         t0 = time.perf_counter()
-        s, X, duals, status, t_solve = prog.closure(Gh, tol)
+        s, X, duals, status, t_solve = prog.closure(Gh, tol, fresh=fresh)
         dnorm = np.linalg.norm(duals, axis=1)
         if s > tol.decision:
             forces = layout.forces_from_scaled(X / s, mu, mu_s)          # (7, q)

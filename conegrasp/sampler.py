@@ -43,7 +43,7 @@ from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
-from .search import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local,
+from .search import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local, nominal_oracle,
                      nlp_local, random_twist)
 from .tolerances import DEFAULT, Tolerances
 
@@ -137,8 +137,9 @@ def _score(ev: _Evaluator, twists, R, N):
 
 
 def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
-                          rng=0, warm: list | None = None, tol: Tolerances = DEFAULT,
-                          progress: bool = False, budget=None) -> Problem1Result:
+                          rng=0, warm: list | None = None, seeds: list | None = None,
+                          tol: Tolerances = DEFAULT, progress: bool = False,
+                          budget=None) -> Problem1Result:
     """Problem 1 by sampling the regions, oracle checks and local search.
 
     Parameters
@@ -151,6 +152,9 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     rng : numpy.random.Generator or int
     warm : list of (6,) float, optional
         Twists to seed the pool (e.g. from a neighbouring ρ).
+    seeds : list of conegrasp.search.Seed, optional
+        Placements found earlier, evaluated as candidates by
+        :func:`conegrasp.search.confirm` when they lie in the regions.
     tol : Tolerances
     progress : bool
         One line per round on stderr.
@@ -174,7 +178,7 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     m = problem.m
     grasp = problem.grasp
     fast = Oracle(tol=tol, value=False, rng=rng)
-    nominal = Oracle(tol=tol, value=True, rng=rng).test(grasp, kappa)
+    nominal = nominal_oracle(problem, kappa, tol)
     twists = [_unit(w) for w in (warm or [])] + [nominal.twist]
     checked = []  # (zeta_lower, u, params list, force_closure)
     n_checks, t_oracle, screened = 0, 0.0, 0
@@ -260,4 +264,4 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
              "screened": screened, "rounds": rounds_done, "witness_round": witness_round,
              "refine_starts": len(seen), "budget": asdict(budget)}
     return confirm(problem, ev, kappa, rho, "sample", u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(seen), extra=extra)
+                   t_start=t_start, starts=len(seen), extra=extra, seeds=seeds, nominal=nominal)

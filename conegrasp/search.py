@@ -41,6 +41,7 @@ from .oracle import Oracle, OracleResult, ascend_twist
 from .problem import UncertainGrasp
 from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
+from .verdict import Verdict, decide_local
 
 #: block ascent stops when a round gains less than STALL × the grasp's size; the NLP polish
 #: of the best point then converges the rest (a KKT point of (40))
@@ -102,13 +103,28 @@ class Problem1Result:
     time: float = 0.0
     starts: int = 0
     extra: dict = field(default_factory=dict)
+    problem: UncertainGrasp | None = field(default=None, repr=False, compare=False)
 
     @property
-    def verdict(self) -> str:
-        return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
+    def verdict(self) -> Verdict:
+        """:class:`~conegrasp.verdict.Verdict` (compares equal to its string)."""
+        return Verdict.of(self.force_closure)
 
-    def verify(self, problem: UncertainGrasp, tol: float = 1e-6) -> dict:
-        """Re-check in numpy: placements in their regions, oracle certificate at r*."""
+    def displacement(self) -> float:
+        """max_i ‖r*_i − r0_i‖: r* lies in the regions of this radius too (length units)."""
+        if self.problem is None:
+            return self.rho
+        d = np.linalg.norm(self.placement - self.problem.grasp.positions, axis=1)
+        return float(min(self.rho, np.max(d))) if d.size else 0.0
+
+    def verify(self, problem: UncertainGrasp | None = None, tol: float = 1e-6) -> dict:
+        """Re-check in numpy: placements in their regions, oracle certificate at r*.
+
+        ``problem`` defaults to the problem the result was computed for.
+        """
+        problem = self.problem if problem is None else problem
+        if problem is None:
+            raise ValueError("verify() needs the problem (this result does not carry it)")
         ok_place = []
         for i, (c, s) in enumerate(zip(problem.grasp.contacts, problem.surfaces)):
             r = self.placement[i]
@@ -279,17 +295,33 @@ def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int 
     return u, z
 
 
-def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: int = 200):
-    """Block ascent from u0. Returns (u, ps, zeta, iterations)."""
+#: a start whose twist comes within this angle (1 − cos) of a point an earlier start
+#: passed through follows that start's path; its ascent stops there
+MERGE = 1e-10
+
+
+def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: int = 40,
+                    visited: list | None = None):
+    """Block ascent from u0. Returns (u, ps, zeta, iterations).
+
+    ``visited`` (a list of unit twists) collects the iterates; when given,
+    the ascent stops as soon as it reaches a twist already visited by an
+    earlier start (from there the path, and so the result, is the same).
+    """
     u = _unit(u0)
     ps = best_placements(ev, u)
     z = float(np.min(ev.zetas(u, ps)))
     stall = STALL * ev.grasp.scale()
     it = 0
+    path = []
+    V = np.array(visited) if visited else None
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
-        g = ev.grasp.placed(R, N)
+        g = ev.grasp.placed(R, N, trusted=True)
         u_new, _ = best_twist(g, kappa, u, oracle)
+        if V is not None and it > 1 and float(np.max(np.abs(V @ u_new))) > 1 - MERGE:
+            break
+        path.append(u_new)
         ps_new = best_placements(ev, u_new, ps)
         z_new = float(np.min(ev.zetas(u_new, ps_new)))
         if z_new <= z + stall:
@@ -297,20 +329,84 @@ def decoupled_local(ev: _Evaluator, kappa: float, u0, oracle: Oracle, max_iter: 
                 u, ps, z = u_new, ps_new, z_new
             break
         u, ps, z = u_new, ps_new, z_new
+    if visited is not None:
+        visited.extend(path)
     return u, ps, z, it
+
+
+# ---------------------------------------------------------------------------
+# seeds: placements known from earlier radii (regions are nested in ρ)
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Seed:
+    """A placement found earlier, in world coordinates, with its twist.
+
+    Regions are nested in ρ: a placement found in the regions of radius
+    ``rho`` is a feasible placement for every larger radius. Problem 1 at a
+    radius ≥ ``rho`` evaluates every seed it is given, so a verified
+    not-force-closure placement can never be lost at a larger radius.
+
+    Attributes
+    ----------
+    placement, normals : (m, 3) float
+    twist : (6,) float
+    rho : float
+        Radius of the regions the placement was found in.
+    """
+
+    placement: np.ndarray
+    normals: np.ndarray
+    twist: np.ndarray
+    rho: float
+
+    @classmethod
+    def of(cls, res: "Problem1Result") -> "Seed":
+        return cls(np.asarray(res.placement, float), np.asarray(res.normals, float),
+                   np.asarray(res.twist, float), float(res.rho))
+
+
+def _fits(seed: Seed, regions, rho: float, grasp: Grasp, tol: Tolerances) -> bool:
+    """Does the seed's placement lie in the regions of radius ρ?
+
+    True when it was found at a radius ≤ ρ (nested regions). Discs and fixed
+    contacts are also checked directly (a placement found at a larger radius
+    may still lie within ρ of the planned points).
+    """
+    from .surfaces import DiscRegion, FixedRegion
+
+    if seed.placement.shape != (grasp.m, 3):
+        return False
+    if seed.rho <= rho:
+        return True
+    eps = tol.on_surface * grasp.scale()
+    for rg, r in zip(regions, seed.placement):
+        if isinstance(rg, FixedRegion):
+            if np.linalg.norm(r - rg.center) > eps:
+                return False
+        elif isinstance(rg, DiscRegion):
+            if np.linalg.norm(r - rg.center) > rho or abs((r - rg.center) @ rg.center_normal) > eps:
+                return False
+        else:
+            return False
+    return True
 
 
 # ---------------------------------------------------------------------------
 # driver
 # ---------------------------------------------------------------------------
 
-def _starts(ev: _Evaluator, kappa: float, n_starts: int, rng, warm) -> list:
-    """Initial twists: warm starts, the nominal fixed-contact ζ* twist, then random."""
-    starts = [np.asarray(w, float) for w in (warm or [])]
-    if not starts:
-        starts.append(Oracle(tol=DEFAULT, value=True, rng=rng).test(ev.grasp, kappa).twist)
+def _starts(ev: _Evaluator, n_starts: int, rng, warm, nominal_twist) -> list:
+    """Initial twists: the cold set (the nominal fixed-contact ζ* twist, then random
+    twists from ``rng``), with the warm twists *added* (never replacing a cold start)."""
+    starts = [np.asarray(nominal_twist, float)]
     while len(starts) < n_starts:
         starts.append(random_twist(ev.grasp, rng))
+    for w in warm or []:
+        w = np.asarray(w, float)
+        nw = float(np.linalg.norm(w))
+        if nw > 0 and all(abs(float(w @ s)) / (nw * np.linalg.norm(s)) < 1 - 1e-9 for s in starts):
+            starts.append(w / nw)
     return starts
 
 
@@ -331,8 +427,10 @@ def random_twist(grasp: Grasp, rng) -> np.ndarray:
 @single_blas_thread
 def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                    method: str = "decoupled", n_starts: int | None = None, rng=0,
-                   warm: list | None = None, tol: Tolerances = DEFAULT,
-                   progress: bool = False) -> Problem1Result:
+                   warm: list | None = None, seeds: list | None = None,
+                   tol: Tolerances = DEFAULT, progress: bool = False,
+                   time_limit: float | None = None, nominal: OracleResult | None = None
+                   ) -> Problem1Result:
     """Algorithm 1: is the grasp force-closure for every placement within ρ?
 
     Parameters
@@ -342,32 +440,52 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         Friction reduction rate κ ≥ 1 (``inf``: frictionless).
     rho : float
         Region radius ρ ≥ 0 (length units).
-    method : {"decoupled", "nlp"}
+    method : {"decoupled", "nlp", "sample", "global"}
+        ``decoupled`` (default) block ascent with exact inner problems,
+        ``nlp`` the paper's multistart NLP, ``sample`` region sampling with
+        oracle checks (:mod:`conegrasp.sampler`), ``global`` certified bounds
+        by SCIP (:mod:`conegrasp.bounds`).
     n_starts : int, optional
-        Local searches (default 8 for ``decoupled``, 24 for ``nlp``).
+        Cold local searches (default 8 for ``decoupled``, 24 for ``nlp``);
+        the first starts from the nominal grasp's fixed-contact ζ* twist.
     rng : numpy.random.Generator or int
         Seeds the random starts.
     warm : list of (6,) float, optional
-        Twists to start from (e.g. from a neighbouring ρ); without them the
-        first start is the nominal grasp's fixed-contact ζ* twist.
+        Extra twists to start from (e.g. from a neighbouring ρ); added to the
+        cold starts, never replacing them.
+    seeds : list of Seed or Problem1Result, optional
+        Placements found earlier; those inside the regions of radius ρ are
+        evaluated as candidates (so a witness found at a smaller radius is
+        kept; the oracle maximises over u at each of them).
     progress : bool
         Print one line per start on stderr.
+    time_limit : float, optional
+        Seconds for ``method="global"`` (SCIP).
+    nominal : OracleResult, optional
+        :func:`nominal_oracle` of this problem and κ, if at hand (saves its solve).
 
     Returns
     -------
     Problem1Result
+        Its ζ* is never below ζ* of the nominal placement nor below any seed
+        inside the regions. See :mod:`conegrasp.verdict` for the verdict rule.
     """
     kappa = check_kappa(kappa)
     rho = check_rho(rho)
     if method not in METHODS:
         raise InputError("method", f"unknown method {method!r} (expected one of {', '.join(METHODS)})")
+    if n_starts is not None and (not isinstance(n_starts, (int, np.integer)) or n_starts < 1):
+        raise InputError("starts", f"must be an integer >= 1, got {n_starts!r}")
+    seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
     if method == "sample":
         from .sampler import solve_problem1_sample
-        return solve_problem1_sample(problem, kappa, rho, rng=rng, warm=warm, tol=tol,
-                                     progress=progress)
+        return solve_problem1_sample(problem, kappa, rho, rng=rng, warm=warm, seeds=seeds,
+                                     tol=tol, progress=progress)
     if method == "global":
-        from .bounds import solve_problem1_global
-        return solve_problem1_global(problem, kappa, rho, tol=tol, progress=progress)
+        from .bounds import DEFAULT_TIME_LIMIT, solve_problem1_global
+        return solve_problem1_global(problem, kappa, rho, tol=tol, progress=progress, rng=rng,
+                                     time_limit=DEFAULT_TIME_LIMIT if time_limit is None
+                                     else time_limit)
     rng = np.random.default_rng(rng)
     t_start = time.perf_counter()
     regions = problem.regions(rho)
@@ -375,11 +493,14 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     oracle = Oracle(tol=tol, value=False, rng=rng)
     if n_starts is None:
         n_starts = 8 if method == "decoupled" else 24
-    starts = _starts(ev, kappa, n_starts, rng, warm)
+    if nominal is None:
+        nominal = nominal_oracle(problem, kappa, tol)
+    starts = _starts(ev, n_starts, rng, warm, nominal.twist)
     best = (None, None, -math.inf)
+    visited: list = []
     for k, u0 in enumerate(starts):
         if method == "decoupled":
-            u, ps, z, _ = decoupled_local(ev, kappa, u0, oracle)
+            u, ps, z, _ = decoupled_local(ev, kappa, u0, oracle, visited=visited)
         else:
             ps0 = [rg.initial() if k == 0 or rg.dim == 0 else rg.sample(1, rng)[0] for rg in regions]
             u, ps, z = nlp_local(ev, u0, ps0)
@@ -394,29 +515,79 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         if z2 > z:
             u, ps, z = u2, ps2, z2
     return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(starts))
+                   t_start=t_start, starts=len(starts), seeds=seeds, nominal=nominal)
+
+
+def nominal_oracle(problem: UncertainGrasp, kappa: float, tol: Tolerances = DEFAULT) -> OracleResult:
+    """The fixed-contact oracle (with ζ*) at the nominal placement: the first start of
+    every local search and a candidate every answer must beat. Deterministic (seed 0)."""
+    return Oracle(tol=tol, value=True, rng=0).test(problem.grasp, kappa)
 
 
 def confirm(problem: UncertainGrasp, ev: _Evaluator, kappa: float, rho: float, method: str,
             u, ps, z: float, *, tol: Tolerances = DEFAULT, rng=0, t_start: float | None = None,
-            starts: int = 0, extra: dict | None = None) -> Problem1Result:
-    """Finish a local search: confirm (u, r*) with the oracle and state the verdict.
+            starts: int = 0, extra: dict | None = None, seeds: list | None = None,
+            nominal=None) -> Problem1Result:
+    """Finish a local search: confirm its answer with the oracle and state the verdict.
 
-    The oracle's global maximum over u at r* can only improve ζ. Not
-    force-closure needs the oracle's verified twist; force-closure needs the
-    oracle's verified forces at r* and ζ* below the decision tolerance, and is
-    not a proof over the regions (``certified`` False); anything else is undecided.
+    The candidates are the search's best point (u, r*), the nominal placement
+    (with the nominal fixed-contact ζ* twist) and every seed that lies in the
+    regions of radius ρ. The fixed-contact oracle tests each candidate
+    placement (its maximum over u can only improve ζ). The verdict follows
+    the one rule of :func:`conegrasp.verdict.decide_local`: a verified
+    consistent twist at any candidate is not force-closure; otherwise the best
+    candidate decides. With every contact fixed (ρ = 0 or no surfaces) the
+    oracle's certified verdict at the nominal placement is the answer, and a
+    force-closure answer is then ``certified``.
     """
+    grasp = problem.grasp
+    scale = grasp.scale()
+    full = Oracle(tol=tol, value=True, rng=rng)
+    quick = Oracle(tol=tol, value=False, rng=rng)
     R, N = ev.placement(ps)
-    conf = Oracle(tol=tol, value=True, rng=rng).test(problem.grasp.placed(R, N), kappa, hints=[u])
-    if conf.zeta_lower > z:
-        u, z = conf.twist, conf.zeta_lower
-    if conf.force_closure is False:
-        verdict, certified = False, True
-    elif conf.force_closure is True and z < -tol.decision * problem.grasp.scale():
-        verdict, certified = True, False
+    cands = [(float(z), np.asarray(u, float), list(ps), R, N, "search")]
+    if nominal is None:
+        nominal = nominal_oracle(problem, kappa, tol)
+    R0 = np.array([rg.evaluate(rg.initial())[0] for rg in ev.regions])
+    N0 = np.array([rg.evaluate(rg.initial())[1] for rg in ev.regions])
+    p0 = [rg.initial() for rg in ev.regions]
+    cands.append((float(nominal.zeta_lower), _unit(nominal.twist), p0, R0, N0, "nominal"))
+    for k, sd in enumerate(seeds or []):
+        if _fits(sd, ev.regions, rho, grasp, tol):
+            zs = float(np.min(_margins(_unit(sd.twist), sd.placement, sd.normals, ev.codes,
+                                       ev.mu, ev.mu_s)))
+            cands.append((zs, _unit(sd.twist), None, sd.placement, sd.normals, f"seed {k}"))
+    # the oracle at each candidate placement (the search's own with ζ* value and its twist as hint)
+    scored = []
+    for zc, uc, pc, Rc, Nc, src in cands:
+        orc = full if src in ("search", "nominal") else quick
+        conf = nominal if src == "nominal" else orc.test(grasp.placed(Rc, Nc), kappa, hints=[uc])
+        if conf.zeta_lower > zc:
+            uc, zc = _unit(conf.twist), float(conf.zeta_lower)
+        witness = conf.force_closure is False and conf.verify().ok
+        scored.append((zc, uc, pc, Rc, Nc, src, conf, witness))
+    wits = [c for c in scored if c[7]]
+    pick = max(wits or scored, key=lambda c: c[0])
+    zc, uc, pc, Rc, Nc, src, conf, witness = pick
+    if src not in ("search", "nominal") and not witness:
+        conf = full.test(grasp.placed(Rc, Nc), kappa, hints=[uc])
+        if conf.zeta_lower > zc:
+            uc, zc = _unit(conf.twist), float(conf.zeta_lower)
+    if pc is None:  # a seed: parameters in the regions it was found in are not ours
+        pc = [np.full(rg.dim, np.nan) for rg in ev.regions]
+    fixed = all(rg.dim == 0 for rg in ev.regions) or rho == 0
+    closure_ok = conf.force_closure is True and conf.verify().ok
+    if fixed:
+        verdict = (Verdict.NOT_FORCE_CLOSURE if witness else
+                   Verdict.FORCE_CLOSURE if closure_ok else Verdict.UNDECIDED)
+        certified = verdict is not Verdict.UNDECIDED
     else:
-        verdict, certified = None, False
+        verdict = decide_local(witness, closure_ok, zc, scale, tol)
+        certified = verdict is Verdict.NOT_FORCE_CLOSURE
     elapsed = 0.0 if t_start is None else time.perf_counter() - t_start
-    return Problem1Result(verdict, certified, float(z), u, R, N, ps, kappa, rho, method, conf,
-                          zeta_lower=float(z), time=elapsed, starts=starts, extra=extra or {})
+    info = {"source": src, "candidates": len(scored), "witness_candidates": len(wits),
+            "zeta_nominal": float(nominal.zeta_lower)}
+    info.update(extra or {})
+    return Problem1Result(verdict.force_closure, certified, float(zc), uc, Rc, Nc, pc, kappa, rho,
+                          method, conf, zeta_lower=float(zc), time=elapsed, starts=starts,
+                          extra=info, problem=problem)

@@ -10,8 +10,14 @@ the same ρ^S to the same width with far fewer evaluations of Algorithm 1
 because ζ*(ρ) is nearly piecewise linear (falling back to bisection steps when
 the estimate misses twice).
 
-Each evaluation of Algorithm 1 inside the bisection is warm-started from the
-worst twists found at the bracket ends, so fewer fresh starts are needed.
+Safety comes first. Only a force-closure answer moves ρ1; an undecided
+answer counts on the unsafe side, like a not-force-closure one. Each
+evaluation of Algorithm 1 runs the same cold starts as a plain ``check`` with
+the worst twists of the nearest radii *added*, and re-evaluates every
+placement found at smaller radii (regions are nested in ρ), so a verified
+witness is never lost at a larger radius. The final ρ1 is re-checked by a
+cold search with more starts; ``rho_s_upper_certified`` is the smallest
+displacement of a verified not-force-closure placement, and ρ^S never exceeds it.
 
 :func:`solve_problem3` runs Algorithm 2 over a list of κ, including κ = inf
 (frictionless: the form-closure limit of Remark 4), and
@@ -32,9 +38,10 @@ from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .problem import UncertainGrasp
-from .search import Problem1Result, _progress, solve_problem1
+from .search import Problem1Result, Seed, _progress, nominal_oracle, solve_problem1
 from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
+from .verdict import Verdict
 
 
 @dataclass
@@ -44,21 +51,39 @@ class Problem2Result:
     Attributes
     ----------
     rho_s : float
-        Supremum radius without loss of force-closure.
+        Supremum radius without loss of force-closure: the midpoint of the
+        final bracket, never above ``rho_s_upper_certified``.
     iterations : list of dict
-        One entry per loop: ``loop, rho1, rho2, rho, zeta_star, verdict`` (Tables 1, 2).
+        One entry per loop of the search: ``loop, rho1, rho2, rho, zeta_star, verdict``
+        (Tables 1, 2; ``rho1, rho2`` the bracket before the loop).
     rho_upper : float
         ρ^U used.
     eps_rho : float
     zeta0, zeta_upper : float
         ζ*(0) and ζ*(ρ^U).
     status : str
-        ``"bisection"``, ``"secant"``, ``"not force-closure at rho = 0"`` or
-        ``"force-closure up to rho^U"``.
+        ``"bisection"``, ``"secant"``, ``"not force-closure at rho = 0"``,
+        ``"undecided at rho = 0"``, ``"force-closure up to rho^U"`` or
+        ``"recheck limit"``.
     rho1, rho2 : float
-        Final bracket (ζ*(ρ1) < 0 ≤ ζ*(ρ2)).
+        Final bracket: ρ1 the largest radius answered force-closure (re-checked
+        by a cold search with more starts), ρ2 the smallest radius that was not
+        (not force-closure or undecided: both count as unsafe).
     witness : Problem1Result or None
-        The verified non-force-closure result at ρ2 (proves ρ^S ≤ ρ2).
+        The verified non-force-closure result with the smallest displacement.
+    rho_s_upper_certified : float
+        Smallest radius within which a verified not-force-closure placement was
+        found (``witness.displacement()``): ρ^S ≤ this value is *proven*; inf if none.
+    rho_s_lower_certified : float or None
+        A radius up to which force-closure is *proven*; None when nothing is
+        proven (the local methods' force-closure answers at ρ > 0 are not
+        proofs over the regions; 0.0 when only the nominal grasp is certified).
+    undecided_from : float or None
+        Smallest radius whose answer was undecided (counted as unsafe).
+    rechecks : int
+        Times the cold re-check of ρ1 refuted it (the search then went on below).
+    recheck_iterations : list of dict
+        The cold re-checks of ρ1 (same keys as ``iterations``).
     """
 
     rho_s: float
@@ -76,44 +101,125 @@ class Problem2Result:
     evaluations: int
     witness: Problem1Result | None = None
     results: list = field(default_factory=list, repr=False)
+    rho_s_upper_certified: float = math.inf
+    rho_s_lower_certified: float | None = None
+    undecided_from: float | None = None
+    rechecks: int = 0
+    recheck_iterations: list = field(default_factory=list)
+
+    @property
+    def proven(self) -> str:
+        """Which side of ρ^S is proven, in words."""
+        up = (f"rho^S <= {self.rho_s_upper_certified:.6g} proven (verified not-force-closure "
+              "placement)" if math.isfinite(self.rho_s_upper_certified)
+              else "no not-force-closure placement found up to rho^U")
+        lo = self.rho_s_lower_certified
+        lo_txt = (f"force-closure proven up to {lo:.6g}" if lo is not None and lo > 0 else
+                  "force-closure below rho^S found by local search, not proven over the regions")
+        return f"{up}; {lo_txt}"
 
 
 class _ZetaOfRho:
-    """ζ*(ρ) by Algorithm 1, warm-started from earlier worst twists."""
+    """ζ*(ρ) by Algorithm 1.
+
+    Every evaluation runs the cold starts of a plain ``check`` (same seed) with
+    the worst twists of the nearest radii *added*, and evaluates every earlier
+    placement that lies in the current regions (:class:`~conegrasp.search.Seed`),
+    so a witness is never lost at a larger radius.
+    """
 
     def __init__(self, problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress):
         self.problem, self.kappa, self.method = problem, kappa, method
-        self.rng = np.random.default_rng(rng)
+        if isinstance(rng, (int, np.integer)):
+            self.seed = int(rng)
+        else:  # a Generator: one integer seed, reused by every cold set
+            self.seed = int(np.random.default_rng(rng).integers(2 ** 31))
         self.tol, self.progress = tol, progress
         self.n_starts, self.n_starts_warm = n_starts, n_starts_warm
         self.results: list[Problem1Result] = []
+        self.nominal = nominal_oracle(problem, kappa, tol) if method != "global" else None
 
-    def __call__(self, rho: float, fresh: bool = False) -> Problem1Result:
+    def __call__(self, rho: float, boost: int = 1, seed_offset: int = 0) -> Problem1Result:
         warm = None
-        n = self.n_starts
-        if self.results and self.method in ("decoupled", "nlp", "sample") and not fresh:
-            # worst twists at the two nearest radii and at rho = 0, plus fresh random starts
-            near = sorted(self.results, key=lambda r: abs(r.rho - rho))[:2]
+        if self.results and self.n_starts_warm > 0:
+            near = sorted(self.results, key=lambda r: abs(r.rho - rho))[:self.n_starts_warm]
             warm = [r.twist for r in near] + [self.results[0].twist]
-            n = len(warm) + self.n_starts_warm
+        seeds = [Seed.of(r) for r in self.results
+                 if r.rho <= rho or r.verdict is Verdict.NOT_FORCE_CLOSURE]
+        n = self.n_starts
+        if boost > 1:
+            n = boost * (self.n_starts or (8 if self.method == "decoupled" else 24))
         res = solve_problem1(self.problem, self.kappa, rho, method=self.method, n_starts=n,
-                             rng=self.rng, warm=warm, tol=self.tol)
+                             rng=self.seed + seed_offset, warm=warm, seeds=seeds, tol=self.tol,
+                             nominal=self.nominal)
         self.results.append(res)
         _progress(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
-             self.progress)
+                  self.progress)
         return res
 
 
-def _negative(res: Problem1Result, problem: UncertainGrasp, tol: Tolerances) -> bool:
-    """ζ*(ρ) < 0 beyond round-off (the paper's test "ζ*(ρ) < 0"; ζ* = 0 is not force-closure)."""
-    return res.zeta_star < -tol.zero_margin * problem.grasp.scale()
+class _Bracket:
+    """The bracket [ρ1, ρ2] implied by all answers so far (nested regions).
+
+    ρ2 is the smallest unsafe radius (not force-closure or undecided) or
+    witness displacement; ρ1 the largest force-closure radius below ρ2.
+    Local answers may contradict each other (force-closure at a radius above
+    an unsafe one); the bracket then takes the unsafe side.
+    """
+
+    def __init__(self, rho_upper: float):
+        self.safe: list[tuple[float, float]] = []      # (rho, zeta*)
+        self.unsafe: list[tuple[float, float]] = []    # (radius, zeta*)
+        self.witness: Problem1Result | None = None
+        self.undecided_from: float | None = None
+        self.rho_upper = rho_upper
+
+    def add(self, res: Problem1Result):
+        if res.verdict.safe:
+            self.safe.append((res.rho, res.zeta_star))
+            return
+        self.unsafe.append((res.rho, res.zeta_star))
+        if res.verdict is Verdict.NOT_FORCE_CLOSURE:
+            r_w = res.displacement()
+            self.unsafe.append((r_w, res.zeta_star))
+            if self.witness is None or r_w < self.witness.displacement():
+                self.witness = res
+        elif self.undecided_from is None or res.rho < self.undecided_from:
+            self.undecided_from = res.rho
+
+    @property
+    def rho2(self) -> float:
+        return min([r for r, _ in self.unsafe], default=self.rho_upper)
+
+    @property
+    def rho1(self) -> float:
+        r2 = self.rho2
+        return max([r for r, _ in self.safe if r < r2], default=0.0)
+
+    def left(self):
+        """Force-closure (ρ, ζ*) below ρ2, by radius."""
+        r2 = self.rho2
+        return sorted((r, z) for r, z in self.safe if r < r2)
+
+    def z2(self) -> float:
+        r2 = self.rho2
+        return min((z for r, z in self.unsafe if r == r2), default=0.0)
+
+    @property
+    def upper_certified(self) -> float:
+        return math.inf if self.witness is None else self.witness.displacement()
+
+
+#: how many times the cold re-check may refute the final ρ1 before Algorithm 2 gives up
+MAX_RECHECKS = 6
 
 
 @single_blas_thread
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
-                   tol: Tolerances = DEFAULT, progress: bool = False) -> Problem2Result:
+                   recheck_boost: int = 3, tol: Tolerances = DEFAULT,
+                   progress: bool = False) -> Problem2Result:
     """Algorithm 2: ρ^S for a given κ.
 
     Parameters
@@ -130,13 +236,22 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     root : {"bisection", "secant"}
         The paper's bisection, or the straddling false-position search.
     rng : seed or Generator
-    n_starts, n_starts_warm : int
-        Starts of the first evaluation; random starts added to the warm ones
-        (worst twists at the nearest radii and at ρ = 0) in later evaluations.
+        Seed of the cold starts (each evaluation uses the cold starts that
+        ``check --seed`` would use).
+    n_starts : int, optional
+        Cold starts of each evaluation (Algorithm 1's default when None).
+    n_starts_warm : int
+        Worst twists of the nearest evaluated radii *added* to the cold starts.
+    recheck_boost : int
+        The final ρ1 (and a force-closure answer at ρ^U) is re-checked by a
+        cold search with this many times the starts and another seed; if that
+        refutes it, the search goes on below.
 
     Returns
     -------
     Problem2Result
+        Undecided radii count as unsafe; ``rho_s`` is never above
+        ``rho_s_upper_certified``.
     """
     kappa = check_kappa(kappa)
     eps_rho = check_rho(eps_rho, "eps_rho")
@@ -151,82 +266,107 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     if rho_upper > ru_regular * (1 + 1e-12) and not problem.allow_singular:
         raise InputError("rho_upper", f"{rho_upper:g} exceeds the regular bound rho^U = "
                          f"{ru_regular:.6g} of the contact surfaces")
+    if not math.isfinite(rho_upper):
+        raise InputError("rho_upper", "must be finite")
     t0 = time.perf_counter()
     f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress)
     _progress(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
-         progress)
+              progress)
+    br = _Bracket(rho_upper)
     r0 = f(0.0)
+    br.add(r0)
     common = dict(rho_upper=rho_upper, eps_rho=eps_rho, kappa=kappa, method=method)
-    if not _negative(r0, problem, tol):
-        return Problem2Result(0.0, [], zeta0=r0.zeta_star, zeta_upper=math.nan,
-                              status="not force-closure at rho = 0", rho1=0.0, rho2=0.0,
-                              time=time.perf_counter() - t0, evaluations=1, witness=r0,
-                              results=f.results, **common)
+    iterations: list = []
+    recheck_rows: list = []
+
+    def result(rho_s, status, zeta_upper, rechecks=0, bracket=None):
+        lower = 0.0 if (r0.verdict.safe and r0.certified) else None
+        upper = br.upper_certified
+        rho1, rho2 = bracket if bracket is not None else (br.rho1, br.rho2)
+        return Problem2Result(min(rho_s, upper), iterations, zeta0=r0.zeta_star,
+                              zeta_upper=zeta_upper, status=status, rho1=rho1, rho2=rho2,
+                              time=time.perf_counter() - t0, evaluations=len(f.results),
+                              witness=br.witness, results=f.results, rho_s_upper_certified=upper,
+                              rho_s_lower_certified=lower, undecided_from=br.undecided_from,
+                              rechecks=rechecks, recheck_iterations=recheck_rows, **common)
+
+    if not r0.verdict.safe:
+        status = ("not force-closure at rho = 0" if r0.verdict is Verdict.NOT_FORCE_CLOSURE
+                  else "undecided at rho = 0")
+        return result(0.0, status, math.nan, bracket=(0.0, 0.0))
     if rho_upper == 0:
-        return Problem2Result(0.0, [], zeta0=r0.zeta_star, zeta_upper=r0.zeta_star,
-                              status="force-closure up to rho^U", rho1=0.0, rho2=0.0,
-                              time=time.perf_counter() - t0, evaluations=1, results=f.results,
-                              **common)
-    rU = f(rho_upper, fresh=True)
-    if _negative(rU, problem, tol):
-        return Problem2Result(rho_upper, [], zeta0=r0.zeta_star, zeta_upper=rU.zeta_star,
-                              status="force-closure up to rho^U", rho1=rho_upper, rho2=rho_upper,
-                              time=time.perf_counter() - t0, evaluations=2, results=f.results,
-                              **common)
-    rho1, rho2 = 0.0, rho_upper
-    witness = rU
-    iterations = []
-    if root == "bisection":
-        loop = 0
-        while rho2 - rho1 > eps_rho:
+        return result(0.0, "force-closure up to rho^U", r0.zeta_star, bracket=(0.0, 0.0))
+    rU = f(rho_upper)
+    br.add(rU)
+    if rU.verdict.safe:
+        rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
+        br.add(rc)
+        if rc.verdict.safe:
+            return result(rho_upper, "force-closure up to rho^U", max(rU.zeta_star, rc.zeta_star),
+                          bracket=(rho_upper, rho_upper))
+    loop = 0
+    misses = 0
+    rechecks = 0
+
+    def run(rho, phase="search", **kw):
+        nonlocal loop
+        rows = iterations if phase == "search" else recheck_rows
+        if phase == "search":
             loop += 1
-            rho = 0.5 * (rho1 + rho2)
-            res = f(rho)
-            iterations.append({"loop": loop, "rho1": rho1, "rho2": rho2, "rho": rho,
-                               "zeta_star": res.zeta_star, "verdict": res.verdict})
-            if _negative(res, problem, tol):
-                rho1 = rho
-            else:
-                rho2, witness = rho, res
-    else:
-        loop = 0
-        left = [(0.0, r0.zeta_star)]
-        z2 = rU.zeta_star
-        misses = 0
-        while rho2 - rho1 > eps_rho:
+        rho1, rho2 = br.rho1, br.rho2
+        res = f(rho, **kw)
+        br.add(res)
+        rows.append({"loop": loop if phase == "search" else len(rows) + 1, "rho1": rho1,
+                     "rho2": rho2, "rho": rho, "zeta_star": res.zeta_star,
+                     "verdict": str(res.verdict)})
+        return res
+
+    while True:
+        while br.rho2 - br.rho1 > eps_rho:
+            rho1, rho2 = br.rho1, br.rho2
+            if root == "bisection":
+                run(0.5 * (rho1 + rho2))
+                continue
             # secant through the two largest radii known to be force-closure (ζ* is smooth
             # there), else false position across the bracket; then probe s ± 0.45 ε
+            left = br.left() or [(0.0, r0.zeta_star)]
+            z2 = br.z2()
             if len(left) >= 2 and misses < 2:
                 (ra, za), (rb, zb) = left[-2], left[-1]
                 s = rb - zb * (rb - ra) / (zb - za) if zb != za else 0.5 * (rho1 + rho2)
-            elif misses < 2:
+            elif misses < 2 and z2 > left[-1][1]:
                 s = rho1 - left[-1][1] * (rho2 - rho1) / (z2 - left[-1][1])
             else:
+                s = 0.5 * (rho1 + rho2)
+            if not math.isfinite(s):
                 s = 0.5 * (rho1 + rho2)
             w = 0.45 * eps_rho
             lo = min(max(s - w, rho1 + 0.05 * eps_rho), rho2 - 2 * w)
             probes = [0.5 * (rho1 + rho2)] if misses >= 2 else [lo, lo + 2 * w]
             sides = set()
             for rho in probes:
-                if not rho1 < rho < rho2:
+                if not br.rho1 < rho < br.rho2:
                     continue
-                loop += 1
-                res = f(rho)
-                iterations.append({"loop": loop, "rho1": rho1, "rho2": rho2, "rho": rho,
-                                   "zeta_star": res.zeta_star, "verdict": res.verdict})
-                if _negative(res, problem, tol):
-                    rho1 = rho
-                    left.append((rho, res.zeta_star))
+                res = run(rho)
+                if res.verdict.safe:
                     sides.add("left")
                 else:
-                    rho2, z2, witness = rho, res.zeta_star, res
                     sides.add("right")
                     break
+            if not sides:  # both probes fell outside the (moved) bracket
+                run(0.5 * (br.rho1 + br.rho2))
+                continue
             misses = 0 if (len(sides) == 2 or len(probes) == 1) else misses + 1
-    return Problem2Result(0.5 * (rho1 + rho2), iterations, zeta0=r0.zeta_star,
-                          zeta_upper=rU.zeta_star, status=root, rho1=rho1, rho2=rho2,
-                          time=time.perf_counter() - t0, evaluations=len(f.results),
-                          witness=witness, results=f.results, **common)
+        # the final ρ1: a cold search with more starts and another seed must agree
+        rho1 = br.rho1
+        if rho1 <= 0 or rechecks >= MAX_RECHECKS:
+            break
+        rc = run(rho1, "recheck", boost=recheck_boost, seed_offset=7919 * (rechecks + 1))
+        if rc.verdict.safe:
+            break
+        rechecks += 1
+    status = root if br.rho2 - br.rho1 <= eps_rho else "recheck limit"
+    return result(0.5 * (br.rho1 + br.rho2), status, rU.zeta_star, rechecks)
 
 
 @dataclass

@@ -35,3 +35,59 @@ def random_rotation(rng):
     if np.linalg.det(Q) < 0:
         Q[:, 0] = -Q[:, 0]
     return Q
+
+
+def random_plane_problem(rng, m=None):
+    """An UncertainGrasp of 3-6 random contacts, each sliding in its tangent plane.
+
+    Contacts sit around the origin at distances 5-20 with inward normals; μ in
+    [0.1, 0.8], μ_s in [0.2, 5] (length units).
+    """
+    from conegrasp.problem import UncertainGrasp
+    from conegrasp.surfaces.plane import Plane
+
+    rng = np.random.default_rng(rng)
+    m = int(rng.integers(3, 7)) if m is None else m
+    cs = []
+    for i in range(m):
+        n = rng.standard_normal(3)
+        n /= np.linalg.norm(n)
+        p = -n * rng.uniform(5.0, 20.0) + 4.0 * rng.standard_normal(3)
+        cs.append(Contact(TYPES[rng.integers(4)], p, n, rng.uniform(0.1, 0.8),
+                          rng.uniform(0.2, 5.0), where=f"contacts[{i}]"))
+    g = Grasp(tuple(cs))
+    return UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
+
+
+def force_closure_plane_problems(n, seed=0):
+    """The first n :func:`random_plane_problem` grasps that are force-closure at ρ = 0."""
+    from conegrasp.oracle import Oracle
+
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        p = random_plane_problem(rng)
+        if Oracle(value=False).test(p.grasp).force_closure is True:
+            out.append(p)
+    return out
+
+
+def merging_pairs_problem(gap_a=16.0, gap_b=12.0, width=40.0, mu=0.5, offset=3.0):
+    """Two pairs of PCwF contacts on opposite faces x = ∓width/2 of a slab, sliding in them.
+
+    Pair A lies on x = -width/2 at z = ±gap_a/2 (normal +x), pair B on x = +width/2
+    at y = ±gap_b/2, z = offset (normal -x). A pair can merge into one point once
+    ρ ≥ its half gap; with both pairs merged the grasp is two point contacts,
+    which can always rotate about the line through them (ζ* = 0 exactly: a
+    degenerate loss of closure). So ρ^S ≤ max(gap_a, gap_b)/2.
+    """
+    from conegrasp.problem import UncertainGrasp
+    from conegrasp.surfaces.plane import Plane
+
+    h = width / 2
+    pos = [(-h, 0.0, gap_a / 2), (-h, 0.0, -gap_a / 2), (h, gap_b / 2, offset), (h, -gap_b / 2, offset)]
+    nrm = [(1.0, 0, 0), (1.0, 0, 0), (-1.0, 0, 0), (-1.0, 0, 0)]
+    cs = tuple(Contact("PCwF", p, n, mu, where=f"contacts[{i}]")
+               for i, (p, n) in enumerate(zip(pos, nrm)))
+    g = Grasp(cs, "merging-pairs")
+    return UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in cs), name="merging-pairs")

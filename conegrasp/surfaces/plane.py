@@ -17,6 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..contacts import ContactType, as_vector, tangent_frame, unit_normal
+from ..linalg import cross
 from .base import Region, Surface
 
 
@@ -30,8 +31,26 @@ def _settings():
     return s
 
 
+_SETTINGS = _settings()
+_EMPTY: dict = {}
+
+
+def _empty(n: int):
+    """An empty (n, n) CSC matrix (the zero quadratic term), built once per size."""
+    if n not in _EMPTY:
+        _EMPTY[n] = sp.csc_matrix((n, n))
+    return _EMPTY[n]
+
+
+def _dense_csc(A: np.ndarray):
+    """CSC matrix with every entry of the small dense A stored (no pattern analysis)."""
+    nr, nc = A.shape
+    return sp.csc_matrix((A.ravel(order="F"), np.tile(np.arange(nr), nc),
+                          np.arange(0, nr * nc + 1, nr)), shape=(nr, nc))
+
+
 def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, rho: float,
-                      lin_A=None, lin_b=None) -> tuple[np.ndarray, float]:
+                      lin_A=None, lin_b=None, frame=None) -> tuple[np.ndarray, float]:
     """max over p of ζ_i(u, r0 + E p) with ‖p‖ ≤ ρ (and lin_A p ≤ lin_b).
 
     Parameters
@@ -45,6 +64,8 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     rho : float
     lin_A : (l, k) float, optional
     lin_b : (l,) float, optional
+    frame : pair of (3,) float, optional
+        The tangents (o, t) of n (:func:`~conegrasp.contacts.tangent_frame`), if at hand.
 
     Returns
     -------
@@ -56,9 +77,9 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     eps, phi = u[:3], u[3:]
     E = np.asarray(E, float)
     k = E.shape[1]
-    delta0 = eps + np.cross(phi, r0)
-    D = np.stack([np.cross(phi, E[:, j]) for j in range(k)], axis=1)  # dδ/dp
-    o, t = tangent_frame(n)
+    delta0 = eps + cross(phi, r0)
+    D = cross(phi, E.T).T  # dδ/dp, (3, k)
+    o, t = tangent_frame(n) if frame is None else frame
     dn0, dn1 = float(n @ delta0), n @ D
     ds = float(n @ phi)
 
@@ -112,8 +133,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     A = np.array(A_nn + A_soc)
     b = np.array(b_nn + b_soc)
     q = np.zeros(nv); q[-1] = -1.0
-    solver = clarabel.DefaultSolver(sp.csc_matrix((nv, nv)), q, sp.csc_matrix(A), b, all_cones,
-                                    _settings())
+    solver = clarabel.DefaultSolver(_empty(nv), q, _dense_csc(A), b, all_cones, _SETTINGS)
     sol = solver.solve()
     p = np.array(sol.x[:k])
     nrm = float(np.linalg.norm(p))
@@ -182,6 +202,7 @@ class DiscRegion(Region):
         self.center_normal = np.asarray(normal, float)
         self.E = np.stack([e1, e2], axis=1)
         self.rho = float(rho)
+        self._frame = tangent_frame(self.center_normal)
 
     def initial(self):
         return np.zeros(2)
@@ -207,4 +228,4 @@ class DiscRegion(Region):
         if self.rho == 0:
             return np.zeros(2), self.margin(u, ctype, mu, mu_s, np.zeros(2))
         return max_margin_affine(u, ctype, mu, mu_s, self.center, self.E, self.center_normal,
-                                 self.rho)
+                                 self.rho, frame=self._frame)

@@ -1,0 +1,103 @@
+"""Safety of the local answers on a random corpus of plane grasps (issue: never overstate safety).
+
+For each random grasp (3-6 contacts of mixed types sliding in the planes through
+their planned points, force-closure at rho = 0) this runs Problem 1 (``check``,
+the default method) on a grid of radii and Algorithm 2 (``tolerance``), and counts
+
+* **false force-closure**: ``check --rho b`` answers force-closure although
+  ``check --rho a`` certified not-force-closure at some a < b (the regions are
+  nested, so the witness at a is a placement at b);
+* **rho^S above a witness**: ``tolerance``'s rho^S exceeds the smallest grid
+  radius at which ``check`` certified not-force-closure;
+* **rho^S above its own witness**: rho^S exceeds ``rho_s_upper_certified``.
+
+Run:  python experiments/safety_corpus.py [--n 200] [--seed 0] [--out experiments/out/safety.json]
+(to measure another checkout, put it first on PYTHONPATH). Prints a table and writes JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+import conegrasp as cg
+from conegrasp.contacts import Contact
+from conegrasp.grasp import Grasp
+from conegrasp.surfaces.plane import Plane
+
+TYPES = ("FPC", "PCwF", "SFCl", "SFCe")
+GRID = (0.05, 0.15, 0.35)   # radii as fractions of the grasp's size L
+
+
+def random_plane_grasp(rng) -> cg.UncertainGrasp:
+    """3-6 contacts around the origin with inward normals, each sliding in its tangent plane."""
+    m = int(rng.integers(3, 7))
+    cs = []
+    for i in range(m):
+        n = rng.standard_normal(3)
+        n /= np.linalg.norm(n)
+        p = -n * rng.uniform(5.0, 20.0) + 4.0 * rng.standard_normal(3)
+        cs.append(Contact(TYPES[rng.integers(4)], p, n, rng.uniform(0.1, 0.8),
+                          rng.uniform(0.2, 5.0), where=f"contacts[{i}]"))
+    g = Grasp(tuple(cs))
+    return cg.UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=200, help="force-closure grasps to test")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=None, help="JSON file for the per-grasp records")
+    ap.add_argument("--tolerance", action="store_true",
+                    help="also run Algorithm 2 on each grasp (slower)")
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    rows, tried, t0 = [], 0, time.perf_counter()
+    while len(rows) < args.n:
+        tried += 1
+        prob = random_plane_grasp(rng)
+        if cg.Oracle(value=False).test(prob.grasp).force_closure is not True:
+            continue
+        L = prob.grasp.scale()
+        verdicts = []
+        for f in GRID:
+            r = cg.solve_problem1(prob, 1.0, f * L)
+            verdicts.append((f * L, str(r.verdict)))
+        first_nfc = next((rho for rho, v in verdicts if v == "not force-closure"), math.inf)
+        false_fc = any(v == "force-closure" and rho > first_nfc for rho, v in verdicts)
+        if args.tolerance:
+            tol = cg.solve_problem2(prob, 1.0, GRID[-1] * L, 1e-2 * L)
+            rho_s, up = tol.rho_s, getattr(tol, "rho_s_upper_certified", math.inf)
+        else:
+            rho_s, up = -math.inf, math.inf
+        rows.append({"grasp": len(rows), "m": prob.m, "L": L, "verdicts": verdicts,
+                     "first_witness_radius": first_nfc, "false_force_closure": false_fc,
+                     "rho_s": rho_s, "rho_s_upper_certified": up,
+                     "rho_s_above_check_witness": rho_s > first_nfc + 1e-12,
+                     "rho_s_above_own_witness": rho_s > up + 1e-12})
+        if len(rows) % 20 == 0:
+            print(f"  {len(rows)}/{args.n} grasps ({time.perf_counter() - t0:.0f} s)",
+                  file=sys.stderr, flush=True)
+    n = len(rows)
+    summary = {"version": cg.__file__, "grasps": n, "tried": tried,
+               "false_force_closure": sum(r["false_force_closure"] for r in rows),
+               "rho_s_above_check_witness": sum(r["rho_s_above_check_witness"] for r in rows),
+               "rho_s_above_own_witness": sum(r["rho_s_above_own_witness"] for r in rows),
+               "time": time.perf_counter() - t0}
+    print(f"{n} force-closure plane grasps ({tried} drawn), {summary['time']:.0f} s")
+    for k in ("false_force_closure", "rho_s_above_check_witness", "rho_s_above_own_witness"):
+        print(f"  {k:<28} {summary[k]:>4} / {n}")
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump({"summary": summary, "rows": rows}, fh, indent=1,
+                      default=lambda x: None if isinstance(x, float) and math.isinf(x) else x)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
