@@ -1,0 +1,606 @@
+"""3D views of a grasp and its worst placement (``conegrasp show``).
+
+A view is built in two steps, kept apart so that each can be inspected and
+tested:
+
+1. :func:`build_view` turns an :class:`~conegrasp.problem.UncertainGrasp` and
+   a :class:`~conegrasp.search.Problem1Result` into a :class:`GraspView`: plain
+   world-coordinate geometry (triangles, points, segments) for
+
+   * the object: the mesh, or each plane face / parametric patch (planes with
+     no outline and unbounded patches are drawn around their contacts);
+   * each contact's region R_i = {r ∈ S : ‖r − r0_i‖ ≤ ρ} (eq. (11));
+   * the nominal contacts r0_i, the worst placement r* and the displacement
+     r*_i − r0_i of each contact;
+   * the friction cone of each contact at r* with the reduced friction
+     μ0/κ (eq. (10)), drawn *outside* the object with its apex at the contact:
+     the directions from which the finger may push (the force cone of
+     (16)-(19) reflected through the contact point, so that it is not hidden
+     by the object);
+   * the twist u* = (v, ω) as a screw: its axis {q + t ω̂} with
+     q = ω × v / ‖ω‖², pitch h = ω·v / ‖ω‖² (length units per radian) and
+     direction ω̂; a pure translation (ω = 0) is drawn as an arrow along v.
+     The velocity v + ω × r*_i of each contact point under u* (the direction
+     the object would escape; d_n = n·(v + ω × r) ≥ 0 separates) is drawn as
+     an arrow at r*_i.
+
+2. A renderer writes it: :func:`render_matplotlib` (``.png``, ``.pdf``,
+   ``.svg``; Agg backend, no display needed) or :func:`render_trimesh`
+   (``.glb`` — a glTF scene whose nodes are named ``object``, ``region_C1``,
+   ``nominal_C1``, ``placed_C1``, ``displacement_C1``, ``cone_C1``,
+   ``velocity_C1``, ``screw_axis`` … — and ``.ply``, one coloured mesh).
+
+:func:`show` does both after running Algorithm 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+#: output formats and the renderer that writes each
+FORMATS = {".png": "matplotlib", ".pdf": "matplotlib", ".svg": "matplotlib",
+           ".glb": "trimesh", ".ply": "trimesh"}
+
+#: default camera (degrees): elevation and azimuth of matplotlib's 3D axes
+DEFAULT_VIEW = (22.0, -58.0)
+
+#: colours (RGBA, 0-1) shared by both renderers
+COLORS = {
+    "object": (0.72, 0.74, 0.78, 0.35),
+    "region": (0.20, 0.55, 0.95, 0.75),
+    "nominal": (0.10, 0.10, 0.10, 1.0),
+    "placed": (0.85, 0.10, 0.10, 1.0),
+    "displacement": (0.85, 0.10, 0.10, 1.0),
+    "cone": (0.98, 0.60, 0.10, 0.45),
+    "screw_axis": (0.45, 0.10, 0.65, 1.0),
+    "velocity": (0.10, 0.60, 0.25, 1.0),
+}
+
+#: sizes relative to the scene's length L (diagonal of its bounding box)
+CONE_HEIGHT = 0.12
+ARROW_LENGTH = 0.15
+POINT_RADIUS = 0.008
+REGION_LIFT = 0.002   # regions drawn this far outside the surface (avoids z-fighting)
+
+
+@dataclass
+class Screw:
+    """The twist u* = (v, ω) as a screw motion.
+
+    Attributes
+    ----------
+    kind : str
+        ``"rotation"`` (ω ≠ 0: a screw about an axis) or ``"translation"``.
+    point : (3,) float
+        A point on the axis (the one closest to the scene's centre); for a
+        translation, the scene's centre.
+    direction : (3,) float
+        ω̂ (unit), or v̂ for a translation.
+    pitch : float
+        h = ω·v / ‖ω‖² (length units per radian; inf for a translation).
+    omega, v : float
+        ‖ω‖ and ‖v‖ of the unit twist.
+    """
+
+    kind: str
+    point: np.ndarray
+    direction: np.ndarray
+    pitch: float
+    omega: float
+    v: float
+
+
+def screw_of(twist, center=None, length_scale: float = 1.0) -> Screw:
+    """Axis, pitch and direction of a twist u = (v, ω) (v: velocity of the origin).
+
+    Parameters
+    ----------
+    twist : (6,) float
+    center : (3,) float, optional
+        The axis point returned is the one closest to ``center``.
+    length_scale : float
+        The scene's length; ω counts as zero when ‖ω‖·L < 1e-9 ‖v‖.
+    """
+    u = np.asarray(twist, float).reshape(6)
+    v, w = u[:3], u[3:]
+    c = np.zeros(3) if center is None else np.asarray(center, float)
+    nw, nv = float(np.linalg.norm(w)), float(np.linalg.norm(v))
+    if nw * length_scale <= 1e-9 * max(nv, 1e-300) or nw == 0.0:
+        d = v / nv if nv > 0 else np.array([1.0, 0.0, 0.0])
+        return Screw("translation", c, d, math.inf, nw, nv)
+    d = w / nw
+    q = np.cross(w, v) / nw ** 2
+    q = q + ((c - q) @ d) * d
+    return Screw("rotation", q, d, float(w @ v) / nw ** 2, nw, nv)
+
+
+@dataclass
+class GraspView:
+    """World-coordinate geometry of one view (see the module docstring).
+
+    Attributes
+    ----------
+    object_parts : list of (str, (k, 3, 3) float)
+        Named triangle sets of the object (mesh, faces, patches).
+    regions : list of (str, (k, 3, 3) float, (p, 3) float or None)
+        Per moving contact: its name, the region's triangles and its boundary polyline.
+    names : list of str
+        Contact names.
+    nominal, placed, normals : (m, 3) float
+        r0, r* and the inward normals at r*.
+    cones : list of (str, (3,) apex, (3,) axis, float half_angle, float height)
+        Axis points away from the object (−n); half-angle atan(μ0/κ).
+    velocities : (m, 3) float
+        v + ω × r*_i under u*.
+    screw : Screw
+    length : float
+        L, the diagonal of the scene's bounding box.
+    title, subtitle : str
+    """
+
+    object_parts: list
+    regions: list
+    names: list
+    nominal: np.ndarray
+    placed: np.ndarray
+    normals: np.ndarray
+    cones: list
+    velocities: np.ndarray
+    screw: Screw
+    length: float
+    title: str = ""
+    subtitle: str = ""
+    info: dict = field(default_factory=dict)
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float: lower and upper corner of everything drawn."""
+        pts = [self.nominal, self.placed]
+        pts += [t.reshape(-1, 3) for _, t in self.object_parts if len(t)]
+        pts += [t.reshape(-1, 3) for _, t, _ in self.regions if len(t)]
+        P = np.vstack(pts)
+        return np.stack([P.min(axis=0), P.max(axis=0)])
+
+
+# ---------------------------------------------------------------------------
+# geometry
+# ---------------------------------------------------------------------------
+
+def _grid_triangles(points: np.ndarray) -> np.ndarray:
+    """(a, b, 3) grid of points → (2(a−1)(b−1), 3, 3) triangles."""
+    A = points[:-1, :-1]; B = points[1:, :-1]; C = points[1:, 1:]; D = points[:-1, 1:]
+    t1 = np.stack([A, B, C], axis=2).reshape(-1, 3, 3)
+    t2 = np.stack([A, C, D], axis=2).reshape(-1, 3, 3)
+    return np.concatenate([t1, t2])
+
+
+def _subdivide(tris: np.ndarray, levels: int) -> np.ndarray:
+    """Split each triangle into 4^levels by edge midpoints."""
+    for _ in range(levels):
+        a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+        ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
+        tris = np.concatenate([np.stack(s, axis=1) for s in
+                               ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return tris
+
+
+def _fan(poly: np.ndarray) -> np.ndarray:
+    """Triangles of a convex polygon (k, 3)."""
+    return np.stack([np.repeat(poly[:1], len(poly) - 2, axis=0), poly[1:-1], poly[2:]], axis=1)
+
+
+def _disc(center, e1, e2, radius, k=64):
+    t = np.linspace(0.0, 2 * np.pi, k + 1)
+    ring = center + radius * (np.outer(np.cos(t), e1) + np.outer(np.sin(t), e2))
+    return ring
+
+
+def _object_parts(problem, around: float) -> list:
+    """Named triangle sets for the object surfaces (deduplicated)."""
+    from .surfaces.base import Surface
+
+    parts, seen = [], set()
+    for c, s in zip(problem.grasp.contacts, problem.surfaces):
+        if s is None or not isinstance(s, Surface):
+            continue
+        kind = type(s).__name__
+        if hasattr(s, "mesh") and hasattr(s, "triangles"):
+            key = ("mesh", id(s.mesh))
+            if key not in seen:
+                seen.add(key)
+                parts.append(("object", np.asarray(s.triangles, float)))
+            continue
+        if kind == "Plane":
+            if s.polygon is not None:
+                key = ("plane", np.round(s.polygon, 9).tobytes())
+                tris = _fan(s.polygon)
+            else:
+                key = ("plane-at", np.round(c.position, 9).tobytes())
+                h = around
+                q = c.position + h * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) @ np.stack([s.e1, s.e2])
+                tris = _fan(q)
+            if key not in seen:
+                seen.add(key)
+                parts.append((f"face_{len(parts) + 1}", tris))
+            continue
+        if hasattr(s, "domain") and hasattr(s, "points"):
+            key = ("patch", id(s))
+            if key in seen:
+                continue
+            seen.add(key)
+            p0 = s.params_of(c.position)
+            lims = []
+            for k, (lo, hi) in enumerate(s.domain):
+                if not (math.isfinite(lo) and math.isfinite(hi)):
+                    # an unbounded parameter (a cylinder's length): draw around the contact
+                    lo, hi = p0[k] - around, p0[k] + around
+                lims.append((lo, hi))
+            a = np.linspace(*lims[0], 49)
+            b = np.linspace(*lims[1], 49)
+            A, B = np.meshgrid(a, b, indexing="ij")
+            P = s.points(np.stack([A.ravel(), B.ravel()], axis=1)).reshape(len(a), len(b), 3)
+            parts.append((f"{getattr(s, 'name', 'patch')}_{len(parts) + 1}", _grid_triangles(P)))
+    return parts
+
+
+def _region_geometry(region, lift: float):
+    """Triangles and boundary of one region, lifted ``lift`` outside the surface."""
+    kind = type(region).__name__
+    out = -np.asarray(region.center_normal, float)
+    if kind == "DiscRegion":
+        e1, e2 = region.E[:, 0], region.E[:, 1]
+        ring = _disc(region.center + lift * out, e1, e2, region.rho)
+        tris = np.stack([np.repeat(region.center[None] + lift * out, len(ring) - 1, axis=0),
+                         ring[:-1], ring[1:]], axis=1)
+        return tris, ring
+    if kind == "PatchRegion":
+        s = region.surface
+        (l1, h1), (l2, h2) = region.bounds()
+        a, b = np.linspace(l1, h1, 61), np.linspace(l2, h2, 61)
+        A, B = np.meshgrid(a, b, indexing="ij")
+        PP = np.stack([A.ravel(), B.ravel()], axis=1)
+        P = s.points(PP).reshape(len(a), len(b), 3)
+        N = s.normals(PP).reshape(len(a), len(b), 3)
+        tris = _grid_triangles(P - lift * N)
+        inside = np.linalg.norm(tris.mean(axis=1) - region.center, axis=1) <= region.rho
+        ang = np.linspace(0.0, 2 * np.pi, 97)
+        bp = region.boundary_params(ang)
+        ring = s.points(bp) - lift * s.normals(bp)
+        return tris[inside], ring
+    if kind == "MeshRegion":
+        fine = _subdivide(np.asarray(region.tris, float), 3)
+        keep = np.linalg.norm(fine.mean(axis=1) - region.center, axis=1) <= region.rho
+        # _subdivide stacks the children block by block: child i comes from triangle i mod k
+        nrm = np.tile(np.asarray(region.normals, float), (4 ** 3, 1))
+        return fine[keep] - lift * nrm[keep][:, None, :], None
+    return np.zeros((0, 3, 3)), None
+
+
+def build_view(problem, result, *, title: str | None = None) -> GraspView:
+    """The geometry of a view of ``result`` (Problem 1 at its κ and ρ) on ``problem``.
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    result : Problem1Result
+        Supplies r* (``placement``), the normals at r*, u* (``twist``), ζ*,
+        the verdict, κ and ρ.
+    """
+    g = problem.grasp
+    nominal = np.asarray(g.positions, float)
+    placed = np.asarray(result.placement, float)
+    normals = np.asarray(result.normals, float)
+    spread = float(np.ptp(np.vstack([nominal, placed]), axis=0).max()) or 1.0
+    around = max(3.0 * result.rho, 0.3 * spread)
+    parts = _object_parts(problem, around)
+    P = np.vstack([nominal, placed] + [t.reshape(-1, 3) for _, t in parts])
+    L = float(np.linalg.norm(np.ptp(P, axis=0))) or 1.0
+    regions = []
+    if result.rho > 0:
+        for c, rg in zip(g.contacts, problem.regions(result.rho)):
+            if rg.dim == 0:
+                continue
+            tris, ring = _region_geometry(rg, REGION_LIFT * L)
+            regions.append((c.name, tris, ring))
+    mu, _ = g.friction(result.kappa)
+    cones = []
+    for c, r, n, m in zip(g.contacts, placed, normals, mu):
+        cones.append((c.name, r, -n, math.atan(float(m)), CONE_HEIGHT * L))
+    center = 0.5 * (P.min(axis=0) + P.max(axis=0))
+    u = np.asarray(result.twist, float)
+    scr = screw_of(u, center, L)
+    vel = u[:3][None, :] + np.cross(u[3:][None, :], placed)
+    verdict = result.verdict.upper()
+    cert = " (certified)" if getattr(result, "certified", False) else ""
+    t = title if title is not None else (f"{problem.name or 'grasp'}: {verdict}{cert}")
+    if scr.kind == "rotation":
+        sline = (f"u*: screw axis through ({', '.join(f'{x:.3g}' for x in scr.point)}), "
+                 f"direction ({', '.join(f'{x:+.3f}' for x in scr.direction)}), "
+                 f"pitch {scr.pitch:.3g} per rad")
+    else:
+        sline = f"u*: translation along ({', '.join(f'{x:+.3f}' for x in scr.direction)})"
+    kap = "inf" if math.isinf(result.kappa) else f"{result.kappa:g}"
+    sub = (f"$\\rho$ = {result.rho:g}, $\\kappa$ = {kap}, method {result.method}, "
+           f"$\\zeta^*$ = {result.zeta_star:.4e}\n{sline}")
+    return GraspView(parts, regions, [c.name for c in g.contacts], nominal, placed, normals,
+                     cones, vel, scr, L, t, sub,
+                     info={"rho": result.rho, "kappa": result.kappa,
+                           "zeta_star": result.zeta_star, "verdict": result.verdict})
+
+
+def _cone_mesh(apex, axis, half_angle, height, k=24):
+    """Vertices (k+2, 3) and faces of a cone with apex, unit axis, half-angle and height."""
+    from .contacts import tangent_frame
+
+    a = np.asarray(axis, float)
+    e1, e2 = tangent_frame(a)
+    rad = height * math.tan(half_angle)
+    t = np.linspace(0.0, 2 * np.pi, k, endpoint=False)
+    ring = apex + height * a + rad * (np.outer(np.cos(t), e1) + np.outer(np.sin(t), e2))
+    V = np.vstack([apex[None], ring, (apex + height * a)[None]])
+    F = [(0, 1 + j, 1 + (j + 1) % k) for j in range(k)]
+    F += [(k + 1, 1 + (j + 1) % k, 1 + j) for j in range(k)]
+    return V, np.array(F)
+
+
+def _axis_segment(view: GraspView):
+    """The part of the screw axis inside the scene's box (grown by 5 % of L)."""
+    s = view.screw
+    lo, hi = view.bounds()
+    lo, hi = lo - 0.05 * view.length, hi + 0.05 * view.length
+    t0, t1 = -math.inf, math.inf
+    for k in range(3):
+        d = s.direction[k]
+        if abs(d) < 1e-12:
+            if not lo[k] <= s.point[k] <= hi[k]:
+                t0, t1 = 1.0, -1.0
+            continue
+        a, b = (lo[k] - s.point[k]) / d, (hi[k] - s.point[k]) / d
+        t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+    if not t1 > t0:  # the axis misses the box: draw a stretch around its nearest point
+        t0, t1 = -0.3 * view.length, 0.3 * view.length
+    return s.point + t0 * s.direction, s.point + t1 * s.direction
+
+
+def _velocity_scale(view: GraspView) -> float:
+    vmax = float(np.max(np.linalg.norm(view.velocities, axis=1))) if len(view.velocities) else 0.0
+    return ARROW_LENGTH * view.length / vmax if vmax > 0 else 0.0
+
+
+# ---------------------------------------------------------------------------
+# matplotlib
+# ---------------------------------------------------------------------------
+
+def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
+                      azim: float | None = None, dpi: int = 200, size=(7.0, 6.0)) -> Path:
+    """Write the view as PNG, PDF or SVG (by suffix) with matplotlib's Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    path = Path(path)
+    elev = DEFAULT_VIEW[0] if elev is None else elev
+    azim = DEFAULT_VIEW[1] if azim is None else azim
+    L = view.length
+    with plt.rc_context({"font.size": 9, "savefig.bbox": "tight", "svg.fonttype": "none",
+                         "pdf.fonttype": 42}):
+        fig = plt.figure(figsize=size)
+        ax = fig.add_subplot(projection="3d", computed_zorder=False)
+        for _, tris in view.object_parts:
+            ax.add_collection3d(Poly3DCollection(tris, facecolors=COLORS["object"], shade=True,
+                                                 edgecolor="none" if len(tris) > 200 else (0.35, 0.35, 0.4, 0.8),
+                                                 linewidth=0.6, zorder=1))
+        for _, tris, ring in view.regions:
+            if len(tris):
+                ax.add_collection3d(Poly3DCollection(tris, facecolor=COLORS["region"], edgecolor="none",
+                                                     zorder=2))
+            if ring is not None:
+                ax.plot(*ring.T, color=(0.05, 0.3, 0.7), lw=0.9, zorder=3)
+        for name, apex, axis, ang, h in view.cones:
+            if ang > 1e-6:
+                V, F = _cone_mesh(apex, axis, ang, h)
+                ax.add_collection3d(Poly3DCollection(V[F[: len(F) // 2]], facecolor=COLORS["cone"],
+                                                     edgecolor=(0.8, 0.45, 0.0, 0.4), linewidth=0.2,
+                                                     zorder=4))
+            else:
+                seg = np.stack([apex, apex + h * axis])
+                ax.plot(*seg.T, color=COLORS["cone"][:3], lw=2.0, zorder=4)
+        ax.scatter(*view.nominal.T, color=COLORS["nominal"], s=14, depthshade=False, zorder=6)
+        ax.scatter(*view.placed.T, color=COLORS["placed"], s=18, depthshade=False, zorder=7)
+        d = view.placed - view.nominal
+        moved = np.linalg.norm(d, axis=1) > 1e-9 * L
+        if moved.any():
+            ax.quiver(*view.nominal[moved].T, *d[moved].T, color=COLORS["displacement"],
+                      arrow_length_ratio=0.3, lw=1.2, zorder=7)
+        ks = _velocity_scale(view)
+        if ks > 0:
+            ax.quiver(*view.placed.T, *(ks * view.velocities).T, color=COLORS["velocity"],
+                      arrow_length_ratio=0.25, lw=1.0, zorder=8)
+        a, b = _axis_segment(view)
+        if view.screw.kind == "rotation":
+            ax.add_collection3d(Line3DCollection([np.stack([a, b])], colors=[COLORS["screw_axis"]],
+                                                 linewidths=1.6, linestyles="dashdot", zorder=9))
+            ax.quiver(*b, *(0.12 * L * view.screw.direction), color=COLORS["screw_axis"],
+                      arrow_length_ratio=0.4, lw=2.0, zorder=9)
+        else:
+            c = view.screw.point
+            ax.quiver(*c, *(0.25 * L * view.screw.direction), color=COLORS["screw_axis"],
+                      arrow_length_ratio=0.3, lw=2.0, zorder=9)
+        for name, p in zip(view.names, view.placed):
+            ax.text(*(p + 0.02 * L), name, fontsize=7, zorder=10)
+        lo, hi = view.bounds()
+        mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.05
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+        ax.set_zlim(mid[2] - half, mid[2] + half)
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_xlabel("x"); ax.set_ylabel("y"); ax.set_zlabel("z")
+        ax.tick_params(labelsize=7)
+        handles = [Patch(facecolor=COLORS["object"], edgecolor="0.4", label="object"),
+                   Line2D([], [], marker="o", ls="none", color=COLORS["nominal"], label="nominal contact $r_0$"),
+                   Line2D([], [], marker="o", ls="none", color=COLORS["placed"], label="worst placement $r^*$"),
+                   Patch(facecolor=COLORS["cone"], label="friction cone at $r^*$ ($\\mu_0/\\kappa$)"),
+                   Line2D([], [], color=COLORS["velocity"], label="velocity under $u^*$")]
+        if view.regions:
+            handles.insert(1, Patch(facecolor=COLORS["region"], label="region $R_i$ ($\\|r-r_0\\|\\leq\\rho$)"))
+        if moved.any():
+            handles.insert(4, Line2D([], [], color=COLORS["displacement"], label="displacement $r^*-r_0$"))
+        handles.append(Line2D([], [], color=COLORS["screw_axis"], ls="-.",
+                              label="screw axis of $u^*$" if view.screw.kind == "rotation"
+                              else "$u^*$ (translation)"))
+        ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
+        ax.set_title(f"{view.title}\n{view.subtitle}", fontsize=8.5)
+        fig.savefig(path, dpi=dpi)
+        plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------
+# trimesh (glTF binary, PLY)
+# ---------------------------------------------------------------------------
+
+def _rgba(name):
+    return (np.array(COLORS[name]) * 255).round().astype(np.uint8)
+
+
+def _arrow_mesh(start, vec, radius):
+    import trimesh
+
+    length = float(np.linalg.norm(vec))
+    head = min(0.3 * length, 6 * radius)
+    shaft = trimesh.creation.cylinder(radius=radius, height=max(length - head, 1e-9), sections=12)
+    shaft.apply_translation([0, 0, (length - head) / 2])
+    tip = trimesh.creation.cone(radius=2.5 * radius, height=head, sections=12)
+    tip.apply_translation([0, 0, length - head])
+    m = trimesh.util.concatenate([shaft, tip])
+    z = np.array([0.0, 0.0, 1.0])
+    T = trimesh.geometry.align_vectors(z, np.asarray(vec, float) / length)
+    T[:3, 3] = start
+    m.apply_transform(T)
+    return m
+
+
+def _tri_mesh(tris, color):
+    import trimesh
+
+    tris = np.asarray(tris, float)
+    V = tris.reshape(-1, 3)
+    F = np.arange(len(V)).reshape(-1, 3)
+    m = trimesh.Trimesh(V, F, process=False)
+    m.visual.face_colors = np.tile(_rgba(color), (len(F), 1))
+    return m
+
+
+def scene_nodes(view: GraspView) -> list:
+    """(node name, trimesh.Trimesh) pairs of the view, coloured."""
+    import trimesh
+
+    L = view.length
+    nodes = []
+    for i, (name, tris) in enumerate(view.object_parts):
+        nodes.append((name if name == "object" else f"object_{name}", _tri_mesh(tris, "object")))
+    for name, tris, _ in view.regions:
+        if len(tris):
+            both = np.concatenate([tris, tris[:, ::-1]])  # visible from either side
+            nodes.append((f"region_{name}", _tri_mesh(both, "region")))
+    rpt = POINT_RADIUS * L
+    for tag, pts in (("nominal", view.nominal), ("placed", view.placed)):
+        for name, p in zip(view.names, pts):
+            s = trimesh.creation.icosphere(subdivisions=2, radius=rpt)
+            s.apply_translation(p)
+            s.visual.face_colors = np.tile(_rgba(tag), (len(s.faces), 1))
+            nodes.append((f"{tag}_{name}", s))
+    for name, a, b in zip(view.names, view.nominal, view.placed):
+        if np.linalg.norm(b - a) > 1e-9 * L:
+            m = _arrow_mesh(a, b - a, 0.25 * rpt)
+            m.visual.face_colors = np.tile(_rgba("displacement"), (len(m.faces), 1))
+            nodes.append((f"displacement_{name}", m))
+    for name, apex, axis, ang, h in view.cones:
+        V, F = _cone_mesh(apex, axis, max(ang, math.radians(1.0)), h)
+        m = trimesh.Trimesh(V, F, process=False)
+        m.visual.face_colors = np.tile(_rgba("cone"), (len(F), 1))
+        nodes.append((f"cone_{name}", m))
+    ks = _velocity_scale(view)
+    if ks > 0:
+        for name, p, v in zip(view.names, view.placed, view.velocities):
+            if np.linalg.norm(v) * ks > 1e-6 * L:
+                m = _arrow_mesh(p, ks * v, 0.25 * rpt)
+                m.visual.face_colors = np.tile(_rgba("velocity"), (len(m.faces), 1))
+                nodes.append((f"velocity_{name}", m))
+    a, b = _axis_segment(view)
+    if view.screw.kind == "rotation":
+        m = _arrow_mesh(a, b - a, 0.3 * rpt)
+    else:
+        m = _arrow_mesh(view.screw.point, 0.25 * L * view.screw.direction, 0.3 * rpt)
+    m.visual.face_colors = np.tile(_rgba("screw_axis"), (len(m.faces), 1))
+    nodes.append(("screw_axis", m))
+    return nodes
+
+
+def render_trimesh(view: GraspView, path) -> Path:
+    """Write the view as a glTF binary (``.glb``, named nodes) or one coloured ``.ply`` mesh."""
+    import trimesh
+
+    path = Path(path)
+    nodes = scene_nodes(view)
+    if path.suffix.lower() == ".ply":
+        trimesh.util.concatenate([m for _, m in nodes]).export(path)
+        return path
+    scene = trimesh.Scene()
+    for name, m in nodes:
+        scene.add_geometry(m, node_name=name, geom_name=name)
+    scene.metadata["title"] = view.title
+    scene.metadata.update({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                           for k, v in view.info.items()})
+    data = scene.export(file_type="glb")
+    path.write_bytes(data)
+    return path
+
+
+def render(view: GraspView, path, *, elev=None, azim=None, dpi: int = 200) -> Path:
+    """Write ``view`` to ``path`` in the format its suffix names (:data:`FORMATS`)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError("out", f"unknown format {suffix or '(none)'!r} "
+                         f"(use one of {', '.join(FORMATS)})")
+    if FORMATS[suffix] == "matplotlib":
+        return render_matplotlib(view, path, elev=elev, azim=azim, dpi=dpi)
+    return render_trimesh(view, path)
+
+
+def show(problem, path, *, rho: float = 0.0, kappa: float = 1.0, method: str = "decoupled",
+         rng=0, n_starts=None, view=None, dpi: int = 200):
+    """Run Algorithm 1 at (κ, ρ) and write the view of its answer to ``path``.
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    path : str or Path
+        ``.png``, ``.pdf``, ``.svg``, ``.glb`` or ``.ply``.
+    view : (float, float), optional
+        Camera elevation and azimuth in degrees (image formats only).
+
+    Returns
+    -------
+    (Path, Problem1Result)
+    """
+    from .search import solve_problem1
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError("out", f"unknown format {suffix or '(none)'!r} "
+                         f"(use one of {', '.join(FORMATS)})")
+    res = solve_problem1(problem, kappa, rho, method=method, rng=rng, n_starts=n_starts)
+    gv = build_view(problem, res)
+    elev, azim = (None, None) if view is None else view
+    return render(gv, path, elev=elev, azim=azim, dpi=dpi), res
