@@ -223,11 +223,11 @@ def render(report: dict) -> str:
     return "\n".join(L)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="conegrasp bench", description=__doc__.split("\n")[0])
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``conegrasp bench`` (shared by :func:`main` and the CLI)."""
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=int, default=50, help="oracle repeats (median)")
-    p.add_argument("--qhull-repeats", type=int, default=5)
+    p.add_argument("--qhull-repeats", type=int, default=5, help="qhull Ferrari-Canny repeats (median)")
     p.add_argument("--edges", type=int, default=16, help="edges of the linearized cones")
     p.add_argument("--alg1-repeats", type=int, default=3, help="Algorithm 1 repeats (nlp: 1)")
     p.add_argument("--alg2-repeats", type=int, default=1, help="Algorithm 2 repeats")
@@ -236,9 +236,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roots", nargs="+", default=["bisection", "secant"],
                    choices=["bisection", "secant"], help="Algorithm 2 root finders")
     p.add_argument("--only", nargs="+", choices=["oracle", "algorithm1", "algorithm2"],
-                   help="run only these sections")
+                   help="run only these sections (default: all)")
     p.add_argument("--blas-threads", type=int, default=1,
                    help="OpenBLAS threads during the benchmark (0: leave as configured)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="conegrasp bench", description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_arguments(p)
     return p
 
 
@@ -267,13 +273,8 @@ def run(args) -> dict:
     return report
 
 
-def main(argv=None) -> int:
-    """Entry point of ``conegrasp bench``; returns the exit status."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+def execute(args) -> int:
+    """Carry out ``conegrasp bench`` for parsed options (see :func:`add_arguments`)."""
     if args.repeats < 1 or args.qhull_repeats < 1 or args.alg1_repeats < 1 or args.alg2_repeats < 1:
         print("repeats: must be >= 1", file=sys.stderr)
         return 2
@@ -289,6 +290,16 @@ def main(argv=None) -> int:
     else:
         print(render(report))
     return 0
+
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m conegrasp.bench``; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return execute(args)
 
 
 if __name__ == "__main__":

@@ -1,14 +1,29 @@
 """The ``conegrasp`` command: a thin layer over the Python API.
 
-    conegrasp check SPEC [--kappa K] [--rho R] [--method M] [--json]
-    conegrasp tolerance SPEC [--kappa K] [--rho-upper RU] [--tol T] [--method M] [--root R] [--json]
-    conegrasp curve SPEC --kappa K1 K2 ... [--json]
+    conegrasp check SPEC... [--kappa K] [--rho R] [--method M] [--json] [--exit-code]
+    conegrasp tolerance SPEC... [--kappa K] [--rho-upper RU] [--tol T] [--method M] [--root R]
+                                [--json] [--exit-code] [--plot FILE]
+    conegrasp curve SPEC... --kappa K1 K2 ... [--json] [--plot FILE]
+    conegrasp show SPEC [--rho R] [--kappa K] [--method M] [--view ELEV AZIM] --out FILE
     conegrasp reproduce [--out DIR] [--quick]
     conegrasp bench [...]
 
-SPEC is a built-in example (``wedge``, ``pipe``) or a grasp file. Bad input
-exits with status 2 and one line on stderr naming the field; results go to
-stdout (JSON with ``--json``), progress to stderr.
+SPEC is a built-in example (``wedge``, ``pipe``), a grasp file, or ``-`` (a YAML
+or JSON grasp spec on standard input). Several SPECs give one result each (with
+``--json`` one JSON object per line). Bad input exits with status 2 and one line
+on stderr naming the field; results go to stdout (JSON with ``--json``),
+progress to stderr.
+
+Exit status: 0 success; 2 bad input; 3 internal error; 130 interrupted. With
+``--exit-code`` (``check``, ``tolerance``, ``show``) the status carries the
+verdict instead, as ``git diff --exit-code`` does: 0 force-closure, 1 not
+force-closure, 4 undecided (for ``tolerance``: 0 when ρ^S > 0, 1 when the grasp
+is not force-closure even at ρ = 0, 4 otherwise); with several SPECs the worst
+one counts (2 > 4 > 1 > 0). ``check --quiet`` prints nothing and implies
+``--exit-code`` (as ``git diff --quiet``).
+
+Importing this module loads neither trimesh nor scipy: the parser is built
+from constants, and each command imports what it uses.
 """
 
 from __future__ import annotations
@@ -23,8 +38,21 @@ import numpy as np
 
 from .errors import ConegraspError, InputError
 
+EXIT_FORCE_CLOSURE = 0
+EXIT_NOT_FORCE_CLOSURE = 1
 EXIT_INPUT = 2
 EXIT_INTERNAL = 3
+EXIT_UNDECIDED = 4
+
+#: Algorithm-1 methods (the same tuple as :data:`conegrasp.search.METHODS`, kept here so that
+#: building the parser imports no solver; a test checks that the two agree)
+METHODS = ("decoupled", "nlp", "sample", "global")
+
+#: κ_crit counts as resolved while the reduced friction μ0/κ_crit is at least this many times
+#: the oracle's decision tolerance (``Tolerances.decision``, relative to the grasp's size): past
+#: that, the friction left changes the closure margin by less than the solver can resolve and
+#: a bisection on κ stops at a numerical artefact, not at a property of the grasp
+KAPPA_RESOLUTION_FACTOR = 100.0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +70,21 @@ def _float(name):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
     return conv
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Show "(default: X)" after every option that has a meaningful default.
+
+    Flags (default False) and options whose default is None (their help says
+    what happens then) are left as written.
+    """
+
+    def _get_help_string(self, action):
+        h = action.help or ""
+        if ("%(default)" in h or "default" in h or action.default is None or action.default is False
+                or action.default is argparse.SUPPRESS or not action.option_strings):
+            return h
+        return h + " (default: %(default)s)"
 
 
 def _jsonable(x):
@@ -116,6 +159,8 @@ def problem1_dict(problem, res) -> dict:
             "forces": res.oracle.forces,
         },
         "placements_in_regions": ver["placements_in_regions"],
+        "zero_band": problem.grasp.scale() * res.oracle.tol.zero_margin,
+        "decision_band": problem.grasp.scale() * res.oracle.tol.decision,
     }
     out.update({k: v for k, v in res.extra.items() if k not in out})
     return out
@@ -125,9 +170,13 @@ def problem2_dict(problem, res) -> dict:
     out = {
         "spec": problem.name, "rho_s": res.rho_s, "rho1": res.rho1, "rho2": res.rho2,
         "kappa": res.kappa, "rho_upper": res.rho_upper, "eps_rho": res.eps_rho,
-        "method": res.method, "root": res.status, "status": res.status,
+        "method": res.method,
+        "root": res.status,  # deprecated duplicate of "status", kept for old scripts
+        "status": res.status,
         "zeta_star_at_0": res.zeta0, "zeta_star_at_rho_upper": res.zeta_upper,
         "iterations": res.iterations, "evaluations": res.evaluations, "time": res.time,
+        "zero_band": problem.grasp.scale() * _tolerances().zero_margin,
+        "decision_band": problem.grasp.scale() * _tolerances().decision,
     }
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
@@ -137,31 +186,45 @@ def problem2_dict(problem, res) -> dict:
 
 
 # ---------------------------------------------------------------------------
-# commands
+# commands (one SPEC each; main() loops over the SPECs)
 # ---------------------------------------------------------------------------
 
-def _load(args):
-    from .io import load_spec
-    return load_spec(args.spec)
+def _tolerances():
+    from .tolerances import DEFAULT
+
+    return DEFAULT
 
 
-def cmd_check(args) -> dict:
+def _load(spec: str):
+    """A grasp from SPEC: built-in example, file, or ``-`` (standard input)."""
+    from .io import load_spec, load_spec_text
+
+    if spec == "-":
+        try:
+            text = sys.stdin.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError("spec", f"cannot read standard input: {exc.__class__.__name__}") from None
+        return load_spec_text(text, name="stdin", base_dir=os.getcwd())
+    return load_spec(spec)
+
+
+def cmd_check(args, spec) -> dict:
     from .grasp import check_kappa, check_rho
     from .search import solve_problem1
 
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
-    problem = _load(args)
+    problem = _load(spec)
     res = solve_problem1(problem, kappa, rho, method=args.method, rng=args.seed,
                          n_starts=args.starts, progress=args.progress)
     return problem1_dict(problem, res)
 
 
-def cmd_tolerance(args) -> dict:
+def cmd_tolerance(args, spec) -> dict:
     from .grasp import check_kappa
     from .tolerance import solve_problem2
 
     kappa = check_kappa(args.kappa, "kappa")
-    problem = _load(args)
+    problem = _load(spec)
     if args.method == "global":
         from .bounds import solve_problem2_global
 
@@ -175,13 +238,40 @@ def cmd_tolerance(args) -> dict:
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method,
                          root=args.root, rng=args.seed, progress=not args.quiet)
-    return problem2_dict(problem, res)
+    out = problem2_dict(problem, res)
+    if getattr(args, "plot", None):
+        from .plot import plot_tolerance
+
+        pts = sorted((r.rho, r.zeta_star) for r in res.results)
+        out["plot"] = str(plot_tolerance(_plot_path(args, problem.name), [p[0] for p in pts],
+                                         [p[1] for p in pts], res.iterations, rho1=res.rho1,
+                                         rho2=res.rho2, rho_s=res.rho_s, title=problem.name,
+                                         kappa=kappa, zero_band=out["zero_band"]))
+    return out
 
 
-def cmd_curve(args) -> dict:
+def kappa_resolution(problem) -> float:
+    """Largest κ_crit the certified oracle can resolve for this grasp.
+
+    κ_crit is where the reduced friction μ0/κ stops sufficing; the oracle
+    decides force-closure to ``Tolerances.decision`` relative to the grasp's
+    size, so once the largest reduced friction coefficient (μ0, and μs0
+    divided by the grasp's size) falls below :data:`KAPPA_RESOLUTION_FACTOR`
+    times that tolerance the bisection on κ measures the solver, not the
+    grasp. Returns inf for a frictionless grasp.
+    """
+    g = problem.grasp
+    mu, mu_s = g.friction(1.0)
+    f = max([0.0] + [float(x) for x in mu] + [float(x) / g.scale() for x in mu_s])
+    if f <= 0:
+        return math.inf
+    return f / (KAPPA_RESOLUTION_FACTOR * _tolerances().decision)
+
+
+def cmd_curve(args, spec) -> dict:
     from .tolerance import solve_problem3
 
-    problem = _load(args)
+    problem = _load(spec)
     kappas = list(args.kappa or [])
     if args.kappa_range:
         lo, hi, num = args.kappa_range
@@ -194,12 +284,56 @@ def cmd_curve(args) -> dict:
                          method=args.method,
                          root=args.root, rng=args.seed, with_critical=True,
                          progress=not args.quiet)
-    return {"spec": problem.name, "kappa": res.kappa, "rho_s": res.rho_s,
-            "form_closure": res.form_closure, "critical_kappa": res.critical_kappa,
-            "method": args.method, "time": res.time,
-            "per_kappa": [{"kappa": r.kappa, "rho_s": r.rho_s, "rho1": r.rho1, "rho2": r.rho2,
-                           "status": r.status, "evaluations": r.evaluations, "time": r.time}
-                          for r in res.per_kappa]}
+    kres = kappa_resolution(problem)
+    ck = res.critical_kappa
+    out = {"spec": problem.name, "kappa": res.kappa, "rho_s": res.rho_s,
+           "form_closure": res.form_closure, "critical_kappa": ck,
+           "critical_kappa_resolved": ck is None or math.isinf(ck) or ck <= kres,
+           "kappa_resolution": kres,
+           "method": args.method, "time": res.time,
+           "per_kappa": [{"kappa": r.kappa, "rho_s": r.rho_s, "rho1": r.rho1, "rho2": r.rho2,
+                          "status": r.status, "evaluations": r.evaluations, "time": r.time}
+                         for r in res.per_kappa]}
+    if getattr(args, "plot", None):
+        from .plot import plot_curve
+
+        out["plot"] = str(plot_curve(_plot_path(args, problem.name), res.kappa, res.rho_s,
+                                     critical=ck if out["critical_kappa_resolved"] else None,
+                                     critical_beyond=None if out["critical_kappa_resolved"] else kres,
+                                     title=problem.name))
+    return out
+
+
+def cmd_show(args, spec) -> dict:
+    from pathlib import Path
+
+    from .grasp import check_kappa, check_rho
+    from .search import solve_problem1
+    from .view import FORMATS, build_view, render
+
+    kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
+    if Path(args.out).suffix.lower() not in FORMATS:
+        raise InputError("out", f"unknown format {Path(args.out).suffix or '(none)'!r} "
+                         f"(use one of {', '.join(FORMATS)})")
+    problem = _load(spec)
+    res = solve_problem1(problem, kappa, rho, method=args.method, rng=args.seed,
+                         n_starts=args.starts)
+    elev, azim = (None, None) if args.view is None else args.view
+    path = render(build_view(problem, res), _plot_path(args, problem.name, attr="out"),
+                  elev=elev, azim=azim, dpi=args.dpi)
+    out = problem1_dict(problem, res)
+    out["out"] = str(path)
+    return out
+
+
+def _plot_path(args, name: str, attr: str = "plot") -> str:
+    """The output file; with several SPECs, ``-<name>`` goes before the suffix."""
+    from pathlib import Path
+
+    p = Path(getattr(args, attr))
+    if len(args.spec) > 1:
+        p = p.with_name(f"{p.stem}-{name or 'grasp'}{p.suffix}")
+    return str(p)
 
 
 # ---------------------------------------------------------------------------
@@ -214,13 +348,41 @@ def _fmt(x, spec=".6e"):
     return format(x, spec)
 
 
+def _num(x) -> str:
+    """A parameter as given (κ, ρ, ε): up to 6 significant digits, inf spelled out."""
+    if x is None:
+        return "-"
+    if isinstance(x, str):
+        return x
+    return "inf" if math.isinf(x) else f"{x:.6g}"
+
+
+def _certified_text(d) -> str:
+    """The parenthesis after the verdict: what the verdict rests on."""
+    o = d["oracle"]
+    if d["certified"]:
+        return " (certified)"
+    if d["force_closure"] and d["rho"] == 0 and o["evidence"] == "forces" and o["verified"]:
+        # ρ = 0: the contacts are fixed, and the oracle's forces at them are the proof
+        return " (certified: fixed contacts at rho = 0, verified forces)"
+    if d["force_closure"]:
+        return " (no worse placement found; not a proof over the regions)"
+    return ""
+
+
 def text_check(d) -> str:
-    lines = [f"{d['spec']}: {d['verdict'].upper()}"
-             f"{' (certified)' if d['certified'] else ' (no worse placement found; not a proof over the regions)' if d['force_closure'] else ''}",
-             f"  kappa = {d['kappa']}, rho = {d['rho']}, method = {d['method']}, time = {d['time']:.3f} s",
-             f"  zeta* = {_fmt(d['zeta_star'])}   bracket [{_fmt(d['zeta_star_lower'])}, {_fmt(d['zeta_star_upper'])}]",
-             "  u* = [" + " ".join(f"{v:+.5f}" for v in d["twist"]) + "]",
-             "  worst placement r*:"]
+    lines = [f"{d['spec']}: {d['verdict'].upper()}{_certified_text(d)}",
+             f"  kappa = {_num(d['kappa'])}, rho = {_num(d['rho'])}, method = {d['method']}, "
+             f"time = {d['time']:.3f} s",
+             f"  zeta* = {_fmt(d['zeta_star'])}   bracket [{_fmt(d['zeta_star_lower'])}, "
+             f"{_fmt(d['zeta_star_upper'])}]"]
+    band = d.get("zero_band")
+    if band is not None and abs(d["zeta_star"]) <= d.get("decision_band", band):
+        lines.append(f"  |zeta*| is within the tolerance band: |zeta*| < {band:.1e} counts as 0 "
+                     f"(not force-closure), and a margin under {d['decision_band']:.1e} leaves the "
+                     "verdict to the oracle's verified evidence")
+    lines += ["  u* = [" + " ".join(f"{v:+.5f}" for v in d["twist"]) + "]",
+              "  worst placement r*:"]
     for c in d["per_contact"]:
         lines.append(f"    {c['name']:>4} {c['type']:<5} [" + " ".join(f"{v:9.4f}" for v in c["placed"])
                      + f"]  moved {c['displacement']:.4f}  zeta_i = {c['zeta_i']:+.4e}")
@@ -230,6 +392,8 @@ def text_check(d) -> str:
         lines.append(f"    wrench residual {o['wrench_residual']:.2e}, cone violation {o['cone_violation']:.2e}")
     elif o["evidence"] == "twist":
         lines.append(f"    min_i zeta_i(u) = {o['twist_margin']:+.3e} (>= 0: consistent motion)")
+    if d.get("out"):
+        lines.append(f"  view written to {d['out']}")
     return "\n".join(lines)
 
 
@@ -237,25 +401,50 @@ def text_tolerance(d) -> str:
     if d.get("method") == "global":
         return (f"{d['spec']}: rho^S in [{d['rho_s_lower']:.6f}, {d['rho_s_upper']:.6f}] (certified: "
                 f"force-closure proven below, verified witness at the top; {d['status']}), "
-                f"kappa = {d['kappa']}, time = {d['time']:.2f} s")
-    lines = [f"{d['spec']}: rho^S = {d['rho_s']:.4f}  (kappa = {d['kappa']}, rho^U = {d['rho_upper']}, "
-             f"eps = {d['eps_rho']}, {d['status']}, {d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)"]
+                f"kappa = {_num(d['kappa'])}, time = {d['time']:.2f} s")
+    lines = [f"{d['spec']}: rho^S = {d['rho_s']:.4f}  (kappa = {_num(d['kappa'])}, "
+             f"rho^U = {_num(d['rho_upper'])}, eps = {_num(d['eps_rho'])}, {d['status']}, "
+             f"{d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)",
+             f"  bracket [rho1, rho2] = [{d['rho1']:.6f}, {d['rho2']:.6f}]"]
     if d["iterations"]:
-        lines.append("  loop    rho1      rho2      rho       zeta*")
+        band, dband = d.get("zero_band"), d.get("decision_band")
+        lines.append("  loop    rho1      rho2      rho       zeta*        verdict at r*")
+        near = False
         for it in d["iterations"]:
-            lines.append(f"  {it['loop']:>4}  {it['rho1']:.4f}  {it['rho2']:.4f}  {it['rho']:.4f}  {it['zeta_star']:+.4e}")
+            z = it["zeta_star"]
+            mark = ""
+            if dband is not None and (abs(z) <= dband or it.get("verdict") == "undecided"):
+                mark, near = "  (*)", True
+            lines.append(f"  {it['loop']:>4}  {it['rho1']:.4f}  {it['rho2']:.4f}  {it['rho']:.4f}  "
+                         f"{z:+.4e}  {it.get('verdict', '-')}{mark}")
+        if band is not None:
+            lines.append(f"  each loop sets rho1 = rho when zeta* < -{band:.1e} (below 0 beyond "
+                         "round-off: force-closure), else rho2 = rho")
+        if near:
+            lines.append(f"  (*) tolerance band: |zeta*| <= {dband:.1e} (the oracle's decision "
+                         "tolerance); the evidence at r* cannot settle the verdict that close to 0, "
+                         "and the loop follows the sign of zeta*")
     return "\n".join(lines)
 
 
 def text_curve(d) -> str:
     lines = [f"{d['spec']}: rho^S - kappa curve ({d['time']:.1f} s)", "    kappa      rho^S"]
     for k, r in zip(d["kappa"], d["rho_s"]):
-        lines.append(f"  {k!s:>8}   {r:.4f}")
+        lines.append(f"  {_num(k):>8}   {r:.4f}")
     fc = {True: "yes", False: "no", None: "unknown"}[d["form_closure"]]
     lines.append(f"  form-closure (rho^S > 0 as kappa -> inf): {fc}")
     ck = d["critical_kappa"]
-    lines.append("  the nominal grasp stays force-closure for every kappa" if ck == math.inf else
-                 f"  the nominal grasp stops being force-closure at kappa = {ck:.6f}")
+    if ck is None:
+        pass
+    elif math.isinf(ck):
+        lines.append("  the nominal grasp stays force-closure for every kappa")
+    elif not d.get("critical_kappa_resolved", True):
+        lines.append(f"  the nominal grasp stays force-closure up to kappa = "
+                     f"{d['kappa_resolution']:.0e} at least: kappa_crit > {d['kappa_resolution']:.0e} "
+                     f"(beyond solver resolution; the bisection stopped at {ck:.3g}, where mu0/kappa "
+                     "is below what the oracle can tell from zero friction)")
+    else:
+        lines.append(f"  the nominal grasp stops being force-closure at kappa = {ck:.4f}")
     return "\n".join(lines)
 
 
@@ -263,62 +452,171 @@ def text_curve(d) -> str:
 # entry point
 # ---------------------------------------------------------------------------
 
-def build_parser() -> argparse.ArgumentParser:
-    from .search import METHODS
+def _version() -> str:
+    from . import __version__
 
+    return __version__
+
+
+def _command(argv) -> str | None:
+    """The subcommand named in argv (the top level takes flags only)."""
+    for a in argv:
+        if a == "--":
+            return None
+        if not a.startswith("-"):
+            return a
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``conegrasp`` parser.
+
+    ``reproduce`` and ``bench`` declare their options in their own modules,
+    which import the solvers; they are attached only when ``command`` names
+    them, so that ``conegrasp --help`` and the other commands stay light.
+    """
+    fmt = _HelpFormatter
     p = _Parser(prog="conegrasp", description="Force-closure analysis under friction and "
-                "contact-position uncertainty (Zheng & Qian).")
+                "contact-position uncertainty (Zheng & Qian).", formatter_class=fmt,
+                epilog="SPEC: a built-in example (wedge, pipe), a grasp file (YAML/JSON) or - "
+                "(a grasp spec on standard input). Exit status: 0 success, 2 bad input, "
+                "3 internal error; with --exit-code 0 force-closure, 1 not, 4 undecided.")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
-    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
-    def common(sp, kappa=True):
-        sp.add_argument("spec", help="built-in example (wedge, pipe) or grasp file (YAML/JSON)")
+    def common(sp, kappa=True, many=True):
+        if many:
+            sp.add_argument("spec", nargs="+", metavar="SPEC",
+                            help="built-in example (wedge, pipe), grasp file (YAML/JSON), or - "
+                            "for standard input; several give one result each")
+        else:
+            sp.add_argument("spec", nargs=1, metavar="SPEC",
+                            help="built-in example (wedge, pipe), grasp file (YAML/JSON), or -")
         if kappa:
             sp.add_argument("--kappa", type=_float("kappa"), default=1.0,
                             help="friction reduction rate kappa >= 1 (inf: frictionless)")
-        sp.add_argument("--json", action="store_true", help="print JSON on stdout")
+        sp.add_argument("--json", action="store_true",
+                        help="print JSON on stdout (one object per line with several SPECs)")
         sp.add_argument("--seed", type=int, default=0, help="seed of the random starts")
-        sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
-    sc = sub.add_parser("check", help="Problem 1 (Algorithm 1): force-closure for every placement within rho?")
+    def method(sp):
+        sp.add_argument("--method", choices=METHODS, default="decoupled",
+                        help="Algorithm 1: decoupled (block ascent, exact per-contact SOCPs), nlp "
+                        "(the paper's NLP, multistart SLSQP), sample (region sampling + oracle), "
+                        "global (SCIP: certified bounds)")
+
+    def exit_code(sp):
+        sp.add_argument("--exit-code", action="store_true",
+                        help="exit status carries the verdict: 0 force-closure, 1 not, 4 undecided")
+
+    sc = sub.add_parser("check", formatter_class=fmt,
+                        help="Problem 1 (Algorithm 1): force-closure for every placement within rho?")
     common(sc)
-    sc.add_argument("--rho", type=_float("rho"), default=0.0, help="contact-region radius rho >= 0")
-    sc.add_argument("--method", choices=METHODS, default="decoupled")
-    sc.add_argument("--starts", type=int, default=None, help="number of local searches")
+    sc.add_argument("--rho", type=_float("rho"), default=0.0,
+                    help="contact-region radius rho >= 0 (length units)")
+    method(sc)
+    sc.add_argument("--starts", type=int, default=None,
+                    help="number of local searches (default 8 for decoupled, 24 for nlp)")
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
+    exit_code(sc)
+    sc.add_argument("--quiet", "-q", action="store_true",
+                    help="print nothing; the exit status carries the verdict (implies --exit-code, "
+                    "as git diff --quiet)")
 
     for name, hlp in (("tolerance", "Problem 2 (Algorithm 2): rho^S for a given kappa"),
                       ("curve", "Problem 3 (Algorithm 3): the rho^S - kappa curve")):
-        st = sub.add_parser(name, help=hlp)
+        st = sub.add_parser(name, help=hlp, formatter_class=fmt)
         common(st, kappa=(name == "tolerance"))
         if name == "curve":
             st.add_argument("--kappa", type=_float("kappa"), nargs="+",
-                            help="reduction rates (inf allowed)")
+                            help="reduction rates (inf allowed; default 1 1.5 2 3 5 10 inf)")
             st.add_argument("--kappa-range", type=_float("kappa_range"), nargs=3,
                             metavar=("START", "STOP", "NUM"), help="NUM evenly spaced rates")
         st.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                         help="rho^U (default: the example's, else the regular bound)")
         st.add_argument("--tol", type=_float("tol"), default=None,
                         help="eps_rho, the bracket width (default 1e-4; 1e-3 for --method global)")
-        st.add_argument("--method", choices=METHODS, default="decoupled")
+        method(st)
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
+        st.add_argument("--quiet", action="store_true", help="no progress on stderr")
+        st.add_argument("--plot", metavar="FILE", default=None,
+                        help=("zeta*(rho) with the loops and the bracket" if name == "tolerance"
+                              else "rho^S(kappa) with the form-closure limit and kappa_crit")
+                        + " (.png/.pdf/.svg; with several SPECs FILE-<name>.png)")
+        if name == "tolerance":
+            exit_code(st)
 
-    from .reproduce import add_arguments as reproduce_arguments
+    ss = sub.add_parser("show", formatter_class=fmt,
+                        help="3D view of a grasp: regions, worst placement r*, cones at r*, u*")
+    common(ss, many=False)
+    ss.add_argument("--rho", type=_float("rho"), default=0.0,
+                    help="contact-region radius rho >= 0 (length units)")
+    method(ss)
+    ss.add_argument("--starts", type=int, default=None,
+                    help="number of local searches (default 8 for decoupled, 24 for nlp)")
+    ss.add_argument("--out", required=True, metavar="FILE",
+                    help="output file: .png, .pdf, .svg (matplotlib) or .glb, .ply (3D scene)")
+    ss.add_argument("--view", type=_float("view"), nargs=2, metavar=("ELEV", "AZIM"), default=None,
+                    help="camera elevation and azimuth in degrees (default 22 -58; images only)")
+    ss.add_argument("--dpi", type=int, default=200, help="resolution of .png output")
+    exit_code(ss)
 
-    reproduce_arguments(sub.add_parser("reproduce", help="regenerate the paper's tables and "
-                                       "figures with a report"))
+    rhelp = "regenerate the paper's tables and figures with a report"
+    bhelp = "benchmarks (oracle, Algorithms 1 and 2) against baselines"
+    if command == "reproduce":
+        from .reproduce import add_arguments as reproduce_arguments
 
-    sb = sub.add_parser("bench", help="benchmarks (oracle, Algorithms 1 and 2) against baselines")
-    sb.add_argument("rest", nargs=argparse.REMAINDER)
+        reproduce_arguments(sub.add_parser("reproduce", help=rhelp, formatter_class=fmt))
+    else:
+        sub.add_parser("reproduce", help=rhelp)
+    if command == "bench":
+        from .bench import add_arguments as bench_arguments
+
+        bench_arguments(sub.add_parser("bench", help=bhelp, formatter_class=fmt))
+    else:
+        sub.add_parser("bench", help=bhelp)
     return p
 
 
+def verdict_code(command: str, d: dict) -> int:
+    """The ``--exit-code`` status of one result (see the module docstring)."""
+    if command == "tolerance":
+        if d.get("method") == "global":
+            lo, hi = d.get("rho_s_lower", 0.0), d.get("rho_s_upper", 0.0)
+            return (EXIT_FORCE_CLOSURE if lo > 0 else EXIT_NOT_FORCE_CLOSURE if hi == 0
+                    else EXIT_UNDECIDED)
+        if d["rho_s"] > 0:
+            return EXIT_FORCE_CLOSURE
+        if str(d.get("status", "")).startswith("not force-closure"):
+            return EXIT_NOT_FORCE_CLOSURE
+        return EXIT_UNDECIDED
+    fc = d.get("force_closure")
+    return {True: EXIT_FORCE_CLOSURE, False: EXIT_NOT_FORCE_CLOSURE}.get(fc, EXIT_UNDECIDED)
+
+
+#: precedence of exit statuses when several SPECs ran: the first present wins
+_WORST = (EXIT_INTERNAL, EXIT_INPUT, EXIT_UNDECIDED, EXIT_NOT_FORCE_CLOSURE, EXIT_FORCE_CLOSURE)
+
+
+def _emit(text: str) -> bool:
+    """Print to stdout; False when the reader went away (e.g. piped into `head`)."""
+    try:
+        print(text)
+        sys.stdout.flush()
+        return True
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return False
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command(argv))
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help (0) or a one-line usage error (2)
+    except SystemExit as exc:  # argparse: --help/--version (0) or a one-line usage error (2)
         return int(exc.code or 0)
     if args.command is None:
         parser.print_help()
@@ -328,30 +626,48 @@ def main(argv=None) -> int:
             from .reproduce import run as reproduce_run
             return int(reproduce_run(args) or 0)
         if args.command == "bench":
-            from .bench import main as bench_main
-            return int(bench_main(args.rest) or 0)
-        cmd = {"check": (cmd_check, text_check), "tolerance": (cmd_tolerance, text_tolerance),
-               "curve": (cmd_curve, text_curve)}[args.command]
-        out = cmd[0](args)
-    except ConegraspError as exc:
-        print(f"conegrasp: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
+            from .bench import execute as bench_execute
+            return int(bench_execute(args) or 0)
     except KeyboardInterrupt:
         print("conegrasp: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # never a traceback for users
-        if args.debug:
-            raise
-        print(f"conegrasp: internal error: {exc.__class__.__name__}: {exc} (rerun with --debug)",
-              file=sys.stderr)
-        return EXIT_INTERNAL
-    try:
-        print(json.dumps(_jsonable(out), indent=2) if args.json else cmd[1](out))
-        sys.stdout.flush()
-    except BrokenPipeError:  # e.g. piped into `head`: stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
-    return 0
+    cmd, text = {"check": (cmd_check, text_check), "tolerance": (cmd_tolerance, text_tolerance),
+                 "curve": (cmd_curve, text_curve), "show": (cmd_show, text_check)}[args.command]
+    specs = list(args.spec)
+    quiet_out = args.command == "check" and args.quiet
+    want_code = quiet_out or getattr(args, "exit_code", False)
+    if specs.count("-") > 1:
+        print("conegrasp: error: spec: '-' (standard input) may be given once", file=sys.stderr)
+        return EXIT_INPUT
+    codes = []
+    for k, spec in enumerate(specs):
+        prefix = f"{spec}: " if len(specs) > 1 else ""
+        try:
+            out = cmd(args, spec)
+        except ConegraspError as exc:
+            print(f"conegrasp: error: {prefix}{exc}", file=sys.stderr)
+            codes.append(EXIT_INPUT)
+            continue
+        except KeyboardInterrupt:
+            print("conegrasp: interrupted", file=sys.stderr)
+            return 130
+        except Exception as exc:  # never a traceback for users
+            if args.debug:
+                raise
+            print(f"conegrasp: internal error: {prefix}{exc.__class__.__name__}: {exc} "
+                  "(rerun with --debug)", file=sys.stderr)
+            codes.append(EXIT_INTERNAL)
+            continue
+        codes.append(verdict_code(args.command, out) if want_code else 0)
+        if quiet_out:
+            continue
+        if args.json:
+            body = json.dumps(_jsonable(out), indent=None if len(specs) > 1 else 2)
+        else:
+            body = text(out) + ("\n" if len(specs) > 1 and k < len(specs) - 1 else "")
+        if not _emit(body):
+            return 1
+    return next(c for c in _WORST if c in codes)
 
 
 if __name__ == "__main__":  # pragma: no cover

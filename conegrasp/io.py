@@ -67,6 +67,31 @@ def load_spec(spec: str) -> UncertainGrasp:
     return problem_from_dict(data, base_dir=path.parent, default_name=path.stem)
 
 
+def load_spec_text(text: str, *, name: str = "stdin", base_dir: Path | str = ".",
+                   fmt: str | None = None) -> UncertainGrasp:
+    """A grasp spec given as text (``conegrasp check -``: a grasp file on standard input).
+
+    Parameters
+    ----------
+    text : str
+        YAML or JSON.
+    name : str
+        The grasp's name when the text gives none (and the label of error messages).
+    base_dir : str or Path
+        Directory that relative mesh paths are taken from.
+    fmt : {"yaml", "json"}, optional
+        Default: JSON when the text starts with ``{``, else YAML.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise InputError("spec", f"{name}: empty input (expected a YAML or JSON grasp spec)")
+    if fmt is None:
+        fmt = "json" if text.lstrip().startswith("{") else "yaml"
+    if fmt not in ("yaml", "json"):
+        raise InputError("fmt", f"unknown format {fmt!r} (expected yaml or json)")
+    data = parse_text(text, "." + fmt, name)
+    return problem_from_dict(data, base_dir=base_dir, default_name=name)
+
+
 def parse_text(text: str, suffix: str, label: str = "file"):
     """Parse YAML or JSON text (JSON by suffix ``.json``, YAML otherwise)."""
     if suffix == ".json":

@@ -1,12 +1,21 @@
-"""Figures of the paper (matplotlib, Agg backend; PNG files).
+"""Figures (matplotlib, Agg backend; PNG, PDF or SVG by the file's suffix).
+
+The paper's figures (:mod:`conegrasp.reproduce`):
 
 * :func:`plot_zeta_rho` — the ζ*–ρ curve of Algorithm 1 with the points
   (ρ, ζ*) visited by the bisection of Algorithm 2 (Figures 8 and 12);
 * :func:`plot_trajectory` — the worst placement r_1* as ρ grows (Figure 9);
 * :func:`plot_rho_kappa` — the ρ^S–κ curve of Algorithm 3 (Figures 10 and 13).
 
-Every function takes plain arrays, writes one PNG and returns its path; the
-computations live elsewhere (:mod:`conegrasp.reproduce`).
+A user's own curves, in the same style (``conegrasp tolerance --plot``,
+``conegrasp curve --plot``):
+
+* :func:`plot_tolerance` — ζ*(ρ) at the radii Algorithm 2 evaluated, its loops
+  and the final bracket [ρ1, ρ2];
+* :func:`plot_curve` — ρ^S(κ) with the form-closure limit ρ^S(∞) and κ_crit.
+
+Every function takes plain arrays, writes one file and returns its path; the
+computations live elsewhere. The 3D views of a grasp are in :mod:`conegrasp.view`.
 """
 
 from __future__ import annotations
@@ -111,7 +120,8 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
         ax1.set_ylabel(f"${names[1]}$ of $r_1^*$ ({length_unit})")
         ax1.set_title("path of $r_1^*$ in the contact face")
         fig.colorbar(sc, ax=ax1, label=f"$\\rho$ ({length_unit})")
-        ax1.legend(loc="best", fontsize=8)
+        # legends below the axes, where they cannot cover the points
+        ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8)
         d = np.linalg.norm(P - c, axis=1)
         ax2.plot(rho, P[:, a] - c[a], "-", label=f"${names[0]}_1^* - {names[0]}_{{01}}$")
         ax2.plot(rho, P[:, b] - c[b], "-", label=f"${names[1]}_1^* - {names[1]}_{{01}}$")
@@ -119,7 +129,7 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
         ax2.set_xlabel(f"region radius $\\rho$ ({length_unit})")
         ax2.set_ylabel(f"offset from $r_{{01}}$ ({length_unit})")
         ax2.set_title("coordinates of $r_1^*$ versus $\\rho$")
-        ax2.legend(loc="best", fontsize=8)
+        ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8)
         if title:
             fig.suptitle(title, y=1.03)
         fig.savefig(path, dpi=DPI)
@@ -128,7 +138,8 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
 
 
 def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical=None,
-                   length_unit="mm", title="", log_x=False, paper_limit=None) -> Path:
+                   length_unit="mm", title="", log_x=False, paper_limit=None,
+                   paper_critical=None) -> Path:
     """ρ^S versus κ (Algorithm 3; Figures 10, 13).
 
     Parameters
@@ -136,35 +147,157 @@ def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical
     kappa, rho_s : (k,) float
         Finite reduction rates κ ≥ 1 and ρ^S(κ).
     limit : float, optional
-        ρ^S(κ = ∞) (frictionless: the form-closure limit), drawn dashed.
+        ρ^S(κ = ∞) (frictionless: the form-closure limit), drawn dashed above
+        everything else, and visible at ρ^S = 0 (the y-axis starts below 0).
     critical : float, optional
         κ at which the nominal grasp stops being force-closure (ρ^S = 0).
     paper_limit : float, optional
-        The paper's printed limit, drawn as a thin dotted line.
+        The paper's printed limit: a wide grey band under the computed line,
+        so that both show where they coincide.
+    paper_critical : float, optional
+        The paper's printed κ at which ρ^S reaches 0, marked beside ours.
     """
     path = Path(path)
     k = np.asarray(kappa, float)
     r = np.asarray(rho_s, float)
     with plt.rc_context(_STYLE):
         fig, ax = plt.subplots(figsize=(6.0, 4.0))
-        ax.plot(k, r, "o-", color="C0", ms=4, lw=1.5, label=r"$\rho^S(\kappa)$, Algorithm 3")
-        if limit is not None:
-            ax.axhline(limit, color="C1", ls="--", lw=1.2,
-                       label=limit_label or f"$\\rho^S(\\infty)$ = {limit:.4f} {length_unit}")
+        ax.plot(k, r, "o-", color="C0", ms=4, lw=1.5, zorder=3, label=r"$\rho^S(\kappa)$, Algorithm 3")
         if paper_limit is not None:
-            ax.axhline(paper_limit, color="k", ls=":", lw=0.9,
-                       label=f"paper: {paper_limit:.4f} {length_unit}")
+            ax.axhline(paper_limit, color="0.55", ls="-", lw=5.0, alpha=0.35, zorder=2,
+                       label=f"paper: $\\rho^S(\\infty)$ = {paper_limit:.4f} {length_unit}")
+        if limit is not None:
+            _limit_line(ax, limit, limit_label or f"$\\rho^S(\\infty)$ = {limit:.4f} {length_unit}")
         if critical is not None and math.isfinite(critical):
-            ax.axvline(critical, color="C3", ls=":", lw=1.2,
+            ax.axvline(critical, color="C3", ls=":", lw=1.4, zorder=3,
                        label=f"nominal grasp loses force-closure: $\\kappa$ = {critical:.4f}")
+        if paper_critical is not None:
+            ax.axvline(paper_critical, color="k", ls=(0, (1, 3)), lw=1.2, zorder=3,
+                       label=f"paper: $\\rho^S$ reaches 0 \"as $\\kappa$ increases to {paper_critical:g}\"")
         if log_x:
             ax.set_xscale("log")
         ax.set_xlabel(r"friction reduction rate $\kappa$ ($\mu = \mu_0/\kappa$)")
         ax.set_ylabel(f"$\\rho^S$ ({length_unit})")
-        ax.set_ylim(bottom=0)
+        _ylim_from_zero(ax, list(r) + ([limit] if limit is not None else []))
         if title:
             ax.set_title(title)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
     return path
+
+
+def _kappa_axis(k_fin, k_all):
+    """Log x-axis when the finite κ span more than a decade."""
+    return len(k_fin) > 1 and max(k_fin) / min(k_fin) > 10.0
+
+
+def plot_tolerance(path, rho, zeta, iterations, *, rho1, rho2, rho_s, length_unit="length units",
+                   title="", kappa=1.0, zero_band=0.0) -> Path:
+    """ζ*(ρ) as Algorithm 2 saw it, with its loops and final bracket.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (.png, .pdf or .svg).
+    rho, zeta : (k,) float
+        Every radius Algorithm 2 evaluated (ρ = 0 and ρ^U included) and ζ*
+        there, sorted by ρ.
+    iterations : list of dict
+        The loops (``loop``, ``rho``, ``zeta_star``, ``verdict``), numbered on the plot.
+    rho1, rho2, rho_s : float
+        Final bracket (force-closure at ρ1, not at ρ2) and ρ^S.
+    zero_band : float
+        A loop moved ρ1 when ζ* < −zero_band (Algorithm 2's test), else ρ2.
+    """
+    path = Path(path)
+    rho = np.asarray(rho, float)
+    zeta = np.asarray(zeta, float)
+    with plt.rc_context(_STYLE):
+        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+        ax.plot(rho, zeta, "-", color="0.6", lw=1.0, zorder=1,
+                label=r"$\zeta^*(\rho)$ at the radii evaluated (Algorithm 1)")
+        fc = np.array([it["zeta_star"] < -zero_band for it in iterations], bool)
+        ir = np.array([it["rho"] for it in iterations], float)
+        iz = np.array([it["zeta_star"] for it in iterations], float)
+        if len(ir):
+            ax.plot(ir[fc], iz[fc], "o", color="C0", ms=5, zorder=3,
+                    label=r"loop with $\zeta^* < 0$: $\rho_1 \leftarrow \rho$")
+            ax.plot(ir[~fc], iz[~fc], "s", color="C3", ms=5, zorder=3,
+                    label=r"loop with $\zeta^* \geq 0$: $\rho_2 \leftarrow \rho$")
+            for it in iterations[:12]:
+                ax.annotate(str(it["loop"]), (it["rho"], it["zeta_star"]), textcoords="offset points",
+                            xytext=(4, 4), fontsize=7, color="0.3")
+        ends = [(r, z) for r, z in zip(rho, zeta) if r in (rho.min(), rho.max())]
+        if ends:
+            ax.plot([e[0] for e in ends], [e[1] for e in ends], "D", color="k", ms=4, zorder=3,
+                    label=r"$\rho = 0$ and $\rho^U$")
+        ax.axhline(0.0, color="k", lw=0.8, zorder=0)
+        if rho2 > rho1:
+            ax.axvspan(rho1, rho2, color="C2", alpha=0.25, lw=0, zorder=0,
+                       label=f"bracket [{rho1:.4f}, {rho2:.4f}]")
+        ax.axvline(rho_s, color="C2", ls=":", lw=1.2, label=f"$\\rho^S$ = {rho_s:.4f} {length_unit}")
+        ax.set_xlabel(f"region radius $\\rho$ ({length_unit})")
+        ax.set_ylabel(r"$\zeta^*$ (unit twist $\|u\| = 1$; $< 0$: force-closure)")
+        kap = "\\infty" if math.isinf(kappa) else f"{kappa:g}"
+        ax.set_title(f"{title}: Algorithm 2 ($\\kappa = {kap}$)" if title else
+                     f"Algorithm 2 ($\\kappa = {kap}$)")
+        ax.legend(loc="best", fontsize=7)
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return path
+
+
+def plot_curve(path, kappa, rho_s, *, critical=None, critical_beyond=None,
+               length_unit="length units", title="") -> Path:
+    """ρ^S(κ) with the frictionless (form-closure) limit and κ_crit (Algorithm 3).
+
+    Parameters
+    ----------
+    kappa, rho_s : (k,) float
+        Reduction rates (``inf`` allowed: drawn as the horizontal limit) and ρ^S.
+    critical : float, optional
+        κ_crit (the nominal grasp stops being force-closure), when resolved.
+    critical_beyond : float, optional
+        When κ_crit lies beyond what the solver resolves: the bound κ_crit > this.
+    """
+    path = Path(path)
+    k = np.asarray(kappa, float)
+    r = np.asarray(rho_s, float)
+    fin = np.isfinite(k)
+    lim = r[~fin][0] if (~fin).any() else None
+    with plt.rc_context(_STYLE):
+        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+        if fin.any():
+            ax.plot(k[fin], r[fin], "o-", color="C0", ms=4, lw=1.5, zorder=3,
+                    label=r"$\rho^S(\kappa)$, Algorithm 3")
+        if lim is not None:
+            _limit_line(ax, lim, f"$\\kappa = \\infty$ (form-closure limit): $\\rho^S$ = {lim:.4f}")
+        if critical is not None and math.isfinite(critical):
+            ax.axvline(critical, color="C3", ls=":", lw=1.2,
+                       label=f"$\\kappa_{{crit}}$ = {critical:.4g}: nominal grasp loses force-closure")
+        if critical_beyond is not None:
+            ax.plot([], [], " ", label=f"$\\kappa_{{crit}}$ > {critical_beyond:.0e} (beyond solver resolution)")
+        if fin.any() and _kappa_axis(k[fin], k):
+            ax.set_xscale("log")
+        ax.set_xlabel(r"friction reduction rate $\kappa$ ($\mu = \mu_0/\kappa$)")
+        ax.set_ylabel(f"$\\rho^S$ ({length_unit})")
+        _ylim_from_zero(ax, r)
+        ax.set_title(f"{title}: $\\rho^S$ - $\\kappa$ curve" if title else r"$\rho^S$ - $\kappa$ curve")
+        ax.legend(loc="best", fontsize=7)
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return path
+
+
+def _limit_line(ax, value, label, **kw):
+    """The κ = ∞ line, drawn above the data and visible even at ρ^S = 0 (on the x-axis)."""
+    ax.axhline(value, color="C1", ls="--", lw=1.8, zorder=4, label=label, **kw)
+
+
+def _ylim_from_zero(ax, values):
+    """y from a little below 0, so that lines at ρ^S = 0 are not hidden by the axis."""
+    v = np.asarray(values, float)
+    top = float(np.nanmax(v)) if v.size and np.isfinite(v).any() else 1.0
+    top = top if top > 0 else 1.0
+    ax.set_ylim(-0.04 * top, 1.12 * top)

@@ -343,7 +343,7 @@ def _figures(out: Path, res: dict, ex) -> dict:
     figs["fig09_wedge_r1_trajectory.png"] = str(plot.plot_trajectory(
         out / "fig09_wedge_r1_trajectory.png", rho, P, c, coords=(1, 2), names=("y", "z"),
         title="Example 1 (wedge): Figure 9, trajectory of $r_1^*$ (face $x = -25$)",
-        rho_marks=[1.0, 2.0, 3.0, 4.0]))
+        rho_marks=[1.0, 2.0, 3.0, 4.0], length_unit=CONFIG["wedge"]["unit"]))
     for name, fig, title in (("wedge", "fig10_wedge_rho_kappa.png", "Example 1 (wedge): Figure 10"),
                              ("pipe", "fig13_pipe_rho_kappa.png", "Example 2 (pipe): Figure 13")):
         r = res[name]
@@ -357,7 +357,8 @@ def _figures(out: Path, res: dict, ex) -> dict:
                                     f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f}"),
             critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
             log_x=(name == "wedge"),
-            paper_limit=ex.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None))
+            paper_limit=ex.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
+            paper_critical=ex.PIPE["kappa_zero"]["value"] if name == "pipe" else None))
     return figs
 
 
