@@ -6,21 +6,48 @@ Problem 2 (Algorithm 2, :func:`solve_problem2`) and Problem 3 (Algorithm 3,
 :func:`solve_problem3`) for FPC, PCwF, SFCl and SFCe contacts with exact cones,
 with a certified fixed-contact oracle (:class:`Oracle`, SOCP via Clarabel)
 whose evidence re-checks in plain numpy.
+
+The names below are loaded on first use (PEP 562), so that ``import conegrasp``
+and the command line pay only for what they use: the solvers (Clarabel, SciPy)
+load with :func:`solve_problem1` or :class:`Oracle`, trimesh only with a mesh.
 """
 
-from .contacts import Contact, ContactType
-from .errors import ConegraspError, InputError, RegionError, SolverError
-from .examples import example, wedge_problem
-from .grasp import Grasp
-from .io import load_spec
-from .oracle import Oracle, OracleResult, check_fixed
-from .problem import UncertainGrasp
-from .search import Problem1Result, solve_problem1
-from .tolerance import CurveResult, Problem2Result, critical_kappa, solve_problem2, solve_problem3
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
+#: public name → submodule that defines it
+_EXPORTS = {
+    "Contact": "contacts", "ContactType": "contacts",
+    "ConegraspError": "errors", "InputError": "errors", "RegionError": "errors",
+    "SolverError": "errors",
+    "example": "examples", "wedge_problem": "examples",
+    "Grasp": "grasp",
+    "load_spec": "io", "load_spec_text": "io",
+    "Oracle": "oracle", "OracleResult": "oracle", "check_fixed": "oracle",
+    "UncertainGrasp": "problem",
+    "Problem1Result": "search", "solve_problem1": "search",
+    "CurveResult": "tolerance", "Problem2Result": "tolerance", "critical_kappa": "tolerance",
+    "solve_problem2": "tolerance", "solve_problem3": "tolerance",
+}
+
 __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "OracleResult",
            "check_fixed", "solve_problem1", "solve_problem2", "solve_problem3", "critical_kappa",
-           "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "example",
-           "wedge_problem", "ConegraspError", "InputError", "RegionError", "SolverError"]
+           "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "load_spec_text",
+           "example", "wedge_problem", "ConegraspError", "InputError", "RegionError",
+           "SolverError"]
+
+
+def __getattr__(name: str):
+    mod = _EXPORTS.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'conegrasp' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{mod}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

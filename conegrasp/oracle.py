@@ -388,6 +388,11 @@ class OracleResult:
     def verdict(self) -> str:
         return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
 
+    def __repr__(self) -> str:
+        return (f"OracleResult({self.verdict}, zeta*={self.zeta_star:.6g} in "
+                f"[{self.zeta_lower:.6g}, {self.zeta_upper:.6g}], kappa={self.kappa:g}, "
+                f"m={self.grasp.m}, status={self.status!r}, solve_time={self.solve_time:.3g} s)")
+
     def verify(self) -> Verification:
         """Re-check the evidence with numpy only (no solver)."""
         return verify_certificate(self.grasp, self.kappa, self.force_closure, self.twist,

@@ -354,7 +354,8 @@ def _figures(out: Path, res: dict, ex) -> dict:
         figs[fig] = str(plot.plot_rho_kappa(
             out / fig, [p["kappa"] for p in show], [p["rho_s"] for p in show],
             limit=lim, limit_label=(None if lim is None else
-                                    f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f}"),
+                                    f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f} "
+                                    f"{CONFIG[name]['unit']}"),
             critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
             log_x=(name == "wedge"),
             paper_limit=ex.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,

@@ -107,6 +107,12 @@ class Problem1Result:
     def verdict(self) -> str:
         return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
 
+    def __repr__(self) -> str:
+        cert = ", certified" if self.certified else ""
+        return (f"Problem1Result({self.verdict}{cert}, zeta*={self.zeta_star:.6g}, "
+                f"kappa={self.kappa:g}, rho={self.rho:g}, method={self.method!r}, "
+                f"time={self.time:.3g} s)")
+
     def verify(self, problem: UncertainGrasp, tol: float = 1e-6) -> dict:
         """Re-check in numpy: placements in their regions, oracle certificate at r*."""
         ok_place = []

@@ -77,6 +77,11 @@ class Problem2Result:
     witness: Problem1Result | None = None
     results: list = field(default_factory=list, repr=False)
 
+    def __repr__(self) -> str:
+        return (f"Problem2Result(rho_s={self.rho_s:.6g}, bracket=[{self.rho1:.6g}, {self.rho2:.6g}], "
+                f"kappa={self.kappa:g}, status={self.status!r}, {len(self.iterations)} loops, "
+                f"time={self.time:.3g} s)")
+
 
 class _ZetaOfRho:
     """ζ*(ρ) by Algorithm 1, warm-started from earlier worst twists."""
@@ -252,11 +257,17 @@ class CurveResult:
     form_closure: bool | None = None
     critical_kappa: float | None = None
 
+    def __repr__(self) -> str:
+        pts = ", ".join(f"{k:g}: {r:.4g}" for k, r in zip(self.kappa, self.rho_s))
+        ck = "None" if self.critical_kappa is None else f"{self.critical_kappa:.6g}"
+        return (f"CurveResult(rho_s={{{pts}}}, form_closure={self.form_closure}, "
+                f"critical_kappa={ck}, time={self.time:.3g} s)")
+
 
 @single_blas_thread
 def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
-                   rng=0, with_critical: bool = False, tol: Tolerances = DEFAULT,
+                   rng=0, with_critical: bool = True, tol: Tolerances = DEFAULT,
                    progress: bool = False) -> CurveResult:
     """Algorithm 3: ρ^S at each κ of ``kappas`` (``inf`` allowed).
 
@@ -265,7 +276,8 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     kappas : sequence of float
         Reduction rates, each ≥ 1.
     with_critical : bool
-        Also compute :func:`critical_kappa`.
+        Also compute :func:`critical_kappa` (as ``conegrasp curve`` does; a few
+        fixed-contact oracle calls).
     """
     ks = [check_kappa(k, f"kappa[{i}]") for i, k in enumerate(kappas)]
     if not ks:

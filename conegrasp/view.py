@@ -318,10 +318,13 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
     verdict = result.verdict.upper()
     cert = " (certified)" if getattr(result, "certified", False) else ""
     t = title if title is not None else (f"{problem.name or 'grasp'}: {verdict}{cert}")
+    def _len(x):  # a length, with round-off (below 1e-6 L) shown as 0
+        return f"{0.0 if abs(x) < 1e-6 * L else x:.3g}"
+
     if scr.kind == "rotation":
-        sline = (f"u*: screw axis through ({', '.join(f'{x:.3g}' for x in scr.point)}), "
-                 f"direction ({', '.join(f'{x:+.3f}' for x in scr.direction)}), "
-                 f"pitch {scr.pitch:.3g} per rad")
+        sline = (f"u*: screw axis through ({', '.join(_len(x) for x in scr.point)}), "
+                 f"direction ({', '.join(f'{x + 0.0:+.3f}' for x in scr.direction)}), "
+                 f"pitch {_len(scr.pitch)} per rad")
     else:
         sline = f"u*: translation along ({', '.join(f'{x:+.3f}' for x in scr.direction)})"
     kap = "inf" if math.isinf(result.kappa) else f"{result.kappa:g}"

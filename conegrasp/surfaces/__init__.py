@@ -12,7 +12,6 @@ from __future__ import annotations
 from ..errors import InputError
 from .base import FixedRegion, Region, Surface
 from .plane import DiscRegion, Plane, max_margin_affine
-from .mesh import MeshRegion, MeshSurface, load_mesh_object, parse_mesh_surface
 from .parametric import (Cylinder, ParametricSurface, PatchRegion, Sphere, Torus,
                          parse_cylinder, parse_sphere, parse_torus)
 
@@ -23,8 +22,26 @@ def _parse_plane(spec: dict, where: str, position, normal) -> Plane:
     return Plane(spec.get("point", position), spec.get("normal", normal), spec.get("polygon"), where)
 
 
+def _parse_mesh(spec: dict, where: str, position, normal):
+    from .mesh import parse_mesh_surface  # trimesh loads only when a mesh is named
+
+    return parse_mesh_surface(spec, where, position, normal)
+
+
+#: names of :mod:`.mesh` (which imports trimesh), loaded on first use
+_MESH_NAMES = ("MeshRegion", "MeshSurface", "load_mesh_object", "parse_mesh_surface")
+
+
+def __getattr__(name: str):
+    if name in _MESH_NAMES:
+        from . import mesh
+
+        return getattr(mesh, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 SURFACE_TYPES = {"plane": _parse_plane, "cylinder": parse_cylinder, "sphere": parse_sphere,
-                 "torus": parse_torus, "mesh": parse_mesh_surface}
+                 "torus": parse_torus, "mesh": _parse_mesh}
 """Surface kinds of grasp files; the keys of the curved ones are documented in
 :mod:`conegrasp.surfaces.parametric`."""
 
