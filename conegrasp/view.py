@@ -248,6 +248,46 @@ def _object_parts(problem, around: float) -> list:
     return parts
 
 
+def _clip_convex(poly: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Sutherland–Hodgman: the part of a 2D polygon (k, 2) inside a CCW convex polygon (e, 2)."""
+    out = poly
+    for a, b in zip(edges, np.roll(edges, -1, axis=0)):
+        if len(out) == 0:
+            break
+        ab = b - a
+        side = ab[0] * (out[:, 1] - a[1]) - ab[1] * (out[:, 0] - a[0])  # > 0: inside (left)
+        new = []
+        for i in range(len(out)):
+            j = (i + 1) % len(out)
+            if side[i] >= 0:
+                new.append(out[i])
+            if (side[i] >= 0) != (side[j] >= 0):
+                t = side[i] / (side[i] - side[j])
+                new.append(out[i] + t * (out[j] - out[i]))
+        out = np.array(new).reshape(-1, 2)
+    return out
+
+
+def _mesh_region_triangles(region, lift: float, k: int = 48) -> np.ndarray:
+    """A mesh region, exactly: on each face, the triangle cut by the disc ball ∩ face plane."""
+    t = np.linspace(0.0, 2 * np.pi, k, endpoint=False)
+    unit = np.stack([np.cos(t), np.sin(t)], axis=1)
+    tris = []
+    for j in range(len(region.faces)):
+        c, rad, F = region.disc_center[j], float(region.disc_radius[j]), region.frames[j]  # F: (3, 2)
+        if rad <= 0:
+            continue
+        V2 = (region.tris[j] - c) @ F
+        if (V2[1, 0] - V2[0, 0]) * (V2[2, 1] - V2[0, 1]) - (V2[1, 1] - V2[0, 1]) * (V2[2, 0] - V2[0, 0]) < 0:
+            V2 = V2[::-1]
+        poly = _clip_convex(rad * unit, V2)
+        if len(poly) < 3:
+            continue
+        P = c + poly @ F.T - lift * region.normals[j]
+        tris.append(_fan(P))
+    return np.concatenate(tris) if tris else np.zeros((0, 3, 3))
+
+
 def _region_geometry(region, lift: float):
     """Triangles and boundary of one region, lifted ``lift`` outside the surface."""
     kind = type(region).__name__
@@ -273,11 +313,7 @@ def _region_geometry(region, lift: float):
         ring = s.points(bp) - lift * s.normals(bp)
         return tris[inside], ring
     if kind == "MeshRegion":
-        fine = _subdivide(np.asarray(region.tris, float), 3)
-        keep = np.linalg.norm(fine.mean(axis=1) - region.center, axis=1) <= region.rho
-        # _subdivide stacks the children block by block: child i comes from triangle i mod k
-        nrm = np.tile(np.asarray(region.normals, float), (4 ** 3, 1))
-        return fine[keep] - lift * nrm[keep][:, None, :], None
+        return _mesh_region_triangles(region, lift), None
     return np.zeros((0, 3, 3)), None
 
 
@@ -323,7 +359,7 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
 
     if scr.kind == "rotation":
         sline = (f"u*: screw axis through ({', '.join(_len(x) for x in scr.point)}), "
-                 f"direction ({', '.join(f'{x + 0.0:+.3f}' for x in scr.direction)}), "
+                 f"direction ({', '.join(f'{(0.0 if abs(x) < 5e-4 else x):+.3f}' for x in scr.direction)}), "
                  f"pitch {_len(scr.pitch)} per rad")
     else:
         sline = f"u*: translation along ({', '.join(f'{x:+.3f}' for x in scr.direction)})"

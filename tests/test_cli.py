@@ -63,3 +63,211 @@ def test_bad_file_one_line(tmp_path):
     code, out, err = run("check", str(f), "--json")
     assert code == 2 and out == ""
     assert err.strip().count("\n") == 0 and "contacts[0].normal" in err
+
+
+# ---------------------------------------------------------------------------
+# command-line habits: --version, help with defaults, several SPECs, stdin, exit codes
+# ---------------------------------------------------------------------------
+
+BOX = """
+name: box
+contacts:
+  - {type: SFCe, position: [-20, 0, 4], normal: [1, 0, 0], mu: 0.4, mu_s: 1.0, surface: plane}
+  - {type: SFCe, position: [20, 0, 4], normal: [-1, 0, 0], mu: 0.4, mu_s: 1.0, surface: plane}
+  - {type: PCwF, position: [0, 5, -20], normal: [0, 0, 1], mu: 0.4, surface: plane}
+"""
+# two frictionless fingers: never force-closure
+PINCH = """{"name": "pinch", "contacts": [
+  {"type": "FPC", "position": [-1, 0, 0], "normal": [1, 0, 0]},
+  {"type": "FPC", "position": [1, 0, 0], "normal": [-1, 0, 0]}]}"""
+
+
+def run_in(stdin, *args):
+    p = subprocess.run([sys.executable, "-m", "conegrasp", *args], capture_output=True, text=True,
+                       timeout=600, input=stdin)
+    return p.returncode, p.stdout, p.stderr
+
+
+def test_version(capsys):
+    import conegrasp
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"conegrasp {conegrasp.__version__}"
+
+
+def test_help_shows_defaults_and_bench_options(capsys):
+    assert main(["check", "--help"]) == 0
+    h = capsys.readouterr().out
+    assert "(default: 1.0)" in h and "(default: 0.0)" in h and "(default: decoupled)" in h
+    assert "default 8 for decoupled" in h and "--exit-code" in h
+    assert main(["tolerance", "--help"]) == 0
+    h = capsys.readouterr().out
+    assert "(default: bisection)" in h and "--plot" in h
+    assert main(["bench", "--help"]) == 0
+    h = capsys.readouterr().out
+    assert "--repeats" in h and "(default: 50)" in h and "--only" in h
+
+
+def test_every_option_has_help():
+    import argparse
+
+    from conegrasp.cli import build_parser
+
+    for cmd in ("check", "tolerance", "curve", "show", "bench", "reproduce"):
+        p = build_parser(cmd)
+        sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
+        for action in sub.choices[cmd]._actions:
+            assert action.help, f"{cmd} {action.option_strings or action.dest} has no help"
+
+
+def test_methods_match_search():
+    from conegrasp.cli import METHODS
+    from conegrasp.search import METHODS as SEARCH_METHODS
+
+    assert METHODS == SEARCH_METHODS
+
+
+def test_several_specs_json_lines_and_exit_code(tmp_path, capsys):
+    f = tmp_path / "pinch.json"
+    f.write_text(PINCH)
+    code = main(["check", "wedge", str(f), "--json", "--exit-code", "--starts", "2"])
+    rows = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()]
+    assert [r["spec"] for r in rows] == ["wedge", "pinch"]
+    assert [r["force_closure"] for r in rows] == [True, False]
+    assert code == 1  # the worst of the two: not force-closure
+    assert main(["check", "wedge", "--exit-code"]) == 0
+    assert "FORCE-CLOSURE" in capsys.readouterr().out
+    # without --exit-code the status is 0 whatever the verdict
+    assert main(["check", str(f)]) == 0
+    capsys.readouterr()
+
+
+def test_several_specs_with_a_bad_one(capsys):
+    assert main(["check", "wedge", "no-such.yaml", "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert json.loads(out)["spec"] == "wedge"
+    assert err.count("\n") == 1 and "no-such.yaml" in err and "spec" in err
+
+
+def test_stdin_pipe():
+    code, out, err = run_in(BOX, "check", "-", "--json", "--exit-code", "--starts", "2")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["spec"] == "box" and d["force_closure"] is True
+
+
+def test_stdin_json_and_bad_input(monkeypatch, capsys):
+    import io
+
+    def with_stdin(text, *args):
+        monkeypatch.setattr("sys.stdin", io.StringIO(text))
+        return main(list(args))
+
+    assert with_stdin(PINCH, "check", "-", "--exit-code") == 1
+    assert capsys.readouterr().out.startswith("pinch: NOT FORCE-CLOSURE")
+    assert with_stdin("", "check", "-") == 2
+    err = capsys.readouterr().err
+    assert "spec" in err and err.count("\n") == 1
+    assert with_stdin("contacts: [", "check", "-") == 2
+    assert "malformed YAML" in capsys.readouterr().err
+    assert with_stdin(BOX, "check", "-", "-") == 2
+    capsys.readouterr()
+
+
+def test_check_quiet_is_git_diff_quiet(capsys):
+    assert main(["check", "wedge", "--rho", "4", "--quiet"]) == 1
+    assert main(["check", "wedge", "-q"]) == 0
+    assert capsys.readouterr().out == ""
+
+
+def test_exit_code_undecided(monkeypatch, capsys):
+    import conegrasp.cli as cli
+
+    assert cli.verdict_code("check", {"force_closure": None}) == cli.EXIT_UNDECIDED == 4
+    assert cli.verdict_code("tolerance", {"rho_s": 0.0, "status": "bisection"}) == 4
+    assert cli.verdict_code("tolerance", {"rho_s": 0.0, "status": "not force-closure at rho = 0"}) == 1
+    assert cli.verdict_code("tolerance", {"rho_s": 2.5, "status": "secant"}) == 0
+    real = cli.cmd_check
+
+    def undecided(args, spec):
+        d = real(args, spec)
+        d["force_closure"] = None
+        return d
+
+    monkeypatch.setattr(cli, "cmd_check", undecided)
+    assert main(["check", "wedge", "--exit-code", "--json"]) == 4
+    capsys.readouterr()
+
+
+def test_text_certified_at_rho0(capsys):
+    assert main(["check", "wedge"]) == 0
+    out = capsys.readouterr().out
+    assert "(certified: fixed contacts at rho = 0, verified forces)" in out
+    assert "not a proof" not in out
+    assert main(["check", "wedge", "--rho", "1", "--starts", "2"]) == 0
+    assert "not a proof over the regions" in capsys.readouterr().out
+
+
+def test_tolerance_text_and_json(capsys):
+    from conegrasp.cli import text_tolerance
+
+    assert main(["tolerance", "wedge", "--root", "secant", "--tol", "1e-2", "--json", "--quiet"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["root"] == d["status"] == "secant" and d["zero_band"] > 0
+    t = text_tolerance(d)
+    assert "verdict at r*" in t and "each loop sets rho1" in t
+    assert all(it["verdict"] in t for it in d["iterations"])
+    d["rho_upper"] = 33.01562118716424  # printed to what it means
+    assert "rho^U = 33.0156," in text_tolerance(d) and "33.01562118" not in text_tolerance(d)
+    # a loop within the tolerance band is marked and explained
+    d["iterations"][0]["zeta_star"] = -2.5e-12
+    t = text_tolerance(d)
+    assert "(*)" in t and "tolerance band" in t
+
+
+def test_curve_unresolved_kappa_crit(capsys):
+    from conegrasp.cli import text_curve
+
+    d = {"spec": "squeeze", "time": 1.0, "kappa": [1.0], "rho_s": [0.5], "form_closure": False,
+         "critical_kappa": 2810746.465691, "critical_kappa_resolved": False,
+         "kappa_resolution": 5e4}
+    t = text_curve(d)
+    assert "beyond solver resolution" in t and "2810746.465691" not in t and "> 5e+04" in t
+    d.update(critical_kappa=11.30834, critical_kappa_resolved=True)
+    assert "stops being force-closure at kappa = 11.3083" in text_curve(d)
+
+
+def test_kappa_resolution_threshold():
+    from conegrasp.cli import KAPPA_RESOLUTION_FACTOR, kappa_resolution
+    from conegrasp.tolerances import DEFAULT
+
+    # the pipe: mu0 = 0.4, no torsion: 0.4 / (100 * 1e-7) = 4e4, far above its kappa_crit 11.3
+    assert kappa_resolution(example_problem("pipe")) == pytest.approx(
+        0.4 / (KAPPA_RESOLUTION_FACTOR * DEFAULT.decision))
+
+
+def example_problem(name):
+    from conegrasp.examples import example
+
+    return example(name)
+
+
+def test_show_command(tmp_path, capsys):
+    out = tmp_path / "w.png"
+    assert main(["show", "wedge", "--rho", "4", "--out", str(out), "--dpi", "60", "--exit-code",
+                 "--view", "30", "-40"]) == 1
+    assert out.stat().st_size > 5000 and f"view written to {out}" in capsys.readouterr().out
+    assert main(["show", "wedge", "--out", str(tmp_path / "w.bmp")]) == 2
+    err = capsys.readouterr().err
+    assert "out" in err and err.count("\n") == 1
+
+
+def test_tolerance_plot(tmp_path, capsys):
+    import matplotlib.image as mpimg
+
+    p1 = tmp_path / "tol.png"
+    assert main(["tolerance", "wedge", "--root", "secant", "--tol", "1e-2", "--quiet",
+                 "--plot", str(p1), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plot"] == str(p1)
+    img = mpimg.imread(p1)
+    assert img.shape[0] > 300 and img[..., :3].std() > 0.05
