@@ -34,8 +34,6 @@ import math
 import os
 import sys
 
-import numpy as np
-
 from .errors import ConegraspError, InputError
 
 EXIT_FORCE_CLOSURE = 0
@@ -88,6 +86,8 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def _jsonable(x):
+    import numpy as np
+
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -114,6 +114,8 @@ def _jsonable(x):
 
 def problem1_dict(problem, res) -> dict:
     """JSON-ready view of a :class:`~conegrasp.search.Problem1Result`."""
+    import numpy as np
+
     ver = res.verify(problem)
     cert = ver["certificate"]
     g = problem.grasp
@@ -269,6 +271,8 @@ def kappa_resolution(problem) -> float:
 
 
 def cmd_curve(args, spec) -> dict:
+    import numpy as np
+
     from .tolerance import solve_problem3
 
     problem = _load(spec)

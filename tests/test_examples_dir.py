@@ -61,3 +61,14 @@ def test_example_commands_as_written(cmd, tmp_path):
     p = subprocess.run([sys.executable, "-m", "conegrasp", *args], capture_output=True, text=True,
                        timeout=1200, cwd=ROOT)
     assert p.returncode == 0, p.stderr
+
+
+def test_readme_builds_a_grasp_in_code(tmp_path, monkeypatch, capsys):
+    """The README's "Building a grasp in code" block runs as printed."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("### Building a grasp in code", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert out.startswith("Problem1Result(force-closure") and "force-closure up to rho^U" in out
+    assert (tmp_path / "cube.png").stat().st_size > 5000
