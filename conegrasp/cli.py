@@ -635,6 +635,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("conegrasp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. piped into `head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     cmd, text = {"check": (cmd_check, text_check), "tolerance": (cmd_tolerance, text_tolerance),
                  "curve": (cmd_curve, text_curve), "show": (cmd_show, text_check)}[args.command]
     specs = list(args.spec)

@@ -485,18 +485,20 @@ def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
         ax.view_init(elev=elev, azim=azim)
         ax.set_xlabel("x"); ax.set_ylabel("y"); ax.set_zlabel("z")
         ax.tick_params(labelsize=7)
-        handles = [Patch(facecolor=COLORS["object"], edgecolor="0.4", label="object"),
-                   Line2D([], [], marker="o", ls="none", color=COLORS["nominal"], label="nominal contact $r_0$"),
-                   Line2D([], [], marker="o", ls="none", color=COLORS["placed"], label="worst placement $r^*$"),
-                   Patch(facecolor=COLORS["cone"], label="friction cone at $r^*$ ($\\mu_0/\\kappa$)"),
-                   Line2D([], [], color=COLORS["velocity"], label="velocity under $u^*$")]
+        handles = []
+        if view.object_parts:
+            handles.append(Patch(facecolor=COLORS["object"], edgecolor="0.4", label="object"))
         if view.regions:
-            handles.insert(1, Patch(facecolor=COLORS["region"], label="region $R_i$ ($\\|r-r_0\\|\\leq\\rho$)"))
+            handles.append(Patch(facecolor=COLORS["region"], label="region $R_i$ ($\\|r-r_0\\|\\leq\\rho$)"))
+        handles += [Line2D([], [], marker="o", ls="none", color=COLORS["nominal"], label="nominal contact $r_0$"),
+                    Line2D([], [], marker="o", ls="none", color=COLORS["placed"], label="worst placement $r^*$")]
         if moved.any():
-            handles.insert(4, Line2D([], [], color=COLORS["displacement"], label="displacement $r^*-r_0$"))
-        handles.append(Line2D([], [], color=COLORS["screw_axis"], ls="-.",
-                              label="screw axis of $u^*$" if view.screw.kind == "rotation"
-                              else "$u^*$ (translation)"))
+            handles.append(Line2D([], [], color=COLORS["displacement"], label="displacement $r^*-r_0$"))
+        handles += [Patch(facecolor=COLORS["cone"], label="friction cone at $r^*$ ($\\mu_0/\\kappa$)"),
+                    Line2D([], [], color=COLORS["velocity"], label="velocity under $u^*$"),
+                    Line2D([], [], color=COLORS["screw_axis"], ls="-.",
+                           label="screw axis of $u^*$" if view.screw.kind == "rotation"
+                           else "$u^*$ (translation)")]
         ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
         ax.set_title(f"{view.title}\n{view.subtitle}", fontsize=8.5)
         fig.savefig(path, dpi=dpi)

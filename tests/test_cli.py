@@ -271,3 +271,10 @@ def test_tolerance_plot(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["plot"] == str(p1)
     img = mpimg.imread(p1)
     assert img.shape[0] > 300 and img[..., :3].std() > 0.05
+
+
+def test_bench_through_the_cli(capsys):
+    assert main(["bench", "--only", "oracle", "--repeats", "1", "--qhull-repeats", "1",
+                 "--edges", "4", "--json"]) == 0
+    assert "oracle" in json.loads(capsys.readouterr().out)
+    assert main(["bench", "--edges", "2"]) == 2
