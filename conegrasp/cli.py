@@ -230,6 +230,10 @@ def cmd_tolerance(args, spec) -> dict:
     if args.method == "global":
         from .bounds import solve_problem2_global
 
+        if args.plot:
+            raise InputError("plot", "is not available with --method global (it has no "
+                             "zeta*(rho) samples to draw); use a local method")
+
         eps = 1e-3 if args.tol is None else args.tol
         res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet)
         return {"spec": problem.name, "kappa": kappa, "method": "global", "rho_s": res.rho_s,
