@@ -63,6 +63,7 @@ def test_example_commands_as_written(cmd, tmp_path):
     assert p.returncode == 0, p.stderr
 
 
+@pytest.mark.slow
 def test_readme_builds_a_grasp_in_code(tmp_path, monkeypatch, capsys):
     """The README's "Building a grasp in code" block runs as printed."""
     text = (ROOT / "README.md").read_text()
