@@ -110,6 +110,12 @@ class Problem1Result:
         """:class:`~conegrasp.verdict.Verdict` (compares equal to its string)."""
         return Verdict.of(self.force_closure)
 
+    def __repr__(self) -> str:
+        cert = ", certified" if self.certified else ""
+        return (f"Problem1Result({self.verdict}{cert}, zeta*={self.zeta_star:.6g}, "
+                f"kappa={self.kappa:g}, rho={self.rho:g}, method={self.method!r}, "
+                f"time={self.time:.3g} s)")
+
     def displacement(self) -> float:
         """max_i ‖r*_i − r0_i‖: r* lies in the regions of this radius too (length units)."""
         if self.problem is None:
