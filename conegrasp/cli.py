@@ -162,7 +162,7 @@ def problem1_dict(problem, res) -> dict:
         },
         "placements_in_regions": ver["placements_in_regions"],
         "zero_band": problem.grasp.scale() * res.oracle.tol.zero_margin,
-        "decision_band": problem.grasp.scale() * res.oracle.tol.decision,
+        "decision_band": problem.grasp.scale() * res.oracle.tol.margin_decision,
     }
     out.update({k: v for k, v in res.extra.items() if k not in out})
     return out
@@ -187,7 +187,7 @@ def problem2_dict(problem, res) -> dict:
         "proven": res.proven, "undecided_from": res.undecided_from,
         "rechecks": res.rechecks, "recheck_iterations": res.recheck_iterations,
         "zero_band": problem.grasp.scale() * _tolerances().zero_margin,
-        "decision_band": problem.grasp.scale() * _tolerances().decision,
+        "decision_band": problem.grasp.scale() * _tolerances().margin_decision,
     }
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
@@ -401,9 +401,9 @@ def text_check(d) -> str:
              f"{_fmt(d['zeta_star_upper'])}]"]
     band = d.get("zero_band")
     if band is not None and abs(d["zeta_star"]) <= d.get("decision_band", band):
-        lines.append(f"  |zeta*| is within the tolerance band: |zeta*| < {band:.1e} counts as 0 "
-                     f"(not force-closure), and a margin under {d['decision_band']:.1e} leaves the "
-                     "verdict to the oracle's verified evidence")
+        lines.append(f"  |zeta*| is within the tolerance band {d['decision_band']:.1e}: a local "
+                     "search cannot tell such a zeta* from 0, so the answer is undecided unless a "
+                     "verified consistent twist proves not force-closure")
     lines += ["  u* = [" + " ".join(f"{v:+.5f}" for v in d["twist"]) + "]",
               "  worst placement r*:"]
     for c in d["per_contact"]:
@@ -444,13 +444,11 @@ def text_tolerance(d) -> str:
                 mark, near = "  (*)", True
             lines.append(f"  {it['loop']:>4}  {it['rho1']:.4f}  {it['rho2']:.4f}  {it['rho']:.4f}  "
                          f"{z:+.4e}  {it.get('verdict', '-')}{mark}")
-        if band is not None:
-            lines.append(f"  each loop sets rho1 = rho when zeta* < -{band:.1e} (below 0 beyond "
-                         "round-off: force-closure), else rho2 = rho")
+        lines.append("  a loop sets rho1 = rho only on a force-closure answer; not force-closure "
+                     "and undecided set rho2 = rho (undecided counts as unsafe)")
         if near:
-            lines.append(f"  (*) tolerance band: |zeta*| <= {dband:.1e} (the oracle's decision "
-                         "tolerance); the evidence at r* cannot settle the verdict that close to 0, "
-                         "and the loop follows the sign of zeta*")
+            lines.append(f"  (*) tolerance band: |zeta*| <= {dband:.1e}; a force-closure answer "
+                         "there would be undecided, a verified twist still proves not force-closure")
     return "\n".join(lines)
 
 

@@ -80,8 +80,10 @@ def main(argv=None) -> int:
                      "rho_s": rho_s, "rho_s_upper_certified": up,
                      "rho_s_above_check_witness": rho_s > first_nfc + 1e-12,
                      "rho_s_above_own_witness": rho_s > up + 1e-12})
-        if len(rows) % 20 == 0:
-            print(f"  {len(rows)}/{args.n} grasps ({time.perf_counter() - t0:.0f} s)",
+        if len(rows) % 10 == 0:
+            print(f"  {len(rows)}/{args.n} grasps ({time.perf_counter() - t0:.0f} s): false "
+                  f"force-closure {sum(r['false_force_closure'] for r in rows)}, rho^S above a "
+                  f"check witness {sum(r['rho_s_above_check_witness'] for r in rows)}",
                   file=sys.stderr, flush=True)
     n = len(rows)
     summary = {"version": cg.__file__, "grasps": n, "tried": tried,
