@@ -965,6 +965,10 @@ class Problem2GlobalResult:
         return f"{lo_txt}; {hi_txt}"
 
 
+#: the local Algorithm 2 that finds the upper end runs to a bracket of this fraction of ρ^U
+#: (its witness radius, not its bracket, is what the global search uses)
+LOCAL_EPS = 2e-3
+
 #: seconds of one proving decision when no other limit applies
 PROOF_TIME_LIMIT = 60.0
 
@@ -1074,10 +1078,14 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
     else:
         # 1. the upper end from the local Algorithm 2 (verified witnesses only)
         t1 = time.perf_counter()
-        loc = solve_problem2(problem, kappa, ru, max(eps_rho, 1e-6 * max(ru, 1.0)), rng=rng,
-                             tol=tol)
+        loc = solve_problem2(problem, kappa, ru, max(eps_rho, LOCAL_EPS * ru), rng=rng,
+                             tol=tol, recheck_boost=0)
         if loc.witness is not None and loc.rho_s_upper_certified < st["hi"]:
-            st["hi"], st["wit"] = loc.rho_s_upper_certified, loc.witness
+            lw = loc.witness
+            st["hi"] = loc.rho_s_upper_certified
+            st["wit"] = Witness(lw.twist, lw.params, lw.placement, lw.normals, lw.zeta_star,
+                                loc.rho_s_upper_certified, lw.oracle,
+                                lw.force_closure is False and bool(lw.oracle.verify().ok))
         record(loc.rho_s_upper_certified, "witness" if loc.witness is not None else "undecided",
                -math.inf if loc.witness is None else loc.witness.zeta_star, math.inf,
                time.perf_counter() - t1, "local")

@@ -816,3 +816,4 @@ def build_closure_problem(grasp: Grasp, kappa: float = 1.0):
             cons.append(cp.SOC(X[idx[0], j], X[idx[1:], j]))
     cons.append(cp.sum(X[layout.normal_index, :]) <= 1)
     return cp.Problem(cp.Maximize(s), cons), Gp, s
+

@@ -250,7 +250,8 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     recheck_boost : int
         The final ρ1 (and a force-closure answer at ρ^U) is re-checked by a
         cold search with this many times the starts and another seed; if that
-        refutes it, the search goes on below.
+        refutes it, the search goes on below. 0 skips the re-check (used by the
+        global method, which proves the lower end by other means).
 
     Returns
     -------
@@ -304,10 +305,13 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     rU = f(rho_upper)
     br.add(rU)
     if rU.verdict.safe:
-        rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
-        br.add(rc)
-        if rc.verdict.safe:
-            return result(rho_upper, "force-closure up to rho^U", max(rU.zeta_star, rc.zeta_star),
+        zU = rU.zeta_star
+        if recheck_boost >= 1:
+            rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
+            br.add(rc)
+            zU = max(zU, rc.zeta_star)
+        if br.rho2 >= rho_upper and not br.unsafe:
+            return result(rho_upper, "force-closure up to rho^U", zU,
                           bracket=(rho_upper, rho_upper))
     loop = 0
     misses = 0
@@ -364,7 +368,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
             misses = 0 if (len(sides) == 2 or len(probes) == 1) else misses + 1
         # the final ρ1: a cold search with more starts and another seed must agree
         rho1 = br.rho1
-        if rho1 <= 0 or rechecks >= MAX_RECHECKS:
+        if rho1 <= 0 or rechecks >= MAX_RECHECKS or recheck_boost < 1:
             break
         rc = run(rho1, "recheck", boost=recheck_boost, seed_offset=7919 * (rechecks + 1))
         if rc.verdict.safe:
@@ -451,8 +455,8 @@ def critical_kappa(problem: UncertainGrasp, *, kappa_max: float = 1e8, rel_tol: 
     oracle = Oracle(tol=tol, value=False)
     g = problem.grasp
 
-    def fc(k):
-        return oracle.test(g, k).force_closure is True
+    def fc(k):  # only a certified force-closure counts (undecided is unsafe)
+        return Verdict.of(oracle.test(g, k).force_closure).safe
 
     if not fc(1.0):
         return 1.0
