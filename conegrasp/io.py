@@ -3,6 +3,7 @@
 A grasp file::
 
     name: my-grasp                # optional
+    units: mm                     # optional: length unit of positions, radii and mu_s
     rho_upper: 4.0                # optional: default ρ^U for Algorithm 2
     allow_singular: false         # optional: let mesh regions cross sharp edges
     object:                       # optional: a meshed object (any format trimesh reads)
@@ -10,6 +11,8 @@ A grasp file::
       scale: 1.0                  # optional
       units: mm                   # optional
       normals: faces              # optional: faces (each facet's normal) | smooth (Phong)
+      repair: true                # optional: merge seams, drop slivers, fix winding (reported)
+      body: 0                     # optional: which body of a multi-body mesh (or largest)
     contacts:
       - type: SFCe                # FPC | PCwF | SFCl | SFCe (case-insensitive)
         position: [-25, 25, 15]
@@ -23,12 +26,33 @@ A contact with no ``surface`` stays fixed when ρ > 0 — unless the file names 
 object mesh, in which case it is snapped to the closest mesh point and slides
 on the mesh. Surface kinds are listed in :data:`conegrasp.surfaces.SURFACE_TYPES`.
 Every problem raises :class:`~conegrasp.errors.InputError` naming the field.
+
+Reading rules (the same for YAML and JSON):
+
+* YAML is read with YAML 1.2 core-schema scalars: ``1e-3`` and ``.5`` are
+  numbers, ``yes``/``on`` are strings (only ``true``/``false`` are booleans),
+  ``017`` is seventeen.
+* Strings are never numbers: ``position: [0, '1e5', 0]`` is refused.
+* Every number must be finite and at most :data:`MAX_MAGNITUDE` in size
+  (a 400-digit integer or ``1e200`` is refused, naming the field).
+* A key given twice in one mapping is refused.
+* A non-zero ``mu`` or ``mu_s`` on an FPC contact (frictionless by
+  definition) is refused rather than silently ignored (``0`` is accepted;
+  ``mu_s`` on a PCwF contact is ignored, the model has no torsion).
+* ``units`` (one of :data:`~conegrasp.surfaces.mesh.LENGTH_UNITS`, default
+  ``mm``) is the length unit of every length in the file: positions, surface
+  radii and points, ``rho_upper``, ``mu_s`` and ``object.snap_tolerance``. The
+  numbers are used as written (nothing is converted except the object mesh,
+  which ``object.units`` converts into the file's unit), so ζ* and ρ^S come
+  out in this unit.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +65,18 @@ from .problem import UncertainGrasp
 from .surfaces import parse_surface
 
 CONTACT_KEYS = {"type", "position", "normal", "mu", "mu_s", "surface", "name"}
-TOP_KEYS = {"name", "contacts", "rho_upper", "object", "allow_singular", "description"}
+TOP_KEYS = {"name", "contacts", "rho_upper", "object", "allow_singular", "description", "units"}
+
+MAX_MAGNITUDE = 1e6
+"""Largest absolute value of a number in a grasp file (lengths in the file's
+unit): beyond it the conic programs lose all accuracy, so such a file is
+refused at the door rather than answered wrongly."""
+
+DEFAULT_UNITS = "mm"
+"""Length unit of a grasp file without ``units`` (the paper's examples)."""
+
+#: keys whose string values are text, never numbers in disguise
+_TEXT_KEYS = {"name", "description", "mesh", "type", "units", "grasp_units", "normals", "body"}
 
 #: largest angle (degrees) between a file's normal and the mesh normal at the snapped point
 MESH_NORMAL_AGREEMENT_DEG = 5.0
@@ -64,34 +99,197 @@ def load_spec(spec: str) -> UncertainGrasp:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("spec", f"cannot read {spec!r}: {exc.__class__.__name__}") from None
     data = parse_text(text, path.suffix.lower(), spec)
-    return problem_from_dict(data, base_dir=path.parent, default_name=path.stem)
+    try:
+        return problem_from_dict(data, base_dir=path.parent, default_name=path.stem)
+    except RecursionError:
+        raise InputError("spec", f"{spec}: nested too deeply") from None
 
 
 def parse_text(text: str, suffix: str, label: str = "file"):
-    """Parse YAML or JSON text (JSON by suffix ``.json``, YAML otherwise)."""
-    if suffix == ".json":
+    """Parse YAML or JSON text (JSON by suffix ``.json``, YAML otherwise).
+
+    YAML is read with :class:`GraspLoader` (YAML 1.2 numbers, no duplicate
+    keys); JSON refuses duplicate keys too. Very deep nesting is refused.
+    """
+    try:
+        if suffix == ".json":
+            try:
+                return json.loads(text, object_pairs_hook=_json_pairs, parse_int=_parse_int,
+                                  parse_constant=float)
+            except json.JSONDecodeError as exc:
+                raise InputError("spec", f"{label}: malformed JSON at line {exc.lineno}: "
+                                 f"{exc.msg}") from None
+        import yaml
+
         try:
-            return json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError("spec", f"{label}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+            return yaml.load(text, Loader=grasp_loader())
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise InputError("spec", f"{label}: malformed YAML{where}") from None
+    except RecursionError:
+        raise InputError("spec", f"{label}: nested too deeply") from None
+
+
+def _parse_int(text: str):
+    """JSON/YAML integers: exact when short, else a float (inf beyond range: refused later)."""
+    digits = text.lstrip("+-")
+    if len(digits) > 4000:      # beyond Python's int-from-text limit: surely too large
+        return -math.inf if text.startswith("-") else math.inf
+    return int(text)
+
+
+def _json_pairs(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise InputError(str(k), "duplicate key (give each key once)")
+        out[k] = v
+    return out
+
+
+_YAML12_FLOAT = re.compile(r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+                              |[-+]?\.(?:inf|Inf|INF)
+                              |\.(?:nan|NaN|NAN))$""", re.X)
+_YAML12_INT = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_YAML12_BOOL = re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$")
+_LOADER = None
+
+
+def grasp_loader():
+    """A :class:`yaml.SafeLoader` subclass with YAML 1.2 core-schema scalars.
+
+    PyYAML implements YAML 1.1, where ``1e-3`` is a string and ``yes`` a
+    boolean. This loader resolves plain scalars as YAML 1.2 does (ints,
+    floats with or without a dot, ``.inf``/``.nan``, ``true``/``false``) and
+    refuses a key given twice in one mapping.
+    """
+    global _LOADER
+    if _LOADER is not None:
+        return _LOADER
     import yaml
 
+    class GraspLoader(yaml.SafeLoader):
+        pass
+
+    drop = {"tag:yaml.org,2002:float", "tag:yaml.org,2002:int", "tag:yaml.org,2002:bool"}
+    GraspLoader.yaml_implicit_resolvers = {
+        k: [(tag, rx) for tag, rx in v if tag not in drop]
+        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    GraspLoader.add_implicit_resolver("tag:yaml.org,2002:bool", _YAML12_BOOL, list("tTfF"))
+    GraspLoader.add_implicit_resolver("tag:yaml.org,2002:int", _YAML12_INT, list("-+0123456789"))
+    GraspLoader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT,
+                                      list("-+0123456789."))
+
+    def construct_int(loader, node):
+        text = loader.construct_scalar(node)
+        if text.startswith(("0o", "0x")):
+            return int(text, 0)
+        return _parse_int(text)
+
+    def construct_float(loader, node):
+        text = loader.construct_scalar(node).lower()
+        if text.lstrip("+-") == ".inf":
+            return -math.inf if text.startswith("-") else math.inf
+        if text == ".nan":
+            return math.nan
+        return float(text)
+
+    def construct_mapping(loader, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = loader.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                raise InputError("spec", f"unhashable mapping key at line "
+                                 f"{key_node.start_mark.line + 1}") from None
+            if key in seen:
+                raise InputError(str(key), f"duplicate key at line {key_node.start_mark.line + 1}"
+                                 f" (first at line {seen[key]}; give each key once)")
+            seen[key] = key_node.start_mark.line + 1
+        return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+    GraspLoader.add_constructor("tag:yaml.org,2002:int", construct_int)
+    GraspLoader.add_constructor("tag:yaml.org,2002:float", construct_float)
+    GraspLoader.construct_mapping = construct_mapping
+    _LOADER = GraspLoader
+    return GraspLoader
+
+
+def check_numbers(data, where: str = "") -> None:
+    """Refuse numbers in disguise and numbers out of range anywhere in a parsed file.
+
+    Walks the parsed tree (iteratively: no recursion limit). A string that
+    reads as a number (``'1e5'``) outside the text keys, a boolean inside a
+    list of numbers, a non-finite number or one above :data:`MAX_MAGNITUDE`
+    raises :class:`InputError` naming its field (``contacts[1].position``) and
+    the element (``[2]``).
+    """
+    stack = [(data, where, None, "")]          # value, field path, its key, index suffix
+    while stack:
+        x, path, key, idx = stack.pop()
+        at = f" (element {idx})" if idx else ""
+        if isinstance(x, dict):
+            for k, v in x.items():
+                stack.append((v, f"{path}{idx}.{k}" if path or idx else str(k), str(k), ""))
+        elif isinstance(x, list):
+            for i, v in enumerate(x):
+                if isinstance(v, bool) and any(isinstance(w, (int, float)) and not
+                                               isinstance(w, bool) for w in x):
+                    raise InputError(path, f"must hold numbers, got {v!r} at element {idx}[{i}]")
+                stack.append((v, path, key, f"{idx}[{i}]"))
+        elif isinstance(x, bool) or x is None:
+            continue
+        elif isinstance(x, int):
+            if abs(x) > MAX_MAGNITUDE:
+                raise InputError(path, f"is too large{at}: |x| > {MAX_MAGNITUDE:g}")
+        elif isinstance(x, float):
+            if math.isnan(x):
+                raise InputError(path, f"must be finite{at}, got NaN")
+            if math.isinf(x):
+                raise InputError(path, f"must be finite{at} (no inf; |x| <= {MAX_MAGNITUDE:g})")
+            if abs(x) > MAX_MAGNITUDE:
+                raise InputError(path, f"is too large{at}: |x| = {abs(x):.3g} > {MAX_MAGNITUDE:g}")
+        elif isinstance(x, str) and key not in _TEXT_KEYS and _looks_numeric(x):
+            raise InputError(path, f"must be a number{at}, got the string {x!r} (remove the quotes)")
+
+
+def _looks_numeric(text: str) -> bool:
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise InputError("spec", f"{label}: malformed YAML{where}") from None
+        float(text.strip())
+    except ValueError:
+        return False
+    return True
+
+
+def file_units(data) -> str:
+    """The length unit a parsed grasp file declares (``units``), default :data:`DEFAULT_UNITS`."""
+    from .surfaces.mesh import LENGTH_UNITS
+
+    units = data.get("units", DEFAULT_UNITS) if isinstance(data, dict) else DEFAULT_UNITS
+    if not isinstance(units, str) or units.strip().lower() not in LENGTH_UNITS:
+        raise InputError("units", f"unknown length unit {units!r} (known: {', '.join(LENGTH_UNITS)})")
+    return units.strip().lower()
 
 
 def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") -> UncertainGrasp:
-    """Build an :class:`UncertainGrasp` from a parsed grasp file."""
+    """Build an :class:`UncertainGrasp` from a parsed grasp file.
+
+    The problem carries the file's length unit (``units``) and the repairs
+    made to its object mesh (``mesh_repairs``, also noted on stderr).
+    """
     base_dir = Path(base_dir)
     if not isinstance(data, dict):
         raise InputError("spec", "a grasp file must be a mapping with a 'contacts' list")
     unknown = set(data) - TOP_KEYS
     if unknown:
-        raise InputError(sorted(unknown)[0], f"unknown key (expected some of {', '.join(sorted(TOP_KEYS))})")
+        raise InputError(sorted(map(str, unknown))[0],
+                         f"unknown key (expected some of {', '.join(sorted(TOP_KEYS))})")
+    check_numbers(data)
+    units = file_units(data)
     items = data.get("contacts")
     if not isinstance(items, list) or not items:
         raise InputError("contacts", "must be a non-empty list of contacts")
@@ -102,14 +300,19 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
             raise InputError("object", "must be a mapping with a 'mesh' path")
         from .surfaces.mesh import load_mesh_object
 
-        mesh = load_mesh_object(obj, base_dir, where="object")
+        if "grasp_units" in obj and str(obj["grasp_units"]).lower() != units:
+            raise InputError("object.grasp_units", f"contradicts the file's units ({units}); "
+                             "give the unit once, as the top-level 'units'")
+        mesh = load_mesh_object({**obj, "grasp_units": units}, base_dir, where="object")
+        for note in mesh.repairs:
+            print(f"conegrasp: note: object.mesh: {note}", file=sys.stderr)
     allow_singular = data.get("allow_singular", False)
     if not isinstance(allow_singular, bool):
         raise InputError("allow_singular", "must be true or false")
     contacts, surfaces = [], []
     for i, item in enumerate(items):
         where = f"contacts[{i}]"
-        c, s = _contact_from_dict(item, where, mesh)
+        c, s = _contact_from_dict(item, where, mesh, units)
         contacts.append(c)
         surfaces.append(s)
     hint = data.get("rho_upper")
@@ -119,15 +322,16 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
     if not isinstance(name, str):
         raise InputError("name", "must be a string")
     return UncertainGrasp(Grasp(tuple(contacts), name), tuple(surfaces), rho_upper_hint=hint,
-                          name=name, allow_singular=allow_singular)
+                          name=name, allow_singular=allow_singular, units=units,
+                          mesh_repairs=tuple(mesh.repairs) if mesh is not None else ())
 
 
-def _contact_from_dict(item, where: str, mesh):
+def _contact_from_dict(item, where: str, mesh, units: str = DEFAULT_UNITS):
     if not isinstance(item, dict):
         raise InputError(where, "must be a mapping with type, position, normal, ...")
     unknown = set(item) - CONTACT_KEYS
     if unknown:
-        raise InputError(f"{where}.{sorted(unknown)[0]}",
+        raise InputError(f"{where}.{sorted(map(str, unknown))[0]}",
                          f"unknown key (expected some of {', '.join(sorted(CONTACT_KEYS))})")
     for key in ("type", "position"):
         if key not in item:
@@ -139,6 +343,12 @@ def _contact_from_dict(item, where: str, mesh):
         raise InputError(f"{where}.mu", f"is required for a {ctype.value} contact")
     if ctype.is_soft and "mu_s" not in item:
         raise InputError(f"{where}.mu_s", f"is required for a {ctype.value} contact")
+    for key in ("mu", "mu_s"):
+        if not ctype.has_friction and item.get(key, 0) != 0:
+            raise InputError(f"{where}.{key}", f"an FPC contact is frictionless: {key} = "
+                             f"{item[key]!r} would be ignored; remove it (or make the contact PCwF)")
+    mu = as_scalar(item["mu"], f"{where}.mu", minimum=0.0) if "mu" in item else 0.0
+    mu_s = as_scalar(item["mu_s"], f"{where}.mu_s", minimum=0.0) if "mu_s" in item else 0.0
     surface = None
     if item.get("surface") is not None:
         surface = parse_surface(item["surface"], f"{where}.surface", position, normal)
@@ -155,6 +365,10 @@ def _contact_from_dict(item, where: str, mesh):
         surface = mesh
     if normal is None:
         raise InputError(f"{where}.normal", "is required when the contact has no surface or mesh")
-    c = Contact(ctype, position, normal, item.get("mu", 0.0), item.get("mu_s", 0.0),
-                name=str(item.get("name", f"C{int(where[9:-1]) + 1}")), where=where)
+    if surface is not None:
+        surface.units = units
+    name = item.get("name", f"C{int(where[9:-1]) + 1}")
+    if not isinstance(name, (str, int)) or isinstance(name, bool):
+        raise InputError(f"{where}.name", "must be a string")
+    c = Contact(ctype, position, normal, mu, mu_s, name=str(name), where=where)
     return c, surface

@@ -32,6 +32,11 @@ class UncertainGrasp:
     name : str
     allow_singular : bool
         Let regions extend past singular points of their surfaces (meshes).
+    units : str
+        Length unit of positions, radii and μ_s (grasp files: ``units``,
+        default mm); ζ* and ρ^S are in this unit.
+    mesh_repairs : tuple of str
+        What was repaired in the object mesh on loading (empty if nothing).
     """
 
     grasp: Grasp
@@ -39,6 +44,8 @@ class UncertainGrasp:
     rho_upper_hint: float | None = None
     name: str = ""
     allow_singular: bool = False
+    units: str = "mm"
+    mesh_repairs: tuple = ()
 
     def __post_init__(self):
         s = tuple(self.surfaces) if self.surfaces else (None,) * self.grasp.m
@@ -80,9 +87,23 @@ class UncertainGrasp:
             return self.grasp.scale()
         return ru
 
+    def rho_upper_source(self) -> str:
+        """Where :meth:`default_rho_upper` takes ρ^U from.
+
+        ``"file"`` (the file's or example's ``rho_upper``), ``"surfaces"``
+        (the regular bound: face edges, sharp mesh edges, patch limits) or
+        ``"grasp size"`` (every region is unbounded, e.g. planes without a
+        ``polygon``: ρ^U is the grasp's characteristic length
+        :meth:`~conegrasp.grasp.Grasp.scale`, not a property of the object).
+        """
+        ru = math.inf if self.allow_singular else self.rho_upper_regular()
+        if self.rho_upper_hint is not None and self.rho_upper_hint <= ru:
+            return "file"
+        return "grasp size" if math.isinf(ru) else "surfaces"
+
     def transformed(self, rotation, translation) -> "UncertainGrasp":
         """The whole scene (contacts and surfaces) after the rigid motion x → R x + p."""
         R, p = np.asarray(rotation, float), np.asarray(translation, float)
         surfaces = tuple(None if s is None else s.transformed(R, p) for s in self.surfaces)
         return UncertainGrasp(self.grasp.transformed(R, p), surfaces, self.rho_upper_hint,
-                              self.name, self.allow_singular)
+                              self.name, self.allow_singular, self.units, self.mesh_repairs)

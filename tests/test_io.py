@@ -16,9 +16,13 @@ def wedge_dict():
     P = wedge_problem()
     out = {"name": "wedge-file", "rho_upper": 4.0, "contacts": []}
     for c in P.grasp.contacts:
-        out["contacts"].append({"type": c.type.value, "position": c.position.tolist(),
-                                "normal": c.normal.tolist(), "mu": c.mu, "mu_s": 0.2,
-                                "surface": "plane"})
+        item = {"type": c.type.value, "position": c.position.tolist(),
+                "normal": c.normal.tolist(), "surface": "plane"}
+        if c.type.has_friction:
+            item["mu"] = c.mu
+        if c.type.is_soft:
+            item["mu_s"] = 0.2
+        out["contacts"].append(item)
     return out
 
 

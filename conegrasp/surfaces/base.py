@@ -121,6 +121,8 @@ class Surface(ABC):
     """Geometry on which a contact slides."""
 
     kind: str = "surface"
+    #: length unit of the surface's coordinates, printed beside lengths in messages
+    units: str = ""
 
     @abstractmethod
     def closest(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -148,13 +150,20 @@ class Surface(ABC):
         center = np.asarray(center, dtype=float)
         pt, n, dist = self.closest(center)
         if dist > on_surface_tol * max(1.0, float(np.linalg.norm(center))):
-            raise InputError(f"{where}.position", f"is {dist:.3g} away from its {self.kind} surface")
+            raise InputError(f"{where}.position", f"is {dist:.3g}{self._u} away from its "
+                             f"{self.kind} surface")
         if not allow_singular:
             ru = self.rho_upper(pt)
             if rho > ru * (1 + 1e-12):
-                raise RegionError(f"{where}.rho", f"radius {rho:g} leaves the regular part of the "
-                                  f"{self.kind} surface (rho^U = {ru:.6g})", ru)
+                raise RegionError(f"{where}.rho", f"radius {rho:g}{self._u} leaves the regular part "
+                                  f"of the {self.kind} surface (rho^U = {ru:.6g}{self._u}); "
+                                  "use a smaller rho or allow_singular: true", ru)
         return self._make_region(pt, n, float(rho))
+
+    @property
+    def _u(self) -> str:
+        """`` mm`` (a space and the unit) for messages, or nothing if the unit is unknown."""
+        return f" {self.units}" if self.units else ""
 
     def to_spec(self) -> dict:
         """Grasp-file representation (see :mod:`conegrasp.io`)."""

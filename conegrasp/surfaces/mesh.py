@@ -164,6 +164,299 @@ def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
                          "flip the winding")
 
 
+# ---------------------------------------------------------------------------
+# repair on load, bodies
+# ---------------------------------------------------------------------------
+
+MAX_SLIVER_REPAIRS = 1000
+"""Most degenerate faces :func:`repair_mesh` fixes one by one; beyond that the
+mesh is refused (remesh it)."""
+
+NEEDLE_RATIO = 1e-2
+"""A degenerate face whose shortest edge is below this fraction of its longest
+is a *needle* (its short edge is collapsed); otherwise it is a *cap* (a vertex
+on the opposite edge: that edge is flipped, which leaves the surface as it
+was)."""
+
+SELF_INTERSECTION_TOL = 1e-9
+"""Relative tolerance (of an edge's length) of the segment-triangle tests
+that look for self-intersections."""
+
+_REMEDY = ("repair it in a mesh tool (e.g. trimesh: mesh.fill_holes(), or "
+           "MeshLab/Blender 'make manifold') and save it again")
+
+
+def _degenerate(V, F, area_tol) -> np.ndarray:
+    """(k,) indices of faces with a repeated vertex or an area at most ``area_tol``."""
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    T = V[F]
+    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    return np.flatnonzero(rep | (area <= area_tol))
+
+
+def _fix_degenerate(V, F, area_tol, where):
+    """Remove zero-area faces without opening the surface.
+
+    A face with a repeated vertex index is dropped (its edge uses cancel). A
+    *needle* (one edge much shorter than the others, :data:`NEEDLE_RATIO`) has
+    that edge collapsed to its midpoint, which removes it and the face across
+    the short edge; a *cap* (a vertex lying on the opposite edge) has that
+    edge flipped with the neighbouring face, which replaces the two faces by
+    two that cover the same surface.
+
+    Returns
+    -------
+    V, F : arrays
+    counts : dict
+        ``dropped``, ``collapsed``, ``flipped``.
+    """
+    V, F = V.copy(), F.copy()
+    counts = {"dropped": 0, "collapsed": 0, "flipped": 0}
+    for _ in range(MAX_SLIVER_REPAIRS + 1):
+        bad = _degenerate(V, F, area_tol)
+        if bad.size == 0:
+            return V, F, counts
+        if sum(counts.values()) >= MAX_SLIVER_REPAIRS:
+            break
+        f = int(bad[0])
+        a, b, c = (int(x) for x in F[f])
+        if a == b or b == c or c == a:
+            F = np.delete(F, f, axis=0)
+            counts["dropped"] += 1
+            continue
+        P = V[[a, b, c]]
+        L = np.linalg.norm(P[[1, 2, 0]] - P, axis=1)        # edges a-b, b-c, c-a
+        k_short, k_long = int(np.argmin(L)), int(np.argmax(L))
+        corner = [a, b, c]
+        if L[k_short] <= NEEDLE_RATIO * L[k_long]:
+            i, j = corner[k_short], corner[(k_short + 1) % 3]
+            V[i] = 0.5 * (V[i] + V[j])
+            F[F == j] = i
+            counts["collapsed"] += 1
+            continue
+        # cap: flip the long edge p→q of this face with the face holding q→p
+        p, q, r = corner[k_long], corner[(k_long + 1) % 3], corner[(k_long + 2) % 3]
+        nb = np.flatnonzero(((F[:, 0] == q) & (F[:, 1] == p)) | ((F[:, 1] == q) & (F[:, 2] == p))
+                            | ((F[:, 2] == q) & (F[:, 0] == p)))
+        if nb.size != 1:
+            break
+        g = int(nb[0])
+        d = int(next(x for x in F[g] if x not in (p, q)))
+        F[f] = (p, d, r)
+        F[g] = (d, q, r)
+        counts["flipped"] += 1
+    n = _degenerate(V, F, area_tol).size
+    raise InputError(where, f"mesh has {n} degenerate (zero-area) face{'s' if n != 1 else ''} "
+                     f"that cannot be removed without opening the surface; remesh it "
+                     f"(e.g. MeshLab 'remove duplicate/zero-area faces', then close holes)")
+
+
+def _edge_report(mesh, where, repair_hint: str = "") -> None:
+    """Raise if ``mesh`` is not a closed two-manifold, with the remedy."""
+    groups = trimesh.grouping.group_rows(mesh.edges_sorted)
+    counts = np.array([len(g) for g in groups])
+    if np.any(counts > 2):
+        raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
+                         f"shared by more than two faces{repair_hint}; {_REMEDY}")
+    if np.any(counts == 1):
+        raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
+                         f"(holes){repair_hint}; {_REMEDY}")
+
+
+def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
+    """Repair what can be repaired safely and say what was done.
+
+    In order: merge vertices duplicated at texture or normal seams (only if
+    the mesh is not closed without it), drop exact duplicate faces, remove
+    zero-area faces (:func:`_fix_degenerate`), make the winding consistent and
+    outward. Each step runs only when needed; the result must be a closed
+    two-manifold or :class:`InputError` names the remedy.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        As loaded (it is not modified).
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        Repaired copy (or the input, if nothing was needed).
+    repairs : list of str
+        One sentence per repair, e.g. ``"merged 332 vertices duplicated at
+        texture/normal seams"``.
+    """
+    repairs = []
+    m = mesh.copy()
+    if len(m.faces) == 0:
+        raise InputError(where, "mesh has no faces")
+    used = np.unique(m.faces)
+    if not np.all(np.isfinite(m.vertices[used])):
+        raise InputError(where, "mesh has non-finite vertex coordinates")
+    diag = float(np.linalg.norm(np.ptp(m.vertices[used], axis=0)))
+    if diag <= 0:
+        raise InputError(where, "mesh has zero size")
+    if not _closed(m):
+        n0 = len(np.unique(m.faces))
+        m.merge_vertices(merge_tex=True, merge_norm=True)
+        n1 = len(np.unique(m.faces))
+        if n1 < n0:
+            repairs.append(f"merged {n0 - n1} vertices duplicated at texture/normal seams")
+    keep = np.zeros(len(m.faces), bool)
+    keep[trimesh.grouping.unique_rows(np.sort(m.faces, axis=1))[0]] = True
+    if not keep.all():
+        n = int((~keep).sum())
+        m.update_faces(keep)
+        repairs.append(f"dropped {n} duplicate face{'s' if n > 1 else ''}")
+    area_tol = DEGENERATE_AREA_REL * diag ** 2
+    if _degenerate(m.vertices, m.faces, area_tol).size:
+        V, F, c = _fix_degenerate(np.asarray(m.vertices, float), np.asarray(m.faces, int),
+                                  area_tol, where)
+        m = trimesh.Trimesh(V, F, process=False)
+        m.remove_unreferenced_vertices()
+        parts = [f"{v} {k}" for k, v in (("dropped", c["dropped"]), ("collapsed (needles)",
+                 c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
+        repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
+    _edge_report(m, where)
+    if not m.is_winding_consistent:
+        before = np.asarray(m.faces).copy()
+        trimesh.repair.fix_winding(m)
+        if not m.is_winding_consistent:
+            raise InputError(where, "mesh faces cannot be oriented consistently (a non-orientable "
+                             f"surface); {_REMEDY}")
+        n = int(np.sum(np.any(np.asarray(m.faces) != before, axis=1)))
+        repairs.append(f"reoriented {n} faces for a consistent winding")
+    if m.volume < 0:
+        m.invert()
+        repairs.append("inverted the winding (faces pointed inward: negative volume)")
+    return m, repairs
+
+
+def _closed(mesh) -> bool:
+    """Every edge shared by exactly two faces."""
+    groups = trimesh.grouping.group_rows(mesh.edges_sorted, require_count=2)
+    return 2 * len(groups) == len(mesh.edges_sorted)
+
+
+def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
+    """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``).
+
+    Candidate pairs come from the R-tree of face bounding boxes (trimesh's
+    ``triangles_tree``, one bulk query); pairs sharing a vertex are skipped;
+    each remaining pair is tested by the segment-triangle (Möller–Trumbore)
+    test of the three edges of each face against the other. Coplanar
+    overlaps are not detected.
+    """
+    T = np.asarray(mesh.triangles, float)
+    F = np.asarray(mesh.faces, int)
+    lo, hi = T.min(axis=1), T.max(axis=1)
+    pad = 1e-12 * float(np.linalg.norm(mesh.extents))
+    tree = mesh.triangles_tree
+    ids, counts = tree.intersection_v(lo - pad, hi + pad)
+    a = np.repeat(np.arange(len(F)), np.asarray(counts, np.int64))
+    b = np.asarray(ids, np.int64)
+    sel = a < b
+    a, b = a[sel], b[sel]
+    share = np.zeros(len(a), bool)
+    for i in range(3):
+        for j in range(3):
+            share |= F[a, i] == F[b, j]
+    a, b = a[~share], b[~share]
+    if a.size == 0:
+        return np.zeros((0, 2), int)
+    hit = np.zeros(len(a), bool)
+    for A, B in ((a, b), (b, a)):
+        for k in range(3):
+            P0, P1 = T[A, k], T[A, (k + 1) % 3]
+            hit |= _segment_hits_triangle(P0, P1, T[B])
+    pairs = np.stack([a[hit], b[hit]], axis=1)
+    return pairs[:limit]
+
+
+def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
+    """(k,) bool: segment P0[j]–P1[j] crosses the interior of triangle tri[j] (k, 3, 3)."""
+    d = P1 - P0
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    L = np.linalg.norm(d, axis=1) * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    ok = np.abs(det) > SELF_INTERSECTION_TOL * np.maximum(L, 1e-300)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = P0 - tri[:, 0]
+    u = inv * np.einsum("ij,ij->i", s, h)
+    q = np.cross(s, e1)
+    v = inv * np.einsum("ij,ij->i", d, q)
+    t = inv * np.einsum("ij,ij->i", e2, q)
+    eps = SELF_INTERSECTION_TOL
+    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+
+
+def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
+    """Make the object one rigid, closed surface with nothing buried inside.
+
+    The mesh is split into connected bodies. A body whose surface crosses
+    itself is refused. Several bodies are united with manifold3d's exact
+    boolean (``trimesh.boolean.union(engine="manifold")``): overlapping or
+    nested bodies become one solid whose surface holds no face inside the
+    object (a contact can never snap onto a buried face). If the union still
+    has several disjoint pieces the file must name one with ``body``: an
+    index into the pieces sorted by decreasing volume (0 = largest) or
+    ``largest``.
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+    repairs : list of str
+    """
+    repairs = []
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) <= 1:
+        bodies = [mesh]
+    for k, bd in enumerate(bodies):
+        hits = self_intersections(bd, limit=1)
+        if len(hits):
+            raise InputError(f"{where}.mesh", f"the surface of body {k} crosses itself (faces "
+                             f"{hits[0][0]} and {hits[0][1]}): such a surface bounds no solid; "
+                             "split it into closed bodies that may overlap (they are united), "
+                             "or fix it in a mesh tool")
+    if len(bodies) > 1:
+        for bd in bodies:
+            if bd.volume < 0:
+                bd.invert()
+        try:
+            union = trimesh.boolean.union(bodies, engine="manifold")
+        except Exception as exc:  # manifold3d missing or failing: say so
+            raise InputError(f"{where}.mesh", f"{len(bodies)} bodies could not be united "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+                             "install manifold3d or unite them in a mesh tool") from None
+        pieces = union.split(only_watertight=False) if len(union.faces) else []
+        if len(pieces) < len(bodies):
+            repairs.append(f"united {len(bodies)} overlapping bodies into "
+                           f"{len(pieces)} solid{'s' if len(pieces) > 1 else ''} (manifold3d "
+                           f"boolean union; {len(mesh.faces)} -> {len(union.faces)} faces)")
+        if len(pieces) == 1:
+            return pieces[0], repairs
+        pieces = sorted(pieces, key=lambda p: -abs(p.volume))
+        if body is None:
+            vols = ", ".join(f"{abs(p.volume):.4g}" for p in pieces[:5])
+            raise InputError(f"{where}.body", f"the mesh holds {len(pieces)} disjoint bodies "
+                             f"(volumes {vols}{', ...' if len(pieces) > 5 else ''}), not one rigid "
+                             "object; name one with body: INDEX (0 = largest) or body: largest")
+        if isinstance(body, str) and body.strip().lower() == "largest":
+            k = 0
+        elif isinstance(body, int) and not isinstance(body, bool) and 0 <= body < len(pieces):
+            k = body
+        else:
+            raise InputError(f"{where}.body", f"must be 'largest' or an index 0..{len(pieces) - 1} "
+                             f"(bodies sorted by decreasing volume), got {body!r}")
+        repairs.append(f"kept body {k} of {len(pieces)} disjoint bodies (volume "
+                       f"{abs(pieces[k].volume):.4g})")
+        return pieces[k], repairs
+    if body not in (None, 0, "largest"):
+        raise InputError(f"{where}.body", f"the mesh holds one body; body must be 0 or 'largest', "
+                         f"got {body!r}")
+    return mesh, repairs
+
+
 def _point_segment_distance(c, A, B):
     """(k,) distances from point c (3,) to segments A[j]–B[j] (k, 3)."""
     AB = B - A
@@ -212,6 +505,7 @@ class MeshSurface(Surface):
             raise InputError(f"{where.rsplit('.', 1)[0] if '.' in where else where}.normals",
                              f"must be one of {', '.join(NORMAL_MODES)} (got {normals!r})")
         self.normal_mode = normals
+        self.repairs = []
         sharp_angle = float(sharp_angle)
         if not 0.0 < sharp_angle < 180.0:
             raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
@@ -337,8 +631,9 @@ class MeshSurface(Surface):
         tol = self.snap_tol if tol is None else float(tol)
         pt, n, d, _ = self.closest_face(p)
         if d > tol:
-            raise InputError(f"{where}.position", f"is {d:.4g} away from the object mesh "
-                             f"(snap tolerance {tol:.4g})")
+            raise InputError(f"{where}.position", f"is {d:.4g}{self._u} away from the object mesh "
+                             f"(snap tolerance {tol:.4g}{self._u}; are positions and mesh in "
+                             f"the same unit? see 'units')")
         return pt, n
 
     # -- regions and regularity --------------------------------------------
@@ -422,14 +717,21 @@ class MeshSurface(Surface):
         center = np.asarray(center, float)
         pt, n, dist, f = self.closest_face(center)
         if dist > on_surface_tol * max(1.0, float(np.linalg.norm(center))):
-            raise InputError(f"{where}.position", f"is {dist:.3g} away from its mesh surface")
+            raise InputError(f"{where}.position", f"is {dist:.3g}{self._u} away from its mesh surface")
         rho = float(rho)
         reach, (ru, feat) = self._reach(pt, f, rho, cross_sharp=allow_singular)
         if not allow_singular and rho > ru * (1 + 1e-12):
-            what = (f"a sharp edge (dihedral {feat['dihedral_deg']:.1f} deg)"
-                    if feat.get("kind") == "edge" else "a singular vertex")
-            raise RegionError(f"{where}.rho", f"radius {rho:g} reaches {what} of the mesh at "
-                              f"rho^U = {ru:.6g}", ru)
+            if feat.get("kind") == "edge":
+                dih = feat["dihedral_deg"]
+                what = f"a sharp edge (dihedral {dih:.1f} deg)"
+                angle = f"object.sharp_angle: {math.ceil(dih + 0.5):.0f} (edges up to it count as smooth)"
+            else:
+                what = "a singular vertex (cone point)"
+                angle = "object.sharp_angle above its dihedrals"
+            raise RegionError(f"{where}.rho", f"radius {rho:g}{self._u} reaches {what} of the mesh "
+                              f"at rho^U = {ru:.6g}{self._u}; ways out: {angle}, allow_singular: "
+                              "true (regions cross sharp edges), or object.normals: smooth with a "
+                              "larger sharp_angle (for a coarse mesh of a smooth object)", ru)
         return MeshRegion(self, pt, n, rho, sorted(reach), f)
 
     def _make_region(self, center, normal, rho):
@@ -826,7 +1128,7 @@ class MeshRegion(Region):
 # ---------------------------------------------------------------------------
 
 _OBJECT_KEYS = {"mesh", "scale", "units", "grasp_units", "sharp_angle", "snap_tolerance",
-                "normals", "name", "type"}
+                "normals", "name", "type", "repair", "body"}
 
 
 def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
@@ -853,6 +1155,16 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         ``smooth`` (interpolated vertex normals, for meshes that approximate
         smooth surfaces; sharp edges still split them). See
         :class:`MeshSurface`.
+    repair : bool, optional
+        Default true: :func:`repair_mesh` merges seam-duplicated vertices,
+        drops duplicate and zero-area faces and fixes the winding, and
+        :func:`one_body` unites overlapping bodies; every repair is listed in
+        the surface's ``repairs``. ``false`` refuses a mesh that needs any of
+        them, naming what would have been done.
+    body : int or "largest", optional
+        For a mesh of several disjoint bodies (after uniting overlapping
+        ones): which one is the object, by decreasing volume (0 = largest).
+        Without it such a mesh is refused.
 
     Raises
     ------
@@ -891,6 +1203,9 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
             if u not in LENGTH_UNITS:
                 raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
         scale *= LENGTH_UNITS[units] / LENGTH_UNITS[gunits]
+    repair = obj_spec.get("repair", True)
+    if not isinstance(repair, bool):
+        raise InputError(f"{where}.repair", "must be true or false")
     try:
         loaded = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many kinds
@@ -899,6 +1214,13 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         raise InputError(f"{where}.mesh", f"{path.name} holds no triangle mesh")
     if scale != 1.0:
         loaded.apply_scale(scale)
+    fixed, repairs = repair_mesh(loaded, f"{where}.mesh")
+    fixed, more = one_body(fixed, obj_spec.get("body"), where)
+    repairs += more
+    if repairs and not repair:
+        raise InputError(f"{where}.mesh", f"needs repairs ({'; '.join(repairs)}) and "
+                         f"{where}.repair is false; remove 'repair: false' to let them be made")
+    loaded = fixed
     kw = {}
     if "sharp_angle" in obj_spec:
         try:
@@ -913,8 +1235,12 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         if not (st >= 0):
             raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
         kw["snap_tol"] = st
-    return MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
+    gunits = str(obj_spec.get("grasp_units", "mm")).lower()
+    surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
                        normals=normals, **kw)
+    surf.repairs = list(repairs)
+    surf.units = gunits if gunits in LENGTH_UNITS else ""
+    return surf
 
 
 def parse_mesh_surface(spec: dict, where: str, position, normal) -> MeshSurface:

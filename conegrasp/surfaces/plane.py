@@ -17,7 +17,77 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..contacts import ContactType, as_vector, tangent_frame, unit_normal
+from ..errors import InputError, RegionError
 from .base import Region, Surface
+
+COPLANAR_REL = 1e-6
+"""Largest distance of a polygon vertex from the plane, relative to the
+polygon's diameter."""
+
+
+def check_polygon(polygon, point, normal, where: str = "surface") -> np.ndarray:
+    """Validate a face outline: (k, 3) finite vertices, k ≥ 3, coplanar, containing ``point``.
+
+    Parameters
+    ----------
+    polygon : sequence of (3,) float
+        Vertices in order (either orientation); the polygon should be simple.
+    point : (3,) float
+        The planned contact point, which must lie inside (or on) the polygon.
+    normal : (3,) float
+        Unit normal of the plane through ``point``.
+
+    Returns
+    -------
+    (k, 3) float
+
+    Raises
+    ------
+    InputError
+        ``<where>.polygon`` naming the problem.
+    """
+    field = f"{where}.polygon"
+    if isinstance(polygon, (str, bytes, dict)) or not hasattr(polygon, "__len__"):
+        raise InputError(field, f"must be a list of [x, y, z] vertices, got {polygon!r:.40}")
+    if len(polygon) < 3:
+        raise InputError(field, f"needs at least 3 vertices, got {len(polygon)}")
+    P = np.array([as_vector(v, 3, f"{field}[{i}]") for i, v in enumerate(polygon)])
+    size = float(np.max(np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)))
+    if size <= 0:
+        raise InputError(field, "vertices all coincide")
+    h = (P - point) @ normal
+    k = int(np.argmax(np.abs(h)))
+    if abs(h[k]) > COPLANAR_REL * size:
+        raise InputError(f"{field}[{k}]", f"is {abs(h[k]):.4g} off the contact's plane (the "
+                         "polygon must lie in the plane through the position with that normal)")
+    e1, e2 = tangent_frame(normal)
+    q = np.stack([(P - point) @ e1, (P - point) @ e2], axis=1)     # contact at the origin
+    x, y = q[:, 0], q[:, 1]
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    if abs(area) <= COPLANAR_REL * size ** 2:
+        raise InputError(field, "has zero area (vertices on one line)")
+    if not _contains(q, size):
+        raise InputError(field, "does not contain the contact position (the contact must lie on "
+                         "its face)")
+    return P
+
+
+def _contains(q: np.ndarray, size: float) -> bool:
+    """Does the polygon q (k, 2), in coordinates centred on the point, hold the origin?
+
+    Crossing-number test; a point on the boundary (within ``COPLANAR_REL ×
+    size``) counts as inside.
+    """
+    a, b = q, np.roll(q, -1, axis=0)
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.clip(-np.einsum("ij,ij->i", a, ab) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    if np.min(np.linalg.norm(a + s[:, None] * ab, axis=1)) <= COPLANAR_REL * size:
+        return True
+    cross = (a[:, 1] > 0) != (b[:, 1] > 0)
+    dy = np.where(cross, ab[:, 1], 1.0)
+    xc = a[:, 0] - a[:, 1] * ab[:, 0] / dy
+    return int(np.sum(cross & (xc > 0))) % 2 == 1
 
 
 def _settings():
@@ -131,9 +201,14 @@ class Plane(Surface):
     normal : (3,) float
         Inward unit normal (normalised here).
     polygon : (k, 3) float, optional
-        Vertices of the face outline, in order. The face's edges are singular
-        points: ρ^U is the distance from the planned point to the nearest
-        edge. Without an outline the plane is unbounded and ρ^U = inf.
+        Vertices of the face outline, in order (validated by
+        :func:`check_polygon`: at least 3 finite coplanar vertices, ``point``
+        inside). The face's edges are singular points: ρ^U is the distance
+        from the planned point to the nearest edge, and a region never
+        crosses them (not even with ``allow_singular``: past an edge the
+        contact would be off the object). Without an outline the plane is
+        unbounded and ρ^U = inf (Algorithm 2 then takes ρ^U from the grasp's
+        size, and says so).
     """
 
     kind = "plane"
@@ -142,7 +217,8 @@ class Plane(Surface):
         self.point = as_vector(point, 3, f"{where}.point")
         self.normal = unit_normal(normal, f"{where}.normal")
         self.e1, self.e2 = tangent_frame(self.normal)
-        self.polygon = None if polygon is None else np.asarray(polygon, float)
+        self.polygon = None if polygon is None else check_polygon(polygon, self.point,
+                                                                  self.normal, where)
 
     def closest(self, point):
         point = np.asarray(point, float)
@@ -160,10 +236,35 @@ class Plane(Surface):
             best = min(best, float(np.linalg.norm(center - (a + s * ab))))
         return best
 
+    def region(self, center, rho: float, where: str = "contact", allow_singular: bool = False,
+               on_surface_tol: float = 1e-6) -> "DiscRegion":
+        """The disc of radius ρ; a bounded plane's disc must stay inside its polygon.
+
+        Raises
+        ------
+        RegionError
+            ρ > ρ^U on a bounded plane, whatever ``allow_singular`` says.
+        """
+        if self.polygon is not None:
+            c = np.asarray(center, float)
+            q = np.stack([(self.polygon - c) @ self.e1, (self.polygon - c) @ self.e2], axis=1)
+            size = float(np.max(np.linalg.norm(q[:, None] - q[None, :], axis=2)))
+            if not _contains(q, size):
+                raise InputError(f"{where}.position", "lies outside its face polygon")
+            ru = self.rho_upper(c)
+            if float(rho) > ru * (1 + 1e-12):
+                raise RegionError(f"{where}.rho", f"radius {float(rho):g}{self._u} crosses an edge "
+                                  f"of the face polygon at rho^U = {ru:.6g}{self._u}; use a smaller "
+                                  "rho (past the edge the contact would be off the object, so "
+                                  "allow_singular does not apply)", ru)
+        return super().region(center, rho, where, allow_singular, on_surface_tol)
+
     def _make_region(self, center, normal, rho):
         return DiscRegion(center, self.normal, self.e1, self.e2, rho)
 
     def to_spec(self) -> dict:
+        if self.polygon is not None:
+            return {"type": "plane", "polygon": self.polygon.tolist()}
         return {"type": "plane"}
 
     def transformed(self, rotation, translation) -> "Plane":
