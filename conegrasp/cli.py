@@ -44,6 +44,24 @@ def _float(name):
     return conv
 
 
+def _int(name, minimum):
+    def conv(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: not an integer: {text!r}") from None
+        if v < minimum or v > 2 ** 63 - 1:
+            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}, got {text}")
+        return v
+    return conv
+
+
+def _input_notes(problem) -> dict:
+    """Keys every problem's JSON carries: the length unit and the object-mesh repairs."""
+    return {"units": getattr(problem, "units", "mm"),
+            "mesh_repairs": list(getattr(problem, "mesh_repairs", ()))}
+
+
 def _jsonable(x):
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
@@ -117,6 +135,9 @@ def problem1_dict(problem, res) -> dict:
         },
         "placements_in_regions": ver["placements_in_regions"],
     }
+    out.update(_input_notes(problem))
+    from .quality import normalized_quality
+    out.update(normalized_quality(problem, res.placement, res.normals, res.kappa))
     out.update({k: v for k, v in res.extra.items() if k not in out})
     return out
 
@@ -129,6 +150,7 @@ def problem2_dict(problem, res) -> dict:
         "zeta_star_at_0": res.zeta0, "zeta_star_at_rho_upper": res.zeta_upper,
         "iterations": res.iterations, "evaluations": res.evaluations, "time": res.time,
     }
+    out.update(_input_notes(problem))
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
                           "twist": res.witness.twist, "contacts": res.witness.placement,
@@ -171,11 +193,19 @@ def cmd_tolerance(args) -> dict:
                 "rho_s_lower": res.rho_s_lower, "rho_s_upper": res.rho_s_upper,
                 "width": res.rho_s_upper - res.rho_s_lower, "rho_upper": res.rho_upper,
                 "eps_rho": res.eps_rho, "status": res.status, "iterations": res.iterations,
-                "time": res.time}
+                "time": res.time, "rho_upper_source": _rho_upper_source(problem, args),
+                **_input_notes(problem)}
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method,
                          root=args.root, rng=args.seed, progress=not args.quiet)
-    return problem2_dict(problem, res)
+    out = problem2_dict(problem, res)
+    out["rho_upper_source"] = _rho_upper_source(problem, args)
+    return out
+
+
+def _rho_upper_source(problem, args) -> str:
+    """``command line``, ``file``, ``surfaces`` or ``grasp size`` (see UncertainGrasp)."""
+    return "command line" if args.rho_upper is not None else problem.rho_upper_source()
 
 
 def cmd_curve(args) -> dict:
@@ -240,6 +270,9 @@ def text_tolerance(d) -> str:
                 f"kappa = {d['kappa']}, time = {d['time']:.2f} s")
     lines = [f"{d['spec']}: rho^S = {d['rho_s']:.4f}  (kappa = {d['kappa']}, rho^U = {d['rho_upper']}, "
              f"eps = {d['eps_rho']}, {d['status']}, {d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)"]
+    if d.get("rho_upper_source") == "grasp size":
+        lines.append("  note: rho^U came from the grasp size (every surface is unbounded; give "
+                     "plane polygons, a mesh or --rho-upper for an object-based rho^U)")
     if d["iterations"]:
         lines.append("  loop    rho1      rho2      rho       zeta*")
         for it in d["iterations"]:
@@ -267,7 +300,12 @@ def build_parser() -> argparse.ArgumentParser:
     from .search import METHODS
 
     p = _Parser(prog="conegrasp", description="Force-closure analysis under friction and "
-                "contact-position uncertainty (Zheng & Qian).")
+                "contact-position uncertainty (Zheng & Qian).",
+                epilog="zeta* is in the grasp file's length unit and its value depends on the "
+                "unit and on the coordinate origin (torques are taken about it); only its sign, "
+                "the verdict, does not. check --json adds quality_normalized: zeta* with lengths "
+                "measured from the contacts' centroid in units of their size, comparable "
+                "across objects and units.")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
 
@@ -277,14 +315,16 @@ def build_parser() -> argparse.ArgumentParser:
             sp.add_argument("--kappa", type=_float("kappa"), default=1.0,
                             help="friction reduction rate kappa >= 1 (inf: frictionless)")
         sp.add_argument("--json", action="store_true", help="print JSON on stdout")
-        sp.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+        sp.add_argument("--seed", type=_int("seed", 0), default=0,
+                        help="seed of the random starts (an integer >= 0)")
         sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
     sc = sub.add_parser("check", help="Problem 1 (Algorithm 1): force-closure for every placement within rho?")
     common(sc)
     sc.add_argument("--rho", type=_float("rho"), default=0.0, help="contact-region radius rho >= 0")
     sc.add_argument("--method", choices=METHODS, default="decoupled")
-    sc.add_argument("--starts", type=int, default=None, help="number of local searches")
+    sc.add_argument("--starts", type=_int("starts", 1), default=None,
+                    help="number of local searches (>= 1)")
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
 
     for name, hlp in (("tolerance", "Problem 2 (Algorithm 2): rho^S for a given kappa"),

@@ -24,9 +24,17 @@ def check_kappa(kappa, field_name: str = "kappa") -> float:
     return k
 
 
+MAX_LENGTH = 1e6
+"""Largest radius (length units) :func:`check_rho` accepts, the same bound as
+every number of a grasp file (:data:`conegrasp.io.MAX_MAGNITUDE`)."""
+
+
 def check_rho(rho, field_name: str = "rho") -> float:
-    """Validate a contact-region radius ρ ≥ 0."""
-    return as_scalar(rho, field_name, minimum=0.0)
+    """Validate a contact-region radius 0 ≤ ρ ≤ :data:`MAX_LENGTH`."""
+    r = as_scalar(rho, field_name, minimum=0.0)
+    if r > MAX_LENGTH:
+        raise InputError(field_name, f"must be <= {MAX_LENGTH:g} (length units), got {r:g}")
+    return r
 
 
 @dataclass(frozen=True)
