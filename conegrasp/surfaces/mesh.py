@@ -337,25 +337,77 @@ def _closed(mesh) -> bool:
     return 2 * len(groups) == len(mesh.edges_sorted)
 
 
+def _candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a < b) of boxes [lo, hi] (n, 3) that overlap, by a uniform-grid hash.
+
+    The cell is twice the median box extent; a box is entered in every cell
+    it touches (boxes spanning more than :data:`_MAX_SPAN` cells a side are
+    compared with all boxes directly). Vectorised: no per-face Python work.
+    """
+    n = len(lo)
+    ext = np.max(hi - lo, axis=1)
+    cell = 2.0 * float(np.median(ext)) or float(np.max(ext)) or 1.0
+    i0 = np.floor((lo - lo.min(axis=0)) / cell).astype(np.int64)
+    i1 = np.floor((hi - lo.min(axis=0)) / cell).astype(np.int64)
+    span = i1 - i0 + 1
+    big = np.any(span > _MAX_SPAN, axis=1)
+    dims = i1.max(axis=0) + 2
+    keys, owners = [], []
+    small = np.flatnonzero(~big)
+    for dx in range(_MAX_SPAN):
+        for dy in range(_MAX_SPAN):
+            for dz in range(_MAX_SPAN):
+                d = np.array([dx, dy, dz])
+                sel = small[np.all(d[None, :] < span[small], axis=1)]
+                if sel.size == 0:
+                    continue
+                c = i0[sel] + d
+                keys.append((c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2])
+                owners.append(sel)
+    A, B = [], []
+    if keys:
+        keys, owners = np.concatenate(keys), np.concatenate(owners)
+        order = np.lexsort((owners, keys))
+        keys, owners = keys[order], owners[order]
+        j = 1
+        while j < len(keys):
+            same = keys[:-j] == keys[j:]
+            if not np.any(same):
+                break
+            A.append(owners[:-j][same]); B.append(owners[j:][same])
+            j += 1
+    for f in np.flatnonzero(big):
+        ov = np.flatnonzero(np.all(lo <= hi[f], axis=1) & np.all(hi >= lo[f], axis=1))
+        ov = ov[ov != f]
+        A.append(np.full(len(ov), f)); B.append(ov)
+    if not A:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    a, b = np.concatenate(A), np.concatenate(B)
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    code = np.sort(a * n + b)
+    code = code[np.concatenate([[True], code[1:] != code[:-1]])]
+    a, b = code // n, code % n
+    keep = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+    return a[keep], b[keep]
+
+
+_MAX_SPAN = 4
+"""Grid cells a side beyond which :func:`_candidate_pairs` treats a box as big."""
+
+
 def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
     """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``).
 
-    Candidate pairs come from the R-tree of face bounding boxes (trimesh's
-    ``triangles_tree``, one bulk query); pairs sharing a vertex are skipped;
-    each remaining pair is tested by the segment-triangle (Möller–Trumbore)
-    test of the three edges of each face against the other. Coplanar
-    overlaps are not detected.
+    Candidate pairs are faces with overlapping bounding boxes
+    (:func:`_candidate_pairs`, a uniform-grid hash); pairs sharing a vertex
+    are skipped; each remaining pair is tested by the segment-triangle
+    (Möller–Trumbore) test of the three edges of each face against the
+    other. Coplanar overlaps are not detected.
     """
     T = np.asarray(mesh.triangles, float)
-    F = np.asarray(mesh.faces, int)
-    lo, hi = T.min(axis=1), T.max(axis=1)
+    F = np.asarray(mesh.faces, np.int64)
     pad = 1e-12 * float(np.linalg.norm(mesh.extents))
-    tree = mesh.triangles_tree
-    ids, counts = tree.intersection_v(lo - pad, hi + pad)
-    a = np.repeat(np.arange(len(F)), np.asarray(counts, np.int64))
-    b = np.asarray(ids, np.int64)
-    sel = a < b
-    a, b = a[sel], b[sel]
+    a, b = _candidate_pairs(T.min(axis=1) - pad, T.max(axis=1) + pad)
     share = np.zeros(len(a), bool)
     for i in range(3):
         for j in range(3):
@@ -984,11 +1036,48 @@ class MeshRegion(Region):
 
     # -- exact inner maximisation -------------------------------------------
 
-    def _face_bounds(self, u, ctype: ContactType, mu: float, mu_s: float) -> np.ndarray:
-        """(k,) upper bounds of ζ_i(u, ·) over each face's disc (supergradient bound)."""
+    def _face_bounds(self, u, ctype: ContactType, mu: float, mu_s: float,
+                     smooth: bool | None = None) -> np.ndarray:
+        """(k,) upper bounds of ζ_i(u, ·) over each face's piece (supergradient bounds).
+
+        ζ_i is concave on each face's plane, so its linearisation at any point
+        of the plane bounds it above. Two bounds are taken and the smaller
+        kept: at the disc centre c_f over the disc (ζ + ‖g‖ a_f), and at the
+        triangle's centroid over the triangle (ζ + max over the three corners
+        of g·(v − centroid)) — the second is what makes pruning work on fine
+        meshes, where a face is much smaller than the disc.
+        """
+        u = np.asarray(u, float)
+        phi = u[3:]
+        z_c, g_c, d_c = self._zeta_grad_at(u, ctype, mu, mu_s, np.zeros((len(self.faces), 2)))
+        bound_disc = z_c + np.linalg.norm(g_c, axis=1) * self.disc_radius
+        P = np.asarray(self.tri2d)                                               # (k, 3, 2)
+        p0 = P.mean(axis=1)                                                      # (k, 2)
+        z_t, g_t, d_t = self._zeta_grad_at(u, ctype, mu, mu_s, p0)
+        rel = P - p0[:, None, :]
+        bound_tri = z_t + np.max(np.einsum("kvj,kj->kv", rel, g_t), axis=1)
+        use_tri = bound_tri < bound_disc
+        bound = np.where(use_tri, bound_tri, bound_disc)
+        if self.smooth if smooth is None else smooth:
+            # ζ_i is Lipschitz in n: |Δd_n| ≤ ‖δ‖‖Δn‖, ‖Δd_t‖ ≤ 2‖δ‖‖Δn‖, |Δd_s| ≤ ‖φ‖‖Δn‖,
+            # with ‖δ‖ ≤ ‖δ(x0)‖ + ‖φ‖·(distance from x0) on the piece; ‖Δn‖ ≤ normal_dev
+            R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
+            dmax = np.where(use_tri, np.linalg.norm(d_t, axis=1) + np.linalg.norm(phi) * R_tri,
+                            np.linalg.norm(d_c, axis=1) + np.linalg.norm(phi) * self.disc_radius)
+            if ctype is ContactType.FPC:
+                lip = dmax
+            else:
+                lip = (1.0 + 2.0 * mu) * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
+            bound = bound + lip * self.normal_dev
+        return bound
+
+    def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):
+        """ζ_i with each face's flat normal at in-face points p2 (k, 2), a supergradient
+        in p2 (k, 2) and the movement δ (k, 3) there."""
         eps, phi = u[:3], u[3:]
         n = self.normals
-        delta = eps[None, :] + np.cross(phi[None, :], self.disc_center)          # (k, 3)
+        x = self.disc_center + np.einsum("kij,kj->ki", self.frames, p2)
+        delta = eps[None, :] + np.cross(phi[None, :], x)                         # (k, 3)
         D = np.cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
         dn = np.einsum("ij,ij->i", delta, n)
         g = np.einsum("ikj,ij->ik", D, n)                                         # ∂d_n/∂p
@@ -1016,17 +1105,7 @@ class MeshRegion(Region):
                 # at d_t = 0 the supergradient set of −μ‖d_t‖ contains 0: g = ∂d_n/∂p is valid
         else:
             zeta = dn
-        bound = zeta + np.linalg.norm(g, axis=1) * self.disc_radius
-        if self.smooth:
-            # ζ_i is Lipschitz in n: |Δd_n| ≤ ‖δ‖‖Δn‖, ‖Δd_t‖ ≤ 2‖δ‖‖Δn‖, |Δd_s| ≤ ‖φ‖‖Δn‖,
-            # and ‖δ‖ ≤ ‖δ(c_f)‖ + ‖φ‖ a_f on the disc; ‖Δn‖ ≤ normal_dev (vs the face normal)
-            dmax = np.linalg.norm(delta, axis=1) + np.linalg.norm(phi) * self.disc_radius
-            if ctype is ContactType.FPC:
-                lip = dmax
-            else:
-                lip = (1.0 + 2.0 * mu) * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
-            bound = bound + lip * self.normal_dev
-        return bound
+        return zeta, g, delta
 
     def _into_face(self, j: int, p2, slack: float):
         """Move in-face coordinates p2 towards the centroid until every edge of
@@ -1104,15 +1183,22 @@ class MeshRegion(Region):
         # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
         # best bound first and skipped once the bound cannot beat the best value found.
         bound = self._face_bounds(np.asarray(u, float), ctype, mu, mu_s)
+        flat_bound = (self._face_bounds(np.asarray(u, float), ctype, mu, mu_s, smooth=False)
+                      if self.smooth else bound)
         for j in np.argsort(-bound):
             if self.disc_radius[j] <= 0:
                 continue
             if bound[j] <= best[1]:
                 break
-            p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
+            p2, z_flat = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
                                       self.normals[j], float(self.disc_radius[j]),
                                       self.lin_A[j], self.lin_b[j])
             if self.smooth:
+                # the smooth ζ_i differs from the flat one by at most the Lipschitz term of the
+                # bound (lip · normal_dev); polish only if that can still beat the best
+                slack = bound[j] - flat_bound[j]
+                if z_flat + slack <= best[1]:
+                    continue
                 p2 = self._polish_smooth(u, ctype, mu, mu_s, j, p2)
             p2 = self._into_face(j, p2, nudge)
             r = self.disc_center[j] + self.frames[j] @ p2
