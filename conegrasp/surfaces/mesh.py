@@ -149,8 +149,7 @@ def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
     if bad.size:
         raise InputError(where, f"mesh has {bad.size} degenerate (zero-area) face"
                          f"{'s' if bad.size > 1 else ''}, e.g. face {int(bad[0])}")
-    groups = trimesh.grouping.group_rows(mesh.edges_sorted)
-    counts = np.array([len(g) for g in groups])
+    counts = edge_use_counts(mesh)
     if np.any(counts > 2):
         raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
                          "shared by more than two faces")
@@ -253,8 +252,7 @@ def _fix_degenerate(V, F, area_tol, where):
 
 def _edge_report(mesh, where, repair_hint: str = "") -> None:
     """Raise if ``mesh`` is not a closed two-manifold, with the remedy."""
-    groups = trimesh.grouping.group_rows(mesh.edges_sorted)
-    counts = np.array([len(g) for g in groups])
+    counts = edge_use_counts(mesh)
     if np.any(counts > 2):
         raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
                          f"shared by more than two faces{repair_hint}; {_REMEDY}")
@@ -333,66 +331,62 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
 
 def _closed(mesh) -> bool:
     """Every edge shared by exactly two faces."""
-    groups = trimesh.grouping.group_rows(mesh.edges_sorted, require_count=2)
-    return 2 * len(groups) == len(mesh.edges_sorted)
+    return bool(np.all(edge_use_counts(mesh) == 2))
+
+
+def edge_use_counts(mesh) -> np.ndarray:
+    """(e,) int: for each distinct undirected edge, how many face sides use it (sort-based)."""
+    E = np.sort(np.asarray(mesh.faces, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    code = np.sort(E[:, 0] * (int(E.max(initial=0)) + 1) + E[:, 1])
+    if code.size == 0:
+        return np.zeros(0, int)
+    starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
+    return np.diff(np.concatenate([starts, [code.size]]))
 
 
 def _candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (a < b) of boxes [lo, hi] (n, 3) that overlap, by a uniform-grid hash.
 
-    The cell is twice the median box extent; a box is entered in every cell
-    it touches (boxes spanning more than :data:`_MAX_SPAN` cells a side are
-    compared with all boxes directly). Vectorised: no per-face Python work.
+    The cell is the median box extent; a box is entered in every cell
+    it touches (all of them, enumerated with ``np.repeat``), boxes sharing a
+    cell are candidate pairs, and pairs whose boxes do not overlap are
+    dropped. Vectorised: no per-face Python work.
     """
     n = len(lo)
     ext = np.max(hi - lo, axis=1)
-    cell = 2.0 * float(np.median(ext)) or float(np.max(ext)) or 1.0
-    i0 = np.floor((lo - lo.min(axis=0)) / cell).astype(np.int64)
-    i1 = np.floor((hi - lo.min(axis=0)) / cell).astype(np.int64)
-    span = i1 - i0 + 1
-    big = np.any(span > _MAX_SPAN, axis=1)
-    dims = i1.max(axis=0) + 2
-    keys, owners = [], []
-    small = np.flatnonzero(~big)
-    for dx in range(_MAX_SPAN):
-        for dy in range(_MAX_SPAN):
-            for dz in range(_MAX_SPAN):
-                d = np.array([dx, dy, dz])
-                sel = small[np.all(d[None, :] < span[small], axis=1)]
-                if sel.size == 0:
-                    continue
-                c = i0[sel] + d
-                keys.append((c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2])
-                owners.append(sel)
-    A, B = [], []
-    if keys:
-        keys, owners = np.concatenate(keys), np.concatenate(owners)
-        order = np.lexsort((owners, keys))
-        keys, owners = keys[order], owners[order]
-        j = 1
-        while j < len(keys):
-            same = keys[:-j] == keys[j:]
-            if not np.any(same):
-                break
-            A.append(owners[:-j][same]); B.append(owners[j:][same])
-            j += 1
-    for f in np.flatnonzero(big):
-        ov = np.flatnonzero(np.all(lo <= hi[f], axis=1) & np.all(hi >= lo[f], axis=1))
-        ov = ov[ov != f]
-        A.append(np.full(len(ov), f)); B.append(ov)
-    if not A:
+    cell = float(np.median(ext)) or float(np.max(ext)) or 1.0
+    origin = lo.min(axis=0)
+    i0 = np.floor((lo - origin) / cell).astype(np.int64)
+    i1 = np.floor((hi - origin) / cell).astype(np.int64)
+    span = i1 - i0 + 1                                             # (n, 3)
+    count = np.prod(span, axis=1)
+    owner = np.repeat(np.arange(n, dtype=np.int64), count)
+    k = np.arange(owner.size, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    sy, sz = span[owner, 1], span[owner, 2]
+    c = i0[owner] + np.stack([k // (sy * sz), (k // sz) % sy, k % sz], axis=1)
+    dims = i1.max(axis=0) + 1
+    keys = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+    order = np.lexsort((owner, keys))
+    keys, owner = keys[order], owner[order]
+    # all pairs within each run of equal keys: entry p pairs with p+1 .. end of its run
+    start = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
+    size = np.diff(np.concatenate([start, [len(keys)]]))
+    run_end = np.repeat(start + size, size)                        # (m,) one past the run
+    p = np.arange(len(keys), dtype=np.int64)
+    partners = run_end - p - 1
+    total = int(partners.sum())
+    if total == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    a, b = np.concatenate(A), np.concatenate(B)
+    first = np.repeat(p, partners)
+    second = first + 1 + (np.arange(total, dtype=np.int64)
+                          - np.repeat(np.cumsum(partners) - partners, partners))
+    a, b = owner[first], owner[second]
     a, b = np.minimum(a, b), np.maximum(a, b)
     code = np.sort(a * n + b)
     code = code[np.concatenate([[True], code[1:] != code[:-1]])]
     a, b = code // n, code % n
-    keep = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+    keep = (a != b) & np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
     return a[keep], b[keep]
-
-
-_MAX_SPAN = 4
-"""Grid cells a side beyond which :func:`_candidate_pairs` treats a box as big."""
 
 
 def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
@@ -509,6 +503,48 @@ def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
     return mesh, repairs
 
 
+def closest_on_triangles(q, tris, centroids, radii, first: int = 8):
+    """Exact closest point of a set of triangles to q, touching few of them.
+
+    A triangle's points lie within ``radii[j]`` of ``centroids[j]``, so
+    ``‖q − c_j‖ − r_j`` is a lower bound of its distance: the ``first``
+    triangles with the smallest bounds are measured exactly, then every
+    triangle whose bound does not exceed the best distance so far (usually
+    none). Ties go to the lowest index.
+
+    Parameters
+    ----------
+    q : (3,) float
+    tris : (k, 3, 3) float
+    centroids : (k, 3) float
+    radii : (k,) float
+
+    Returns
+    -------
+    j : int
+        Index of the closest triangle.
+    point : (3,) float
+    distance : float
+    """
+    lb = np.linalg.norm(centroids - q[None, :], axis=1) - radii
+    k = len(lb)
+    m = min(first, k)
+    cand = np.argpartition(lb, m - 1)[:m] if m < k else np.arange(k)
+    cp = trimesh.triangles.closest_point(tris[cand], np.repeat(q[None, :], len(cand), axis=0))
+    d = np.linalg.norm(cp - q[None, :], axis=1)
+    best = float(d.min())
+    more = np.setdiff1d(np.flatnonzero(lb <= best * (1 + 1e-12) + 1e-300), cand)
+    if more.size:
+        cp2 = trimesh.triangles.closest_point(tris[more], np.repeat(q[None, :], len(more), axis=0))
+        cand = np.concatenate([cand, more])
+        cp = np.vstack([cp, cp2])
+        d = np.concatenate([d, np.linalg.norm(cp2 - q[None, :], axis=1)])
+    dmin = d.min()
+    ties = np.flatnonzero(d <= dmin)
+    i = ties[np.argmin(cand[ties])]
+    return int(cand[i]), cp[i], float(d[i])
+
+
 def _point_segment_distance(c, A, B):
     """(k,) distances from point c (3,) to segments A[j]–B[j] (k, 3)."""
     AB = B - A
@@ -568,6 +604,9 @@ class MeshSurface(Surface):
         self.diag = float(np.linalg.norm(mesh.extents))
         self.snap_tol = SNAP_TOLERANCE_REL * self.diag if snap_tol is None else float(snap_tol)
         self.triangles = np.asarray(mesh.triangles, float)            # (F, 3, 3)
+        self._centroids = self.triangles.mean(axis=1)                 # (F, 3)
+        self._radii = np.max(np.linalg.norm(self.triangles - self._centroids[:, None, :],
+                                            axis=2), axis=1)           # (F,)
         self.inward = -np.asarray(mesh.face_normals, float)           # (F, 3)
         adj = np.asarray(mesh.face_adjacency, int)                    # (A, 2)
         self.adj = adj
@@ -650,11 +689,10 @@ class MeshSurface(Surface):
 
     def closest_face(self, point):
         """Like :meth:`closest`, also returning the face index."""
-        point = np.asarray(point, float).reshape(1, 3)
-        cp, dist, tri = trimesh.proximity.closest_point(self.mesh, point)
-        f = int(tri[0])
-        pt = np.asarray(cp[0], float)
-        return pt, self.normal_at(pt, f), float(dist[0]), f
+        point = np.asarray(point, float).reshape(3)
+        f, pt, dist = closest_on_triangles(point, self.triangles, self._centroids, self._radii)
+        pt = np.asarray(pt, float)
+        return pt, self.normal_at(pt, f), dist, f
 
     def snap(self, position, where: str = "contact", tol: float | None = None):
         """Snap a planned contact position onto the mesh.
@@ -909,11 +947,9 @@ class MeshRegion(Region):
             j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
             if ah[j] <= np.min(ah[~inside], initial=math.inf):
                 return j, q - h[j] * self.normals[j]
-        k = len(self.faces)
-        cp = trimesh.triangles.closest_point(self.tris, np.repeat(q[None, :], k, axis=0))
-        d = np.linalg.norm(cp - q[None, :], axis=1)
-        j = int(np.argmin(d))
-        return j, cp[j]
+        j, cp, _ = closest_on_triangles(q, self.tris, self.surface._centroids[self.faces],
+                                        self.surface._radii[self.faces])
+        return j, cp
 
     def _pin(self, p, r, j: int):
         """Make evaluate(p) answer the point r on local face j (exact maximisers
