@@ -11,7 +11,7 @@ nasty value — huge or non-finite numbers, numeric strings, wrong shapes,
 nested lists, booleans, a bounded-plane polygon good or bad —, a key removed
 or added, a duplicated key, deep nesting, a ``units`` line, text damage),
 written as YAML or JSON, and a command line with fuzzed options. The default
-run draws a few hundred cases; ``-m slow`` runs tens of thousands.
+run draws 100 cases (about 40 s); ``-m slow`` runs tens of thousands.
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ _SETTINGS = dict(deadline=None, suppress_health_check=list(HealthCheck), derando
                  database=None)
 
 
-@settings(max_examples=150, **_SETTINGS)
+@settings(max_examples=100, **_SETTINGS)
 @given(st.data())
 def test_fuzz_grasp_files_and_arguments(data):
     _fuzz(data)
