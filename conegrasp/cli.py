@@ -85,6 +85,24 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return h + " (default: %(default)s)"
 
 
+def _int(name, minimum):
+    def conv(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: not an integer: {text!r}") from None
+        if v < minimum or v > 2 ** 63 - 1:
+            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}, got {text}")
+        return v
+    return conv
+
+
+def _input_notes(problem) -> dict:
+    """Keys every problem's JSON carries: the length unit and the object-mesh repairs."""
+    return {"units": getattr(problem, "units", "mm"),
+            "mesh_repairs": list(getattr(problem, "mesh_repairs", ()))}
+
+
 def _jsonable(x):
     import numpy as np
 
@@ -164,6 +182,9 @@ def problem1_dict(problem, res) -> dict:
         "zero_band": problem.grasp.scale() * res.oracle.tol.zero_margin,
         "decision_band": problem.grasp.scale() * res.oracle.tol.margin_decision,
     }
+    out.update(_input_notes(problem))
+    from .quality import normalized_quality
+    out.update(normalized_quality(problem, res.placement, res.normals, res.kappa))
     out.update({k: v for k, v in res.extra.items() if k not in out})
     return out
 
@@ -189,6 +210,7 @@ def problem2_dict(problem, res) -> dict:
         "zero_band": problem.grasp.scale() * _tolerances().zero_margin,
         "decision_band": problem.grasp.scale() * _tolerances().margin_decision,
     }
+    out.update(_input_notes(problem))
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
                           "twist": res.witness.twist, "contacts": res.witness.placement,
@@ -255,11 +277,13 @@ def cmd_tolerance(args, spec) -> dict:
                 "rho_s_upper_certified": _inf_none(res.rho_s_upper),
                 "width": _inf_none(res.rho_s_upper - res.rho_s_lower), "rho_upper": res.rho_upper,
                 "eps_rho": res.eps_rho, "status": res.status, "time_limit_hit": res.time_limit_hit,
-                "proven": res.proven, "iterations": res.iterations, "time": res.time}
+                "proven": res.proven, "iterations": res.iterations, "time": res.time,
+                "rho_upper_source": _rho_upper_source(problem, args), **_input_notes(problem)}
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method,
                          root=args.root, rng=args.seed, progress=not args.quiet)
     out = problem2_dict(problem, res)
+    out["rho_upper_source"] = _rho_upper_source(problem, args)
     if getattr(args, "plot", None):
         from .plot import plot_tolerance
 
@@ -269,6 +293,11 @@ def cmd_tolerance(args, spec) -> dict:
                                          rho2=res.rho2, rho_s=res.rho_s, title=problem.name,
                                          kappa=kappa, zero_band=out["zero_band"]))
     return out
+
+
+def _rho_upper_source(problem, args) -> str:
+    """``command line``, ``file``, ``surfaces`` or ``grasp size`` (see UncertainGrasp)."""
+    return "command line" if args.rho_upper is not None else problem.rho_upper_source()
 
 
 def kappa_resolution(problem) -> float:
@@ -433,6 +462,9 @@ def text_tolerance(d) -> str:
              f"  proven: {d['proven']}"]
     if d.get("undecided_from") is not None:
         lines.append(f"  undecided (counted as not force-closure) from rho = {d['undecided_from']:.6g}")
+    if d.get("rho_upper_source") == "grasp size":
+        lines.append("  note: rho^U came from the grasp size (every surface is unbounded; give "
+                     "plane polygons, a mesh or --rho-upper for an object-based rho^U)")
     if d["iterations"]:
         band, dband = d.get("zero_band"), d.get("decision_band")
         lines.append("  loop    rho1      rho2      rho       zeta*        verdict at r*")
@@ -505,7 +537,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                 "contact-position uncertainty (Zheng & Qian).", formatter_class=fmt,
                 epilog="SPEC: a built-in example (wedge, pipe), a grasp file (YAML/JSON) or - "
                 "(a grasp spec on standard input). Exit status: 0 success, 2 bad input, "
-                "3 internal error; with --exit-code 0 force-closure, 1 not, 4 undecided.")
+                "3 internal error; with --exit-code 0 force-closure, 1 not, 4 undecided. "
+                "zeta* is in the grasp file's length unit and its value depends on the "
+                "unit and on the coordinate origin (torques are taken about it); only its sign, "
+                "the verdict, does not. check --json adds quality_normalized: zeta* with lengths "
+                "measured from the contacts' centroid in units of their size, comparable "
+                "across objects and units.")
     p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
@@ -523,7 +560,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                             help="friction reduction rate kappa >= 1 (inf: frictionless)")
         sp.add_argument("--json", action="store_true",
                         help="print JSON on stdout (one object per line with several SPECs)")
-        sp.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+        sp.add_argument("--seed", type=_int("seed", 0), default=0,
+                        help="seed of the random starts (an integer >= 0)")
 
     def method(sp):
         sp.add_argument("--method", choices=METHODS, default="decoupled",
@@ -541,8 +579,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sc.add_argument("--rho", type=_float("rho"), default=0.0,
                     help="contact-region radius rho >= 0 (length units)")
     method(sc)
-    sc.add_argument("--starts", type=int, default=None,
-                    help="number of local searches (default 8 for decoupled, 24 for nlp)")
+    sc.add_argument("--starts", type=_int("starts", 1), default=None,
+                    help="number of local searches, >= 1 (default 8 for decoupled, 24 for nlp)")
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
     sc.add_argument("--time-limit", type=_float("time_limit"), default=None,
                     help="seconds for --method global (SCIP; default 120)")
