@@ -8,6 +8,7 @@ with a certified fixed-contact oracle (:class:`Oracle`, SOCP via Clarabel)
 whose evidence re-checks in plain numpy.
 """
 
+from .batch import batch, read_results
 from .contacts import Contact, ContactType
 from .errors import ConegraspError, InputError, RegionError, SolverError
 from .examples import example, wedge_problem
@@ -23,4 +24,4 @@ __version__ = "0.1.0"
 __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "OracleResult",
            "check_fixed", "solve_problem1", "solve_problem2", "solve_problem3", "critical_kappa",
            "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "example",
-           "wedge_problem", "ConegraspError", "InputError", "RegionError", "SolverError"]
+           "wedge_problem", "batch", "read_results", "ConegraspError", "InputError", "RegionError", "SolverError"]

@@ -5,6 +5,7 @@
     conegrasp curve SPEC --kappa K1 K2 ... [--json]
     conegrasp reproduce [--out DIR] [--quick]
     conegrasp bench [...]
+    conegrasp batch DATASET --out DIR [...]
 
 SPEC is a built-in example (``wedge``, ``pipe``) or a grasp file. Bad input
 exits with status 2 and one line on stderr naming the field; results go to
@@ -260,6 +261,59 @@ def text_curve(d) -> str:
 
 
 # ---------------------------------------------------------------------------
+# batch: grasp datasets at scale (conegrasp.batch)
+# ---------------------------------------------------------------------------
+
+def add_batch_arguments(sub) -> None:
+    """The ``batch`` subcommand's options."""
+    sp = sub.add_parser("batch", help="score a grasp dataset (ACRONYM .h5, .npz/.csv poses, "
+                        ".jsonl specs) into a Parquet directory, on a Dask cluster")
+    sp.add_argument("dataset", help="ACRONYM .h5, .npz or .csv poses, or .jsonl grasp specs")
+    sp.add_argument("--out", required=True, help="result directory (e.g. results.parquet); "
+                    "a rerun skips grasps already there")
+    sp.add_argument("--mesh-root", default=None, help="directory of the dataset's relative mesh path")
+    sp.add_argument("--mesh", default=None, help="object mesh (overrides the dataset's)")
+    sp.add_argument("--scores", default="zeta0,mu_min,rho_s", help="comma list of zeta0, mu_min, rho_s")
+    sp.add_argument("--eps-rho", type=_float("eps_rho"), default=None,
+                    help="eps_rho of Algorithm 2, length units (default 1e-3 x object diagonal)")
+    sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
+                    help="cap on rho^U, length units (default 0.1 x object diagonal)")
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--limit", type=int, default=None, help="only the first N grasps")
+    g.add_argument("--sample", type=int, default=None, help="a random subset of N grasps (--seed)")
+    sp.add_argument("--seed", type=int, default=0, help="seed of --sample")
+    sp.add_argument("--workers", type=int, default=None,
+                    help="LocalCluster worker processes (default: one per core; 0: no Dask)")
+    sp.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    sp.add_argument("--gripper", default="franka", help="preset (franka, franka-mm) or H,DEPTH,PAD")
+    sp.add_argument("--contact", default="SFCe", help="contact model of the pads: SFCe or PCwF")
+    sp.add_argument("--mu", type=_float("mu"), default=None, help="friction (default: the dataset's)")
+    sp.add_argument("--normals", choices=("faces", "smooth"), default="faces", help="mesh normals")
+    sp.add_argument("--chunk-size", type=int, default=None, help="grasps per task")
+    sp.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def cmd_batch(args) -> int:
+    """Run :func:`conegrasp.batch.batch`; print its summary (one JSON object with --json)."""
+    from .batch import batch
+
+    res = batch(args.dataset, args.out, mesh_root=args.mesh_root, mesh=args.mesh,
+                scores=args.scores, eps_rho=args.eps_rho, rho_upper=args.rho_upper,
+                limit=args.limit, sample=args.sample, seed=args.seed, workers=args.workers,
+                scheduler=args.scheduler, gripper=args.gripper, contact=args.contact, mu=args.mu,
+                normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet)
+    d = res.as_dict()
+    if args.json:
+        print(json.dumps(_jsonable(d)))
+    else:
+        print(f"{d['out']}: {d['scored']} scored, {d['misses']} misses, {d['errors']} errors "
+              f"({d['skipped']} of {d['selected']} already done) in {d['time']:.1f} s "
+              f"({d['rate']:.2f} grasps/s, {d['workers']} workers)")
+    return 0
+
+
+# ---------------------------------------------------------------------------
 # entry point
 # ---------------------------------------------------------------------------
 
@@ -311,6 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sb = sub.add_parser("bench", help="benchmarks (oracle, Algorithms 1 and 2) against baselines")
     sb.add_argument("rest", nargs=argparse.REMAINDER)
+    add_batch_arguments(sub)
     return p
 
 
@@ -330,6 +385,8 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from .bench import main as bench_main
             return int(bench_main(args.rest) or 0)
+        if args.command == "batch":
+            return cmd_batch(args)
         cmd = {"check": (cmd_check, text_check), "tolerance": (cmd_tolerance, text_tolerance),
                "curve": (cmd_curve, text_curve)}[args.command]
         out = cmd[0](args)
