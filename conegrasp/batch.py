@@ -380,14 +380,26 @@ def _pose_task_rows(task: dict) -> list[dict]:
     bad = [pose_problem(T) for T in poses]
     good = [k for k, b in enumerate(bad) if b is None]
     half = None if widths is None else 0.5 * np.asarray(widths, float)
-    jaws = dict(zip(good, close_fingers(gripper, obj.mesh, poses[good],
-                                        None if half is None else half[good]))) if good else {}
+    failed = {}
+    try:
+        jaws = dict(zip(good, close_fingers(gripper, obj.mesh, poses[good],
+                                            None if half is None else half[good]))) if good else {}
+    except Exception:  # find the pose at fault: one at a time, each failure on its own row
+        jaws = {}
+        for k in good:
+            try:
+                jaws[k], = close_fingers(gripper, obj.mesh, poses[k:k + 1],
+                                         None if half is None else half[k:k + 1])
+            except Exception as exc:
+                failed[k] = f"closing the fingers failed: {_error_text(exc)}"
     for k, gid in enumerate(ids):
         t0 = time.perf_counter()
         row = _empty_row(gid)
         try:
             if bad[k] is not None:
                 raise InputError("pose", bad[k])
+            if k in failed:
+                raise ConegraspError(failed[k])
             jc = jaws[k]
             if jc.miss is not None:
                 row["status"], row["error"] = "miss", jc.miss
@@ -737,6 +749,18 @@ def _task(ds, ids: list, opts: ScoreOptions, mu) -> dict:
             "base_dir": str(ds.base_dir), "labels": labels}
 
 
+def _failed_rows(k: int, tasks: list, exc: BaseException) -> list[dict]:
+    rows = []
+    for gid in tasks[k]["ids"]:
+        row = _empty_row(gid)
+        row["status"], row["error"] = "error", f"chunk failed: {_error_text(exc)}"
+        rows.append(row)
+    for name, vals in tasks[k]["labels"].items():
+        for row, v in zip(rows, vals):
+            row[name] = v
+    return rows
+
+
 def _run_dask(tasks, finish, workers, scheduler, summary):
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -755,7 +779,11 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
         summary.workers = len(client.scheduler_info().get("workers", {}))
         futures = [client.submit(score_chunk, t, pure=False) for t in tasks]
         for fut in as_completed(futures):
-            finish(fut.result())
+            try:
+                rows = fut.result()
+            except Exception as exc:  # a worker died on this chunk: its rows say so
+                rows = _failed_rows(futures.index(fut), tasks, exc)
+            finish(rows)
             fut.release()
     finally:
         client.close()

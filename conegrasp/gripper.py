@@ -202,8 +202,9 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
     if n:
         tri, ray, loc = mesh.ray.intersects_id(origins, directions, multiple_hits=False,
                                                return_locations=True)
-        first_face[ray] = tri
-        first_loc[ray] = loc
+        if len(ray):
+            first_face[ray] = tri
+            first_loc[ray] = np.asarray(loc, float).reshape(-1, 3)
     travel = np.einsum("ij,ij->i", first_loc - origins, directions)
     out = []
     for k in range(n):

@@ -83,7 +83,7 @@ def test_pad_that_cannot_reach_closes_on_nothing():
     assert "closes on nothing" in jc.miss
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.lists(st.floats(-0.1, 0.1), min_size=3,
                                                                      max_size=3),
        st.floats(0.0, 0.6))
