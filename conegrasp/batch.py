@@ -16,7 +16,8 @@ contacts into a conegrasp grasp on the object mesh and computes, per grasp,
     the other contact) is tried first and accepted only when the oracle
     certifies force-closure just above it and none just below it.
 ``rho_s``
-    ρ^S(κ = 1) by :func:`conegrasp.tolerance.solve_problem2` with the
+    ρ^S(κ = 1) by :func:`conegrasp.tolerance.solve_problem2` (secant root,
+    ρ^U grown from 1% of the object's diagonal by :func:`growing_problem2`) with the
     contacts sliding on the mesh, with ``rho_s_upper_certified`` (the
     smallest radius with a verified not-force-closure witness; inf when no
     witness was found) and ``rho_s_status``.
@@ -64,8 +65,12 @@ from .errors import ConegraspError, InputError
 SCORES = ("zeta0", "mu_min", "rho_s")
 """Scores :func:`batch` can compute."""
 
-DEFAULT_EPS_RHO_REL = 1e-3
-"""Default ε_ρ of Algorithm 2: this fraction of the object's bounding-box diagonal."""
+DEFAULT_RHO_START_REL = 0.01
+"""First ρ^U of the growing Algorithm 2 (:func:`growing_problem2`): this fraction of
+the object's bounding-box diagonal."""
+
+DEFAULT_EPS_RHO_REL_BRACKET = 0.01
+"""Default ε_ρ of each run of the growing Algorithm 2: this fraction of its ρ^U."""
 
 DEFAULT_RHO_CAP_REL = 0.1
 """Default ρ^U cap: this fraction of the object's bounding-box diagonal (the regular bound
@@ -94,7 +99,8 @@ class ScoreOptions:
         Friction μ0 (pose datasets; None: the dataset's ``friction``).
     gripper : Gripper
     eps_rho : float or None
-        ε_ρ (length units); None: :data:`DEFAULT_EPS_RHO_REL` × bounding-box diagonal.
+        ε_ρ (length units); None: :data:`DEFAULT_EPS_RHO_REL_BRACKET` × the ρ^U of the
+        last run of :func:`growing_problem2`.
     rho_upper : float or None
         ρ^U cap (length units); None: :data:`DEFAULT_RHO_CAP_REL` × diagonal.
     normals : str
@@ -131,6 +137,8 @@ class BatchResult:
     rate : float
         Rows per second of this run.
     workers : int
+    startup : float
+        Seconds spent starting or connecting to the cluster.
     """
 
     out: Path
@@ -142,6 +150,7 @@ class BatchResult:
     time: float = 0.0
     rate: float = 0.0
     workers: int = 0
+    startup: float = 0.0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -203,10 +212,12 @@ def load_object(mesh_path, scale: float = 1.0, normals: str = "faces") -> _Objec
 def two_contact_mu_hint(positions, normals) -> float:
     """max_i tan θ_i for two contacts: θ_i between n_i and the line to the other contact.
 
-    Two soft contacts with μ_s > 0 are force-closure exactly when the line
-    joining them lies inside both friction cones, i.e. μ > this value (inf if
-    a normal points away from the other contact). Used only as a guess that
-    the oracle then certifies.
+    Two contacts squeezing along the line that joins them are force-closure
+    when that line lies inside both friction cones (μ above this value, inf if
+    a normal points away from the other contact) and soft contacts can resist
+    the rotation about it. Torsion about normals not aligned with the line can
+    let soft contacts hold a little below it, so this is only a guess that the
+    oracle then certifies or rejects (:func:`minimum_friction`).
     """
     p, n = np.asarray(positions, float), np.asarray(normals, float)
     d = p[1] - p[0]
@@ -265,11 +276,13 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     def fc(s):
         return oracle.test(_scaled_grasp(grasp, s), 1.0).force_closure is True
 
-    if hint is not None and math.isfinite(hint) and hint > 0:
-        s = hint / mu_ref
-        if fc(s * (1 + rel_tol)) and not fc(s * (1 - rel_tol)):
-            return float(hint)
     s = 1.0
+    if hint is not None and math.isfinite(hint) and hint > 0:
+        s_hint = hint / mu_ref
+        if fc(s_hint * (1 + rel_tol)):
+            if not fc(s_hint * (1 - rel_tol)):
+                return float(hint)
+            s = s_hint * (1 - rel_tol)   # force-closure below the guess: search down from there
     while not fc(s):
         s *= 8.0
         if s > MU_MIN_MAX_SCALE:
@@ -309,16 +322,55 @@ def _empty_row(gid: int) -> dict:
             "time_zeta0": None, "time_mu_min": None, "time_rho_s": None}
 
 
+def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
+                     rho_start: float | None = None, eps_rho: float | None = None,
+                     eps_rel: float = 0.01):
+    """Algorithm 2 with a growing ρ^U: ρ^S below a small radius costs small regions.
+
+    Runs :func:`conegrasp.tolerance.solve_problem2` (secant root) with ρ^U =
+    ``rho_start``, 4·``rho_start``, ... (never past ``rho_cap`` nor the
+    regular bound of the contacts) until the grasp is not force-closure at
+    ρ^U, so that the regions searched stay near the size of ρ^S; ρ^S ≥ the
+    final ρ^U is reported as ``force-closure up to rho^U``.
+
+    Parameters
+    ----------
+    eps_rho : float, optional
+        ε_ρ; default ``eps_rel`` × the final ρ^U.
+
+    Returns
+    -------
+    (Problem2Result, int)
+        The last run and the Algorithm-1 evaluations of all runs.
+    """
+    from .tolerance import solve_problem2
+
+    ru_max = math.inf if problem.allow_singular else problem.rho_upper_regular()
+    if rho_cap is not None:
+        ru_max = min(ru_max, rho_cap)
+    if not math.isfinite(ru_max):
+        ru_max = problem.default_rho_upper()
+    r = ru_max if rho_start is None else min(rho_start, ru_max)
+    evals = 0
+    while True:
+        eps = eps_rho if eps_rho is not None else max(eps_rel * r, 1e-12)
+        res = solve_problem2(problem, kappa, rho_upper=r, eps_rho=min(eps, r) if r > 0 else eps,
+                             root="secant")
+        evals += int(res.evaluations)
+        if res.status != "force-closure up to rho^U" or r >= ru_max:
+            return res, evals
+        r = min(4.0 * r, ru_max)
+
+
 def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | None,
                   eps_rho: float | None, surface_error: str | None = None,
-                  mu_hint: float | None = None) -> dict:
+                  mu_hint: float | None = None, rho_start: float | None = None) -> dict:
     """Fill the score columns of ``row`` for one :class:`UncertainGrasp`.
 
     ``surface_error`` (the mesh failed validation) makes ``rho_s`` an error
     while the fixed-contact scores are still computed.
     """
     from .oracle import Oracle
-    from .tolerance import solve_problem2
 
     g = problem.grasp
     row["contact_positions"] = g.positions.tolist()
@@ -344,18 +396,12 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             row.update(rho_s=0.0, rho_s_upper_certified=0.0, rho_s_evaluations=0,
                        rho_s_status="not force-closure at rho = 0")
         else:
-            ru = problem.rho_upper_regular()
-            if problem.allow_singular:
-                ru = math.inf
-            if rho_cap is not None:
-                ru = min(ru, rho_cap)
-            if not math.isfinite(ru):
-                ru = problem.default_rho_upper()
-            kw = {} if eps_rho is None else {"eps_rho": eps_rho}
-            res = solve_problem2(problem, opts.kappa, rho_upper=ru, root="secant", **kw)
+            res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
+                                          rho_start=rho_start, eps_rho=eps_rho,
+                                          eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
             up = upper_certified(res)
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
-                       rho_s_status=res.status, rho_s_evaluations=int(res.evaluations))
+                       rho_s_status=res.status, rho_s_evaluations=evals)
         row["time_rho_s"] = time.perf_counter() - t
     return row
 
@@ -374,7 +420,7 @@ def _pose_task_rows(task: dict) -> list[dict]:
     mu = task["mu"]
     ctype = ContactType.parse(opts.contact, "contact")
     mu_s = torsional_friction(mu, gripper.pad_radius) if ctype.is_soft else 0.0
-    eps = opts.eps_rho if opts.eps_rho is not None else DEFAULT_EPS_RHO_REL * obj.diag
+    eps = opts.eps_rho
     cap = opts.rho_upper if opts.rho_upper is not None else DEFAULT_RHO_CAP_REL * obj.diag
     rows = []
     bad = [pose_problem(T) for T in poses]
@@ -406,17 +452,16 @@ def _pose_task_rows(task: dict) -> list[dict]:
             else:
                 row["contact_faces"] = jc.faces.tolist()
                 pts, nrm = jc.positions, jc.normals
-                if obj.surface is not None:
-                    snapped = [obj.surface.snap(p, where=f"contacts[{i}]") for i, p in enumerate(pts)]
-                    pts = np.array([s[0] for s in snapped])
-                    nrm = np.array([s[1] for s in snapped])
+                if obj.surface is not None:   # the surface's normal field (Phong when smooth)
+                    nrm = np.array([obj.surface.normal_at(p, int(f)) for p, f in zip(pts, jc.faces)])
                 cs = tuple(Contact(ctype, pts[i], nrm[i], mu, mu_s, name=f"C{i + 1}",
                                    where=f"contacts[{i}]") for i in range(2))
                 surf = (obj.surface, obj.surface) if obj.surface is not None else ()
                 problem = UncertainGrasp(Grasp(cs, f"grasp-{gid}"), surf)
                 hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
                 score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps,
-                              surface_error=obj.surface_error, mu_hint=hint)
+                              surface_error=obj.surface_error, mu_hint=hint,
+                              rho_start=DEFAULT_RHO_START_REL * obj.diag)
         except Exception as exc:  # one bad grasp never stops the run
             row["status"], row["error"] = "error", _error_text(exc)
         row["time"] = time.perf_counter() - t0
@@ -637,8 +682,10 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     scores : str or sequence of str
         Subset of :data:`SCORES` (``"zeta0,mu_min"`` also accepted).
     eps_rho, rho_upper : float, optional
-        ε_ρ and the ρ^U cap of Algorithm 2, length units (defaults: 1e-3 and 0.1 of
-        the object's bounding-box diagonal for pose datasets; the library's for specs).
+        ε_ρ and the ρ^U cap of Algorithm 2, length units (defaults: 1% of the final
+        ρ^U of :func:`growing_problem2`, which starts at 0.01 and stops at 0.1 of the
+        object's bounding-box diagonal for pose datasets; for specs the cap
+        defaults to the library's ρ^U).
     limit : int, optional
         Only the first ``limit`` grasps; or ``sample`` of them at random (``seed``).
     workers : int, optional
@@ -765,6 +812,7 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
+    t0 = time.perf_counter()
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout="20s")
@@ -777,6 +825,7 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
         client = Client(cluster)
     try:
         summary.workers = len(client.scheduler_info().get("workers", {}))
+        summary.startup = time.perf_counter() - t0
         futures = [client.submit(score_chunk, t, pure=False) for t in tasks]
         for fut in as_completed(futures):
             try:

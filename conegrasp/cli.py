@@ -275,7 +275,7 @@ def add_batch_arguments(sub) -> None:
     sp.add_argument("--mesh", default=None, help="object mesh (overrides the dataset's)")
     sp.add_argument("--scores", default="zeta0,mu_min,rho_s", help="comma list of zeta0, mu_min, rho_s")
     sp.add_argument("--eps-rho", type=_float("eps_rho"), default=None,
-                    help="eps_rho of Algorithm 2, length units (default 1e-3 x object diagonal)")
+                    help="eps_rho of Algorithm 2, length units (default 1%% of the final rho^U)")
     sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                     help="cap on rho^U, length units (default 0.1 x object diagonal)")
     g = sp.add_mutually_exclusive_group()

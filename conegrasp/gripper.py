@@ -228,3 +228,100 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
             continue
         out.append(JawContacts(loc.copy(), -out_normals[faces].copy(), faces.copy(), t.copy()))
     return out
+
+
+SAMPLER_OFFSET = 1e-4
+"""Antipodal sampler: the exit ray starts this fraction of the object diagonal inside."""
+
+SAMPLER_MIN_WIDTH = 1e-2
+"""Antipodal sampler: pairs closer than this fraction of the diagonal are redrawn."""
+
+
+def antipodal_poses(mesh, n: int, gripper: Gripper, rng=0, max_angle_deg: float = 20.0,
+                    max_tries: int = 20) -> np.ndarray:
+    """Hand poses sampled as an antipodal grasp sampler does (ACRONYM-like).
+
+    A surface point p1 is drawn by area; a closing axis is drawn uniformly in
+    the cone of half-angle ``max_angle_deg`` about the inward normal there;
+    the ray from p1 along it exits the object at p2. The pads close along
+    p1 → p2 about its midpoint, approaching along a random axis
+    perpendicular to it. Pairs wider than the gripper's opening are redrawn.
+    No collision check with the hand body is made (so some pads may start
+    inside the object: those grasps are recorded misses in a batch).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+    n : int
+        Number of poses.
+    gripper : Gripper
+    rng : numpy.random.Generator or int
+    max_angle_deg : float
+        Largest angle between the closing axis and the surface normal at p1.
+    max_tries : int
+        Rounds of redrawing before giving up (fewer poses are returned).
+
+    Returns
+    -------
+    (k, 4, 4) float
+        k ≤ n hand poses in the mesh's frame.
+    """
+    rng = np.random.default_rng(rng)
+    diag = float(np.linalg.norm(mesh.extents))
+    out = []
+    cos_max = np.cos(np.radians(max_angle_deg))
+    for _ in range(max_tries):
+        need = n - len(out)
+        if need <= 0:
+            break
+        m = 2 * need + 8
+        pts, faces = _sample_surface(mesh, m, rng)
+        inward = -np.asarray(mesh.face_normals, float)[faces]
+        axis = _cone_sample(inward, cos_max, rng)
+        # start a little inside so that the first hit is where the ray leaves the object
+        start = pts + SAMPLER_OFFSET * diag * axis
+        tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
+                                               return_locations=True)
+        loc = np.asarray(loc, float).reshape(-1, 3)
+        for r, f2, p2 in zip(ray, tri, loc):
+            w = float(np.linalg.norm(p2 - pts[r]))
+            if not (SAMPLER_MIN_WIDTH * diag < w < 2 * gripper.half_opening):
+                continue
+            if np.asarray(mesh.face_normals, float)[f2] @ axis[r] <= 0:
+                continue  # entered another part instead of leaving: not an antipodal pair
+            x = (p2 - pts[r]) / w
+            a = rng.standard_normal(3)
+            z = a - (a @ x) * x
+            z /= np.linalg.norm(z)
+            y = np.cross(z, x)
+            T = np.eye(4)
+            T[:3, :3] = np.column_stack([x, y, z])
+            T[:3, 3] = 0.5 * (pts[r] + p2) - gripper.depth * z
+            out.append(T)
+            if len(out) == n:
+                break
+    return np.array(out).reshape(-1, 4, 4)
+
+
+def _sample_surface(mesh, m, rng):
+    area = np.asarray(mesh.area_faces, float)
+    faces = rng.choice(len(area), size=m, p=area / area.sum())
+    tri = np.asarray(mesh.triangles, float)[faces]
+    u, v = rng.random(m), rng.random(m)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    pts = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    return pts, faces
+
+
+def _cone_sample(axes, cos_max, rng):
+    """Unit vectors uniform in the cones of half-angle acos(cos_max) about each axis (k, 3)."""
+    k = len(axes)
+    c = 1 - rng.random(k) * (1 - cos_max)
+    phi = 2 * np.pi * rng.random(k)
+    s = np.sqrt(np.maximum(0.0, 1 - c * c))
+    helper = np.where(np.abs(axes[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    e1 = np.cross(axes, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(axes, e1)
+    return c[:, None] * axes + s[:, None] * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
