@@ -58,7 +58,8 @@ def write_dataset(folder: Path, n: int, seed: int = 0) -> Path:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=400, help="poses for the throughput runs")
-    ap.add_argument("--n-rho", type=int, default=12, help="force-closure grasps timed for rho^S")
+    ap.add_argument("--n-rho", type=int, default=12, help="force-closure grasps timed for rho^S "
+                    "(0: skip)")
     ap.add_argument("--out", default=None, help="keep the dataset and results here")
     args = ap.parse_args(argv)
     import conegrasp as cg
@@ -86,6 +87,17 @@ def main(argv=None):
     print(f"    force-closure at mu = 0.5: {sum(1 for x in scored if x['force_closure'])} of {len(scored)}")
 
     # 2. rho^S per force-closure grasp, one core
+    if args.n_rho > 0:
+        rho_section(folder, h5, fc)
+    cluster_section(h5, folder)
+    if not args.out:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def rho_section(folder, h5, fc):
+    import conegrasp as cg
+    from conegrasp.batch import read_results
+
     out = folder / "rho.parquet"
     shutil.rmtree(out, ignore_errors=True)
     import h5py
@@ -123,7 +135,12 @@ def main(argv=None):
     print(f"    library defaults (bisection, eps_rho = 1e-4), {len(ref_t)} of them: median "
           f"{statistics.median(ref_t):.3f} s, max {max(ref_t):.3f} s; |rho_s difference| max {max(diffs):.2e} m")
 
-    # 3. LocalCluster, 1 and 2 workers
+
+
+def cluster_section(h5, folder):
+    """3. LocalCluster, 1 and 2 workers."""
+    import conegrasp as cg
+
     rates = {}
     for w in (1, 2):
         out = folder / f"cluster{w}.parquet"
@@ -134,8 +151,6 @@ def main(argv=None):
         print(f"[3] LocalCluster {w} worker(s): {rates[w]:.1f} rows/s scoring "
               f"({n / r.time:.1f} rows/s with the {r.startup:.1f} s start-up)")
     print(f"    2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
-    if not args.out:
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":
