@@ -252,7 +252,10 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     hint : float, optional
         A guess (e.g. :func:`two_contact_mu_hint`); accepted only if the oracle
         certifies force-closure at hint·(1 + rel_tol) and finds none at
-        hint·(1 − rel_tol).
+        hint·(1 − rel_tol). When the grasp is force-closure below it, the
+        threshold is bracketed by steps down from it and bisected (force-closure
+        is monotone in the friction scale); without a usable guess,
+        :func:`~conegrasp.tolerance.critical_kappa` does the search.
     rel_tol : float
         Relative accuracy.
 
@@ -280,9 +283,27 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     if hint is not None and math.isfinite(hint) and hint > 0:
         s_hint = hint / mu_ref
         if fc(s_hint * (1 + rel_tol)):
-            if not fc(s_hint * (1 - rel_tol)):
+            hi = s_hint * (1 - rel_tol)
+            if not fc(hi):
                 return float(hint)
-            s = s_hint * (1 - rel_tol)   # force-closure below the guess: search down from there
+            # force-closure below the guess (soft contacts' torsion helps a little): step down
+            # by growing factors to a scale that is not, then bisect that bracket in log s
+            step, lo = 4 * rel_tol, None
+            while step < 0.5:
+                cand = s_hint * (1 - step)
+                if not fc(cand):
+                    lo = cand
+                    break
+                hi, step = cand, 4 * step
+            if lo is not None:
+                while hi / lo - 1 > rel_tol:
+                    mid = math.sqrt(lo * hi)
+                    if fc(mid):
+                        hi = mid
+                    else:
+                        lo = mid
+                return mu_ref * math.sqrt(lo * hi)
+            s = hi
     while not fc(s):
         s *= 8.0
         if s > MU_MIN_MAX_SCALE:

@@ -74,7 +74,9 @@ def main(argv=None):
     # 1. zeta0 + mu_min, one core, in process
     out = folder / "serial.parquet"
     shutil.rmtree(out, ignore_errors=True)
+    c0 = time.process_time()
     r = cg.batch(h5, out, workers=0, scores="zeta0,mu_min", progress=False)
+    cpu = time.process_time() - c0
     rows = read_results(out).to_pylist()
     scored = [x for x in rows if x["status"] == "scored"]
     t_sc = sum(x["time"] for x in scored)
@@ -83,6 +85,8 @@ def main(argv=None):
           f"{len(scored) / t_sc:.1f} grasps/s (median {1e3 * statistics.median(x['time'] for x in scored):.1f} ms: "
           f"zeta0 {1e3 * statistics.median(x['time_zeta0'] for x in scored):.1f} ms, "
           f"mu_min {1e3 * statistics.median(x['time_mu_min'] for x in scored):.1f} ms)")
+    print(f"    CPU time of this process: {cpu:.1f} s = {len(rows) / cpu:.1f} rows/s per core "
+          "(the wall-clock figures above include waiting for a shared machine)")
     fc = [x["grasp"] for x in scored if x["force_closure"]][:args.n_rho]
     print(f"    force-closure at mu = 0.5: {sum(1 for x in scored if x['force_closure'])} of {len(scored)}")
 
@@ -109,12 +113,15 @@ def rho_section(folder, h5, fc):
         f["object/file"] = "capsule.obj"
         f["object/scale"] = 1.0
         f["object/friction"] = 0.5
+    c0 = time.process_time()
     cg.batch(sub, out, workers=0, scores="rho_s", progress=False)
+    cpu = time.process_time() - c0
     rows = read_results(out).to_pylist()
     times = [x["time_rho_s"] for x in rows if x["status"] == "scored"]
     print(f"[2] rho^S (batch: secant, growing rho^U), {len(times)} grasps: "
           f"median {statistics.median(times):.3f} s, max {max(times):.3f} s; "
-          f"rho_s median {statistics.median(x['rho_s'] for x in rows):.3e} m")
+          f"rho_s median {statistics.median(x['rho_s'] for x in rows):.3e} m; "
+          f"CPU {cpu / max(1, len(rows)):.2f} s per grasp (mean)")
     # the library's Algorithm-2 defaults on the same problems
     from conegrasp.batch import load_object
     from conegrasp.contacts import Contact
@@ -123,17 +130,19 @@ def rho_section(folder, h5, fc):
     from conegrasp.problem import UncertainGrasp
     from conegrasp.tolerance import solve_problem2
     obj = load_object(folder / "capsule.obj")
-    ref_t, diffs = [], []
+    ref_t, ref_c, diffs = [], [], []
     for x in rows[:max(3, len(rows) // 2)]:
         P, N = np.array(x["contact_positions"]), np.array(x["contact_normals"])
         cs = tuple(Contact("SFCe", P[i], N[i], 0.5, torsional_friction(0.5, 0.008)) for i in range(2))
         prob = UncertainGrasp(Grasp(cs), (obj.surface, obj.surface))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = solve_problem2(prob, 1.0, rho_upper=min(prob.rho_upper_regular(), 0.1 * obj.diag))
         ref_t.append(time.perf_counter() - t0)
+        ref_c.append(time.process_time() - c0)
         diffs.append(abs(res.rho_s - x["rho_s"]))
     print(f"    library defaults (bisection, eps_rho = 1e-4), {len(ref_t)} of them: median "
-          f"{statistics.median(ref_t):.3f} s, max {max(ref_t):.3f} s; |rho_s difference| max {max(diffs):.2e} m")
+          f"{statistics.median(ref_t):.3f} s, max {max(ref_t):.3f} s (CPU mean {statistics.mean(ref_c):.2f} s); "
+          f"|rho_s difference| max {max(diffs):.2e} m")
 
 
 

@@ -47,6 +47,7 @@ def _expected_rho_s(alpha):
 
 def test_minimum_friction_two_contact_guess_agrees_with_critical_kappa():
     rng = np.random.default_rng(5)
+    kept = []
     for _ in range(6):
         p = rng.normal(size=(2, 3))
         d = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
@@ -56,10 +57,13 @@ def test_minimum_friction_two_contact_guess_agrees_with_critical_kappa():
         hint = two_contact_mu_hint(p, n)
         guided = minimum_friction(g, hint=hint)
         general = minimum_friction(g)
+        kept.append(guided == hint)
         assert guided == pytest.approx(general, rel=3e-4)
         if hint < 0.8:  # force-closure at the nominal friction: mu0 / kappa_crit
             kc = critical_kappa(UncertainGrasp(g), rel_tol=1e-6)
             assert guided == pytest.approx(0.8 / kc, rel=3e-4)
+    # both paths ran: the guess certified as is, and soft contacts holding a little below it
+    assert any(kept) and not all(kept)
 
 
 def test_minimum_friction_of_two_point_contacts_is_infinite():
