@@ -201,18 +201,18 @@ def main(argv=None):
     print("\n".join(lines))
 
     y = np.array([r["label"] for r in table], bool)
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.6))
-    pairs = [(0, 1), (0, 2), (1, 2)] if len(keys) == 3 else [(0, 1)]
-    axes = np.atleast_1d(axes)
-    for ax, (i, j) in zip(axes, pairs):
-        a = np.array([keys[i][1](r) for r in table])
-        b = np.array([keys[j][1](r) for r in table])
-        ax.scatter(a[~y], b[~y], s=10, c="tab:red", label="label 0")
-        ax.scatter(a[y], b[y], s=10, c="tab:green", label="label 1")
-        ax.set_xlabel(keys[i][0]); ax.set_ylabel(keys[j][0])
-        if keys[j][0] == "-mu_min" or keys[i][0] == "-mu_min":
-            pass
-    axes[0].legend(fontsize=8)
+    raw = [("zeta0", "linear"), ("mu_min", "log")] + ([] if args.no_rho else [("rho_s", "log")])
+    pairs = [(0, 1)] if len(raw) == 2 else [(0, 1), (0, 2), (1, 2)]
+    fig, axes = plt.subplots(1, len(pairs), figsize=(4.4 * len(pairs), 3.8), squeeze=False)
+    for ax, (i, j) in zip(axes[0], pairs):
+        a = np.array([r[raw[i][0]] for r in table], float)
+        b = np.array([r[raw[j][0]] for r in table], float)
+        for mask, col, lab in ((~y, "tab:red", "label 0"), (y, "tab:green", "label 1")):
+            ax.scatter(a[mask], b[mask], s=10, c=col, label=lab)
+        ax.set_xlabel(raw[i][0]); ax.set_ylabel(raw[j][0])
+        ax.set_xscale(raw[i][1] if raw[i][1] == "linear" else "symlog", **({} if raw[i][1] == "linear" else {"linthresh": 1e-4}))
+        ax.set_yscale("symlog", linthresh=1e-4) if raw[j][1] == "log" else None
+    axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(outdir / "rank_scores_scatter.png", dpi=120)
     fig, ax = plt.subplots(figsize=(4.5, 4.2))
