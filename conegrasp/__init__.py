@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import importlib
 
+# batch() must win over the submodule attribute that importing conegrasp.batch sets
+from .batch import batch, read_results  # noqa: E402  (numpy and errors only at load)
+
 __version__ = "0.1.0"
 
 #: public name → submodule that defines it
@@ -37,7 +40,7 @@ __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "Oracl
            "check_fixed", "solve_problem1", "solve_problem2", "solve_problem3", "critical_kappa",
            "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "load_spec_text",
            "example", "wedge_problem", "ConegraspError", "InputError", "RegionError",
-           "SolverError"]
+           "SolverError", "batch", "read_results"]
 
 
 def __getattr__(name: str):
