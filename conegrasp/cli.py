@@ -413,11 +413,11 @@ def _num(x) -> str:
 def _certified_text(d) -> str:
     """The parenthesis after the verdict: what the verdict rests on."""
     o = d["oracle"]
-    if d["certified"]:
-        return " (certified)"
     if d["force_closure"] and d["rho"] == 0 and o["evidence"] == "forces" and o["verified"]:
         # ρ = 0: the contacts are fixed, and the oracle's forces at them are the proof
         return " (certified: fixed contacts at rho = 0, verified forces)"
+    if d["certified"]:
+        return " (certified)"
     if d["force_closure"]:
         return " (no worse placement found; not a proof over the regions)"
     return ""

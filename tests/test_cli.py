@@ -1,6 +1,7 @@
 """The conegrasp command: JSON contract of DESIGN.md and one-line errors."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -97,7 +98,7 @@ def test_version(capsys):
 
 def test_help_shows_defaults_and_bench_options(capsys):
     assert main(["check", "--help"]) == 0
-    h = capsys.readouterr().out
+    h = " ".join(capsys.readouterr().out.split())   # help lines wrap anywhere
     assert "(default: 1.0)" in h and "(default: 0.0)" in h and "(default: decoupled)" in h
     assert "default 8 for decoupled" in h and "--exit-code" in h
     assert main(["tolerance", "--help"]) == 0
@@ -215,7 +216,8 @@ def test_tolerance_text_and_json(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["root"] == d["status"] == "secant" and d["zero_band"] > 0
     t = text_tolerance(d)
-    assert "verdict at r*" in t and "each loop sets rho1" in t
+    assert "verdict at r*" in t and "sets rho1 = rho only on a force-closure answer" in t
+    assert "proven:" in t and d["rho_s"] <= (d["rho_s_upper_certified"] or math.inf)
     assert all(it["verdict"] in t for it in d["iterations"])
     d["rho_upper"] = 33.01562118716424  # printed to what it means
     assert "rho^U = 33.0156," in text_tolerance(d) and "33.01562118" not in text_tolerance(d)

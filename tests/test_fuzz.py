@@ -132,7 +132,7 @@ int_texts = st.sampled_from(["1", "2", "0", "-1", "3", "99999999999999999999999"
 @st.composite
 def argvs(draw, path):
     cmd = draw(st.sampled_from(["check"] * 7 + ["tolerance"]))
-    argv = [cmd, path, "--json", "--quiet"]
+    argv = [cmd, path, "--json"] + (["--quiet"] if cmd == "tolerance" else [])
     if cmd == "check":
         if draw(st.booleans()):
             argv += ["--rho", draw(float_texts)]

@@ -107,7 +107,7 @@ def test_repairs_reach_the_json(tmp_path, capsys):
     box = trimesh.creation.box()
     box.invert()
     path = write_case(tmp_path, box, BOX_CONTACTS)
-    assert main(["check", path, "--json", "--quiet"]) == 0
+    assert main(["check", path, "--json"]) == 0
     out, err = capsys.readouterr()
     import json
     d = json.loads(out)

@@ -25,7 +25,8 @@ def wedge(request):
 
 def test_rho_zero_is_the_fixed_contact_value(wedge):
     r = solve_problem1_sample(wedge, 1.0, 0.0)
-    assert r.method == "sample" and r.force_closure is True and not r.certified
+    # at ρ = 0 the contacts are fixed: the oracle's verified forces are a proof
+    assert r.method == "sample" and r.force_closure is True and r.certified
     assert r.zeta_star == pytest.approx(ZETA_WEDGE_0, abs=1e-5)
 
 
