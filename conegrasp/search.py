@@ -594,6 +594,8 @@ def confirm(problem: UncertainGrasp, ev: _Evaluator, kappa: float, rho: float, m
     info = {"source": src, "candidates": len(scored), "witness_candidates": len(wits),
             "zeta_nominal": float(nominal.zeta_lower)}
     info.update(extra or {})
+    # with every contact fixed, the oracle's certified bracket is a bracket of ζ* itself
+    upper = float(max(conf.zeta_upper, zc)) if fixed and verdict is not Verdict.UNDECIDED else math.inf
     return Problem1Result(verdict.force_closure, certified, float(zc), uc, Rc, Nc, pc, kappa, rho,
-                          method, conf, zeta_lower=float(zc), time=elapsed, starts=starts,
-                          extra=info, problem=problem)
+                          method, conf, zeta_lower=float(zc), zeta_upper=upper, time=elapsed,
+                          starts=starts, extra=info, problem=problem)
