@@ -267,7 +267,7 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     """
     from .oracle import Oracle
     from .problem import UncertainGrasp
-    from .tolerance import critical_kappa
+    from .tolerance import critical_kappa, log_bisect
     from .tolerances import DEFAULT
 
     tol = DEFAULT if tol is None else tol
@@ -296,13 +296,7 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
                     break
                 hi, step = cand, 4 * step
             if lo is not None:
-                while hi / lo - 1 > rel_tol:
-                    mid = math.sqrt(lo * hi)
-                    if fc(mid):
-                        hi = mid
-                    else:
-                        lo = mid
-                return mu_ref * math.sqrt(lo * hi)
+                return mu_ref * log_bisect(fc, lo, hi, rel_tol, at_lo=False)
             s = hi
     while not fc(s):
         s *= 8.0

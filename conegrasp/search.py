@@ -39,6 +39,7 @@ from .grasp import Grasp, check_kappa, check_rho
 from .margins import margin_grad
 from .oracle import Oracle, OracleResult, ascend_twist
 from .problem import UncertainGrasp
+from .surfaces import DiscRegion, FixedRegion
 from .threads import single_blas_thread
 from .tolerances import DEFAULT, Tolerances
 from .verdict import Verdict, decide_local
@@ -359,17 +360,21 @@ class Seed:
     twist : (6,) float
     rho : float
         Radius of the regions the placement was found in.
+    oracle : OracleResult, optional
+        The fixed-contact oracle at this placement, if already run (reused for the
+        same κ instead of testing the placement again).
     """
 
     placement: np.ndarray
     normals: np.ndarray
     twist: np.ndarray
     rho: float
+    oracle: OracleResult | None = None
 
     @classmethod
     def of(cls, res: "Problem1Result") -> "Seed":
         return cls(np.asarray(res.placement, float), np.asarray(res.normals, float),
-                   np.asarray(res.twist, float), float(res.rho))
+                   np.asarray(res.twist, float), float(res.rho), res.oracle)
 
 
 def _fits(seed: Seed, regions, rho: float, grasp: Grasp, tol: Tolerances) -> bool:
@@ -379,8 +384,6 @@ def _fits(seed: Seed, regions, rho: float, grasp: Grasp, tol: Tolerances) -> boo
     contacts are also checked directly (a placement found at a larger radius
     may still lie within ρ of the planned points).
     """
-    from .surfaces import DiscRegion, FixedRegion
-
     if seed.placement.shape != (grasp.m, 3):
         return False
     if seed.rho <= rho:
@@ -551,23 +554,24 @@ def confirm(problem: UncertainGrasp, ev: _Evaluator, kappa: float, rho: float, m
     full = Oracle(tol=tol, value=True, rng=rng)
     quick = Oracle(tol=tol, value=False, rng=rng)
     R, N = ev.placement(ps)
-    cands = [(float(z), np.asarray(u, float), list(ps), R, N, "search")]
+    cands = [(float(z), np.asarray(u, float), list(ps), R, N, "search", None)]
     if nominal is None:
         nominal = nominal_oracle(problem, kappa, tol)
-    R0 = np.array([rg.evaluate(rg.initial())[0] for rg in ev.regions])
-    N0 = np.array([rg.evaluate(rg.initial())[1] for rg in ev.regions])
     p0 = [rg.initial() for rg in ev.regions]
-    cands.append((float(nominal.zeta_lower), _unit(nominal.twist), p0, R0, N0, "nominal"))
+    R0, N0 = ev.placement(p0)
+    cands.append((float(nominal.zeta_lower), _unit(nominal.twist), p0, R0, N0, "nominal", nominal))
     for k, sd in enumerate(seeds or []):
         if _fits(sd, ev.regions, rho, grasp, tol):
             zs = float(np.min(_margins(_unit(sd.twist), sd.placement, sd.normals, ev.codes,
                                        ev.mu, ev.mu_s)))
-            cands.append((zs, _unit(sd.twist), None, sd.placement, sd.normals, f"seed {k}"))
-    # the oracle at each candidate placement (the search's own with ζ* value and its twist as hint)
+            known = sd.oracle if sd.oracle is not None and sd.oracle.kappa == kappa else None
+            cands.append((zs, _unit(sd.twist), None, sd.placement, sd.normals, f"seed {k}", known))
+    # the oracle at each candidate placement: the search's own with its ζ* value and twist as
+    # hint; the nominal and the seeds reuse the result already computed at their placement
     scored = []
-    for zc, uc, pc, Rc, Nc, src in cands:
-        orc = full if src in ("search", "nominal") else quick
-        conf = nominal if src == "nominal" else orc.test(grasp.placed(Rc, Nc), kappa, hints=[uc])
+    for zc, uc, pc, Rc, Nc, src, known in cands:
+        orc = full if src == "search" else quick
+        conf = known if known is not None else orc.test(grasp.placed(Rc, Nc), kappa, hints=[uc])
         if conf.zeta_lower > zc:
             uc, zc = _unit(conf.twist), float(conf.zeta_lower)
         witness = conf.force_closure is False and conf.verify().ok

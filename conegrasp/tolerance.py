@@ -442,6 +442,25 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     return CurveResult(ks, [r.rho_s for r in out], out, time.perf_counter() - t0, fc, crit)
 
 
+def log_bisect(holds, lo: float, hi: float, rel_tol: float, at_lo: bool | None = None) -> float:
+    """Geometric bisection of a monotone predicate between lo < hi (both > 0).
+
+    ``holds(lo)`` and ``holds(hi)`` must differ; the bracket is halved in log
+    scale, keeping the two ends on their sides, until hi/lo − 1 ≤ rel_tol.
+    ``at_lo`` is ``holds(lo)`` when the caller already knows it (saves a call).
+    Returns the geometric midpoint of the final bracket.
+    """
+    if at_lo is None:
+        at_lo = holds(lo)
+    while hi / lo - 1 > rel_tol:
+        mid = math.sqrt(lo * hi)
+        if holds(mid) == at_lo:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo * hi)
+
+
 def critical_kappa(problem: UncertainGrasp, *, kappa_max: float = 1e8, rel_tol: float = 1e-9,
                    tol: Tolerances = DEFAULT) -> float:
     """κ at which the nominal grasp stops being force-closure (ρ^S reaches 0).
@@ -467,10 +486,4 @@ def critical_kappa(problem: UncertainGrasp, *, kappa_max: float = 1e8, rel_tol: 
         lo, hi = hi, hi * 2
         if hi > kappa_max:
             return math.inf
-    while hi / lo - 1 > rel_tol:
-        mid = math.sqrt(lo * hi)
-        if fc(mid):
-            lo = mid
-        else:
-            hi = mid
-    return math.sqrt(lo * hi)
+    return log_bisect(fc, lo, hi, rel_tol, at_lo=True)

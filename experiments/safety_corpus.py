@@ -22,30 +22,17 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 import conegrasp as cg
-from conegrasp.contacts import Contact
-from conegrasp.grasp import Grasp
-from conegrasp.surfaces.plane import Plane
 
-TYPES = ("FPC", "PCwF", "SFCl", "SFCe")
 GRID = (0.05, 0.15, 0.35)   # radii as fractions of the grasp's size L
 
-
-def random_plane_grasp(rng) -> cg.UncertainGrasp:
-    """3-6 contacts around the origin with inward normals, each sliding in its tangent plane."""
-    m = int(rng.integers(3, 7))
-    cs = []
-    for i in range(m):
-        n = rng.standard_normal(3)
-        n /= np.linalg.norm(n)
-        p = -n * rng.uniform(5.0, 20.0) + 4.0 * rng.standard_normal(3)
-        cs.append(Contact(TYPES[rng.integers(4)], p, n, rng.uniform(0.1, 0.8),
-                          rng.uniform(0.2, 5.0), where=f"contacts[{i}]"))
-    g = Grasp(tuple(cs))
-    return cg.UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
+# the corpus generator is the tests' own (3-6 contacts sliding in their tangent planes)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from _randgrasps import random_plane_problem as random_plane_grasp  # noqa: E402
 
 
 def main(argv=None) -> int:
