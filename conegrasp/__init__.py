@@ -16,6 +16,10 @@ from __future__ import annotations
 
 import importlib
 
+from . import _aliases
+
+_aliases.install()  # old module paths (conegrasp.search, conegrasp.tolerance, ...) keep working
+
 # batch() must win over the submodule attribute that importing conegrasp.batch sets
 from .batch import batch, read_results  # noqa: E402  (numpy and errors only at load)
 
@@ -23,17 +27,17 @@ __version__ = "0.1.0"
 
 #: public name → submodule that defines it
 _EXPORTS = {
-    "Contact": "contacts", "ContactType": "contacts",
+    "Contact": "cones.models", "ContactType": "cones.models",
     "ConegraspError": "errors", "InputError": "errors", "RegionError": "errors",
     "SolverError": "errors",
-    "example": "examples", "wedge_problem": "examples",
+    "example": "data.examples", "wedge_problem": "data.examples",
     "Grasp": "grasp",
     "load_spec": "io", "load_spec_text": "io",
     "Oracle": "oracle", "OracleResult": "oracle", "check_fixed": "oracle",
-    "UncertainGrasp": "problem",
-    "Problem1Result": "search", "solve_problem1": "search",
-    "CurveResult": "tolerance", "Problem2Result": "tolerance", "critical_kappa": "tolerance",
-    "solve_problem2": "tolerance", "solve_problem3": "tolerance",
+    "UncertainGrasp": "uncertain",
+    "Problem1Result": "problem1", "solve_problem1": "problem1",
+    "CurveResult": "problem2", "Problem2Result": "problem2", "critical_kappa": "problem2",
+    "solve_problem2": "problem2", "solve_problem3": "problem2",
 }
 
 __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "OracleResult",

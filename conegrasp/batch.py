@@ -10,13 +10,13 @@ contacts into a conegrasp grasp on the object mesh and computes, per grasp,
 ``mu_min``
     The smallest friction coefficient at which the nominal grasp is
     force-closure, μ_ref/κ_crit (μ_ref the largest nominal μ0; κ_crit by
-    :func:`conegrasp.tolerance.critical_kappa`, extended below κ = 1 by
+    :func:`conegrasp.problem2.critical_kappa`, extended below κ = 1 by
     scaling the friction up). For two soft contacts the candidate
     max_i tan θ_i (θ_i the angle between contact i's normal and the line to
     the other contact) is tried first and accepted only when the oracle
     certifies force-closure just above it and none just below it.
 ``rho_s``
-    ρ^S(κ = 1) by :func:`conegrasp.tolerance.solve_problem2` (secant root,
+    ρ^S(κ = 1) by :func:`conegrasp.problem2.solve_problem2` (secant root,
     ρ^U grown from 1% of the object's diagonal by :func:`growing_problem2`) with the
     contacts sliding on the mesh, with ``rho_s_upper_certified`` (the
     smallest radius with a verified not-force-closure witness; inf when no
@@ -234,7 +234,7 @@ def two_contact_mu_hint(positions, normals) -> float:
 
 
 def _scaled_grasp(grasp, s: float):
-    from .contacts import Contact
+    from .cones.models import Contact
     from .grasp import Grasp
 
     return Grasp(tuple(Contact(c.type, c.position, c.normal, c.mu * s, c.mu_s * s, name=c.name)
@@ -255,7 +255,7 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
         hint·(1 − rel_tol). When the grasp is force-closure below it, the
         threshold is bracketed by steps down from it and bisected (force-closure
         is monotone in the friction scale); without a usable guess,
-        :func:`~conegrasp.tolerance.critical_kappa` does the search.
+        :func:`~conegrasp.problem2.critical_kappa` does the search.
     rel_tol : float
         Relative accuracy.
 
@@ -266,9 +266,9 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
         :data:`MU_MIN_MAX_SCALE` × μ0).
     """
     from .oracle import Oracle
-    from .problem import UncertainGrasp
-    from .tolerance import critical_kappa, log_bisect
-    from .tolerances import DEFAULT
+    from .uncertain import UncertainGrasp
+    from .problem2 import critical_kappa, log_bisect
+    from .numerics import DEFAULT
 
     tol = DEFAULT if tol is None else tol
     oracle = Oracle(tol=tol, value=False)
@@ -307,7 +307,7 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
 
 
 def upper_certified(res) -> float:
-    """Certified upper bound on ρ^S from a :class:`~conegrasp.tolerance.Problem2Result`.
+    """Certified upper bound on ρ^S from a :class:`~conegrasp.problem2.Problem2Result`.
 
     Uses the result's own ``rho_s_upper_certified`` when it has one;
     otherwise ``rho2`` when a verified not-force-closure witness backs it,
@@ -342,7 +342,7 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
                      eps_rel: float = 0.01):
     """Algorithm 2 with a growing ρ^U: ρ^S below a small radius costs small regions.
 
-    Runs :func:`conegrasp.tolerance.solve_problem2` (secant root) with ρ^U =
+    Runs :func:`conegrasp.problem2.solve_problem2` (secant root) with ρ^U =
     ``rho_start``, 4·``rho_start``, ... (never past ``rho_cap`` nor the
     regular bound of the contacts) until the grasp is not force-closure at
     ρ^U, so that the regions searched stay near the size of ρ^S; ρ^S ≥ the
@@ -358,7 +358,7 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
     (Problem2Result, int)
         The last run and the Algorithm-1 evaluations of all runs.
     """
-    from .tolerance import solve_problem2
+    from .problem2 import solve_problem2
 
     ru_max = math.inf if problem.allow_singular else problem.rho_upper_regular()
     if rho_cap is not None:
@@ -422,11 +422,11 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
 
 
 def _pose_task_rows(task: dict) -> list[dict]:
-    from .contacts import Contact, ContactType
+    from .cones.models import Contact, ContactType
     from .datasets import pose_problem
     from .gripper import close_fingers, torsional_friction
     from .grasp import Grasp
-    from .problem import UncertainGrasp
+    from .uncertain import UncertainGrasp
 
     opts: ScoreOptions = task["options"]
     obj = load_object(task["mesh_path"], task["mesh_scale"], opts.normals)
@@ -722,7 +722,7 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     -------
     BatchResult
     """
-    from .contacts import ContactType
+    from .cones.models import ContactType
     from .datasets import read_dataset, select
     from .gripper import get_gripper
 

@@ -43,7 +43,7 @@ EXIT_INPUT = 2
 EXIT_INTERNAL = 3
 EXIT_UNDECIDED = 4
 
-#: Algorithm-1 methods (the same tuple as :data:`conegrasp.search.METHODS`, kept here so that
+#: Algorithm-1 methods (the same tuple as :data:`conegrasp.problem1.local.METHODS`, kept here so that
 #: building the parser imports no solver; a test checks that the two agree)
 METHODS = ("decoupled", "nlp", "sample", "global")
 
@@ -132,15 +132,15 @@ def _jsonable(x):
 # ---------------------------------------------------------------------------
 
 def problem1_dict(problem, res) -> dict:
-    """JSON-ready view of a :class:`~conegrasp.search.Problem1Result`."""
+    """JSON-ready view of a :class:`~conegrasp.problem1.local.Problem1Result`."""
     import numpy as np
 
     ver = res.verify(problem)
     cert = ver["certificate"]
     g = problem.grasp
     mu, mu_s = g.friction(res.kappa)
-    from .contacts import margins
-    zi = margins(res.twist, res.placement, res.normals, g.codes, mu, mu_s)
+    from .cones.margin import contact_margins
+    zi = contact_margins(res.twist, res.placement, res.normals, g.codes, mu, mu_s)
     per = []
     for i, c in enumerate(g.contacts):
         per.append({"name": c.name, "type": c.type.value, "planned": c.position,
@@ -224,7 +224,7 @@ def problem2_dict(problem, res) -> dict:
 # ---------------------------------------------------------------------------
 
 def _tolerances():
-    from .tolerances import DEFAULT
+    from .numerics import DEFAULT
 
     return DEFAULT
 
@@ -244,7 +244,7 @@ def _load(spec: str):
 
 def cmd_check(args, spec) -> dict:
     from .grasp import check_kappa, check_rho
-    from .search import solve_problem1
+    from .problem1.local import solve_problem1
 
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
     problem = _load(spec)
@@ -257,12 +257,12 @@ def cmd_check(args, spec) -> dict:
 
 def cmd_tolerance(args, spec) -> dict:
     from .grasp import check_kappa
-    from .tolerance import solve_problem2
+    from .problem2 import solve_problem2
 
     kappa = check_kappa(args.kappa, "kappa")
     problem = _load(spec)
     if args.method == "global":
-        from .bounds import solve_problem2_global
+        from .problem1.global_ import solve_problem2_global
 
         if args.plot:
             raise InputError("plot", "is not available with --method global (it has no "
@@ -286,7 +286,7 @@ def cmd_tolerance(args, spec) -> dict:
     out = problem2_dict(problem, res)
     out["rho_upper_source"] = _rho_upper_source(problem, args)
     if getattr(args, "plot", None):
-        from .plot import plot_tolerance
+        from .report.plots import plot_tolerance
 
         pts = sorted((r.rho, r.zeta_star) for r in res.results)
         out["plot"] = str(plot_tolerance(_plot_path(args, problem.name), [p[0] for p in pts],
@@ -322,7 +322,7 @@ def kappa_resolution(problem) -> float:
 def cmd_curve(args, spec) -> dict:
     import numpy as np
 
-    from .tolerance import solve_problem3
+    from .problem2 import solve_problem3
 
     problem = _load(spec)
     kappas = list(args.kappa or [])
@@ -348,7 +348,7 @@ def cmd_curve(args, spec) -> dict:
                           "status": r.status, "evaluations": r.evaluations, "time": r.time}
                          for r in res.per_kappa]}
     if getattr(args, "plot", None):
-        from .plot import plot_curve
+        from .report.plots import plot_curve
 
         out["plot"] = str(plot_curve(_plot_path(args, problem.name), res.kappa, res.rho_s,
                                      critical=ck if out["critical_kappa_resolved"] else None,
@@ -361,8 +361,8 @@ def cmd_show(args, spec) -> dict:
     from pathlib import Path
 
     from .grasp import check_kappa, check_rho
-    from .search import solve_problem1
-    from .view import FORMATS, build_view, render
+    from .problem1.local import solve_problem1
+    from .report.view import FORMATS, build_view, render
 
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
     if Path(args.out).suffix.lower() not in FORMATS:
@@ -689,13 +689,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     rhelp = "regenerate the paper's tables and figures with a report"
     bhelp = "benchmarks (oracle, Algorithms 1 and 2) against baselines"
     if command == "reproduce":
-        from .reproduce import add_arguments as reproduce_arguments
+        from .report.reproduce import add_arguments as reproduce_arguments
 
         reproduce_arguments(sub.add_parser("reproduce", help=rhelp, formatter_class=fmt))
     else:
         sub.add_parser("reproduce", help=rhelp)
     if command == "bench":
-        from .bench import add_arguments as bench_arguments
+        from .report.bench import add_arguments as bench_arguments
 
         bench_arguments(sub.add_parser("bench", help=bhelp, formatter_class=fmt))
     else:
@@ -747,10 +747,10 @@ def main(argv=None) -> int:
         return EXIT_INPUT
     try:
         if args.command == "reproduce":
-            from .reproduce import run as reproduce_run
+            from .report.reproduce import run as reproduce_run
             return int(reproduce_run(args) or 0)
         if args.command == "bench":
-            from .bench import execute as bench_execute
+            from .report.bench import execute as bench_execute
             return int(bench_execute(args) or 0)
         if args.command == "batch":
             return cmd_batch(args)

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contacts import (TYPE_CODES, Contact, ContactType, as_scalar, effective_friction,
-                       grasp_block, margins, tangent_frame)
+from .cones.margin import contact_margins
+from .cones.models import (TYPE_CODES, Contact, ContactType, as_scalar, effective_friction,
+                           grasp_block, tangent_frame)
 from .errors import InputError
 
 
@@ -147,7 +148,7 @@ class Grasp:
     def margins(self, u: np.ndarray, kappa: float = 1.0) -> np.ndarray:
         """(m,) float: ζ_i(u) of every contact (Algorithm 1, step 2)."""
         mu, mu_s = self.friction(kappa)
-        return margins(np.asarray(u, dtype=float), self.positions, self.normals, self.codes, mu, mu_s)
+        return contact_margins(np.asarray(u, dtype=float), self.positions, self.normals, self.codes, mu, mu_s)
 
     def margin(self, u: np.ndarray, kappa: float = 1.0) -> float:
         """ζ(u) = min_i ζ_i(u) for a twist u (not normalised here)."""

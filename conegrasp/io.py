@@ -57,11 +57,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .contacts import Contact, ContactType, as_scalar, as_vector, unit_normal
+from .cones.models import Contact, ContactType, as_scalar, as_vector, unit_normal
 from .errors import InputError
-from .examples import EXAMPLES, example
+from .data.examples import EXAMPLES, example
 from .grasp import Grasp
-from .problem import UncertainGrasp
+from .uncertain import UncertainGrasp
 from .surfaces import parse_surface
 
 CONTACT_KEYS = {"type", "position", "normal", "mu", "mu_s", "surface", "name"}

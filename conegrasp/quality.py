@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from .contacts import Contact
+from .cones.models import Contact
 from .grasp import Grasp
 
 

@@ -124,11 +124,11 @@ def rho_section(folder, h5, fc):
           f"CPU {cpu / max(1, len(rows)):.2f} s per grasp (mean)")
     # the library's Algorithm-2 defaults on the same problems
     from conegrasp.batch import load_object
-    from conegrasp.contacts import Contact
+    from conegrasp.cones.models import Contact
     from conegrasp.grasp import Grasp
     from conegrasp.gripper import torsional_friction
-    from conegrasp.problem import UncertainGrasp
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.uncertain import UncertainGrasp
+    from conegrasp.problem2 import solve_problem2
     obj = load_object(folder / "capsule.obj")
     ref_t, ref_c, diffs = [], [], []
     for x in rows[:max(3, len(rows) // 2)]:

@@ -2,11 +2,11 @@
 
 For the wedge (Example 1) at several radii, prints ζ* from the local methods of
 Algorithm 1 (``decoupled``, ``nlp``) next to the certified bracket
-[zeta_lower, zeta_upper] of :func:`conegrasp.bounds.solve_problem1_global`, with
+[zeta_lower, zeta_upper] of :func:`conegrasp.problem1.global_.solve_problem1_global`, with
 each method's time and how far each local value lies below the certified
 witness (``miss``: > 0 means the local search missed a worse placement, i.e.
 over-estimated the robustness). Then ρ^S: the certified bracket of
-:func:`conegrasp.bounds.solve_problem2_global` next to Algorithm 2 with the
+:func:`conegrasp.problem1.global_.solve_problem2_global` next to Algorithm 2 with the
 local search. Curved examples (the pipe) are reported as not supported by the
 global method.
 
@@ -26,10 +26,10 @@ import time
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from conegrasp.bounds import solve_problem1_global, solve_problem2_global  # noqa: E402
+from conegrasp.problem1.global_ import solve_problem1_global, solve_problem2_global  # noqa: E402
 from conegrasp.errors import InputError  # noqa: E402
-from conegrasp.examples import EXAMPLES  # noqa: E402
-from conegrasp.search import solve_problem1  # noqa: E402
+from conegrasp.data.examples import EXAMPLES  # noqa: E402
+from conegrasp.problem1.local import solve_problem1  # noqa: E402
 
 
 def bench_problem1(name, problem, radii, kappa=1.0):
@@ -67,9 +67,9 @@ def bench_problem2(name, problem, eps, kappa=1.0):
         print(f"  global   : not applicable: {exc}")
         g = None
     try:
-        from conegrasp.tolerance import solve_problem2
+        from conegrasp.problem2 import solve_problem2
     except ImportError:
-        print("  local    : conegrasp.tolerance not available")
+        print("  local    : conegrasp.problem2 not available")
         return
     t0 = time.perf_counter()
     r = solve_problem2(problem, kappa, eps_rho=eps, method="decoupled")

@@ -6,7 +6,7 @@ Runs, on the same cases,
   ``decoupled`` (the package's structured local search on (40): block ascent
   with exact inner problems, polished by the NLP), and
 * ``sample`` — sampling of the regions (area + rims), oracle checks (Clarabel
-  SOCP, certified) and local search (:mod:`conegrasp.sampler`),
+  SOCP, certified) and local search (:mod:`conegrasp.problem1.sample`),
 
 and writes ``experiments/out/compare.csv``, ``compare.md`` and PNG plots:
 ζ*, verdicts, ρ^S, times, and how often each method misses the worst case
@@ -16,7 +16,7 @@ normals and with smooth Phong normals, ``pipe-mesh-<n>`` / ``pipe-mesh-<n>-smoot
 and four other meshed objects with mixed contact types (box, cylinder,
 icosphere, ring). For the cases the certified method supports (planar discs,
 the pipe's cylinder/torus patches) the local methods' ζ* is compared with the
-proven bounds of :func:`conegrasp.bounds.solve_problem1_global`. Also:
+proven bounds of :func:`conegrasp.problem1.global_.solve_problem1_global`. Also:
 per-contact ρ^U with the singular feature it reaches, the one-line errors of
 bad meshes, and a throughput benchmark.
 
@@ -91,8 +91,8 @@ def _pipe_case(name: str) -> tuple[int, str]:
 
 def build(name: str):
     """(problem, rho_upper for ρ^S, ρ values for Problem 1) of a case by name."""
-    from conegrasp.examples import pipe_problem, wedge_problem
-    from conegrasp.meshes import MESHES, mesh_problem, pipe_mesh_problem, wedge_mesh_problem
+    from conegrasp.data.examples import pipe_problem, wedge_problem
+    from conegrasp.data.test_objects import MESHES, mesh_problem, pipe_mesh_problem, wedge_mesh_problem
 
     if name == "wedge-planes":
         return wedge_problem(), 4.0, (2.0, 4.0)
@@ -124,7 +124,7 @@ def _p1_kwargs(method: str, quick: bool) -> dict:
 
 
 def job_problem1(case: str, method: str, rho: float, quick: bool) -> dict:
-    from conegrasp.search import solve_problem1
+    from conegrasp.problem1.local import solve_problem1
 
     P, _, _ = build(case)
     t = time.perf_counter()
@@ -145,7 +145,7 @@ def job_problem1(case: str, method: str, rho: float, quick: bool) -> dict:
 
 def job_global(case: str, rho: float, time_limit: float) -> dict:
     """Certified bounds on ζ* (SCIP); meshes are not supported (InputError → n/a)."""
-    from conegrasp.bounds import solve_problem1_global
+    from conegrasp.problem1.global_ import solve_problem1_global
     from conegrasp.errors import InputError
 
     P, _, _ = build(case)
@@ -162,7 +162,7 @@ def job_global(case: str, rho: float, time_limit: float) -> dict:
 
 
 def job_problem2(case: str, method: str, eps: float, quick: bool, root: str) -> dict:
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.problem2 import solve_problem2
 
     P, ru, _ = build(case)
     t = time.perf_counter()
@@ -209,7 +209,7 @@ def bad_mesh_report(tmp: pathlib.Path) -> list[tuple[str, str]]:
     import trimesh
 
     from conegrasp.errors import InputError
-    from conegrasp.meshes import box_mesh, wedge_mesh
+    from conegrasp.data.test_objects import box_mesh, wedge_mesh
     from conegrasp.surfaces.mesh import MeshSurface, load_mesh_object
 
     tmp.mkdir(parents=True, exist_ok=True)
@@ -389,7 +389,7 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
           "| facets around | faces | normals | method | ρ^S | error vs 1.8880 | error vs patches | time (s) |",
           "|---|---|---|---|---|---|---|---|"]
     patches = {r["method"]: r["rho_s"] for r in p2 if r["case"] == "pipe-patches"}
-    from conegrasp.meshes import pipe_mesh
+    from conegrasp.data.test_objects import pipe_mesh
     conv = {}
     for normals in ("faces", "smooth"):
         for n in sorted(set(pipe_res)):
@@ -405,7 +405,7 @@ def write_outputs(out, rows, sing, bad, pipe_res, total, quick, root):
                 L.append(f"| {n} | {nf} | {normals} | {r['method']} | {r['rho_s']:.4f} | {e:+.4f} | "
                          f"{ep:+.4f} | {r['time_s']:.0f} |")
     L += ["", "## Problem 1: ζ*, verdicts, time", "",
-          "Certified bounds: `conegrasp.bounds.solve_problem1_global` (SCIP, "
+          "Certified bounds: `conegrasp.problem1.global_.solve_problem1_global` (SCIP, "
           f"{GLOBAL_TIME_LIMIT:g} s limit) proves ζ_lower ≤ ζ* ≤ ζ_upper over the whole regions; "
           "`lower − local` = ζ_lower − the local method's ζ* (≤ 0 up to solver tolerance: the local "
           "method found the certified worst case or better; > 0: it missed it by that much). Meshes are "

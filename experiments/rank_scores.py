@@ -61,7 +61,7 @@ def robust_label(mesh, pose, rng) -> float:
     """Fraction of K perturbed closings that are certified force-closure at μ = MU."""
     from scipy.spatial.transform import Rotation
 
-    from conegrasp.contacts import Contact
+    from conegrasp.cones.models import Contact
     from conegrasp.grasp import Grasp
     from conegrasp.gripper import PRESETS, close_fingers, torsional_friction
     from conegrasp.oracle import Oracle

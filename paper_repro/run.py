@@ -2,13 +2,13 @@
 
     python paper_repro/run.py [--out DIR] [--quick] [--jobs N] [--quiet]
 
-Same as ``conegrasp reproduce``; see :mod:`conegrasp.reproduce`. The paper's
+Same as ``conegrasp reproduce``; see :mod:`conegrasp.report.reproduce`. The paper's
 printed numbers it compares against are in ``paper_repro/expected.py``.
 """
 
 import sys
 
-from conegrasp.reproduce import main
+from conegrasp.report.reproduce import main
 
 if __name__ == "__main__":
     sys.exit(main())

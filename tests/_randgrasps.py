@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from conegrasp.contacts import Contact
+from conegrasp.cones.models import Contact
 from conegrasp.grasp import Grasp
 
 TYPES = ("FPC", "PCwF", "SFCl", "SFCe")
@@ -43,7 +43,7 @@ def random_plane_problem(rng, m=None):
     Contacts sit around the origin at distances 5-20 with inward normals; μ in
     [0.1, 0.8], μ_s in [0.2, 5] (length units).
     """
-    from conegrasp.problem import UncertainGrasp
+    from conegrasp.uncertain import UncertainGrasp
     from conegrasp.surfaces.plane import Plane
 
     rng = np.random.default_rng(rng)
@@ -81,7 +81,7 @@ def merging_pairs_problem(gap_a=16.0, gap_b=12.0, width=40.0, mu=0.5, offset=3.0
     which can always rotate about the line through them (ζ* = 0 exactly: a
     degenerate loss of closure). So ρ^S ≤ max(gap_a, gap_b)/2.
     """
-    from conegrasp.problem import UncertainGrasp
+    from conegrasp.uncertain import UncertainGrasp
     from conegrasp.surfaces.plane import Plane
 
     h = width / 2

@@ -16,11 +16,11 @@ import trimesh
 import conegrasp as cg
 from conegrasp.batch import minimum_friction, read_results, two_contact_mu_hint, upper_certified
 from conegrasp.cli import main
-from conegrasp.contacts import Contact
+from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
 from conegrasp.grasp import Grasp
-from conegrasp.problem import UncertainGrasp
-from conegrasp.tolerance import critical_kappa
+from conegrasp.uncertain import UncertainGrasp
+from conegrasp.problem2 import critical_kappa
 
 from _acronym import MU, box_cases, hand_pose, rot_y, write_box
 

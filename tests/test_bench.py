@@ -2,7 +2,7 @@
 
 import json
 
-from conegrasp.bench import main
+from conegrasp.report.bench import main
 
 
 def test_bench_oracle_section_json(capsys):
@@ -32,7 +32,7 @@ def test_bench_text_and_bad_args(capsys):
 
 
 def test_limit_blas_threads_roundtrip():
-    from conegrasp.bench import limit_blas_threads
+    from conegrasp.report.bench import limit_blas_threads
 
     info = limit_blas_threads(None)
     for b in info:

@@ -1,4 +1,4 @@
-"""Tests of conegrasp.bounds: certified ζ* bounds (SCIP) and the certified ρ^S bracket."""
+"""Tests of conegrasp.problem1.global_: certified ζ* bounds (SCIP) and the certified ρ^S bracket."""
 
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from conegrasp.bounds import (build_global_model, decide_sign, solve_problem1_global,
+from conegrasp.problem1.global_ import (build_global_model, decide_sign, solve_problem1_global,
                               solve_problem2_global, verify_witness)
-from conegrasp.contacts import Contact, tangent_frame
+from conegrasp.cones.models import Contact, tangent_frame
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
+from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp
-from conegrasp.problem import UncertainGrasp
+from conegrasp.uncertain import UncertainGrasp
 
 pytest.importorskip("pyscipopt")
 
@@ -169,7 +169,7 @@ PIPE_ZETA = {0.0: -1.4525e-1, 3.0: 1.4032e-1}
 
 @pytest.mark.parametrize("rho", [0.0, 3.0])
 def test_pipe_problem1_bounds_contain_paper(rho):
-    from conegrasp.examples import pipe_problem
+    from conegrasp.data.examples import pipe_problem
     pipe = pipe_problem()
     res = solve_problem1_global(pipe, 1.0, rho, time_limit=60)
     z = PIPE_ZETA[rho]
@@ -180,7 +180,7 @@ def test_pipe_problem1_bounds_contain_paper(rho):
 
 
 def test_pipe_model_has_circle_variables():
-    from conegrasp.examples import pipe_problem
+    from conegrasp.data.examples import pipe_problem
     gm = build_global_model(pipe_problem(), 1.0, 1.0)
     names = {v.name for v in gm.model.getVars()}
     assert {"cyl0_c", "cyl0_s", "tor1_tube_c", "tor1_sweep_s", "tor1_w1", "cyl2_len"} <= names
@@ -194,7 +194,7 @@ def test_bad_eps_rho(wedge):
 
 @pytest.mark.slow
 def test_direct_rho_s_model_brackets_paper(wedge):
-    from conegrasp.bounds import run_scip
+    from conegrasp.problem1.global_ import run_scip
     gm = build_global_model(wedge, 1.0, 0.0, rho_variable=True, rho_max=4.0)
     out = run_scip(gm, time_limit=60, gap=0.0, abs_gap=1e-2)
     assert out.dual_bound <= WEDGE_RHO_S + 1e-6
@@ -203,7 +203,7 @@ def test_direct_rho_s_model_brackets_paper(wedge):
 
 @pytest.mark.slow
 def test_pipe_rho_s_bracket():
-    from conegrasp.examples import pipe_problem
+    from conegrasp.data.examples import pipe_problem
     res = solve_problem2_global(pipe_problem(), 1.0, eps_rho=1e-3, time_limit=300)
     assert res.status == "bracketed" and res.width <= 1e-3
     assert res.rho_s_lower <= 1.8880 <= res.rho_s_upper
@@ -211,7 +211,7 @@ def test_pipe_rho_s_bracket():
 
 @pytest.mark.parametrize("kappa", [2.0, math.inf])
 def test_local_search_never_beats_the_certified_bound(wedge, kappa):
-    from conegrasp.search import solve_problem1
+    from conegrasp.problem1.local import solve_problem1
     g = solve_problem1_global(wedge, kappa, 1.0, time_limit=60)
     loc = solve_problem1(wedge, kappa, 1.0, method="decoupled", rng=0)
     assert loc.zeta_star <= g.zeta_upper + 1e-12

@@ -123,7 +123,7 @@ def test_every_option_has_help():
 
 def test_methods_match_search():
     from conegrasp.cli import METHODS
-    from conegrasp.search import METHODS as SEARCH_METHODS
+    from conegrasp.problem1.local import METHODS as SEARCH_METHODS
 
     assert METHODS == SEARCH_METHODS
 
@@ -241,7 +241,7 @@ def test_curve_unresolved_kappa_crit(capsys):
 
 def test_kappa_resolution_threshold():
     from conegrasp.cli import KAPPA_RESOLUTION_FACTOR, kappa_resolution
-    from conegrasp.tolerances import DEFAULT
+    from conegrasp.numerics import DEFAULT
 
     # the pipe: mu0 = 0.4, no torsion: 0.4 / (100 * 1e-7) = 4e4, far above its kappa_crit 11.3
     assert kappa_resolution(example_problem("pipe")) == pytest.approx(
@@ -249,7 +249,7 @@ def test_kappa_resolution_threshold():
 
 
 def example_problem(name):
-    from conegrasp.examples import example
+    from conegrasp.data.examples import example
 
     return example(name)
 

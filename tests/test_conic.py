@@ -1,4 +1,4 @@
-"""Scaled conic form: Ĝ, layouts, vectorised assembly and margins (conegrasp.conic)."""
+"""Scaled conic form: Ĝ, layouts, vectorised assembly and margins (conegrasp.cones.conic)."""
 
 import math
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from _randgrasps import random_grasp
 
-from conegrasp.conic import NVARS, Layout, layout_of, scaled_matrix, tangent_frames
-from conegrasp.contacts import ContactType, friction_cone_violation, tangent_frame
-from conegrasp.examples import wedge_problem
+from conegrasp.cones.conic import NVARS, Layout, layout_of, scaled_matrix, tangent_frames
+from conegrasp.cones.models import ContactType, friction_cone_violation, tangent_frame
+from conegrasp.data.examples import wedge_problem
 from conegrasp.oracle import cone_violations
 
 MIXED = ["SFCe", "PCwF", "FPC", "SFCl", "PCwF", "SFCl", "FPC", "SFCe"]

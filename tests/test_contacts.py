@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from conegrasp.contacts import (TYPE_CODES, Contact, ContactType, dual_cone_violation,
-                                friction_cone_violation, grasp_block, margin_from_movement,
-                                margins, tangent_frame)
+from conegrasp.cones.margin import dual_cone_violation, margin_from_movement, margins
+from conegrasp.cones.models import (TYPE_CODES, Contact, ContactType, friction_cone_violation,
+                                    grasp_block, tangent_frame)
 from conegrasp.errors import InputError
 
 ALL = list(ContactType)

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from _randgrasps import random_grasp, random_rotation
 
-from conegrasp.contacts import Contact, ContactType, grasp_block, margin_from_movement
+from conegrasp.cones.margin import margin_from_movement
+from conegrasp.cones.models import Contact, ContactType, grasp_block
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
+from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp, check_kappa, check_rho
 
 

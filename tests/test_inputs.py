@@ -112,7 +112,7 @@ def test_bounded_plane_rho_upper_and_source():
 
 def test_quality_normalized_is_unit_and_origin_free():
     from conegrasp.oracle import Oracle
-    from conegrasp.problem import UncertainGrasp
+    from conegrasp.uncertain import UncertainGrasp
     from conegrasp.quality import normalized_quality
 
     P = load(BASE.replace("MU", "0.5"))

@@ -7,9 +7,9 @@ import pytest
 import yaml
 
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
+from conegrasp.data.examples import wedge_problem
 from conegrasp.io import load_spec, problem_from_dict
-from conegrasp.search import solve_problem1
+from conegrasp.problem1.local import solve_problem1
 
 
 def wedge_dict():

@@ -1,4 +1,4 @@
-"""Independent qhull Ferrari–Canny bracket (conegrasp.linearized) and the cross-check of
+"""Independent qhull Ferrari–Canny bracket (conegrasp.cones.linearized) and the cross-check of
 the conic oracle against it on fixed grasps of every contact type."""
 
 import ast
@@ -10,12 +10,12 @@ import pytest
 from _randgrasps import TYPES, random_grasp
 from scipy.spatial import ConvexHull
 
-import conegrasp.linearized as lin
-from conegrasp.contacts import Contact, ContactType, friction_cone_violation
+import conegrasp.cones.linearized as lin
+from conegrasp.cones.models import Contact, ContactType, friction_cone_violation
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
+from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp
-from conegrasp.linearized import (ball_polytope, bicone_polytope, disc_polygon,
+from conegrasp.cones.linearized import (ball_polytope, bicone_polytope, disc_polygon,
                                   ferrari_canny_bracket, section_polytope, signed_distance,
                                   wrench_points)
 from conegrasp.oracle import Oracle

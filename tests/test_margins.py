@@ -1,10 +1,11 @@
-"""conegrasp.margins.margin_grad: values and analytic gradients vs finite differences."""
+"""conegrasp.cones.margin.margin_grad: values and analytic gradients vs finite differences."""
 
 import numpy as np
 import pytest
 
-from conegrasp.contacts import ContactType, grasp_block, margin_from_movement
-from conegrasp.margins import margin_grad
+from conegrasp.cones.margin import margin_from_movement
+from conegrasp.cones.models import ContactType, grasp_block
+from conegrasp.cones.margin import margin_grad
 
 ALL = list(ContactType)
 H = 1e-6

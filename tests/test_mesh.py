@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from conegrasp.contacts import ContactType
+from conegrasp.cones.models import ContactType
 from conegrasp.errors import InputError, RegionError
-from conegrasp.examples import wedge_problem
-from conegrasp.meshes import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
+from conegrasp.data.examples import wedge_problem
+from conegrasp.data.test_objects import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
                               pipe_mesh, pipe_mesh_problem, wedge_mesh, wedge_mesh_problem)
-from conegrasp.search import solve_problem1
+from conegrasp.problem1.local import solve_problem1
 from conegrasp.surfaces import SURFACE_TYPES, DiscRegion, parse_surface
 from conegrasp.surfaces.mesh import (SHARP_ANGLE_DEG, MeshRegion, MeshSurface, load_mesh_object,
                                      validate_mesh)
@@ -342,7 +342,7 @@ def test_pipe_mesh_rho_s_within_facet_envelope():
     π·a/n farther away (a = 10 mm, n facets around). So the error is bounded by
     that envelope, not monotone in n; the experiment script tabulates it.
     """
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.problem2 import solve_problem2
     for n in (32, 64):
         res = solve_problem2(pipe_mesh_problem(n), 1.0, rho_upper=3.0, eps_rho=1e-3,
                              method="sample", root="secant")
@@ -483,7 +483,7 @@ def test_pipe_mesh_smooth_rho_s_converges():
     (half the 16-facet error, i.e. at least first-order convergence, with
     slack for ε_ρ).
     """
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.problem2 import solve_problem2
     err = {}
     for n in (16, 32):
         res = solve_problem2(pipe_mesh_problem(n, normals="smooth"), 1.0, rho_upper=3.0,

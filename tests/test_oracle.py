@@ -8,10 +8,10 @@ from _randgrasps import random_grasp, random_rotation
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conegrasp.conic import scaled_matrix
-from conegrasp.contacts import Contact
+from conegrasp.cones.conic import scaled_matrix
+from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
+from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp
 from conegrasp.oracle import (SIMPLEX, Oracle, OracleResult, ascend_twist, build_closure_problem,
                               verify_certificate)

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from conegrasp.contacts import ContactType
+from conegrasp.cones.models import ContactType
 from conegrasp.errors import InputError, RegionError
-from conegrasp.examples import PIPE_PARAMS, pipe_surfaces
+from conegrasp.data.examples import PIPE_PARAMS, pipe_surfaces
 from conegrasp.surfaces import SURFACE_TYPES, parse_surface
 from conegrasp.surfaces.parametric import Cylinder, ParametricSurface, PatchRegion, Sphere, Torus
 

@@ -11,11 +11,11 @@ from contextlib import redirect_stdout
 import numpy as np
 import pytest
 
-from conegrasp.contacts import ContactType
-from conegrasp.examples import example, pipe_problem
+from conegrasp.cones.models import ContactType
+from conegrasp.data.examples import example, pipe_problem
 from conegrasp.io import problem_from_dict
-from conegrasp.search import solve_problem1
-from paper_repro.expected import PIPE, TABLE2, WEDGE
+from conegrasp.problem1.local import solve_problem1
+from conegrasp.data.paper import PIPE, TABLE2, WEDGE
 
 TOL_ZETA = 2e-5
 
@@ -115,7 +115,7 @@ def test_zeta_monotone_in_rho(pipe, at3):
 
 
 def test_algorithm2_coarse(pipe):
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.problem2 import solve_problem2
 
     r = solve_problem2(pipe, 1.0, eps_rho=0.1, method="decoupled", n_starts=3)
     assert r.rho1 <= PIPE["rho_s"]["value"] <= r.rho2 + 1e-4
@@ -128,7 +128,7 @@ def test_algorithm2_coarse(pipe):
 
 
 def test_critical_kappa(pipe):
-    from conegrasp.tolerance import critical_kappa, solve_problem2
+    from conegrasp.problem2 import critical_kappa, solve_problem2
 
     kc = critical_kappa(pipe)
     assert 11.2 < kc < 11.4          # the paper's "increases to 13" is a coarse sampling
@@ -222,8 +222,8 @@ def test_curve_pipe_falls_to_zero():
 
 def _moved_pipe(R, t):
     """The pipe after the rigid motion x -> R x + t (surfaces and contacts)."""
-    from conegrasp.examples import pipe_surfaces
-    from conegrasp.problem import UncertainGrasp
+    from conegrasp.data.examples import pipe_surfaces
+    from conegrasp.uncertain import UncertainGrasp
     from conegrasp.surfaces.parametric import Cylinder, Torus
 
     base = pipe_problem()

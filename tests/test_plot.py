@@ -1,4 +1,4 @@
-"""Figures (conegrasp.plot): the user's curves and the paper-figure fixes, rendered headlessly."""
+"""Figures (conegrasp.report.plots): the user's curves and the paper-figure fixes, rendered headlessly."""
 
 import math
 

@@ -9,7 +9,7 @@ import math
 import matplotlib.image as mpimg
 import pytest
 
-from conegrasp.reproduce import _load_expected, main, reproduce
+from conegrasp.report.reproduce import _load_expected, main, reproduce
 
 FILES = ["fig08_wedge_zeta_rho.png", "fig09_wedge_r1_trajectory.png", "fig10_wedge_rho_kappa.png",
          "fig12_pipe_zeta_rho.png", "fig13_pipe_rho_kappa.png", "table1_wedge.csv",
@@ -67,7 +67,7 @@ def test_tables_and_report(quick):
 
 
 def test_main_writes_and_reports(tmp_path, capsys, monkeypatch):
-    import conegrasp.reproduce as rp
+    import conegrasp.report.reproduce as rp
 
     calls = {}
 

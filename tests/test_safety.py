@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from conegrasp import Oracle, solve_problem1, solve_problem2
-from conegrasp.contacts import Contact
+from conegrasp.cones.models import Contact
 from conegrasp.grasp import Grasp
 from conegrasp.oracle import _cvxpy_closure
-from conegrasp.search import Seed
+from conegrasp.problem1.local import Seed
 from conegrasp.verdict import Verdict, decide_local
-from conegrasp.tolerances import DEFAULT
+from conegrasp.numerics import DEFAULT
 
 from _randgrasps import (force_closure_plane_problems, merging_pairs_problem, random_grasp,
                          random_rotation)

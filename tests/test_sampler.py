@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
-from conegrasp.meshes import box_mesh, mesh_problem, wedge_mesh_problem
-from conegrasp.sampler import SampleBudget, solve_problem1_sample
-from conegrasp.search import solve_problem1
+from conegrasp.data.examples import wedge_problem
+from conegrasp.data.test_objects import box_mesh, mesh_problem, wedge_mesh_problem
+from conegrasp.problem1.sample import SampleBudget, solve_problem1_sample
+from conegrasp.problem1.local import solve_problem1
 
 # paper, Example 1 (expectations only)
 ZETA_WEDGE_0 = -6.1698e-2
@@ -103,13 +103,13 @@ def test_mixed_types_on_a_box_crossing_edges():
 
 
 def test_rho_s_wedge_mesh_with_sampler():
-    from conegrasp.tolerance import solve_problem2
+    from conegrasp.problem2 import solve_problem2
     res = solve_problem2(wedge_mesh_problem(), 1.0, eps_rho=1e-3, method="sample")
     assert res.rho_s == pytest.approx(RHO_S_WEDGE, abs=2e-3)
 
 
 def test_smooth_pipe_mesh_witness_uses_phong_normals():
-    from conegrasp.meshes import pipe_mesh_problem
+    from conegrasp.data.test_objects import pipe_mesh_problem
     P = pipe_mesh_problem(16, normals="smooth")
     r = solve_problem1_sample(P, 1.0, 3.0, rng=0)
     d = solve_problem1(P, 1.0, 3.0, method="decoupled", rng=0)

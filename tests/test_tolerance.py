@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from conegrasp.errors import InputError
-from conegrasp.examples import wedge_problem
-from conegrasp.tolerance import critical_kappa, solve_problem2, solve_problem3
+from conegrasp.data.examples import wedge_problem
+from conegrasp.problem2 import critical_kappa, solve_problem2, solve_problem3
 
 PAPER_RHO_S = 2.5000
 PAPER_FORM_CLOSURE_LIMIT = 1.3175

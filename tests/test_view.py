@@ -1,13 +1,13 @@
-"""3D views (conegrasp.view): every output format rendered headlessly and checked."""
+"""3D views (conegrasp.report.view): every output format rendered headlessly and checked."""
 
 import math
 
 import numpy as np
 import pytest
 
-from conegrasp.examples import example
-from conegrasp.search import solve_problem1
-from conegrasp.view import GraspView, build_view, render, screw_of, show
+from conegrasp.data.examples import example
+from conegrasp.problem1.local import solve_problem1
+from conegrasp.report.view import GraspView, build_view, render, screw_of, show
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +136,7 @@ def test_show_parametric_and_unknown_format(tmp_path):
 def test_show_mesh_grasp(tmp_path):
     import trimesh
 
-    from conegrasp.meshes import wedge_mesh_problem
+    from conegrasp.data.test_objects import wedge_mesh_problem
 
     p = wedge_mesh_problem()
     res = solve_problem1(p, 1.0, 2.0, n_starts=2)

@@ -18,7 +18,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..contacts import ContactType, margins as _margins, TYPE_CODES
+from ..cones.margin import contact_margins
+from ..cones.models import TYPE_CODES, ContactType
 from ..errors import InputError, RegionError
 
 
@@ -113,7 +114,7 @@ class Region(ABC):
     def margin(self, u, ctype: ContactType, mu: float, mu_s: float, p) -> float:
         """ζ_i(u) for this contact placed at parameters p."""
         r, n, _, _ = self.evaluate(np.asarray(p, dtype=float))
-        return float(_margins(np.asarray(u, float), r[None, :], n[None, :],
+        return float(contact_margins(np.asarray(u, float), r[None, :], n[None, :],
                               np.array([TYPE_CODES[ctype]]), np.array([mu]), np.array([mu_s]))[0])
 
 

@@ -52,7 +52,7 @@ Exact inner maximisation
     face. Faces are pruned by a supergradient upper bound. In ``smooth`` mode
     the normal varies over a face and ζ_i is no longer concave: the flat-
     normal SOCP optimum starts a local SLSQP solve with the Phong normal on
-    that face (exact derivatives, :func:`conegrasp.margins.margin_grad`), and
+    that face (exact derivatives, :func:`conegrasp.cones.margin.margin_grad`), and
     the pruning bound adds L·max‖n − n_f‖ (ζ_i is L-Lipschitz in the normal,
     the deviation from the face normal n_f is largest at a corner), so it
     stays an upper bound. The per-face smooth maximum is then local, not
@@ -83,10 +83,10 @@ import pathlib
 import numpy as np
 import trimesh
 
-from ..contacts import ContactType, as_vector, tangent_frame
+from ..cones.models import ContactType, as_vector, tangent_frame
 from ..errors import InputError, RegionError
 from .base import Region, Surface
-from ..margins import margin_grad
+from ..cones.margin import margin_grad
 from .plane import max_margin_affine
 
 SHARP_ANGLE_DEG = 30.0

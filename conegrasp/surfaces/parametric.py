@@ -62,9 +62,10 @@ import math
 import numpy as np
 from scipy.optimize import least_squares, minimize, minimize_scalar
 
-from ..contacts import TYPE_CODES, as_scalar, as_vector, margins as _margins, unit_normal
+from ..cones.margin import contact_margins
+from ..cones.models import TYPE_CODES, as_scalar, as_vector, unit_normal
 from ..errors import InputError
-from ..margins import margin_grad
+from ..cones.margin import margin_grad
 from .base import Region, Surface
 
 TWO_PI = 2.0 * math.pi
@@ -474,7 +475,7 @@ class PatchRegion(Region):
     def _margins_many(self, u, ctype, mu, mu_s, P):
         R, N = self.surface.points(P), self.surface.normals(P)
         k = len(P)
-        return _margins(np.asarray(u, float), R, N, np.full(k, TYPE_CODES[ctype]),
+        return contact_margins(np.asarray(u, float), R, N, np.full(k, TYPE_CODES[ctype]),
                         np.full(k, float(mu)), np.full(k, float(mu_s)))
 
     def _pull_inside(self, p):

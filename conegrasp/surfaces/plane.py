@@ -16,9 +16,9 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..contacts import ContactType, as_vector, tangent_frame, unit_normal
+from ..cones.models import ContactType, as_vector, tangent_frame, unit_normal
 from ..errors import InputError, RegionError
-from ..linalg import cross
+from ..numerics import cross
 from .base import Region, Surface
 
 COPLANAR_REL = 1e-6
@@ -135,7 +135,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     lin_A : (l, k) float, optional
     lin_b : (l,) float, optional
     frame : pair of (3,) float, optional
-        The tangents (o, t) of n (:func:`~conegrasp.contacts.tangent_frame`), if at hand.
+        The tangents (o, t) of n (:func:`~conegrasp.cones.models.tangent_frame`), if at hand.
 
     Returns
     -------

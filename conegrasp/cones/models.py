@@ -11,17 +11,8 @@ SFCl      4     ‖(f_o,f_t)‖/μ + |f_s|/μ_s ≤ f_n        (18)     μ‖(d_
 SFCe      4     √(‖(f_o,f_t)‖²/μ² + f_s²/μ_s²) ≤ f_n  (19)     √(μ²‖(d_o,d_t)‖² + μ_s² d_s²) ≤ d_n (39)
 ========  ====  ==============================================  ======================================
 
-The per-contact margin of Algorithm 1 is the signed distance-like quantity
-
-    ζ_i = d_n − μ‖(d_o, d_t)‖                         (PCwF)
-    ζ_i = d_n − √(μ²‖(d_o, d_t)‖² + μ_s² d_s²)        (SFCe)
-    ζ_i = d_n − max(μ‖(d_o, d_t)‖, μ_s |d_s|)         (SFCl, from (38))
-    ζ_i = d_n                                        (FPC)
-
-with ζ_i ≥ 0 exactly when d_i lies in its dual cone. It equals the minimum of
-f·d_i over the forces of the friction cone with unit normal force, which makes
-ζ_i concave and positively homogeneous in d_i. It depends on the tangent
-vectors o, t only through ‖(d_o, d_t)‖, so it is computed from the normal alone.
+The per-contact margin ζ_i of Algorithm 1 (membership of d_i in the dual
+cone) has its one home in :mod:`conegrasp.cones.margin`.
 
 μ_s has units of length (the paper: μ_s0 = 0.2 mm), so that μ_s d_s has the
 units of d_n.
@@ -35,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .linalg import cross as _cross
+from ..numerics import cross as _cross
 
-from .errors import InputError
+from ..errors import InputError
 
 
 class ContactType(str, enum.Enum):
@@ -238,25 +229,6 @@ def grasp_block(ctype: ContactType, r: np.ndarray, n: np.ndarray,
     return np.stack(cols, axis=1)
 
 
-def margin_from_movement(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
-    """Per-contact margin ζ_i from the functional movement d_i (Algorithm 1, step 2).
-
-    Parameters
-    ----------
-    d : (q_i,) float
-        [d_n, d_o, d_t, d_s] truncated to the contact's q_i.
-    """
-    d = np.asarray(d, dtype=float)
-    if ctype is ContactType.FPC:
-        return float(d[0])
-    dt = math.hypot(d[1], d[2])
-    if ctype is ContactType.PCWF:
-        return float(d[0] - mu * dt)
-    if ctype is ContactType.SFCE:
-        return float(d[0] - math.hypot(mu * dt, mu_s * d[3]))
-    return float(d[0] - max(mu * dt, mu_s * abs(d[3])))
-
-
 def friction_cone_violation(ctype: ContactType, f: np.ndarray, mu: float, mu_s: float) -> float:
     """How far f_i is outside its friction cone (16)-(19); 0 inside.
 
@@ -277,46 +249,5 @@ def friction_cone_violation(ctype: ContactType, f: np.ndarray, mu: float, mu_s: 
     return float(max(0.0, -fn, need - fn))
 
 
-def dual_cone_violation(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
-    """How far d_i is outside its dual cone (36)-(39): max(0, -ζ_i)."""
-    return max(0.0, -margin_from_movement(ctype, d, mu, mu_s))
-
-
-# ---------------------------------------------------------------------------
-# Vectorised margins over many contacts (the hot path of the searches)
-# ---------------------------------------------------------------------------
-
+#: integer code of each contact model (the vectorised margins select on it)
 TYPE_CODES = {ContactType.FPC: 0, ContactType.PCWF: 1, ContactType.SFCL: 2, ContactType.SFCE: 3}
-
-
-def margins(u: np.ndarray, positions: np.ndarray, normals: np.ndarray,
-            codes: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
-    """ζ_i(u) for many contacts at once, from positions and normals.
-
-    Parameters
-    ----------
-    u : (6,) float
-        Twist [ε; φ].
-    positions, normals : (m, 3) float
-    codes : (m,) int
-        :data:`TYPE_CODES` of each contact.
-    mu, mu_s : (m,) float
-        Effective friction (after κ).
-
-    Returns
-    -------
-    (m,) float
-    """
-    eps, phi = u[:3], u[3:]
-    delta = eps[None, :] + _cross(phi[None, :], positions)  # eq. (12)
-    dn = np.einsum("ij,ij->i", delta, normals)
-    dt = np.linalg.norm(delta - dn[:, None] * normals, axis=1)
-    ds = normals @ phi
-    z = dn.copy()
-    pc = codes == 1
-    z[pc] -= mu[pc] * dt[pc]
-    sl = codes == 2
-    z[sl] -= np.maximum(mu[sl] * dt[sl], mu_s[sl] * np.abs(ds[sl]))
-    se = codes == 3
-    z[se] -= np.hypot(mu[se] * dt[se], mu_s[se] * ds[se])
-    return z

@@ -1,6 +1,6 @@
 """Algorithm 1 by sampling and local search around the certified oracle.
 
-``method="sample"`` of :func:`conegrasp.search.solve_problem1`. Instead of
+``method="sample"`` of :func:`conegrasp.problem1.local.solve_problem1`. Instead of
 solving the non-convex program (40) directly, it looks for a placement of the
 contacts inside their regions at which the fixed-contact oracle
 (:class:`conegrasp.oracle.Oracle`, an SOCP solved by Clarabel, exact cones)
@@ -20,7 +20,7 @@ proves non-force-closure:
    consistent twist, which joins the twist pool.
 3. **Refine.** From the most dangerous checked placements (and a few random
    twists, :attr:`SampleBudget.random_starts`), block ascent
-   (:func:`conegrasp.search.decoupled_local`: exact best placements for fixed
+   (:func:`conegrasp.problem1.local.decoupled_local`: exact best placements for fixed
    u, oracle twist for fixed placements) climbs ζ; the best point is polished
    by the paper's NLP and confirmed by the oracle at r*.
 
@@ -38,14 +38,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .contacts import margins as _margins
-from .errors import InputError
-from .grasp import check_kappa, check_rho
-from .oracle import Oracle
-from .problem import UncertainGrasp
-from .search import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local, nominal_oracle,
+from ..cones.margin import contact_margins
+from ..errors import InputError
+from ..grasp import check_kappa, check_rho
+from ..oracle import Oracle
+from ..uncertain import UncertainGrasp
+from .local import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local, nominal_oracle,
                      nlp_local, random_twist)
-from .tolerances import DEFAULT, Tolerances
+from ..numerics import DEFAULT, Tolerances
 
 
 @dataclass(frozen=True)
@@ -130,7 +130,7 @@ def _score(ev: _Evaluator, twists, R, N):
     Rf, Nf = R.reshape(-1, 3), N.reshape(-1, 3)
     codes = np.tile(ev.codes, s)
     mu, mu_s = np.tile(ev.mu, s), np.tile(ev.mu_s, s)
-    Z = np.stack([_margins(u, Rf, Nf, codes, mu, mu_s).reshape(s, m).min(axis=1)
+    Z = np.stack([contact_margins(u, Rf, Nf, codes, mu, mu_s).reshape(s, m).min(axis=1)
                   for u in twists])
     which = np.argmax(Z, axis=0)
     return Z[which, np.arange(s)], which
@@ -152,9 +152,9 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     rng : numpy.random.Generator or int
     warm : list of (6,) float, optional
         Twists to seed the pool (e.g. from a neighbouring ρ).
-    seeds : list of conegrasp.search.Seed, optional
+    seeds : list of conegrasp.problem1.local.Seed, optional
         Placements found earlier, evaluated as candidates by
-        :func:`conegrasp.search.confirm` when they lie in the regions.
+        :func:`conegrasp.problem1.local.confirm` when they lie in the regions.
     tol : Tolerances
     progress : bool
         One line per round on stderr.

@@ -34,7 +34,7 @@ branch-and-bound solver, solves it globally. What each bound rests on:
   is below zero; the bound is at least the verified witness value.
 * **Lower bound** ``zeta_lower`` — a witness re-verified in numpy: SCIP's (or a
   local search's) twist is normalised, its placement is projected into the
-  regions, and min_i ζ_i is recomputed with :func:`conegrasp.contacts.margins`.
+  regions, and min_i ζ_i is recomputed with :func:`conegrasp.cones.models.margins`.
   A non-negative witness is confirmed by the fixed-contact oracle
   (:class:`conegrasp.oracle.Oracle`) at that placement, whose certificate is
   itself checked in numpy.
@@ -86,14 +86,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contacts import ContactType, as_scalar, tangent_frame
-from .errors import InputError, SolverError
-from .grasp import check_kappa, check_rho
-from .oracle import Oracle
-from .problem import UncertainGrasp
-from .search import Problem1Result, _Evaluator, _progress, _pull_inside, decoupled_local
-from .surfaces import DiscRegion, FixedRegion
-from .tolerances import DEFAULT, Tolerances
+from ..cones.models import ContactType, as_scalar, tangent_frame
+from ..errors import InputError, SolverError
+from ..grasp import check_kappa, check_rho
+from ..oracle import Oracle
+from ..uncertain import UncertainGrasp
+from .local import Problem1Result, _Evaluator, _progress, _pull_inside, decoupled_local
+from ..surfaces import DiscRegion, FixedRegion
+from ..numerics import DEFAULT, Tolerances
 
 SCIP_FEASTOL = 1e-9
 """SCIP ``numerics/feastol``: allowed violation of each constraint."""
@@ -212,7 +212,7 @@ def _curved_kind(rg) -> str | None:
     """``"cylinder"`` / ``"torus"`` for a patch region of those surfaces, else None."""
     if type(rg).__name__ != "PatchRegion":
         return None
-    from .surfaces.parametric import Cylinder, Torus
+    from ..surfaces.parametric import Cylinder, Torus
     if isinstance(rg.surface, Cylinder):
         return "cylinder"
     if isinstance(rg.surface, Torus):
@@ -1023,7 +1023,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
         ``rho_s`` is the proven lower end. ``status`` is ``"bracketed"`` when the
         width is ≤ ε_ρ, otherwise it says why not.
     """
-    from .tolerance import solve_problem2
+    from ..problem2 import solve_problem2
 
     t0 = time.perf_counter()
     kappa = check_kappa(kappa)

@@ -19,7 +19,7 @@ certified fixed-contact oracle at the placement r* they found.
 
 A force-closure answer from a local search is *not* a proof over the whole
 regions (``certified`` is False); the global method of
-:mod:`conegrasp.bounds` gives one. A not-force-closure answer is certified by
+:mod:`conegrasp.problem1.global_` gives one. A not-force-closure answer is certified by
 the oracle's twist at r*.
 """
 
@@ -33,24 +33,24 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from .contacts import margins as _margins
-from .errors import InputError
-from .grasp import Grasp, check_kappa, check_rho
-from .margins import margin_grad
-from .oracle import Oracle, OracleResult, ascend_twist
-from .problem import UncertainGrasp
-from .surfaces import DiscRegion, FixedRegion
-from .threads import single_blas_thread
-from .tolerances import DEFAULT, Tolerances
-from .verdict import Verdict, decide_local
+from ..cones.margin import contact_margins
+from ..errors import InputError
+from ..grasp import Grasp, check_kappa, check_rho
+from ..cones.margin import margin_grad
+from ..oracle import Oracle, OracleResult, ascend_twist
+from ..uncertain import UncertainGrasp
+from ..surfaces import DiscRegion, FixedRegion
+from ..numerics import single_blas_thread
+from ..numerics import DEFAULT, Tolerances
+from ..verdict import Verdict, decide_local
 
 #: block ascent stops when a round gains less than STALL × the grasp's size; the NLP polish
 #: of the best point then converges the rest (a KKT point of (40))
 STALL = 1e-8
 
 METHODS = ("decoupled", "nlp", "sample", "global")
-"""Algorithm-1 methods: ``sample`` lives in :mod:`conegrasp.sampler`,
-``global`` (certified bounds) in :mod:`conegrasp.bounds`."""
+"""Algorithm-1 methods: ``sample`` lives in :mod:`conegrasp.problem1.sample`,
+``global`` (certified bounds) in :mod:`conegrasp.problem1.global_`."""
 
 
 @dataclass
@@ -176,7 +176,7 @@ class _Evaluator:
 
     def zetas(self, u, ps):
         R, N = self.placement(ps)
-        return _margins(u, R, N, self.codes, self.mu, self.mu_s)
+        return contact_margins(u, R, N, self.codes, self.mu, self.mu_s)
 
 
 def _unit(v):
@@ -452,8 +452,8 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     method : {"decoupled", "nlp", "sample", "global"}
         ``decoupled`` (default) block ascent with exact inner problems,
         ``nlp`` the paper's multistart NLP, ``sample`` region sampling with
-        oracle checks (:mod:`conegrasp.sampler`), ``global`` certified bounds
-        by SCIP (:mod:`conegrasp.bounds`).
+        oracle checks (:mod:`conegrasp.problem1.sample`), ``global`` certified bounds
+        by SCIP (:mod:`conegrasp.problem1.global_`).
     n_starts : int, optional
         Cold local searches (default 8 for ``decoupled``, 24 for ``nlp``);
         the first starts from the nominal grasp's fixed-contact ζ* twist.
@@ -487,11 +487,11 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         raise InputError("starts", f"must be an integer >= 1, got {n_starts!r}")
     seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
     if method == "sample":
-        from .sampler import solve_problem1_sample
+        from .sample import solve_problem1_sample
         return solve_problem1_sample(problem, kappa, rho, rng=rng, warm=warm, seeds=seeds,
                                      tol=tol, progress=progress)
     if method == "global":
-        from .bounds import DEFAULT_TIME_LIMIT, solve_problem1_global
+        from .global_ import DEFAULT_TIME_LIMIT, solve_problem1_global
         return solve_problem1_global(problem, kappa, rho, tol=tol, progress=progress, rng=rng,
                                      time_limit=DEFAULT_TIME_LIMIT if time_limit is None
                                      else time_limit)
@@ -562,7 +562,7 @@ def confirm(problem: UncertainGrasp, ev: _Evaluator, kappa: float, rho: float, m
     cands.append((float(nominal.zeta_lower), _unit(nominal.twist), p0, R0, N0, "nominal", nominal))
     for k, sd in enumerate(seeds or []):
         if _fits(sd, ev.regions, rho, grasp, tol):
-            zs = float(np.min(_margins(_unit(sd.twist), sd.placement, sd.normals, ev.codes,
+            zs = float(np.min(contact_margins(_unit(sd.twist), sd.placement, sd.normals, ev.codes,
                                        ev.mu, ev.mu_s)))
             known = sd.oracle if sd.oracle is not None and sd.oracle.kappa == kappa else None
             cands.append((zs, _unit(sd.twist), None, sd.placement, sd.normals, f"seed {k}", known))

@@ -7,7 +7,7 @@ i.e. qhull, and ``scipy.optimize.nnls``).
 Wrench sets
 -----------
 For contact i with position r, unit inward normal n and tangents (o, t)
-(:func:`conegrasp.contacts.tangent_frame`), the wrenches of unit normal force
+(:func:`conegrasp.cones.models.tangent_frame`), the wrenches of unit normal force
 form the set
 
     W_i = { G_i [1; c] : c ∈ C_i },    G_i the block (3)-(5),
@@ -80,9 +80,9 @@ import numpy as np
 from scipy.optimize import nnls
 from scipy.spatial import ConvexHull, QhullError
 
-from .contacts import ContactType, grasp_block, tangent_frame
-from .errors import InputError, SolverError
-from .grasp import Grasp, check_kappa
+from .models import ContactType, grasp_block, tangent_frame
+from ..errors import InputError, SolverError
+from ..grasp import Grasp, check_kappa
 
 #: relative singular-value threshold (times the largest) for the affine rank of a point set
 RANK_TOL = 1e-10

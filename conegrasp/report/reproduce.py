@@ -20,7 +20,7 @@ and writes into the output directory:
 ``report.md`` (every number the paper prints beside ours, with the
 difference and an explanation wherever they disagree) and ``results.json``.
 
-The paper's numbers come from ``paper_repro/expected.py``; nothing computed
+The paper's numbers come from ``conegrasp/data/paper.py``; nothing computed
 here is copied from them. The two examples run in parallel processes (one
 per core) unless ``jobs=1``.
 """
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import json
 import math
 import os
@@ -41,12 +40,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .contacts import margins as _margins
-from .examples import example
-from .oracle import Oracle
-from .search import solve_problem1
-from .threads import single_blas_thread
-from .tolerance import critical_kappa, solve_problem2
+from ..cones.margin import contact_margins
+from ..data.examples import example
+from ..oracle import Oracle
+from ..problem1.local import solve_problem1
+from ..numerics import single_blas_thread
+from ..problem2 import critical_kappa, solve_problem2
 
 #: Run configuration per example (full mode; ``quick`` coarsens it).
 CONFIG = {
@@ -73,20 +72,9 @@ QUICK = {"curve_points": 4, "eps_rho": 5e-2, "kappas": [1.0], "near": []}
 
 
 def _load_expected():
-    """The paper's numbers (``paper_repro/expected.py``)."""
-    try:
-        from paper_repro import expected  # type: ignore
-        return expected
-    except ImportError:
-        path = Path(__file__).resolve().parents[1] / "paper_repro" / "expected.py"
-        spec = importlib.util.spec_from_file_location("paper_repro_expected", path)
-        if spec is None or not path.exists():
-            from .errors import InputError
-            raise InputError("paper_repro", f"expected.py not found next to the package ({path}); "
-                             "run from a checkout or an editable install (pip install -e .)")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        return mod
+    """The paper's numbers (:mod:`conegrasp.data.paper`)."""
+    from ..data import paper
+    return paper
 
 
 def _say(msg: str, progress: bool):
@@ -102,7 +90,7 @@ def _p1_record(problem, res) -> dict:
             "placement": np.asarray(res.placement).tolist(),
             "normals": np.asarray(res.normals).tolist(),
             "params": [np.asarray(p, float).tolist() for p in res.params],
-            "zeta_i": _margins(np.asarray(res.twist, float), np.asarray(res.placement),
+            "zeta_i": contact_margins(np.asarray(res.twist, float), np.asarray(res.placement),
                                np.asarray(res.normals), problem.grasp.codes,
                                *problem.grasp.friction(res.kappa)).tolist(),
             "placements_in_regions": bool(v["placements_in_regions"]),
@@ -225,7 +213,7 @@ def _paper_point_check(name: str, problem) -> dict:
         N.append(n); dist_surf.append(dd); dist_ball.append(float(np.linalg.norm(r - c.position)))
     N = np.array(N)
     mu, mus = problem.grasp.friction(kappa)
-    zi = _margins(u, R, N, problem.grasp.codes, mu, mus)
+    zi = contact_margins(u, R, N, problem.grasp.codes, mu, mus)
     res = Oracle(value=True).test(problem.grasp.placed(R, N), kappa)
     # the printed points are rounded to 4 decimals and lie up to ~2e-5 outside the ball:
     # project each onto its surface and into its region, then ask the oracle again
@@ -249,7 +237,7 @@ def _paper_point_check(name: str, problem) -> dict:
            "dist_to_surface": dist_surf, "dist_to_r0": dist_ball}
     if name == "wedge":  # the r6* typo: x = -4.0000 instead of -2.5999
         R2 = R.copy(); R2[5, 0] = -4.0
-        zi2 = _margins(u, R2, N, problem.grasp.codes, mu, mus)
+        zi2 = contact_margins(u, R2, N, problem.grasp.codes, mu, mus)
         res2 = Oracle(value=True).test(problem.grasp.placed(R2, N), kappa)
         out.update({"zeta_i_fixed_r6": zi2.tolist(), "min_zeta_fixed_r6": float(zi2.min()),
                     "oracle_zeta_fixed_r6": float(res2.zeta_lower),
@@ -318,7 +306,7 @@ def _write_table(out: Path, stem: str, ours: dict, paper_rows, zscale: float):
 
 
 def _figures(out: Path, res: dict, ex) -> dict:
-    from . import plot
+    from . import plots as plot
 
     figs = {}
     for name, fig, title, paper_rows, pscale in (
@@ -390,7 +378,7 @@ def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str
         f"(one example per process). Total wall time {wall:.1f} s."
         + (" **Quick mode**: coarse curves and ε_ρ = 1e-2 — the numbers below are not the "
            "paper's settings." if W["quick"] else ""))
-    add("\nAlgorithm 1 uses the `decoupled` search of `conegrasp.search` (block ascent over the "
+    add("\nAlgorithm 1 uses the `decoupled` search of `conegrasp.problem1.local` (block ascent over the "
         "twist and per-contact placements, polished by the paper's NLP (40)); every "
         "non-force-closure answer is confirmed by the certified fixed-contact oracle at the "
         "reported placement, and every placement is checked to lie on its surface within ρ. "

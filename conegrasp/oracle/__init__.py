@@ -45,11 +45,12 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from .conic import Layout, layout_of
-from .contacts import (ContactType, margin_from_movement)
-from .errors import SolverError
-from .grasp import Grasp, check_kappa
-from .tolerances import DEFAULT, Tolerances
+from ..cones.conic import Layout, layout_of
+from ..cones.margin import margin_from_movement
+from ..cones.models import ContactType
+from ..errors import SolverError
+from ..grasp import Grasp, check_kappa
+from ..numerics import DEFAULT, Tolerances
 
 
 def regular_simplex(dim: int = 6) -> np.ndarray:
@@ -407,7 +408,7 @@ class OracleResult:
 
 
 def cone_violations(layout: Layout, F: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`conegrasp.contacts.friction_cone_violation` (cones (16)-(19)).
+    """Vectorised :func:`conegrasp.cones.models.friction_cone_violation` (cones (16)-(19)).
 
     Parameters
     ----------
@@ -577,7 +578,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     layout = layout_of(grasp)
     prog = _programs(layout)
     if Gh is None:
-        from .conic import scaled_matrix
+        from ..cones.conic import scaled_matrix
         Gh = scaled_matrix(grasp, kappa)
     u = np.asarray(u0, dtype=float)
     u = u / np.linalg.norm(u)
@@ -683,7 +684,7 @@ class Oracle:
         contact movements, and contact forces map by f_s = L f_s'; both are
         mapped back and re-verified on the original grasp.
         """
-        from .contacts import Contact
+        from ..cones.models import Contact
 
         c = grasp.positions.mean(axis=0)
         L = grasp.scale()
@@ -799,7 +800,7 @@ def build_closure_problem(grasp: Grasp, kappa: float = 1.0):
     s : cvxpy.Variable
     """
     import cvxpy as cp
-    from .conic import scaled_matrix
+    from ..cones.conic import scaled_matrix
 
     layout = layout_of(grasp)
     n, J = layout.n, SIMPLEX.shape[0]

@@ -1,6 +1,6 @@
 """Benchmark: the oracle, Algorithm 1 and Algorithm 2 on the wedge, side by side.
 
-Run ``python -m conegrasp.bench`` (or ``conegrasp bench``, or
+Run ``python -m conegrasp.report.bench`` (or ``conegrasp bench``, or
 ``python experiments/bench.py``); ``--json`` prints one JSON object instead of
 the text tables. This is a benchmark, not a timed test: it reports medians
 over repeats after warm-up runs and never fails on a slow machine.
@@ -11,7 +11,7 @@ Sections
     at the paper's worst placement for ρ = 4 (not force-closure): verdict only
     (``Oracle(value=False)``) and with ζ* (``Oracle(value=True)``), against the
     independent qhull Ferrari–Canny with 16-edge inscribed/circumscribed cones
-    (:mod:`conegrasp.linearized`);
+    (:mod:`conegrasp.cones.linearized`);
 (b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``;
 (c) Algorithm 2 on the wedge (κ = 1, ρ^U = 4, ε_ρ = 1e-4), beside the paper's
     ρ^S = 2.5000 in 13.84 s (Pentium IV).
@@ -31,9 +31,9 @@ import time
 
 import numpy as np
 
-from .examples import wedge_problem
-from .linearized import ferrari_canny_bracket
-from .oracle import Oracle
+from ..data.examples import wedge_problem
+from ..cones.linearized import ferrari_canny_bracket
+from ..oracle import Oracle
 
 #: Example 1 of the paper (reference columns only)
 PAPER = {
@@ -133,7 +133,7 @@ def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> 
 
 def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float = 4.0) -> list[dict]:
     """Section (b): Algorithm 1 on the wedge at ρ (default 4), per method."""
-    from .search import solve_problem1
+    from ..problem1.local import solve_problem1
 
     problem = wedge_problem()
     rows = []
@@ -152,7 +152,7 @@ def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float 
 def bench_algorithm2(roots=("bisection", "secant"), repeats: int = 1,
                      method: str = "decoupled") -> list[dict]:
     """Section (c): Algorithm 2 (ρ^S) on the wedge, κ = 1, ρ^U = 4, ε_ρ = 1e-4."""
-    from .tolerance import solve_problem2
+    from ..problem2 import solve_problem2
 
     problem = wedge_problem()
     rows = []
@@ -293,7 +293,7 @@ def execute(args) -> int:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``python -m conegrasp.bench``; returns the exit status."""
+    """Entry point of ``python -m conegrasp.report.bench``; returns the exit status."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

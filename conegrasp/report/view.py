@@ -3,8 +3,8 @@
 A view is built in two steps, kept apart so that each can be inspected and
 tested:
 
-1. :func:`build_view` turns an :class:`~conegrasp.problem.UncertainGrasp` and
-   a :class:`~conegrasp.search.Problem1Result` into a :class:`GraspView`: plain
+1. :func:`build_view` turns an :class:`~conegrasp.uncertain.UncertainGrasp` and
+   a :class:`~conegrasp.problem1.local.Problem1Result` into a :class:`GraspView`: plain
    world-coordinate geometry (triangles, points, segments) for
 
    * the object: the mesh, or each plane face / parametric patch (planes with
@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 #: output formats and the renderer that writes each
 FORMATS = {".png": "matplotlib", ".pdf": "matplotlib", ".svg": "matplotlib",
@@ -202,7 +202,7 @@ def _disc(center, e1, e2, radius, k=64):
 
 def _object_parts(problem, around: float) -> list:
     """Named triangle sets for the object surfaces (deduplicated)."""
-    from .surfaces.base import Surface
+    from ..surfaces.base import Surface
 
     parts, seen = [], set()
     for c, s in zip(problem.grasp.contacts, problem.surfaces):
@@ -374,7 +374,7 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
 
 def _cone_mesh(apex, axis, half_angle, height, k=24):
     """Vertices (k+2, 3) and faces of a cone with apex, unit axis, half-angle and height."""
-    from .contacts import tangent_frame
+    from ..cones.models import tangent_frame
 
     a = np.asarray(axis, float)
     e1, e2 = tangent_frame(a)
@@ -635,7 +635,7 @@ def show(problem, path, *, rho: float = 0.0, kappa: float = 1.0, method: str = "
     -------
     (Path, Problem1Result)
     """
-    from .search import solve_problem1
+    from ..problem1.local import solve_problem1
 
     suffix = Path(path).suffix.lower()
     if suffix not in FORMATS:

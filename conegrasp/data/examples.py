@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 
-from .contacts import Contact
-from .errors import InputError
-from .grasp import Grasp
-from .problem import UncertainGrasp
-from .surfaces import Cylinder, Plane, Torus
+from ..cones.models import Contact
+from ..errors import InputError
+from ..grasp import Grasp
+from ..uncertain import UncertainGrasp
+from ..surfaces import Cylinder, Plane, Torus
 
 S3 = math.sqrt(3.0)
 

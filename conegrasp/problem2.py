@@ -37,10 +37,10 @@ import numpy as np
 from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
-from .problem import UncertainGrasp
-from .search import Problem1Result, Seed, _progress, nominal_oracle, solve_problem1
-from .threads import single_blas_thread
-from .tolerances import DEFAULT, Tolerances
+from .uncertain import UncertainGrasp
+from .problem1.local import Problem1Result, Seed, _progress, nominal_oracle, solve_problem1
+from .numerics import single_blas_thread
+from .numerics import DEFAULT, Tolerances
 from .verdict import Verdict
 
 
@@ -129,7 +129,7 @@ class _ZetaOfRho:
 
     Every evaluation runs the cold starts of a plain ``check`` (same seed) with
     the worst twists of the nearest radii *added*, and evaluates every earlier
-    placement that lies in the current regions (:class:`~conegrasp.search.Seed`),
+    placement that lies in the current regions (:class:`~conegrasp.problem1.local.Seed`),
     so a witness is never lost at a larger radius.
     """
 
@@ -237,7 +237,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     eps_rho : float
         Termination tolerance ε_ρ on the bracket width.
     method : str
-        Algorithm-1 method (see :func:`conegrasp.search.solve_problem1`).
+        Algorithm-1 method (see :func:`conegrasp.problem1.local.solve_problem1`).
     root : {"bisection", "secant"}
         The paper's bisection, or the straddling false-position search.
     rng : seed or Generator

@@ -22,10 +22,10 @@ from functools import cached_property
 
 import numpy as np
 
-from .linalg import cross
+from ..numerics import cross
 
-from .contacts import ContactType, grasp_block
-from .grasp import Grasp
+from .models import ContactType, grasp_block
+from ..grasp import Grasp
 
 #: number of scaled variables per contact type
 NVARS = {ContactType.FPC: 1, ContactType.PCWF: 3, ContactType.SFCE: 4, ContactType.SFCL: 6}
@@ -127,7 +127,7 @@ class Layout:
                  mu_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The grasp matrix G (3)-(5) and the scaled Ĝ in one vectorised pass.
 
-        The tangents are those of :func:`conegrasp.contacts.tangent_frame`, so
+        The tangents are those of :func:`conegrasp.cones.models.tangent_frame`, so
         G equals :meth:`conegrasp.grasp.Grasp.grasp_matrix` (to round-off).
 
         Parameters
@@ -168,7 +168,7 @@ class Layout:
         Ĝᵀu = [d_n, μd_o, μd_t, μ_s d_s] per contact, so (Algorithm 1, step 2)
         ζ_i = d_n − ‖(μd_o, μd_t)‖ (PCwF), d_n − ‖(μd_o, μd_t, μ_s d_s)‖ (SFCe),
         d_n − max(‖(μd_o, μd_t)‖, μ_s|d_s|) (SFCl), d_n (FPC); the same values as
-        :func:`conegrasp.contacts.margins`.
+        :func:`conegrasp.cones.models.margins`.
 
         Parameters
         ----------
@@ -203,11 +203,11 @@ class Layout:
 
 
 cross_rows = cross
-"""Row-wise cross product of (m, 3) arrays (:func:`conegrasp.linalg.cross`)."""
+"""Row-wise cross product of (m, 3) arrays (:func:`conegrasp.numerics.cross`)."""
 
 
 def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised :func:`conegrasp.contacts.tangent_frame`: (m, 3) normals → O, T (m, 3)."""
+    """Vectorised :func:`conegrasp.cones.models.tangent_frame`: (m, 3) normals → O, T (m, 3)."""
     N = np.asarray(normals, dtype=float)
     helper = np.zeros_like(N)
     use_x = np.abs(N[:, 0]) < 0.9

@@ -1,6 +1,6 @@
 """Figures (matplotlib, Agg backend; PNG, PDF or SVG by the file's suffix).
 
-The paper's figures (:mod:`conegrasp.reproduce`):
+The paper's figures (:mod:`conegrasp.report.reproduce`):
 
 * :func:`plot_zeta_rho` — the ζ*–ρ curve of Algorithm 1 with the points
   (ρ, ζ*) visited by the bisection of Algorithm 2 (Figures 8 and 12);
@@ -15,7 +15,7 @@ A user's own curves, in the same style (``conegrasp tolerance --plot``,
 * :func:`plot_curve` — ρ^S(κ) with the form-closure limit ρ^S(∞) and κ_crit.
 
 Every function takes plain arrays, writes one file and returns its path; the
-computations live elsewhere. The 3D views of a grasp are in :mod:`conegrasp.view`.
+computations live elsewhere. The 3D views of a grasp are in :mod:`conegrasp.report.view`.
 """
 
 from __future__ import annotations

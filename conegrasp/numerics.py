@@ -1,5 +1,6 @@
-"""Numerical tolerances, all in one place.
+"""Numerics, all in one place: the tolerances, the 3-vector kernels, the BLAS policy.
 
+**Tolerances.** 
 Quantities with units of length (positions, radii) are absolute in the grasp's
 own length unit; margins ζ are compared after scaling by the grasp's
 characteristic length (see :func:`conegrasp.grasp.Grasp.scale`), because a twist
@@ -8,7 +9,11 @@ u = [ε; φ] mixes translation and rotation and ζ grows with the lever arms.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
 
 
 @dataclass(frozen=True)
@@ -65,3 +70,60 @@ class Tolerances:
 
 
 DEFAULT = Tolerances()
+
+
+# ---------------------------------------------------------------- kernels
+# Small dense linear-algebra kernels used in the hot loops.
+# 
+# ``numpy.cross`` spends most of its time in argument handling (axis moves and
+# broadcasting checks) for 3-vectors; the searches call it hundreds of
+# thousands of times, so this module writes the product out once.
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of 3-vectors along the last axis (broadcasting like ``np.cross``).
+
+    Parameters
+    ----------
+    a, b : (..., 3) float
+
+    Returns
+    -------
+    (..., 3) float
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.ndim == 1 and b.ndim == 1:
+        a0, a1, a2 = a.tolist()
+        b0, b1, b2 = b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def skew(v) -> np.ndarray:
+    """The cross-product matrix [v]×, with [v]× w = v × w."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+# ---------------------------------------------------------------- BLAS policy
+# BLAS threading policy of the solvers.
+# 
+# The searches call BLAS on tiny matrices (SLSQP on ~20 variables, 6×q grasp
+# matrices). A multi-threaded OpenBLAS then spends most of its time waking its
+# threads: on a 2-core machine SLSQP ran about 10× slower with 2 BLAS threads
+# than with 1. The package's entry points therefore run with one BLAS thread,
+# through threadpoolctl (which knows every BLAS that numpy and scipy may have
+# loaded), and restore the caller's setting on return.
+
+def single_blas_thread(func):
+    """Decorator: run ``func`` with BLAS limited to one thread."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return func(*args, **kwargs)
+
+    return wrapper

@@ -24,7 +24,7 @@ import numpy as np
 import trimesh
 
 from .examples import WEDGE_VERTICES
-from .errors import InputError
+from ..errors import InputError
 
 PIPE_TUBE_RADIUS = 10.0
 """Tube radius of the paper's L-pipe (Example 2), mm."""
@@ -159,7 +159,7 @@ MESHES = {"wedge": wedge_mesh, "pipe": pipe_mesh, "box": box_mesh, "cylinder": c
 def mesh_problem(mesh, contacts, name: str = "", rho_upper_hint: float | None = None,
                  allow_singular: bool = False, snap_tol: float | None = None,
                  normals: str = "faces"):
-    """An :class:`~conegrasp.problem.UncertainGrasp` with every contact on one mesh.
+    """An :class:`~conegrasp.uncertain.UncertainGrasp` with every contact on one mesh.
 
     Parameters
     ----------
@@ -171,10 +171,10 @@ def mesh_problem(mesh, contacts, name: str = "", rho_upper_hint: float | None = 
         Normal mode of the :class:`MeshSurface` built from a trimesh (ignored
         when ``mesh`` already is a MeshSurface).
     """
-    from .contacts import Contact
-    from .grasp import Grasp
-    from .problem import UncertainGrasp
-    from .surfaces.mesh import MeshSurface
+    from ..cones.models import Contact
+    from ..grasp import Grasp
+    from ..uncertain import UncertainGrasp
+    from ..surfaces.mesh import MeshSurface
 
     surf = mesh if isinstance(mesh, MeshSurface) else MeshSurface(mesh, snap_tol=snap_tol, name=name,
                                                                         normals=normals)
