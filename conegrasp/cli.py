@@ -43,7 +43,7 @@ EXIT_INPUT = 2
 EXIT_INTERNAL = 3
 EXIT_UNDECIDED = 4
 
-#: Algorithm-1 methods (the same tuple as :data:`conegrasp.problem1.local.METHODS`, kept here so that
+#: Algorithm-1 methods (the same tuple as :data:`conegrasp.problem1.METHODS`, kept here so that
 #: building the parser imports no solver; a test checks that the two agree)
 METHODS = ("decoupled", "nlp", "sample", "global")
 
@@ -244,7 +244,7 @@ def _load(spec: str):
 
 def cmd_check(args, spec) -> dict:
     from .grasp import check_kappa, check_rho
-    from .problem1.local import solve_problem1
+    from .problem1 import solve_problem1
 
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")
     problem = _load(spec)
@@ -262,7 +262,7 @@ def cmd_tolerance(args, spec) -> dict:
     kappa = check_kappa(args.kappa, "kappa")
     problem = _load(spec)
     if args.method == "global":
-        from .problem1.global_ import solve_problem2_global
+        from .problem2 import solve_problem2_global
 
         if args.plot:
             raise InputError("plot", "is not available with --method global (it has no "
@@ -361,7 +361,7 @@ def cmd_show(args, spec) -> dict:
     from pathlib import Path
 
     from .grasp import check_kappa, check_rho
-    from .problem1.local import solve_problem1
+    from .problem1 import solve_problem1
     from .report.view import FORMATS, build_view, render
 
     kappa, rho = check_kappa(args.kappa, "kappa"), check_rho(args.rho, "rho")

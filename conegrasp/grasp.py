@@ -12,30 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cones.margin import contact_margins
-from .cones.models import (TYPE_CODES, Contact, ContactType, as_scalar, effective_friction,
+from .cones.models import (TYPE_CODES, Contact, ContactType, effective_friction,
                            grasp_block, tangent_frame)
 from .errors import InputError
-
-
-def check_kappa(kappa, field_name: str = "kappa") -> float:
-    """Validate a friction reduction rate κ ≥ 1 (``inf`` allowed: frictionless)."""
-    k = as_scalar(kappa, field_name, allow_inf=True)
-    if not k >= 1.0:
-        raise InputError(field_name, f"must be >= 1, got {k:g}")
-    return k
-
-
-MAX_LENGTH = 1e6
-"""Largest radius (length units) :func:`check_rho` accepts, the same bound as
-every number of a grasp file (:data:`conegrasp.io.MAX_MAGNITUDE`)."""
-
-
-def check_rho(rho, field_name: str = "rho") -> float:
-    """Validate a contact-region radius 0 ≤ ρ ≤ :data:`MAX_LENGTH`."""
-    r = as_scalar(rho, field_name, minimum=0.0)
-    if r > MAX_LENGTH:
-        raise InputError(field_name, f"must be <= {MAX_LENGTH:g} (length units), got {r:g}")
-    return r
+from .validate import MAX_LENGTH, check_kappa, check_rho  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)

@@ -41,15 +41,19 @@ class Tolerances:
         Allowed violation of a friction cone by certificate forces, relative
         to the normal-force magnitude.
     equilibrium : float
-        Allowed residual ||G f - w|| of certificate forces, relative to ||w||.
+        Force-closure forces pass when each realised wrench G f^(j) lies within
+        this fraction of the reference simplex's inradius of its vertex (so the
+        origin is inside their hull).
     barycentric : float
         Force-closure evidence mapped from another frame passes when the
         origin's barycentric coordinates in the realised simplex all exceed this.
+    twist_norm : float
+        A consistent-twist certificate must have |‖u‖ − 1| below this.
     rank : float
         Relative singular-value threshold below which G is rank-deficient.
-    unit_normal : float
-        Allowed deviation of a given normal's norm from 1 before it is
-        rejected (normals are normalised when within it, rejected when zero).
+    zero_normal : float
+        A given normal shorter than this is rejected as zero
+        (:func:`conegrasp.validate.unit_normal`); any other is normalised.
     on_surface : float
         Largest distance (length units) of a placement from its surface that
         still counts as on the surface.
@@ -61,10 +65,11 @@ class Tolerances:
     decision: float = 1e-7
     margin_decision: float = 1e-8
     cone: float = 1e-7
-    equilibrium: float = 1e-6
+    equilibrium: float = 0.5
+    twist_norm: float = 1e-9
     rank: float = 1e-10
     barycentric: float = 1e-9
-    unit_normal: float = 1e-6
+    zero_normal: float = 1e-9
     on_surface: float = 1e-6
     solver_eps: float = 1e-10
 

@@ -38,9 +38,12 @@ from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .uncertain import UncertainGrasp
-from .problem1.local import Problem1Result, Seed, _progress, nominal_oracle, solve_problem1
-from .numerics import single_blas_thread
-from .numerics import DEFAULT, Tolerances
+from .numerics import DEFAULT, Tolerances, single_blas_thread
+from .problem1 import Problem1Result, Seed, nominal_oracle, solve_problem1
+from .problem1.global_ import decide_sign
+from .problem1.placement import say
+from .solvers.scip_ import check_regions
+from .validate import as_positive
 from .verdict import Verdict
 
 
@@ -106,10 +109,35 @@ class Problem2Result:
     undecided_from: float | None = None
     rechecks: int = 0
     recheck_iterations: list = field(default_factory=list)
+    time_limit_hit: bool = False
+
+    @property
+    def rho_s_lower(self) -> float:
+        """The proven lower end (−inf when not even ρ = 0 is proven)."""
+        lo = self.rho_s_lower_certified
+        return -math.inf if lo is None else float(lo)
+
+    @property
+    def rho_s_upper(self) -> float:
+        """The proven upper end (= ``rho_s_upper_certified``; inf when no witness)."""
+        return self.rho_s_upper_certified
+
+    @property
+    def width(self) -> float:
+        """Width of the proven bracket [rho_s_lower, rho_s_upper]."""
+        return self.rho_s_upper - self.rho_s_lower
 
     @property
     def proven(self) -> str:
         """Which side of ρ^S is proven, in words."""
+        if self.method == "global":
+            lo, hi = self.rho_s_lower, self.rho_s_upper
+            lo_txt = (f"force-closure proven for every placement up to rho = {lo:.6g}"
+                      if math.isfinite(lo) else "force-closure not proven even at rho = 0")
+            hi_txt = (f"a verified not-force-closure placement within rho = {hi:.6g}"
+                      if math.isfinite(hi) else f"no not-force-closure placement up to rho^U = "
+                      f"{self.rho_upper:.6g}")
+            return f"{lo_txt}; {hi_txt}"
         up = (f"rho^S <= {self.rho_s_upper_certified:.6g} proven (verified not-force-closure "
               "placement)" if math.isfinite(self.rho_s_upper_certified)
               else "no not-force-closure placement found up to rho^U")
@@ -158,7 +186,7 @@ class _ZetaOfRho:
                              rng=self.seed + seed_offset, warm=warm, seeds=seeds, tol=self.tol,
                              nominal=self.nominal)
         self.results.append(res)
-        _progress(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
+        say(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
                   self.progress)
         return res
 
@@ -219,6 +247,10 @@ class _Bracket:
 MAX_RECHECKS = 6
 
 
+#: root finders of Algorithm 2
+ROOTS = ("bisection", "secant", "certified")
+
+
 @single_blas_thread
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
@@ -237,9 +269,11 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     eps_rho : float
         Termination tolerance ε_ρ on the bracket width.
     method : str
-        Algorithm-1 method (see :func:`conegrasp.problem1.local.solve_problem1`).
-    root : {"bisection", "secant"}
-        The paper's bisection, or the straddling false-position search.
+        Algorithm-1 method (see :func:`conegrasp.problem1.solve_problem1`); ``"global"``
+        means ``root="certified"``.
+    root : {"bisection", "secant", "certified"}
+        The paper's bisection, the straddling false-position search, or the
+        certified bracket by SCIP sign decisions (:func:`solve_problem2_global`).
     rng : seed or Generator
         Seed of the cold starts (each evaluation uses the cold starts that
         ``check --seed`` would use).
@@ -259,12 +293,16 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         Undecided radii count as unsafe; ``rho_s`` is never above
         ``rho_s_upper_certified``.
     """
+    if root == "certified" or method == "global":
+        return solve_problem2_global(problem, kappa, rho_upper, eps_rho, progress=progress,
+                                     tol=tol, rng=rng)
     kappa = check_kappa(kappa)
     eps_rho = check_rho(eps_rho, "eps_rho")
     if eps_rho <= 0:
         raise InputError("eps_rho", "must be > 0")
-    if root not in ("bisection", "secant"):
-        raise InputError("root", f"unknown root finder {root!r} (expected bisection or secant)")
+    if root not in ROOTS:
+        raise InputError("root", f"unknown root finder {root!r} (expected one of "
+                         f"{', '.join(ROOTS)})")
     ru_regular = problem.rho_upper_regular()
     if rho_upper is None:
         rho_upper = problem.default_rho_upper()
@@ -276,7 +314,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         raise InputError("rho_upper", "must be finite")
     t0 = time.perf_counter()
     f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress)
-    _progress(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
+    say(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
               progress)
     br = _Bracket(rho_upper)
     r0 = f(0.0)
@@ -378,6 +416,175 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     return result(0.5 * (br.rho1 + br.rho2), status, rU.zeta_star, rechecks)
 
 
+# ---------------------------------------------------------------------------
+# root="certified": a proven bracket of ρ^S by SCIP sign decisions
+# ---------------------------------------------------------------------------
+
+#: the global method's decisions in the one verdict vocabulary (its rows keep ``decision``)
+_VERDICT_OF = {"force-closure": Verdict.FORCE_CLOSURE, "witness": Verdict.NOT_FORCE_CLOSURE,
+               "undecided": Verdict.UNDECIDED}
+
+#: the local Algorithm 2 that finds the upper end runs to a bracket of this fraction of ρ^U
+#: (its witness radius, not its bracket, is what the global search uses)
+LOCAL_EPS = 2e-3
+
+#: seconds of one proving decision when no other limit applies
+PROOF_TIME_LIMIT = 60.0
+
+
+def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
+                          eps_rho: float = 1e-4, *, progress: bool = False,
+                          time_limit: float = PROOF_TIME_LIMIT, screen_time: float = 2.0,
+                          total_time_limit: float = 600.0, tol: Tolerances = DEFAULT,
+                          rng=0) -> Problem2Result:
+    """Certified bracket [rho_s_lower, rho_s_upper] of ρ^S(κ).
+
+    Regions are nested in ρ, so a proof of force-closure at ρ covers every
+    smaller radius and a witness lying within radius ρ_w proves ρ^S ≤ ρ_w.
+    Witnesses are cheap and proofs are expensive (roughly in proportion to
+    1/|ζ*(ρ)|, so hardest near the root), hence:
+
+    1. *Upper end* — the local Algorithm 2 (block ascent, every witness
+       re-verified in numpy) gives the smallest radius with a verified
+       not-force-closure placement; a SCIP sign decision at ρ^U covers the
+       case where it finds none.
+    2. *Proofs from below* — force-closure at ρ = 0 is the certified oracle's;
+       then SCIP proves force-closure at trial radii that climb from well
+       below the upper end towards it (each trial halves the distance to the
+       upper end). A trial that runs out of time (``time_limit`` seconds) is
+       retried halfway down; a witness that SCIP finds moves the upper end.
+
+    The search stops when the bracket is narrower than ε_ρ, or when
+    ``total_time_limit`` is reached (``time_limit_hit``), returning the
+    bracket proven so far.
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    kappa : float
+        κ ≥ 1.
+    rho_upper : float, optional
+        ρ^U (default :meth:`UncertainGrasp.default_rho_upper`).
+    eps_rho : float
+        Target bracket width (length units).
+    time_limit : float
+        Seconds for each proving decision.
+    screen_time : float
+        Seconds for the decision at ρ^U when the local search found no witness.
+    total_time_limit : float
+        Seconds for the whole bracket.
+    progress : bool
+        One line per decision on stderr.
+
+    Returns
+    -------
+    Problem2Result
+        ``method="global"``; ``rho_s`` is the proven lower end, ``rho1``/``rho2`` the proven
+        bracket (``rho_s_lower``, ``rho_s_upper``). ``status`` is ``"bracketed"`` when the
+        width is ≤ ε_ρ, otherwise it says why not.
+    """
+    t0 = time.perf_counter()
+    kappa = check_kappa(kappa)
+    ru = problem.default_rho_upper() if rho_upper is None else check_rho(rho_upper, "rho_upper")
+    eps_rho = as_positive(eps_rho, "eps_rho")
+    total_time_limit = as_positive(total_time_limit, "time_limit")
+    if math.isinf(ru):
+        raise InputError("rho_upper", "the global method needs a finite rho^U")
+    check_regions(problem.regions(ru))
+    st = {"lo": -math.inf, "hi": math.inf, "wit": None}
+    iterations = []
+
+    def left() -> float:
+        return total_time_limit - (time.perf_counter() - t0)
+
+    def record(rho, decision, zl, zu, t, phase):
+        row = {"loop": len(iterations) + 1, "rho1": _finite(st["lo"]), "rho2": _finite(st["hi"]),
+               "rho": rho, "zeta_star": zl, "verdict": str(_VERDICT_OF[decision]),
+               "decision": decision, "zeta_lower": zl, "zeta_upper": zu, "time": t,
+               "phase": phase}
+        iterations.append(row)
+        if decision == "force-closure":
+            st["lo"] = max(st["lo"], rho)
+        say(f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
+                  f"{decision} (zeta in [{zl:.3e}, {zu:.3e}], {t:.2f} s); bracket "
+                  f"[{st['lo']:.6g}, {st['hi']:.6g}], {max(left(), 0):.0f} s left", progress)
+
+    def decide(rho, limit, phase):
+        d = decide_sign(problem, kappa, rho, time_limit=max(0.1, min(limit, left())), tol=tol,
+                        rng=rng)
+        if d.decision == "witness":
+            r_w = min(rho, d.witness.radius)
+            if r_w < st["hi"]:
+                st["hi"], st["wit"] = r_w, d.witness.as_result(problem, kappa)
+        record(rho, d.decision, d.zeta_lower, d.zeta_upper, d.time, phase)
+        return d.decision
+
+    # ρ = 0: the certified fixed-contact oracle
+    t1 = time.perf_counter()
+    o0 = Oracle(tol=tol, value=False, rng=rng).test(problem.grasp, kappa)
+    v0 = o0.verify().ok
+    dec0 = ("force-closure" if o0.force_closure is True and v0 else
+            "witness" if o0.force_closure is False and v0 else "undecided")
+    if dec0 == "witness":
+        st["hi"] = 0.0
+    record(0.0, dec0, o0.zeta_lower, o0.zeta_upper, time.perf_counter() - t1, "oracle")
+    status = "bracketed"
+    limit_hit = False
+    if dec0 == "witness":
+        status = "not force-closure at rho = 0"
+    elif dec0 == "undecided":
+        status = "undecided at rho = 0"
+    else:
+        # 1. the upper end from the local Algorithm 2 (verified witnesses only)
+        t1 = time.perf_counter()
+        loc = solve_problem2(problem, kappa, ru, max(eps_rho, LOCAL_EPS * ru), rng=rng,
+                             tol=tol, recheck_boost=0)
+        if loc.witness is not None and loc.rho_s_upper_certified < st["hi"]:
+            st["hi"] = loc.rho_s_upper_certified
+            st["wit"] = loc.witness
+        record(loc.rho_s_upper_certified, "witness" if loc.witness is not None else "undecided",
+               -math.inf if loc.witness is None else loc.witness.zeta_star, math.inf,
+               time.perf_counter() - t1, "local")
+        if not math.isfinite(st["hi"]) and decide(ru, max(screen_time, time_limit), "end") \
+                == "force-closure":
+            status = "force-closure up to rho^U"
+        # 2. proofs from below, climbing towards the upper end
+        cap = st["hi"] if math.isfinite(st["hi"]) else ru
+        while status == "bracketed" and st["hi"] - st["lo"] > eps_rho:
+            if left() <= 0.1:
+                status, limit_hit = "time limit", True
+                break
+            if len(iterations) > 200:
+                status = "iteration limit"
+                break
+            hi = min(cap, st["hi"]) if math.isfinite(st["hi"]) else cap
+            lo = max(st["lo"], 0.0)
+            if hi - lo <= eps_rho:  # the proofs stalled just below a failed trial
+                status = "proof not reached (time limit per decision, or zeta* within the " \
+                         "safety margin)"
+                break
+            trial = lo + 0.5 * (hi - lo) if hi - lo > 2 * eps_rho else hi - 0.9 * eps_rho
+            if math.isfinite(st["hi"]) and st["hi"] - lo <= 2 * eps_rho:
+                trial = st["hi"] - 0.9 * eps_rho
+            d = decide(trial, time_limit, "proof")
+            if d == "undecided":
+                cap = trial
+            elif d == "witness":
+                cap = min(cap, st["hi"])
+    lo, hi = st["lo"], st["hi"]
+    return Problem2Result(max(lo, 0.0) if math.isfinite(lo) else 0.0, iterations, ru, eps_rho,
+                          kappa, "global", float(o0.zeta_lower), math.nan, status,
+                          lo, hi, time.perf_counter() - t0, len(iterations), witness=st["wit"],
+                          rho_s_upper_certified=hi,
+                          rho_s_lower_certified=lo if math.isfinite(lo) else None,
+                          time_limit_hit=limit_hit)
+
+
+def _finite(x: float):
+    """x, or None when it is ±inf (an end of the bracket not yet known; JSON-safe)."""
+    return float(x) if math.isfinite(x) else None
+
+
 @dataclass
 class CurveResult:
     """The ρ^S–κ curve (Algorithm 3).
@@ -429,7 +636,7 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     t0 = time.perf_counter()
     out = []
     for i, k in enumerate(ks):
-        _progress(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", progress)
+        say(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", progress)
         out.append(solve_problem2(problem, k, rho_upper, eps_rho, method=method, root=root,
                                   rng=rng, tol=tol, progress=progress))
     fc = None

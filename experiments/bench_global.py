@@ -26,10 +26,11 @@ import time
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from conegrasp.problem1.global_ import solve_problem1_global, solve_problem2_global  # noqa: E402
+from conegrasp.problem1.global_ import solve_problem1_global  # noqa: E402
+from conegrasp.problem2 import solve_problem2_global  # noqa: E402
 from conegrasp.errors import InputError  # noqa: E402
 from conegrasp.data.examples import EXAMPLES  # noqa: E402
-from conegrasp.problem1.local import solve_problem1  # noqa: E402
+from conegrasp.problem1 import solve_problem1  # noqa: E402
 
 
 def bench_problem1(name, problem, radii, kappa=1.0):

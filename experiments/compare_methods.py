@@ -124,7 +124,7 @@ def _p1_kwargs(method: str, quick: bool) -> dict:
 
 
 def job_problem1(case: str, method: str, rho: float, quick: bool) -> dict:
-    from conegrasp.problem1.local import solve_problem1
+    from conegrasp.problem1 import solve_problem1
 
     P, _, _ = build(case)
     t = time.perf_counter()

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from conegrasp.problem1.global_ import (build_global_model, decide_sign, solve_problem1_global,
-                              solve_problem2_global, verify_witness)
+from conegrasp.problem1.global_ import decide_sign, solve_problem1_global, verify_witness
+from conegrasp.problem2 import solve_problem2_global
+from conegrasp.solvers.scip_ import build_global_model
 from conegrasp.cones.models import Contact, tangent_frame
 from conegrasp.errors import InputError
 from conegrasp.data.examples import wedge_problem
@@ -75,8 +76,8 @@ def test_wedge_rho_s_bracket(wedge):
     assert res.status == "bracketed"
     assert res.rho_s_lower <= WEDGE_RHO_S <= res.rho_s_upper + 1e-9
     assert res.width <= 1e-3
-    assert res.witness is not None and res.witness.non_force_closure
-    assert res.witness.radius <= res.rho_s_upper + 1e-12
+    assert res.witness is not None and res.witness.force_closure is False and res.witness.certified
+    assert res.witness.displacement() <= res.rho_s_upper + 1e-12
     for row in res.iterations:
         assert {"loop", "rho1", "rho2", "rho", "decision", "zeta_lower", "zeta_upper",
                 "time"} <= set(row)
@@ -194,7 +195,7 @@ def test_bad_eps_rho(wedge):
 
 @pytest.mark.slow
 def test_direct_rho_s_model_brackets_paper(wedge):
-    from conegrasp.problem1.global_ import run_scip
+    from conegrasp.solvers.scip_ import run_scip
     gm = build_global_model(wedge, 1.0, 0.0, rho_variable=True, rho_max=4.0)
     out = run_scip(gm, time_limit=60, gap=0.0, abs_gap=1e-2)
     assert out.dual_bound <= WEDGE_RHO_S + 1e-6
@@ -211,7 +212,7 @@ def test_pipe_rho_s_bracket():
 
 @pytest.mark.parametrize("kappa", [2.0, math.inf])
 def test_local_search_never_beats_the_certified_bound(wedge, kappa):
-    from conegrasp.problem1.local import solve_problem1
+    from conegrasp.problem1 import solve_problem1
     g = solve_problem1_global(wedge, kappa, 1.0, time_limit=60)
     loc = solve_problem1(wedge, kappa, 1.0, method="decoupled", rng=0)
     assert loc.zeta_star <= g.zeta_upper + 1e-12

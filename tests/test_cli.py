@@ -123,9 +123,9 @@ def test_every_option_has_help():
 
 def test_methods_match_search():
     from conegrasp.cli import METHODS
-    from conegrasp.problem1.local import METHODS as SEARCH_METHODS
+    from conegrasp.problem1 import METHODS as SEARCH_METHODS
 
-    assert METHODS == SEARCH_METHODS
+    assert METHODS == tuple(SEARCH_METHODS)
 
 
 def test_several_specs_json_lines_and_exit_code(tmp_path, capsys):

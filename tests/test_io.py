@@ -9,7 +9,7 @@ import yaml
 from conegrasp.errors import InputError
 from conegrasp.data.examples import wedge_problem
 from conegrasp.io import load_spec, problem_from_dict
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 
 
 def wedge_dict():

@@ -13,7 +13,7 @@ from conegrasp.errors import InputError, RegionError
 from conegrasp.data.examples import wedge_problem
 from conegrasp.data.test_objects import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
                               pipe_mesh, pipe_mesh_problem, wedge_mesh, wedge_mesh_problem)
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 from conegrasp.surfaces import SURFACE_TYPES, DiscRegion, parse_surface
 from conegrasp.surfaces.mesh import (SHARP_ANGLE_DEG, MeshRegion, MeshSurface, load_mesh_object,
                                      validate_mesh)

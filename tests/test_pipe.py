@@ -14,7 +14,7 @@ import pytest
 from conegrasp.cones.models import ContactType
 from conegrasp.data.examples import example, pipe_problem
 from conegrasp.io import problem_from_dict
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 from conegrasp.data.paper import PIPE, TABLE2, WEDGE
 
 TOL_ZETA = 2e-5

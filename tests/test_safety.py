@@ -15,8 +15,8 @@ import pytest
 from conegrasp import Oracle, solve_problem1, solve_problem2
 from conegrasp.cones.models import Contact
 from conegrasp.grasp import Grasp
-from conegrasp.oracle import _cvxpy_closure
-from conegrasp.problem1.local import Seed
+from conegrasp.oracle import cvxpy_closure as _cvxpy_closure
+from conegrasp.problem1 import Seed
 from conegrasp.verdict import Verdict, decide_local
 from conegrasp.numerics import DEFAULT
 

@@ -9,7 +9,7 @@ from conegrasp.errors import InputError
 from conegrasp.data.examples import wedge_problem
 from conegrasp.data.test_objects import box_mesh, mesh_problem, wedge_mesh_problem
 from conegrasp.problem1.sample import SampleBudget, solve_problem1_sample
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 
 # paper, Example 1 (expectations only)
 ZETA_WEDGE_0 = -6.1698e-2

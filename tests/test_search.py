@@ -7,7 +7,7 @@ import pytest
 
 from conegrasp.errors import InputError
 from conegrasp.data.examples import wedge_problem
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 
 # The paper's values (Example 1, Table 1), as expectations.
 PAPER_ZETA = {0.0: -6.1697e-2, 2.0: -1.1853e-2, 2.25: -0.5891e-2, 3.0: 1.8513e-2, 4.0: 5.6618e-2}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conegrasp.data.examples import example
-from conegrasp.problem1.local import solve_problem1
+from conegrasp.problem1 import solve_problem1
 from conegrasp.report.view import GraspView, build_view, render, screw_of, show
 
 

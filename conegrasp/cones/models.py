@@ -29,6 +29,7 @@ import numpy as np
 from ..numerics import cross as _cross
 
 from ..errors import InputError
+from ..validate import as_scalar, as_vector, unit_normal  # noqa: F401  (re-exported)
 
 
 class ContactType(str, enum.Enum):
@@ -63,54 +64,6 @@ class ContactType(str, enum.Enum):
             if member.value.lower() == value.strip().lower():
                 return member
         raise InputError(field_name, f"unknown contact type {value!r} (expected FPC, PCwF, SFCl or SFCe)")
-
-
-def as_vector(value, n: int, field_name: str) -> np.ndarray:
-    """Turn ``value`` into a finite float vector of length ``n`` or raise.
-
-    Raises
-    ------
-    InputError
-        If ``value`` is not numeric, has the wrong length or is not finite.
-    """
-    if isinstance(value, (str, bytes)):
-        raise InputError(field_name, f"must be a list of {n} numbers, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(field_name, f"must be a list of {n} numbers, got {value!r}") from None
-    if arr.shape != (n,):
-        raise InputError(field_name, f"must have {n} components, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(field_name, "must be finite (no NaN or inf)")
-    return arr
-
-
-def as_scalar(value, field_name: str, minimum: float | None = None, allow_inf: bool = False) -> float:
-    """Turn ``value`` into a float, checking finiteness and a lower bound."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(field_name, f"must be a number, got {value!r}")
-    x = float(value)
-    if math.isnan(x) or (math.isinf(x) and not allow_inf):
-        raise InputError(field_name, "must be finite")
-    if minimum is not None and x < minimum:
-        raise InputError(field_name, f"must be >= {minimum:g}, got {x:g}")
-    return x
-
-
-def unit_normal(value, field_name: str = "normal") -> np.ndarray:
-    """Validate and normalise an inward normal.
-
-    Raises
-    ------
-    InputError
-        If the vector is zero (or too short to carry a direction).
-    """
-    n = as_vector(value, 3, field_name)
-    norm = float(np.linalg.norm(n))
-    if norm < 1e-9:
-        raise InputError(field_name, "must be a non-zero vector")
-    return n / norm
 
 
 def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -41,315 +41,19 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from ..cones.conic import Layout, layout_of
-from ..cones.margin import margin_from_movement
-from ..cones.models import ContactType
 from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
 from ..numerics import DEFAULT, Tolerances
+from ..solvers import clarabel_
+from .build import SIMPLEX, SIMPLEX_INRADIUS, build_closure_problem, programs, regular_simplex
+from .certify import Verification, cone_violations, verify_certificate
 
-
-def regular_simplex(dim: int = 6) -> np.ndarray:
-    """(dim+1, dim) float: vertices of a regular simplex, centroid 0, circumradius 1.
-
-    Its inradius is 1/dim.
-    """
-    E = np.eye(dim + 1) - 1.0 / (dim + 1)
-    # orthonormal basis of the complement of the all-ones vector
-    U, _, _ = np.linalg.svd(E)
-    V = E @ U[:, :dim]
-    return V / np.linalg.norm(V, axis=1, keepdims=True)
-
-
-SIMPLEX = regular_simplex(6)
-SIMPLEX_INRADIUS = 1.0 / 6.0
-
-# ---------------------------------------------------------------------------
-# Clarabel plumbing
-# ---------------------------------------------------------------------------
-
-_OK = {"Solved"}
-_ALMOST = {"AlmostSolved"}
-
-
-def _settings(tol: Tolerances) -> "clarabel.DefaultSettings":
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.tol_gap_abs = tol.solver_eps
-    s.tol_gap_rel = tol.solver_eps
-    s.tol_feas = tol.solver_eps
-    s.max_iter = 200
-    s.presolve_enable = False
-    return s
-
-
-def _solve(P, q, A, b, cones, tol: Tolerances):
-    """Solve a Clarabel problem; return (solution, status string)."""
-    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), np.asarray(q, float),
-                                    sp.csc_matrix(A), np.asarray(b, float), cones, _settings(tol))
-    sol = solver.solve()
-    return sol, _status(sol)
-
-
-def _status(sol) -> str:
-    """Clarabel's status as a string; raise :class:`SolverError` if there is no answer."""
-    status = str(sol.status).split(".")[-1]
-    if status not in _OK and status not in _ALMOST:
-        if status in ("PrimalInfeasible", "DualInfeasible", "AlmostPrimalInfeasible",
-                      "AlmostDualInfeasible"):
-            return status
-        raise SolverError("clarabel", status)
-    return status
-
-
-def _cone_block(layout: Layout, nblocks: int, block_len: int, offset_fn):
-    """Cone rows (A, cones) making each of ``nblocks`` copies of x feasible."""
-    nonneg, socs = layout.cone_rows()
-    rows_nn, rows_soc, cones_soc = [], [], []
-    for j in range(nblocks):
-        off = offset_fn(j)
-        for r in nonneg:
-            row = np.zeros(block_len); row[off:off + layout.n] = r
-            rows_nn.append(-row)
-        for idx in socs:
-            for k in idx:
-                row = np.zeros(block_len); row[off + k] = 1.0
-                rows_soc.append(-row)
-            cones_soc.append(clarabel.SecondOrderConeT(len(idx)))
-    return rows_nn, rows_soc, cones_soc
-
-
-class _Programs:
-    """Precomputed structure of the closure and distance programs for one layout."""
-
-    def __init__(self, layout: Layout):
-        self.layout = layout
-        n = layout.n
-        J = SIMPLEX.shape[0]
-        self.J = J
-        # closure program: variables [x_1 .. x_J, s]
-        self.nc = J * n + 1
-        nn, soc, cones_soc = _cone_block(layout, J, self.nc, lambda j: j * n)
-        norm_row = np.zeros(self.nc)
-        for j in range(J):
-            norm_row[j * n + layout.normal_index] = 1.0
-        self.closure_fixed = np.array([norm_row] + nn + soc)
-        self.closure_cones_tail = ([clarabel.NonnegativeConeT(1 + len(nn))] + cones_soc)
-        self.closure_b_tail = np.concatenate([[1.0], np.zeros(len(nn) + len(soc))])
-        # distance program: variables x
-        nn, soc, cones_soc = _cone_block(layout, 1, n, lambda j: 0)
-        self.dist_rows = np.array(nn + soc).reshape(-1, n)
-        self.dist_cones = cones_soc
-        self.dist_nn = len(nn)
-        sumrow = np.zeros(n); sumrow[layout.normal_index] = 1.0
-        self.sumrow = sumrow
-        self._closure_template()
-        self._closure_solver = None
-        self._twist_template()
-        self._tw_solver = None
-
-    def _closure_template(self):
-        """CSC structure of the closure program's A, with slots for the Ĝ entries.
-
-        A = [blockdiag(Ĝ, ..., Ĝ) | -v ; fixed rows]. Every Ĝ entry is kept as an
-        explicit (possibly zero) entry so that the sparsity pattern does not
-        depend on the placement and Clarabel can update the data in place.
-        """
-        n, J, nc = self.layout.n, self.J, self.nc
-        jj, rr, cc = np.meshgrid(np.arange(J), np.arange(6), np.arange(n), indexing="ij")
-        g_rows = (6 * jj + rr).ravel()
-        g_cols = (jj * n + cc).ravel()
-        s_rows = np.arange(6 * J)
-        s_cols = np.full(6 * J, nc - 1)
-        s_vals = -SIMPLEX.ravel()
-        F = sp.coo_matrix(self.closure_fixed)
-        rows = np.concatenate([g_rows, s_rows, F.row + 6 * J])
-        cols = np.concatenate([g_cols, s_cols, F.col])
-        vals = np.concatenate([np.zeros(g_rows.size), s_vals, F.data])
-        order = np.lexsort((rows, cols))            # CSC order: by column, then row
-        self._A_indices = rows[order].astype(np.int64)
-        self._A_indptr = np.searchsorted(cols[order], np.arange(nc + 1)).astype(np.int64)
-        self._A_data = vals[order]
-        inv = np.empty_like(order); inv[order] = np.arange(order.size)
-        self._A_gslot = inv[:g_rows.size]           # data position of each tiled Ĝ entry
-        self._A_shape = (6 * J + self.closure_fixed.shape[0], nc)
-        self._closure_b = np.concatenate([np.zeros(6 * J), self.closure_b_tail])
-        self._closure_cones = [clarabel.ZeroConeT(6 * J)] + self.closure_cones_tail
-        self._closure_q = np.zeros(nc); self._closure_q[-1] = -1.0
-        self._closure_P = sp.csc_matrix((nc, nc))
-
-    def _closure_data(self, Gh: np.ndarray) -> np.ndarray:
-        data = self._A_data.copy()
-        data[self._A_gslot] = np.tile(Gh.ravel(), self.J)
-        return data
-
-    def _twist_template(self):
-        """Rows of the twist-step SOCP as a linear map of Ĝ (see :meth:`twist_step`)."""
-        lay = self.layout
-        sel, tcoef, cones_soc = [], [], []
-
-        def row(cols_signs, t):
-            r = np.zeros(lay.n)
-            for c, sg in cols_signs:
-                r[c] += sg
-            sel.append(r); tcoef.append(t)
-
-        nn_rows, soc_rows = [], []
-        for i, ty in enumerate(lay.types):
-            k = lay.offsets[i]
-            if ty is ContactType.FPC:
-                nn_rows.append(([(k, 1.0)], -1.0))
-            elif ty in (ContactType.PCWF, ContactType.SFCE):
-                nq = 3 if ty is ContactType.PCWF else 4
-                soc_rows.append(([(k, 1.0)], -1.0))
-                soc_rows += [([(k + c, 1.0)], 0.0) for c in range(1, nq)]
-                cones_soc.append(clarabel.SecondOrderConeT(nq))
-            else:  # SFCl
-                soc_rows += [([(k, 1.0)], -1.0), ([(k + 1, 1.0)], 0.0), ([(k + 2, 1.0)], 0.0)]
-                cones_soc.append(clarabel.SecondOrderConeT(3))
-                for sign in (1.0, -1.0):
-                    nn_rows.append(([(k, 1.0), (k + 3, sign)], -1.0))
-        for cs, t in nn_rows + soc_rows:
-            row(cs, t)
-        self._tw_S = np.array(sel).reshape(-1, lay.n)
-        self._tw_t = np.array(tcoef)
-        self._tw_nn = len(nn_rows)
-        cones = [clarabel.ZeroConeT(1)]
-        if nn_rows:
-            cones.append(clarabel.NonnegativeConeT(len(nn_rows)))
-        self._tw_cones = cones + cones_soc + [clarabel.SecondOrderConeT(7)]
-
-    def closure(self, Gh: np.ndarray, tol: Tolerances, fresh: bool = False):
-        """The closure program. A solver is kept per magnitude class of Ĝ and reused by
-        updating its data in place; Clarabel keeps its equilibration scaling across
-        such updates, so a grasp of another magnitude gets a solver of its own, and
-        ``fresh`` builds a new one (the fallback after a numerical failure)."""
-        n, J = self.layout.n, self.J
-        data = self._closure_data(Gh)
-        big = float(np.max(np.abs(Gh))) if Gh.size else 1.0
-        key = (tol, int(round(math.log2(big))) if big > 0 and math.isfinite(big) else 0)
-        solver = None if fresh else self._closure_solver
-        if solver is not None and solver[0] == key:
-            solver[1].update(A=data)
-            sol = solver[1].solve()
-        else:
-            A = sp.csc_matrix((data, self._A_indices, self._A_indptr), shape=self._A_shape)
-            cl = clarabel.DefaultSolver(self._closure_P, self._closure_q, A, self._closure_b,
-                                        self._closure_cones, _settings(tol))
-            sol = cl.solve()
-            if cl.is_data_update_allowed() and not fresh:
-                self._closure_solver = (key, cl)
-        status = _status(sol)
-        x = np.array(sol.x)
-        z = np.array(sol.z)
-        X = x[:-1].reshape(J, n)
-        duals = z[:6 * J].reshape(J, 6)
-        return float(x[-1]), X, duals, status, float(sol.solve_time)
-
-    def distance(self, Gh: np.ndarray, tol: Tolerances):
-        """min ‖Ĝx‖ s.t. Σ f_n = 1, x ∈ cones, as an SOCP in (x, τ): min τ, ‖Ĝx‖ ≤ τ.
-
-        (The epigraph of the norm, not ½‖Ĝx‖²: solver tolerances then bound the
-        distance itself rather than its square.)
-        """
-        n = self.layout.n
-        nv = n + 1
-        pad = lambda M: np.hstack([M, np.zeros((M.shape[0], 1))])
-        soc = np.vstack([np.concatenate([np.zeros(n), [-1.0]])[None, :], pad(-Gh)])
-        A = np.vstack([pad(self.sumrow[None, :]), pad(self.dist_rows), soc])
-        b = np.concatenate([[1.0], np.zeros(self.dist_rows.shape[0] + 7)])
-        cones = [clarabel.ZeroConeT(1)]
-        if self.dist_nn:
-            cones.append(clarabel.NonnegativeConeT(self.dist_nn))
-        cones += self.dist_cones + [clarabel.SecondOrderConeT(7)]
-        q = np.zeros(nv); q[-1] = 1.0
-        sol, status = _solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol)
-        # multiplier of ‖Ĝx‖ ≤ τ: its tail is (up to sign) the dual twist u with
-        # ζ_i(u) ≥ distance, accurate to the solver's tolerance even when the
-        # direction of the primal point Ĝx is not (square-root sensitivity)
-        u_dual = -np.array(sol.z)[-6:]
-        return np.array(sol.x)[:n], status, float(sol.solve_time), u_dual
-
-    def twist_step(self, Gh: np.ndarray, u0: np.ndarray, tol: Tolerances, radius: float = 10.0):
-        """max t s.t. ζ_i(v) ≥ t for all i, u0ᵀv = 1, ‖v‖ ≤ radius. Returns (v, t).
-
-        Variables [v (6), t]; each cone row is (selection of Ĝᵀv) + coef·t, in
-        Clarabel's s = b − A [v, t] form (A = −row).
-        """
-        nv = 7
-        rows = np.hstack([self._tw_S @ Gh.T, self._tw_t[:, None]])
-        A = np.vstack([np.concatenate([u0, [0.0]])[None, :], -rows,
-                       np.zeros((1, nv)), np.eye(nv)[:6]])
-        # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
-        data = A.ravel(order="F")          # A is stored dense, column by column
-        big = float(np.max(np.abs(rows))) if rows.size else 1.0
-        key = (tol, radius, int(round(math.log2(big))) if big > 0 and math.isfinite(big) else 0)
-        cached = self._tw_solver
-        if cached is not None and cached[0] == key:
-            cached[1].update(A=data)
-            sol = cached[1].solve()
-        else:
-            nr = A.shape[0]
-            Acsc = sp.csc_matrix((data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr)),
-                                 shape=(nr, nv))
-            b = np.concatenate([[1.0], np.zeros(rows.shape[0]), [radius], np.zeros(6)])
-            q = np.zeros(nv); q[6] = -1.0
-            cl = clarabel.DefaultSolver(sp.csc_matrix((nv, nv)), q, Acsc, b, self._tw_cones,
-                                        _settings(tol))
-            sol = cl.solve()
-            if cl.is_data_update_allowed():
-                self._tw_solver = (key, cl)
-        status = _status(sol)
-        x = np.array(sol.x)
-        return x[:6], float(x[6]), status
-
-
-_PROGRAM_CACHE: dict = {}
-
-
-def _programs(layout: Layout) -> _Programs:
-    prog = _PROGRAM_CACHE.get(layout.types)
-    if prog is None:
-        prog = _PROGRAM_CACHE[layout.types] = _Programs(layout)
-    return prog
-
-
-# ---------------------------------------------------------------------------
-# Results
-# ---------------------------------------------------------------------------
-
-@dataclass
-class Verification:
-    """Outcome of re-checking a certificate in plain numpy.
-
-    Attributes
-    ----------
-    ok : bool
-        The certificate proves the verdict.
-    kind : str
-        ``"forces"`` (force-closure), ``"twist"`` (not force-closure) or ``"none"``.
-    wrench_residual : float
-        max_j ‖G f^(j) - v_j‖ after lifting each f^(j) into its cone (forces).
-    cone_violation : float
-        Largest cone violation of the raw certificate forces, relative to Σ f_n.
-    twist_margin : float
-        min_i ζ_i(u) of the unit certificate twist, from d = Gᵀu (twist).
-    twist_norm_error : float
-        |‖u‖ - 1|.
-    message : str
-    """
-
-    ok: bool
-    kind: str
-    wrench_residual: float = math.nan
-    cone_violation: float = math.nan
-    twist_margin: float = math.nan
-    twist_norm_error: float = math.nan
-    message: str = ""
+__all__ = ["Oracle", "OracleResult", "Verification", "check_fixed", "ascend_twist",
+           "verify_certificate", "cone_violations", "build_closure_problem", "regular_simplex",
+           "SIMPLEX", "SIMPLEX_INRADIUS", "cvxpy_closure"]
 
 
 @dataclass
@@ -407,121 +111,7 @@ class OracleResult:
                                   self.forces, self.tol)
 
 
-def cone_violations(layout: Layout, F: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`conegrasp.cones.models.friction_cone_violation` (cones (16)-(19)).
-
-    Parameters
-    ----------
-    layout : Layout
-    F : (k, q) float
-        k force vectors in physical components [f_n, f_o, f_t(, f_s)] per contact.
-    mu, mu_s : (m,) float
-        Effective friction.
-
-    Returns
-    -------
-    (k, m) float
-        max(0, −f_n, need − f_n) per contact, need the normal force the
-        tangential/torsional components require (inf if μ = 0 and they are not 0).
-    """
-    ix = layout.index
-    F = np.atleast_2d(np.asarray(F, dtype=float))
-    fn = F[:, ix.qn]
-    viol = np.maximum(0.0, -fn)
-    if ix.fric.size:
-        ft = np.hypot(F[:, ix.qo], F[:, ix.qt])
-        muf = np.asarray(mu, dtype=float)[ix.fric]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            need = np.where(muf > 0, ft / np.where(muf > 0, muf, 1.0), np.where(ft > 0, np.inf, 0.0))
-            if ix.soft.size:
-                fs = np.abs(F[:, ix.qs])
-                mus = np.asarray(mu_s, dtype=float)[ix.soft]
-                b = np.where(mus > 0, fs / np.where(mus > 0, mus, 1.0), np.where(fs > 0, np.inf, 0.0))
-                e, l_ = ix.soft_in_fric_e, ix.soft_in_fric_l
-                need[:, e] = np.hypot(need[:, e], b[:, ix.e_in_soft])
-                need[:, l_] = need[:, l_] + b[:, ix.l_in_soft]
-        viol[:, ix.fric] = np.maximum(viol[:, ix.fric], need - fn[:, ix.fric])
-    return viol
-
-
-def verify_certificate(grasp: Grasp, kappa: float, force_closure, twist, forces,
-                       tol: Tolerances = DEFAULT, *, G: np.ndarray | None = None) -> Verification:
-    """Plain-numpy check of a force-closure or consistent-twist certificate.
-
-    Force-closure: the forces, lifted into their cones, must realise wrenches
-    within half the simplex inradius of each simplex vertex, so that the
-    origin lies inside their convex hull. Not force-closure: the unit twist
-    must give min_i ζ_i(u) ≥ -zero_margin·scale, computed from d = Gᵀu.
-
-    Parameters
-    ----------
-    G : (6, q) float, optional
-        The grasp matrix, if already at hand (the oracle passes the one it
-        assembled); by default it is rebuilt block by block with
-        :meth:`Grasp.grasp_matrix`, independently of the solver path.
-    """
-    if G is None:
-        G = grasp.grasp_matrix()
-    mu, mu_s = grasp.friction(kappa)
-    layout = layout_of(grasp)
-    ix = layout.index
-    if force_closure is True:
-        if forces is None:
-            return Verification(False, "forces", message="no forces given")
-        F = np.asarray(forces, dtype=float)
-        if F.shape != (SIMPLEX.shape[0], ix.q):
-            return Verification(False, "forces", message=f"forces must be {(SIMPLEX.shape[0], ix.q)}, "
-                                f"got {F.shape}")
-        viol = cone_violations(layout, F, mu, mu_s)              # (J, m)
-        total = F[:, ix.qn].sum(axis=1)                          # Σ_i f_in per vertex
-        worst_cone = float(np.max(viol / np.maximum(total, 1e-300)[:, None]))
-        Fl = F.copy()
-        Fl[:, ix.qn] += viol                                     # lift into the cones
-        W = Fl @ G.T                                             # (J, 6) realised wrenches
-        res = np.linalg.norm(W - SIMPLEX, axis=1)
-        worst_res = float(np.max(res)) if np.all(np.isfinite(res)) else math.inf
-        ok = bool(worst_res < 0.5 * SIMPLEX_INRADIUS)
-        msg = "origin inside the realised simplex"
-        if not ok and np.all(np.isfinite(W)):
-            # evidence mapped from another frame: the realised wrenches need not be the
-            # reference simplex; the origin must still have positive barycentric coordinates
-            lam = _barycentric_origin(W)
-            if lam is not None and float(np.min(lam)) > tol.barycentric:
-                ok, msg = True, (f"origin inside the realised simplex (barycentric coordinates "
-                                 f">= {float(np.min(lam)):.2e})")
-        return Verification(ok, "forces", wrench_residual=worst_res, cone_violation=worst_cone,
-                            message=msg if ok else "realised wrenches too far from the simplex")
-    if force_closure is False:
-        u = np.asarray(twist, dtype=float) if twist is not None else np.full(6, np.nan)
-        if u.shape != (6,) or not np.all(np.isfinite(u)):
-            return Verification(False, "twist", message="twist must be 6 finite numbers")
-        nerr = abs(float(np.linalg.norm(u)) - 1.0)
-        d = G.T @ u
-        z = min(margin_from_movement(c.type, d[sl], mu[i], mu_s[i])
-                for i, (c, sl) in enumerate(zip(grasp.contacts, grasp.block_slices())))
-        ok = z >= -tol.zero_margin * grasp.scale() and nerr < 1e-9
-        return Verification(ok, "twist", twist_margin=float(z), twist_norm_error=nerr,
-                            message="G^T u lies in the dual cones" if ok else
-                            "twist is not consistent")
-    return Verification(False, "none", message="undecided: no certificate either way")
-
-
-def _barycentric_origin(W: np.ndarray) -> np.ndarray | None:
-    """Barycentric coordinates of the origin w.r.t. the simplex with vertices W (7, 6).
-
-    Solves [Wᵀ; 1ᵀ] λ = [0; 1]; None when the vertices are affinely dependent
-    (condition number past 1e12) so the coordinates mean nothing.
-    """
-    M = np.vstack([W.T, np.ones(W.shape[0])])
-    try:
-        if np.linalg.cond(M) > 1e12:
-            return None
-        return np.linalg.solve(M, np.concatenate([np.zeros(W.shape[1]), [1.0]]))
-    except np.linalg.LinAlgError:
-        return None
-
-
-def _cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
+def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
     """Last fallback: the closure program in cvxpy, solved by SCS (another conic solver).
 
     Gives force-closure evidence only (forces, re-verified in numpy); any
@@ -576,7 +166,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     iterations : int
     """
     layout = layout_of(grasp)
-    prog = _programs(layout)
+    prog = programs(layout)
     if Gh is None:
         from ..cones.conic import scaled_matrix
         Gh = scaled_matrix(grasp, kappa)
@@ -590,9 +180,9 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         try:
             v, t, status = prog.twist_step(Gh, u, tol)
         except SolverError:  # an ascent step that fails keeps the point reached
-            prog._tw_solver = None
+            prog.reset_twist_solver()
             return u, z, it
-        if status not in _OK and status not in _ALMOST or not np.all(np.isfinite(v)):
+        if status not in clarabel_.SOLVED | clarabel_.ALMOST_SOLVED or not np.all(np.isfinite(v)):
             return u, z, it
         unew = v / np.linalg.norm(v)
         znew = _zeta_scaled(layout, Gh, unew)
@@ -655,7 +245,7 @@ class Oracle:
                 if attempt == "rescaled":
                     res = self._rescaled(grasp, kappa, hints)
                 elif attempt == "cvxpy":
-                    res = _cvxpy_closure(grasp, kappa, self.tol)
+                    res = cvxpy_closure(grasp, kappa, self.tol)
                 else:
                     res = self._attempt(grasp, kappa, hints, fresh=attempt == "fresh")
             except (SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
@@ -721,7 +311,7 @@ class Oracle:
         """One run of the closure and distance programs (see the module docstring)."""
         tol = self.tol
         layout = layout_of(grasp)
-        prog = _programs(layout)
+        prog = programs(layout)
         mu, mu_s = grasp.friction(kappa)
         G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
         ix = layout.index
@@ -787,34 +377,3 @@ def check_fixed(grasp: Grasp, kappa: float = 1.0, **kwargs) -> OracleResult:
 # ---------------------------------------------------------------------------
 # cvxpy formulation (inspection, cross-check)
 # ---------------------------------------------------------------------------
-
-def build_closure_problem(grasp: Grasp, kappa: float = 1.0):
-    """The closure program in cvxpy, with the scaled grasp matrix as a Parameter.
-
-    Returns
-    -------
-    problem : cvxpy.Problem
-    G_param : cvxpy.Parameter
-        (6, n) scaled grasp matrix; assign ``G_param.value`` and re-solve to
-        test another placement without recompiling (DPP).
-    s : cvxpy.Variable
-    """
-    import cvxpy as cp
-    from ..cones.conic import scaled_matrix
-
-    layout = layout_of(grasp)
-    n, J = layout.n, SIMPLEX.shape[0]
-    Gp = cp.Parameter((6, n), name="G_scaled")
-    Gp.value = scaled_matrix(grasp, kappa)
-    X = cp.Variable((n, J), name="x")
-    s = cp.Variable(name="s")
-    cons = [Gp @ X[:, j] == s * SIMPLEX[j] for j in range(J)]
-    nonneg, socs = layout.cone_rows()
-    for j in range(J):
-        for r in nonneg:
-            cons.append(r @ X[:, j] >= 0)
-        for idx in socs:
-            cons.append(cp.SOC(X[idx[0], j], X[idx[1:], j]))
-    cons.append(cp.sum(X[layout.normal_index, :]) <= 1)
-    return cp.Problem(cp.Maximize(s), cons), Gp, s
-

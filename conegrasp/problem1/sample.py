@@ -43,8 +43,9 @@ from ..errors import InputError
 from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from ..uncertain import UncertainGrasp
-from .local import (Problem1Result, _Evaluator, _progress, _unit, confirm, decoupled_local, nominal_oracle,
-                     nlp_local, random_twist)
+from .local import decoupled_local, nlp_local
+from .placement import Evaluator, random_twist, say, unit
+from .result import Problem1Result, confirm, nominal_oracle
 from ..numerics import DEFAULT, Tolerances
 
 
@@ -121,7 +122,7 @@ def _region_points(rg, k: int, rng):
     return P, np.array(R), np.array(N)
 
 
-def _score(ev: _Evaluator, twists, R, N):
+def _score(ev: Evaluator, twists, R, N):
     """max over twists of min_i ζ_i for joint placements R, N of shape (s, m, 3).
 
     Returns the (s,) scores and the (s,) index of the twist attaining each.
@@ -139,7 +140,7 @@ def _score(ev: _Evaluator, twists, R, N):
 def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                           rng=0, warm: list | None = None, seeds: list | None = None,
                           tol: Tolerances = DEFAULT, progress: bool = False,
-                          budget=None) -> Problem1Result:
+                          budget=None, nominal=None) -> Problem1Result:
     """Problem 1 by sampling the regions, oracle checks and local search.
 
     Parameters
@@ -174,12 +175,13 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     rng = np.random.default_rng(rng)
     t_start = time.perf_counter()
     regions = problem.regions(rho)
-    ev = _Evaluator(problem, kappa, regions)
+    ev = Evaluator(problem, kappa, regions)
     m = problem.m
     grasp = problem.grasp
     fast = Oracle(tol=tol, value=False, rng=rng)
-    nominal = nominal_oracle(problem, kappa, tol)
-    twists = [_unit(w) for w in (warm or [])] + [nominal.twist]
+    if nominal is None:
+        nominal = nominal_oracle(problem, kappa, tol)
+    twists = [unit(w) for w in (warm or [])] + [nominal.twist]
     checked = []  # (zeta_lower, u, params list, force_closure)
     n_checks, t_oracle, screened = 0, 0.0, 0
     witness_round = None
@@ -191,12 +193,12 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         res = fast.test(grasp.placed(R, N), kappa)
         t_oracle += time.perf_counter() - t0
         n_checks += 1
-        z, u = float(res.zeta_lower), _unit(res.twist)
+        z, u = float(res.zeta_lower), unit(res.twist)
         if z_screen > z:  # the pool's twist does better than the oracle's quick one
             z, u = z_screen, u_screen
         checked.append((z, u, [np.array(p) for p in ps], res.force_closure))
         if res.force_closure is False:
-            twists.append(_unit(res.twist))
+            twists.append(unit(res.twist))
         return res
 
     for rnd in range(budget.rounds):
@@ -228,7 +230,7 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
             res = check(ps, Rc, Nc, zc, uc)
             found |= res.force_closure is False
         best_now = max(c[0] for c in checked)
-        _progress(f"  [sample] round {rnd + 1}: {n_checks} oracle checks, best zeta "
+        say(f"  [sample] round {rnd + 1}: {n_checks} oracle checks, best zeta "
                   f"{best_now:.6e}{' (witness)' if found else ''}", progress)
         if found:
             witness_round = rnd + 1
@@ -253,7 +255,7 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         u, ps, z, _ = decoupled_local(ev, kappa, u0, fast)
         if z > best[2]:
             best = (u, ps, z)
-        _progress(f"  [sample] refine {len(seen)}: zeta {z0:.6e} -> {z:.6e}", progress)
+        say(f"  [sample] refine {len(seen)}: zeta {z0:.6e} -> {z:.6e}", progress)
     u, ps, z = best
     if budget.polish_iter and rho > 0:
         u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget.polish_iter)

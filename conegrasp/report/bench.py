@@ -133,7 +133,7 @@ def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> 
 
 def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float = 4.0) -> list[dict]:
     """Section (b): Algorithm 1 on the wedge at ρ (default 4), per method."""
-    from ..problem1.local import solve_problem1
+    from ..problem1 import solve_problem1
 
     problem = wedge_problem()
     rows = []

@@ -43,7 +43,7 @@ import numpy as np
 from ..cones.margin import contact_margins
 from ..data.examples import example
 from ..oracle import Oracle
-from ..problem1.local import solve_problem1
+from ..problem1 import solve_problem1
 from ..numerics import single_blas_thread
 from ..problem2 import critical_kappa, solve_problem2
 

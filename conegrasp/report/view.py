@@ -635,7 +635,7 @@ def show(problem, path, *, rho: float = 0.0, kappa: float = 1.0, method: str = "
     -------
     (Path, Problem1Result)
     """
-    from ..problem1.local import solve_problem1
+    from ..problem1 import solve_problem1
 
     suffix = Path(path).suffix.lower()
     if suffix not in FORMATS:
