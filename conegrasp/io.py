@@ -337,7 +337,7 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
     contacts, surfaces = [], []
     for i, item in enumerate(items):
         where = f"contacts[{i}]"
-        c, s = _contact_from_dict(item, where, mesh, units)
+        c, s = _contact_from_dict(item, where, mesh, units, index=i)
         contacts.append(c)
         surfaces.append(s)
     hint = data.get("rho_upper")
@@ -351,7 +351,7 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
                           mesh_repairs=tuple(mesh.repairs) if mesh is not None else ())
 
 
-def _contact_from_dict(item, where: str, mesh, units: str = DEFAULT_UNITS):
+def _contact_from_dict(item, where: str, mesh, units: str = DEFAULT_UNITS, index: int = 0):
     if not isinstance(item, dict):
         raise InputError(where, "must be a mapping with type, position, normal, ...")
     unknown = set(item) - CONTACT_KEYS
@@ -392,7 +392,7 @@ def _contact_from_dict(item, where: str, mesh, units: str = DEFAULT_UNITS):
         raise InputError(f"{where}.normal", "is required when the contact has no surface or mesh")
     if surface is not None:
         surface.units = units
-    name = item.get("name", f"C{int(where[9:-1]) + 1}")
+    name = item.get("name", f"C{index + 1}")
     if not isinstance(name, (str, int)) or isinstance(name, bool):
         raise InputError(f"{where}.name", "must be a string")
     c = Contact(ctype, position, normal, mu, mu_s, name=str(name), where=where)

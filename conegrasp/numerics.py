@@ -37,9 +37,6 @@ class Tolerances:
         at a concrete twist and placement, so this is the band in which a
         converged local search cannot tell a degenerate ζ* = 0 from a tiny
         negative one. Algorithms 2 and 3 count such radii as unsafe.
-    cone : float
-        Allowed violation of a friction cone by certificate forces, relative
-        to the normal-force magnitude.
     equilibrium : float
         Force-closure forces pass when each realised wrench G f^(j) lies within
         this fraction of the reference simplex's inradius of its vertex (so the
@@ -64,7 +61,6 @@ class Tolerances:
     zero_margin: float = 1e-10
     decision: float = 1e-7
     margin_decision: float = 1e-8
-    cone: float = 1e-7
     equilibrium: float = 0.5
     twist_norm: float = 1e-9
     rank: float = 1e-10

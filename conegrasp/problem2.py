@@ -40,7 +40,7 @@ from .oracle import Oracle
 from .uncertain import UncertainGrasp
 from .numerics import DEFAULT, Tolerances, single_blas_thread
 from .problem1 import Problem1Result, Seed, nominal_oracle, solve_problem1
-from .problem1.global_ import decide_sign
+from .problem1.global_ import DECISIONS, decide_sign
 from .problem1.placement import say
 from .solvers.scip_ import check_regions
 from .validate import as_positive
@@ -146,10 +146,38 @@ class Problem2Result:
                   "force-closure below rho^S found by local search, not proven over the regions")
         return f"{up}; {lo_txt}"
 
+    def verify(self) -> "Problem2Verification":
+        """Re-check in numpy what ρ^S rests on: the witness (its placement lies in the
+        regions of its radius and its consistent twist holds) and ρ^S ≤ its radius.
+        Needs nothing passed: the witness carries its problem."""
+        wv = None if self.witness is None else self.witness.verify()
+        below = bool(self.rho_s <= self.rho_s_upper_certified + 1e-12 * max(1.0, self.rho_s))
+        return Problem2Verification(wv, below)
+
     def __repr__(self) -> str:
         return (f"Problem2Result(rho_s={self.rho_s:.6g}, bracket=[{self.rho1:.6g}, {self.rho2:.6g}], "
                 f"kappa={self.kappa:g}, status={self.status!r}, {len(self.iterations)} loops, "
                 f"time={self.time:.3g} s)")
+
+
+@dataclass
+class Problem2Verification:
+    """Outcome of :meth:`Problem2Result.verify`.
+
+    Attributes
+    ----------
+    witness : Problem1Verification or None
+        The re-check of the witness (None when no witness was found).
+    rho_s_below_witness : bool
+        ρ^S ≤ ``rho_s_upper_certified``.
+    """
+
+    witness: object
+    rho_s_below_witness: bool
+
+    @property
+    def ok(self) -> bool:
+        return self.rho_s_below_witness and (self.witness is None or bool(self.witness.ok))
 
 
 class _ZetaOfRho:
@@ -420,10 +448,6 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
 # root="certified": a proven bracket of ρ^S by SCIP sign decisions
 # ---------------------------------------------------------------------------
 
-#: the global method's decisions in the one verdict vocabulary (its rows keep ``decision``)
-_VERDICT_OF = {"force-closure": Verdict.FORCE_CLOSURE, "witness": Verdict.NOT_FORCE_CLOSURE,
-               "undecided": Verdict.UNDECIDED}
-
 #: the local Algorithm 2 that finds the upper end runs to a bracket of this fraction of ρ^U
 #: (its witness radius, not its bracket, is what the global search uses)
 LOCAL_EPS = 2e-3
@@ -499,7 +523,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
 
     def record(rho, decision, zl, zu, t, phase):
         row = {"loop": len(iterations) + 1, "rho1": _finite(st["lo"]), "rho2": _finite(st["hi"]),
-               "rho": rho, "zeta_star": zl, "verdict": str(_VERDICT_OF[decision]),
+               "rho": rho, "zeta_star": zl, "verdict": str(DECISIONS[decision]),
                "decision": decision, "zeta_lower": zl, "zeta_upper": zu, "time": t,
                "phase": phase}
         iterations.append(row)
@@ -607,6 +631,10 @@ class CurveResult:
     time: float
     form_closure: bool | None = None
     critical_kappa: float | None = None
+
+    def verify(self) -> list:
+        """:meth:`Problem2Result.verify` of every point of the curve."""
+        return [r.verify() for r in self.per_kappa]
 
     def __repr__(self) -> str:
         pts = ", ".join(f"{k:g}: {r:.4g}" for k, r in zip(self.kappa, self.rho_s))

@@ -48,6 +48,7 @@ from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
 from ..numerics import DEFAULT, Tolerances
 from ..solvers import clarabel_
+from ..verdict import Verdict
 from .build import SIMPLEX, SIMPLEX_INRADIUS, build_closure_problem, programs, regular_simplex
 from .certify import Verification, cone_violations, verify_certificate
 
@@ -97,8 +98,9 @@ class OracleResult:
     tol: Tolerances = field(default=DEFAULT, repr=False)
 
     @property
-    def verdict(self) -> str:
-        return {True: "force-closure", False: "not force-closure", None: "undecided"}[self.force_closure]
+    def verdict(self) -> Verdict:
+        """:class:`~conegrasp.verdict.Verdict` (compares equal to its string)."""
+        return Verdict.of(self.force_closure)
 
     def __repr__(self) -> str:
         return (f"OracleResult({self.verdict}, zeta*={self.zeta_star:.6g} in "
@@ -145,7 +147,7 @@ def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
 # ---------------------------------------------------------------------------
 
 def _zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
-    """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (same value as :func:`_zeta`)."""
+    """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as :meth:`conegrasp.grasp.Grasp.margin` of the unit twist)."""
     n = math.sqrt(float(u @ u))
     return float(np.min(layout.margins_scaled(Gh, u / n))) if n > 0 else -math.inf
 

@@ -12,8 +12,7 @@ placement with ζ ≥ 0 (stop at the first such solution), which is much faster
 than closing the gap. The sign does not depend on how twists are normalised
 or where the origin is, so sign decisions use a *balanced frame* (origin at
 the contacts' centroid, lengths in units of :meth:`Grasp.scale`), in which
-SCIP's proofs near ρ^S were 30–70× faster on the wedge (1–2 s instead of
-50–120 s at ρ^S − 10⁻³). Nested regions make both answers monotone in ρ: a
+SCIP's proofs near ρ^S are much faster (``experiments/bench_global.py`` measures them). Nested regions make both answers monotone in ρ: a
 proof at ρ covers every smaller radius (``rho_s_lower``), a witness at ρ
 bounds ρ^S from above (``rho_s_upper``).
 """
@@ -215,6 +214,12 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
 # Problem 2: sign decisions
 # ---------------------------------------------------------------------------
 
+#: a sign decision's ``decision`` in the package's one vocabulary (``"witness"``: a
+#: verified not-force-closure placement)
+DECISIONS = {"force-closure": Verdict.FORCE_CLOSURE, "witness": Verdict.NOT_FORCE_CLOSURE,
+             "undecided": Verdict.UNDECIDED}
+
+
 @dataclass
 class SignDecision:
     """Outcome of deciding the sign of ζ*(κ, ρ) globally.
@@ -248,8 +253,7 @@ class SignDecision:
     def verdict(self) -> Verdict:
         """The decision in the package's one vocabulary (:class:`~conegrasp.verdict.Verdict`):
         ``"witness"`` is a certified not-force-closure."""
-        return {"force-closure": Verdict.FORCE_CLOSURE,
-                "witness": Verdict.NOT_FORCE_CLOSURE}.get(self.decision, Verdict.UNDECIDED)
+        return DECISIONS[self.decision]
 
 
 def decide_sign(problem: UncertainGrasp, kappa: float, rho: float, *,

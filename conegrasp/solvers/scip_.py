@@ -28,8 +28,7 @@ branch-and-bound solver, solves it globally. What each bound rests on:
   computed in floating point without a safe (directed-rounding) correction:
   this is *not* an interval-arithmetic proof (SCIP's exact mode covers linear
   problems only). As a cushion against that round-off the reported bound adds
-  :data:`SAFETY` × (1 + B) (B: the Cauchy–Schwarz bound on |t|; 1.2e-7 on the
-  wedge) — a heuristic margin, not derived. Force-closure over the whole
+  :data:`SAFETY` × (1 + B) (B: the Cauchy–Schwarz bound on |t|) — a heuristic margin, not derived. Force-closure over the whole
   regions is declared (``certified=True``) only when this padded upper bound
   is below zero; the bound is at least the verified witness value.
 * **Lower bound** ``zeta_lower`` — a witness re-verified in numpy: SCIP's (or a
@@ -73,7 +72,7 @@ import numpy as np
 from ..cones.models import ContactType, tangent_frame
 from ..errors import InputError, SolverError
 from ..grasp import check_kappa, check_rho
-from ..surfaces import DiscRegion, FixedRegion
+from ..surfaces import Cylinder, DiscRegion, FixedRegion, PatchRegion, Torus
 from ..uncertain import UncertainGrasp
 
 SCIP_FEASTOL = 1e-9
@@ -191,9 +190,8 @@ class GlobalModel:
 
 def curved_kind(rg) -> str | None:
     """``"cylinder"`` / ``"torus"`` for a patch region of those surfaces, else None."""
-    if type(rg).__name__ != "PatchRegion":
+    if not isinstance(rg, PatchRegion):
         return None
-    from ..surfaces.parametric import Cylinder, Torus
     if isinstance(rg.surface, Cylinder):
         return "cylinder"
     if isinstance(rg.surface, Torus):
@@ -208,7 +206,7 @@ def check_regions(regions, rho_variable: bool = False):
         if curved_kind(rg) is not None and not rho_variable:
             continue
         where = type(rg).__name__
-        if type(rg).__name__ == "PatchRegion":
+        if isinstance(rg, PatchRegion):
             where += f" of a {type(rg.surface).__name__}"
         raise InputError("method", "the global method supports fixed contacts, planar discs and "
                          "cylinder/torus patches (the direct rho^S model: planar discs only); "
