@@ -1,0 +1,108 @@
+"""The package layout's promises: old module paths still import, one result type per problem
+with a verify() that needs nothing passed back, one verdict vocabulary."""
+
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+import conegrasp as cg
+from conegrasp._aliases import ALIASES
+from conegrasp.verdict import Verdict
+
+
+@pytest.mark.parametrize("old", sorted(ALIASES))
+def test_old_module_paths_import(old):
+    mod = importlib.import_module(old)
+    targets = [importlib.import_module(t) for t in ALIASES[old]]
+    if len(targets) == 1:
+        # a one-to-one rename is the very module, with its own spec (not the alias's)
+        assert mod is targets[0] and mod.__spec__.name == ALIASES[old][0]
+    else:
+        for t in targets:
+            names = getattr(t, "__all__", None) or [n for n in vars(t) if not n.startswith("_")]
+            assert any(getattr(mod, n, None) is getattr(t, n) for n in names)
+
+
+def test_names_users_import_from_old_paths():
+    from conegrasp.bounds import solve_problem1_global, solve_problem2_global
+    from conegrasp.contacts import Contact, margins
+    from conegrasp.search import Problem1Result, solve_problem1
+    from conegrasp.tolerance import Problem2Result, solve_problem2
+
+    assert solve_problem1 is cg.solve_problem1 and solve_problem2 is cg.solve_problem2
+    assert Problem1Result is cg.Problem1Result and Problem2Result is cg.Problem2Result
+    assert Contact is cg.Contact and callable(margins)
+    assert solve_problem2_global.__module__ == "conegrasp.problem2"
+    assert solve_problem1_global.__module__ == "conegrasp.problem1.global_"
+
+
+def test_unknown_module_is_still_an_import_error():
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("conegrasp.no_such_module")
+
+
+def test_problem1_verify_needs_nothing(wedge_problem_fixture):
+    res = cg.solve_problem1(wedge_problem_fixture, 1.0, 4.0, n_starts=2)
+    v = res.verify()
+    assert res.verdict is Verdict.NOT_FORCE_CLOSURE and v.ok
+    assert v["placements_in_regions"] is v.placements_in_regions is True
+    assert v.certificate.kind == "twist"
+    # a placement moved off its region fails the re-check
+    bad = cg.Problem1Result(**{**res.__dict__, "placement": res.placement + 10.0})
+    assert not bad.verify().placements_in_regions and not bad.verify().ok
+
+
+def test_problem2_verify_and_one_vocabulary(wedge_problem_fixture):
+    res = cg.solve_problem2(wedge_problem_fixture, 1.0, 4.0, 5e-2)
+    v = res.verify()
+    assert v.ok and v.rho_s_below_witness and v.witness is not None and v.witness.ok
+    assert res.rho_s <= res.rho_s_upper_certified
+    assert {row["verdict"] for row in res.iterations} <= {str(x) for x in Verdict}
+    # a ρ^S above its own witness radius is refuted by verify()
+    over = cg.Problem2Result(**{**res.__dict__, "rho_s": res.rho_s_upper_certified + 1.0})
+    assert not over.verify().ok
+    assert res.rho_s_lower == -math.inf or res.rho_s_lower >= 0
+    assert res.width >= 0
+
+
+def test_oracle_verdict_is_the_enum(wedge_problem_fixture):
+    r = cg.Oracle().test(wedge_problem_fixture.grasp, 1.0)
+    assert isinstance(r.verdict, Verdict) and r.verdict == "force-closure"  # the wedge at rho = 0
+    assert r.verdict.force_closure is r.force_closure is True and r.verify().ok
+
+
+def test_one_problem2_result_type_for_every_root():
+    from conegrasp.problem2 import ROOTS
+
+    assert ROOTS == ("bisection", "secant", "certified")
+    with pytest.raises(cg.InputError, match="root"):
+        cg.solve_problem2(cg.wedge_problem(), 1.0, 4.0, 1e-2, root="newton")
+
+
+@pytest.fixture(scope="module")
+def wedge_problem_fixture():
+    return cg.wedge_problem()
+
+
+def test_cone_law_is_the_one_margin():
+    """Every vectorised form agrees with the reference law on random movements."""
+    from conegrasp.cones.margin import cone_law, cone_law_partials, margin_from_movement
+    from conegrasp.cones.models import TYPE_CODES, ContactType
+
+    rng = np.random.default_rng(3)
+    for ct in ContactType:
+        for _ in range(20):
+            d = rng.standard_normal(4)
+            mu, mus = rng.uniform(0, 1.5), rng.uniform(0, 2)
+            z = margin_from_movement(ct, d[:ct.q], mu, mus)
+            dt = math.hypot(d[1], d[2]) if ct.q >= 3 else 0.0
+            ds = d[3] if ct.q == 4 else 0.0
+            assert float(cone_law(TYPE_CODES[ct], d[0], dt, ds, mu, mus)) == pytest.approx(z)
+            zz, a, b = cone_law_partials(TYPE_CODES[ct], d[0], dt, ds, mu, mus)
+            h = 1e-7
+            num_a = (float(cone_law(TYPE_CODES[ct], d[0], dt + h, ds, mu, mus)) - z) / h
+            num_b = (float(cone_law(TYPE_CODES[ct], d[0], dt, ds + h, mu, mus)) - z) / h
+            assert float(a) == pytest.approx(num_a, abs=1e-5)
+            assert float(b) == pytest.approx(num_b, abs=1e-5)
