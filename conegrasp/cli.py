@@ -36,6 +36,7 @@ import os
 import sys
 
 from .errors import ConegraspError, InputError
+from .report.jsonable import jsonable, none_if_inf
 
 EXIT_FORCE_CLOSURE = 0
 EXIT_NOT_FORCE_CLOSURE = 1
@@ -104,29 +105,6 @@ def _input_notes(problem) -> dict:
             "mesh_repairs": list(getattr(problem, "mesh_repairs", ()))}
 
 
-def _jsonable(x):
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        x = float(x)
-        if math.isnan(x):
-            return None
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
 # ---------------------------------------------------------------------------
 # result → dict
 # ---------------------------------------------------------------------------
@@ -155,7 +133,7 @@ def problem1_dict(problem, res) -> dict:
         "certified": res.certified,
         "zeta_star": res.zeta_star,
         "zeta_star_lower": res.zeta_lower,
-        "zeta_star_upper": None if math.isinf(res.zeta_upper) else res.zeta_upper,
+        "zeta_star_upper": none_if_inf(res.zeta_upper),
         "twist": res.twist,
         "contacts": res.placement,
         "normals": res.normals,
@@ -190,11 +168,6 @@ def problem1_dict(problem, res) -> dict:
     return out
 
 
-def _inf_none(x):
-    """JSON: an unknown (infinite) end of a bracket is null."""
-    return None if x is None or (isinstance(x, float) and math.isinf(x)) else x
-
-
 def problem2_dict(problem, res) -> dict:
     out = {
         "spec": problem.name, "rho_s": res.rho_s, "rho1": res.rho1, "rho2": res.rho2,
@@ -204,7 +177,7 @@ def problem2_dict(problem, res) -> dict:
         "status": res.status,
         "zeta_star_at_0": res.zeta0, "zeta_star_at_rho_upper": res.zeta_upper,
         "iterations": res.iterations, "evaluations": res.evaluations, "time": res.time,
-        "rho_s_upper_certified": _inf_none(res.rho_s_upper_certified),
+        "rho_s_upper_certified": none_if_inf(res.rho_s_upper_certified),
         "rho_s_lower_certified": res.rho_s_lower_certified,
         "proven": res.proven, "undecided_from": res.undecided_from,
         "rechecks": res.rechecks, "recheck_iterations": res.recheck_iterations,
@@ -273,10 +246,10 @@ def cmd_tolerance(args, spec) -> dict:
         res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet,
                                     **kw)
         return {"spec": problem.name, "kappa": kappa, "method": "global", "rho_s": res.rho_s,
-                "rho_s_lower": _inf_none(res.rho_s_lower), "rho_s_upper": _inf_none(res.rho_s_upper),
-                "rho_s_lower_certified": _inf_none(res.rho_s_lower),
-                "rho_s_upper_certified": _inf_none(res.rho_s_upper),
-                "width": _inf_none(res.rho_s_upper - res.rho_s_lower), "rho_upper": res.rho_upper,
+                "rho_s_lower": none_if_inf(res.rho_s_lower), "rho_s_upper": none_if_inf(res.rho_s_upper),
+                "rho_s_lower_certified": none_if_inf(res.rho_s_lower),
+                "rho_s_upper_certified": none_if_inf(res.rho_s_upper),
+                "width": none_if_inf(res.rho_s_upper - res.rho_s_lower), "rho_upper": res.rho_upper,
                 "eps_rho": res.eps_rho, "status": res.status, "time_limit_hit": res.time_limit_hit,
                 "proven": res.proven, "iterations": res.iterations, "time": res.time,
                 "rho_upper_source": _rho_upper_source(problem, args), **_input_notes(problem)}
@@ -551,7 +524,7 @@ def cmd_batch(args) -> int:
                 normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet)
     d = res.as_dict()
     if args.json:
-        print(json.dumps(_jsonable(d)))
+        print(json.dumps(jsonable(d)))
     else:
         print(f"{d['out']}: {d['scored']} scored, {d['misses']} misses, {d['errors']} errors "
               f"({d['skipped']} of {d['selected']} already done) in {d['time']:.1f} s "
@@ -794,7 +767,7 @@ def main(argv=None) -> int:
         if quiet_out:
             continue
         if args.json:
-            body = json.dumps(_jsonable(out), indent=None if len(specs) > 1 else 2)
+            body = json.dumps(jsonable(out), indent=None if len(specs) > 1 else 2)
         else:
             body = text(out) + ("\n" if len(specs) > 1 and k < len(specs) - 1 else "")
         if not _emit(body):

@@ -34,6 +34,7 @@ import numpy as np
 from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
 from ..oracle import Oracle
+from .jsonable import jsonable
 
 #: Example 1 of the paper (reference columns only)
 PAPER = {
@@ -286,7 +287,7 @@ def execute(args) -> int:
         return 2
     report = run(args)
     if args.json:
-        print(json.dumps(report, indent=2, default=float))
+        print(json.dumps(jsonable(report), indent=2))
     else:
         print(render(report))
     return 0

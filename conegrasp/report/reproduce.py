@@ -46,6 +46,7 @@ from ..oracle import Oracle
 from ..problem1.local import solve_problem1
 from ..numerics import single_blas_thread
 from ..problem2 import critical_kappa, solve_problem2
+from .jsonable import jsonable
 
 #: Run configuration per example (full mode; ``quick`` coarsens it).
 CONFIG = {
@@ -704,7 +705,7 @@ def reproduce(out_dir="repro_out", *, progress: bool = True, quick: bool = False
         res = {n: _run_example(n, quick, progress) for n in names}
     wall = time.perf_counter() - t0
     with open(out / "results.json", "w") as fh:
-        json.dump({"results": res, "wall": wall, "jobs": jobs}, fh, indent=1, default=_json_default)
+        json.dump(jsonable({"results": res, "wall": wall, "jobs": jobs}, nonfinite="float"), fh, indent=1)
     _say("figures and tables", progress)
     render(out, res, wall=wall, jobs=jobs)
     files = sorted(str(p) for p in out.iterdir())
@@ -725,7 +726,7 @@ def render(out_dir, results: dict | None = None, *, wall: float | None = None,
         if "results" not in saved:  # an older file holding the results only
             saved = {"results": saved}
         results, wall, jobs = saved["results"], saved.get("wall", math.nan), saved.get("jobs", 1)
-    for r in results.values():  # JSON turns inf into a string via _json_default
+    for r in results.values():  # an older results.json may hold inf as the string "inf"
         for p in r.get("alg3", []):
             p["kappa"] = float(p["kappa"])
         r["critical_kappa"] = float(r["critical_kappa"])
@@ -734,16 +735,6 @@ def render(out_dir, results: dict | None = None, *, wall: float | None = None,
     _write_table(out, "table1_wedge", results["wedge"], ex.TABLE1, ex.TABLE1_ZETA_SCALE)
     _write_table(out, "table2_pipe", results["pipe"], ex.TABLE2, ex.TABLE2_ZETA_SCALE)
     return _report(out, results, ex, figs, math.nan if wall is None else wall, jobs or 1)
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return str(o)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
