@@ -61,6 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConegraspError, InputError
+from .numerics import blas_threads
 
 SCORES = ("zeta0", "mu_min", "rho_s")
 """Scores :func:`batch` can compute."""
@@ -507,9 +508,7 @@ def score_chunk(task: dict) -> list[dict]:
 
     Label columns travel with the task and are copied into the rows.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
+    with blas_threads(1):
         rows = _pose_task_rows(task) if task["kind"] == "poses" else _spec_task_rows(task)
     for name, vals in task["labels"].items():
         for row, v in zip(rows, vals):

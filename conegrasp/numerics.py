@@ -9,6 +9,7 @@ u = [ε; φ] mixes translation and rotation and ζ grows with the lever arms.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from dataclasses import dataclass
 
@@ -118,12 +119,31 @@ def skew(v) -> np.ndarray:
 # through threadpoolctl (which knows every BLAS that numpy and scipy may have
 # loaded), and restore the caller's setting on return.
 
+@contextlib.contextmanager
+def blas_threads(n: int | None = 1):
+    """Context manager: BLAS limited to ``n`` threads inside the block.
+
+    Parameters
+    ----------
+    n : int or None
+        Threads per BLAS library (>= 1); None leaves the setting alone.
+        The caller's setting is restored on exit.
+    """
+    if n is None:
+        yield
+        return
+    if int(n) != n or n < 1:
+        raise ValueError(f"blas_threads: n must be an integer >= 1 or None, got {n!r}")
+    with threadpool_limits(limits=int(n), user_api="blas"):
+        yield
+
+
 def single_blas_thread(func):
-    """Decorator: run ``func`` with BLAS limited to one thread."""
+    """Decorator: run ``func`` with BLAS limited to one thread (:func:`blas_threads`)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        with threadpool_limits(limits=1, user_api="blas"):
+        with blas_threads(1):
             return func(*args, **kwargs)
 
     return wrapper

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from conegrasp.report.bench import main
 
 
@@ -31,13 +33,34 @@ def test_bench_text_and_bad_args(capsys):
     assert main(["--no-such-option"]) == 2
 
 
-def test_limit_blas_threads_roundtrip():
-    from conegrasp.report.bench import limit_blas_threads
+def test_blas_threads_limits_inside_and_restores_after():
+    """numerics.blas_threads, the one BLAS thread limit (bench, batch and single_blas_thread use it)."""
+    from conegrasp.numerics import blas_threads, single_blas_thread
+    from conegrasp.report.bench import blas_thread_counts
 
-    info = limit_blas_threads(None)
-    for b in info:
-        assert b["before"] == b["after"] >= 1
-    if info:
-        before = info[0]["before"]
-        assert all(b["after"] == 1 for b in limit_blas_threads(1))
-        assert all(b["after"] == before for b in limit_blas_threads(before))
+    before = blas_thread_counts()
+    if not before:
+        pytest.skip("threadpoolctl finds no BLAS library in this process")
+    with blas_threads(1):
+        assert set(blas_thread_counts().values()) == {1}
+        with blas_threads(None):  # None leaves the setting alone
+            assert set(blas_thread_counts().values()) == {1}
+    assert blas_thread_counts() == before
+    assert single_blas_thread(blas_thread_counts)() == {k: 1 for k in before}
+    assert blas_thread_counts() == before
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="blas_threads"):
+            with blas_threads(bad):
+                pass
+
+
+def test_bench_reports_blas_threads_and_restores_them(capsys):
+    from conegrasp.report.bench import blas_thread_counts
+
+    before = blas_thread_counts()
+    assert main(["--only", "oracle", "--repeats", "1", "--qhull-repeats", "1", "--edges", "4",
+                 "--json", "--blas-threads", "1"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert [b["before"] for b in rep["blas_threads"]] == list(before.values())
+    assert all(b["after"] == 1 for b in rep["blas_threads"])
+    assert blas_thread_counts() == before

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
+from ..numerics import blas_threads
 from ..oracle import Oracle
 from .jsonable import jsonable
 
@@ -59,36 +60,11 @@ _LAST_CPU: list = [math.nan]
 
 
 
-def limit_blas_threads(n: int | None) -> list[dict]:
-    """Set the thread count of every loaded OpenBLAS (numpy's and scipy's) to ``n``.
+def blas_thread_counts() -> dict[str, int]:
+    """Threads of every BLAS library loaded in this process, by file path (threadpoolctl)."""
+    from threadpoolctl import threadpool_info
 
-    The searches call BLAS on tiny matrices (SLSQP on ~20 variables); a
-    multi-threaded OpenBLAS then spends most of its time waking threads. On a
-    loaded 2-core machine SLSQP ran ~10× slower with 2 BLAS threads than with 1.
-    Setting ``OPENBLAS_NUM_THREADS=1`` before numpy is imported has the same
-    effect; this does it at run time through threadpoolctl (any BLAS).
-
-    Parameters
-    ----------
-    n : int or None
-        Threads per library; None leaves them alone (and only reports).
-
-    Returns
-    -------
-    list of dict
-        ``{"library", "before", "after"}`` per OpenBLAS found.
-    """
-    from threadpoolctl import threadpool_info, threadpool_limits
-
-    def blas():
-        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
-
-    before = blas()
-    if n is not None:
-        threadpool_limits(limits=int(n), user_api="blas")
-    after = blas()
-    return [{"library": path.rsplit("/", 1)[-1], "before": before[path], "after": after.get(path)}
-            for path in before]
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
 
 def _timed(fn, repeats: int, warmup: int):
@@ -260,16 +236,20 @@ def _load() -> str:
 def run(args) -> dict:
     """Run the selected sections; return the report dict."""
     sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
-    blas = limit_blas_threads(args.blas_threads if args.blas_threads > 0 else None)
-    report = {"machine": f"{platform.processor() or platform.machine()}, "
-                         f"Python {platform.python_version()}",
-              "load": _load(), "blas_threads": blas}
-    if "oracle" in sections:
-        report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
-    if "algorithm1" in sections:
-        report["algorithm1"] = bench_algorithm1(tuple(args.methods), args.alg1_repeats)
-    if "algorithm2" in sections:
-        report["algorithm2"] = bench_algorithm2(tuple(args.roots), args.alg2_repeats)
+    before = blas_thread_counts()
+    with blas_threads(args.blas_threads if args.blas_threads > 0 else None):
+        after = blas_thread_counts()
+        report = {"machine": f"{platform.processor() or platform.machine()}, "
+                             f"Python {platform.python_version()}",
+                  "load": _load(),
+                  "blas_threads": [{"library": path.rsplit("/", 1)[-1], "before": n,
+                                    "after": after.get(path)} for path, n in before.items()]}
+        if "oracle" in sections:
+            report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
+        if "algorithm1" in sections:
+            report["algorithm1"] = bench_algorithm1(tuple(args.methods), args.alg1_repeats)
+        if "algorithm2" in sections:
+            report["algorithm2"] = bench_algorithm2(tuple(args.roots), args.alg2_repeats)
     report["paper"] = PAPER
     return report
 
