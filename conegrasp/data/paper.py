@@ -4,10 +4,12 @@ Source: "Coping with the Grasping Uncertainties in Force-closure Analysis",
 Section 6 (Numerical Examples), Tables 1 and 2 (text of
 ``/work/shared/paper/zheng-qian-grasping-uncertainties.md``). Each entry says
 where it comes from. Values are copied as printed, typos included; the known
-typos are listed in :data:`KNOWN_TYPOS` (the reproduction report explains
-them). These are expectations for tests and the report only; the library
-algorithms never read them; only the tests and the report of
-:mod:`conegrasp.report.reproduce` do.
+typos are in :data:`ERRATA` (printed value, correct value, why, and the
+sentence the reproduction report prints). What the report says about the paper
+(its machine, its words quoted, its errata) is here too. These are
+expectations for tests and the reports only; the library algorithms never read
+them; only the tests, :mod:`conegrasp.report.reproduce` and
+:mod:`conegrasp.report.bench` do.
 
 Units: lengths in mm for the wedge (the paper gives μs0 = 0.2 mm); the pipe's
 coordinates are in the same (unstated) length unit. ζ* is for a unit twist
@@ -20,15 +22,21 @@ import math
 
 S3 = math.sqrt(3.0)
 
-#: Machine of the paper's timings.
+#: Machine of the paper's timings (Section 6: "We implement the presented algorithms using the
+#: optimization toolbox of MATLAB on Pentium-IV PC.").
 PAPER_MACHINE = "MATLAB optimization toolbox on a Pentium-IV PC (Section 6)"
+#: The same, as the report's tables and timing note say it.
+PAPER_MACHINE_SHORT = "MATLAB on a Pentium IV"
+PAPER_TIMES_KIND = "CPU seconds of MATLAB's optimization toolbox on a Pentium-IV PC (about 2003)"
 
 WEDGE = {
     "source": "Section 6, Example 1 (Figures 7-10, Table 1)",
     "mu0": 0.2, "mus0": 0.2,
     "rho_upper": 4.0, "eps_rho": 1e-4,
     # Algorithm 1, kappa = 1 (text after Fig. 8)
-    "zeta_rho0": {"value": -6.1697e-2, "where": "Section 6, Ex. 1, text before Fig. 8"},
+    "zeta_rho0": {"value": -6.1697e-2, "where": "Section 6, Ex. 1, text before Fig. 8",
+                  "note": "the paper's last digit looks truncated rather than rounded (the "
+                          "difference is below the printed precision)"},
     "zeta_rho4": {"value": 5.6618e-2, "where": "Section 6, Ex. 1, text before Fig. 8"},
     "r_star_rho4": {
         "where": "Section 6, Ex. 1, r_i* after Fig. 9 (rho = 4)",
@@ -51,9 +59,11 @@ WEDGE = {
     "cpu_alg2": {"value": 13.84, "where": "Section 6, Ex. 1: 'The required CPU time is 13.84 s'"},
     # Algorithm 3 / form-closure
     "rho_s_limit": {"value": 1.3175, "tol": 1e-4, "kappa_min": 1e4,
-                    "where": "Section 6, Ex. 1: |rho^S(kappa) - 1.3175| < 1e-4 for kappa > 1e4"},
+                    "where": "Section 6, Ex. 1: |rho^S(kappa) - 1.3175| < 1e-4 for kappa > 1e4",
+                    "claim": "|ρ^S(κ) − 1.3175| < 1e-4 for κ > 1e4"},
     "form_closure": {"value": True, "where": "Section 6, Ex. 1: 'G0 is ... also form-closure'"},
-    "monotone": {"value": True, "where": "Section 6, Ex. 1 / Fig. 10: rho^S decreasing in kappa"},
+    "monotone": {"value": True, "where": "Section 6, Ex. 1 / Fig. 10: rho^S decreasing in kappa",
+                 "quote": "monotonically decreasing"},
     "slope_change_rho": {"value": 2.5, "where": "Section 6, Ex. 1 / Figs. 8-9: slope change around rho = 2.5"},
 }
 
@@ -79,6 +89,7 @@ TABLE1_ZETA_SCALE = 1e-2
 
 PIPE = {
     "source": "Section 6, Example 2 (Figures 11-13, Table 2)",
+    "surfaces": "S1, S3 cylinders of radius 10, S2 the quarter torus with R = 40, a = 10",
     "mu0": 0.4,
     "rho_upper": 3.0, "eps_rho": 1e-4,
     "r0": {"where": "Section 6, Ex. 2, desired contact positions",
@@ -98,11 +109,12 @@ PIPE = {
     "rho_s": {"value": 1.8880, "where": "Section 6, Ex. 2: 'Then rho^s = 1.8880'"},
     "rho1_final": {"value": 1.8879, "where": "Section 6, Ex. 2: terminates at rho1 = 1.8879"},
     "rho2_final": {"value": 1.8880, "where": "Section 6, Ex. 2: and rho2 = 1.8880"},
-    "zeta_at_rho_s": {"value": (-0.0001e-1, 0.0),
+    "zeta_at_rho_s": {"value": (-0.0001e-1, 0.0), "printed": "(−0.0001e-1, 0)",
                       "where": "Section 6, Ex. 2: '-0.0001e-1 < zeta* < 0'"},
     "cpu_alg2": {"value": 24.81, "where": "Section 6, Ex. 2: 'The required CPU time is 24.81 s'"},
     "kappa_zero": {"value": 13.0, "where": "Section 6, Ex. 2 / Fig. 13: 'As kappa increases to 13, "
-                                           "rho^s decreases to 0'"},
+                                           "rho^s decreases to 0'",
+                   "quote": "as κ increases to 13, ρ^S decreases to 0"},
     "form_closure": {"value": False, "where": "Section 6, Ex. 2: 'hence G0 is not form-closure'"},
 }
 
@@ -126,14 +138,54 @@ TABLE2 = [
 ]
 TABLE2_ZETA_SCALE = 1e-1
 
-#: Typos in the printed numbers, found by recomputation (see the report).
-KNOWN_TYPOS = {
-    "wedge.r_star_rho4[5][0]": "r6* x = -2.5999 is a typo for -4.0000: with -2.5999 contact 6 has "
-                               "zeta_6 < 0 under the paper's own u*, with -4.0000 zeta_6 = zeta*",
-    "table1[8].rho1": "loop 9 rho1 = 2.8444 is a typo for 2.4844 (loop 8's rho; bisection "
-                      "keeps rho1 < rho2 = 2.5)",
-    "pipe.S2.range": "the second parameter range of S2 is printed 'pi/2 <= phi_2 <= pi'; it is the "
-                     "sweep angle varphi_2 (the first line already gives phi_2 in [0, 2 pi))",
+#: Typos in the printed numbers and words, found by recomputation. Each entry: where, the
+#: index into the printed data (if a number), what is printed, what it must be, why, and the
+#: sentence the reproduction report prints ("report"; the fields in braces are filled in by
+#: the report: the printed and correct values, and for the r6* typo the recomputed distances
+#: and margins).
+ERRATA = {
+    "wedge.r_star_rho4[5][0]": {
+        "where": "Section 6, Ex. 1, r_6* after Fig. 9 (rho = 4), x coordinate",
+        "index": (5, 0), "printed": -2.5999, "correct": -4.0000,
+        "why": "r6* x = -2.5999 is a typo for -4.0000: with -2.5999 contact 6 has zeta_6 < 0 under "
+               "the paper's own u*, with -4.0000 zeta_6 = zeta*",
+        "report": "**typo in the paper**: with x = {printed} contact 6 is {dist_printed:.4f} from r06 "
+                  "(outside the ball ρ = 4) and ζ_6(u*_paper) = {zeta_printed:.4e} < 0; with x = "
+                  "{correct} it lies on the ball (distance {dist_correct:.4f}) and ζ_6(u*_paper) = "
+                  "{zeta_correct:.4e} = ζ*",
+    },
+    "table1[8].rho1": {
+        "where": "Table 1, loop 9, rho1",
+        "index": (8, 1), "printed": 2.8444, "correct": 2.4844,
+        "why": "loop 9 rho1 = 2.8444 is a typo for 2.4844 (loop 8's rho; bisection keeps "
+               "rho1 < rho2 = 2.5)",
+        "report": "The paper's loop 9 prints ρ1 = {printed}; it must be {correct} (loop 8's ρ, since "
+                  "ζ*({correct}) < 0 and bisection keeps ρ1 < ρ2 = 2.5) — a transposition typo.",
+    },
+    "pipe.S2.range": {
+        "where": "Section 6, Ex. 2, the parametrisation of S2",
+        "printed": "π/2 ≤ φ2 ≤ π", "correct": "π/2 ≤ ϕ2 ≤ π",
+        "why": "the second parameter range of S2 is printed 'pi/2 <= phi_2 <= pi'; it is the "
+               "sweep angle varphi_2 (the first line already gives phi_2 in [0, 2 pi))",
+        "report": "The paper prints the range of S2's sweep angle as “{printed}”; it is ϕ2 (the "
+                  "tube angle φ2 already runs over [0, 2π)).",
+    },
+}
+
+#: The errata in one line each (their "why").
+KNOWN_TYPOS = {key: e["why"] for key, e in ERRATA.items()}
+
+
+def _corrected(points, erratum):
+    out = [list(p) for p in points]
+    i, j = erratum["index"]
+    out[i][j] = erratum["correct"]
+    return out
+
+
+WEDGE["r_star_rho4_corrected"] = {
+    "where": "Section 6, Ex. 1, r_i* after Fig. 9 (rho = 4), with ERRATA['wedge.r_star_rho4[5][0]']",
+    "value": _corrected(WEDGE["r_star_rho4"]["value"], ERRATA["wedge.r_star_rho4[5][0]"]),
 }
 
 #: The paper's CPU times (seconds) in one place, for the timing table.

@@ -14,9 +14,10 @@ Sections
     (:mod:`conegrasp.cones.linearized`);
 (b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``;
 (c) Algorithm 2 on the wedge (κ = 1, ρ^U = 4, ε_ρ = 1e-4), beside the paper's
-    ρ^S = 2.5000 in 13.84 s (Pentium IV).
+    ρ^S and CPU time.
 
-The paper's numbers appear here only as reference columns.
+The paper's numbers (from :mod:`conegrasp.data.paper`) appear here only as
+reference columns.
 """
 
 from __future__ import annotations
@@ -31,28 +32,25 @@ import time
 
 import numpy as np
 
+from ..data import paper
 from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
 from ..numerics import blas_threads
 from ..oracle import Oracle
 from .jsonable import jsonable
 
-#: Example 1 of the paper (reference columns only)
+#: Example 1 of the paper (reference columns only; from :mod:`conegrasp.data.paper`)
 PAPER = {
-    "zeta_rho0": -6.1697e-2,
-    "zeta_rho4": 5.6618e-2,
-    "alg1_time_rho4": 1.02,
-    "rho_s": 2.5000,
-    "alg2_time": 13.84,
-    "machine": "Pentium IV (2006)",
+    "zeta_rho0": paper.WEDGE["zeta_rho0"]["value"],
+    "zeta_rho4": paper.WEDGE["zeta_rho4"]["value"],
+    "alg1_time_rho4": paper.WEDGE["cpu_alg1"]["value"],
+    "rho_s": paper.WEDGE["rho_s"]["value"],
+    "alg2_time": paper.WEDGE["cpu_alg2"]["value"],
+    "machine": paper.PAPER_MACHINE,
 }
 
-#: the paper's r* at ρ = 4, with r6* read as x = −4.0000 (the printed −2.5999 is a typo:
-#: every other r_i* lies on its region's boundary, and only x = −4 does for r6*)
-PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
-                         [25.0, 50.7033, 18.9377], [-1.0, 0.0, 15.0003],
-                         [-1.0, 25.0002, 0.0], [-4.0, 25.9808, 35.0],
-                         [-4.0, 60.6219, 14.9999]])
+#: the paper's r* at ρ = 4 with its r6* typo corrected (x = −4.0000, see ``paper.ERRATA``)
+PAPER_R_RHO4 = np.array(paper.WEDGE["r_star_rho4_corrected"]["value"])
 
 
 #: CPU seconds of this process per timed section (median), filled by :func:`_timed`
