@@ -3,7 +3,8 @@
     python paper_repro/run.py [--out DIR] [--quick] [--jobs N] [--quiet]
 
 Same as ``conegrasp reproduce``; see :mod:`conegrasp.report.reproduce`. The paper's
-printed numbers it compares against are in ``paper_repro/expected.py``.
+printed numbers it compares against are in ``conegrasp/data/paper.py``
+(:mod:`conegrasp.data.paper`).
 """
 
 import sys

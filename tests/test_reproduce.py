@@ -9,7 +9,9 @@ import math
 import matplotlib.image as mpimg
 import pytest
 
-from conegrasp.report.reproduce import _load_expected, main, reproduce
+from conegrasp.data import paper
+from conegrasp.report.paper_report import write_report
+from conegrasp.report.reproduce import CONFIG, main, render, reproduce
 
 FILES = ["fig08_wedge_zeta_rho.png", "fig09_wedge_r1_trajectory.png", "fig10_wedge_rho_kappa.png",
          "fig12_pipe_zeta_rho.png", "fig13_pipe_rho_kappa.png", "table1_wedge.csv",
@@ -33,7 +35,7 @@ def test_files_written(quick):
 
 def test_numbers_in_quick_mode(quick):
     _, r = quick
-    ex = _load_expected()
+    ex = paper
     W, P = r["results"]["wedge"], r["results"]["pipe"]
     assert W["p1"]["0"]["zeta_star"] == pytest.approx(ex.WEDGE["zeta_rho0"]["value"], abs=2e-6)
     assert W["p1"]["4"]["zeta_star"] == pytest.approx(ex.WEDGE["zeta_rho4"]["value"], abs=2e-6)
@@ -66,6 +68,38 @@ def test_tables_and_report(quick):
         assert needle in text, needle
 
 
+def _without_load_line(text: str) -> list:
+    return [ln for ln in text.splitlines() if not ln.startswith("Load average")]
+
+
+def test_render_from_results_json_gives_the_same_report(quick, tmp_path):
+    """results.json keeps every number (inf included): re-rendering reproduces report.md."""
+    out, _ = quick
+    (tmp_path / "results.json").write_bytes((out / "results.json").read_bytes())
+    text = render(tmp_path)
+    assert _without_load_line(text) == _without_load_line((out / "report.md").read_text())
+    assert (tmp_path / "table1_wedge.csv").read_text() == (out / "table1_wedge.csv").read_text()
+
+
+def test_report_takes_the_paper_statements_from_data(quick, tmp_path, monkeypatch):
+    """The errata prose, quotes and machine are read from conegrasp.data.paper, not hard-coded."""
+    _, r = quick
+    monkeypatch.setitem(paper.ERRATA["table1[8].rho1"], "report", "ERRATUM-T1 {printed}->{correct}")
+    monkeypatch.setitem(paper.ERRATA["table1[8].rho1"], "printed", 9.8765)
+    monkeypatch.setitem(paper.ERRATA["pipe.S2.range"], "report", "ERRATUM-S2 “{printed}”")
+    monkeypatch.setitem(paper.ERRATA["wedge.r_star_rho4[5][0]"], "report",
+                        "ERRATUM-R6 {printed} {correct} {zeta_printed:.1e} {zeta_correct:.1e}")
+    monkeypatch.setitem(paper.PIPE["kappa_zero"], "quote", "QUOTE-KAPPA")
+    monkeypatch.setattr(paper, "PAPER_TIMES_KIND", "MACHINE-KIND")
+    text = write_report(tmp_path, r["results"], {}, wall=1.0, jobs=1, config=CONFIG)
+    for needle in ("ERRATUM-T1 9.8765->2.4844", "ERRATUM-S2 “π/2 ≤ φ2 ≤ π”", "ERRATUM-R6 −2.5999 −4.0000",
+                   "“QUOTE-KAPPA”", "The paper's times are MACHINE-KIND;"):
+        assert needle in text, needle
+    for gone in ("transposition typo", "**typo in the paper**", "sweep angle", "about 2003"):
+        assert gone not in text, gone
+    assert (tmp_path / "report.md").read_text() == text
+
+
 def test_main_writes_and_reports(tmp_path, capsys, monkeypatch):
     import conegrasp.report.reproduce as rp
 
@@ -84,7 +118,7 @@ def test_main_writes_and_reports(tmp_path, capsys, monkeypatch):
 @pytest.mark.slow
 def test_full_reproduction(tmp_path):
     r = reproduce(tmp_path, progress=False)
-    ex = _load_expected()
+    ex = paper
     P = r["results"]["pipe"]
     assert P["alg2"]["rho_s"] == pytest.approx(ex.PIPE["rho_s"]["value"], abs=3e-4)
     assert r["results"]["wedge"]["alg2"]["rho_s"] == pytest.approx(ex.WEDGE["rho_s"]["value"], abs=3e-4)

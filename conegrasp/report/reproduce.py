@@ -18,9 +18,12 @@ and writes into the output directory:
 ``fig10_wedge_rho_kappa.png``, ``fig12_pipe_zeta_rho.png``,
 ``fig13_pipe_rho_kappa.png``, ``table1_wedge.{csv,md}``, ``table2_pipe.{csv,md}``,
 ``report.md`` (every number the paper prints beside ours, with the
-difference and an explanation wherever they disagree) and ``results.json``.
+difference and an explanation wherever they disagree; the tables and the
+report are written by :mod:`conegrasp.report.paper_report`) and
+``results.json`` (the computed data; NaN and ∞ written as JSON's ``NaN`` /
+``Infinity``, which :func:`render` reads back).
 
-The paper's numbers come from ``conegrasp/data/paper.py``; nothing computed
+The paper's numbers come from :mod:`conegrasp.data.paper`; nothing computed
 here is copied from them. The two examples run in parallel processes (one
 per core) unless ``jobs=1``.
 """
@@ -28,11 +31,9 @@ per core) unless ``jobs=1``.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -41,12 +42,14 @@ from pathlib import Path
 import numpy as np
 
 from ..cones.margin import contact_margins
+from ..data import paper
 from ..data.examples import example
 from ..oracle import Oracle
 from ..problem1.local import solve_problem1
 from ..numerics import single_blas_thread
 from ..problem2 import critical_kappa, solve_problem2
 from .jsonable import jsonable
+from .paper_report import write_report, write_tables
 
 #: Run configuration per example (full mode; ``quick`` coarsens it).
 CONFIG = {
@@ -70,12 +73,6 @@ CONFIG = {
 
 QUICK = {"curve_points": 4, "eps_rho": 5e-2, "kappas": [1.0], "near": []}
 """Quick mode (smoke test): few radii, a coarse ε_ρ, κ = 1, one κ near the threshold, ∞."""
-
-
-def _load_expected():
-    """The paper's numbers (:mod:`conegrasp.data.paper`)."""
-    from ..data import paper
-    return paper
 
 
 def _say(msg: str, progress: bool):
@@ -200,8 +197,7 @@ def _run_example(name: str, quick: bool, progress: bool) -> dict:
 
 def _paper_point_check(name: str, problem) -> dict:
     """Our ζ_i at the paper's printed (u*, r*), and the oracle's ζ* at the paper's r*."""
-    ex = _load_expected()
-    d = ex.WEDGE if name == "wedge" else ex.PIPE
+    d = paper.WEDGE if name == "wedge" else paper.PIPE
     key_r = "r_star_rho4" if name == "wedge" else "r_star_rho3"
     key_u = "u_star_rho4" if name == "wedge" else "u_star_rho3"
     R = np.array(d[key_r]["value"], float)
@@ -238,7 +234,7 @@ def _paper_point_check(name: str, problem) -> dict:
            "dist_to_surface": dist_surf, "dist_to_r0": dist_ball}
     if name == "wedge":  # the r6* typo (paper.ERRATA): the printed r* with the x of r6* corrected
         R2 = np.array(d["r_star_rho4_corrected"]["value"], float)
-        k = ex.ERRATA["wedge.r_star_rho4[5][0]"]["index"][0]
+        k = paper.ERRATA["wedge.r_star_rho4[5][0]"]["index"][0]
         zi2 = contact_margins(u, R2, N, problem.grasp.codes, mu, mus)
         res2 = Oracle(value=True).test(problem.grasp.placed(R2, N), kappa)
         out.update({"zeta_i_fixed_r6": zi2.tolist(), "min_zeta_fixed_r6": float(zi2.min()),
@@ -247,75 +243,16 @@ def _paper_point_check(name: str, problem) -> dict:
     return out
 
 
-# ---------------------------------------------------------------------------
-# output
-# ---------------------------------------------------------------------------
-
-def _mirror_x(rec: dict) -> dict:
-    """The mirror image x → −x of a pipe solution (the pipe is symmetric in x = 0)."""
-    M = np.diag([-1.0, 1.0, 1.0])
-    R = np.asarray(rec["placement"]) @ M
-    u = np.asarray(rec["twist"])
-    u2 = np.concatenate([M @ u[:3], -(M @ u[3:])])  # rotation is a pseudovector
-    out = dict(rec)
-    out["placement"], out["twist"] = R.tolist(), u2.tolist()
-    out["mirrored"] = True
-    return out
-
-
-def _fmt(x, nd=4):
-    if x is None:
-        return "—"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, float) and math.isinf(x):
-        return "∞"
-    return f"{x:.{nd}f}"
-
-
-def _write_table(out: Path, stem: str, ours: dict, paper_rows, zscale: float):
-    """Table 1/2 as CSV and Markdown: our loops beside the paper's."""
-    its = ours["alg2"]["iterations"]
-    n = max(len(its), len(paper_rows))
-    rows = []
-    for k in range(n):
-        o = its[k] if k < len(its) else None
-        p = paper_rows[k] if k < len(paper_rows) else None
-        rows.append({
-            "loop": k + 1,
-            "rho1": None if o is None else o["rho1"], "rho2": None if o is None else o["rho2"],
-            "rho": None if o is None else o["rho"],
-            "zeta_star_scaled": None if o is None else o["zeta_star"] / zscale,
-            "paper_rho1": None if p is None else p[1], "paper_rho2": None if p is None else p[2],
-            "paper_rho": None if p is None else p[3],
-            "paper_zeta_star_scaled": None if p is None else p[4],
-            "diff_zeta_scaled": None if (o is None or p is None) else o["zeta_star"] / zscale - p[4],
-        })
-    with open(out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    e = int(round(math.log10(zscale)))
-    lines = [f"| loop | ρ1 | ρ2 | ρ | ζ* (1e{e}) | paper ρ1 | paper ρ2 | paper ρ | paper ζ* (1e{e}) | Δζ* (1e{e}) |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        lines.append("| " + " | ".join([str(r["loop"])] + [_fmt(r[k]) for k in
-                     ("rho1", "rho2", "rho", "zeta_star_scaled", "paper_rho1", "paper_rho2",
-                      "paper_rho", "paper_zeta_star_scaled", "diff_zeta_scaled")]) + " |")
-    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
-    return rows
-
-
-def _figures(out: Path, res: dict, ex) -> dict:
+def _figures(out: Path, res: dict) -> dict:
+    """Draw Figures 8, 9, 10, 12 and 13 into ``out``; return ``{file name: path}``."""
     from . import plots as plot
 
     figs = {}
     for name, fig, title, paper_rows, pscale in (
-            ("wedge", "fig08_wedge_zeta_rho.png", "Example 1 (wedge): Figure 8", ex.TABLE1,
-             ex.TABLE1_ZETA_SCALE),
-            ("pipe", "fig12_pipe_zeta_rho.png", "Example 2 (L-shaped pipe): Figure 12", ex.TABLE2,
-             ex.TABLE2_ZETA_SCALE)):
+            ("wedge", "fig08_wedge_zeta_rho.png", "Example 1 (wedge): Figure 8", paper.TABLE1,
+             paper.TABLE1_ZETA_SCALE),
+            ("pipe", "fig12_pipe_zeta_rho.png", "Example 2 (L-shaped pipe): Figure 12", paper.TABLE2,
+             paper.TABLE2_ZETA_SCALE)):
         r = res[name]
         cfg = CONFIG[name]
         rho = [p["rho"] for p in r["curve"]]
@@ -350,423 +287,9 @@ def _figures(out: Path, res: dict, ex) -> dict:
                                     f"{CONFIG[name]['unit']}"),
             critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
             log_x=(name == "wedge"),
-            paper_limit=ex.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
-            paper_critical=ex.PIPE["kappa_zero"]["value"] if name == "pipe" else None))
+            paper_limit=paper.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
+            paper_critical=paper.PIPE["kappa_zero"]["value"] if name == "pipe" else None))
     return figs
-
-
-def _row(q, paper, ours, note="", nd=4, sci=False):
-    if sci:
-        f = lambda x: f"{x:.4e}"
-    else:
-        f = lambda x: f"{x:.{nd}f}"
-    if paper is None or ours is None:
-        diff = "—"
-    else:
-        diff = f"{ours - paper:+.1e}"
-    return f"| {q} | {'—' if paper is None else f(paper)} | {'—' if ours is None else f(ours)} | {diff} | {note} |"
-
-
-def _wrap_pi(a):
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
-def _report(out: Path, res: dict, ex, figs: dict, wall: float, jobs: int) -> str:
-    """Write ``report.md`` (every number the paper prints beside ours); return its text."""
-    W, P = res["wedge"], res["pipe"]
-    lines = (_intro(W, wall, jobs)
-             + _wedge_algorithm1(W, ex) + _wedge_algorithm2(W, ex) + _wedge_algorithm3(W, ex)
-             + _wedge_discussion(W, ex)
-             + _pipe_algorithm1(P, ex) + _pipe_placement(P, ex) + _pipe_algorithm2(P, ex)
-             + _pipe_discussion(P, ex)
-             + _timings(W, P, ex) + _figure_list(figs))
-    text = "\n".join(lines) + "\n"
-    (out / "report.md").write_text(text)
-    return text
-
-
-def _minus(x: float, nd: int = 4) -> str:
-    """``x`` with a typographic minus sign, as the report prints the paper's coordinates."""
-    return f"{x:.{nd}f}".replace("-", "−")
-
-
-def _pow10(x: float) -> str:
-    """A power of ten as the paper writes it in the text: 1e-4, 1e4."""
-    return f"1e{round(math.log10(x))}"
-
-
-def _yes(flag) -> str:
-    return "yes" if flag else "no"
-
-
-def _and(items: list) -> str:
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
-
-
-def _intro(W: dict, wall: float, jobs: int) -> list:
-    """Title, the run (machine, processes, wall time, quick mode) and what Algorithm 1 is."""
-    return [
-        "# Reproduction of Zheng & Qian, Section 6 (Examples 1 and 2)\n",
-        f"Generated by `conegrasp reproduce` on {platform.platform()}, Python "
-        f"{platform.python_version()}, {os.cpu_count()} CPU(s); {jobs} worker process(es) "
-        f"(one example per process). Total wall time {wall:.1f} s."
-        + (f" **Quick mode**: coarse curves and ε_ρ = {W['eps_rho']:g} — the numbers below are "
-           "not the paper's settings." if W["quick"] else ""),
-        "\nAlgorithm 1 uses the `decoupled` search of `conegrasp.problem1.local` (block ascent over the "
-        "twist and per-contact placements, polished by the paper's NLP (40)); every "
-        "non-force-closure answer is confirmed by the certified fixed-contact oracle at the "
-        "reported placement, and every placement is checked to lie on its surface within ρ. "
-        "Differences are ours − paper's. ζ* is for a unit twist ‖u‖ = 1, the paper's "
-        "normalisation (both examples reproduce its values to the printed digits).\n",
-    ]
-
-
-# ---------------- Example 1: the wedge ----------------
-
-def _wedge_algorithm1(W: dict, ex) -> list:
-    """Heading, table head and the rows of Algorithm 1 at ρ = 0 and 4 (ζ*, r*, u*, CPU time)."""
-    EW = ex.WEDGE
-    p0, p4 = W["p1"]["0"], W["p1"]["4"]
-    L = ["## Example 1 — the wedge\n",
-         "| quantity | paper | ours | difference | note |\n|---|---:|---:|---:|---|",
-         _row("ζ*(ρ = 0)", EW["zeta_rho0"]["value"], p0["zeta_star"],
-              f"({p0['verdict']}); ours is {p0['zeta_star']:.6e}: {EW['zeta_rho0']['note']}", sci=True),
-         _row("ζ*(ρ = 4)", EW["zeta_rho4"]["value"], p4["zeta_star"],
-              f"{p4['verdict']}, certified by the oracle: {p4['certificate_ok']}", sci=True)]
-    zi = np.array(p4["zeta_i"])
-    binding = [k + 1 for k in range(len(zi)) if zi[k] - zi.min() < 1e-6]
-    for k, (rp, ro) in enumerate(zip(EW["r_star_rho4"]["value"], p4["placement"])):
-        note = _r_star_note(k, W["paper_point"], ex)
-        if note is None:
-            note = "" if (k + 1) in binding else (
-                f"contact {k + 1} is not binding (ζ_{k + 1}(u*, r*) = {zi[k]:.4e} > ζ*): any point "
-                "of R with ζ_i ≥ ζ* is an equally valid r*, so r* is not unique here and a "
-                "different value is not a disagreement")
-        for j, ax in enumerate("xyz"):
-            L.append(_row(f"r{k + 1}* {ax}", rp[j], ro[j], note if j == 0 else ""))
-    for j, (a, b) in enumerate(zip(EW["u_star_rho4"]["value"], p4["twist"])):
-        L.append(_row(f"u*[{j + 1}]", a, b, "", nd=5))
-    L.append(_row("CPU time, Algorithm 1 once at ρ = 4 (s)", EW["cpu_alg1"]["value"], p4["cpu"],
-                  f"ours: {p4['starts']} starts, {p4['time']:.2f} s wall-clock on this machine; the "
-                  f"paper: {ex.PAPER_MACHINE_SHORT} (see Timings)", nd=2))
-    return L
-
-
-def _r_star_note(k: int, pc: dict, ex):
-    """The erratum of the paper's r_k* (contact index k), with our recomputation; None if none."""
-    e = ex.ERRATA["wedge.r_star_rho4[5][0]"]
-    if k != e["index"][0]:
-        return None
-    return e["report"].format(printed=_minus(e["printed"]), correct=_minus(e["correct"]),
-                              dist_printed=pc["dist_to_r0"][k], zeta_printed=pc["zeta_i_paper_u"][k],
-                              dist_correct=pc["dist_r6_fixed"], zeta_correct=pc["zeta_i_fixed_r6"][k])
-
-
-def _wedge_algorithm2(W: dict, ex) -> list:
-    """Rows of Algorithm 2 (ρ^S, the final bracket, the last ζ*, CPU time)."""
-    EW, a2 = ex.WEDGE, W["alg2"]
-    L = [_row("ρ^S (κ = 1)", EW["rho_s"]["value"], a2["rho_s"],
-              f"ρ^U = {EW['rho_upper']:g}, ε_ρ = {W['eps_rho']:g}"),
-         _row("final ρ1", EW["rho1_final"]["value"], a2["rho1"]),
-         _row("final ρ2", EW["rho2_final"]["value"], a2["rho2"])]
-    if a2["iterations"]:
-        L.append(_row("ζ* of the last loop", EW["zeta_at_rho_s"]["value"],
-                      a2["iterations"][-1]["zeta_star"], "", sci=True))
-    L.append(_row("CPU time, Algorithm 2 (s)", EW["cpu_alg2"]["value"], a2["cpu"],
-                  f"{a2['evaluations']} runs of Algorithm 1, warm-started; {a2['time']:.2f} s wall", nd=2))
-    return L
-
-
-def _wedge_algorithm3(W: dict, ex) -> list:
-    """Rows of Algorithm 3: the form-closure limit, monotonicity, the critical κ."""
-    EW, lim = ex.WEDGE, ex.WEDGE["rho_s_limit"]
-    inf = [p for p in W["alg3"] if math.isinf(p["kappa"])][0]
-    big = [p for p in W["alg3"] if math.isfinite(p["kappa"]) and p["kappa"] >= lim["kappa_min"]]
-    L = [_row("ρ^S(κ → ∞) (form-closure limit)", lim["value"], inf["rho_s"],
-              f"κ = ∞ (frictionless contacts); the paper: {lim['claim']}")]
-    L += [_row(f"ρ^S(κ = {p['kappa']:g})", lim["value"], p["rho_s"]) for p in big]
-    fin = [p for p in W["alg3"] if math.isfinite(p["kappa"])]
-    mono = all(a["rho_s"] >= b["rho_s"] - 2 * W["eps_rho"] for a, b in zip(fin, fin[1:]))
-    kc = W["critical_kappa"]
-    L += [f"| ρ^S decreasing in κ | {_yes(EW['monotone']['value'])} | {'yes' if mono else 'NO'} | | "
-          f"within ε_ρ, {len(fin)} values of κ |",
-          f"| form-closure | {_yes(EW['form_closure']['value'])} | {_yes(inf['rho_s'] > 0)} | | "
-          "ρ^S(∞) > 0 (Remark 4) |",
-          f"| critical κ (nominal grasp stops being force-closure) | — | "
-          f"{'∞' if math.isinf(kc) else _fmt(kc)} | | form-closure: never, as the paper implies |",
-          ""]
-    return L
-
-
-def _wedge_discussion(W: dict, ex) -> list:
-    """Table 1, the loop count, the flat start of the ρ^S–κ curve and the form-closure limit."""
-    e = ex.ERRATA["table1[8].rho1"]
-    L = ["**Table 1.** Ours beside the paper's in `table1_wedge.csv` / `table1_wedge.md`. "
-         + _table_summary(W, ex.TABLE1, ex.TABLE1_ZETA_SCALE) + " "
-         + e["report"].format(printed=f"{e['printed']:.4f}", correct=f"{e['correct']:.4f}") + "\n",
-         _loops_note(W, ex.TABLE1, ex.WEDGE["rho_upper"])]
-    fin = [p for p in W["alg3"] if math.isfinite(p["kappa"])]
-    flat = [p["kappa"] for p in fin if abs(p["rho_s"] - fin[0]["rho_s"]) <= 2 * W["eps_rho"]]
-    if len(flat) > 1:
-        L.append(f"**ρ^S–κ (Figure 10).** ρ^S stays at {fin[0]['rho_s']:.4f} for κ up to "
-                 f"{max(flat):g} before it decreases{_binding_note(W)}. The curve is non-increasing, "
-                 f"as the paper states (“{ex.WEDGE['monotone']['quote']}” in the weak sense).\n")
-    inf = [p for p in W["alg3"] if math.isinf(p["kappa"])][0]
-    L.append(_limit_note(inf["rho_s"], ex.WEDGE["rho_s_limit"], W["eps_rho"]).rstrip("\n")
-             + _limit_witness(inf) + "\n")
-    return L
-
-
-def _binding_note(W: dict) -> str:
-    """Why ρ^S does not fall at first: the binding contacts at Algorithm 2's witness placement."""
-    wz = (W["alg2"].get("witness") or {}).get("zeta_i")
-    if not wz:
-        return ""
-    types = [c.type.value for c in example("wedge").grasp.contacts]
-    zmin = min(wz)
-    bind = [k for k, z in enumerate(wz) if z - zmin < 1e-9]
-    return (f": at the witness placement for ρ2 = {W['alg2']['rho2']:.4f} the binding "
-            f"contacts (ζ_i = ζ*) are " + ", ".join(f"C{k + 1} ({types[k]})" for k in bind)
-            + ", the frictional ones have ζ_i > ζ* by at least "
-            + f"{min(z for k, z in enumerate(wz) if k not in bind) - zmin:.3f}, so a moderate "
-            "loss of friction does not change ρ^S")
-
-
-# ---------------- Example 2: the L-shaped pipe ----------------
-
-def _pipe_algorithm1(P: dict, ex) -> list:
-    """Heading, the surfaces as printed, and ζ* of Algorithm 1 at ρ = 0, 3 and Table 2's radii."""
-    EP, e = ex.PIPE, ex.ERRATA["pipe.S2.range"]
-    q0, q3 = P["p1"]["0"], P["p1"]["3"]
-    L = ["\n## Example 2 — the L-shaped pipe\n",
-         f"Surfaces as printed ({EP['surfaces']}). " + e["report"].format(printed=e["printed"])
-         + " The patches' own regular bound is ρ^U = 10 (balls of larger radius reach the free "
-         f"ends of S1 and S3); the paper's ρ^U = {EP['rho_upper']:g} is used for Algorithm 2.\n",
-         "| quantity | paper | ours | difference | note |\n|---|---:|---:|---:|---|",
-         _row("ζ*(ρ = 0)", EP["zeta_rho0"]["value"], q0["zeta_star"], q0["verdict"], sci=True),
-         _row("ζ*(ρ = 3)", EP["zeta_rho3"]["value"], q3["zeta_star"],
-              f"{q3['verdict']}, certified: {q3['certificate_ok']}, on the surfaces within ρ: "
-              f"{q3['placements_in_regions']}", sci=True)]
-    for rho in (f"{x:g}" for x in CONFIG["pipe"]["check_radii"]):
-        if rho in P["p1"]:
-            prow = [r for r in ex.TABLE2 if abs(r[3] - float(rho)) < 1e-9][0]
-            L.append(_row(f"ζ*(ρ = {rho}) (cold start)", prow[4] * ex.TABLE2_ZETA_SCALE,
-                          P["p1"][rho]["zeta_star"], "Table 2", sci=True))
-    return L
-
-
-def _pipe_placement(P: dict, ex) -> list:
-    """r*, u* at ρ = 3 (ours mirrored onto the paper's branch if need be), the paper's point, CPU."""
-    EP = ex.PIPE
-    q3 = rec = P["p1"]["3"]
-    mirrored = bool(np.sign(rec["placement"][0][0]) != np.sign(EP["r_star_rho3"]["value"][0][0]))
-    if mirrored:
-        rec = _mirror_x(rec)
-    sol_note = ("the pipe is symmetric in the plane x = 0, so ζ* has two mirror-image maximisers; "
-                + ("ours was the other one and is shown mirrored (x → −x, u → (−ε_x, ε_y, ε_z, φ_x, −φ_y, −φ_z))"
-                   if mirrored else "ours is the same branch as the paper's"))
-    L = [f"| r*, u* at ρ = 3 | | | | {sol_note} |"]
-    for k in range(3):
-        pp = EP["params_star_rho3"]["value"][k]
-        par = rec["params"][k]
-        phi = _wrap_pi(par[0])
-        if mirrored:  # mirror x → −x maps the tube angles: cylinders φ → π − φ, torus φ → −φ
-            phi = _wrap_pi(math.pi - par[0]) if k != 1 else _wrap_pi(-par[0])
-        L.append(_row(f"φ{k + 1}*", pp[0], phi, "angle in (−π, π]" if k == 0 else ""))
-        L.append(_row(f"ϕ{k + 1}*", pp[1], par[1]))
-        for j, ax in enumerate("xyz"):
-            L.append(_row(f"r{k + 1}* {ax}", EP["r_star_rho3"]["value"][k][j], rec["placement"][k][j]))
-    for j, (a, b) in enumerate(zip(EP["u_star_rho3"]["value"], rec["twist"])):
-        L.append(_row(f"u*[{j + 1}]", a, b, "", nd=5))
-    pc = P["paper_point"]
-    dmax = max(abs(a - b) for ra, rb in zip(EP["r_star_rho3"]["value"], rec["placement"])
-               for a, b in zip(ra, rb))
-    L.append(f"| ζ at the paper's (r*, u*) | — | {pc['min_zeta']:.5e} | | min_i ζ_i of our model at the "
-             f"printed r*, u* (rounded to 4 decimals); the oracle's max over u at the printed r*: "
-             f"{pc['oracle_zeta_at_paper_r']:.6e}, but the printed r_i* lie "
-             f"{', '.join(f'{d:.6f}' for d in pc['dist_to_r0'])} from r0_i (just outside ρ = 3, by "
-             f"rounding); projected onto the surfaces and into the balls they give "
-             f"{pc['oracle_zeta_at_projected_paper_r']:.6e} ≤ ours {q3['zeta_star']:.6e}. The small "
-             f"differences in r1*, r3* (up to {dmax:.1e} in a coordinate) are where ζ* is flat: the "
-             "paper's placement, made feasible, is worse than ours by only "
-             f"{q3['zeta_star'] - pc['oracle_zeta_at_projected_paper_r']:.1e} |")
-    L.append(_row("CPU time, Algorithm 1 once at ρ = 3 (s)", EP["cpu_alg1"]["value"], q3["cpu"],
-                  f"ours: {q3['starts']} cold starts, {q3['time']:.2f} s wall", nd=2))
-    for rho, r in P["p1_other"].items():
-        L.append(f"| ζ*(ρ = {rho}), method `{r['method']}` | — | {r['zeta_star']:.6e} | "
-                 f"{r['zeta_star'] - P['p1'][rho]['zeta_star']:+.1e} vs `decoupled` | independent "
-                 f"local method ({r['starts']} starts, {r['time']:.1f} s) agrees on the maximum |")
-    return L
-
-
-def _pipe_algorithm2(P: dict, ex) -> list:
-    """Rows of Algorithms 2 and 3: ρ^S, the final bracket and ζ*, CPU, κ at ρ^S = 0, form-closure."""
-    EP, b2 = ex.PIPE, P["alg2"]
-    L = [_row("ρ^S (κ = 1)", EP["rho_s"]["value"], b2["rho_s"],
-              f"ρ^U = {EP['rho_upper']:g}, ε_ρ = {P['eps_rho']:g}"),
-         _row("final ρ1", EP["rho1_final"]["value"], b2["rho1"]),
-         _row("final ρ2", EP["rho2_final"]["value"], b2["rho2"])]
-    if b2["iterations"]:
-        zl = b2["iterations"][-1]["zeta_star"]
-        lo, hi = EP["zeta_at_rho_s"]["value"]
-        L.append(f"| ζ* of the last loop | {EP['zeta_at_rho_s']['printed']} | {zl:.4e} | | inside the "
-                 f"paper's interval: {_yes(lo < zl < hi)} |")
-    L.append(_row("CPU time, Algorithm 2 (s)", EP["cpu_alg2"]["value"], b2["cpu"],
-                  f"{b2['evaluations']} runs of Algorithm 1, warm-started; {b2['time']:.2f} s wall", nd=2))
-    L.append(_row("κ at which ρ^S reaches 0", EP["kappa_zero"]["value"], P["critical_kappa"], "see below"))
-    inf = [p for p in P["alg3"] if math.isinf(p["kappa"])][0]
-    L += [f"| form-closure | {_yes(EP['form_closure']['value'])} | {_yes(inf['rho_s'] > 0)} | | "
-          f"ρ^S(∞) = {inf['rho_s']:.4f}; three frictionless point contacts can never be form-closure "
-          "(that needs at least seven) |",
-          ""]
-    return L
-
-
-def _pipe_discussion(P: dict, ex) -> list:
-    """Table 2 and where ρ^S falls to 0 (the paper's κ = 13 against the exact critical κ)."""
-    EP, cfg = ex.PIPE, CONFIG["pipe"]
-    kc, cc = P["critical_kappa"], P.get("critical_check")
-    k0 = EP["kappa_zero"]["value"]
-    past = [f"{k:g}" for k in cfg["kappas"] if k >= kc]
-    near = ", ".join(f"{f:g} κc" for f in cfg["kappa_near_critical"])
-    return [
-        "**Table 2.** Ours beside the paper's in `table2_pipe.csv` / `table2_pipe.md`. "
-        + _table_summary(P, ex.TABLE2, ex.TABLE2_ZETA_SCALE) + "\n",
-        f"**Where ρ^S falls to 0.** The paper says “{EP['kappa_zero']['quote']}”. "
-        f"The nominal grasp (ρ = 0) stops being force-closure at κ = {kc:.6f} (bisection on κ with "
-        "the certified fixed-contact oracle)"
-        + (f"; Algorithm 1 at ρ = 0 confirms it: ζ* = {cc['zeta_below']:.3e} ({cc['verdict_below']}) "
-           f"at 0.999 κc and ζ* = {cc['zeta_above']:.3e} ({cc['verdict_above']}) at 1.001 κc"
-           if cc else "")
-        + f". So ρ^S is already 0 for every κ ≥ {kc:.4f}"
-        + (f", including κ = {_and(past)}" if past else "")
-        + f". The paper's {k0:g} is not the exact threshold; it is consistent with a ρ^S–κ curve "
-        f"sampled on a coarse grid of κ whose first point past {kc:.2f} is {k0:g} (the paper does "
-        f"not give its sampling). Our Figure 13 samples κ up to {max(cfg['kappas']):g}, with extra "
-        f"points at {near} and just above κc.\n",
-    ]
-
-
-# ---------------- timings and figures ----------------
-
-def _timings(W: dict, P: dict, ex) -> list:
-    """Our wall-clock and CPU times beside the paper's, and why they do not compare."""
-    EW, EP = ex.WEDGE, ex.PIPE
-    pairs = {"wedge Algorithm 1": (W["p1"]["4"]["cpu"], EW["cpu_alg1"]["value"]),
-             "wedge Algorithm 2": (W["alg2"]["cpu"], EW["cpu_alg2"]["value"]),
-             "pipe Algorithm 1": (P["p1"]["3"]["cpu"], EP["cpu_alg1"]["value"]),
-             "pipe Algorithm 2": (P["alg2"]["cpu"], EP["cpu_alg2"]["value"])}
-    L = ["## Timings\n",
-         "| computation | paper CPU (s) | ours, wall (s) | ours, CPU (s) |\n|---|---:|---:|---:|",
-         f"| wedge: Algorithm 1 once (ρ = 4) | {EW['cpu_alg1']['value']:.2f} | {W['p1']['4']['time']:.2f} | {W['p1']['4']['cpu']:.2f} |",
-         f"| wedge: Algorithm 2 (Table 1) | {EW['cpu_alg2']['value']:.2f} | {W['alg2']['time']:.2f} | {W['alg2']['cpu']:.2f} |",
-         f"| pipe: Algorithm 1 once (ρ = 3) | {EP['cpu_alg1']['value']:.2f} | {P['p1']['3']['time']:.2f} | {P['p1']['3']['cpu']:.2f} |",
-         f"| pipe: Algorithm 2 (Table 2) | {EP['cpu_alg2']['value']:.2f} | {P['alg2']['time']:.2f} | {P['alg2']['cpu']:.2f} |",
-         f"| wedge: Algorithm 3 ({len(W['alg3'])} values of κ, secant root finder) | — | {W['alg3_time']:.1f} | |",
-         f"| pipe: Algorithm 3 ({len(P['alg3'])} values of κ, secant root finder) | — | {P['alg3_time']:.1f} | |",
-         f"| whole example (all of the above and the curves) | — | wedge {W['time_total']:.1f}, pipe {P['time_total']:.1f} | |"]
-    try:
-        L.append(f"\nLoad average when the report was written: {os.getloadavg()[0]:.1f} on "
-                 f"{os.cpu_count()} cores (wall times grow when other jobs share the machine; CPU "
-                 "times much less).")
-    except OSError:
-        pass
-    slower = [k for k, (ours, paper) in pairs.items() if ours > paper]
-    L.append(f"\nThe paper's times are {ex.PAPER_TIMES_KIND}; ours are wall-clock and CPU seconds "
-             "of Python (SciPy SLSQP + Clarabel) on this machine, with one example per process. "
-             "They are not comparable as a measure of algorithmic speed: different hardware "
-             "(roughly an order of magnitude), language and solvers, and our Algorithm 1 runs "
-             "several starts plus a certified SOCP confirmation per call while the paper does not "
-             "say how many starts it used.")
-    L.append(" In CPU seconds ours is slower than the paper's for: "
-             + (", ".join(slower) if slower else "none of the four")
-             + ". On the pipe each evaluation of Algorithm 1 runs local searches on the curved "
-             "patches (SLSQP per contact inside a block ascent, then the joint NLP) from several "
-             "starts; Algorithm 2 warm-starts each evaluation from the worst twists found so far.\n")
-    return L
-
-
-def _figure_list(figs: dict) -> list:
-    return (["## Figures\n"] + [f"- `{f}`" for f in sorted(figs)]
-            + ["\nFigures 8 and 12 mark with “+” the (ρ, ζ*) evaluated in the loops of Algorithm 2 "
-               "and with open circles the paper's Table 1/2 values; they coincide to plotting "
-               "accuracy."])
-
-
-def _table_summary(r: dict, rows, scale: float) -> str:
-    its = r["alg2"]["iterations"]
-    n = min(len(its), len(rows))
-    if n == 0:
-        return "No loops."
-    dz = [abs(its[k]["zeta_star"] / scale - rows[k][4]) for k in range(n)]
-    drho = [abs(its[k]["rho"] - rows[k][3]) for k in range(n)]
-    same_path = all(((its[k]["zeta_star"] < 0) == (rows[k][4] < 0)) or abs(rows[k][4]) < 1e-4
-                    for k in range(n))
-    e = int(round(math.log10(scale)))
-    worst = int(np.argmax(dz))
-    txt = (f"{len(its)} loops (paper: {len(rows)}); the bisection takes the same branch in every "
-           f"loop: {'yes' if same_path else 'no'}; largest |Δρ| = {max(drho):.1e} (the paper "
-           f"rounds ρ to 4 decimals); largest |Δζ*| = {dz[worst]:.4f}e{e} (loop {worst + 1}), ")
-    if dz[worst] <= 1.5e-4:
-        return txt + "i.e. within the last printed digit."
-    big = [k for k in range(n) if dz[k] > 1.5e-4]
-    higher = all(its[k]["zeta_star"] / scale > rows[k][4] for k in big)
-    txt += ("beyond the last printed digit in loop(s) " + ", ".join(str(k + 1) for k in big) + ". ")
-    if higher:
-        txt += ("There our ζ* is the larger one. ζ* is a maximum and our value is attained at a "
-                "concrete unit twist and placement inside the regions (so it is a lower bound on "
-                "the true ζ*), so the "
-                "paper's local NLP stopped short of the maximum in those loops; our values also lie "
-                "on the straight line through the neighbouring loops (ζ*(ρ) is nearly linear "
-                "there, Figure 8), the paper's do not. The verdicts, hence ρ^S, are unaffected.")
-    else:
-        txt += "There our ζ* is the smaller one: our search may have missed the maximum."
-    return txt
-
-
-def _loops_note(r: dict, rows, rho_upper: float) -> str:
-    """Explain a different number of bisection loops (Step 5: stop when ρ2 − ρ1 ≤ ε_ρ)."""
-    its = r["alg2"]["iterations"]
-    eps = r["eps_rho"]
-    need = math.ceil(math.log2(rho_upper / eps))
-    txt = (f"**Loop count.** Step 5 of Algorithm 2 stops when ρ2 − ρ1 ≤ ε_ρ; from [0, {rho_upper:g}] "
-           f"with ε_ρ = {eps:g} that takes {need} halvings ({rho_upper:g}/2^{need} = "
-           f"{rho_upper / 2 ** need:.2e}). We ran {len(its)} loops")
-    if len(rows) != need:
-        txt += (f"; the paper lists {len(rows)} and stops with ρ2 − ρ1 = {rho_upper / 2 ** len(rows):.2e} "
-                f"> ε_ρ, one loop short of its own rule (its printed ρ^S is the same to 4 decimals).")
-    else:
-        txt += ", as the paper."
-    for row in rows:  # a loop whose ζ* the paper prints as zero
-        same = [it for it in its if row[4] == 0.0 and abs(it["rho"] - row[3]) < 1e-12]
-        if same:
-            txt += (f" At ρ = {row[3]:g} our ζ* = {same[0]['zeta_star']:.1e}, zero to solver "
-                    f"accuracy (the paper prints {row[4]:.4f}); both treat it as “≥ 0” (not "
-                    "force-closure), so the bisection paths coincide.")
-    return txt + "\n"
-
-
-def _limit_note(ours: float, limit: dict, eps: float) -> str:
-    """Our ρ^S(∞) against the paper's limit (``paper.WEDGE["rho_s_limit"]``)."""
-    paper, tol = limit["value"], limit["tol"]
-    d = ours - paper
-    if abs(d) < tol:
-        return (f"**Form-closure limit.** ρ^S(∞) = {ours:.5f}, within {_pow10(tol)} of the paper's "
-                f"{paper:.4f}.\n")
-    return (f"**Form-closure limit.** Our ρ^S(∞) = {ours:.5f} differs from the paper's {paper:.4f} by "
-            f"{d:+.1e}, more than the paper's stated {_pow10(tol)} (our bracket width ε_ρ = {eps:g}). "
-            f"We compute κ = ∞ exactly (frictionless contacts, no μ left), and ρ^S(κ) for κ ≥ "
-            f"{_pow10(limit['kappa_min'])} agrees with it; the paper evaluated large finite κ with a "
-            "local NLP, whose maximum may be slightly low (a too-small ζ* gives a too-large ρ^S). "
-            "Both show the grasp is form-closure; the claim ρ^S(∞) > 0 is unaffected.\n")
-
-
-def _limit_witness(rec: dict) -> str:
-    if rec.get("witness_verified"):
-        return (f" Our bracket at κ = ∞ is [{rec['rho1']:.5f}, {rec['rho2']:.5f}]; at ρ2 a placement "
-                "with a verified consistent twist (not force-closure) exists, so ρ^S(∞) ≤ "
-                f"{rec['rho2']:.5f} holds rigorously.")
-    return ""
 
 
 def reproduce(out_dir="repro_out", *, progress: bool = True, quick: bool = False,
@@ -792,7 +315,6 @@ def reproduce(out_dir="repro_out", *, progress: bool = True, quick: bool = False
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _load_expected()  # fail before any work if the paper's numbers are missing
     if jobs is None:
         jobs = 2 if (os.cpu_count() or 1) >= 2 else 1
     t0 = time.perf_counter()
@@ -831,11 +353,10 @@ def render(out_dir, results: dict | None = None, *, wall: float | None = None,
         for p in r.get("alg3", []):
             p["kappa"] = float(p["kappa"])
         r["critical_kappa"] = float(r["critical_kappa"])
-    ex = _load_expected()
-    figs = _figures(out, results, ex)
-    _write_table(out, "table1_wedge", results["wedge"], ex.TABLE1, ex.TABLE1_ZETA_SCALE)
-    _write_table(out, "table2_pipe", results["pipe"], ex.TABLE2, ex.TABLE2_ZETA_SCALE)
-    return _report(out, results, ex, figs, math.nan if wall is None else wall, jobs or 1)
+    figs = _figures(out, results)
+    write_tables(out, results)
+    return write_report(out, results, figs, wall=math.nan if wall is None else wall, jobs=jobs or 1,
+                        config=CONFIG)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
