@@ -1,6 +1,6 @@
 """Example 2 (L-shaped pipe): Algorithms 1-3 on curved regions against the paper's numbers.
 
-The paper's values come from paper_repro/expected.py (Section 6, Table 2).
+The paper's values come from conegrasp/data/paper.py (Section 6, Table 2).
 """
 
 import io

@@ -9,7 +9,7 @@
   three PCwF contacts, μ0 = 0.4 (see :func:`pipe_problem`).
 
 The paper's reported numbers are *not* here: they live in the tests and in
-``paper_repro/expected.py`` as expectations.
+``conegrasp/data/paper.py`` as expectations.
 """
 
 from __future__ import annotations
