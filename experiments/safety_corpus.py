@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import conegrasp as cg
+from conegrasp.report.jsonable import jsonable
 
 GRID = (0.05, 0.15, 0.35)   # radii as fractions of the grasp's size L
 
@@ -83,8 +84,7 @@ def main(argv=None) -> int:
         print(f"  {k:<28} {summary[k]:>4} / {n}")
     if args.out:
         with open(args.out, "w") as fh:
-            json.dump({"summary": summary, "rows": rows}, fh, indent=1,
-                      default=lambda x: None if isinstance(x, float) and math.isinf(x) else x)
+            json.dump(jsonable({"summary": summary, "rows": rows}), fh, indent=1)
     return 0
 
 
