@@ -55,7 +55,7 @@ import os
 import sys
 import time
 import uuid
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -307,22 +307,6 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     return 0.0 if math.isinf(kc) else mu_ref * s / kc
 
 
-def upper_certified(res) -> float:
-    """Certified upper bound on ρ^S from a :class:`~conegrasp.problem2.Problem2Result`.
-
-    Uses the result's own ``rho_s_upper_certified`` when it has one;
-    otherwise ``rho2`` when a verified not-force-closure witness backs it,
-    else inf (no witness: nothing is certified above).
-    """
-    v = getattr(res, "rho_s_upper_certified", None)
-    if v is not None:
-        return float(v)
-    w = res.witness
-    if w is not None and w.force_closure is False:
-        return float(res.rho2)
-    return math.inf
-
-
 def _error_text(exc: BaseException) -> str:
     if isinstance(exc, ConegraspError):
         return str(exc).splitlines()[0]
@@ -415,7 +399,7 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
                                           rho_start=rho_start, eps_rho=eps_rho,
                                           eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
-            up = upper_certified(res)
+            up = float(res.rho_s_upper_certified)
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
                        rho_s_status=res.status, rho_s_evaluations=evals)
         row["time_rho_s"] = time.perf_counter() - t
@@ -438,7 +422,6 @@ def _pose_task_rows(task: dict) -> list[dict]:
     mu_s = torsional_friction(mu, gripper.pad_radius) if ctype.is_soft else 0.0
     eps = opts.eps_rho
     cap = opts.rho_upper if opts.rho_upper is not None else DEFAULT_RHO_CAP_REL * obj.diag
-    rows = []
     bad = [pose_problem(T) for T in poses]
     good = [k for k, b in enumerate(bad) if b is None]
     half = None if widths is None else 0.5 * np.asarray(widths, float)
@@ -454,48 +437,54 @@ def _pose_task_rows(task: dict) -> list[dict]:
                                          None if half is None else half[k:k + 1])
             except Exception as exc:
                 failed[k] = f"closing the fingers failed: {_error_text(exc)}"
-    for k, gid in enumerate(ids):
-        t0 = time.perf_counter()
-        row = _empty_row(gid)
-        try:
-            if bad[k] is not None:
-                raise InputError("pose", bad[k])
-            if k in failed:
-                raise ConegraspError(failed[k])
-            jc = jaws[k]
-            if jc.miss is not None:
-                row["status"], row["error"] = "miss", jc.miss
-            else:
-                row["contact_faces"] = jc.faces.tolist()
-                pts, nrm = jc.positions, jc.normals
-                if obj.surface is not None:   # the surface's normal field (Phong when smooth)
-                    nrm = np.array([obj.surface.normal_at(p, int(f)) for p, f in zip(pts, jc.faces)])
-                cs = tuple(Contact(ctype, pts[i], nrm[i], mu, mu_s, name=f"C{i + 1}",
-                                   where=f"contacts[{i}]") for i in range(2))
-                surf = (obj.surface, obj.surface) if obj.surface is not None else ()
-                problem = UncertainGrasp(Grasp(cs, f"grasp-{gid}"), surf)
-                hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
-                score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps,
-                              surface_error=obj.surface_error, mu_hint=hint,
-                              rho_start=DEFAULT_RHO_START_REL * obj.diag)
-        except Exception as exc:  # one bad grasp never stops the run
-            row["status"], row["error"] = "error", _error_text(exc)
-        row["time"] = time.perf_counter() - t0
-        rows.append(row)
-    return rows
+    def fill(k: int, row: dict) -> None:
+        if bad[k] is not None:
+            raise InputError("pose", bad[k])
+        if k in failed:
+            raise ConegraspError(failed[k])
+        jc = jaws[k]
+        if jc.miss is not None:
+            row["status"], row["error"] = "miss", jc.miss
+            return
+        row["contact_faces"] = jc.faces.tolist()
+        pts, nrm = jc.positions, jc.normals
+        if obj.surface is not None:   # the surface's normal field (Phong when smooth)
+            nrm = np.array([obj.surface.normal_at(p, int(f)) for p, f in zip(pts, jc.faces)])
+        cs = tuple(Contact(ctype, pts[i], nrm[i], mu, mu_s, name=f"C{i + 1}",
+                           where=f"contacts[{i}]") for i in range(2))
+        surf = (obj.surface, obj.surface) if obj.surface is not None else ()
+        problem = UncertainGrasp(Grasp(cs, f"grasp-{ids[k]}"), surf)
+        hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
+        score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps,
+                      surface_error=obj.surface_error, mu_hint=hint,
+                      rho_start=DEFAULT_RHO_START_REL * obj.diag)
+
+    return _rows(ids, fill)
 
 
 def _spec_task_rows(task: dict) -> list[dict]:
     from .io import problem_from_dict
 
     opts: ScoreOptions = task["options"]
+
+    def fill(k: int, row: dict) -> None:
+        gid = task["ids"][k]
+        problem = problem_from_dict(task["specs"][k], base_dir=task["base_dir"],
+                                    default_name=f"grasp-{gid}")
+        score_problem(problem, opts, row, rho_cap=opts.rho_upper, eps_rho=opts.eps_rho)
+
+    return _rows(task["ids"], fill)
+
+
+def _rows(ids, fill) -> list[dict]:
+    """One row per grasp id: ``fill(k, row)`` scores the k-th grasp into its row, and an
+    exception becomes that row's ``error`` (one bad grasp never stops the run)."""
     rows = []
-    for gid, spec in zip(task["ids"], task["specs"]):
+    for k, gid in enumerate(ids):
         t0 = time.perf_counter()
         row = _empty_row(gid)
         try:
-            problem = problem_from_dict(spec, base_dir=task["base_dir"], default_name=f"grasp-{gid}")
-            score_problem(problem, opts, row, rho_cap=opts.rho_upper, eps_rho=opts.eps_rho)
+            fill(k, row)
         except Exception as exc:  # one bad grasp never stops the run
             row["status"], row["error"] = "error", _error_text(exc)
         row["time"] = time.perf_counter() - t0

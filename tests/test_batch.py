@@ -14,7 +14,7 @@ import pytest
 import trimesh
 
 import conegrasp as cg
-from conegrasp.batch import minimum_friction, read_results, two_contact_mu_hint, upper_certified
+from conegrasp.batch import minimum_friction, read_results, two_contact_mu_hint
 from conegrasp.cli import main
 from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
@@ -69,16 +69,6 @@ def test_minimum_friction_two_contact_guess_agrees_with_critical_kappa():
 def test_minimum_friction_of_two_point_contacts_is_infinite():
     g = Grasp((Contact("PCwF", [0.02, 0, 0], [-1, 0, 0], 0.5), Contact("PCwF", [-0.02, 0, 0], [1, 0, 0], 0.5)))
     assert math.isinf(minimum_friction(g))
-
-
-def test_upper_certified_needs_a_witness():
-    class R:  # the two shapes of Problem2Result the lead's merge may give
-        rho2, witness = 0.3, None
-    assert math.isinf(upper_certified(R()))
-    R.witness = type("W", (), {"force_closure": False})()
-    assert upper_certified(R()) == 0.3
-    R.rho_s_upper_certified = 0.25
-    assert upper_certified(R()) == 0.25
 
 
 # ---------------------------------------------------------------------------
