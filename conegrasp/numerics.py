@@ -55,6 +55,11 @@ class Tolerances:
         still counts as on the surface.
     solver_eps : float
         Absolute/relative gap and feasibility tolerance requested from Clarabel.
+    placement_solver_eps : float
+        The same tolerance for the best-placement SOCP of a disc or mesh face
+        (:func:`conegrasp.surfaces.plane.max_margin_affine`); tighter than
+        ``solver_eps`` because its maximiser is used as a contact placement and
+        ζ_i is recomputed there.
     """
 
     zero_margin: float = 1e-10
@@ -67,6 +72,7 @@ class Tolerances:
     unit_normal: float = 1e-6
     on_surface: float = 1e-6
     solver_eps: float = 1e-10
+    placement_solver_eps: float = 1e-11
 
 
 DEFAULT = Tolerances()

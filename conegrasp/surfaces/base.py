@@ -17,10 +17,31 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 import numpy as np
+from scipy.optimize import brentq, minimize
 
 from ..cones.margin import contact_margins
 from ..cones.models import TYPE_CODES, ContactType
 from ..errors import InputError, RegionError
+from ..numerics import DEFAULT
+
+RHO_UPPER_SLACK = 1e-12
+"""Relative slack of the test ρ ≤ ρ^U: a radius up to ρ^U·(1 + this) is
+admitted (ρ^U itself is computed, so a radius set equal to it may exceed it by
+round-off)."""
+
+BALL_SLACK = 1e-9
+"""An SLSQP answer of :meth:`Region.best_placement` whose ball gap
+ρ² − ‖r − r0‖² is below −BALL_SLACK (length units squared) is rejected."""
+
+PLACEMENT_FTOL = 1e-14
+"""SLSQP ``ftol`` of :meth:`Region.best_placement`'s refinement."""
+
+PLACEMENT_MAXITER = 200
+"""SLSQP iterations of :meth:`Region.best_placement`'s refinement."""
+
+PULL_INSIDE_XTOL = 1e-15
+"""Absolute tolerance (as a fraction of the segment) of the root search of
+:meth:`Region.pull_inside`."""
 
 
 class Region(ABC):
@@ -36,12 +57,17 @@ class Region(ABC):
         Radius ρ of the ball.
     dim : int
         Number of local parameters (0: the contact cannot move).
+    surface_kind : str
+        What the contact slides on: ``"fixed"`` (nothing), ``"plane"``,
+        ``"mesh"`` or, for a parametric patch, its surface's ``kind``
+        (``"cylinder"``, ``"torus"``, ``"sphere"``, ``"parametric"``).
     """
 
     center: np.ndarray
     center_normal: np.ndarray
     rho: float
     dim: int = 2
+    surface_kind: str = "surface"
 
     @abstractmethod
     def initial(self) -> np.ndarray:
@@ -69,13 +95,75 @@ class Region(ABC):
         e = r - self.center
         return self.rho ** 2 - float(e @ e), -2.0 * (dr.T @ e)
 
-    def contains(self, point: np.ndarray, tol: float = 1e-6) -> bool:
-        """Is a point (already on the surface) within the ball?"""
+    def contains(self, point: np.ndarray, tol: float = DEFAULT.on_surface) -> bool:
+        """Is a point (already on the surface) within the ball (up to ``tol``, length units)?"""
         return float(np.linalg.norm(np.asarray(point) - self.center)) <= self.rho + tol
+
+    def pull_inside(self, p) -> np.ndarray:
+        """Parameters p moved into the region.
+
+        p is clipped to :meth:`bounds`; if r(p) is then outside the ball, p is
+        moved along the segment from :meth:`initial` (the planned point) to
+        the last point of the segment in the ball: the root s of
+        ρ² − ‖r(c + s (p − c)) − r0‖² on [0, 1] (Brent's method, then a step
+        back until the gap is non-negative).
+
+        Parameters
+        ----------
+        p : (dim,) float
+
+        Returns
+        -------
+        (dim,) float
+            Parameters whose point lies in the region.
+        """
+        p = np.asarray(p, float)
+        if self.dim == 0:
+            return p
+        b = self.bounds()
+        lo = np.array([x[0] if x[0] is not None else -np.inf for x in b])
+        hi = np.array([x[1] if x[1] is not None else np.inf for x in b])
+        p = np.clip(p, lo, hi)
+        if self.ball_gap(p)[0] >= 0:
+            return p
+        c = self.initial()
+
+        def gap(s):
+            return self.ball_gap(c + s * (p - c))[0]
+
+        if gap(0.0) < 0:       # the planned point itself is outside: nothing to pull towards
+            return c
+        s = brentq(gap, 0.0, 1.0, xtol=PULL_INSIDE_XTOL)
+        step = 2.0 * (PULL_INSIDE_XTOL + 4.0 * np.finfo(float).eps * s)
+        while s > 0 and gap(s) < 0:
+            s = max(s - step, 0.0)
+            step *= 2.0
+        return c + s * (p - c)
 
     @abstractmethod
     def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
         """(k, dim) float: parameters of points spread over the region, boundary included."""
+
+    def sample_placements(self, k: int, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Parameters, points and inward normals of k points spread over the region.
+
+        The points are those of :meth:`sample` (rim included); regions that
+        sample points directly (meshes) override this.
+
+        Returns
+        -------
+        params : (k, dim) float
+        points : (k, 3) float
+        normals : (k, 3) float
+        """
+        if self.dim == 0:
+            r, n, _, _ = self.evaluate(np.zeros(0))
+            return np.zeros((k, 0)), np.repeat(r[None], k, 0), np.repeat(n[None], k, 0)
+        P = self.sample(k, rng)
+        if len(P) == 0:
+            return P, np.zeros((0, 3)), np.zeros((0, 3))
+        R, N = zip(*[self.evaluate(p)[:2] for p in P])
+        return P, np.array(R), np.array(N)
 
     def best_placement(self, u: np.ndarray, ctype: ContactType, mu: float, mu_s: float,
                        p_start: np.ndarray | None = None) -> tuple[np.ndarray, float]:
@@ -90,8 +178,6 @@ class Region(ABC):
         p : (dim,) float
         zeta : float
         """
-        from scipy.optimize import minimize
-
         if self.dim == 0:
             r, n, _, _ = self.evaluate(np.zeros(0))
             return np.zeros(0), self.margin(u, ctype, mu, mu_s, np.zeros(0))
@@ -105,8 +191,8 @@ class Region(ABC):
                        bounds=self.bounds(),
                        constraints=[{"type": "ineq", "fun": lambda p: self.ball_gap(p)[0],
                                      "jac": lambda p: self.ball_gap(p)[1]}],
-                       options={"ftol": 1e-14, "maxiter": 200})
-        p = res.x if self.ball_gap(res.x)[0] >= -1e-9 else p0
+                       options={"ftol": PLACEMENT_FTOL, "maxiter": PLACEMENT_MAXITER})
+        p = res.x if self.ball_gap(res.x)[0] >= -BALL_SLACK else p0
         z = self.margin(u, ctype, mu, mu_s, p)
         best = float(max(vals))
         return (p, z) if z >= best else (p0, best)
@@ -138,13 +224,14 @@ class Surface(ABC):
         """Build the region (inputs already validated)."""
 
     def region(self, center, rho: float, where: str = "contact", allow_singular: bool = False,
-               on_surface_tol: float = 1e-6) -> Region:
+               on_surface_tol: float = DEFAULT.on_surface) -> Region:
         """The region R of radius ρ around ``center`` (eq. (11)).
 
         Raises
         ------
         InputError
-            If ``center`` is farther than ``on_surface_tol`` from the surface.
+            If ``center`` is farther than ``on_surface_tol`` (times max(1, ‖center‖))
+            from the surface.
         RegionError
             If ρ exceeds :meth:`rho_upper` (unless ``allow_singular``).
         """
@@ -155,7 +242,7 @@ class Surface(ABC):
                              f"{self.kind} surface")
         if not allow_singular:
             ru = self.rho_upper(pt)
-            if rho > ru * (1 + 1e-12):
+            if rho > ru * (1 + RHO_UPPER_SLACK):
                 raise RegionError(f"{where}.rho", f"radius {rho:g}{self._u} leaves the regular part "
                                   f"of the {self.kind} surface (rho^U = {ru:.6g}{self._u}); "
                                   "use a smaller rho or allow_singular: true", ru)
@@ -179,6 +266,7 @@ class FixedRegion(Region):
     """A contact that stays where it is (no surface given)."""
 
     dim = 0
+    surface_kind = "fixed"
 
     def __init__(self, center, normal):
         self.center = np.asarray(center, float)

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import math
 
-import clarabel
 import numpy as np
-import scipy.sparse as sp
 
-from ..cones.models import ContactType, as_vector, tangent_frame, unit_normal
+from ..cones.margin import cone_law
+from ..cones.models import TYPE_CODES, ContactType, as_vector, tangent_frame, unit_normal
 from ..errors import InputError, RegionError
-from ..numerics import cross
-from .base import Region, Surface
+from ..numerics import DEFAULT, cross
+from ..solvers.clarabel_ import (DefaultSolver, NonnegativeCone, SecondOrderCone, dense_csc,
+                                 settings, zero_quadratic)
+from .base import RHO_UPPER_SLACK, Region, Surface
 
 COPLANAR_REL = 1e-6
 """Largest distance of a polygon vertex from the plane, relative to the
@@ -91,32 +92,8 @@ def _contains(q: np.ndarray, size: float) -> bool:
     return int(np.sum(cross & (xc > 0))) % 2 == 1
 
 
-def _settings():
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.tol_gap_abs = 1e-11
-    s.tol_gap_rel = 1e-11
-    s.tol_feas = 1e-11
-    s.presolve_enable = False
-    return s
-
-
-_SETTINGS = _settings()
-_EMPTY: dict = {}
-
-
-def _empty(n: int):
-    """An empty (n, n) CSC matrix (the zero quadratic term), built once per size."""
-    if n not in _EMPTY:
-        _EMPTY[n] = sp.csc_matrix((n, n))
-    return _EMPTY[n]
-
-
-def _dense_csc(A: np.ndarray):
-    """CSC matrix with every entry of the small dense A stored (no pattern analysis)."""
-    nr, nc = A.shape
-    return sp.csc_matrix((A.ravel(order="F"), np.tile(np.arange(nr), nc),
-                          np.arange(0, nr * nc + 1, nr)), shape=(nr, nc))
+#: Clarabel settings of the placement SOCP (tolerance ``placement_solver_eps``), built once
+_SETTINGS = settings(DEFAULT.placement_solver_eps)
 
 
 def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, rho: float,
@@ -141,7 +118,13 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     -------
     p : (k,) float
     zeta : float
-        ζ_i at the maximiser (recomputed, not the solver's objective).
+        ζ_i at the maximiser (recomputed by :func:`~conegrasp.cones.margin.cone_law`,
+        not the solver's objective).
+
+    Notes
+    -----
+    The SOCP is solved by Clarabel (:mod:`conegrasp.solvers.clarabel_`) to the
+    tolerance :attr:`~conegrasp.numerics.Tolerances.placement_solver_eps`.
     """
     u = np.asarray(u, float)
     eps, phi = u[:3], u[3:]
@@ -152,18 +135,12 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     o, t = tangent_frame(n) if frame is None else frame
     dn0, dn1 = float(n @ delta0), n @ D
     ds = float(n @ phi)
+    code = TYPE_CODES[ctype]
 
     def zeta_at(p):
         delta = delta0 + D @ p
-        d_n = float(n @ delta)
-        d_t = math.hypot(o @ delta, t @ delta)
-        if ctype is ContactType.FPC:
-            return d_n
-        if ctype is ContactType.PCWF:
-            return d_n - mu * d_t
-        if ctype is ContactType.SFCE:
-            return d_n - math.hypot(mu * d_t, mu_s * ds)
-        return d_n - max(mu * d_t, mu_s * abs(ds))
+        return float(cone_law(code, float(n @ delta), math.hypot(o @ delta, t @ delta), ds,
+                              mu, mu_s))
 
     if ctype is ContactType.FPC and lin_A is None:
         g = dn1
@@ -189,7 +166,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
             rows.append((np.zeros(nv), mu_s * ds))
         for a, bb in rows:
             A_soc.append(a); b_soc.append(bb)
-        cones.append(clarabel.SecondOrderConeT(len(rows)))
+        cones.append(SecondOrderCone(len(rows)))
         if ctype is ContactType.SFCL:
             for sign in (1.0, -1.0):
                 A_nn.append(head[0]); b_nn.append(head[1] + sign * mu_s * ds)
@@ -198,12 +175,12 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     for j in range(k):
         a = np.zeros(nv); a[j] = -1.0
         A_soc.append(a); b_soc.append(0.0)
-    cones.append(clarabel.SecondOrderConeT(k + 1))
-    all_cones = ([clarabel.NonnegativeConeT(len(A_nn))] if A_nn else []) + cones
+    cones.append(SecondOrderCone(k + 1))
+    all_cones = ([NonnegativeCone(len(A_nn))] if A_nn else []) + cones
     A = np.array(A_nn + A_soc)
     b = np.array(b_nn + b_soc)
     q = np.zeros(nv); q[-1] = -1.0
-    solver = clarabel.DefaultSolver(_empty(nv), q, _dense_csc(A), b, all_cones, _SETTINGS)
+    solver = DefaultSolver(zero_quadratic(nv), q, dense_csc(A), b, all_cones, _SETTINGS)
     sol = solver.solve()
     p = np.array(sol.x[:k])
     nrm = float(np.linalg.norm(p))
@@ -257,7 +234,7 @@ class Plane(Surface):
         return best
 
     def region(self, center, rho: float, where: str = "contact", allow_singular: bool = False,
-               on_surface_tol: float = 1e-6) -> "DiscRegion":
+               on_surface_tol: float = DEFAULT.on_surface) -> "DiscRegion":
         """The disc of radius ρ; a bounded plane's disc must stay inside its polygon.
 
         Raises
@@ -272,7 +249,7 @@ class Plane(Surface):
             if not _contains(q, size):
                 raise InputError(f"{where}.position", "lies outside its face polygon")
             ru = self.rho_upper(c)
-            if float(rho) > ru * (1 + 1e-12):
+            if float(rho) > ru * (1 + RHO_UPPER_SLACK):
                 raise RegionError(f"{where}.rho", f"radius {float(rho):g}{self._u} crosses an edge "
                                   f"of the face polygon at rho^U = {ru:.6g}{self._u}; use a smaller "
                                   "rho (past the edge the contact would be off the object, so "
@@ -297,6 +274,7 @@ class DiscRegion(Region):
     """Disc of radius ρ in a plane: r = r0 + p1 e1 + p2 e2, ‖p‖ ≤ ρ."""
 
     dim = 2
+    surface_kind = "plane"
 
     def __init__(self, center, normal, e1, e2, rho):
         self.center = np.asarray(center, float)

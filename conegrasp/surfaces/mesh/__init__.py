@@ -1,0 +1,42 @@
+"""Meshed objects: contacts on a closed triangle mesh (trimesh).
+
+One idea per module:
+
+``repair``
+    Is the mesh an object? :func:`validate_mesh` (closed, manifold, oriented
+    outward), :func:`repair_mesh` (seams, duplicate and zero-area faces,
+    winding), :func:`one_body` (manifold3d union of overlapping bodies, one of
+    several disjoint ones), :func:`self_intersections`.
+``triangles``
+    Point–triangle geometry: :func:`closest_on_triangles`.
+``surface``
+    :class:`MeshSurface`: closest points, face and smooth (Phong) normals,
+    sharp edges and singular vertices, ρ^U, regions.
+``region``
+    :class:`MeshRegion`: the connected clipped region R_i (eq. (11)), its
+    chart for the paper's NLP, sampling, per-face bounds and the exact best
+    placement for a fixed twist.
+``load``
+    A grasp file's ``object: {mesh: PATH, ...}``: :func:`load_mesh_object`,
+    :func:`parse_mesh_surface`, :data:`LENGTH_UNITS`.
+
+Every public name of these modules is importable from here.
+"""
+
+from __future__ import annotations
+
+from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
+                     SELF_INTERSECTION_TOL, edge_use_counts, one_body, repair_mesh,
+                     self_intersections, validate_mesh)
+from .triangles import closest_on_triangles, point_segment_distance
+from .region import FACE_NUDGE, PIN_LIMIT, SMOOTH_POLISH_FTOL, SMOOTH_POLISH_ITER, MeshRegion
+from .surface import (NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL, VERTEX_DEFECT_DEG,
+                      MeshSurface)
+from .load import LENGTH_UNITS, load_mesh_object, parse_mesh_surface
+
+__all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface", "LENGTH_UNITS",
+           "NORMAL_MODES", "SHARP_ANGLE_DEG", "VERTEX_DEFECT_DEG", "SNAP_TOLERANCE_REL",
+           "DEGENERATE_AREA_REL", "FACE_NUDGE", "SMOOTH_POLISH_ITER", "SMOOTH_POLISH_FTOL",
+           "PIN_LIMIT", "MAX_SLIVER_REPAIRS", "NEEDLE_RATIO", "SELF_INTERSECTION_TOL",
+           "validate_mesh", "repair_mesh", "one_body", "self_intersections", "edge_use_counts",
+           "closest_on_triangles", "point_segment_distance"]

@@ -1,0 +1,147 @@
+"""A grasp file's mesh object: reading the file, units and scale, repair, the surface.
+
+:func:`load_mesh_object` reads ``object: {mesh: PATH, ...}`` (and
+:func:`parse_mesh_surface` a contact's own ``surface: {type: mesh, ...}``):
+the file through trimesh, the length unit (:data:`LENGTH_UNITS`) and scale,
+then :func:`~conegrasp.surfaces.mesh.repair.repair_mesh` and
+:func:`~conegrasp.surfaces.mesh.repair.one_body`, and builds the
+:class:`~conegrasp.surfaces.mesh.surface.MeshSurface`.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import trimesh
+
+from ...errors import InputError
+from .repair import one_body, repair_mesh
+from .surface import NORMAL_MODES, MeshSurface
+
+LENGTH_UNITS = {"m": 1000.0, "cm": 10.0, "mm": 1.0, "um": 1e-3, "in": 25.4, "ft": 304.8}
+"""Length units accepted in grasp files, in millimetres."""
+
+_OBJECT_KEYS = {"mesh", "scale", "units", "grasp_units", "sharp_angle", "snap_tolerance",
+                "normals", "name", "type", "repair", "body"}
+
+
+def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
+                     where: str = "object") -> MeshSurface:
+    """Load a grasp file's ``object: {mesh: PATH, ...}`` entry.
+
+    Keys
+    ----
+    mesh : str
+        Path of a mesh file trimesh reads (STL, OBJ, PLY, OFF, GLB, ...),
+        relative to ``base_dir``.
+    scale : float, optional
+        Factor applied to the mesh coordinates (default 1).
+    units : str, optional
+        Length unit of the mesh file (one of :data:`LENGTH_UNITS`); the mesh
+        is converted to ``grasp_units`` (default ``mm``, the grasp file's
+        positions). Without ``units`` only ``scale`` applies.
+    sharp_angle : float, optional
+        Dihedral threshold for sharp edges, degrees (default 30).
+    snap_tolerance : float, optional
+        Largest contact distance from the mesh, grasp units.
+    normals : str, optional
+        ``faces`` (default: each face's own normal, piecewise constant) or
+        ``smooth`` (interpolated vertex normals, for meshes that approximate
+        smooth surfaces; sharp edges still split them). See
+        :class:`MeshSurface`.
+    repair : bool, optional
+        Default true: :func:`repair_mesh` merges seam-duplicated vertices,
+        drops duplicate and zero-area faces and fixes the winding, and
+        :func:`one_body` unites overlapping bodies; every repair is listed in
+        the surface's ``repairs``. ``false`` refuses a mesh that needs any of
+        them, naming what would have been done.
+    body : int or "largest", optional
+        For a mesh of several disjoint bodies (after uniting overlapping
+        ones): which one is the object, by decreasing volume (0 = largest).
+        Without it such a mesh is refused.
+
+    Raises
+    ------
+    InputError
+        Naming ``<where>.<key>`` for a bad key or value, an unreadable file or
+        an invalid mesh.
+    """
+    if not isinstance(obj_spec, dict):
+        raise InputError(where, "must be a mapping with a 'mesh' path")
+    unknown = sorted(set(obj_spec) - _OBJECT_KEYS)
+    if unknown:
+        raise InputError(f"{where}.{unknown[0]}", f"unknown key (known: {', '.join(sorted(_OBJECT_KEYS - {'type'}))})")
+    normals = obj_spec.get("normals", "faces")
+    if not isinstance(normals, str) or normals.lower() not in NORMAL_MODES:
+        raise InputError(f"{where}.normals", f"must be one of {', '.join(NORMAL_MODES)} "
+                         f"(got {normals!r})")
+    normals = normals.lower()
+    if "mesh" not in obj_spec or not isinstance(obj_spec["mesh"], (str, pathlib.Path)):
+        raise InputError(f"{where}.mesh", "missing mesh file path")
+    path = pathlib.Path(obj_spec["mesh"])
+    if not path.is_absolute():
+        path = pathlib.Path(base_dir) / path
+    if not path.is_file():
+        raise InputError(f"{where}.mesh", f"file not found: {path}")
+    scale = obj_spec.get("scale", 1.0)
+    try:
+        scale = float(scale)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}.scale", "must be a number") from None
+    if not (math.isfinite(scale) and scale > 0):
+        raise InputError(f"{where}.scale", "must be a positive number")
+    if "units" in obj_spec:
+        units = str(obj_spec["units"]).lower()
+        gunits = str(obj_spec.get("grasp_units", "mm")).lower()
+        for key, u in (("units", units), ("grasp_units", gunits)):
+            if u not in LENGTH_UNITS:
+                raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
+        scale *= LENGTH_UNITS[units] / LENGTH_UNITS[gunits]
+    repair = obj_spec.get("repair", True)
+    if not isinstance(repair, bool):
+        raise InputError(f"{where}.repair", "must be true or false")
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many kinds
+        raise InputError(f"{where}.mesh", f"cannot read {path.name}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(getattr(loaded, "faces", [])) == 0:
+        raise InputError(f"{where}.mesh", f"{path.name} holds no triangle mesh")
+    if scale != 1.0:
+        loaded.apply_scale(scale)
+    fixed, repairs = repair_mesh(loaded, f"{where}.mesh")
+    fixed, more = one_body(fixed, obj_spec.get("body"), where)
+    repairs += more
+    if repairs and not repair:
+        raise InputError(f"{where}.mesh", f"needs repairs ({'; '.join(repairs)}) and "
+                         f"{where}.repair is false; remove 'repair: false' to let them be made")
+    loaded = fixed
+    kw = {}
+    if "sharp_angle" in obj_spec:
+        try:
+            kw["sharp_angle"] = float(obj_spec["sharp_angle"])
+        except (TypeError, ValueError):
+            raise InputError(f"{where}.sharp_angle", "must be a number of degrees") from None
+    if "snap_tolerance" in obj_spec:
+        try:
+            st = float(obj_spec["snap_tolerance"])
+        except (TypeError, ValueError):
+            st = -1.0
+        if not (st >= 0):
+            raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
+        kw["snap_tol"] = st
+    gunits = str(obj_spec.get("grasp_units", "mm")).lower()
+    surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
+                       normals=normals, **kw)
+    surf.repairs = list(repairs)
+    surf.units = gunits if gunits in LENGTH_UNITS else ""
+    return surf
+
+
+def parse_mesh_surface(spec: dict, where: str, position, normal) -> MeshSurface:
+    """``SURFACE_TYPES["mesh"]``: a contact's own ``surface: {type: mesh, mesh: PATH}``.
+
+    Relative paths are taken from the current directory (grasp files should
+    prefer the top-level ``object`` entry, resolved next to the file).
+    """
+    return load_mesh_object({k: v for k, v in spec.items() if k != "type"}, ".", where)

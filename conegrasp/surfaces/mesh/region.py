@@ -1,0 +1,505 @@
+"""Contact regions on a mesh (eq. (11)): the clipped region, face bounds, best placement.
+
+Regions (eq. (11))
+    R_i is the connected part of S ∩ {‖r − r0_i‖ ≤ ρ} that contains the planned
+    point r0_i. Other pieces of the surface inside the ball (the opposite wall
+    of a thin part, say) are not places the contact can slide to without
+    leaving the surface, so they are left out. Each triangle ∩ ball is convex
+    (a triangle cut by a disc), so the component is made of whole clipped
+    triangles, joined across shared edges that meet the ball; it is found by a
+    minimax Dijkstra search over the face adjacency graph (the radius at which
+    a face joins the region is the largest edge distance on the best path).
+    By default the search stops at sharp edges (ρ ≤ ρ^U is enforced); with
+    ``allow_singular`` it crosses them and every face keeps its own normal.
+
+Exact inner maximisation
+    On one flat triangle, ζ_i(u, r) is concave in the in-face coordinates
+    (the functional movement is affine in r, the normal is constant), so the
+    maximum of ζ_i over triangle ∩ ball is a small SOCP solved exactly by
+    :func:`~conegrasp.surfaces.plane.max_margin_affine` with the triangle's
+    three edge half-planes; :meth:`MeshRegion.best_placement` takes the best
+    face. Faces are pruned by a supergradient upper bound. In ``smooth`` mode
+    the normal varies over a face and ζ_i is no longer concave: the flat-
+    normal SOCP optimum starts a local SLSQP solve with the Phong normal on
+    that face (exact derivatives, :func:`conegrasp.cones.margin.margin_grad`), and
+    the pruning bound adds L·max‖n − n_f‖ (ζ_i is L-Lipschitz in the normal,
+    the deviation from the face normal n_f is largest at a corner), so it
+    stays an upper bound. The per-face smooth maximum is then local, not
+    certified (the perturbation is O(facet angle)).
+
+Chart (for the paper's NLP, ``method="nlp"``)
+    A :class:`MeshRegion` has ``dim = 3``: the parameters p are a point
+    offset from r0, and r(p) is the closest point of the region's triangles
+    to r0 + p, with the normal of that triangle. Points on the surface map to
+    themselves, so placements found by sampling or by the exact per-face
+    maximisation are reproduced exactly. Limits: the map is only piecewise
+    smooth (dr/dp is the projection onto the face, onto an edge line or zero
+    at a vertex; dn/dp = 0 with face normals, the Phong normal's Jacobian
+    times dr/dp in ``smooth`` mode), so the
+    NLP sees kinks at edges and zero gradient in the normal direction; a
+    point exactly on an edge takes the normal of the lowest-numbered nearest
+    triangle. The exact per-face maximiser therefore moves its answers a hair
+    inside their face (:data:`FACE_NUDGE`) and *pins* them, so that
+    ``evaluate`` returns exactly the face it optimised over.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import trimesh
+
+from ...cones.margin import cone_law_partials, margin_grad
+from ...cones.models import TYPE_CODES, ContactType, tangent_frame
+from ..base import Region
+from ..plane import max_margin_affine
+from .triangles import closest_on_triangles
+
+FACE_NUDGE = 1e-9
+"""Relative distance (times the region radius) by which exact maximisers on a
+face edge are moved into their face, so that the chart picks that face's
+normal."""
+
+SMOOTH_POLISH_ITER = 50
+"""SLSQP iterations of the per-face polish of ζ_i with interpolated normals."""
+
+SMOOTH_POLISH_FTOL = 1e-13
+"""SLSQP ``ftol`` of that polish."""
+
+PIN_LIMIT = 100_000
+"""Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
+
+IN_FACE_SLACK = 1e-12
+"""Absolute slack (length units) of the edge half-planes A p ≤ b of a triangle in
+its in-face coordinates: a point within it of an edge line counts as inside."""
+
+BARY_EDGE = 1e-12
+"""Barycentric weight at or below which a point of a triangle lies on the
+opposite edge (or at a vertex) for the chart's Jacobian."""
+
+POLISH_FEAS_REL = 1e-9
+"""A polished smooth-mode maximiser is kept only if it satisfies its face's edge
+half-planes and the disc within this relative slack; otherwise the flat optimum is."""
+
+
+class MeshRegion(Region):
+    """A region on a mesh: clipped triangles of the connected component.
+
+    Built by :meth:`MeshSurface.region <conegrasp.surfaces.mesh.MeshSurface.region>`.
+
+    Parameters
+    ----------
+    surface : MeshSurface
+    center, normal : (3,) float
+        Planned point r0 (on the surface) and the inward normal there.
+    rho : float
+        Ball radius (length units).
+    faces : (k,) int
+        Mesh faces of the connected component.
+    center_face : int
+        Mesh face holding r0.
+
+    Attributes
+    ----------
+    faces : (k,) int
+        Mesh faces meeting the region.
+    dim : int
+        3 (see the module docstring for the chart).
+    """
+
+    dim = 3
+    surface_kind = "mesh"
+
+    def __init__(self, surface, center, normal, rho: float, faces, center_face: int):
+        self.surface = surface
+        self.center = np.asarray(center, float)
+        self.center_normal = np.asarray(normal, float)
+        self.rho = float(rho)
+        self.center_face = int(center_face)
+        self.faces = np.asarray(faces, int)
+        self.tris = surface.triangles[self.faces]            # (k, 3, 3)
+        self.normals = surface.inward[self.faces]            # (k, 3)
+        # the ball ∩ each face's plane: disc centre c_f and radius a_f
+        h = np.einsum("ij,ij->i", self.center[None, :] - self.tris[:, 0], self.normals)
+        self.disc_center = self.center[None, :] - h[:, None] * self.normals
+        self.disc_radius = np.sqrt(np.maximum(self.rho ** 2 - h ** 2, 0.0))
+        frames = [tangent_frame(n) for n in self.normals]
+        self.frames = np.array([np.stack(fr, axis=1) for fr in frames])  # (k, 3, 2)
+        # triangle edge half-planes in in-face coordinates: A p <= b
+        self.lin_A, self.lin_b, self.tri2d = [], [], []
+        for j in range(len(self.faces)):
+            P = (self.tris[j] - self.disc_center[j]) @ self.frames[j]    # (3, 2)
+            A, b = [], []
+            for a_i in range(3):
+                p0, p1, p2 = P[a_i], P[(a_i + 1) % 3], P[(a_i + 2) % 3]
+                e = p1 - p0
+                nrm = np.array([e[1], -e[0]])
+                if nrm @ (p2 - p0) > 0:
+                    nrm = -nrm
+                nrm /= np.linalg.norm(nrm)
+                A.append(nrm); b.append(float(nrm @ p0))
+            self.lin_A.append(np.array(A)); self.lin_b.append(np.array(b)); self.tri2d.append(P)
+        self._A = np.array(self.lin_A).reshape(-1, 3, 2)
+        self._b = np.array(self.lin_b).reshape(-1, 3)
+        self._cache = {}
+        self._pinned = {}
+        # smooth normals: m(p2) = mA p2 + mb (the barycentric blend of the corner normals is
+        # affine in the in-face coordinates p2), n = m / ‖m‖
+        self.smooth = surface.normal_mode == "smooth"
+        Nc = surface.corner_normals[self.faces]                         # (k, 3, 3) corner × xyz
+        M = np.concatenate([np.transpose(np.array(self.tri2d).reshape(-1, 3, 2), (0, 2, 1)),
+                            np.ones((len(self.faces), 1, 3))], axis=1)  # (k, 3, 3)
+        W = np.linalg.inv(M)                                            # bary = W [p2; 1]
+        self._mA = np.einsum("jcx,jcd->jxd", Nc, W[:, :, :2])           # (k, 3, 2)
+        self._mb = np.einsum("jcx,jc->jx", Nc, W[:, :, 2])              # (k, 3)
+        # largest distance of the smooth normal from the face normal over each face (attained
+        # at a corner: the normals of a face form a spherical triangle inside a small cap)
+        self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
+        self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
+
+    # -- normals -------------------------------------------------------------
+
+    def face_normal(self, j: int, p2):
+        """Inward normal on local face j at in-face coordinates p2 and its Jacobian.
+
+        Returns
+        -------
+        n : (3,) float
+            Face normal (``faces`` mode) or Phong normal (``smooth`` mode).
+        dn : (3, 2) float
+            ∂n/∂p2 (zero in ``faces`` mode).
+        """
+        if not self.smooth:
+            return self.normals[j].copy(), np.zeros((3, 2))
+        m = self._mA[j] @ p2 + self._mb[j]
+        nm = float(np.linalg.norm(m))
+        n = m / nm
+        return n, (np.eye(3) - np.outer(n, n)) @ self._mA[j] / nm
+
+    def _normals_on_face(self, j: int, pts):
+        """(k, 3) inward normals at points (k, 3) of local face j."""
+        if not self.smooth:
+            return np.repeat(self.normals[j][None, :], len(pts), axis=0)
+        p2 = (pts - self.disc_center[j][None, :]) @ self.frames[j]
+        m = p2 @ self._mA[j].T + self._mb[j][None, :]
+        return m / np.linalg.norm(m, axis=1, keepdims=True)
+
+    def _point_normal(self, j: int, r, dr):
+        """Normal at point r of local face j and dn/dp for the chart Jacobian dr = dr/dp."""
+        if not self.smooth:
+            return self.normals[j].copy(), np.zeros((3, 3))
+        n, dn2 = self.face_normal(j, self.frames[j].T @ (r - self.disc_center[j]))
+        return n, dn2 @ self.frames[j].T @ dr
+
+    # -- chart ---------------------------------------------------------------
+
+    def initial(self):
+        return np.zeros(3)
+
+    def _closest(self, q):
+        """Closest point of the region's triangles to q: (local face index, point).
+
+        Fast exact path: if q projects into some triangle at a distance not
+        larger than its distance to every other triangle's plane, that
+        projection is the closest point. Otherwise trimesh's point-triangle
+        query decides.
+        """
+        rel = q[None, :] - self.disc_center                      # (k, 3)
+        h = np.einsum("ij,ij->i", rel, self.normals)
+        p2 = np.einsum("ij,ijk->ik", rel, self.frames)           # (k, 2)
+        inside = np.all(np.einsum("ijk,ik->ij", self._A, p2) <= self._b + IN_FACE_SLACK, axis=1)
+        ah = np.abs(h)
+        if np.any(inside):
+            j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
+            if ah[j] <= np.min(ah[~inside], initial=math.inf):
+                return j, q - h[j] * self.normals[j]
+        j, cp, _ = closest_on_triangles(q, self.tris, self.surface.face_centroids[self.faces],
+                                        self.surface.face_radii[self.faces])
+        return j, cp
+
+    def _pin(self, p, r, j: int):
+        """Make evaluate(p) answer the point r on local face j (exact maximisers
+        may lie on an edge, where the nearest face is ambiguous)."""
+        nf = self.normals[j]
+        dr = np.eye(3) - np.outer(nf, nf)
+        n, dn = self._point_normal(j, np.asarray(r, float), dr)
+        if len(self._pinned) > PIN_LIMIT:
+            self._pinned.clear()
+        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), n, dr, dn)
+
+    def evaluate(self, p):
+        p = np.asarray(p, float)
+        key = p.tobytes()
+        hit = self._pinned.get(key) or self._cache.get(key)
+        if hit is None:
+            hit = self._evaluate(p)
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = hit
+        r, n, dr, dn = hit
+        return r.copy(), n.copy(), dr.copy(), dn.copy()
+
+    def _evaluate(self, p):
+        q = self.center + p
+        if not np.any(p):
+            nf = self.normals[self._j0]
+            dr = np.eye(3) - np.outer(nf, nf)
+            _, dn = self._point_normal(self._j0, self.center, dr)
+            return self.center.copy(), self.center_normal.copy(), dr, dn
+        j, r = self._closest(q)
+        n = self.normals[j]
+        bary = trimesh.triangles.points_to_barycentric(self.tris[j][None], r[None])[0]
+        inside = bary > BARY_EDGE
+        if np.all(inside):
+            dr = np.eye(3) - np.outer(n, n)
+        elif np.sum(inside) == 2:  # on the edge opposite the vertex with zero weight
+            idx = np.flatnonzero(inside)
+            t = self.tris[j][idx[1]] - self.tris[j][idx[0]]
+            t /= np.linalg.norm(t)
+            dr = np.outer(t, t)
+        else:
+            dr = np.zeros((3, 3))
+        n, dn = self._point_normal(j, r, dr)
+        return r, n, dr, dn
+
+    def bounds(self):
+        # unbounded: the ball constraint ρ² − ‖r(p) − r0‖² ≥ 0 keeps p in place, and box
+        # bounds make SLSQP markedly slower
+        return [(None, None)] * 3
+
+    # -- sampling ------------------------------------------------------------
+
+    def _in_triangle(self, j, pts2d):
+        return np.all(pts2d @ self.lin_A[j].T <= self.lin_b[j][None, :] + IN_FACE_SLACK, axis=1)
+
+    def sample_points(self, k: int, rng, boundary_fraction: float = 0.5,
+                      return_normals: bool = False):
+        """(k, 3) points of the region: uniform by area, plus its rim.
+
+        With ``return_normals`` also the (k, 3) inward normals of their faces.
+
+        ``round(k * boundary_fraction)`` points lie on the rim ‖r − r0‖ = ρ
+        (uniform by arc length), the rest are uniform by area. Each face's
+        disc (plane ∩ ball) is sampled at the same density and points outside
+        the triangle are rejected, so the union is uniform.
+        """
+        rng = np.random.default_rng(rng)
+        if k <= 0 or self.rho == 0:
+            pts = np.repeat(self.center[None, :], max(k, 0), axis=0)
+            nrm = np.repeat(self.center_normal[None, :], max(k, 0), axis=0)
+            return (pts, nrm) if return_normals else pts
+        k_b = int(round(k * boundary_fraction))
+        k_a = k - k_b
+        out, out_n = [], []
+        for kk, rim in ((k_a, False), (k_b, True)):
+            if kk == 0:
+                continue
+            meas = (2 * math.pi * self.disc_radius) if rim else (math.pi * self.disc_radius ** 2)
+            total = float(np.sum(meas))
+            if total <= 0:
+                out.append(np.repeat(self.center[None, :], kk, axis=0))
+                out_n.append(np.repeat(self.center_normal[None, :], kk, axis=0))
+                continue
+            got, got_n = [], []
+            lam = 2.0 * kk / total
+            for _ in range(20):
+                for j in range(len(self.faces)):
+                    cnt = rng.poisson(lam * meas[j])
+                    if cnt == 0:
+                        continue
+                    ang = 2 * math.pi * rng.random(cnt)
+                    rad = self.disc_radius[j] * (np.ones(cnt) if rim else np.sqrt(rng.random(cnt)))
+                    p2 = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
+                    ok = self._in_triangle(j, p2)
+                    if np.any(ok):
+                        pts_j = self.disc_center[j] + p2[ok] @ self.frames[j].T
+                        got.append(pts_j)
+                        got_n.append(self._normals_on_face(j, pts_j))
+                if got and sum(len(g) for g in got) >= kk:
+                    break
+                lam *= 2.0
+            if got:
+                pts, nrm = np.vstack(got), np.vstack(got_n)
+            else:
+                pts = np.repeat(self.center[None, :], kk, axis=0)
+                nrm = np.repeat(self.center_normal[None, :], kk, axis=0)
+            idx = rng.permutation(len(pts))[:kk]
+            pts, nrm = pts[idx], nrm[idx]
+            if len(pts) < kk:
+                pts = np.vstack([pts, np.repeat(self.center[None, :], kk - len(pts), axis=0)])
+                nrm = np.vstack([nrm, np.repeat(self.center_normal[None, :], kk - len(nrm), axis=0)])
+            out.append(pts); out_n.append(nrm)
+        pts, nrm = np.vstack(out), np.vstack(out_n)
+        return (pts, nrm) if return_normals else pts
+
+    def sample(self, k, rng):
+        """(k, 3) chart parameters of points spread over the region, rim included."""
+        return self.sample_points(k, rng) - self.center[None, :]
+
+    def sample_placements(self, k, rng):
+        """Chart parameters, points and normals of k points (:meth:`sample_points`,
+        whose normals come with the samples)."""
+        pts, nrm = self.sample_points(k, rng, return_normals=True)
+        return pts - self.center[None, :], pts, nrm
+
+    # -- exact inner maximisation -------------------------------------------
+
+    def _face_bounds(self, u, ctype: ContactType, mu: float, mu_s: float,
+                     smooth: bool | None = None) -> np.ndarray:
+        """(k,) upper bounds of ζ_i(u, ·) over each face's piece (supergradient bounds).
+
+        ζ_i is concave on each face's plane, so its linearisation at any point
+        of the plane bounds it above. Two bounds are taken and the smaller
+        kept: at the disc centre c_f over the disc (ζ + ‖g‖ a_f), and at the
+        triangle's centroid over the triangle (ζ + max over the three corners
+        of g·(v − centroid)) — the second is what makes pruning work on fine
+        meshes, where a face is much smaller than the disc.
+        """
+        u = np.asarray(u, float)
+        phi = u[3:]
+        z_c, g_c, d_c = self._zeta_grad_at(u, ctype, mu, mu_s, np.zeros((len(self.faces), 2)))
+        bound_disc = z_c + np.linalg.norm(g_c, axis=1) * self.disc_radius
+        P = np.asarray(self.tri2d)                                               # (k, 3, 2)
+        p0 = P.mean(axis=1)                                                      # (k, 2)
+        z_t, g_t, d_t = self._zeta_grad_at(u, ctype, mu, mu_s, p0)
+        rel = P - p0[:, None, :]
+        bound_tri = z_t + np.max(np.einsum("kvj,kj->kv", rel, g_t), axis=1)
+        use_tri = bound_tri < bound_disc
+        bound = np.where(use_tri, bound_tri, bound_disc)
+        if self.smooth if smooth is None else smooth:
+            # ζ_i is Lipschitz in n: |Δd_n| ≤ ‖δ‖‖Δn‖, ‖Δd_t‖ ≤ 2‖δ‖‖Δn‖, |Δd_s| ≤ ‖φ‖‖Δn‖,
+            # with ‖δ‖ ≤ ‖δ(x0)‖ + ‖φ‖·(distance from x0) on the piece; ‖Δn‖ ≤ normal_dev
+            R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
+            dmax = np.where(use_tri, np.linalg.norm(d_t, axis=1) + np.linalg.norm(phi) * R_tri,
+                            np.linalg.norm(d_c, axis=1) + np.linalg.norm(phi) * self.disc_radius)
+            if ctype is ContactType.FPC:
+                lip = dmax
+            else:
+                lip = (1.0 + 2.0 * mu) * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
+            bound = bound + lip * self.normal_dev
+        return bound
+
+    def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):
+        """ζ_i with each face's flat normal at in-face points p2 (k, 2), a supergradient
+        in p2 (k, 2) and the movement δ (k, 3) there.
+
+        ζ_i comes from :func:`~conegrasp.cones.margin.cone_law_partials`; the
+        gradient is its chain rule. With the flat normal n, d_s = nᵀφ does not
+        depend on p2, ∂d_n/∂p2 = Dᵀn and ∂d_t/∂p2 = Dᵀ(δ − d_n n)/d_t, with D =
+        dδ/dp2, so ∂ζ/∂p2 = ∂d_n/∂p2 + (∂ζ/∂d_t) ∂d_t/∂p2. At d_t = 0 the second
+        term is dropped (0 is a supergradient of −μ d_t there).
+        """
+        eps, phi = u[:3], u[3:]
+        n = self.normals
+        x = self.disc_center + np.einsum("kij,kj->ki", self.frames, p2)
+        delta = eps[None, :] + np.cross(phi[None, :], x)                         # (k, 3)
+        D = np.cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
+        dn = np.einsum("ij,ij->i", delta, n)
+        tv = delta - dn[:, None] * n                                              # tangential δ
+        dt = np.linalg.norm(tv, axis=1)
+        zeta, dz_dt, _ = cone_law_partials(TYPE_CODES[ctype], dn, dt, n @ phi, mu, mu_s)
+        w = np.where(dt > 0, dz_dt / np.where(dt > 0, dt, 1.0), 0.0)             # ∂ζ/∂d_t / d_t
+        g = np.einsum("ikj,ij->ik", D, n) + w[:, None] * np.einsum("ikj,ij->ik", D, tv)
+        return zeta, g, delta
+
+    def _into_face(self, j: int, p2, slack: float):
+        """Move in-face coordinates p2 towards the centroid until every edge of
+        triangle j holds with ``slack`` (the solver's answer may sit on or a hair
+        outside an edge), then back into the disc."""
+        A, b = self.lin_A[j], self.lin_b[j]
+        cen = self.tri2d[j].mean(axis=0)
+        gc = A @ cen - b                              # < 0 strictly
+        for _ in range(8):
+            gp = A @ p2 - b
+            need = (gp + slack) / np.where(gp - gc > 0, gp - gc, np.inf)
+            t = float(np.clip(np.max(need, initial=0.0), 0.0, 1.0))
+            p2 = p2 + t * (cen - p2)
+            nr = float(np.linalg.norm(p2))
+            if nr > self.disc_radius[j]:
+                p2 = p2 * (self.disc_radius[j] / nr)
+            if np.all(A @ p2 - b <= -0.5 * slack):
+                break
+        return p2
+
+    def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
+        """ζ_i and its gradient in the in-face coordinates p2 of local face j (smooth normal)."""
+        r = self.disc_center[j] + self.frames[j] @ p2
+        n, dn2 = self.face_normal(j, p2)
+        z, _, g_r, g_n = margin_grad(ctype, mu, mu_s, u, r, n)
+        return z, self.frames[j].T @ g_r + dn2.T @ g_n
+
+    def _polish_smooth(self, u, ctype, mu, mu_s, j: int, p2):
+        """Local max of ζ_i with the interpolated normal over triangle j ∩ disc, from p2.
+
+        ``p2`` is the exact maximiser with the face's flat normal (a concave
+        problem); with the Phong normal ζ_i is a small perturbation of it on
+        one face, so a local SLSQP solve from there is taken as the face's
+        maximum. Returns the better of start and polished point.
+        """
+        from scipy.optimize import minimize
+
+        u = np.asarray(u, float)
+        A, b, a2 = self.lin_A[j], self.lin_b[j], float(self.disc_radius[j]) ** 2
+        z0 = self._zeta_face(u, ctype, mu, mu_s, j, p2)[0]
+
+        def fun(x):
+            z, g = self._zeta_face(u, ctype, mu, mu_s, j, x)
+            return -z, -g
+
+        cons = [{"type": "ineq", "fun": lambda x: b - A @ x, "jac": lambda x: -A},
+                {"type": "ineq", "fun": lambda x: np.array([a2 - x @ x]),
+                 "jac": lambda x: -2.0 * x[None, :]}]
+        try:
+            res = minimize(fun, np.asarray(p2, float), jac=True, method="SLSQP", constraints=cons,
+                           options={"maxiter": SMOOTH_POLISH_ITER, "ftol": SMOOTH_POLISH_FTOL})
+        except (ValueError, np.linalg.LinAlgError):
+            return p2
+        x = res.x
+        scale = math.sqrt(a2) + 1.0
+        if (not np.all(np.isfinite(x)) or np.any(A @ x - b > POLISH_FEAS_REL * scale)
+                or x @ x > a2 * (1 + POLISH_FEAS_REL) + 1e-18):
+            return p2
+        return x if -res.fun > z0 else p2
+
+    def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
+        """max over r ∈ R of ζ_i(u, r): exact SOCP per clipped triangle, best face.
+
+        Returns
+        -------
+        p : (3,) float
+            Chart parameters (r − r0) of the maximiser.
+        zeta : float
+        """
+        if self.rho == 0:
+            return np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3))
+        best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
+        nudge = FACE_NUDGE * self.rho
+        # ζ_i is concave on each face's plane, so its tangent plane at the disc centre
+        # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
+        # best bound first and skipped once the bound cannot beat the best value found.
+        bound = self._face_bounds(np.asarray(u, float), ctype, mu, mu_s)
+        flat_bound = (self._face_bounds(np.asarray(u, float), ctype, mu, mu_s, smooth=False)
+                      if self.smooth else bound)
+        for j in np.argsort(-bound):
+            if self.disc_radius[j] <= 0:
+                continue
+            if bound[j] <= best[1]:
+                break
+            p2, z_flat = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
+                                      self.normals[j], float(self.disc_radius[j]),
+                                      self.lin_A[j], self.lin_b[j])
+            if self.smooth:
+                # the smooth ζ_i differs from the flat one by at most the Lipschitz term of the
+                # bound (lip · normal_dev); polish only if that can still beat the best
+                slack = bound[j] - flat_bound[j]
+                if z_flat + slack <= best[1]:
+                    continue
+                p2 = self._polish_smooth(u, ctype, mu, mu_s, j, p2)
+            p2 = self._into_face(j, p2, nudge)
+            r = self.disc_center[j] + self.frames[j] @ p2
+            self._pin(r - self.center, r, j)
+            z = self.margin(u, ctype, mu, mu_s, r - self.center)
+            if z > best[1]:
+                best = (r - self.center, z)
+        return best

@@ -1,0 +1,397 @@
+"""Is a triangle mesh an object? Validation and safe repair of a loaded mesh.
+
+A contact surface must be one closed, outward-oriented two-manifold that
+bounds one solid. :func:`validate_mesh` says in one line why a mesh is not;
+:func:`repair_mesh` fixes what can be fixed without changing the surface
+(seam-duplicated vertices, duplicate and zero-area faces, winding) and
+:func:`one_body` unites overlapping bodies (manifold3d's exact boolean) or
+picks one of several disjoint ones. Each repair is reported as a sentence.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from ...errors import InputError
+
+DEGENERATE_AREA_REL = 1e-12
+"""A face whose area is below this times the squared bounding-box diagonal is
+degenerate."""
+
+BOX_PAD_REL = 1e-12
+"""Padding of each face's bounding box, relative to the mesh's bounding-box
+diagonal, in the search for self-intersections (so that boxes that only touch
+still count as overlapping)."""
+
+def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
+    """Raise :class:`InputError` with a one-line reason if the mesh is unusable.
+
+    Checks, in order: non-empty, finite vertices, no degenerate (zero-area)
+    faces, every edge shared by exactly two faces (closed and manifold),
+    consistent winding, outward orientation (positive volume).
+    """
+    if len(mesh.faces) == 0:
+        raise InputError(where, "mesh has no faces")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError(where, "mesh has non-finite vertex coordinates")
+    diag = float(np.linalg.norm(mesh.extents))
+    if diag <= 0:
+        raise InputError(where, "mesh has zero size")
+    area = mesh.area_faces
+    bad = np.flatnonzero(area <= DEGENERATE_AREA_REL * diag ** 2)
+    rep = np.any(mesh.faces[:, [0, 1, 2]] == mesh.faces[:, [1, 2, 0]], axis=1)
+    bad = np.union1d(bad, np.flatnonzero(rep))
+    if bad.size:
+        raise InputError(where, f"mesh has {bad.size} degenerate (zero-area) face"
+                         f"{'s' if bad.size > 1 else ''}, e.g. face {int(bad[0])}")
+    counts = edge_use_counts(mesh)
+    if np.any(counts > 2):
+        raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
+                         "shared by more than two faces")
+    if np.any(counts == 1):
+        raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
+                         "(holes)")
+    if not mesh.is_winding_consistent:
+        raise InputError(where, "mesh faces are not consistently oriented (mixed winding)")
+    if mesh.volume <= 0:
+        raise InputError(where, "mesh faces are oriented inward (negative volume); "
+                         "flip the winding")
+
+
+
+
+MAX_SLIVER_REPAIRS = 1000
+"""Most degenerate faces :func:`repair_mesh` fixes one by one; beyond that the
+mesh is refused (remesh it)."""
+
+NEEDLE_RATIO = 1e-2
+"""A degenerate face whose shortest edge is below this fraction of its longest
+is a *needle* (its short edge is collapsed); otherwise it is a *cap* (a vertex
+on the opposite edge: that edge is flipped, which leaves the surface as it
+was)."""
+
+SELF_INTERSECTION_TOL = 1e-9
+"""Relative tolerance (of an edge's length) of the segment-triangle tests
+that look for self-intersections."""
+
+_REMEDY = ("repair it in a mesh tool (e.g. trimesh: mesh.fill_holes(), or "
+           "MeshLab/Blender 'make manifold') and save it again")
+
+
+def _degenerate(V, F, area_tol) -> np.ndarray:
+    """(k,) indices of faces with a repeated vertex or an area at most ``area_tol``."""
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    T = V[F]
+    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    return np.flatnonzero(rep | (area <= area_tol))
+
+
+def _fix_degenerate(V, F, area_tol, where):
+    """Remove zero-area faces without opening the surface.
+
+    A face with a repeated vertex index is dropped (its edge uses cancel). A
+    *needle* (one edge much shorter than the others, :data:`NEEDLE_RATIO`) has
+    that edge collapsed to its midpoint, which removes it and the face across
+    the short edge; a *cap* (a vertex lying on the opposite edge) has that
+    edge flipped with the neighbouring face, which replaces the two faces by
+    two that cover the same surface.
+
+    Returns
+    -------
+    V, F : arrays
+    counts : dict
+        ``dropped``, ``collapsed``, ``flipped``.
+    """
+    V, F = V.copy(), F.copy()
+    counts = {"dropped": 0, "collapsed": 0, "flipped": 0}
+    for _ in range(MAX_SLIVER_REPAIRS + 1):
+        bad = _degenerate(V, F, area_tol)
+        if bad.size == 0:
+            return V, F, counts
+        if sum(counts.values()) >= MAX_SLIVER_REPAIRS:
+            break
+        f = int(bad[0])
+        a, b, c = (int(x) for x in F[f])
+        if a == b or b == c or c == a:
+            F = np.delete(F, f, axis=0)
+            counts["dropped"] += 1
+            continue
+        P = V[[a, b, c]]
+        L = np.linalg.norm(P[[1, 2, 0]] - P, axis=1)        # edges a-b, b-c, c-a
+        k_short, k_long = int(np.argmin(L)), int(np.argmax(L))
+        corner = [a, b, c]
+        if L[k_short] <= NEEDLE_RATIO * L[k_long]:
+            i, j = corner[k_short], corner[(k_short + 1) % 3]
+            V[i] = 0.5 * (V[i] + V[j])
+            F[F == j] = i
+            counts["collapsed"] += 1
+            continue
+        # cap: flip the long edge p→q of this face with the face holding q→p
+        p, q, r = corner[k_long], corner[(k_long + 1) % 3], corner[(k_long + 2) % 3]
+        nb = np.flatnonzero(((F[:, 0] == q) & (F[:, 1] == p)) | ((F[:, 1] == q) & (F[:, 2] == p))
+                            | ((F[:, 2] == q) & (F[:, 0] == p)))
+        if nb.size != 1:
+            break
+        g = int(nb[0])
+        d = int(next(x for x in F[g] if x not in (p, q)))
+        F[f] = (p, d, r)
+        F[g] = (d, q, r)
+        counts["flipped"] += 1
+    n = _degenerate(V, F, area_tol).size
+    raise InputError(where, f"mesh has {n} degenerate (zero-area) face{'s' if n != 1 else ''} "
+                     f"that cannot be removed without opening the surface; remesh it "
+                     f"(e.g. MeshLab 'remove duplicate/zero-area faces', then close holes)")
+
+
+def _edge_report(mesh, where, repair_hint: str = "") -> None:
+    """Raise if ``mesh`` is not a closed two-manifold, with the remedy."""
+    counts = edge_use_counts(mesh)
+    if np.any(counts > 2):
+        raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
+                         f"shared by more than two faces{repair_hint}; {_REMEDY}")
+    if np.any(counts == 1):
+        raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
+                         f"(holes){repair_hint}; {_REMEDY}")
+
+
+def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
+    """Repair what can be repaired safely and say what was done.
+
+    In order: merge vertices duplicated at texture or normal seams (only if
+    the mesh is not closed without it), drop exact duplicate faces, remove
+    zero-area faces (:func:`_fix_degenerate`), make the winding consistent and
+    outward. Each step runs only when needed; the result must be a closed
+    two-manifold or :class:`InputError` names the remedy.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        As loaded (it is not modified).
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        Repaired copy (or the input, if nothing was needed).
+    repairs : list of str
+        One sentence per repair, e.g. ``"merged 332 vertices duplicated at
+        texture/normal seams"``.
+    """
+    repairs = []
+    m = mesh.copy()
+    if len(m.faces) == 0:
+        raise InputError(where, "mesh has no faces")
+    used = np.unique(m.faces)
+    if not np.all(np.isfinite(m.vertices[used])):
+        raise InputError(where, "mesh has non-finite vertex coordinates")
+    diag = float(np.linalg.norm(np.ptp(m.vertices[used], axis=0)))
+    if diag <= 0:
+        raise InputError(where, "mesh has zero size")
+    if not _closed(m):
+        n0 = len(np.unique(m.faces))
+        m.merge_vertices(merge_tex=True, merge_norm=True)
+        n1 = len(np.unique(m.faces))
+        if n1 < n0:
+            repairs.append(f"merged {n0 - n1} vertices duplicated at texture/normal seams")
+    keep = np.zeros(len(m.faces), bool)
+    keep[trimesh.grouping.unique_rows(np.sort(m.faces, axis=1))[0]] = True
+    if not keep.all():
+        n = int((~keep).sum())
+        m.update_faces(keep)
+        repairs.append(f"dropped {n} duplicate face{'s' if n > 1 else ''}")
+    area_tol = DEGENERATE_AREA_REL * diag ** 2
+    if _degenerate(m.vertices, m.faces, area_tol).size:
+        V, F, c = _fix_degenerate(np.asarray(m.vertices, float), np.asarray(m.faces, int),
+                                  area_tol, where)
+        m = trimesh.Trimesh(V, F, process=False)
+        m.remove_unreferenced_vertices()
+        parts = [f"{v} {k}" for k, v in (("dropped", c["dropped"]), ("collapsed (needles)",
+                 c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
+        repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
+    _edge_report(m, where)
+    if not m.is_winding_consistent:
+        before = np.asarray(m.faces).copy()
+        trimesh.repair.fix_winding(m)
+        if not m.is_winding_consistent:
+            raise InputError(where, "mesh faces cannot be oriented consistently (a non-orientable "
+                             f"surface); {_REMEDY}")
+        n = int(np.sum(np.any(np.asarray(m.faces) != before, axis=1)))
+        repairs.append(f"reoriented {n} faces for a consistent winding")
+    if m.volume < 0:
+        m.invert()
+        repairs.append("inverted the winding (faces pointed inward: negative volume)")
+    return m, repairs
+
+
+def _closed(mesh) -> bool:
+    """Every edge shared by exactly two faces."""
+    return bool(np.all(edge_use_counts(mesh) == 2))
+
+
+def edge_use_counts(mesh) -> np.ndarray:
+    """(e,) int: for each distinct undirected edge, how many face sides use it (sort-based)."""
+    E = np.sort(np.asarray(mesh.faces, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    code = np.sort(E[:, 0] * (int(E.max(initial=0)) + 1) + E[:, 1])
+    if code.size == 0:
+        return np.zeros(0, int)
+    starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
+    return np.diff(np.concatenate([starts, [code.size]]))
+
+
+def _candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a < b) of boxes [lo, hi] (n, 3) that overlap, by a uniform-grid hash.
+
+    The cell is the median box extent; a box is entered in every cell
+    it touches (all of them, enumerated with ``np.repeat``), boxes sharing a
+    cell are candidate pairs, and pairs whose boxes do not overlap are
+    dropped. Vectorised: no per-face Python work.
+    """
+    n = len(lo)
+    ext = np.max(hi - lo, axis=1)
+    cell = float(np.median(ext)) or float(np.max(ext)) or 1.0
+    origin = lo.min(axis=0)
+    i0 = np.floor((lo - origin) / cell).astype(np.int64)
+    i1 = np.floor((hi - origin) / cell).astype(np.int64)
+    span = i1 - i0 + 1                                             # (n, 3)
+    count = np.prod(span, axis=1)
+    owner = np.repeat(np.arange(n, dtype=np.int64), count)
+    k = np.arange(owner.size, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    sy, sz = span[owner, 1], span[owner, 2]
+    c = i0[owner] + np.stack([k // (sy * sz), (k // sz) % sy, k % sz], axis=1)
+    dims = i1.max(axis=0) + 1
+    keys = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+    order = np.lexsort((owner, keys))
+    keys, owner = keys[order], owner[order]
+    # all pairs within each run of equal keys: entry p pairs with p+1 .. end of its run
+    start = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
+    size = np.diff(np.concatenate([start, [len(keys)]]))
+    run_end = np.repeat(start + size, size)                        # (m,) one past the run
+    p = np.arange(len(keys), dtype=np.int64)
+    partners = run_end - p - 1
+    total = int(partners.sum())
+    if total == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    first = np.repeat(p, partners)
+    second = first + 1 + (np.arange(total, dtype=np.int64)
+                          - np.repeat(np.cumsum(partners) - partners, partners))
+    a, b = owner[first], owner[second]
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    code = np.sort(a * n + b)
+    code = code[np.concatenate([[True], code[1:] != code[:-1]])]
+    a, b = code // n, code % n
+    keep = (a != b) & np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+    return a[keep], b[keep]
+
+
+def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
+    """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``).
+
+    Candidate pairs are faces with overlapping bounding boxes
+    (:func:`_candidate_pairs`, a uniform-grid hash); pairs sharing a vertex
+    are skipped; each remaining pair is tested by the segment-triangle
+    (Möller–Trumbore) test of the three edges of each face against the
+    other. Coplanar overlaps are not detected.
+    """
+    T = np.asarray(mesh.triangles, float)
+    F = np.asarray(mesh.faces, np.int64)
+    pad = BOX_PAD_REL * float(np.linalg.norm(mesh.extents))
+    a, b = _candidate_pairs(T.min(axis=1) - pad, T.max(axis=1) + pad)
+    share = np.zeros(len(a), bool)
+    for i in range(3):
+        for j in range(3):
+            share |= F[a, i] == F[b, j]
+    a, b = a[~share], b[~share]
+    if a.size == 0:
+        return np.zeros((0, 2), int)
+    hit = np.zeros(len(a), bool)
+    for A, B in ((a, b), (b, a)):
+        for k in range(3):
+            P0, P1 = T[A, k], T[A, (k + 1) % 3]
+            hit |= _segment_hits_triangle(P0, P1, T[B])
+    pairs = np.stack([a[hit], b[hit]], axis=1)
+    return pairs[:limit]
+
+
+def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
+    """(k,) bool: segment P0[j]–P1[j] crosses the interior of triangle tri[j] (k, 3, 3)."""
+    d = P1 - P0
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    L = np.linalg.norm(d, axis=1) * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    ok = np.abs(det) > SELF_INTERSECTION_TOL * np.maximum(L, 1e-300)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = P0 - tri[:, 0]
+    u = inv * np.einsum("ij,ij->i", s, h)
+    q = np.cross(s, e1)
+    v = inv * np.einsum("ij,ij->i", d, q)
+    t = inv * np.einsum("ij,ij->i", e2, q)
+    eps = SELF_INTERSECTION_TOL
+    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+
+
+def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
+    """Make the object one rigid, closed surface with nothing buried inside.
+
+    The mesh is split into connected bodies. A body whose surface crosses
+    itself is refused. Several bodies are united with manifold3d's exact
+    boolean (``trimesh.boolean.union(engine="manifold")``): overlapping or
+    nested bodies become one solid whose surface holds no face inside the
+    object (a contact can never snap onto a buried face). If the union still
+    has several disjoint pieces the file must name one with ``body``: an
+    index into the pieces sorted by decreasing volume (0 = largest) or
+    ``largest``.
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+    repairs : list of str
+    """
+    repairs = []
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) <= 1:
+        bodies = [mesh]
+    for k, bd in enumerate(bodies):
+        hits = self_intersections(bd, limit=1)
+        if len(hits):
+            raise InputError(f"{where}.mesh", f"the surface of body {k} crosses itself (faces "
+                             f"{hits[0][0]} and {hits[0][1]}): such a surface bounds no solid; "
+                             "split it into closed bodies that may overlap (they are united), "
+                             "or fix it in a mesh tool")
+    if len(bodies) > 1:
+        for bd in bodies:
+            if bd.volume < 0:
+                bd.invert()
+        try:
+            union = trimesh.boolean.union(bodies, engine="manifold")
+        except Exception as exc:  # manifold3d missing or failing: say so
+            raise InputError(f"{where}.mesh", f"{len(bodies)} bodies could not be united "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+                             "install manifold3d or unite them in a mesh tool") from None
+        pieces = union.split(only_watertight=False) if len(union.faces) else []
+        if len(pieces) < len(bodies):
+            repairs.append(f"united {len(bodies)} overlapping bodies into "
+                           f"{len(pieces)} solid{'s' if len(pieces) > 1 else ''} (manifold3d "
+                           f"boolean union; {len(mesh.faces)} -> {len(union.faces)} faces)")
+        if len(pieces) == 1:
+            return pieces[0], repairs
+        pieces = sorted(pieces, key=lambda p: -abs(p.volume))
+        if body is None:
+            vols = ", ".join(f"{abs(p.volume):.4g}" for p in pieces[:5])
+            raise InputError(f"{where}.body", f"the mesh holds {len(pieces)} disjoint bodies "
+                             f"(volumes {vols}{', ...' if len(pieces) > 5 else ''}), not one rigid "
+                             "object; name one with body: INDEX (0 = largest) or body: largest")
+        if isinstance(body, str) and body.strip().lower() == "largest":
+            k = 0
+        elif isinstance(body, int) and not isinstance(body, bool) and 0 <= body < len(pieces):
+            k = body
+        else:
+            raise InputError(f"{where}.body", f"must be 'largest' or an index 0..{len(pieces) - 1} "
+                             f"(bodies sorted by decreasing volume), got {body!r}")
+        repairs.append(f"kept body {k} of {len(pieces)} disjoint bodies (volume "
+                       f"{abs(pieces[k].volume):.4g})")
+        return pieces[k], repairs
+    if body not in (None, 0, "largest"):
+        raise InputError(f"{where}.body", f"the mesh holds one body; body must be 0 or 'largest', "
+                         f"got {body!r}")
+    return mesh, repairs

@@ -1,0 +1,354 @@
+"""The surface of a meshed object: closest points, normals, sharp edges, ρ^U.
+
+A :class:`MeshSurface` wraps a validated, closed, outward-oriented
+:class:`trimesh.Trimesh`. Its inward normal on a face is minus the face's
+outward normal.
+
+Normal modes (``normals=``)
+    ``faces`` (default): the inward normal on a face is the face's own
+    normal; normals are piecewise constant and jump at every edge. On a
+    faceted smooth object (a tube with n facets around) a contact then meets
+    the neighbouring facet's normal about π·a/n early, and the worst case of
+    Problem 1 exploits these jumps, so ρ^S does not converge with resolution.
+    ``smooth``: Phong normals. Each face corner gets the angle-weighted mean
+    of the normals of the faces in its *smoothing group* (the faces around
+    the vertex joined to it across non-sharp edges); on a face the normal is
+    the normalised barycentric blend of its three corner normals, so it is
+    continuous across smooth edges and still jumps at sharp edges (a vertex
+    on a sharp edge has one normal per smooth side; a face bounded only by
+    sharp edges, like every face of the wedge, keeps its own normal). Contact
+    *positions* stay on the flat faces in both modes.
+
+Singular points
+    An edge is *sharp* when the angle between the normals of its two faces
+    exceeds the dihedral threshold ``sharp_angle`` (default
+    :data:`SHARP_ANGLE_DEG` = 30°; a face normal turning by less than that is
+    taken as a facet of a smooth surface, e.g. 32 facets around a cylinder
+    turn by 11.25°). A vertex is singular when it lies on a sharp edge or when
+    its angle defect (2π minus the sum of its face angles, the discrete
+    Gaussian curvature) exceeds :data:`VERTEX_DEFECT_DEG` in magnitude (cone
+    points). Sharp edges and singular vertices are the singular points of the
+    paper's regularity condition; ρ^U of a contact (:meth:`MeshSurface.rho_upper`)
+    is the radius at which its region R_i first reaches one.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+import trimesh
+
+from ...cones.models import as_vector
+from ...errors import InputError, RegionError
+from ...numerics import DEFAULT
+from ..base import RHO_UPPER_SLACK, Surface
+from .region import MeshRegion
+from .repair import validate_mesh
+from .triangles import closest_on_triangles, point_segment_distance
+
+SHARP_ANGLE_DEG = 30.0
+"""Default dihedral threshold (degrees) between adjacent face normals above
+which an edge is sharp (singular)."""
+
+VERTEX_DEFECT_DEG = 30.0
+"""Angle defect (degrees) above which a vertex not on a sharp edge is a
+singular cone point."""
+
+SNAP_TOLERANCE_REL = 1e-2
+"""Default snap tolerance: a contact may be at most this fraction of the
+mesh's bounding-box diagonal away from the surface."""
+
+NORMAL_MODES = ("faces", "smooth")
+"""Normal fields of a mesh: ``faces`` (piecewise constant, each face's own
+normal) or ``smooth`` (Phong: interpolated vertex normals, continuous across
+smooth edges, split at sharp edges)."""
+
+
+class MeshSurface(Surface):
+    """A closed triangle mesh on which contacts slide.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Closed, consistently and outwardly oriented (validated here).
+    sharp_angle : float
+        Dihedral threshold in degrees for sharp edges (default
+        :data:`SHARP_ANGLE_DEG`).
+    snap_tol : float, optional
+        Largest distance (length units) of a contact from the surface for
+        :meth:`snap` (default :data:`SNAP_TOLERANCE_REL` × bounding-box
+        diagonal).
+    name : str
+    where : str
+        Field prefix for error messages.
+    normals : {"faces", "smooth"}
+        Normal field (:data:`NORMAL_MODES`). ``faces``: each face's own
+        normal. ``smooth``: Phong normals for meshes approximating smooth
+        surfaces — see the module docstring.
+
+    Attributes
+    ----------
+    triangles : (F, 3, 3) float
+        Corners of each face.
+    inward : (F, 3) float
+        Inward unit normal of each face.
+    face_centroids : (F, 3) float
+    face_radii : (F,) float
+        Each face lies within ``face_radii[f]`` of ``face_centroids[f]`` (the
+        bounds :func:`~conegrasp.surfaces.mesh.triangles.closest_on_triangles`
+        prunes with).
+    corner_normals : (F, 3, 3) float
+        Inward unit normal at each corner of each face (all equal to the face
+        normal in ``faces`` mode).
+    """
+
+    kind = "mesh"
+
+    def __init__(self, mesh: trimesh.Trimesh, sharp_angle: float = SHARP_ANGLE_DEG,
+                 snap_tol: float | None = None, name: str = "", where: str = "object.mesh",
+                 normals: str = "faces"):
+        if not isinstance(mesh, trimesh.Trimesh):
+            raise InputError(where, "must be a triangle mesh")
+        if normals not in NORMAL_MODES:
+            raise InputError(f"{where.rsplit('.', 1)[0] if '.' in where else where}.normals",
+                             f"must be one of {', '.join(NORMAL_MODES)} (got {normals!r})")
+        self.normal_mode = normals
+        self.repairs = []
+        sharp_angle = float(sharp_angle)
+        if not 0.0 < sharp_angle < 180.0:
+            raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
+        validate_mesh(mesh, where)
+        self.mesh = mesh
+        self.name = name
+        self.sharp_angle = sharp_angle
+        self.diag = float(np.linalg.norm(mesh.extents))
+        self.snap_tol = SNAP_TOLERANCE_REL * self.diag if snap_tol is None else float(snap_tol)
+        self.triangles = np.asarray(mesh.triangles, float)            # (F, 3, 3)
+        self.face_centroids = self.triangles.mean(axis=1)             # (F, 3)
+        self.face_radii = np.max(np.linalg.norm(self.triangles - self.face_centroids[:, None, :],
+                                                axis=2), axis=1)      # (F,)
+        self.inward = -np.asarray(mesh.face_normals, float)           # (F, 3)
+        adj = np.asarray(mesh.face_adjacency, int)                    # (A, 2)
+        self.adj = adj
+        self.adj_edges = np.asarray(mesh.face_adjacency_edges, int)   # (A, 2)
+        self.adj_angles = np.asarray(mesh.face_adjacency_angles, float)
+        self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
+        defect = np.asarray(mesh.vertex_defects, float)
+        sv = np.zeros(len(mesh.vertices), bool)
+        sv[self.adj_edges[self.sharp].ravel()] = True
+        sv |= np.abs(defect) > math.radians(VERTEX_DEFECT_DEG)
+        self.singular_vertex = sv
+        # CSR adjacency: for each face, the adjacency rows it belongs to
+        F = len(mesh.faces)
+        rows = np.concatenate([np.arange(len(adj)), np.arange(len(adj))])
+        owner = np.concatenate([adj[:, 0], adj[:, 1]])
+        other = np.concatenate([adj[:, 1], adj[:, 0]])
+        order = np.argsort(owner, kind="stable")
+        self._nb_face = other[order]
+        self._nb_row = rows[order]
+        self._nb_ptr = np.searchsorted(owner[order], np.arange(F + 1))
+        self.corner_normals = (self._smooth_corner_normals() if normals == "smooth"
+                               else np.repeat(self.inward[:, None, :], 3, axis=1))  # (F, 3, 3)
+
+    def _smooth_corner_normals(self) -> np.ndarray:
+        """(F, 3, 3) inward unit normals at each face's three corners (Phong).
+
+        The faces around a vertex are split into *smoothing groups*: faces
+        joined through non-sharp edges at that vertex. A corner's normal is
+        the angle-weighted mean of the face normals of its group, so a vertex
+        on a sharp edge has one normal per smooth side and a face whose edges
+        are all sharp keeps its own normal at every corner.
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        faces = np.asarray(self.mesh.faces, int)
+        F = len(faces)
+        keep = ~self.sharp
+        fa, fb = self.adj[keep, 0], self.adj[keep, 1]
+        ii, jj = [], []
+        for col in (0, 1):
+            v = self.adj_edges[keep, col]
+            ka = np.argmax(faces[fa] == v[:, None], axis=1)
+            kb = np.argmax(faces[fb] == v[:, None], axis=1)
+            ii.append(3 * fa + ka); jj.append(3 * fb + kb)
+        ii, jj = np.concatenate(ii), np.concatenate(jj)
+        g = coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(3 * F, 3 * F))
+        _, label = connected_components(g, directed=False)
+        w = np.asarray(self.mesh.face_angles, float).reshape(-1)            # (3F,)
+        contrib = w[:, None] * np.repeat(self.inward, 3, axis=0)            # (3F, 3)
+        acc = np.zeros((label.max() + 1, 3))
+        np.add.at(acc, label, contrib)
+        acc /= np.linalg.norm(acc, axis=1, keepdims=True)
+        return acc[label].reshape(F, 3, 3)
+
+    def normal_at(self, point, face: int) -> np.ndarray:
+        """(3,) inward unit normal at a point of a face (its own normal in ``faces`` mode).
+
+        In ``smooth`` mode: the normalised barycentric interpolation of the
+        face's corner normals (Phong normal), continuous across smooth edges.
+        """
+        if self.normal_mode == "faces":
+            return self.inward[face].copy()
+        bary = trimesh.triangles.points_to_barycentric(self.triangles[face][None],
+                                                       np.asarray(point, float)[None])[0]
+        m = bary @ self.corner_normals[face]
+        return m / np.linalg.norm(m)
+
+    # -- geometry ----------------------------------------------------------
+
+    @property
+    def sharp_edges(self) -> np.ndarray:
+        """(k, 2) int: vertex indices of the sharp edges."""
+        return self.adj_edges[self.sharp]
+
+    def closest(self, point):
+        """Closest surface point, inward normal of its face, distance."""
+        pt, n, d, _ = self.closest_face(point)
+        return pt, n, d
+
+    def closest_face(self, point):
+        """Like :meth:`closest`, also returning the face index."""
+        point = np.asarray(point, float).reshape(3)
+        f, pt, dist = closest_on_triangles(point, self.triangles, self.face_centroids,
+                                           self.face_radii)
+        pt = np.asarray(pt, float)
+        return pt, self.normal_at(pt, f), dist, f
+
+    def snap(self, position, where: str = "contact", tol: float | None = None):
+        """Snap a planned contact position onto the mesh.
+
+        Parameters
+        ----------
+        position : (3,) float
+        where : str
+            Field prefix, e.g. ``"contacts[2]"``.
+        tol : float, optional
+            Largest accepted distance (default ``self.snap_tol``).
+
+        Returns
+        -------
+        point : (3,) float
+            Closest surface point.
+        normal : (3,) float
+            Inward unit normal of the mesh there.
+
+        Raises
+        ------
+        InputError
+            ``<where>.position`` if the position is farther than ``tol``.
+        """
+        p = as_vector(position, 3, f"{where}.position")
+        tol = self.snap_tol if tol is None else float(tol)
+        pt, n, d, _ = self.closest_face(p)
+        if d > tol:
+            raise InputError(f"{where}.position", f"is {d:.4g}{self._u} away from the object mesh "
+                             f"(snap tolerance {tol:.4g}{self._u}; are positions and mesh in "
+                             f"the same unit? see 'units')")
+        return pt, n
+
+    # -- regions and regularity --------------------------------------------
+
+    def _reach(self, center, start_face: int, limit: float, cross_sharp: bool):
+        """Minimax Dijkstra from ``start_face``.
+
+        Returns
+        -------
+        reach : dict face -> radius at which the face joins the region
+        singular : (float, dict)
+            Smallest radius at which the region reaches a singular point
+            (inf if none within ``limit``) and a description of it.
+        """
+        V = self.mesh.vertices
+        E = self.adj_edges
+        d_edge = point_segment_distance(center, V[E[:, 0]], V[E[:, 1]])
+        faces = self.mesh.faces
+        best_sing = (math.inf, {})
+        reach = {}
+        heap = [(0.0, start_face)]
+        while heap:
+            r, f = heapq.heappop(heap)
+            if f in reach or r > limit:
+                continue
+            if r >= best_sing[0] and not cross_sharp:
+                break
+            reach[f] = r
+            # singular vertices of this face
+            for v in faces[f]:
+                if self.singular_vertex[v]:
+                    rv = max(r, float(np.linalg.norm(V[v] - center)))
+                    if rv < best_sing[0]:
+                        best_sing = (rv, {"kind": "vertex", "vertex": int(v),
+                                          "point": V[v].tolist()})
+            for k in range(self._nb_ptr[f], self._nb_ptr[f + 1]):
+                g, row = int(self._nb_face[k]), int(self._nb_row[k])
+                rg = max(r, float(d_edge[row]))
+                if self.sharp[row]:
+                    if rg < best_sing[0]:
+                        best_sing = (rg, {"kind": "edge", "vertices": E[row].tolist(),
+                                          "dihedral_deg": math.degrees(self.adj_angles[row]),
+                                          "faces": [int(f), g]})
+                    if not cross_sharp:
+                        continue
+                if g not in reach and rg <= limit:
+                    heapq.heappush(heap, (rg, g))
+        return reach, best_sing
+
+    def rho_upper_info(self, center) -> tuple[float, dict]:
+        """ρ^U at ``center`` and the singular feature the region first reaches.
+
+        Returns
+        -------
+        rho_upper : float
+            Radius at which the connected region around ``center`` first
+            reaches a sharp edge or singular vertex (inf if never).
+        feature : dict
+            ``kind`` ("edge" or "vertex"), its vertices, dihedral angle (deg).
+        """
+        pt, _, _, f = self.closest_face(center)
+        _, (ru, feat) = self._reach(pt, f, math.inf, cross_sharp=False)
+        return ru, feat
+
+    def rho_upper(self, center) -> float:
+        """ρ^U: radius at which the region around ``center`` first meets a singular point."""
+        return self.rho_upper_info(center)[0]
+
+    def region(self, center, rho: float, where: str = "contact", allow_singular: bool = False,
+               on_surface_tol: float = DEFAULT.on_surface) -> "MeshRegion":
+        """R = connected part of S ∩ ball(center, ρ) holding ``center`` (eq. (11)).
+
+        Raises
+        ------
+        InputError
+            ``center`` farther than ``on_surface_tol`` (relative) from the mesh.
+        RegionError
+            ρ > ρ^U, unless ``allow_singular`` (then the region crosses sharp
+            edges, each face keeping its own normal).
+        """
+        center = np.asarray(center, float)
+        pt, n, dist, f = self.closest_face(center)
+        if dist > on_surface_tol * max(1.0, float(np.linalg.norm(center))):
+            raise InputError(f"{where}.position", f"is {dist:.3g}{self._u} away from its mesh surface")
+        rho = float(rho)
+        reach, (ru, feat) = self._reach(pt, f, rho, cross_sharp=allow_singular)
+        if not allow_singular and rho > ru * (1 + RHO_UPPER_SLACK):
+            if feat.get("kind") == "edge":
+                dih = feat["dihedral_deg"]
+                what = f"a sharp edge (dihedral {dih:.1f} deg)"
+                angle = f"object.sharp_angle: {math.ceil(dih + 0.5):.0f} (edges up to it count as smooth)"
+            else:
+                what = "a singular vertex (cone point)"
+                angle = "object.sharp_angle above its dihedrals"
+            raise RegionError(f"{where}.rho", f"radius {rho:g}{self._u} reaches {what} of the mesh "
+                              f"at rho^U = {ru:.6g}{self._u}; ways out: {angle}, allow_singular: "
+                              "true (regions cross sharp edges), or object.normals: smooth with a "
+                              "larger sharp_angle (for a coarse mesh of a smooth object)", ru)
+        return MeshRegion(self, pt, n, rho, sorted(reach), f)
+
+    def _make_region(self, center, normal, rho):
+        return self.region(center, rho, allow_singular=True)
+
+    def to_spec(self) -> dict:
+        return {"type": "mesh"} if self.normal_mode == "faces" else {"type": "mesh", "normals": "smooth"}

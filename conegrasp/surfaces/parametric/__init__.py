@@ -1,0 +1,76 @@
+"""Parametric contact surfaces r(φ, ϕ) and their regions (paper Example 2, eq. (11)).
+
+A patch is a map r : D → R³ of two parameters p = (p1, p2) (the paper's φ, ϕ)
+over a box domain D (either parameter may be periodic). Its inward unit
+normal is built from the partial derivatives,
+
+    n(p) = σ (r_1 × r_2) / ‖r_1 × r_2‖,     σ = ``orientation`` = ±1,
+
+and the region of a contact planned at r0 = r(p0) is the part of the patch
+inside the *Euclidean* ball of radius ρ (eq. (11)) — a ball in space, not a
+box in parameter space:
+
+    R = {r(p) : p ∈ D, ‖r(p) − r0‖ ≤ ρ}.
+
+Regularity (the paper's ρ^U)
+    A region must hold only regular points of the patch: :meth:`rho_upper`
+    is the radius at which the ball first reaches the boundary of the domain
+    (non-periodic parameters only) or a singular point (r_1 × r_2 = 0, e.g. a
+    sphere's poles). :meth:`Surface.region` raises
+    :class:`~conegrasp.errors.RegionError` past it.
+
+Classes
+    :class:`ParametricSurface` takes Python callables (general patches);
+    :class:`Cylinder`, :class:`Torus` and :class:`Sphere` have analytic
+    formulas (points, normals, both Jacobians, closest points, ρ^U) and keep
+    their shape parameters as plain attributes (``center``, ``axis``,
+    ``x_dir``, ``y_dir``, ``radius``/``major_radius``/``minor_radius``,
+    parameter ranges, ``side``, ``side_sign``, ``orientation``) so that other modules can
+    model them algebraically.
+
+Grasp-file keys (``surface: {type: ..., ...}``; angles in radians, lengths in
+the grasp's unit; every key except the shape's size is optional):
+
+``cylinder``
+    ``center`` (a point on the axis), ``axis``, ``radius``; ``x_dir`` (the
+    direction of angle 0, default: any normal to the axis), ``y_dir``
+    (direction of angle π/2, default ``axis × x_dir``), ``angle_range``
+    ([lo, hi], default the full circle, periodic), ``length_range``
+    ([lo, hi] of the axial coordinate s, default unbounded), ``side``
+    (``outside``: the object is inside the cylinder, the normal points
+    to the axis; ``inside``: a bore; default: inferred from the contact's
+    normal). r(φ, s) = center + radius (cos φ x_dir + sin φ y_dir) + s axis.
+``torus``
+    ``center``, ``axis`` (symmetry axis), ``major_radius``, ``minor_radius``;
+    ``x_dir``, ``y_dir`` (in the equatorial plane), ``tube_range`` (range
+    of the tube angle φ), ``sweep_range`` (range of the sweep angle ϕ),
+    ``side``. r(φ, ϕ) = center + (R + a cos φ) d(ϕ) + a sin φ axis with
+    d(ϕ) = cos ϕ x_dir + sin ϕ y_dir (the paper's S2).
+``sphere``
+    ``center``, ``radius``; ``axis`` (polar axis, default z), ``x_dir``,
+    ``polar_range`` (θ, default [0, π]), ``azimuth_range`` (φ, default full),
+    ``side``. r(θ, φ) = center + radius (sin θ cos φ x_dir + sin θ sin φ y_dir
+    + cos θ axis); the poles are singular.
+
+Python users build a general patch with :class:`ParametricSurface`.
+
+Modules
+    ``surface`` (:class:`ParametricSurface`: geometry, closest points, ρ^U),
+    ``region`` (:class:`PatchRegion`: the region and its best placement),
+    ``shapes`` (:class:`Cylinder`, :class:`Torus`, :class:`Sphere`),
+    ``parse`` (the grasp-file parsers). Every public name is importable from
+    here.
+"""
+
+
+from __future__ import annotations
+
+from .region import (BOUNDARY_BISECTIONS, DISTINCT_REL, N_CACHED_SAMPLES, N_REFINE, REFINE_FTOL,
+                     REFINE_MAXITER, WARM_START_TIE, PatchRegion)
+from .surface import (CLOSEST_TOL, CURVE_SCAN, CURVE_XATOL, FD_STEP, GRID, SINGULAR_REL, TWO_PI,
+                      ParametricSurface, check_range, min_distance_to_curve)
+from .shapes import PARALLEL_TOL, Cylinder, Sphere, Torus
+from .parse import NORMAL_MATCH_TOL, parse_cylinder, parse_sphere, parse_torus
+
+__all__ = ["ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere",
+           "parse_cylinder", "parse_torus", "parse_sphere"]
