@@ -105,8 +105,11 @@ class Region(ABC):
         p is clipped to :meth:`bounds`; if r(p) is then outside the ball, p is
         moved along the segment from :meth:`initial` (the planned point) to
         the last point of the segment in the ball: the root s of
-        ρ² − ‖r(c + s (p − c)) − r0‖² on [0, 1] (Brent's method, then a step
-        back until the gap is non-negative).
+        g(s) = ρ² − ‖r(c + s (p − c)) − r0‖² on [0, 1]. Brent's method finds
+        it to :data:`PULL_INSIDE_XTOL`; a bisection of that small bracket then
+        ends on the largest double s with g(s) ≥ 0 whose next double has
+        g < 0 (the point a bisection of [0, 1] to machine precision ends on,
+        so answers do not depend on the root finder's last digits).
 
         Parameters
         ----------
@@ -134,11 +137,21 @@ class Region(ABC):
         if gap(0.0) < 0:       # the planned point itself is outside: nothing to pull towards
             return c
         s = brentq(gap, 0.0, 1.0, xtol=PULL_INSIDE_XTOL)
-        step = 2.0 * (PULL_INSIDE_XTOL + 4.0 * np.finfo(float).eps * s)
-        while s > 0 and gap(s) < 0:
-            s = max(s - step, 0.0)
-            step *= 2.0
-        return c + s * (p - c)
+        tol = 2.0 * (PULL_INSIDE_XTOL + 4.0 * np.finfo(float).eps * s)
+        a, b = max(s - tol, 0.0), min(s + tol, 1.0)
+        if gap(a) < 0:
+            a = 0.0
+        if gap(b) >= 0:
+            b = 1.0
+        while True:            # invariant g(a) ≥ 0 > g(b); stops on adjacent doubles
+            mid = 0.5 * (a + b)
+            if not a < mid < b:
+                break
+            if gap(mid) >= 0:
+                a = mid
+            else:
+                b = mid
+        return c + a * (p - c)
 
     @abstractmethod
     def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
