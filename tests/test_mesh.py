@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from conegrasp.cones.models import ContactType
+from conegrasp.cones.margin import contact_margins
+from conegrasp.cones.models import TYPE_CODES, ContactType
 from conegrasp.errors import InputError, RegionError
 from conegrasp.data.examples import wedge_problem
 from conegrasp.data.test_objects import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
@@ -281,6 +282,44 @@ def test_best_placement_beats_every_sample_on_curved_mesh(ctype):
         assert rg.margin(u, ctype, 0.4, 0.3, p) == z
         zs = [rg.margin(u, ctype, 0.4, 0.3, q) for q in rg.sample(300, rng)]
         assert z >= max(zs) - 1e-9
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_face_margin_and_supergradient(ctype):
+    """MeshRegion's per-face ζ_i (flat normals) is the reference law of cones.margin, and
+    its gradient in the in-face coordinates matches central finite differences."""
+    s = MeshSurface(pipe_mesh(16))
+    pt, _ = s.snap(PIPE_CONTACTS[1])
+    rg = s.region(pt, 3.0)
+    k = len(rg.faces)
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        p2 = rng.normal(size=(k, 2))
+        z, g, delta = rg._zeta_grad_at(u, ctype, 0.4, 0.3, p2)
+        x = rg.disc_center + np.einsum("kij,kj->ki", rg.frames, p2)
+        ref = contact_margins(u, x, rg.normals, np.full(k, TYPE_CODES[ctype]), np.full(k, 0.4),
+                              np.full(k, 0.3))
+        np.testing.assert_allclose(z, ref, atol=1e-14)
+        np.testing.assert_allclose(delta, u[:3] + np.cross(u[3:], x), atol=1e-14)
+        h = 1e-6
+        for j in range(2):
+            e = np.zeros((k, 2)); e[:, j] = h
+            fd = (rg._zeta_grad_at(u, ctype, 0.4, 0.3, p2 + e)[0]
+                  - rg._zeta_grad_at(u, ctype, 0.4, 0.3, p2 - e)[0]) / (2 * h)
+            smooth = np.abs(fd - g[:, j]) < 1e-6
+            # away from the kinks (d_t = 0, SFCl's switch) the law is smooth: they agree
+            assert np.mean(smooth) > 0.9, (ctype, j)
+
+
+def test_sample_placements_are_sample_points(wedge_surface):
+    rg = wedge_surface.region([-25.0, 25.0, 15.0], 4.0)
+    P, R, N = rg.sample_placements(30, np.random.default_rng(2))
+    pts, nrm = rg.sample_points(30, np.random.default_rng(2), return_normals=True)
+    np.testing.assert_array_equal(R, pts)
+    np.testing.assert_array_equal(N, nrm)
+    np.testing.assert_array_equal(P, pts - rg.center)
+    assert rg.surface_kind == "mesh"
 
 
 def test_region_zero_radius_is_the_point(wedge_surface):
