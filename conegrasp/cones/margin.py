@@ -39,6 +39,24 @@ from ..numerics import cross, skew
 from .models import TYPE_CODES, ContactType
 
 
+def _by_type(code, choices, default):
+    """``np.select`` over the type code(s): ``choices[k]`` where code == k, else ``default``.
+
+    With one code for all contacts the branch is picked directly (and
+    broadcast to np.select's shape): np.select then costs far more than the
+    arithmetic (single contacts of the disc and mesh-face placements, the
+    NLP's gradients; all faces of one mesh contact).
+    """
+    if code.ndim == 0:
+        k = int(code)
+        pick = choices[k] if 0 <= k < len(choices) else default
+        shape = np.broadcast_shapes(*(np.shape(c) for c in choices), np.shape(default))
+        if not shape:
+            return np.asarray(pick, dtype=float)
+        return np.array(np.broadcast_to(pick, shape), dtype=float)
+    return np.select([code == k for k in range(len(choices))], choices, default)
+
+
 def cone_law(code, d_n, d_t, d_s, mu, mu_s):
     """ζ_i from the movement components (see the module docstring).
 
@@ -57,8 +75,7 @@ def cone_law(code, d_n, d_t, d_s, mu, mu_s):
     code = np.asarray(code)
     fric = np.multiply(mu, d_t)
     tors = np.multiply(mu_s, d_s)
-    h = np.select([code == 0, code == 1, code == 2],
-                  [0.0, fric, np.maximum(fric, np.abs(tors))], np.hypot(fric, tors))
+    h = _by_type(code, [0.0, fric, np.maximum(fric, np.abs(tors))], np.hypot(fric, tors))
     return np.subtract(d_n, h)
 
 
@@ -77,12 +94,10 @@ def cone_law_partials(code, d_n, d_t, d_s, mu, mu_s):
     h = np.hypot(fric, tors)
     safe = np.where(h > 0, h, 1.0)
     friction_side = fric >= np.abs(tors)
-    dz_dt = np.select([code == 0, code == 1, code == 2],
-                      [0.0, -mu, np.where(friction_side, -mu, 0.0)],
-                      np.where(h > 0, -mu * fric / safe, 0.0))
-    dz_ds = np.select([code == 0, code == 1, code == 2],
-                      [0.0, 0.0, np.where(friction_side, 0.0, -mu_s * np.sign(tors))],
-                      np.where(h > 0, -mu_s * tors / safe, 0.0))
+    dz_dt = _by_type(code, [0.0, -mu, np.where(friction_side, -mu, 0.0)],
+                     np.where(h > 0, -mu * fric / safe, 0.0))
+    dz_ds = _by_type(code, [0.0, 0.0, np.where(friction_side, 0.0, -mu_s * np.sign(tors))],
+                     np.where(h > 0, -mu_s * tors / safe, 0.0))
     return zeta, dz_dt, dz_ds
 
 
