@@ -73,4 +73,8 @@ from .shapes import PARALLEL_TOL, Cylinder, Sphere, Torus
 from .parse import NORMAL_MATCH_TOL, parse_cylinder, parse_sphere, parse_torus
 
 __all__ = ["ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere",
-           "parse_cylinder", "parse_torus", "parse_sphere"]
+           "parse_cylinder", "parse_torus", "parse_sphere", "check_range",
+           "min_distance_to_curve", "TWO_PI", "FD_STEP", "GRID", "SINGULAR_REL", "CURVE_SCAN",
+           "CURVE_XATOL", "CLOSEST_TOL", "N_CACHED_SAMPLES", "N_REFINE", "BOUNDARY_BISECTIONS",
+           "DISTINCT_REL", "WARM_START_TIE", "REFINE_FTOL", "REFINE_MAXITER", "PARALLEL_TOL",
+           "NORMAL_MATCH_TOL"]
