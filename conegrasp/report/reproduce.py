@@ -221,7 +221,7 @@ def _paper_point_check(name: str, problem) -> dict:
     Rp, Np = [], []
     for rg, s, r in zip(problem.regions(rho), problem.surfaces, R):
         if hasattr(s, "params_of"):
-            p = rg._pull_inside(s.params_of(r))
+            p = rg.pull_inside(s.params_of(r))
         else:
             pt = s.closest(r)[0]
             e = pt - rg.center

@@ -166,6 +166,9 @@ class PatchRegion(Region):
         return contact_margins(np.asarray(u, float), R, N, np.full(k, TYPE_CODES[ctype]),
                         np.full(k, float(mu)), np.full(k, float(mu_s)))
 
+    #: former private name of :meth:`Region.pull_inside` (kept for callers written before)
+    _pull_inside = Region.pull_inside
+
     def best_placement(self, u, ctype, mu, mu_s, p_start=None):
         """Maximise ζ_i(u, r(p)) over the region for a fixed twist u.
 
