@@ -32,7 +32,7 @@ from ..oracle import Oracle
 from ..solvers.scip_ import (DEFAULT_TIME_LIMIT, SCIP_FEASTOL, SCIP_FEASTOL_CURVED_SIGN,
                              build_global_model, curved_kind, run_scip, safety_margin)
 from ..uncertain import UncertainGrasp
-from .local import decoupled_local, pull_inside
+from .local import decoupled_local
 from .placement import Evaluator, say
 from ..verdict import Verdict
 from .result import Problem1Result
@@ -113,12 +113,12 @@ def verify_witness(problem: UncertainGrasp, kappa: float, rho: float, u, ps, *,
     ev = Evaluator(problem, kappa, regions)
     u = np.asarray(u, float)
     u = u / np.linalg.norm(u)
-    ps = [pull_inside(rg, p) for rg, p in zip(regions, _region_params(regions, ps))]
+    ps = [rg.pull_inside(p) for rg, p in zip(regions, _region_params(regions, ps))]
     z = float(np.min(ev.zetas(u, ps)))
     if polish:
         oracle = Oracle(tol=tol, value=False, rng=rng)
         u2, ps2, z2, _ = decoupled_local(ev, kappa, u, oracle, max_iter=20)
-        ps2 = [pull_inside(rg, p) for rg, p in zip(regions, ps2)]
+        ps2 = [rg.pull_inside(p) for rg, p in zip(regions, ps2)]
         u2 = u2 / np.linalg.norm(u2)
         z2 = float(np.min(ev.zetas(u2, ps2)))
         if z2 > z:

@@ -103,29 +103,8 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300):
     u = unit(u)
     ps = [np.asarray(p, float) for p in ps]
     # keep the parameters feasible (tiny SLSQP violations)
-    ps = [pull_inside(rg, p) for rg, p in zip(ev.regions, ps)]
+    ps = [rg.pull_inside(p) for rg, p in zip(ev.regions, ps)]
     return u, ps, float(np.min(ev.zetas(u, ps)))
-
-
-def pull_inside(rg, p):
-    """Parameters p moved into the region (box bounds, then the ball along the ray to the centre)."""
-    if rg.dim == 0:
-        return p
-    lo = np.array([b[0] if b[0] is not None else -np.inf for b in rg.bounds()])
-    hi = np.array([b[1] if b[1] is not None else np.inf for b in rg.bounds()])
-    p = np.clip(p, lo, hi)
-    if rg.ball_gap(p)[0] >= 0:
-        return p
-    # bisect towards the centre parameters
-    c = rg.initial()
-    a, b = 0.0, 1.0
-    for _ in range(60):
-        mid = 0.5 * (a + b)
-        if rg.ball_gap(c + mid * (p - c))[0] >= 0:
-            a = mid
-        else:
-            b = mid
-    return c + a * (p - c)
 
 
 # ---------------------------------------------------------------------------

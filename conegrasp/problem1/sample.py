@@ -109,19 +109,6 @@ def _as_budget(budget) -> SampleBudget:
     raise InputError("budget", "must be a SampleBudget or a mapping of its fields")
 
 
-def _region_points(rg, k: int, rng):
-    """Parameters, points and normals of k points in a region (rim included)."""
-    if rg.dim == 0:
-        r, n, _, _ = rg.evaluate(np.zeros(0))
-        return np.zeros((k, 0)), np.repeat(r[None], k, 0), np.repeat(n[None], k, 0)
-    if hasattr(rg, "sample_points"):  # meshes: normals come with the samples
-        pts, nrm = rg.sample_points(k, rng, return_normals=True)
-        return pts - rg.center[None, :], pts, nrm
-    P = rg.sample(k, rng)
-    R, N = zip(*[rg.evaluate(p)[:2] for p in P])
-    return P, np.array(R), np.array(N)
-
-
 def _score(ev: Evaluator, twists, R, N):
     """max over twists of min_i ζ_i for joint placements R, N of shape (s, m, 3).
 
@@ -213,7 +200,7 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
             R, N = ev.placement(ps)
             cand.append((float(np.min(ev.zetas(u, ps))), u, ps, R, N))
         # random joint placements, screened by the twist pool
-        per = [_region_points(rg, budget.per_contact, rng) for rg in regions]
+        per = [rg.sample_placements(budget.per_contact, rng) for rg in regions]
         idx = rng.integers(0, budget.per_contact, size=(budget.samples, m))
         R = np.stack([per[i][1][idx[:, i]] for i in range(m)], axis=1)
         N = np.stack([per[i][2][idx[:, i]] for i in range(m)], axis=1)

@@ -202,20 +202,20 @@ def _disc(center, e1, e2, radius, k=64):
 
 def _object_parts(problem, around: float) -> list:
     """Named triangle sets for the object surfaces (deduplicated)."""
+    from ..surfaces import ParametricSurface, Plane
     from ..surfaces.base import Surface
 
     parts, seen = [], set()
     for c, s in zip(problem.grasp.contacts, problem.surfaces):
         if s is None or not isinstance(s, Surface):
             continue
-        kind = type(s).__name__
-        if hasattr(s, "mesh") and hasattr(s, "triangles"):
+        if s.kind == "mesh":
             key = ("mesh", id(s.mesh))
             if key not in seen:
                 seen.add(key)
                 parts.append(("object", np.asarray(s.triangles, float)))
             continue
-        if kind == "Plane":
+        if isinstance(s, Plane):
             if s.polygon is not None:
                 key = ("plane", np.round(s.polygon, 9).tobytes())
                 tris = _fan(s.polygon)
@@ -228,7 +228,7 @@ def _object_parts(problem, around: float) -> list:
                 seen.add(key)
                 parts.append((f"face_{len(parts) + 1}", tris))
             continue
-        if hasattr(s, "domain") and hasattr(s, "points"):
+        if isinstance(s, ParametricSurface):
             key = ("patch", id(s))
             if key in seen:
                 continue
@@ -290,15 +290,15 @@ def _mesh_region_triangles(region, lift: float, k: int = 48) -> np.ndarray:
 
 def _region_geometry(region, lift: float):
     """Triangles and boundary of one region, lifted ``lift`` outside the surface."""
-    kind = type(region).__name__
+    kind = region.surface_kind
     out = -np.asarray(region.center_normal, float)
-    if kind == "DiscRegion":
+    if kind == "plane":
         e1, e2 = region.E[:, 0], region.E[:, 1]
         ring = _disc(region.center + lift * out, e1, e2, region.rho)
         tris = np.stack([np.repeat(region.center[None] + lift * out, len(ring) - 1, axis=0),
                          ring[:-1], ring[1:]], axis=1)
         return tris, ring
-    if kind == "PatchRegion":
+    if kind not in ("plane", "mesh", "fixed"):  # a parametric patch
         s = region.surface
         (l1, h1), (l2, h2) = region.bounds()
         a, b = np.linspace(l1, h1, 61), np.linspace(l2, h2, 61)
@@ -312,7 +312,7 @@ def _region_geometry(region, lift: float):
         bp = region.boundary_params(ang)
         ring = s.points(bp) - lift * s.normals(bp)
         return tris[inside], ring
-    if kind == "MeshRegion":
+    if kind == "mesh":
         return _mesh_region_triangles(region, lift), None
     return np.zeros((0, 3, 3)), None
 

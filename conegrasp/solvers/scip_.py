@@ -263,7 +263,7 @@ def _curved_point(m, pyscipopt, rg, i):
     surf = rg.surface
     (a0, a1), (b0, b1) = rg.bounds()
     p0 = rg.p0
-    sg = surf._sgn
+    sg = surf.side_sign
     x, y, ax, ctr = surf.x_dir, surf.y_dir, surf.axis, surf.center
     if curved_kind(rg) == "cylinder":
         C, S = _unit_circle(m, pyscipopt, f"cyl{i}", a0, a1)

@@ -167,7 +167,6 @@ class PatchRegion(Region):
                         np.full(k, float(mu)), np.full(k, float(mu_s)))
 
     #: former private name of :meth:`Region.pull_inside` (kept for callers written before)
-    _pull_inside = Region.pull_inside
 
     def best_placement(self, u, ctype, mu, mu_s, p_start=None):
         """Maximise ζ_i(u, r(p)) over the region for a fixed twist u.

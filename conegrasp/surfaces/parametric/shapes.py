@@ -96,8 +96,8 @@ class Cylinder(ParametricSurface):
         self.length_range = check_range(length_range, f"{where}.length_range",
                                         (-math.inf, math.inf))
         self.side = _side(side, f"{where}.side")
-        # n = −side_sign · radial; _sgn is its former (private) name
-        self.side_sign = self._sgn = 1.0 if self.side == "outside" else -1.0
+        # n = −side_sign · radial
+        self.side_sign = 1.0 if self.side == "outside" else -1.0
         hand = float(np.cross(self.x_dir, self.y_dir) @ self.axis)
         self.orientation = int(-hand * self.side_sign)  # σ with n = σ (r_φ × r_s)/‖·‖
         self.periodic = (self.angle_range is None, False)
@@ -209,7 +209,7 @@ class Torus(ParametricSurface):
         self.tube_range = check_range(tube_range, f"{where}.tube_range", None)
         self.sweep_range = check_range(sweep_range, f"{where}.sweep_range", None)
         self.side = _side(side, f"{where}.side")
-        self.side_sign = self._sgn = 1.0 if self.side == "outside" else -1.0
+        self.side_sign = 1.0 if self.side == "outside" else -1.0
         hand = float(np.cross(self.x_dir, self.y_dir) @ self.axis)
         self.orientation = int(hand * self.side_sign)  # valid where R + a cos φ > 0
         self.periodic = (self.tube_range is None, self.sweep_range is None)
@@ -344,7 +344,7 @@ class Sphere(ParametricSurface):
             raise InputError(f"{where}.polar_range", "must lie within [0, pi]")
         self.azimuth_range = check_range(azimuth_range, f"{where}.azimuth_range", None)
         self.side = _side(side, f"{where}.side")
-        self.side_sign = self._sgn = 1.0 if self.side == "outside" else -1.0
+        self.side_sign = 1.0 if self.side == "outside" else -1.0
         # r_θ × r_φ = R² sin θ · radial (right-handed frame)
         self.orientation = int(-self.side_sign)
         self.periodic = (False, self.azimuth_range is None)
