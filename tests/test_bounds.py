@@ -12,7 +12,6 @@ from conegrasp.problem1.global_ import (build_global_model, decide_sign, solve_p
                               solve_problem2_global, verify_witness)
 from conegrasp.cones.models import Contact, tangent_frame
 from conegrasp.errors import InputError
-from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp
 from conegrasp.uncertain import UncertainGrasp
 
@@ -21,11 +20,6 @@ pytest.importorskip("pyscipopt")
 # the paper's Table 1 (Example 1), as expectations
 WEDGE_ZETA = {2.0: -1.1853e-2, 3.0: 1.8513e-2}
 WEDGE_RHO_S = 2.5
-
-
-@pytest.fixture(scope="module")
-def wedge():
-    return wedge_problem()
 
 
 def test_model_is_inspectable(wedge):

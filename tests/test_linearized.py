@@ -129,14 +129,9 @@ def test_signed_distance_flat_sets():
 
 # -- the wedge -----------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def wedge():
-    return wedge_problem().grasp
-
-
-def test_wedge_bracket_contains_paper_and_oracle(wedge):
-    b = ferrari_canny_bracket(wedge, 1.0, 16)
-    z = Oracle().test(wedge).zeta_star
+def test_wedge_bracket_contains_paper_and_oracle(wedge_grasp):
+    b = ferrari_canny_bracket(wedge_grasp, 1.0, 16)
+    z = Oracle().test(wedge_grasp).zeta_star
     assert b.force_closure is True and b.force_closure_inscribed
     assert b.lower <= PAPER_ZETA_RHO0 <= b.upper
     assert b.lower <= z <= b.upper
@@ -144,26 +139,26 @@ def test_wedge_bracket_contains_paper_and_oracle(wedge):
     assert b.quality_inscribed == -b.upper and b.rank_inscribed == 6
 
 
-def test_wedge_rho4_placement_bracket(wedge):
-    g = wedge.placed(PAPER_R_RHO4)
+def test_wedge_rho4_placement_bracket(wedge_grasp):
+    g = wedge_grasp.placed(PAPER_R_RHO4)
     b = ferrari_canny_bracket(g, 1.0, 16)
     z = Oracle().test(g).zeta_star
     assert b.force_closure is False and not b.force_closure_circumscribed
     assert b.contains(PAPER_ZETA_RHO4) and b.contains(z)
 
 
-def test_bracket_narrows_with_edges(wedge):
-    w4 = ferrari_canny_bracket(wedge, 1.0, 4)
-    w16 = ferrari_canny_bracket(wedge, 1.0, 16)
+def test_bracket_narrows_with_edges(wedge_grasp):
+    w4 = ferrari_canny_bracket(wedge_grasp, 1.0, 4)
+    w16 = ferrari_canny_bracket(wedge_grasp, 1.0, 16)
     assert (w16.upper - w16.lower) < (w4.upper - w4.lower)
     assert w4.points_inscribed < w16.points_inscribed
 
 
-def test_wrench_points_unit_normal_force(wedge):
-    W = wrench_points(wedge, 1.0, 8)
-    G = wedge.grasp_matrix()
+def test_wrench_points_unit_normal_force(wedge_grasp):
+    W = wrench_points(wedge_grasp, 1.0, 8)
+    G = wedge_grasp.grasp_matrix()
     # the force part of every primitive wrench has unit normal component along some n_i
-    N = wedge.normals
+    N = wedge_grasp.normals
     assert np.all(np.min(np.abs(W[:, :3] @ N.T - 1.0), axis=1) < 1e-12)
     assert W.shape[1] == 6 and G.shape[0] == 6
 
@@ -245,12 +240,12 @@ def test_cross_check_mixed_types():
     assert verdicts == {True, False}
 
 
-def test_cross_check_wedge_variants(wedge):
+def test_cross_check_wedge_variants(wedge_grasp):
     """The wedge under several κ and with rank-deficient subsets of its contacts."""
     for kappa in (1.0, 2.0, 10.0, math.inf):
-        _check_against_bracket(wedge, kappa, 8)
+        _check_against_bracket(wedge_grasp, kappa, 8)
     for keep, expect in (([0, 1, 2], None), ([3, 4, 5, 6], False), ([0, 3], False)):
-        sub = Grasp(tuple(wedge.contacts[i] for i in keep))
+        sub = Grasp(tuple(wedge_grasp.contacts[i] for i in keep))
         b, r = _check_against_bracket(sub, 1.0, 8)
         if expect is not None:        # fewer than 7 unilateral FPC / two non-opposed contacts
             assert r.force_closure is expect

@@ -10,9 +10,8 @@ import trimesh
 
 from conegrasp.cones.models import ContactType
 from conegrasp.errors import InputError, RegionError
-from conegrasp.data.examples import wedge_problem
 from conegrasp.data.test_objects import (MESHES, PIPE_CONTACTS, box_mesh, cylinder_mesh, mesh_problem,
-                              pipe_mesh, pipe_mesh_problem, wedge_mesh, wedge_mesh_problem)
+                              pipe_mesh, pipe_mesh_problem, wedge_mesh)
 from conegrasp.problem1.local import solve_problem1
 from conegrasp.surfaces import SURFACE_TYPES, DiscRegion, parse_surface
 from conegrasp.surfaces.mesh import (SHARP_ANGLE_DEG, MeshRegion, MeshSurface, load_mesh_object,
@@ -26,11 +25,6 @@ ZETA_WEDGE_4 = 5.6618e-2
 @pytest.fixture(scope="module")
 def wedge_surface():
     return MeshSurface(wedge_mesh())
-
-
-@pytest.fixture(scope="module")
-def wedge_mesh_prob():
-    return wedge_mesh_problem()
 
 
 # -- generators and validation ---------------------------------------------
@@ -157,10 +151,10 @@ def test_snap_too_far_names_the_contact(wedge_surface):
     assert p[0] == pytest.approx(-25.0)
 
 
-def test_wedge_mesh_contacts_match_example_1(wedge_mesh_prob):
-    ref = wedge_problem()
-    assert wedge_mesh_prob.grasp.positions == pytest.approx(ref.grasp.positions, abs=1e-9)
-    assert wedge_mesh_prob.grasp.normals == pytest.approx(ref.grasp.normals, abs=1e-12)
+def test_wedge_mesh_contacts_match_example_1(wedge_on_mesh, wedge):
+    ref = wedge
+    assert wedge_on_mesh.grasp.positions == pytest.approx(ref.grasp.positions, abs=1e-9)
+    assert wedge_on_mesh.grasp.normals == pytest.approx(ref.grasp.normals, abs=1e-12)
 
 
 # -- singular points and rho^U ------------------------------------------------
@@ -176,9 +170,9 @@ def test_sharp_edges_box_and_wedge():
     assert len(MeshSurface(cylinder_mesh(sections=48), sharp_angle=5.0).sharp_edges) > 2 * 48
 
 
-def test_rho_upper_wedge_matches_face_outlines(wedge_mesh_prob):
-    ref = wedge_problem()
-    assert wedge_mesh_prob.rho_upper_per_contact() == pytest.approx(ref.rho_upper_per_contact(),
+def test_rho_upper_wedge_matches_face_outlines(wedge_on_mesh, wedge):
+    ref = wedge
+    assert wedge_on_mesh.rho_upper_per_contact() == pytest.approx(ref.rho_upper_per_contact(),
                                                                      rel=1e-12)
 
 
@@ -297,30 +291,30 @@ def test_region_off_surface_center_raises(wedge_surface):
 
 # -- Problem 1 on the wedge mesh (Example 1) ------------------------------------
 
-def test_wedge_mesh_problem1_matches_planes(wedge_mesh_prob):
-    r0 = solve_problem1(wedge_mesh_prob, 1.0, 0.0)
+def test_wedge_mesh_problem1_matches_planes(wedge_on_mesh):
+    r0 = solve_problem1(wedge_on_mesh, 1.0, 0.0)
     assert r0.force_closure is True and r0.zeta_star == pytest.approx(ZETA_WEDGE_0, abs=1e-5)
-    r4 = solve_problem1(wedge_mesh_prob, 1.0, 4.0)
+    r4 = solve_problem1(wedge_on_mesh, 1.0, 4.0)
     assert r4.force_closure is False and r4.certified
     assert r4.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)
-    ver = r4.verify(wedge_mesh_prob)
+    ver = r4.verify(wedge_on_mesh)
     assert ver["placements_in_regions"] and ver["certificate"].ok
-    surf = wedge_mesh_prob.surfaces[0]
-    for r, c in zip(r4.placement, wedge_mesh_prob.grasp.positions):
+    surf = wedge_on_mesh.surfaces[0]
+    for r, c in zip(r4.placement, wedge_on_mesh.grasp.positions):
         assert np.linalg.norm(r - c) <= 4.0 + 1e-9
         assert surf.closest(r)[2] <= 1e-9
 
 
-def test_nlp_runs_on_meshes(wedge_mesh_prob):
-    r = solve_problem1(wedge_mesh_prob, 1.0, 4.0, method="nlp", n_starts=2, rng=1)
-    assert r.force_closure is False and r.verify(wedge_mesh_prob)["certificate"].ok
+def test_nlp_runs_on_meshes(wedge_on_mesh):
+    r = solve_problem1(wedge_on_mesh, 1.0, 4.0, method="nlp", n_starts=2, rng=1)
+    assert r.force_closure is False and r.verify(wedge_on_mesh)["certificate"].ok
     assert r.zeta_star > 0
 
 
-def test_rigid_motion_keeps_verdict_and_rotation_keeps_zeta():
+def test_rigid_motion_keeps_verdict_and_rotation_keeps_zeta(wedge):
     # ζ* depends on where the origin is (u = [ε; φ] is normalised as a whole),
     # so a rotation about the origin keeps it and a translation keeps the verdict.
-    ref = wedge_problem()
+    ref = wedge
     for angle, shift in ((0.7, (0.0, 0.0, 0.0)), (0.0, (10.0, -5.0, 3.0))):
         T = trimesh.transformations.rotation_matrix(angle, [1.0, 2.0, -0.5])
         T[:3, 3] = shift
@@ -441,10 +435,10 @@ def test_smooth_best_placement_beats_every_sample(ctype, smooth_pipe):
         assert z >= max(zs) - 1e-9
 
 
-def test_smooth_wedge_mesh_unchanged(wedge_mesh_prob):
+def test_smooth_wedge_mesh_unchanged(wedge_on_mesh):
     surf = MeshSurface(wedge_mesh(), normals="smooth")
     specs = [{"type": c.type, "position": c.position, "mu": c.mu, "mu_s": c.mu_s}
-             for c in wedge_mesh_prob.grasp.contacts]
+             for c in wedge_on_mesh.grasp.contacts]
     P = mesh_problem(surf, specs)
     r = solve_problem1(P, 1.0, 4.0, method="decoupled", rng=0)
     assert r.zeta_star == pytest.approx(ZETA_WEDGE_4, abs=1e-5)

@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 from conegrasp.cones.conic import scaled_matrix
 from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
-from conegrasp.data.examples import wedge_problem
 from conegrasp.grasp import Grasp
 from conegrasp.oracle import (SIMPLEX, Oracle, OracleResult, ascend_twist, build_closure_problem,
                               verify_certificate)
@@ -29,13 +28,8 @@ PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
 
 
 @pytest.fixture(scope="module")
-def wedge():
-    return wedge_problem().grasp
-
-
-@pytest.fixture(scope="module")
-def wedge_rho4(wedge):
-    return wedge.placed(PAPER_R_RHO4)
+def wedge_rho4(wedge_grasp):
+    return wedge_grasp.placed(PAPER_R_RHO4)
 
 
 def antipodal_pcwf(mu=0.5):
@@ -43,17 +37,17 @@ def antipodal_pcwf(mu=0.5):
                   Contact("PCwF", [-1, 0, 0], [1, 0, 0], mu)))
 
 
-def test_wedge_rho0_paper_value(wedge):
-    r = Oracle().test(wedge)
+def test_wedge_rho0_paper_value(wedge_grasp):
+    r = Oracle().test(wedge_grasp)
     assert r.force_closure is True
     assert r.zeta_star == pytest.approx(PAPER_ZETA_RHO0, abs=2e-5)
     assert r.zeta_lower <= r.zeta_star <= r.zeta_upper < 0
-    assert r.closure_margin > 0 and r.forces.shape == (7, wedge.q)
+    assert r.closure_margin > 0 and r.forces.shape == (7, wedge_grasp.q)
     v = r.verify()
     assert v.ok and v.kind == "forces" and v.wrench_residual < 1e-6 and v.cone_violation < 1e-7
     # the twist attains ζ_lower
     assert np.linalg.norm(r.twist) == pytest.approx(1.0)
-    assert wedge.margin(r.twist) == pytest.approx(r.zeta_lower, abs=1e-12)
+    assert wedge_grasp.margin(r.twist) == pytest.approx(r.zeta_lower, abs=1e-12)
 
 
 def test_wedge_at_paper_rho4_placement(wedge_rho4):
@@ -67,18 +61,18 @@ def test_wedge_at_paper_rho4_placement(wedge_rho4):
     assert r.forces is None
 
 
-def test_value_false_gives_same_verdict(wedge, wedge_rho4):
-    for g in (wedge, wedge_rho4):
+def test_value_false_gives_same_verdict(wedge_grasp, wedge_rho4):
+    for g in (wedge_grasp, wedge_rho4):
         a, b = Oracle(value=False).test(g), Oracle(value=True).test(g)
         assert a.force_closure == b.force_closure and a.verify().ok
         assert a.zeta_lower <= b.zeta_star + 1e-12     # value=False only has a lower bound
 
 
-def test_frictionless_wedge_is_form_closure(wedge):
+def test_frictionless_wedge_is_form_closure(wedge_grasp):
     """The paper: G0 is also form-closure (ρ^S(κ → ∞) ≈ 1.3175 > 0)."""
-    r = Oracle().test(wedge, math.inf)
+    r = Oracle().test(wedge_grasp, math.inf)
     assert r.force_closure is True and r.verify().ok
-    assert Oracle().test(wedge, 1.0).zeta_star <= r.zeta_star < 0   # less friction, less margin
+    assert Oracle().test(wedge_grasp, 1.0).zeta_star <= r.zeta_star < 0   # less friction, less margin
 
 
 def test_antipodal_pcwf_is_rank_deficient():
@@ -99,44 +93,44 @@ def test_single_contact_not_closure():
     assert r.force_closure is False and r.verify().ok and r.zeta_star >= 0
 
 
-def test_tampered_force_certificate_fails(wedge):
-    r = Oracle().test(wedge)
+def test_tampered_force_certificate_fails(wedge_grasp):
+    r = Oracle().test(wedge_grasp)
     assert r.verify().ok
     F = r.forces.copy()
     F[0, 0] += 5.0                     # an SFCe normal force changed: wrench no longer matches
-    assert not verify_certificate(wedge, 1.0, True, None, F).ok
+    assert not verify_certificate(wedge_grasp, 1.0, True, None, F).ok
     F = r.forces.copy()
     F[3] = 0.0                         # one simplex vertex no longer realised
-    assert not verify_certificate(wedge, 1.0, True, None, F).ok
-    assert not verify_certificate(wedge, 1.0, True, None, r.forces[:5]).ok     # wrong shape
-    assert not verify_certificate(wedge, 1.0, True, None, None).ok
+    assert not verify_certificate(wedge_grasp, 1.0, True, None, F).ok
+    assert not verify_certificate(wedge_grasp, 1.0, True, None, r.forces[:5]).ok     # wrong shape
+    assert not verify_certificate(wedge_grasp, 1.0, True, None, None).ok
     # the same forces do not certify a grasp with less friction... nor another placement
-    assert not verify_certificate(wedge.placed(PAPER_R_RHO4), 1.0, True, None, r.forces).ok
+    assert not verify_certificate(wedge_grasp.placed(PAPER_R_RHO4), 1.0, True, None, r.forces).ok
 
 
-def test_tampered_twist_certificate_fails(wedge, wedge_rho4):
+def test_tampered_twist_certificate_fails(wedge_grasp, wedge_rho4):
     r = Oracle().test(wedge_rho4)
     assert r.verify().ok
-    assert not verify_certificate(wedge, 1.0, False, r.twist, None).ok   # wrong grasp
+    assert not verify_certificate(wedge_grasp, 1.0, False, r.twist, None).ok   # wrong grasp
     assert not verify_certificate(wedge_rho4, 1.0, False, 2 * r.twist, None).ok  # not unit
     assert not verify_certificate(wedge_rho4, 1.0, False, -r.twist, None).ok
     assert not verify_certificate(wedge_rho4, 1.0, False, None, None).ok
     assert not verify_certificate(wedge_rho4, 1.0, None, r.twist, None).ok      # undecided
 
 
-def test_verify_with_given_G_matches_default(wedge):
-    r = Oracle().test(wedge)
-    a = verify_certificate(wedge, 1.0, True, None, r.forces)
-    b = verify_certificate(wedge, 1.0, True, None, r.forces, G=wedge.grasp_matrix())
+def test_verify_with_given_G_matches_default(wedge_grasp):
+    r = Oracle().test(wedge_grasp)
+    a = verify_certificate(wedge_grasp, 1.0, True, None, r.forces)
+    b = verify_certificate(wedge_grasp, 1.0, True, None, r.forces, G=wedge_grasp.grasp_matrix())
     assert a.ok and b.ok and a.wrench_residual == pytest.approx(b.wrench_residual, abs=1e-15)
 
 
-def test_cvxpy_formulation_agrees_and_resolves_without_rebuild(wedge, wedge_rho4):
+def test_cvxpy_formulation_agrees_and_resolves_without_rebuild(wedge_grasp, wedge_rho4):
     cp = pytest.importorskip("cvxpy")
-    prob, Gp, s = build_closure_problem(wedge, 1.0)
+    prob, Gp, s = build_closure_problem(wedge_grasp, 1.0)
     assert prob.is_dpp()
     prob.solve(solver=cp.CLARABEL)
-    r = Oracle(value=False).test(wedge)
+    r = Oracle(value=False).test(wedge_grasp)
     assert s.value == pytest.approx(r.closure_margin, rel=1e-5, abs=1e-8)
     # another placement: assign the parameter, re-solve the same Problem object
     Gp.value = scaled_matrix(wedge_rho4, 1.0)
@@ -144,25 +138,25 @@ def test_cvxpy_formulation_agrees_and_resolves_without_rebuild(wedge, wedge_rho4
     r4 = Oracle(value=False).test(wedge_rho4)
     assert s.value == pytest.approx(r4.closure_margin, abs=1e-7)
     assert s.value <= 1e-7              # not force-closure: no simplex vertex margin
-    Gp.value = scaled_matrix(wedge, 1.0)
+    Gp.value = scaled_matrix(wedge_grasp, 1.0)
     prob.solve(solver=cp.CLARABEL)
     assert s.value == pytest.approx(r.closure_margin, rel=1e-5)
 
 
-def test_ascent_never_decreases(wedge):
+def test_ascent_never_decreases(wedge_grasp):
     rng = np.random.default_rng(9)
     for _ in range(5):
         u0 = rng.standard_normal(6)
-        z0 = wedge.margin(u0 / np.linalg.norm(u0))
-        u, z, it = ascend_twist(wedge, 1.0, u0)
+        z0 = wedge_grasp.margin(u0 / np.linalg.norm(u0))
+        u, z, it = ascend_twist(wedge_grasp, 1.0, u0)
         assert z >= z0 - 1e-15 and np.linalg.norm(u) == pytest.approx(1.0)
-        assert wedge.margin(u) == pytest.approx(z, abs=1e-12)
+        assert wedge_grasp.margin(u) == pytest.approx(z, abs=1e-12)
 
 
-def test_bad_kappa_raises(wedge):
+def test_bad_kappa_raises(wedge_grasp):
     for bad in (0.99, -1, float("nan")):
         with pytest.raises(InputError) as e:
-            Oracle().test(wedge, bad)
+            Oracle().test(wedge_grasp, bad)
         assert e.value.field == "kappa"
 
 

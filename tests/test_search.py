@@ -6,18 +6,12 @@ import numpy as np
 import pytest
 
 from conegrasp.errors import InputError
-from conegrasp.data.examples import wedge_problem
 from conegrasp.problem1.local import solve_problem1
 
 # The paper's values (Example 1, Table 1), as expectations.
 PAPER_ZETA = {0.0: -6.1697e-2, 2.0: -1.1853e-2, 2.25: -0.5891e-2, 3.0: 1.8513e-2, 4.0: 5.6618e-2}
 PAPER_U_RHO4 = np.array([9.9138, 0.6496, 1.0336, 0.0, -0.4674, 0.0834]) * 1e-1
 ZETA_TOL = 2e-5
-
-
-@pytest.fixture(scope="module")
-def wedge():
-    return wedge_problem()
 
 
 @pytest.mark.parametrize("method", ["decoupled", "nlp"])

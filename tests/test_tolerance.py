@@ -18,11 +18,6 @@ PAPER_TABLE1 = [(0, 4, 2.0), (2.0, 4, 3.0), (2.0, 3.0, 2.5), (2.0, 2.5, 2.25), (
 
 
 @pytest.fixture(scope="module")
-def wedge():
-    return wedge_problem()
-
-
-@pytest.fixture(scope="module")
 def bisection(wedge):
     return solve_problem2(wedge, 1.0, 4.0, 1e-4)
 
