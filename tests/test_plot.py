@@ -1,12 +1,13 @@
 """Figures (conegrasp.report.plots): the user's curves and the paper-figure fixes, rendered headlessly."""
 
 import math
+from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from conegrasp import plot
+from conegrasp.report import plots as plot
 
 
 def _check_png(path):
@@ -65,3 +66,52 @@ def test_rho_kappa_limit_visible_at_zero(tmp_path):
     finally:
         plt.Figure.savefig = real
     _check_png(tmp_path / "f13.png")
+
+
+# -- every figure function writes a readable PNG ------------------------------------------------
+
+RHO = np.linspace(0.0, 4.0, 9)
+ZETA = np.linspace(-0.06, 0.057, 9)
+CASES = {
+    "plot_zeta_rho": lambda path: plot.plot_zeta_rho(
+        path, RHO, ZETA, bisection_rho=[2.0, 3.0, 2.5], bisection_zeta=[-0.012, 0.019, 0.0],
+        rho_s=2.5, zeta_scale=1e-2, title="wedge", paper_points=([0.0, 4.0], [-0.0617, 0.0566])),
+    "plot_trajectory": lambda path: plot.plot_trajectory(
+        path, RHO, np.stack([np.full(9, -25.0), 25 + 0.5 * RHO, 15 - 0.8 * RHO], axis=1),
+        np.array([-25.0, 25.0, 15.0]), rho_marks=[2.0, 4.0], title="C1"),
+    "plot_rho_kappa": lambda path: plot.plot_rho_kappa(
+        path, [1.0, 2.0, 5.0, 10.0], [2.5, 2.0, 1.6, 1.4], limit=1.3173, critical=None),
+    "plot_tolerance": lambda path: plot.plot_tolerance(
+        path, [0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05], ITS, rho1=2.5, rho2=3.0,
+        rho_s=2.75),
+    "plot_curve": lambda path: plot.plot_curve(
+        path, [1, 2, 5, math.inf], [2.5, 2.2, 1.8, 1.3], critical=None),
+}
+
+
+def test_every_plot_function_has_a_case():
+    public = {n for n in dir(plot) if n.startswith("plot_") and callable(getattr(plot, n))}
+    assert public == set(CASES)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_each_plot_writes_a_readable_png(tmp_path, name):
+    import matplotlib
+
+    assert matplotlib.get_backend().lower() == "agg"      # headless
+    path = tmp_path / f"{name}.png"
+    out = CASES[name](path)
+    assert Path(out) == path and path.stat().st_size > 3000
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    img = _check_png(path)
+    # something was drawn beyond the white page: a good share of the pixels are not white
+    assert np.mean(img[..., :3].min(axis=2) < 0.9) > 0.01
+
+
+def test_plots_leave_no_open_figure(tmp_path):
+    import matplotlib.pyplot as plt
+
+    before = len(plt.get_fignums())
+    for name, make in CASES.items():
+        make(tmp_path / f"{name}.png")
+    assert len(plt.get_fignums()) == before
