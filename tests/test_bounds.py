@@ -10,6 +10,7 @@ from scipy.spatial import ConvexHull
 
 from conegrasp.problem1.global_ import (build_global_model, decide_sign, solve_problem1_global,
                               solve_problem2_global, verify_witness)
+from conegrasp.cones.margin import contact_margins
 from conegrasp.cones.models import Contact, tangent_frame
 from conegrasp.errors import InputError
 from conegrasp.grasp import Grasp
@@ -22,6 +23,38 @@ WEDGE_ZETA = {2.0: -1.1853e-2, 3.0: 1.8513e-2}
 WEDGE_RHO_S = 2.5
 
 
+def _fix(gm, u=None, ps=()):
+    """Fix the model's twist (and region parameters), solve, return the optimal t."""
+    m = gm.model
+    for x, v in zip(gm.u if u is not None else [], u if u is not None else []):
+        m.fixVar(x, float(v))
+    for p, pv in zip(gm.p, ps):
+        for x, v in zip(p, pv):
+            m.fixVar(x, float(v))
+    m.setParam("limits/time", 60.0)
+    m.optimize()
+    assert m.getStatus() == "optimal"
+    return float(m.getObjVal())
+
+
+def _random_point(regions, rho, seed):
+    """A unit twist and parameters of a placement in discs of radius ρ."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal(6)
+    ps = []
+    for _ in regions:
+        v = rng.standard_normal(2)
+        ps.append(v * rng.uniform(0.0, rho) / np.linalg.norm(v))
+    return u / np.linalg.norm(u), ps
+
+
+def _margins_at(problem, kappa, regions, u, ps):
+    R = np.array([rg.evaluate(p)[0] for rg, p in zip(regions, ps)])
+    N = np.array([rg.evaluate(p)[1] for rg, p in zip(regions, ps)])
+    mu, mu_s = problem.grasp.friction(kappa)
+    return contact_margins(u, R, N, problem.grasp.codes, mu, mu_s)
+
+
 def test_model_is_inspectable(wedge):
     gm = build_global_model(wedge, 1.0, 2.0)
     names = {v.name for v in gm.model.getVars()}
@@ -31,6 +64,20 @@ def test_model_is_inspectable(wedge):
     cons = {c.name for c in gm.model.getConss()}
     assert {"unit_le", "unit_ge", "cone0", "cone1", "cone2", "zeta3"} <= cons
     assert gm.bound > 0
+
+
+@pytest.mark.parametrize("kappa, seed", [(1.0, 0), (1.0, 1), (3.0, 2), (math.inf, 3)])
+def test_model_zeta_at_a_fixed_point_is_the_cone_law(wedge, kappa, seed):
+    """With u and every p_i fixed, the model's optimal t is min_i ζ_i(u, r(p)) (cones.margin)."""
+    gm = build_global_model(wedge, kappa, 2.0)
+    u, ps = _random_point(gm.regions, 2.0, seed)
+    z = _margins_at(wedge, kappa, gm.regions, u, ps)
+    assert abs(float(z.min())) > 1e-3          # a point that tells the ζ_i apart from 0
+    assert _fix(gm, u, ps) == pytest.approx(float(z.min()), abs=1e-7)
+    # the balanced frame with the world normalisation has the same t at the same point
+    gb = build_global_model(wedge, kappa, 2.0, balanced=True, world_norm=True)
+    assert _fix(gb, gb.twist_map() @ u, [p / gb.length for p in ps]) == pytest.approx(
+        float(z.min()), abs=1e-7)
 
 
 def test_balanced_frame_maps_back(wedge):
@@ -178,6 +225,32 @@ def test_pipe_model_has_circle_variables():
     gm = build_global_model(pipe_problem(), 1.0, 1.0)
     names = {v.name for v in gm.model.getVars()}
     assert {"cyl0_c", "cyl0_s", "tor1_tube_c", "tor1_sweep_s", "tor1_w1", "cyl2_len"} <= names
+
+
+def test_pipe_model_with_fixed_twist_is_the_decoupled_maximum():
+    """With u fixed, the curved model's optimum is min_i max over R_i of ζ_i (the
+    maximisation decouples per contact); its placement gives that value by cones.margin."""
+    from conegrasp.data.examples import pipe_problem
+    pipe = pipe_problem()
+    gm = build_global_model(pipe, 1.0, 1.0)
+    u, _ = _random_point(gm.regions, 1.0, 0)
+    t = _fix(gm, u)
+    m = gm.model
+    sol = m.getBestSol()
+    uw, ps = gm.to_world(np.array([m.getSolVal(sol, x) for x in gm.u]),
+                         [np.array([m.getSolVal(sol, x) for x in p]) for p in gm.p])
+    assert np.allclose(uw, u)
+    regions = pipe.regions(1.0)
+    z = _margins_at(pipe, 1.0, regions, u, ps)
+    assert float(z.min()) == pytest.approx(t, abs=1e-6 * (1 + abs(t)))
+    # no sampled placement of any contact does better than the model's maximum
+    mu, mu_s = pipe.grasp.friction(1.0)
+    best = []
+    for i, (c, rg) in enumerate(zip(pipe.grasp.contacts, regions)):
+        samples = rg.sample(2000, np.random.default_rng(i))
+        best.append(max(rg.margin(u, c.type, mu[i], mu_s[i], p) for p in samples))
+    assert t >= min(best) - 1e-6 * (1 + abs(t))
+    assert t <= min(best) + 1e-3 * (1 + abs(t))        # and dense samples come close
 
 
 def test_bad_eps_rho(wedge):
