@@ -8,7 +8,6 @@ from _randgrasps import random_grasp
 
 from conegrasp.cones.conic import NVARS, Layout, layout_of, scaled_matrix, tangent_frames
 from conegrasp.cones.models import ContactType, friction_cone_violation, tangent_frame
-from conegrasp.data.examples import wedge_problem
 from conegrasp.oracle import cone_violations
 
 MIXED = ["SFCe", "PCwF", "FPC", "SFCl", "PCwF", "SFCl", "FPC", "SFCe"]
@@ -108,6 +107,34 @@ def test_vectorised_cone_violations():
                 assert V[j, i] == pytest.approx(friction_cone_violation(c.type, F[j, sl], mu[i], mu_s[i]))
 
 
-def test_wedge_layout_is_fixed_size():
-    lay = layout_of(wedge_problem().grasp)
-    assert isinstance(lay, Layout) and lay.n == 14
+def test_wedge_scaled_form_carries_the_oracle_forces(wedge_grasp):
+    """The oracle's force certificate of the wedge, written in scaled variables x, lies in
+    the cones of ``cone_rows`` and gives the same wrenches through Ĝ as through G."""
+    from conegrasp.oracle import SIMPLEX, Oracle
+
+    g = wedge_grasp
+    lay = layout_of(g)
+    assert isinstance(lay, Layout) and lay.n == sum(NVARS[t] for t in g.types)
+    mu, mu_s = g.friction(1.0)
+    G, Gh = lay.matrices(g.positions, g.normals, mu, mu_s)
+    r = Oracle().test(g)
+    assert r.force_closure is True
+    nonneg, socs = lay.cone_rows()
+    for f in r.forces:
+        x = np.zeros(lay.n)
+        for i, (c, sl) in enumerate(zip(g.contacts, g.block_slices())):
+            k, fi = lay.offsets[i], f[sl]
+            x[k] = fi[0]
+            if c.type.has_friction:
+                x[k + 1:k + 3] = fi[1:3] / mu[i]
+            if c.type.is_soft:
+                x[k + 3] = fi[3] / mu_s[i]
+            if c.type is ContactType.SFCL:
+                x[k + 4], x[k + 5] = np.linalg.norm(x[k + 1:k + 3]), abs(x[k + 3])
+        assert np.allclose(lay.forces_from_scaled(x, mu, mu_s), f, atol=1e-14)
+        assert np.allclose(Gh @ x, G @ f, atol=1e-12)
+        tol = 1e-7 * f[list(lay.index.qn)].sum()
+        assert all(row @ x >= -tol for row in nonneg)
+        assert all(x[i[0]] >= np.linalg.norm(x[i[1:]]) - tol for i in socs)
+    # and those wrenches are the vertices of the simplex around the origin
+    assert np.allclose(r.forces @ G.T, SIMPLEX, atol=1e-6)
