@@ -29,7 +29,11 @@ from pathlib import Path
 import pytest
 
 import conegrasp
-from conegrasp._aliases import ALIASES
+
+try:  # old module paths kept importable (their targets are strings, read here as data)
+    from conegrasp._aliases import ALIASES
+except ImportError:  # the aliases are gone: nothing to resolve
+    ALIASES = {}
 
 PKG_DIR = Path(conegrasp.__file__).resolve().parent
 EXCLUDED = {"conegrasp._aliases"}
@@ -41,7 +45,7 @@ EXCLUDED = {"conegrasp._aliases"}
 #: the surfaces, because a region maximises ζ_i over its placements (Algorithm 1's
 #: inner problem) and must call it, while "cone algebra knows nothing of meshes".
 LAYERS: dict[str, int] = {
-    # 0 -- the base every layer may use
+    # 0 -- the base every layer may use (a solver backend knows nothing of grasps)
     "conegrasp.errors": 0, "conegrasp.numerics": 0, "conegrasp.verdict": 0,
     "conegrasp.validate": 0, "conegrasp.solvers": 0,
     # 1 -- contact models, friction cones, ζ_i
@@ -52,8 +56,9 @@ LAYERS: dict[str, int] = {
     "conegrasp.grasp": 3,
     # 4 -- a grasp with its surfaces
     "conegrasp.uncertain": 4,
-    # 5 -- the certified fixed-contact oracle (and the quality built on it)
-    "conegrasp.oracle": 5, "conegrasp.quality": 5,
+    # 5 -- the certified fixed-contact oracle (and the quality built on it); the SCIP model
+    #      of (40), which is posed over the regions of an uncertain grasp
+    "conegrasp.oracle": 5, "conegrasp.quality": 5, "conegrasp.solvers.scip_": 5,
     # 6 -- Algorithm 1
     "conegrasp.problem1": 6,
     # 7 -- Algorithms 2 and 3
