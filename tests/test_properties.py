@@ -421,8 +421,8 @@ def test_rho_s_never_above_a_witness_many(seed):
 
 # -- force-closure evidence in numpy --------------------------------------------------------------
 
-def _check_evidence(seed, kappa):
-    g = closure_grasp(seed)
+def _check_evidence(seed, kappa, closure):
+    g = fc_grasp(seed) if closure else closure_grasp(seed)
     r = cg.Oracle().test(g, kappa)
     event(f"force-closure: {r.force_closure}")
     assert_evidence(r, kappa)
@@ -430,13 +430,13 @@ def _check_evidence(seed, kappa):
 
 
 @fast(15)
-@given(SEEDS, st.sampled_from([1.0, 1.5, 4.0]))
-def test_every_force_closure_verdict_reverifies(seed, kappa):
-    _check_evidence(seed, kappa)
+@given(SEEDS, st.sampled_from([1.0, 1.5, 4.0]), st.booleans())
+def test_every_force_closure_verdict_reverifies(seed, kappa, closure):
+    _check_evidence(seed, kappa, closure)
 
 
 @pytest.mark.slow
 @many(500)
-@given(SEEDS, KAPPAS)
-def test_every_force_closure_verdict_reverifies_many(seed, kappa):
-    _check_evidence(seed, kappa)
+@given(SEEDS, KAPPAS, st.booleans())
+def test_every_force_closure_verdict_reverifies_many(seed, kappa, closure):
+    _check_evidence(seed, kappa, closure)
