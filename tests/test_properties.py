@@ -354,8 +354,10 @@ def test_similarity_keeps_verdict_and_maps_zeta_many(seed, rseed, s, shift):
 @pytest.mark.slow
 @many(6)
 @given(SEEDS, SEEDS, SCALES)
-def test_similarity_keeps_problem1_verdict(seed, rseed, s):
-    """With regions: the scene scaled by s and moved has the same verdict at radius s·ρ."""
+def test_similarity_carries_problem1_witnesses(seed, rseed, s):
+    """With regions: a verified not-force-closure placement at radius ρ, moved by
+    x → sRx + p, is a verified not-force-closure placement of the moved scene at s·ρ
+    (and back)."""
     P = fc_plane_problem(seed)
     L = P.grasp.scale()
     R = random_rotation(rseed)
@@ -363,11 +365,22 @@ def test_similarity_keeps_problem1_verdict(seed, rseed, s):
     moved = cg.UncertainGrasp(similar_grasp(P.grasp, s, R, p),
                               tuple(type(sf)(s * (R @ c.position) + p, R @ c.normal)
                                     for sf, c in zip(P.surfaces, P.grasp.contacts)))
+    back = (1 / s, R.T, -(R.T @ p) / s)
     for frac in (0.05, 0.3):
         a = cg.solve_problem1(P, 1.0, frac * L, rng=seed)
         b = cg.solve_problem1(moved, 1.0, s * frac * L, rng=seed)
-        if a.certified and b.certified:
-            assert a.force_closure == b.force_closure
+        event(f"verdicts: {a.verdict}, {b.verdict}")
+        for res, other, (k, Q, q), rho in ((a, moved, (s, R, p), s * frac * L),
+                                           (b, P, back, frac * L)):
+            if res.force_closure is not False:
+                continue
+            placement = k * res.placement @ Q.T + q
+            normals = res.normals @ Q.T
+            assert np.all(np.linalg.norm(placement - other.grasp.positions, axis=1)
+                          <= rho * (1 + 1e-9) + 1e-9 * other.grasp.scale())
+            o = cg.Oracle().test(other.grasp.placed(placement, normals))
+            assert o.force_closure is False and o.verify().ok
+            assert_evidence(o, 1.0)
 
 
 # -- ρ^S and the witnesses --------------------------------------------------------------------
