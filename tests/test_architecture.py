@@ -347,8 +347,12 @@ class PackageGraph:
         return "\n".join(rows)
 
 
-def layer_of(module: str, layers: dict[str, int]) -> int | None:
-    keys = [k for k in layers if within(module, k)]
+def layer_of(module: str, layers: dict[str, int], root: str = "conegrasp") -> int | None:
+    """The layer of the longest key naming ``module`` or a package holding it.
+
+    The root package's key names only its ``__init__`` (not every module below it).
+    """
+    keys = [k for k in layers if module == k or (k != root and within(module, k))]
     return layers[max(keys, key=len)] if keys else None
 
 
@@ -502,5 +506,8 @@ def test_walker_flags_upward_layers(tmp_path):
     })
     layers = {"pkg.low": 0, "pkg.high": 1, "pkg": 1}
     up = [e for e in g.edges if not e.implicit
-          and layer_of(e.dst, layers) > layer_of(e.src, layers)]
+          and layer_of(e.dst, layers, "pkg") > layer_of(e.src, layers, "pkg")]
     assert [(e.src, e.dst, e.in_function) for e in up] == [("pkg.low", "pkg.high", True)]
+    # the root's key holds only the package's __init__: a module left out has no layer
+    assert layer_of("pkg", layers, "pkg") == 1 and layer_of("pkg.new", layers, "pkg") is None
+    assert layer_of("pkg.low.sub", layers, "pkg") == 0
