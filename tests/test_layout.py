@@ -43,8 +43,8 @@ def test_unknown_module_is_still_an_import_error():
         importlib.import_module("conegrasp.no_such_module")
 
 
-def test_problem1_verify_needs_nothing(wedge_problem_fixture):
-    res = cg.solve_problem1(wedge_problem_fixture, 1.0, 4.0, n_starts=2)
+def test_problem1_verify_needs_nothing(wedge):
+    res = cg.solve_problem1(wedge, 1.0, 4.0, n_starts=2)
     v = res.verify()
     assert res.verdict is Verdict.NOT_FORCE_CLOSURE and v.ok
     assert v["placements_in_regions"] is v.placements_in_regions is True
@@ -54,8 +54,8 @@ def test_problem1_verify_needs_nothing(wedge_problem_fixture):
     assert not bad.verify().placements_in_regions and not bad.verify().ok
 
 
-def test_problem2_verify_and_one_vocabulary(wedge_problem_fixture):
-    res = cg.solve_problem2(wedge_problem_fixture, 1.0, 4.0, 5e-2)
+def test_problem2_verify_and_one_vocabulary(wedge):
+    res = cg.solve_problem2(wedge, 1.0, 4.0, 5e-2)
     v = res.verify()
     assert v.ok and v.rho_s_below_witness and v.witness is not None and v.witness.ok
     assert res.rho_s <= res.rho_s_upper_certified
@@ -67,8 +67,8 @@ def test_problem2_verify_and_one_vocabulary(wedge_problem_fixture):
     assert res.width >= 0
 
 
-def test_oracle_verdict_is_the_enum(wedge_problem_fixture):
-    r = cg.Oracle().test(wedge_problem_fixture.grasp, 1.0)
+def test_oracle_verdict_is_the_enum(wedge):
+    r = cg.Oracle().test(wedge.grasp, 1.0)
     assert isinstance(r.verdict, Verdict) and r.verdict == "force-closure"  # the wedge at rho = 0
     assert r.verdict.force_closure is r.force_closure is True and r.verify().ok
 
@@ -79,11 +79,6 @@ def test_one_problem2_result_type_for_every_root():
     assert ROOTS == ("bisection", "secant", "certified")
     with pytest.raises(cg.InputError, match="root"):
         cg.solve_problem2(cg.wedge_problem(), 1.0, 4.0, 1e-2, root="newton")
-
-
-@pytest.fixture(scope="module")
-def wedge_problem_fixture():
-    return cg.wedge_problem()
 
 
 def test_cone_law_is_the_one_margin():
