@@ -391,6 +391,7 @@ def _check_rho_s(seed, **kw):
     res = cg.solve_problem2(p, 1.0, 0.4 * L, 0.05 * L, root="secant", rng=seed, **kw)
     assert res.rho_s <= res.rho_s_upper_certified
     assert res.rho1 <= res.rho_s <= res.rho2 + 1e-12
+    assert res.verify().ok                      # the result's own re-check agrees
     witnesses = [r for r in res.results if r.force_closure is False]
     event(f"{len(witnesses)} witness(es) in {len(res.results)} evaluations, status {res.status}")
     for r in res.results:
