@@ -33,50 +33,34 @@ def test_bench_text_and_bad_args(capsys):
     assert main(["--no-such-option"]) == 2
 
 
-def _blas_threads():
-    """{library path: threads} of every BLAS that threadpoolctl sees (numpy's, scipy's)."""
-    import scipy.linalg  # noqa: F401  (load scipy's BLAS too)
-    from threadpoolctl import threadpool_info
+def test_blas_threads_limits_inside_and_restores_after():
+    """numerics.blas_threads, the one BLAS thread limit (bench, batch and single_blas_thread use it)."""
+    from conegrasp.numerics import blas_threads, single_blas_thread
+    from conegrasp.report.bench import blas_thread_counts
 
-    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
-
-
-def test_limit_blas_threads_roundtrip():
-    from conegrasp.report.bench import limit_blas_threads
-
-    seen = _blas_threads()
-    if not seen:
-        pytest.skip("no BLAS that threadpoolctl can control is loaded (numpy without a "
-                    "known BLAS): there is nothing to limit")
-    from threadpoolctl import threadpool_limits
-
-    info = limit_blas_threads(None)               # only reports
-    assert sorted(b["library"] for b in info) == sorted(path.rsplit("/", 1)[-1] for path in seen)
-    assert sorted(b["before"] for b in info) == sorted(seen.values())
-    assert all(b["before"] == b["after"] for b in info)
-    original = threadpool_limits(limits=None)     # records every library's setting
-    try:
-        out = limit_blas_threads(1)
-        assert all(b["after"] == 1 for b in out)
-        assert set(_blas_threads().values()) == {1}   # what threadpoolctl itself now reports
-        back = limit_blas_threads(max(seen.values()))
-        assert all(b["before"] == 1 for b in back)
-    finally:
-        original.restore_original_limits()
-    assert _blas_threads() == seen
+    before = blas_thread_counts()
+    if not before:
+        pytest.skip("threadpoolctl finds no BLAS library in this process")
+    with blas_threads(1):
+        assert set(blas_thread_counts().values()) == {1}
+        with blas_threads(None):  # None leaves the setting alone
+            assert set(blas_thread_counts().values()) == {1}
+    assert blas_thread_counts() == before
+    assert single_blas_thread(blas_thread_counts)() == {k: 1 for k in before}
+    assert blas_thread_counts() == before
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="blas_threads"):
+            with blas_threads(bad):
+                pass
 
 
-def test_single_blas_thread_limits_inside_and_restores():
-    from conegrasp.numerics import single_blas_thread
+def test_bench_reports_blas_threads_and_restores_them(capsys):
+    from conegrasp.report.bench import blas_thread_counts
 
-    seen = _blas_threads()
-    if not seen:
-        pytest.skip("no BLAS that threadpoolctl can control is loaded: nothing to limit")
-
-    @single_blas_thread
-    def inside(x):
-        return _blas_threads(), x * 2
-
-    during, value = inside(21)
-    assert value == 42 and set(during.values()) == {1}
-    assert _blas_threads() == seen                   # the caller's setting is back
+    before = blas_thread_counts()
+    assert main(["--only", "oracle", "--repeats", "1", "--qhull-repeats", "1", "--edges", "4",
+                 "--json", "--blas-threads", "1"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert [b["before"] for b in rep["blas_threads"]] == list(before.values())
+    assert all(b["after"] == 1 for b in rep["blas_threads"])
+    assert blas_thread_counts() == before

@@ -14,9 +14,10 @@ Sections
     (:mod:`conegrasp.cones.linearized`);
 (b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``;
 (c) Algorithm 2 on the wedge (κ = 1, ρ^U = 4, ε_ρ = 1e-4), beside the paper's
-    ρ^S = 2.5000 in 13.84 s (Pentium IV).
+    ρ^S and CPU time.
 
-The paper's numbers appear here only as reference columns.
+The paper's numbers (from :mod:`conegrasp.data.paper`) appear here only as
+reference columns.
 """
 
 from __future__ import annotations
@@ -31,26 +32,25 @@ import time
 
 import numpy as np
 
+from ..data import paper
 from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
+from ..numerics import blas_threads
 from ..oracle import Oracle
+from .jsonable import jsonable
 
-#: Example 1 of the paper (reference columns only)
+#: Example 1 of the paper (reference columns only; from :mod:`conegrasp.data.paper`)
 PAPER = {
-    "zeta_rho0": -6.1697e-2,
-    "zeta_rho4": 5.6618e-2,
-    "alg1_time_rho4": 1.02,
-    "rho_s": 2.5000,
-    "alg2_time": 13.84,
-    "machine": "Pentium IV (2006)",
+    "zeta_rho0": paper.WEDGE["zeta_rho0"]["value"],
+    "zeta_rho4": paper.WEDGE["zeta_rho4"]["value"],
+    "alg1_time_rho4": paper.WEDGE["cpu_alg1"]["value"],
+    "rho_s": paper.WEDGE["rho_s"]["value"],
+    "alg2_time": paper.WEDGE["cpu_alg2"]["value"],
+    "machine": paper.PAPER_MACHINE,
 }
 
-#: the paper's r* at ρ = 4, with r6* read as x = −4.0000 (the printed −2.5999 is a typo:
-#: every other r_i* lies on its region's boundary, and only x = −4 does for r6*)
-PAPER_R_RHO4 = np.array([[-25.0, 24.2974, 11.0622], [25.0, 28.5222, 23.1580],
-                         [25.0, 50.7033, 18.9377], [-1.0, 0.0, 15.0003],
-                         [-1.0, 25.0002, 0.0], [-4.0, 25.9808, 35.0],
-                         [-4.0, 60.6219, 14.9999]])
+#: the paper's r* at ρ = 4 with its r6* typo corrected (x = −4.0000, see ``paper.ERRATA``)
+PAPER_R_RHO4 = np.array(paper.WEDGE["r_star_rho4_corrected"]["value"])
 
 
 #: CPU seconds of this process per timed section (median), filled by :func:`_timed`
@@ -58,36 +58,11 @@ _LAST_CPU: list = [math.nan]
 
 
 
-def limit_blas_threads(n: int | None) -> list[dict]:
-    """Set the thread count of every loaded OpenBLAS (numpy's and scipy's) to ``n``.
+def blas_thread_counts() -> dict[str, int]:
+    """Threads of every BLAS library loaded in this process, by file path (threadpoolctl)."""
+    from threadpoolctl import threadpool_info
 
-    The searches call BLAS on tiny matrices (SLSQP on ~20 variables); a
-    multi-threaded OpenBLAS then spends most of its time waking threads. On a
-    loaded 2-core machine SLSQP ran ~10× slower with 2 BLAS threads than with 1.
-    Setting ``OPENBLAS_NUM_THREADS=1`` before numpy is imported has the same
-    effect; this does it at run time through threadpoolctl (any BLAS).
-
-    Parameters
-    ----------
-    n : int or None
-        Threads per library; None leaves them alone (and only reports).
-
-    Returns
-    -------
-    list of dict
-        ``{"library", "before", "after"}`` per OpenBLAS found.
-    """
-    from threadpoolctl import threadpool_info, threadpool_limits
-
-    def blas():
-        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
-
-    before = blas()
-    if n is not None:
-        threadpool_limits(limits=int(n), user_api="blas")
-    after = blas()
-    return [{"library": path.rsplit("/", 1)[-1], "before": before[path], "after": after.get(path)}
-            for path in before]
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
 
 def _timed(fn, repeats: int, warmup: int):
@@ -259,16 +234,20 @@ def _load() -> str:
 def run(args) -> dict:
     """Run the selected sections; return the report dict."""
     sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
-    blas = limit_blas_threads(args.blas_threads if args.blas_threads > 0 else None)
-    report = {"machine": f"{platform.processor() or platform.machine()}, "
-                         f"Python {platform.python_version()}",
-              "load": _load(), "blas_threads": blas}
-    if "oracle" in sections:
-        report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
-    if "algorithm1" in sections:
-        report["algorithm1"] = bench_algorithm1(tuple(args.methods), args.alg1_repeats)
-    if "algorithm2" in sections:
-        report["algorithm2"] = bench_algorithm2(tuple(args.roots), args.alg2_repeats)
+    before = blas_thread_counts()
+    with blas_threads(args.blas_threads if args.blas_threads > 0 else None):
+        after = blas_thread_counts()
+        report = {"machine": f"{platform.processor() or platform.machine()}, "
+                             f"Python {platform.python_version()}",
+                  "load": _load(),
+                  "blas_threads": [{"library": path.rsplit("/", 1)[-1], "before": n,
+                                    "after": after.get(path)} for path, n in before.items()]}
+        if "oracle" in sections:
+            report["oracle"] = bench_oracle(args.repeats, args.qhull_repeats, args.edges)
+        if "algorithm1" in sections:
+            report["algorithm1"] = bench_algorithm1(tuple(args.methods), args.alg1_repeats)
+        if "algorithm2" in sections:
+            report["algorithm2"] = bench_algorithm2(tuple(args.roots), args.alg2_repeats)
     report["paper"] = PAPER
     return report
 
@@ -286,7 +265,7 @@ def execute(args) -> int:
         return 2
     report = run(args)
     if args.json:
-        print(json.dumps(report, indent=2, default=float))
+        print(json.dumps(jsonable(report), indent=2))
     else:
         print(render(report))
     return 0
