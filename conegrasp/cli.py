@@ -440,7 +440,7 @@ def text_tolerance(d) -> str:
         lines.append("  note: rho^U came from the grasp size (every surface is unbounded; give "
                      "plane polygons, a mesh or --rho-upper for an object-based rho^U)")
     if d["iterations"]:
-        band, dband = d.get("zero_band"), d.get("decision_band")
+        dband = d.get("decision_band")
         lines.append("  loop    rho1      rho2      rho       zeta*        verdict at r*")
         near = False
         for it in d["iterations"]:

@@ -25,7 +25,6 @@ import numpy as np
 from ..numerics import cross
 
 from .models import ContactType, grasp_block
-from ..grasp import Grasp
 
 #: number of scaled variables per contact type
 NVARS = {ContactType.FPC: 1, ContactType.PCWF: 3, ContactType.SFCE: 4, ContactType.SFCL: 6}
@@ -288,8 +287,11 @@ class LayoutIndex:
 _LAYOUTS: dict = {}
 
 
-def layout_of(grasp: Grasp) -> Layout:
-    """The (shared, immutable) layout of a grasp's contact types."""
+def layout_of(grasp) -> Layout:
+    """The (shared, immutable) layout of a grasp's contact types.
+
+    ``grasp`` is a :class:`conegrasp.grasp.Grasp` (anything with ``types``; the cones
+    layer does not import the grasp layer above it)."""
     types = grasp.types
     lay = _LAYOUTS.get(types)
     if lay is None:
@@ -297,7 +299,7 @@ def layout_of(grasp: Grasp) -> Layout:
     return lay
 
 
-def scaled_matrix(grasp: Grasp, kappa: float, positions=None, normals=None) -> np.ndarray:
+def scaled_matrix(grasp, kappa: float, positions=None, normals=None) -> np.ndarray:
     """Ĝ of a grasp (optionally at other positions/normals) with friction after κ.
 
     Normals passed here are used as given (unit length expected), as before.

@@ -82,7 +82,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .models import ContactType, grasp_block, tangent_frame
 from ..errors import InputError, SolverError
-from ..grasp import Grasp, check_kappa
+from ..validate import check_kappa
 
 #: relative singular-value threshold (times the largest) for the affine rank of a point set
 RANK_TOL = 1e-10
@@ -146,7 +146,7 @@ def section_polytope(ctype: ContactType, mu: float, mu_s: float, edges: int,
     return base * np.array([mu, mu, mu_s])
 
 
-def wrench_points(grasp: Grasp, kappa: float = 1.0, edges: int = 16,
+def wrench_points(grasp, kappa: float = 1.0, edges: int = 16,
                   circumscribed: bool = False) -> np.ndarray:
     """Primitive wrenches of all contacts with linearized cones.
 
@@ -316,7 +316,7 @@ class LinearizedBracket:
         return self.lower - slack <= zeta <= self.upper + slack
 
 
-def ferrari_canny_bracket(grasp: Grasp, kappa: float = 1.0, edges: int = 16) -> LinearizedBracket:
+def ferrari_canny_bracket(grasp, kappa: float = 1.0, edges: int = 16) -> LinearizedBracket:
     """Bracket ζ* with inscribed and circumscribed linearized cones.
 
     Parameters
