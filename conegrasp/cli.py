@@ -183,6 +183,7 @@ def problem2_dict(problem, res) -> dict:
         "rechecks": res.rechecks, "recheck_iterations": res.recheck_iterations,
         "zero_band": problem.grasp.scale() * _tolerances().zero_margin,
         "decision_band": problem.grasp.scale() * _tolerances().margin_decision,
+        "margin": res.margin,
     }
     out.update(_input_notes(problem))
     if res.witness is not None:
@@ -237,6 +238,9 @@ def cmd_tolerance(args, spec) -> dict:
     if args.method == "global":
         from .problem2 import solve_problem2_global
 
+        if args.margin:
+            raise InputError("margin", "a quality margin is not available with --method global; "
+                             "use a local method")
         if args.plot:
             raise InputError("plot", "is not available with --method global (it has no "
                              "zeta*(rho) samples to draw); use a local method")
@@ -254,8 +258,8 @@ def cmd_tolerance(args, spec) -> dict:
                 "proven": res.proven, "iterations": res.iterations, "time": res.time,
                 "rho_upper_source": _rho_upper_source(problem, args), **_input_notes(problem)}
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
-                         method=args.method,
-                         root=args.root, rng=args.seed, progress=not args.quiet)
+                         method=args.method, root=args.root, rng=args.seed,
+                         progress=not args.quiet, margin=args.margin)
     out = problem2_dict(problem, res)
     out["rho_upper_source"] = _rho_upper_source(problem, args)
     if getattr(args, "plot", None):
@@ -309,14 +313,14 @@ def cmd_curve(args, spec) -> dict:
     res = solve_problem3(problem, kappas, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method,
                          root=args.root, rng=args.seed, with_critical=True,
-                         progress=not args.quiet)
+                         progress=not args.quiet, margin=args.margin)
     kres = kappa_resolution(problem)
     ck = res.critical_kappa
     out = {"spec": problem.name, "kappa": res.kappa, "rho_s": res.rho_s,
            "form_closure": res.form_closure, "critical_kappa": ck,
            "critical_kappa_resolved": ck is None or math.isinf(ck) or ck <= kres,
            "kappa_resolution": kres,
-           "method": args.method, "time": res.time,
+           "method": args.method, "time": res.time, "margin": args.margin,
            "per_kappa": [{"kappa": r.kappa, "rho_s": r.rho_s, "rho1": r.rho1, "rho2": r.rho2,
                           "status": r.status, "evaluations": r.evaluations, "time": r.time}
                          for r in res.per_kappa]}
@@ -434,6 +438,9 @@ def text_tolerance(d) -> str:
              f"{d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)",
              f"  bracket [rho1, rho2] = [{d['rho1']:.6f}, {d['rho2']:.6f}]",
              f"  proven: {d['proven']}"]
+    if d.get("margin"):
+        lines.insert(1, f"  quality margin: every placement keeps zeta* <= -{d['margin']:g} "
+                        f"(rho^S(delta), delta = {d['margin']:g})")
     if d.get("undecided_from") is not None:
         lines.append(f"  undecided (counted as not force-closure) from rho = {d['undecided_from']:.6g}")
     if d.get("rho_upper_source") == "grasp size":
@@ -448,10 +455,14 @@ def text_tolerance(d) -> str:
             mark = ""
             if dband is not None and (abs(z) <= dband or it.get("verdict") == "undecided"):
                 mark, near = "  (*)", True
+            if it.get("margin_met") is False and it.get("verdict") == "force-closure":
+                mark += f"  (zeta* > -{d['margin']:g}: margin not met)"
             lines.append(f"  {it['loop']:>4}  {it['rho1']:.4f}  {it['rho2']:.4f}  {it['rho']:.4f}  "
                          f"{z:+.4e}  {it.get('verdict', '-')}{mark}")
-        lines.append("  a loop sets rho1 = rho only on a force-closure answer; not force-closure "
-                     "and undecided set rho2 = rho (undecided counts as unsafe)")
+        lines.append("  a loop sets rho1 = rho only on a force-closure answer"
+                     + (" with zeta* <= -delta" if d.get("margin") else "")
+                     + "; not force-closure and undecided set rho2 = rho (undecided counts as "
+                       "unsafe)")
         if near:
             lines.append(f"  (*) tolerance band: |zeta*| <= {dband:.1e}; a force-closure answer "
                          "there would be undecided, a verified twist still proves not force-closure")
@@ -632,6 +643,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         method(st)
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
+        st.add_argument("--margin", type=_float("margin"), default=0.0, metavar="DELTA",
+                        help="quality margin: the largest radius at which every placement keeps "
+                             "zeta* <= -DELTA (default 0, the paper's rho^S)")
         if name == "tolerance":
             st.add_argument("--time-limit", type=_float("time_limit"), default=None,
                             help="seconds for the whole certified bracket (--method global; "

@@ -39,11 +39,12 @@ from .grasp import check_kappa, check_rho
 from .oracle import Oracle
 from .uncertain import UncertainGrasp
 from .numerics import DEFAULT, Tolerances, single_blas_thread
-from .problem1 import Problem1Result, Seed, nominal_oracle, solve_problem1
+from .cones.margin import contact_margins
+from .problem1 import Problem1Result, Problem1Verification, Seed, nominal_oracle, solve_problem1
 from .problem1.global_ import DECISIONS, decide_sign
 from .problem1.placement import say
 from .solvers.scip_ import check_regions
-from .validate import as_positive
+from .validate import as_positive, as_scalar
 from .verdict import Verdict
 
 
@@ -110,6 +111,7 @@ class Problem2Result:
     rechecks: int = 0
     recheck_iterations: list = field(default_factory=list)
     time_limit_hit: bool = False
+    margin: float = 0.0
 
     @property
     def rho_s_lower(self) -> float:
@@ -138,8 +140,11 @@ class Problem2Result:
                       if math.isfinite(hi) else f"no not-force-closure placement up to rho^U = "
                       f"{self.rho_upper:.6g}")
             return f"{lo_txt}; {hi_txt}"
-        up = (f"rho^S <= {self.rho_s_upper_certified:.6g} proven (verified not-force-closure "
-              "placement)" if math.isfinite(self.rho_s_upper_certified)
+        what = (f"verified placement with zeta > -{self.margin:g}" if self.margin > 0
+                and self.witness is not None and self.witness.verdict is Verdict.FORCE_CLOSURE
+                else "verified not-force-closure placement")
+        up = (f"rho^S <= {self.rho_s_upper_certified:.6g} proven ({what})"
+              if math.isfinite(self.rho_s_upper_certified)
               else "no not-force-closure placement found up to rho^U")
         lo = self.rho_s_lower_certified
         lo_txt = (f"force-closure proven up to {lo:.6g}" if lo is not None and lo > 0 else
@@ -152,6 +157,16 @@ class Problem2Result:
         Needs nothing passed: the witness carries its problem."""
         wv = None if self.witness is None else self.witness.verify()
         below = bool(self.rho_s <= self.rho_s_upper_certified + 1e-12 * max(1.0, self.rho_s))
+        if wv is not None and self.margin > 0 and self.witness.verdict is Verdict.FORCE_CLOSURE:
+            # a quality-margin witness: its ζ, recomputed in numpy at (u*, r*), exceeds −δ
+            w = self.witness
+            g = w.problem.grasp
+            mu, mu_s = g.friction(self.kappa)
+            u = np.asarray(w.twist, float) / np.linalg.norm(w.twist)
+            z = float(np.min(contact_margins(u, np.asarray(w.placement), np.asarray(w.normals),
+                                             g.codes, mu, mu_s)))
+            wv = Problem1Verification(wv.placements_in_regions, wv.per_contact, wv.certificate,
+                                      margin_zeta=z, margin=self.margin)
         return Problem2Verification(wv, below)
 
     def __repr__(self) -> str:
@@ -228,19 +243,32 @@ class _Bracket:
     an unsafe one); the bracket then takes the unsafe side.
     """
 
-    def __init__(self, rho_upper: float):
+    def __init__(self, rho_upper: float, margin: float = 0.0):
+        self.margin = margin
         self.safe: list[tuple[float, float]] = []      # (rho, zeta*)
         self.unsafe: list[tuple[float, float]] = []    # (radius, zeta*)
         self.witness: Problem1Result | None = None
         self.undecided_from: float | None = None
         self.rho_upper = rho_upper
 
+    def is_safe(self, res: Problem1Result) -> bool:
+        """Force-closure, and (with a quality margin δ > 0) ζ* ≤ −δ at the worst placement found."""
+        return res.verdict.safe and res.zeta_star <= -self.margin
+
+    def is_witness(self, res: Problem1Result) -> bool:
+        """A verified placement that refutes the radius: not force-closure, or (δ > 0) a
+        force-closure placement whose ζ, attained at a concrete twist, exceeds −δ."""
+        if res.verdict is Verdict.NOT_FORCE_CLOSURE:
+            return True
+        return (self.margin > 0 and res.verdict is Verdict.FORCE_CLOSURE
+                and res.zeta_star > -self.margin)
+
     def add(self, res: Problem1Result):
-        if res.verdict.safe:
+        if self.is_safe(res):
             self.safe.append((res.rho, res.zeta_star))
             return
         self.unsafe.append((res.rho, res.zeta_star))
-        if res.verdict is Verdict.NOT_FORCE_CLOSURE:
+        if self.is_witness(res):
             r_w = res.displacement()
             self.unsafe.append((r_w, res.zeta_star))
             if self.witness is None or r_w < self.witness.displacement():
@@ -284,7 +312,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
                    recheck_boost: int = 3, tol: Tolerances = DEFAULT,
-                   progress: bool = False) -> Problem2Result:
+                   progress: bool = False, margin: float = 0.0) -> Problem2Result:
     """Algorithm 2: ρ^S for a given κ.
 
     Parameters
@@ -314,6 +342,11 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         cold search with this many times the starts and another seed; if that
         refutes it, the search goes on below. 0 skips the re-check (used by the
         global method, which proves the lower end by other means).
+    margin : float
+        Quality margin δ ≥ 0 (units of ζ): ρ^S(δ) is the largest radius at which every
+        placement keeps ζ* ≤ −δ (δ = 0, the default, is the paper's ρ^S). A radius is
+        refuted by a verified placement whose ζ exceeds −δ (its twist and placement
+        re-check in numpy). Not available with ``root="certified"``.
 
     Returns
     -------
@@ -321,6 +354,10 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         Undecided radii count as unsafe; ``rho_s`` is never above
         ``rho_s_upper_certified``.
     """
+    margin = as_scalar(margin, "margin", minimum=0.0)
+    if margin > 0 and (root == "certified" or method == "global"):
+        raise InputError("margin", "a quality margin is not available with the certified "
+                         "(global) root finder; use bisection or secant")
     if root == "certified" or method == "global":
         return solve_problem2_global(problem, kappa, rho_upper, eps_rho, progress=progress,
                                      tol=tol, rng=rng)
@@ -344,15 +381,15 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress)
     say(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
               progress)
-    br = _Bracket(rho_upper)
+    br = _Bracket(rho_upper, margin)
     r0 = f(0.0)
     br.add(r0)
-    common = dict(rho_upper=rho_upper, eps_rho=eps_rho, kappa=kappa, method=method)
+    common = dict(rho_upper=rho_upper, eps_rho=eps_rho, kappa=kappa, method=method, margin=margin)
     iterations: list = []
     recheck_rows: list = []
 
     def result(rho_s, status, zeta_upper, rechecks=0, bracket=None):
-        lower = 0.0 if (r0.verdict.safe and r0.certified) else None
+        lower = 0.0 if (br.is_safe(r0) and r0.certified) else None
         upper = br.upper_certified
         rho1, rho2 = bracket if bracket is not None else (br.rho1, br.rho2)
         return Problem2Result(min(rho_s, upper), iterations, zeta0=r0.zeta_star,
@@ -362,15 +399,16 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                               rho_s_lower_certified=lower, undecided_from=br.undecided_from,
                               rechecks=rechecks, recheck_iterations=recheck_rows, **common)
 
-    if not r0.verdict.safe:
+    if not br.is_safe(r0):
         status = ("not force-closure at rho = 0" if r0.verdict is Verdict.NOT_FORCE_CLOSURE
-                  else "undecided at rho = 0")
+                  else "undecided at rho = 0" if not r0.verdict.safe
+                  else "quality margin not met at rho = 0")
         return result(0.0, status, math.nan, bracket=(0.0, 0.0))
     if rho_upper == 0:
         return result(0.0, "force-closure up to rho^U", r0.zeta_star, bracket=(0.0, 0.0))
     rU = f(rho_upper)
     br.add(rU)
-    if rU.verdict.safe:
+    if br.is_safe(rU):
         zU = rU.zeta_star
         if recheck_boost >= 1:
             rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
@@ -391,9 +429,11 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         rho1, rho2 = br.rho1, br.rho2
         res = f(rho, **kw)
         br.add(res)
-        rows.append({"loop": loop if phase == "search" else len(rows) + 1, "rho1": rho1,
-                     "rho2": rho2, "rho": rho, "zeta_star": res.zeta_star,
-                     "verdict": str(res.verdict)})
+        row = {"loop": loop if phase == "search" else len(rows) + 1, "rho1": rho1,
+               "rho2": rho2, "rho": rho, "zeta_star": res.zeta_star, "verdict": str(res.verdict)}
+        if margin > 0:
+            row["margin_met"] = br.is_safe(res)
+        rows.append(row)
         return res
 
     while True:
@@ -423,7 +463,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                 if not br.rho1 < rho < br.rho2:
                     continue
                 res = run(rho)
-                if res.verdict.safe:
+                if br.is_safe(res):
                     sides.add("left")
                 else:
                     sides.add("right")
@@ -437,7 +477,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         if rho1 <= 0 or rechecks >= MAX_RECHECKS or recheck_boost < 1:
             break
         rc = run(rho1, "recheck", boost=recheck_boost, seed_offset=7919 * (rechecks + 1))
-        if rc.verdict.safe:
+        if br.is_safe(rc):
             break
         rechecks += 1
     status = root if br.rho2 - br.rho1 <= eps_rho else "recheck limit"
@@ -647,7 +687,7 @@ class CurveResult:
 def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, with_critical: bool = True, tol: Tolerances = DEFAULT,
-                   progress: bool = False) -> CurveResult:
+                   progress: bool = False, margin: float = 0.0) -> CurveResult:
     """Algorithm 3: ρ^S at each κ of ``kappas`` (``inf`` allowed).
 
     Parameters
@@ -666,7 +706,7 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     for i, k in enumerate(ks):
         say(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", progress)
         out.append(solve_problem2(problem, k, rho_upper, eps_rho, method=method, root=root,
-                                  rng=rng, tol=tol, progress=progress))
+                                  rng=rng, tol=tol, progress=progress, margin=margin))
     fc = None
     if any(math.isinf(k) for k in ks):
         fc = [r for k, r in zip(ks, out) if math.isinf(k)][0].rho_s > 0

@@ -35,6 +35,16 @@ def test_tolerance_json_contract(capsys):
     assert all({"rho1", "rho2", "rho", "zeta_star"} <= set(it) for it in d["iterations"])
 
 
+def test_tolerance_margin(capsys):
+    assert main(["tolerance", "wedge", "--tol", "1e-2", "--margin", "0.01", "--json",
+                 "--quiet"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["margin"] == 0.01 and d["rho_s"] < 2.4
+    assert all("margin_met" in it for it in d["iterations"])
+    assert main(["tolerance", "wedge", "--margin", "0.01", "--method", "global", "--quiet"]) == 2
+    assert "margin" in capsys.readouterr().err
+
+
 def test_curve_json_contract(capsys):
     assert main(["curve", "wedge", "--kappa", "1", "3", "inf", "--tol", "1e-3", "--root",
                  "secant", "--json", "--quiet"]) == 0

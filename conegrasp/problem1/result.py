@@ -131,15 +131,23 @@ class Problem1Verification:
     per_contact : list of bool
     certificate : Verification
         The oracle's certificate at r*, re-checked in numpy.
+    margin_zeta, margin : float
+        For a quality-margin witness of Algorithm 2 (``margin`` > 0): ζ recomputed at
+        (u*, r*), which must exceed −margin.
     """
 
     placements_in_regions: bool
     per_contact: list
     certificate: object
+    margin_zeta: float | None = None
+    margin: float = 0.0
 
     @property
     def ok(self) -> bool:
-        """Placements in their regions and the certificate proves the verdict."""
+        """Placements in their regions and the certificate proves the verdict (for a
+        quality-margin witness: ζ recomputed at (u*, r*) exceeds −margin)."""
+        if self.margin_zeta is not None:
+            return self.placements_in_regions and self.margin_zeta > -self.margin
         return self.placements_in_regions and bool(self.certificate.ok)
 
     def __getitem__(self, key: str):
