@@ -225,7 +225,7 @@ def cmd_check(args, spec) -> dict:
     res = solve_problem1(problem, kappa, rho, method=args.method, rng=args.seed,
                          n_starts=args.starts, progress=args.progress or (
                              args.method == "global" and not args.quiet),
-                         time_limit=args.time_limit)
+                         time_limit=args.time_limit, zeta_bracket=True)
     return problem1_dict(problem, res)
 
 

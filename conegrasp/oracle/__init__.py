@@ -51,10 +51,12 @@ from ..solvers import clarabel_
 from ..verdict import Verdict
 from .build import SIMPLEX, SIMPLEX_INRADIUS, build_closure_problem, programs, regular_simplex
 from .certify import Verification, cone_violations, verify_certificate
+from .inner import ZetaBracket, verify_inner, zeta_bracket
 
 __all__ = ["Oracle", "OracleResult", "Verification", "check_fixed", "ascend_twist",
            "verify_certificate", "cone_violations", "build_closure_problem", "regular_simplex",
-           "SIMPLEX", "SIMPLEX_INRADIUS", "cvxpy_closure"]
+           "SIMPLEX", "SIMPLEX_INRADIUS", "cvxpy_closure", "ZetaBracket", "zeta_star_bracket",
+           "zeta_bracket", "verify_inner"]
 
 
 @dataclass
@@ -369,6 +371,19 @@ class Oracle:
                                 dstatus, t_solve, tol)
         return OracleResult(grasp, kappa, None, z, z, max(dist, 0.0), u, None, s,
                             f"undecided (closure s*={s:.3g}, distance {dist:.3g})", t_solve, tol)
+
+
+def zeta_star_bracket(result: OracleResult, *, rel_tol: float = 1e-7, max_iter: int = 60,
+                      time_limit: float = 30.0) -> ZetaBracket:
+    """A certified ζ* ∈ [lower, upper] for a force-closure oracle result, tight to
+    ``rel_tol`` when the time allows (:func:`conegrasp.oracle.inner.zeta_bracket`: an inner
+    polytope of K, re-checked in numpy). ``upper`` is NaN when not force-closure or when
+    the construction could not be verified (the result's own ``zeta_upper`` then stands)."""
+    if result.force_closure is not True or not result.zeta_lower < 0:
+        return ZetaBracket(result.zeta_lower, math.nan, np.zeros((0, 6)), np.zeros((0, 0)),
+                           np.zeros((0, 6), int), np.zeros((0, 6)), 0, False, 0.0)
+    return zeta_bracket(result.grasp, result.kappa, result.twist, result.zeta_lower,
+                        rel_tol=rel_tol, max_iter=max_iter, time_limit=time_limit)
 
 
 def check_fixed(grasp: Grasp, kappa: float = 1.0, **kwargs) -> OracleResult:

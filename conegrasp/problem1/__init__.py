@@ -57,7 +57,7 @@ def _sample(problem, kappa, rho, *, n_starts=None, time_limit=None, nominal=None
 
 
 def _global(problem, kappa, rho, *, n_starts=None, warm=None, seeds=None, time_limit=None,
-            nominal=None, **kw):
+            nominal=None, zeta_bracket=False, **kw):
     # SCIP searches the whole regions: starts, warm twists and seeds have no role there
     return solve_problem1_global(problem, kappa, rho, time_limit=DEFAULT_TIME_LIMIT
                                  if time_limit is None else time_limit, **kw)
@@ -72,8 +72,8 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
                    method: str = "decoupled", n_starts: int | None = None, rng=0,
                    warm: list | None = None, seeds: list | None = None,
                    tol: Tolerances = DEFAULT, progress: bool = False,
-                   time_limit: float | None = None, nominal: OracleResult | None = None
-                   ) -> Problem1Result:
+                   time_limit: float | None = None, nominal: OracleResult | None = None,
+                   zeta_bracket: bool = False) -> Problem1Result:
     """Algorithm 1: is the grasp force-closure for every placement within ρ?
 
     Parameters
@@ -105,6 +105,10 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         :data:`~conegrasp.problem1.global_.DEFAULT_TIME_LIMIT`).
     nominal : OracleResult, optional
         :func:`nominal_oracle` of this problem and κ, if at hand (saves its solve).
+    zeta_bracket : bool
+        With every contact fixed (ρ = 0) and a force-closure answer, tighten ``zeta_upper``
+        to a certified bracket of ζ* (:func:`conegrasp.oracle.zeta_star_bracket`, up to
+        about 2 s; ``extra["zeta_bracket"]`` says how tight). ``conegrasp check`` sets it.
 
     Returns
     -------
@@ -121,4 +125,4 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
     return METHODS[method](problem, kappa, rho, n_starts=n_starts, rng=rng, warm=warm,
                            seeds=seeds, tol=tol, progress=progress, time_limit=time_limit,
-                           nominal=nominal)
+                           nominal=nominal, zeta_bracket=zeta_bracket)

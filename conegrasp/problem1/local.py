@@ -175,7 +175,7 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
 def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: str = "decoupled",
                 n_starts: int | None = None, rng=0, warm: list | None = None,
                 seeds: list | None = None, tol: Tolerances = DEFAULT, progress: bool = False,
-                nominal: OracleResult | None = None, **_ignored):
+                nominal: OracleResult | None = None, zeta_bracket: bool = False, **_ignored):
     """Algorithm 1 by a local method (``decoupled`` or ``nlp``), multistart, confirmed by
     :func:`~conegrasp.problem1.result.confirm`. Arguments as
     :func:`conegrasp.problem1.solve_problem1` (already validated there)."""
@@ -208,6 +208,7 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
         if z2 > z:
             u, ps, z = u2, ps2, z2
     return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(starts), seeds=seeds, nominal=nominal)
+                   t_start=t_start, starts=len(starts), seeds=seeds, nominal=nominal,
+                   zeta_bracket=zeta_bracket)
 
 

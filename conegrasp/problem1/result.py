@@ -18,7 +18,7 @@ import numpy as np
 from ..cones.margin import contact_margins
 from ..grasp import Grasp
 from ..numerics import DEFAULT, Tolerances
-from ..oracle import Oracle, OracleResult
+from ..oracle import Oracle, OracleResult, zeta_star_bracket
 from ..surfaces import DiscRegion, FixedRegion
 from ..uncertain import UncertainGrasp
 from ..verdict import Verdict, decide_local
@@ -219,7 +219,7 @@ def nominal_oracle(problem: UncertainGrasp, kappa: float, tol: Tolerances = DEFA
 def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, method: str,
             u, ps, z: float, *, tol: Tolerances = DEFAULT, rng=0, t_start: float | None = None,
             starts: int = 0, extra: dict | None = None, seeds: list | None = None,
-            nominal=None) -> Problem1Result:
+            nominal=None, zeta_bracket: bool = False) -> Problem1Result:
     """Finish a local search: confirm its answer with the oracle and state the verdict.
 
     The candidates are the search's best point (u, r*), the nominal placement
@@ -283,6 +283,15 @@ def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, me
     info.update(extra or {})
     # with every contact fixed, the oracle's certified bracket is a bracket of ζ* itself
     upper = float(max(conf.zeta_upper, zc)) if fixed and verdict is not Verdict.UNDECIDED else math.inf
+    if zeta_bracket and fixed and verdict is Verdict.FORCE_CLOSURE:
+        # the tight certified bracket: an inner polytope of the wrench set, re-checked in numpy
+        zb = zeta_star_bracket(conf)
+        info["zeta_bracket"] = {"verified": zb.verified, "upper": zb.upper,
+                                "relative_gap": zb.relative_gap if zb.verified else None,
+                                "points": len(zb.points), "iterations": zb.iterations,
+                                "time": zb.time}
+        if zb.verified:
+            upper = float(min(upper, max(zb.upper, zc)))
     return Problem1Result(verdict.force_closure, certified, float(zc), uc, Rc, Nc, pc, kappa, rho,
                           method, conf, zeta_lower=float(zc), zeta_upper=upper, time=elapsed,
                           starts=starts, extra=info, problem=problem)

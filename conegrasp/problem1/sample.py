@@ -127,7 +127,7 @@ def _score(ev: Evaluator, twists, R, N):
 def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                           rng=0, warm: list | None = None, seeds: list | None = None,
                           tol: Tolerances = DEFAULT, progress: bool = False,
-                          budget=None, nominal=None) -> Problem1Result:
+                          budget=None, nominal=None, zeta_bracket: bool = False) -> Problem1Result:
     """Problem 1 by sampling the regions, oracle checks and local search.
 
     Parameters
@@ -253,4 +253,5 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
              "screened": screened, "rounds": rounds_done, "witness_round": witness_round,
              "refine_starts": len(seen), "budget": asdict(budget)}
     return confirm(problem, ev, kappa, rho, "sample", u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(seen), extra=extra, seeds=seeds, nominal=nominal)
+                   t_start=t_start, starts=len(seen), extra=extra, seeds=seeds, nominal=nominal,
+                   zeta_bracket=zeta_bracket)
