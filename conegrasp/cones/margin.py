@@ -33,28 +33,48 @@ of SFCl, or h = 0 for SFCe) a supergradient is returned (τ = 0).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..numerics import cross, skew
 from .models import TYPE_CODES, ContactType
 
 
-def _by_type(code, choices, default):
-    """``np.select`` over the type code(s): ``choices[k]`` where code == k, else ``default``.
+def _penalty(k: int, fric, tors):
+    """h of the law ζ = d_n − h for contact code k, from μ d_t and μ_s d_s (floats or arrays)."""
+    if k == 0:
+        return np.zeros_like(fric) if np.ndim(fric) else 0.0
+    if k == 1:
+        return fric
+    if k == 2:
+        return np.maximum(fric, np.abs(tors)) if np.ndim(fric) else max(fric, abs(tors))
+    return np.hypot(fric, tors) if np.ndim(fric) else math.hypot(fric, tors)
 
-    With one code for all contacts the branch is picked directly (and
-    broadcast to np.select's shape): np.select then costs far more than the
-    arithmetic (single contacts of the disc and mesh-face placements, the
-    NLP's gradients; all faces of one mesh contact).
-    """
-    if code.ndim == 0:
-        k = int(code)
-        pick = choices[k] if 0 <= k < len(choices) else default
-        shape = np.broadcast_shapes(*(np.shape(c) for c in choices), np.shape(default))
-        if not shape:
-            return np.asarray(pick, dtype=float)
-        return np.array(np.broadcast_to(pick, shape), dtype=float)
-    return np.select([code == k for k in range(len(choices))], choices, default)
+
+def _penalty_partials(k: int, fric, tors, mu, mu_s):
+    """(∂h/∂d_t, ∂h/∂d_s) of :func:`_penalty` (a supergradient of −h at its kinks)."""
+    if k == 0:
+        z = np.zeros_like(fric) if np.ndim(fric) else 0.0
+        return z, z
+    if k == 1:
+        return mu + 0.0 * fric, 0.0 * fric
+    if k == 2:
+        if not np.ndim(fric):
+            return (mu, 0.0) if fric >= abs(tors) else (0.0, mu_s * math.copysign(1.0, tors) * (tors != 0))
+        side = fric >= np.abs(tors)
+        return np.where(side, mu, 0.0), np.where(side, 0.0, mu_s * np.sign(tors))
+    if not np.ndim(fric):
+        h = math.hypot(fric, tors)
+        return (mu * fric / h, mu_s * tors / h) if h > 0 else (0.0, 0.0)
+    h = np.hypot(fric, tors)
+    safe = np.where(h > 0, h, 1.0)
+    return np.where(h > 0, mu * fric / safe, 0.0), np.where(h > 0, mu_s * tors / safe, 0.0)
+
+
+def _select(code, values):
+    """values[k] where code == k (values computed for every k)."""
+    return np.select([code == k for k in range(len(values))], values)
 
 
 def cone_law(code, d_n, d_t, d_s, mu, mu_s):
@@ -70,13 +90,17 @@ def cone_law(code, d_n, d_t, d_s, mu, mu_s):
 
     Returns
     -------
-    float array of the broadcast shape (0-d for scalars).
+    float, or a float array of the broadcast shape. One code for all contacts picks
+    its branch directly (no per-element selection: the single-contact calls of the
+    placements and the NLP's gradients are the hot path).
     """
+    fric = mu * d_t
+    tors = mu_s * d_s
+    if np.ndim(code) == 0:
+        return d_n - _penalty(int(code), fric, tors)
     code = np.asarray(code)
-    fric = np.multiply(mu, d_t)
-    tors = np.multiply(mu_s, d_s)
-    h = _by_type(code, [0.0, fric, np.maximum(fric, np.abs(tors))], np.hypot(fric, tors))
-    return np.subtract(d_n, h)
+    fric, tors = np.broadcast_arrays(fric, tors)
+    return d_n - _select(code, [_penalty(k, fric, tors) for k in range(4)])
 
 
 def cone_law_partials(code, d_n, d_t, d_s, mu, mu_s):
@@ -84,21 +108,19 @@ def cone_law_partials(code, d_n, d_t, d_s, mu, mu_s):
 
     Returns
     -------
-    zeta, dz_dt, dz_ds : arrays of the broadcast shape
+    zeta, dz_dt, dz_ds : floats or arrays of the broadcast shape
     """
-    code = np.asarray(code)
     zeta = cone_law(code, d_n, d_t, d_s, mu, mu_s)
-    mu, mu_s = np.asarray(mu, float), np.asarray(mu_s, float)
     fric = mu * d_t
-    tors = mu_s * np.asarray(d_s, float)
-    h = np.hypot(fric, tors)
-    safe = np.where(h > 0, h, 1.0)
-    friction_side = fric >= np.abs(tors)
-    dz_dt = _by_type(code, [0.0, -mu, np.where(friction_side, -mu, 0.0)],
-                     np.where(h > 0, -mu * fric / safe, 0.0))
-    dz_ds = _by_type(code, [0.0, 0.0, np.where(friction_side, 0.0, -mu_s * np.sign(tors))],
-                     np.where(h > 0, -mu_s * tors / safe, 0.0))
-    return zeta, dz_dt, dz_ds
+    tors = mu_s * d_s
+    if np.ndim(code) == 0:
+        a, b = _penalty_partials(int(code), fric, tors, mu, mu_s)
+        return zeta, -a, -b
+    code = np.asarray(code)
+    fric, tors = np.broadcast_arrays(fric, tors)
+    parts = [_penalty_partials(k, fric, tors, mu, mu_s) for k in range(4)]
+    return (zeta, -_select(code, [np.broadcast_to(p[0], fric.shape) for p in parts]),
+            -_select(code, [np.broadcast_to(p[1], fric.shape) for p in parts]))
 
 
 def margin_from_movement(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
@@ -109,10 +131,10 @@ def margin_from_movement(ctype: ContactType, d: np.ndarray, mu: float, mu_s: flo
     d : (q_i,) float
         [d_n, d_o, d_t, d_s] truncated to the contact's q_i.
     """
-    d = np.asarray(d, dtype=float)
-    d_t = float(np.hypot(d[1], d[2])) if d.size >= 3 else 0.0
-    d_s = float(d[3]) if d.size >= 4 else 0.0
-    return float(cone_law(TYPE_CODES[ctype], d[0], d_t, d_s, mu, mu_s))
+    d = np.asarray(d, dtype=float).tolist()
+    d_t = math.hypot(d[1], d[2]) if len(d) >= 3 else 0.0
+    d_s = d[3] if len(d) >= 4 else 0.0
+    return float(cone_law(TYPE_CODES[ctype], d[0], d_t, d_s, float(mu), float(mu_s)))
 
 
 def dual_cone_violation(ctype: ContactType, d: np.ndarray, mu: float, mu_s: float) -> float:
