@@ -40,7 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..cones.conic import layout_of
 from ..cones.models import ContactType
+from .certify import cone_violations
 
 #: the fixed start directions: ±e_k and the 64 (±1, …, ±1)/√6
 _START = np.vstack([np.eye(6), -np.eye(6),
@@ -181,9 +183,6 @@ def verify_inner(grasp, kappa: float, points, forces, facets,
     boundary of Q, which (a 5-sphere) they must cover whole. The bound is the smallest
     facet distance minus the slack.
     """
-    from .certify import cone_violations
-    from ..cones.conic import layout_of
-
     P = np.asarray(points, float)
     F = np.asarray(forces, float)
     T = np.asarray(facets, int)

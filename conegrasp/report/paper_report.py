@@ -159,13 +159,18 @@ def _r_star_note(k: int, pc: dict):
                               dist_correct=pc["dist_r6_fixed"], zeta_correct=pc["zeta_i_fixed_r6"][k])
 
 
+def _rho_s_rows(E: dict, alg2: dict, eps_rho: float) -> list:
+    """The rows every example's Algorithm 2 starts with: ρ^S and the final bracket."""
+    return [_row("ρ^S (κ = 1)", E["rho_s"]["value"], alg2["rho_s"],
+                 f"ρ^U = {E['rho_upper']:g}, ε_ρ = {eps_rho:g}"),
+            _row("final ρ1", E["rho1_final"]["value"], alg2["rho1"]),
+            _row("final ρ2", E["rho2_final"]["value"], alg2["rho2"])]
+
+
 def _wedge_algorithm2(W: dict) -> list:
     """Rows of Algorithm 2 (ρ^S, the final bracket, the last ζ*, CPU time)."""
     EW, a2 = paper.WEDGE, W["alg2"]
-    L = [_row("ρ^S (κ = 1)", EW["rho_s"]["value"], a2["rho_s"],
-              f"ρ^U = {EW['rho_upper']:g}, ε_ρ = {W['eps_rho']:g}"),
-         _row("final ρ1", EW["rho1_final"]["value"], a2["rho1"]),
-         _row("final ρ2", EW["rho2_final"]["value"], a2["rho2"])]
+    L = _rho_s_rows(EW, a2, W["eps_rho"])
     if a2["iterations"]:
         L.append(_row("ζ* of the last loop", EW["zeta_at_rho_s"]["value"],
                       a2["iterations"][-1]["zeta_star"], "", sci=True))
@@ -375,10 +380,7 @@ def _pipe_placement(P: dict) -> list:
 def _pipe_algorithm2(P: dict) -> list:
     """Rows of Algorithms 2 and 3: ρ^S, the final bracket and ζ*, CPU, κ at ρ^S = 0, form-closure."""
     EP, b2 = paper.PIPE, P["alg2"]
-    L = [_row("ρ^S (κ = 1)", EP["rho_s"]["value"], b2["rho_s"],
-              f"ρ^U = {EP['rho_upper']:g}, ε_ρ = {P['eps_rho']:g}"),
-         _row("final ρ1", EP["rho1_final"]["value"], b2["rho1"]),
-         _row("final ρ2", EP["rho2_final"]["value"], b2["rho2"])]
+    L = _rho_s_rows(EP, b2, P["eps_rho"])
     if b2["iterations"]:
         zl = b2["iterations"][-1]["zeta_star"]
         lo, hi = EP["zeta_at_rho_s"]["value"]

@@ -1,23 +1,8 @@
 """Parametric contact surfaces r(φ, ϕ) and their regions (paper Example 2, eq. (11)).
 
-A patch is a map r : D → R³ of two parameters p = (p1, p2) (the paper's φ, ϕ)
-over a box domain D (either parameter may be periodic). Its inward unit
-normal is built from the partial derivatives,
-
-    n(p) = σ (r_1 × r_2) / ‖r_1 × r_2‖,     σ = ``orientation`` = ±1,
-
-and the region of a contact planned at r0 = r(p0) is the part of the patch
-inside the *Euclidean* ball of radius ρ (eq. (11)) — a ball in space, not a
-box in parameter space:
-
-    R = {r(p) : p ∈ D, ‖r(p) − r0‖ ≤ ρ}.
-
-Regularity (the paper's ρ^U)
-    A region must hold only regular points of the patch: :meth:`rho_upper`
-    is the radius at which the ball first reaches the boundary of the domain
-    (non-periodic parameters only) or a singular point (r_1 × r_2 = 0, e.g. a
-    sphere's poles). :meth:`Surface.region` raises
-    :class:`~conegrasp.errors.RegionError` past it.
+The geometry (inward normal from the partial derivatives, the Euclidean-ball
+region of eq. (11), regularity and ρ^U) is described in
+:mod:`conegrasp.surfaces.parametric.surface`.
 
 Classes
     :class:`ParametricSurface` takes Python callables (general patches);
