@@ -47,3 +47,15 @@ def test_lazy_names_resolve():
     for name in conegrasp.__all__:
         assert getattr(conegrasp, name) is not None
     assert set(conegrasp.__all__) <= set(dir(conegrasp))
+
+
+def test_fixed_contact_oracle_loads_no_scipy_sparse():
+    # Clarabel reads matrices through the CSC attributes alone, so the oracle
+    # hands it conegrasp's own CSC holder; scipy.sparse arrives only with
+    # scipy.optimize (the region search's SLSQP), never for a fixed-contact test
+    body = ("from conegrasp.data.examples import wedge_problem\nfrom conegrasp.oracle import Oracle\n"
+            "r = Oracle().test(wedge_problem().grasp)\n"
+            "assert r.force_closure is True, r.status\n")
+    mods = _loaded(body)
+    assert "clarabel" in mods
+    assert not mods & {"scipy.sparse", "scipy.optimize", "trimesh", "cvxpy"}, mods

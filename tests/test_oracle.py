@@ -230,3 +230,20 @@ def test_simplex_geometry():
     assert SIMPLEX.shape == (7, 6)
     assert np.allclose(SIMPLEX.sum(axis=0), 0, atol=1e-14)
     assert np.allclose(np.linalg.norm(SIMPLEX, axis=1), 1)
+
+
+def test_csc_holder_matches_dense_and_scipy():
+    import scipy.sparse as sp
+
+    from conegrasp.solvers.clarabel_ import CSC, as_csc, dense_csc
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(5, 4)) * (rng.random((5, 4)) < 0.5)
+    for M in (CSC.from_dense(A), as_csc(sp.csc_matrix(A)), dense_csc(A)):
+        assert np.array_equal(M.toarray(), A)
+        S = sp.csc_matrix((M.data, M.indices, M.indptr), shape=M.shape)
+        assert S.has_canonical_format and np.array_equal(S.toarray(), A)
+    assert CSC.from_dense(A).nnz == np.count_nonzero(A) and dense_csc(A).nnz == A.size
+    assert CSC.empty(3).toarray().shape == (3, 3) and CSC.empty(3).nnz == 0
+    with pytest.raises(ValueError, match="2-D"):
+        CSC.from_dense(np.ones(3))

@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..cones.conic import Layout, layout_of
 from ..cones.models import ContactType
 from ..grasp import Grasp
 from ..numerics import Tolerances
 from ..solvers import clarabel_
+from ..solvers.clarabel_ import CSC, zero_quadratic
 from ..solvers.clarabel_ import NonnegativeCone, SecondOrderCone, ZeroCone
 
 def regular_simplex(dim: int = 6) -> np.ndarray:
@@ -98,10 +98,11 @@ class Programs:
         s_rows = np.arange(6 * J)
         s_cols = np.full(6 * J, nc - 1)
         s_vals = -SIMPLEX.ravel()
-        F = sp.coo_matrix(self.closure_fixed)
-        rows = np.concatenate([g_rows, s_rows, F.row + 6 * J])
-        cols = np.concatenate([g_cols, s_cols, F.col])
-        vals = np.concatenate([np.zeros(g_rows.size), s_vals, F.data])
+        f_rows, f_cols = np.nonzero(self.closure_fixed)
+        f_vals = self.closure_fixed[f_rows, f_cols]
+        rows = np.concatenate([g_rows, s_rows, f_rows + 6 * J])
+        cols = np.concatenate([g_cols, s_cols, f_cols])
+        vals = np.concatenate([np.zeros(g_rows.size), s_vals, f_vals])
         order = np.lexsort((rows, cols))            # CSC order: by column, then row
         self._A_indices = rows[order].astype(np.int64)
         self._A_indptr = np.searchsorted(cols[order], np.arange(nc + 1)).astype(np.int64)
@@ -112,7 +113,7 @@ class Programs:
         self._closure_b = np.concatenate([np.zeros(6 * J), self.closure_b_tail])
         self._closure_cones = [ZeroCone(6 * J)] + self.closure_cones_tail
         self._closure_q = np.zeros(nc); self._closure_q[-1] = -1.0
-        self._closure_P = sp.csc_matrix((nc, nc))
+        self._closure_P = zero_quadratic(nc)
 
     def _closure_data(self, Gh: np.ndarray) -> np.ndarray:
         data = self._A_data.copy()
@@ -173,7 +174,7 @@ class Programs:
             solver[1].update(A=data)
             sol = solver[1].solve()
         else:
-            A = sp.csc_matrix((data, self._A_indices, self._A_indptr), shape=self._A_shape)
+            A = CSC(data, self._A_indices, self._A_indptr, self._A_shape)
             cl = clarabel_.DefaultSolver(self._closure_P, self._closure_q, A, self._closure_b,
                                         self._closure_cones, clarabel_.settings(tol.solver_eps))
             sol = cl.solve()
@@ -203,7 +204,7 @@ class Programs:
             cones.append(NonnegativeCone(self.dist_nn))
         cones += self.dist_cones + [SecondOrderCone(7)]
         q = np.zeros(nv); q[-1] = 1.0
-        sol, status = clarabel_.solve(sp.csc_matrix((nv, nv)), q, A, b, cones, tol.solver_eps)
+        sol, status = clarabel_.solve(zero_quadratic(nv), q, A, b, cones, tol.solver_eps)
         # multiplier of ‖Ĝx‖ ≤ τ: its tail is (up to sign) the dual twist u with
         # ζ_i(u) ≥ distance, accurate to the solver's tolerance even when the
         # direction of the primal point Ĝx is not (square-root sensitivity)
@@ -230,11 +231,10 @@ class Programs:
             sol = cached[1].solve()
         else:
             nr = A.shape[0]
-            Acsc = sp.csc_matrix((data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr)),
-                                 shape=(nr, nv))
+            Acsc = CSC(data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr), (nr, nv))
             b = np.concatenate([[1.0], np.zeros(rows.shape[0]), [radius], np.zeros(6)])
             q = np.zeros(nv); q[6] = -1.0
-            cl = clarabel_.DefaultSolver(sp.csc_matrix((nv, nv)), q, Acsc, b, self._tw_cones,
+            cl = clarabel_.DefaultSolver(zero_quadratic(nv), q, Acsc, b, self._tw_cones,
                                         clarabel_.settings(tol.solver_eps))
             sol = cl.solve()
             if cl.is_data_update_allowed():

@@ -29,7 +29,6 @@ import math
 import time
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..cones.margin import margin_grad
 from ..grasp import Grasp
@@ -96,6 +95,7 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300):
     t0 = float(np.min(ev.zetas(u0, ev.split(p0))))
     z0 = np.concatenate([u0, p0, [t0]])
     obj = np.zeros(z0.size); obj[-1] = -1.0
+    from scipy.optimize import minimize  # loaded on first use: a fixed-contact check never needs it
     res = minimize(lambda z: -z[-1], z0, jac=lambda z: obj, method="SLSQP", bounds=bounds,
                    constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
     z = res.x

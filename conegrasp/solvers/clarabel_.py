@@ -6,13 +6,20 @@ fixed-contact oracle (:mod:`conegrasp.oracle.build`: the closure and twist
 programs, kept as cached solvers and updated in place) and the disc regions'
 best placement (:func:`conegrasp.surfaces.plane.max_margin_affine`, a tiny SOCP
 per contact). Tolerances come from :class:`conegrasp.numerics.Tolerances`.
+
+Matrices are handed to Clarabel as :class:`CSC`, a plain holder of the three
+compressed-column arrays. Clarabel reads a matrix through exactly those
+attributes (``data``, ``indices``, ``indptr``, ``shape``, ``nnz``,
+``has_canonical_format``), so the oracle never needs ``scipy.sparse``: a plane
+grasp's ``check`` does not load it (import cost, issue 10), and building the
+matrix of each tiny program costs a few microseconds instead of scipy's
+constructor and format checks.
 """
 
 from __future__ import annotations
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import SolverError
 
@@ -53,27 +60,89 @@ def status_of(sol) -> str:
     raise SolverError("clarabel", status)
 
 
+class CSC:
+    """A matrix in compressed sparse column form, in the attributes Clarabel reads.
+
+    ``indices`` must be sorted within each column and free of duplicates (the
+    canonical format); the constructors below build it so.
+    """
+
+    __slots__ = ("data", "indices", "indptr", "shape")
+    has_canonical_format = True
+
+    def __init__(self, data, indices, indptr, shape):
+        self.data = np.ascontiguousarray(data, dtype=float)
+        self.indices = np.ascontiguousarray(indices, dtype=np.int64)
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+        self.shape = (int(shape[0]), int(shape[1]))
+
+    @property
+    def nnz(self) -> int:
+        return int(self.data.size)
+
+    @classmethod
+    def from_dense(cls, A, keep_zeros: bool = False) -> "CSC":
+        """From a dense 2-D array; zero entries are dropped unless ``keep_zeros``
+        (then every entry is stored, so that a cached solver's data can be
+        updated in place whatever the values)."""
+        A = np.asarray(A, dtype=float)
+        if A.ndim != 2:
+            raise ValueError(f"CSC.from_dense: need a 2-D array, got shape {A.shape}")
+        nr, nc = A.shape
+        if keep_zeros:
+            return cls(A.ravel(order="F"), np.tile(np.arange(nr), nc),
+                       np.arange(0, nr * nc + 1, nr), (nr, nc))
+        cols, rows = np.nonzero(A.T)               # column-major order, rows sorted
+        indptr = np.searchsorted(cols, np.arange(nc + 1))
+        return cls(A[rows, cols], rows, indptr, (nr, nc))
+
+    @classmethod
+    def empty(cls, n: int, m: int | None = None) -> "CSC":
+        """An all-zero (n, m) matrix (m = n by default)."""
+        m = n if m is None else m
+        return cls(np.zeros(0), np.zeros(0, np.int64), np.zeros(m + 1, np.int64), (n, m))
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix (for checks and debugging)."""
+        out = np.zeros(self.shape)
+        for j in range(self.shape[1]):
+            sl = slice(self.indptr[j], self.indptr[j + 1])
+            out[self.indices[sl], j] = self.data[sl]
+        return out
+
+
+def as_csc(M) -> CSC:
+    """A :class:`CSC` from a CSC, a dense array, or any object with a ``toarray``."""
+    if isinstance(M, CSC):
+        return M
+    if hasattr(M, "toarray"):
+        M = M.toarray()
+    return CSC.from_dense(M)
+
+
 def solve(P, q, A, b, cones, eps: float):
-    """Solve one problem from scratch; return (solution, status string)."""
-    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), np.asarray(q, float),
-                                    sp.csc_matrix(A), np.asarray(b, float), cones, settings(eps))
+    """Solve one problem from scratch; return (solution, status string).
+
+    ``P`` (only its upper triangle is used) and ``A`` may be dense arrays or
+    :class:`CSC`."""
+    Pm = as_csc(P if isinstance(P, CSC) else np.triu(P.toarray() if hasattr(P, "toarray") else P))
+    solver = clarabel.DefaultSolver(Pm, np.asarray(q, float), as_csc(A), np.asarray(b, float),
+                                    cones, settings(eps))
     sol = solver.solve()
     return sol, status_of(sol)
 
 
-def dense_csc(A: np.ndarray) -> sp.csc_matrix:
+def dense_csc(A: np.ndarray) -> CSC:
     """CSC matrix with every entry of the small dense A stored (no pattern analysis),
     so that a cached solver's data can be updated in place."""
-    nr, nc = A.shape
-    return sp.csc_matrix((A.ravel(order="F"), np.tile(np.arange(nr), nc),
-                          np.arange(0, nr * nc + 1, nr)), shape=(nr, nc))
+    return CSC.from_dense(A, keep_zeros=True)
 
 
 _EMPTY: dict = {}
 
 
-def zero_quadratic(n: int) -> sp.csc_matrix:
+def zero_quadratic(n: int) -> CSC:
     """An empty (n, n) CSC matrix (a linear objective), built once per size."""
     if n not in _EMPTY:
-        _EMPTY[n] = sp.csc_matrix((n, n))
+        _EMPTY[n] = CSC.empty(n)
     return _EMPTY[n]

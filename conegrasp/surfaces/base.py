@@ -17,7 +17,6 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 import numpy as np
-from scipy.optimize import brentq, minimize
 
 from ..cones.margin import contact_margins
 from ..cones.models import TYPE_CODES, ContactType
@@ -136,6 +135,7 @@ class Region(ABC):
 
         if gap(0.0) < 0:       # the planned point itself is outside: nothing to pull towards
             return c
+        from scipy.optimize import brentq  # loaded on first use (start-up cost)
         s = brentq(gap, 0.0, 1.0, xtol=PULL_INSIDE_XTOL)
         tol = 2.0 * (PULL_INSIDE_XTOL + 4.0 * np.finfo(float).eps * s)
         a, b = max(s - tol, 0.0), min(s + tol, 1.0)
@@ -200,6 +200,7 @@ class Region(ABC):
             cands.append(np.asarray(p_start, float))
         vals = [self.margin(u, ctype, mu, mu_s, p) for p in cands]
         p0 = cands[int(np.argmax(vals))]
+        from scipy.optimize import minimize
         res = minimize(lambda p: -self.margin(u, ctype, mu, mu_s, p), p0, method="SLSQP",
                        bounds=self.bounds(),
                        constraints=[{"type": "ineq", "fun": lambda p: self.ball_gap(p)[0],

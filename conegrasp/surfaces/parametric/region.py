@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ...cones.margin import contact_margins, margin_grad
 from ...cones.models import TYPE_CODES
@@ -211,6 +210,7 @@ class PatchRegion(Region):
         cons = [{"type": "ineq", "fun": lambda p: self.ball_gap(p)[0],
                  "jac": lambda p: self.ball_gap(p)[1]}]
         for j in picks:
+            from scipy.optimize import minimize  # loaded on first use (start-up cost)
             res = minimize(f, C[j], jac=True, method="SLSQP", bounds=self._box, constraints=cons,
                            options={"ftol": REFINE_FTOL, "maxiter": REFINE_MAXITER})
             p = self.pull_inside(res.x)

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
 
 from ...errors import InputError
 from ..base import Surface
@@ -79,6 +78,7 @@ def min_distance_to_curve(curve, lo, hi, r0, n=CURVE_SCAN):
     j = int(np.argmin(d))
     a, b = t[max(j - 1, 0)], t[min(j + 1, n - 1)]
     if b > a:
+        from scipy.optimize import minimize_scalar  # loaded on first use (start-up cost)
         res = minimize_scalar(lambda s: float(np.linalg.norm(curve(np.array([s]))[0] - r0)),
                               bounds=(a, b), method="bounded", options={"xatol": CURVE_XATOL})
         return float(min(d[j], res.fun))
@@ -205,6 +205,7 @@ class ParametricSurface(Surface):
         p0 = P[int(np.argmin(np.linalg.norm(X - point, axis=1)))]
         lo = [-np.inf if per else d[0] for d, per in zip(self.domain, self.periodic)]
         hi = [np.inf if per else d[1] for d, per in zip(self.domain, self.periodic)]
+        from scipy.optimize import least_squares
         res = least_squares(lambda p: np.asarray(self._r(p[0], p[1]), float) - point, p0,
                             jac=lambda p: np.stack([self._ru(p[0], p[1]), self._rv(p[0], p[1])], axis=1),
                             bounds=(lo, hi), xtol=CLOSEST_TOL, ftol=CLOSEST_TOL,
