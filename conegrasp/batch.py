@@ -275,10 +275,10 @@ def minimum_friction(grasp, *, hint: float | None = None, rel_tol: float = MU_MI
     oracle = Oracle(tol=tol, value=False)
     mu_ref = max(c.mu for c in grasp.contacts)
     if mu_ref <= 0:
-        return 0.0 if oracle.test(grasp, 1.0).force_closure is True else math.inf
+        return 0.0 if oracle.certifies_closure(grasp, 1.0) else math.inf
 
     def fc(s):
-        return oracle.test(_scaled_grasp(grasp, s), 1.0).force_closure is True
+        return oracle.certifies_closure(_scaled_grasp(grasp, s), 1.0)
 
     s = 1.0
     if hint is not None and math.isfinite(hint) and hint > 0:

@@ -750,7 +750,7 @@ def critical_kappa(problem: UncertainGrasp, *, kappa_max: float = 1e8, rel_tol: 
     g = problem.grasp
 
     def fc(k):  # only a certified force-closure counts (undecided is unsafe)
-        return Verdict.of(oracle.test(g, k).force_closure).safe
+        return oracle.certifies_closure(g, k)
 
     if not fc(1.0):
         return 1.0

@@ -247,3 +247,24 @@ def test_csc_holder_matches_dense_and_scipy():
     assert CSC.empty(3).toarray().shape == (3, 3) and CSC.empty(3).nnz == 0
     with pytest.raises(ValueError, match="2-D"):
         CSC.from_dense(np.ones(3))
+
+
+def test_certifies_closure_is_the_tests_yes():
+    # the shortcut used by minimum friction and critical kappa must answer exactly
+    # "test() certified force-closure", on force-closure, not and borderline grasps
+    from conegrasp.data.examples import pipe_problem, wedge_problem
+
+    o = Oracle(value=False)
+    seen = set()
+    for seed in range(40):
+        g = random_grasp(seed)
+        for kappa in (1.0, 3.0, math.inf):
+            want = o.test(g, kappa).force_closure is True
+            assert o.certifies_closure(g, kappa) is want, (seed, kappa)
+            seen.add(want)
+    assert seen == {True, False}
+    w, p = wedge_problem().grasp, pipe_problem().grasp
+    assert o.certifies_closure(w, math.inf)       # the wedge is form-closure
+    assert o.certifies_closure(p, 1.0) and not o.certifies_closure(p, 20.0)
+    with pytest.raises(InputError, match="kappa"):
+        o.certifies_closure(w, 0.5)

@@ -270,6 +270,31 @@ class Oracle:
             res.status = f"{res.status} (after {'; '.join(failures)})"
         return res
 
+    def certifies_closure(self, grasp: Grasp, kappa: float = 1.0) -> bool:
+        """Does :meth:`test` certify force-closure? The same answer, for less work.
+
+        For searches that need only the yes (the smallest friction, the
+        critical κ: only a certified force-closure counts, an undecided grasp
+        counts as not). The closure program runs, and its forces are
+        re-verified in numpy; when it finds no verified closure, the evidence
+        of the other answer (the distance program, the consistent twist) is not
+        computed, because :meth:`test` would then answer not force-closure or
+        undecided, both "no" here. A numerical failure falls back to the whole
+        :meth:`test` with its fallbacks.
+        """
+        kappa = check_kappa(kappa)
+        try:
+            layout = layout_of(grasp)
+            mu, mu_s = grasp.friction(kappa)
+            G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
+            s, X, _, _, _ = programs(layout).closure(Gh, self.tol)
+        except (SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+            return self.test(grasp, kappa).force_closure is True
+        if not s > self.tol.decision:
+            return False
+        forces = layout.forces_from_scaled(X / s, mu, mu_s)
+        return bool(verify_certificate(grasp, kappa, True, None, forces, self.tol, G=G).ok)
+
     def _rescaled(self, grasp: Grasp, kappa: float, hints) -> OracleResult:
         """The test on the grasp moved to its centroid and scaled to unit size.
 

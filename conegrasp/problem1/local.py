@@ -42,18 +42,65 @@ from .result import confirm, nominal_oracle
 #: of the best point then converges the rest (a KKT point of (40))
 STALL = 1e-8
 
+#: SLSQP iterations of the decoupled method's final polish. Measured on wedge, pipe, 12
+#: random plane grasps and 10 mesh problems (experiments/polish_budget.py): every gain the
+#: polish makes with 300 iterations it makes within 60 (to 1e-11 of the grasp's size),
+#: while a run that cannot gain anything otherwise spends up to 300 iterations finding so
+POLISH_MAXITER = 60
 
-def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300):
-    """One local solve of the epigraph NLP from (u0, p0). Returns (u, ps, zeta)."""
+
+def nlp_scales(ev: Evaluator, u0, ps0) -> tuple[np.ndarray, float]:
+    """Variable scales of the epigraph NLP: (per-parameter scale, scale of t).
+
+    SLSQP starts from the identity as its Hessian, so its first steps have
+    length about one in every variable; unscaled, a region of radius 1e-3
+    (metres) is left at once and t jumps by orders of magnitude, and the run
+    ends at the iteration limit. Parameters are scaled by their box half-width
+    where the box is finite (angles of a parametric patch) and by the region
+    radius otherwise (length parameters: planes, meshes); t by the largest
+    gradient of ζ_i in u at the start, the size by which a unit step in u can
+    change ζ.
+    """
+    sp = []
+    for rg in ev.regions:
+        if not rg.dim:
+            continue
+        for lo, hi in rg.bounds():
+            if lo is not None and hi is not None and math.isfinite(hi - lo) and hi > lo:
+                sp.append(0.5 * (hi - lo))
+            else:
+                sp.append(float(rg.rho) if rg.rho > 0 else 1.0)
+    u0 = unit(u0)
+    g = 0.0
+    for i, (rg, p) in enumerate(zip(ev.regions, ps0)):
+        r, n, _, _ = rg.evaluate(np.asarray(p, float))
+        _, gu, _, _ = margin_grad(ev.types[i], ev.mu[i], ev.mu_s[i], u0, r, n)
+        g = max(g, float(np.linalg.norm(gu)))
+    st = g if math.isfinite(g) and g > 0 else 1.0
+    return np.array(sp, float), st
+
+
+def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True):
+    """One local solve of the epigraph NLP from (u0, p0). Returns (u, ps, zeta).
+
+    The NLP is solved in scaled variables (:func:`nlp_scales`) unless ``scaled``
+    is False (the unscaled form, kept for comparison in experiments)."""
     m = len(ev.regions)
     npar = ev.np
+    if scaled:
+        sp, st = nlp_scales(ev, u0, ps0)
+    else:
+        sp, st = np.ones(npar), 1.0
+    rho2 = np.array([float(rg.rho) ** 2 if rg.rho > 0 else 1.0 for rg in ev.regions if rg.dim])
+    if not scaled:
+        rho2 = np.ones_like(rho2)
 
     def unpack(z):
-        return z[:6], ev.split(z[6:6 + npar]), z[-1]
+        return z[:6], ev.split(z[6:6 + npar] * sp), z[-1] * st
 
     def cons_zeta(z):
         u, ps, t = unpack(z)
-        return ev.zetas(u, ps) - t
+        return (ev.zetas(u, ps) - t) / st
 
     def cons_zeta_jac(z):
         u, ps, t = unpack(z)
@@ -61,24 +108,28 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300):
         for i, (rg, p) in enumerate(zip(ev.regions, ps)):
             r, n, dr, dn = rg.evaluate(p)
             _, gu, gr, gn = margin_grad(ev.types[i], ev.mu[i], ev.mu_s[i], u, r, n)
-            J[i, :6] = gu
+            J[i, :6] = gu / st
             if rg.dim:
-                J[i, 6 + ev.offsets[i]:6 + ev.offsets[i + 1]] = gr @ dr + gn @ dn
+                sl = slice(ev.offsets[i], ev.offsets[i + 1])
+                J[i, 6 + sl.start:6 + sl.stop] = (gr @ dr + gn @ dn) * sp[sl] / st
             J[i, -1] = -1.0
         return J
 
     def cons_ball(z):
         _, ps, _ = unpack(z)
-        return np.array([rg.ball_gap(p)[0] for rg, p in zip(ev.regions, ps) if rg.dim])
+        return np.array([rg.ball_gap(p)[0] for rg, p in zip(ev.regions, ps) if rg.dim]) / rho2
 
     def cons_ball_jac(z):
         _, ps, _ = unpack(z)
         rows = []
+        k = 0
         for i, (rg, p) in enumerate(zip(ev.regions, ps)):
             if rg.dim:
                 row = np.zeros(z.size)
-                row[6 + ev.offsets[i]:6 + ev.offsets[i + 1]] = rg.ball_gap(p)[1]
+                sl = slice(ev.offsets[i], ev.offsets[i + 1])
+                row[6 + sl.start:6 + sl.stop] = rg.ball_gap(p)[1] * sp[sl] / rho2[k]
                 rows.append(row)
+                k += 1
         return np.array(rows).reshape(-1, z.size)
 
     cons = [{"type": "ineq", "fun": cons_zeta, "jac": cons_zeta_jac},
@@ -87,19 +138,21 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300):
     if any(rg.dim for rg in ev.regions):
         cons.append({"type": "ineq", "fun": cons_ball, "jac": cons_ball_jac})
     bounds = [(None, None)] * 6
+    k = 0
     for rg in ev.regions:
-        bounds += list(rg.bounds())
+        for lo, hi in rg.bounds():
+            bounds.append((None if lo is None else lo / sp[k], None if hi is None else hi / sp[k]))
+            k += 1
     bounds.append((None, None))
     u0 = unit(u0)
     p0 = np.concatenate([np.asarray(p, float) for p in ps0]) if npar else np.zeros(0)
     t0 = float(np.min(ev.zetas(u0, ev.split(p0))))
-    z0 = np.concatenate([u0, p0, [t0]])
+    z0 = np.concatenate([u0, p0 / sp, [t0 / st]])
     obj = np.zeros(z0.size); obj[-1] = -1.0
     from scipy.optimize import minimize  # loaded on first use: a fixed-contact check never needs it
     res = minimize(lambda z: -z[-1], z0, jac=lambda z: obj, method="SLSQP", bounds=bounds,
                    constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
-    z = res.x
-    u, ps, _ = unpack(z)
+    u, ps, _ = unpack(res.x)
     u = unit(u)
     ps = [np.asarray(p, float) for p in ps]
     # keep the parameters feasible (tiny SLSQP violations)
@@ -204,7 +257,7 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
     u, ps, z = best
     if method == "decoupled":
         # joint polish of the best point (a KKT point of (40)); kept only if it improves
-        u2, ps2, z2 = nlp_local(ev, u, ps)
+        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=POLISH_MAXITER)
         if z2 > z:
             u, ps, z = u2, ps2, z2
     return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,
