@@ -152,3 +152,120 @@ def test_show_mesh_grasp(tmp_path):
         assert 0.25 * math.pi * 4.0 < area <= 1.001 * math.pi * 4.0
     scene = trimesh.load(render(v, tmp_path / "m.glb"))
     assert "object" in scene.graph.nodes_geometry
+
+
+# ---------------------------------------------------------------------------
+# depth order: contacts the camera does not see are drawn behind the object
+# ---------------------------------------------------------------------------
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture(scope="module")
+def box_view():
+    from conegrasp.io import load_spec
+
+    p = load_spec(str(EXAMPLES / "box_planes.yaml"))   # C1 on x = -20, C2 on x = +20, C3 below
+    return build_view(p, solve_problem1(p, 1.0, 2.0, n_starts=2))
+
+
+def _zorders(ax):
+    return {a.get_gid(): a.get_zorder() for a in ax.get_children() if a.get_gid()}
+
+
+@pytest.mark.parametrize("elev, azim, seen", [(20, 0, [False, True, False]),     # from +x, above
+                                              (-20, 180, [True, False, True]),   # from -x, below
+                                              (22, -58, [False, True, False])])  # the default
+def test_box_contact_visibility_and_zorders(box_view, elev, azim, seen):
+    import matplotlib.pyplot as plt
+
+    from conegrasp.report.view import Z_OBJECT, contact_visibility, draw_matplotlib
+
+    for which in ("placed", "nominal"):
+        assert contact_visibility(box_view, elev, azim, which=which).tolist() == seen
+    fig, ax, vis = draw_matplotlib(box_view, elev=elev, azim=azim)
+    try:
+        z = _zorders(ax)
+    finally:
+        plt.close(fig)
+    assert vis["placed"].tolist() == seen   # the axes' own (perspective) camera agrees
+    assert {z[g] for g in z if g.startswith("face_")} == {Z_OBJECT}
+    for name, s in zip(box_view.names, seen):
+        kinds = ("region", "region_{}_boundary", "cone", "nominal", "placed", "displacement",
+                 "velocity", "label")
+        gids = [k.format(name) if "{}" in k else f"{k}_{name}" for k in kinds]
+        present = [g for g in gids if g in z]
+        assert {"cone", "nominal", "placed", "label"} <= {g.split("_")[0] for g in present}
+        for g in present:
+            assert (z[g] > Z_OBJECT) == s, (g, z[g])
+    assert z["screw_axis"] > Z_OBJECT
+
+
+def test_opposite_views_see_opposite_faces(box_view):
+    from conegrasp.report.view import contact_visibility
+
+    # the pinching contacts face +x and -x: from the two ends of the x axis each is seen once
+    a = contact_visibility(box_view, 0.0, 0.0)
+    b = contact_visibility(box_view, 0.0, 180.0)
+    assert a[:2].tolist() == [False, True] and b[:2].tolist() == [True, False]
+
+
+def test_visible_points_occluded_by_another_part():
+    from conegrasp.report.view import visible_points
+
+    # a point on the floor z = 0 facing up (inward normal -z), a plate above it at z = 5
+    pt, n = np.array([[0.0, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]])
+    plate = np.array([[[-1, -1, 5], [1, -1, 5], [1, 1, 5]], [[-1, -1, 5], [1, 1, 5], [-1, 1, 5]]], float)
+    up = np.array([0.0, 0.0, 1.0])
+    assert not visible_points(pt, n, plate, direction=up, offset=0.01)[0]
+    assert visible_points(pt, n, plate[:0], direction=up, offset=0.01)[0]
+    # seen from the side the plate is not in the way; from below the point faces away
+    side = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
+    assert visible_points(pt, n, plate, direction=side, offset=0.01)[0]
+    assert not visible_points(pt, n, plate[:0], direction=-up, offset=0.01)[0]
+    # a perspective eye between the point and the plate: the plate is behind the camera
+    assert visible_points(pt, n, plate, eye=[0.0, 0.0, 3.0], offset=0.01)[0]
+    assert not visible_points(pt, n, plate, eye=[0.0, 0.0, 9.0], offset=0.01)[0]
+    # without a normal only the ray counts (the point's own face, within the offset, does not)
+    floor = np.array([[[-1, -1, 0], [1, -1, 0], [0, 1, 0]]], float)
+    assert visible_points(pt, None, floor, direction=up, offset=0.01)[0]
+    assert not visible_points(pt, None, np.concatenate([floor, plate]), direction=up, offset=0.01)[0]
+
+
+def test_convex_mesh_visibility_is_facing():
+    from conegrasp.data.test_objects import wedge_mesh_problem
+    from conegrasp.report.view import contact_visibility, view_direction
+
+    # on a convex closed mesh nothing but a point's own side can hide it
+    p = wedge_mesh_problem()
+    v = build_view(p, solve_problem1(p, 1.0, 0.0))
+    counts = np.zeros(len(v.names), int)
+    for elev, azim in ((22, -58), (60, 120), (-30, 45), (10, 200)):
+        seen = contact_visibility(v, elev, azim)
+        facing = -np.einsum("ij,j->i", v.normals, view_direction(elev, azim)) > 1e-9
+        assert seen.tolist() == facing.tolist()
+        counts += seen
+    assert 0 < counts.sum() < 4 * len(v.names)   # both kinds occur
+
+
+def test_camera_of_matches_view(box_view):
+    import matplotlib.pyplot as plt
+
+    from conegrasp.report.view import camera_of, draw_matplotlib, view_direction
+
+    fig, ax, _ = draw_matplotlib(box_view, elev=35, azim=-60)
+    try:
+        eye, d = camera_of(ax)
+        lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
+        assert eye is not None and np.linalg.norm(eye - lims.mean(axis=1)) > 2 * np.ptp(lims[0])
+        assert d @ view_direction(35, -60) > 0.999
+        ax.set_proj_type("ortho")
+        eye, d = camera_of(ax)
+        assert eye is None and np.allclose(d, view_direction(35, -60))
+    finally:
+        plt.close(fig)
+
+
+def test_svg_keeps_contact_ids(box_view, tmp_path):
+    data = render(box_view, tmp_path / "b.svg").read_bytes()
+    assert all(f'id="{g}_C2"'.encode() in data for g in ("cone", "placed", "nominal"))

@@ -25,7 +25,10 @@ tested:
      an arrow at r*_i.
 
 2. A renderer writes it: :func:`render_matplotlib` (``.png``, ``.pdf``,
-   ``.svg``; Agg backend, no display needed) or :func:`render_trimesh`
+   ``.svg``; Agg backend, no display needed; each contact's artists are drawn
+   in front of the semi-transparent object when the contact is seen from the
+   camera and behind it when it is not, see :func:`contact_visibility`) or
+   :func:`render_trimesh`
    (``.glb`` — a glTF scene whose nodes are named ``object``, ``region_C1``,
    ``nominal_C1``, ``placed_C1``, ``displacement_C1``, ``cone_C1``,
    ``velocity_C1``, ``screw_axis`` … — and ``.ply``, one coloured mesh).
@@ -67,6 +70,19 @@ CONE_HEIGHT = 0.12
 ARROW_LENGTH = 0.15
 POINT_RADIUS = 0.008
 REGION_LIFT = 0.002   # regions drawn this far outside the surface (avoids z-fighting)
+#: a contact point is moved this far (× L) out of the surface before the ray to the camera is
+#: cast, so that the face it lies on (or, on a curved patch, the chords of its triangulation)
+#: does not count as hiding it
+VISIBILITY_OFFSET = 0.005
+
+#: matplotlib zorders: the object, and each kind of contact artist; a contact seen from the
+#: camera draws its artists at ``Z_FRONT + layer`` (in front of the object), a hidden one at
+#: ``layer`` (behind it: the semi-transparent object lets it show faintly)
+Z_OBJECT = 10
+Z_FRONT = 10
+Z_LAYER = {"region": 1, "ring": 2, "cone": 3, "nominal": 5, "placed": 6, "displacement": 6,
+           "velocity": 7, "label": 9}
+Z_SCREW = 19   # the screw axis belongs to no contact: always in front
 
 
 @dataclass
@@ -142,6 +158,8 @@ class GraspView:
     length : float
         L, the diagonal of the scene's bounding box.
     title, subtitle : str
+    nominal_normals : (m, 3) float or None
+        The inward normals at r0 (the grasp's); None when unknown.
     """
 
     object_parts: list
@@ -157,6 +175,7 @@ class GraspView:
     title: str = ""
     subtitle: str = ""
     info: dict = field(default_factory=dict)
+    nominal_normals: np.ndarray | None = None
 
     def bounds(self) -> np.ndarray:
         """(2, 3) float: lower and upper corner of everything drawn."""
@@ -369,7 +388,8 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
     return GraspView(parts, regions, [c.name for c in g.contacts], nominal, placed, normals,
                      cones, vel, scr, L, t, sub,
                      info={"rho": result.rho, "kappa": result.kappa,
-                           "zeta_star": result.zeta_star, "verdict": result.verdict})
+                           "zeta_star": result.zeta_star, "verdict": result.verdict},
+                     nominal_normals=np.asarray(g.normals, float))
 
 
 def _cone_mesh(apex, axis, half_angle, height, k=24):
@@ -412,12 +432,163 @@ def _velocity_scale(view: GraspView) -> float:
 
 
 # ---------------------------------------------------------------------------
+# what the camera sees
+# ---------------------------------------------------------------------------
+
+def view_direction(elev: float | None = None, azim: float | None = None) -> np.ndarray:
+    """(3,) float: unit vector from the scene towards matplotlib's camera at (elev, azim), degrees."""
+    elev = DEFAULT_VIEW[0] if elev is None else elev
+    azim = DEFAULT_VIEW[1] if azim is None else azim
+    e, a = math.radians(elev), math.radians(azim)
+    return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+
+
+def camera_of(ax):
+    """The camera of a matplotlib 3D axes, in data coordinates: ``(eye, direction)``.
+
+    ``eye`` is the eye point of a perspective projection (None for an
+    orthographic one) and ``direction`` the unit vector from the centre of
+    the axes towards the camera. Read from :meth:`Axes3D.get_proj`: the eye is
+    the one point the projection sends to infinity, the preimage of the
+    homogeneous point (0, 0, 1, 0).
+    """
+    M = np.asarray(ax.get_proj(), float)
+    h = np.linalg.solve(M, np.array([0.0, 0.0, 1.0, 0.0]))
+    lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
+    centre, size = lims.mean(axis=1), float(np.ptp(lims, axis=1).max()) or 1.0
+    d = view_direction(ax.elev, ax.azim)
+    if abs(h[3]) > 1e-12 * np.abs(h[:3]).max():
+        eye = h[:3] / h[3]
+        if (eye - centre) @ d > 0 and np.linalg.norm(eye - centre) < 1e6 * size:
+            return eye, (eye - centre) / np.linalg.norm(eye - centre)
+    return None, d
+
+
+def _ray_hits(origins: np.ndarray, dirs: np.ndarray, t_max: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """(m,) bool: whether the ray ``origins[i] + t dirs[i]``, 0 < t < t_max[i], meets a triangle.
+
+    Möller–Trumbore, vectorised over the triangles ``tris`` (k, 3, 3).
+    """
+    hit = np.zeros(len(origins), bool)
+    if len(tris) == 0:
+        return hit
+    v0 = tris[:, 0]
+    e1, e2 = tris[:, 1] - v0, tris[:, 2] - v0
+    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    for i, (o, d) in enumerate(zip(origins, dirs)):
+        pv = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, pv)
+        ok = np.abs(det) > 1e-12 * scale
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        sv = o - v0
+        u = np.einsum("ij,ij->i", sv, pv) * inv
+        qv = np.cross(sv, e1)
+        v = (qv @ d) * inv
+        t = np.einsum("ij,ij->i", e2, qv) * inv
+        hit[i] = bool(np.any(ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t < t_max[i])))
+    return hit
+
+
+def visible_points(points, normals, triangles, *, direction=None, eye=None,
+                   offset: float = 0.0) -> np.ndarray:
+    """(m,) bool: which surface points the camera sees.
+
+    A point is hidden when its outward side faces away from the camera (the
+    surface it lies on is between it and the camera) or when the ray from it
+    to the camera meets one of ``triangles`` (another part of the object).
+
+    Parameters
+    ----------
+    points : (m, 3) float
+    normals : (m, 3) float or None
+        Inward unit normals at the points (the outward side is −n); None or
+        a zero row: only the ray test, from the point itself.
+    triangles : (k, 3, 3) float
+        The object as drawn.
+    direction : (3,) float, optional
+        Unit vector towards the camera (an orthographic camera, or the
+        fallback when ``eye`` is None).
+    eye : (3,) float, optional
+        The camera's eye point (perspective): rays go to it and stop there.
+    offset : float
+        Length by which each ray starts outside the surface (along −n), so
+        that the point's own face is not counted.
+    """
+    P = np.asarray(points, float).reshape(-1, 3)
+    m = len(P)
+    if eye is not None:
+        D = np.asarray(eye, float)[None, :] - P
+        dist = np.linalg.norm(D, axis=1)
+        D = D / np.where(dist > 0, dist, 1.0)[:, None]
+    else:
+        d = np.asarray(direction if direction is not None else view_direction(), float)
+        D = np.tile(d / np.linalg.norm(d), (m, 1))
+        dist = np.full(m, np.inf)
+    out_n = np.zeros((m, 3)) if normals is None else -np.asarray(normals, float).reshape(m, 3)
+    has_n = np.linalg.norm(out_n, axis=1) > 0
+    facing = np.einsum("ij,ij->i", out_n, D) > 1e-9  # edge-on counts as hidden
+    origins = P + offset * out_n
+    T = np.asarray(triangles, float).reshape(-1, 3, 3)
+    # a point without a normal starts on its face: hits closer than the offset are its own
+    t_min = np.where(has_n, 0.0, offset)
+    blocked = _ray_hits(origins + t_min[:, None] * D, D, dist - t_min, T)
+    return (facing | ~has_n) & ~blocked
+
+
+def contact_visibility(view: GraspView, elev: float | None = None, azim: float | None = None, *,
+                       which: str = "placed", eye=None, direction=None) -> np.ndarray:
+    """(m,) bool: whether each contact is seen from the camera of a view.
+
+    Parameters
+    ----------
+    view : GraspView
+    elev, azim : float, optional
+        Camera angles in degrees (default :data:`DEFAULT_VIEW`); used when
+        neither ``eye`` nor ``direction`` is given (an orthographic camera).
+    which : ``"placed"`` or ``"nominal"``
+        Test the worst placement r* (with the normals at r*) or the nominal
+        contacts r0.
+    eye, direction : (3,) float, optional
+        A perspective eye point, or a unit direction towards the camera
+        (:func:`camera_of` gives both for a matplotlib axes).
+
+    The object is the view's triangles (the mesh, plane faces and patches as
+    drawn), so the same test serves every kind of surface; see
+    :func:`visible_points`.
+    """
+    if which == "placed":
+        pts, nrm = view.placed, view.normals
+    elif which == "nominal":
+        pts, nrm = view.nominal, view.nominal_normals
+    else:
+        raise InputError("which", f"must be 'placed' or 'nominal', got {which!r}")
+    if eye is None and direction is None:
+        direction = view_direction(elev, azim)
+    tris = [t.reshape(-1, 3, 3) for _, t in view.object_parts if len(t)]
+    T = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
+    return visible_points(pts, nrm, T, direction=direction, eye=eye,
+                          offset=VISIBILITY_OFFSET * view.length)
+
+
+# ---------------------------------------------------------------------------
 # matplotlib
 # ---------------------------------------------------------------------------
 
-def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
-                      azim: float | None = None, dpi: int = 200, size=(7.0, 6.0)) -> Path:
-    """Write the view as PNG, PDF or SVG (by suffix) with matplotlib's Agg backend."""
+def draw_matplotlib(view: GraspView, *, elev: float | None = None, azim: float | None = None,
+                    size=(7.0, 6.0)):
+    """Draw the view on a new matplotlib figure (Agg); returns ``(fig, ax, visibility)``.
+
+    ``visibility`` is ``{"nominal": (m,) bool, "placed": (m,) bool}`` from
+    :func:`contact_visibility` for the axes' own camera. Every contact artist
+    carries a gid named like the glb nodes (``region_C1``, ``nominal_C1``,
+    ``placed_C1``, ``displacement_C1``, ``cone_C1``, ``velocity_C1``,
+    ``label_C1``; the object's parts ``object``/``face_…``), which SVG output
+    keeps as element ids; its zorder is ``Z_FRONT + Z_LAYER[kind]`` when its
+    point is seen and ``Z_LAYER[kind]`` (behind the object, :data:`Z_OBJECT`)
+    when it is not. Regions and r0 markers follow r0's visibility, cones, r*
+    markers, velocities and labels r*'s, and a displacement arrow is in front
+    when either end is.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -426,83 +597,120 @@ def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
     from matplotlib.patches import Patch
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-    path = Path(path)
     elev = DEFAULT_VIEW[0] if elev is None else elev
     azim = DEFAULT_VIEW[1] if azim is None else azim
     L = view.length
+    fig = plt.figure(figsize=size)
+    # matplotlib sorts 3D artists by their mean depth, which puts a small marker wherever the
+    # average of a large surface falls; the order is set here instead, from what the camera sees
+    ax = fig.add_subplot(projection="3d", computed_zorder=False)
+    lo, hi = view.bounds()
+    mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.05
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+    eye, direction = camera_of(ax)
+    seen = {w: contact_visibility(view, which=w, eye=eye, direction=direction)
+            for w in ("nominal", "placed")}
+    index = {n: i for i, n in enumerate(view.names)}
+
+    def z(kind, visible):
+        return Z_LAYER[kind] + (Z_FRONT if visible else 0)
+
+    for pname, tris in view.object_parts:
+        ax.add_collection3d(Poly3DCollection(tris, facecolors=COLORS["object"], shade=True,
+                                             edgecolor="none" if len(tris) > 200 else (0.35, 0.35, 0.4, 0.8),
+                                             linewidth=0.6, zorder=Z_OBJECT, gid=pname))
+    for name, tris, ring in view.regions:
+        vis = bool(seen["nominal"][index[name]])
+        if len(tris):
+            ax.add_collection3d(Poly3DCollection(tris, facecolor=COLORS["region"], edgecolor="none",
+                                                 zorder=z("region", vis), gid=f"region_{name}"))
+        if ring is not None:
+            ax.plot(*ring.T, color=(0.05, 0.3, 0.7), lw=0.9, zorder=z("ring", vis),
+                    gid=f"region_{name}_boundary")
+    for i, (name, apex, axis, ang, h) in enumerate(view.cones):
+        zc = z("cone", bool(seen["placed"][i]))
+        if ang > 1e-6:
+            V, F = _cone_mesh(apex, axis, ang, h)
+            ax.add_collection3d(Poly3DCollection(V[F[: len(F) // 2]], facecolor=COLORS["cone"],
+                                                 edgecolor=(0.8, 0.45, 0.0, 0.4), linewidth=0.2,
+                                                 zorder=zc, gid=f"cone_{name}"))
+        else:
+            seg = np.stack([apex, apex + h * axis])
+            ax.plot(*seg.T, color=COLORS["cone"][:3], lw=2.0, zorder=zc, gid=f"cone_{name}")
+    d = view.placed - view.nominal
+    moved = np.linalg.norm(d, axis=1) > 1e-9 * L
+    ks = _velocity_scale(view)
+    for i, name in enumerate(view.names):
+        v0, v1 = bool(seen["nominal"][i]), bool(seen["placed"][i])
+        ax.scatter(*view.nominal[i], color=COLORS["nominal"], s=14, depthshade=False,
+                   zorder=z("nominal", v0), gid=f"nominal_{name}")
+        ax.scatter(*view.placed[i], color=COLORS["placed"], s=18, depthshade=False,
+                   zorder=z("placed", v1), gid=f"placed_{name}")
+        if moved[i]:
+            ax.quiver(*view.nominal[i], *d[i], color=COLORS["displacement"], arrow_length_ratio=0.3,
+                      lw=1.2, zorder=z("displacement", v0 or v1), gid=f"displacement_{name}")
+        if ks > 0 and np.linalg.norm(view.velocities[i]) > 0:
+            ax.quiver(*view.placed[i], *(ks * view.velocities[i]), color=COLORS["velocity"],
+                      arrow_length_ratio=0.25, lw=1.0, zorder=z("velocity", v1),
+                      gid=f"velocity_{name}")
+        ax.text(*(view.placed[i] + 0.02 * L), name, fontsize=7, zorder=z("label", v1),
+                gid=f"label_{name}")
+    a, b = _axis_segment(view)
+    if view.screw.kind == "rotation":
+        ax.add_collection3d(Line3DCollection([np.stack([a, b])], colors=[COLORS["screw_axis"]],
+                                             linewidths=1.6, linestyles="dashdot", zorder=Z_SCREW,
+                                             gid="screw_axis"))
+        ax.quiver(*b, *(0.12 * L * view.screw.direction), color=COLORS["screw_axis"],
+                  arrow_length_ratio=0.4, lw=2.0, zorder=Z_SCREW, gid="screw_axis_direction")
+    else:
+        c = view.screw.point
+        ax.quiver(*c, *(0.25 * L * view.screw.direction), color=COLORS["screw_axis"],
+                  arrow_length_ratio=0.3, lw=2.0, zorder=Z_SCREW, gid="screw_axis")
+    ax.set_xlabel("x"); ax.set_ylabel("y"); ax.set_zlabel("z")
+    ax.tick_params(labelsize=7)
+    handles = []
+    if view.object_parts:
+        handles.append(Patch(facecolor=COLORS["object"], edgecolor="0.4", label="object"))
+    if view.regions:
+        handles.append(Patch(facecolor=COLORS["region"], label="region $R_i$ ($\\|r-r_0\\|\\leq\\rho$)"))
+    handles += [Line2D([], [], marker="o", ls="none", color=COLORS["nominal"], label="nominal contact $r_0$"),
+                Line2D([], [], marker="o", ls="none", color=COLORS["placed"], label="worst placement $r^*$")]
+    if moved.any():
+        handles.append(Line2D([], [], color=COLORS["displacement"], label="displacement $r^*-r_0$"))
+    handles += [Patch(facecolor=COLORS["cone"], label="friction cone at $r^*$ ($\\mu_0/\\kappa$)"),
+                Line2D([], [], color=COLORS["velocity"], label="velocity under $u^*$"),
+                Line2D([], [], color=COLORS["screw_axis"], ls="-.",
+                       label="screw axis of $u^*$" if view.screw.kind == "rotation"
+                       else "$u^*$ (translation)")]
+    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
+    ax.set_title(f"{view.title}\n{view.subtitle}", fontsize=8.5)
+    return fig, ax, seen
+
+
+def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
+                      azim: float | None = None, dpi: int = 200, size=(7.0, 6.0)) -> Path:
+    """Write the view as PNG, PDF or SVG (by suffix) with matplotlib's Agg backend.
+
+    Contacts the camera does not see are drawn behind the semi-transparent
+    object (:func:`draw_matplotlib`).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
     with plt.rc_context({"font.size": 9, "savefig.bbox": "tight", "svg.fonttype": "none",
                          "pdf.fonttype": 42}):
-        fig = plt.figure(figsize=size)
-        ax = fig.add_subplot(projection="3d", computed_zorder=False)
-        for _, tris in view.object_parts:
-            ax.add_collection3d(Poly3DCollection(tris, facecolors=COLORS["object"], shade=True,
-                                                 edgecolor="none" if len(tris) > 200 else (0.35, 0.35, 0.4, 0.8),
-                                                 linewidth=0.6, zorder=1))
-        for _, tris, ring in view.regions:
-            if len(tris):
-                ax.add_collection3d(Poly3DCollection(tris, facecolor=COLORS["region"], edgecolor="none",
-                                                     zorder=2))
-            if ring is not None:
-                ax.plot(*ring.T, color=(0.05, 0.3, 0.7), lw=0.9, zorder=3)
-        for name, apex, axis, ang, h in view.cones:
-            if ang > 1e-6:
-                V, F = _cone_mesh(apex, axis, ang, h)
-                ax.add_collection3d(Poly3DCollection(V[F[: len(F) // 2]], facecolor=COLORS["cone"],
-                                                     edgecolor=(0.8, 0.45, 0.0, 0.4), linewidth=0.2,
-                                                     zorder=4))
-            else:
-                seg = np.stack([apex, apex + h * axis])
-                ax.plot(*seg.T, color=COLORS["cone"][:3], lw=2.0, zorder=4)
-        ax.scatter(*view.nominal.T, color=COLORS["nominal"], s=14, depthshade=False, zorder=6)
-        ax.scatter(*view.placed.T, color=COLORS["placed"], s=18, depthshade=False, zorder=7)
-        d = view.placed - view.nominal
-        moved = np.linalg.norm(d, axis=1) > 1e-9 * L
-        if moved.any():
-            ax.quiver(*view.nominal[moved].T, *d[moved].T, color=COLORS["displacement"],
-                      arrow_length_ratio=0.3, lw=1.2, zorder=7)
-        ks = _velocity_scale(view)
-        if ks > 0:
-            ax.quiver(*view.placed.T, *(ks * view.velocities).T, color=COLORS["velocity"],
-                      arrow_length_ratio=0.25, lw=1.0, zorder=8)
-        a, b = _axis_segment(view)
-        if view.screw.kind == "rotation":
-            ax.add_collection3d(Line3DCollection([np.stack([a, b])], colors=[COLORS["screw_axis"]],
-                                                 linewidths=1.6, linestyles="dashdot", zorder=9))
-            ax.quiver(*b, *(0.12 * L * view.screw.direction), color=COLORS["screw_axis"],
-                      arrow_length_ratio=0.4, lw=2.0, zorder=9)
-        else:
-            c = view.screw.point
-            ax.quiver(*c, *(0.25 * L * view.screw.direction), color=COLORS["screw_axis"],
-                      arrow_length_ratio=0.3, lw=2.0, zorder=9)
-        for name, p in zip(view.names, view.placed):
-            ax.text(*(p + 0.02 * L), name, fontsize=7, zorder=10)
-        lo, hi = view.bounds()
-        mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.05
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half, mid[1] + half)
-        ax.set_zlim(mid[2] - half, mid[2] + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x"); ax.set_ylabel("y"); ax.set_zlabel("z")
-        ax.tick_params(labelsize=7)
-        handles = []
-        if view.object_parts:
-            handles.append(Patch(facecolor=COLORS["object"], edgecolor="0.4", label="object"))
-        if view.regions:
-            handles.append(Patch(facecolor=COLORS["region"], label="region $R_i$ ($\\|r-r_0\\|\\leq\\rho$)"))
-        handles += [Line2D([], [], marker="o", ls="none", color=COLORS["nominal"], label="nominal contact $r_0$"),
-                    Line2D([], [], marker="o", ls="none", color=COLORS["placed"], label="worst placement $r^*$")]
-        if moved.any():
-            handles.append(Line2D([], [], color=COLORS["displacement"], label="displacement $r^*-r_0$"))
-        handles += [Patch(facecolor=COLORS["cone"], label="friction cone at $r^*$ ($\\mu_0/\\kappa$)"),
-                    Line2D([], [], color=COLORS["velocity"], label="velocity under $u^*$"),
-                    Line2D([], [], color=COLORS["screw_axis"], ls="-.",
-                           label="screw axis of $u^*$" if view.screw.kind == "rotation"
-                           else "$u^*$ (translation)")]
-        ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
-        ax.set_title(f"{view.title}\n{view.subtitle}", fontsize=8.5)
-        fig.savefig(path, dpi=dpi)
-        plt.close(fig)
+        fig, _, _ = draw_matplotlib(view, elev=elev, azim=azim, size=size)
+        try:
+            fig.savefig(path, dpi=dpi)
+        finally:
+            plt.close(fig)
     return path
 
 
