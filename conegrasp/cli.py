@@ -3,7 +3,7 @@
     conegrasp check SPEC... [--kappa K] [--rho R] [--method M] [--json] [--exit-code]
     conegrasp tolerance SPEC... [--kappa K] [--rho-upper RU] [--tol T] [--method M] [--root R]
                                 [--json] [--exit-code] [--plot FILE]
-    conegrasp curve SPEC... --kappa K1 K2 ... [--json] [--plot FILE]
+    conegrasp curve SPEC... --kappa K1 K2 ... [--json] [--exit-code] [--plot FILE]
     conegrasp show SPEC [--rho R] [--kappa K] [--method M] [--view ELEV AZIM] --out FILE
     conegrasp reproduce [--out DIR] [--quick]
     conegrasp bench [...]
@@ -16,12 +16,17 @@ on stderr naming the field; results go to stdout (JSON with ``--json``),
 progress to stderr.
 
 Exit status: 0 success; 2 bad input; 3 internal error; 130 interrupted. With
-``--exit-code`` (``check``, ``tolerance``, ``show``) the status carries the
-verdict instead, as ``git diff --exit-code`` does: 0 force-closure, 1 not
-force-closure, 4 undecided (for ``tolerance``: 0 when ρ^S > 0, 1 when the grasp
-is not force-closure even at ρ = 0, 4 otherwise); with several SPECs the worst
-one counts (2 > 4 > 1 > 0). ``check --quiet`` prints nothing and implies
-``--exit-code`` (as ``git diff --quiet``).
+``--exit-code`` (``check``, ``tolerance``, ``curve``, ``show``) the status
+carries the verdict instead, as ``git diff --exit-code`` does: 0 force-closure,
+1 not force-closure, 4 undecided (for ``tolerance``: 0 when ρ^S > 0, 1 when the
+grasp is not force-closure even at ρ = 0, 4 otherwise; for ``curve``, each κ of
+the curve is read as ``tolerance`` reads its one κ, and the curve is 1 when
+some κ is 1 (a verified failure at ρ = 0 refutes "force-closure at every κ",
+whatever the other points say), else 4 when some κ is 4, else 0: ρ^S(κ) > 0 at
+every κ); with several SPECs the worst one counts (2 > 4 > 1 > 0).
+``check --quiet`` prints nothing and implies ``--exit-code`` (as ``git diff
+--quiet``); ``--quiet`` on ``tolerance`` and ``curve`` only silences the
+progress on stderr.
 
 Importing this module loads neither trimesh nor scipy: the parser is built
 from constants, and each command imports what it uses.
@@ -471,8 +476,12 @@ def text_tolerance(d) -> str:
 
 def text_curve(d) -> str:
     lines = [f"{d['spec']}: rho^S - kappa curve ({d['time']:.1f} s)", "    kappa      rho^S"]
-    for k, r in zip(d["kappa"], d["rho_s"]):
-        lines.append(f"  {_num(k):>8}   {r:.4f}")
+    per = d.get("per_kappa") or [{}] * len(d["kappa"])
+    for k, r, pk in zip(d["kappa"], d["rho_s"], per):
+        st = pk.get("status")
+        # how the search ended, when it is more than "the bracket closed" (e.g. why rho^S = 0)
+        note = f"  ({st})" if st and st not in ("bisection", "secant") else ""
+        lines.append(f"  {_num(k):>8}   {r:.4f}{note}")
     fc = {True: "yes", False: "no", None: "unknown"}[d["form_closure"]]
     lines.append(f"  form-closure (rho^S > 0 as kappa -> inf): {fc}")
     ck = d["critical_kappa"]
@@ -575,7 +584,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                 "contact-position uncertainty (Zheng & Qian).", formatter_class=fmt,
                 epilog="SPEC: a built-in example (wedge, pipe), a grasp file (YAML/JSON) or - "
                 "(a grasp spec on standard input). Exit status: 0 success, 2 bad input, "
-                "3 internal error; with --exit-code 0 force-closure, 1 not, 4 undecided. "
+                "3 internal error; with --exit-code 0 force-closure, 1 not, 4 undecided "
+                "(curve: 1 if some kappa is not force-closure at rho = 0, else 4 if some is "
+                "undecided, else 0). "
                 "zeta* is in the grasp file's length unit and its value depends on the "
                 "unit and on the coordinate origin (torques are taken about it); only its sign, "
                 "the verdict, does not. check --json adds quality_normalized: zeta* with lengths "
@@ -607,9 +618,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                         "(the paper's NLP, multistart SLSQP), sample (region sampling + oracle), "
                         "global (SCIP: certified bounds)")
 
-    def exit_code(sp):
-        sp.add_argument("--exit-code", action="store_true",
-                        help="exit status carries the verdict: 0 force-closure, 1 not, 4 undecided")
+    def exit_code(sp, hlp="exit status carries the verdict: 0 force-closure, 1 not, 4 undecided"):
+        sp.add_argument("--exit-code", action="store_true", help=hlp)
 
     sc = sub.add_parser("check", formatter_class=fmt,
                         help="Problem 1 (Algorithm 1): force-closure for every placement within rho?")
@@ -657,6 +667,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                         + " (.png/.pdf/.svg; with several SPECs FILE-<name>.png)")
         if name == "tolerance":
             exit_code(st)
+        else:
+            exit_code(st, "exit status carries the verdict over the curve: 1 if some kappa is not "
+                      "force-closure even at rho = 0 (verified), else 4 if some kappa has rho^S = 0 "
+                      "without a verified failure (undecided), else 0 (rho^S > 0 at every kappa)")
 
     ss = sub.add_parser("show", formatter_class=fmt,
                         help="3D view of a grasp: regions, worst placement r*, cones at r*, u*")
@@ -692,7 +706,19 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def verdict_code(command: str, d: dict) -> int:
-    """The ``--exit-code`` status of one result (see the module docstring)."""
+    """The ``--exit-code`` status of one result (see the module docstring).
+
+    ``curve``: each entry of ``per_kappa`` is read as a ``tolerance`` result;
+    one verified failure at ρ = 0 (1) decides the curve, since it refutes the
+    claim "force-closure at every κ of the curve"; otherwise an undecided κ
+    (4) leaves the curve undecided; 0 only when ρ^S > 0 at every κ.
+    """
+    if command == "curve":
+        codes = {verdict_code("tolerance", r) for r in d["per_kappa"]}
+        for c in (EXIT_NOT_FORCE_CLOSURE, EXIT_UNDECIDED):
+            if c in codes:
+                return c
+        return EXIT_FORCE_CLOSURE if codes else EXIT_UNDECIDED
     if command == "tolerance":
         if d.get("method") == "global":
             lo, hi = d.get("rho_s_lower") or 0.0, d.get("rho_s_upper")

@@ -290,3 +290,65 @@ def test_bench_through_the_cli(capsys):
                  "--edges", "4", "--json"]) == 0
     assert "oracle" in json.loads(capsys.readouterr().out)
     assert main(["bench", "--edges", "2"]) == 2
+
+
+# ---------------------------------------------------------------------------
+# curve --exit-code: each kappa read as tolerance reads its one; a verified failure decides
+# ---------------------------------------------------------------------------
+
+def _curve(capsys, *args):
+    code = main(["curve", *args, "--tol", "1e-2", "--root", "secant", "--json", "--quiet",
+                 "--exit-code"])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_curve_exit_code_mapping():
+    from conegrasp.cli import verdict_code
+
+    def curve(*points):
+        return {"per_kappa": [{"rho_s": r, "status": s} for r, s in points]}
+
+    fc, nfc = (2.5, "secant"), (0.0, "not force-closure at rho = 0")
+    und = (0.0, "undecided at rho = 0")
+    assert verdict_code("curve", curve(fc, fc)) == 0
+    assert verdict_code("curve", curve(fc, nfc)) == 1
+    assert verdict_code("curve", curve(fc, und)) == 4
+    # one verified failure refutes "force-closure at every kappa", whatever the rest says
+    assert verdict_code("curve", curve(und, nfc, fc)) == 1
+    assert verdict_code("curve", curve((0.0, "quality margin not met at rho = 0"))) == 4
+    assert verdict_code("curve", curve()) == 4
+
+
+def test_curve_exit_code_force_closure(capsys):
+    # the wedge is form-closure: rho^S > 0 at every kappa, even without friction
+    code, d = _curve(capsys, "wedge", "--kappa", "1", "inf")
+    assert code == 0 and min(d["rho_s"]) > 0
+    assert main(["curve", "--help"]) == 0
+    h = " ".join(capsys.readouterr().out.split())
+    assert "--exit-code exit status carries the verdict over the curve" in h
+
+
+def test_curve_exit_code_refuted_and_undecided(capsys):
+    from conegrasp.cli import text_curve
+    from conegrasp.data.examples import example
+    from conegrasp.oracle import Oracle
+    from conegrasp.problem2 import critical_kappa
+
+    # the pipe stops being force-closure at kappa_crit = 11.31: past it a verified twist at rho = 0
+    code, d = _curve(capsys, "pipe", "--kappa", "20")
+    assert code == 1 and d["per_kappa"][0]["status"] == "not force-closure at rho = 0"
+    assert main(["curve", "pipe", "--kappa", "20", "--json", "--quiet"]) == 0
+    capsys.readouterr()
+    # just past kappa_crit the margin is below the oracle's decision tolerance: undecided
+    p = example("pipe")
+    ck, oracle = critical_kappa(p), Oracle(value=False)
+    near = [ck * (1 + e) for e in (1e-8, 3e-9, 3e-8, 1e-7)]
+    near = [k for k in near if oracle.test(p.grasp, k).force_closure is None]
+    if not near:
+        pytest.skip("the oracle decides every kappa near kappa_crit (no undecided case to run)")
+    code, d = _curve(capsys, "pipe", "--kappa", repr(near[0]))
+    assert code == 4 and d["per_kappa"][0]["status"] == "undecided at rho = 0"
+    assert "(undecided at rho = 0)" in text_curve(d)
+    # with a refuted kappa beside it the curve is refuted
+    code, _ = _curve(capsys, "pipe", "--kappa", repr(near[0]), "20")
+    assert code == 1
