@@ -492,6 +492,19 @@ def _rows(ids, fill) -> list[dict]:
     return rows
 
 
+def warm_worker(task: dict) -> None:
+    """Prepare a worker for ``task``'s kind of chunk: import the scoring modules and load
+    the object mesh into this process's cache (:func:`load_object`), so that the first
+    chunk a worker scores costs what the others do (part of the cluster's start-up)."""
+    from . import oracle, problem2  # noqa: F401  (the scorer's imports)
+    from .gripper import close_fingers  # noqa: F401
+
+    if task["kind"] == "poses":
+        load_object(task["mesh_path"], task["mesh_scale"], task["options"].normals)
+    if "rho_s" in task["options"].scores:
+        import scipy.optimize  # noqa: F401  (Algorithm 1's polish)
+
+
 def score_chunk(task: dict) -> list[dict]:
     """Score one chunk of grasps (runs on a worker); returns one row dict per grasp.
 
@@ -828,6 +841,8 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
         client = Client(cluster)
     try:
         summary.workers = len(client.scheduler_info().get("workers", {}))
+        if tasks:  # every worker imports the scorer and loads the mesh once, before the chunks
+            client.run(warm_worker, tasks[0])
         summary.startup = time.perf_counter() - t0
         futures = [client.submit(score_chunk, t, pure=False) for t in tasks]
         for fut in as_completed(futures):
