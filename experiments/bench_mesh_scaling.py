@@ -4,7 +4,7 @@ The same ellipsoid (semi-axes 40, 30, 20 mm, an icosphere scaled per axis) is
 meshed with 1,280 and 81,920 faces; four PCwF contacts (μ = 0.5) sit near the
 ends of the x and y axes. Each case writes the mesh (STL) and a grasp file to
 a temporary directory and runs the command in-process
-(``conegrasp.cli.main(["check", FILE, "--rho", R, "--json", "--quiet"])``),
+(``conegrasp.cli.main(["check", FILE, "--rho", R, "--json"])``, progress to a buffer),
 so the time includes reading and validating the mesh, snapping, region
 extraction and Algorithm 1 — everything but the Python start-up. Each case is
 run ``--repeat`` times and the best time is kept.
@@ -61,7 +61,7 @@ def run_check(path: pathlib.Path, rho: float) -> tuple[float, dict]:
     buf, err = io.StringIO(), io.StringIO()
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
-        rc = main(["check", str(path), "--rho", str(rho), "--json", "--quiet"])
+        rc = main(["check", str(path), "--rho", str(rho), "--json"])
     dt = time.perf_counter() - t0
     if rc != 0:
         raise SystemExit(f"{path.name}: exit {rc}: {err.getvalue().strip()}")

@@ -524,3 +524,34 @@ def test_pipe_mesh_smooth_rho_s_converges():
         err[n] = abs(res.rho_s - 1.8880)
     assert err[32] < err[16]
     assert err[32] <= 0.015
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_smooth_face_bounds_hold_on_every_face(ctype, smooth_pipe):
+    # the pruning of best_placement is exact only if each face's bound (flat supergradient
+    # bound + the Lipschitz term of the smooth normal) is above the smooth ζ_i everywhere
+    # on the face's piece of the region: sampled densely, including corners and edges
+    pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
+    rg = smooth_pipe.region(pt, 3.0)
+    rng = np.random.default_rng(11)
+    tight, above_flat = [], 0
+    for _ in range(8):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        bound = rg._face_bounds(u, ctype, 0.4, 0.3)
+        flat = rg._face_bounds(u, ctype, 0.4, 0.3, smooth=False)
+        assert np.all(bound >= flat)
+        for j in range(len(rg.faces)):
+            T = np.asarray(rg.tri2d[j])
+            w = rng.dirichlet(np.ones(3), 60)
+            w = np.vstack([w, np.eye(3), [[0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5]]])
+            P = w @ T
+            P = P[np.linalg.norm(P, axis=1) <= rg.disc_radius[j]]     # the face ∩ disc
+            if not len(P):
+                continue
+            z = np.array([rg._zeta_face(u, ctype, 0.4, 0.3, j, p)[0] for p in P])
+            assert np.all(z <= bound[j] + 1e-12), (ctype, j, float(z.max() - bound[j]))
+            tight.append(float(bound[j] - z.max()))
+            above_flat += int(np.any(z > flat[j] + 1e-9))
+    assert len(tight) >= 40
+    # the smooth normal's term is needed: without it the flat bound is beaten somewhere
+    assert above_flat > 0

@@ -368,16 +368,25 @@ class MeshRegion(Region):
         use_tri = bound_tri < bound_disc
         bound = np.where(use_tri, bound_tri, bound_disc)
         if self.smooth if smooth is None else smooth:
-            # ζ_i is Lipschitz in n: |Δd_n| ≤ ‖δ‖‖Δn‖, ‖Δd_t‖ ≤ 2‖δ‖‖Δn‖, |Δd_s| ≤ ‖φ‖‖Δn‖,
-            # with ‖δ‖ ≤ ‖δ(x0)‖ + ‖φ‖·(distance from x0) on the piece; ‖Δn‖ ≤ normal_dev
+            # Every cone law is ζ_i = d_n − h(d_t, d_s) with h Lipschitz (μ in d_t, μ_s in d_s),
+            # so moving the normal from the flat n to the smooth n' (e = ‖n' − n‖ ≤ normal_dev,
+            # δ = d_n n + t) changes ζ_i by at most
+            #   |Δd_n| + μ|Δd_t| + μ_s|Δd_s| ≤ (|d_n| e/2 + d_t) e + μ ‖δ‖ e + μ_s ‖φ‖ e
+            # (|δ·Δn| = |d_n (n·n' − 1) + t·n'|, 1 − n·n' = e²/2, |t·n'| ≤ d_t e; the two
+            # tangent projectors differ by sin θ ≤ e in norm), with |d_n|, d_t and ‖δ‖ bounded
+            # on the piece by their values at x0 plus ‖φ‖·(distance from x0)
             R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
-            dmax = np.where(use_tri, np.linalg.norm(d_t, axis=1) + np.linalg.norm(phi) * R_tri,
-                            np.linalg.norm(d_c, axis=1) + np.linalg.norm(phi) * self.disc_radius)
-            if ctype is ContactType.FPC:
-                lip = dmax
-            else:
-                lip = (1.0 + 2.0 * mu) * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
-            bound = bound + lip * self.normal_dev
+            e = self.normal_dev
+            d0 = np.where(use_tri[:, None], d_t, d_c)
+            reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
+            dn0 = np.einsum("ij,ij->i", d0, self.normals)
+            dt0 = np.linalg.norm(d0 - dn0[:, None] * self.normals, axis=1)
+            dn_max, dt_max = np.abs(dn0) + reach, dt0 + reach
+            dmax = np.linalg.norm(d0, axis=1) + reach
+            lip = dn_max * 0.5 * e + dt_max
+            if ctype is not ContactType.FPC:
+                lip = lip + mu * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
+            bound = bound + lip * e
         return bound
 
     def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):
