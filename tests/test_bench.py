@@ -64,3 +64,20 @@ def test_bench_reports_blas_threads_and_restores_them(capsys):
     assert [b["before"] for b in rep["blas_threads"]] == list(before.values())
     assert all(b["after"] == 1 for b in rep["blas_threads"])
     assert blas_thread_counts() == before
+
+
+def test_paper_slsqp_baseline_finds_the_worst_placement_and_is_reported():
+    # the baseline of section (b): the paper's (40) by plain SLSQP (finite differences,
+    # unscaled); two starts here (the benchmark runs 20)
+    from conegrasp.data.examples import wedge_problem
+    from conegrasp.report.bench import paper_slsqp, render
+
+    u, ps, z = paper_slsqp(wedge_problem(), 1.0, 4.0, starts=2)
+    assert z == pytest.approx(5.6618e-02, abs=2e-4)      # the paper's zeta*(rho = 4)
+    rows = [{"method": "decoupled", "median_s": 0.1, "min_s": 0.1, "cpu_s": 0.1, "repeats": 3,
+             "force_closure": False, "zeta_star": z, "paper_zeta_star": z, "paper_time_s": 1.0},
+            {"method": "paper-slsqp", "median_s": 12.0, "min_s": 12.0, "cpu_s": 12.0,
+             "repeats": 1, "force_closure": False, "zeta_star": z, "paper_zeta_star": z,
+             "paper_time_s": 1.0, "baseline": True}]
+    text = render({"machine": "m", "load": "0", "algorithm1": rows})
+    assert "decoupled is 120x faster than the baseline (target >= 100x)" in text

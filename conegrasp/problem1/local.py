@@ -80,11 +80,15 @@ def nlp_scales(ev: Evaluator, u0, ps0) -> tuple[np.ndarray, float]:
     return np.array(sp, float), st
 
 
-def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True):
+def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True,
+              exact_gradients: bool = True):
     """One local solve of the epigraph NLP from (u0, p0). Returns (u, ps, zeta).
 
     The NLP is solved in scaled variables (:func:`nlp_scales`) unless ``scaled``
-    is False (the unscaled form, kept for comparison in experiments)."""
+    is False, with the exact gradients of ζ_i unless ``exact_gradients`` is False
+    (then SLSQP differentiates by finite differences). The two switches give
+    the paper's formulation as a plain solver would take it, a baseline of the
+    benchmark (:mod:`conegrasp.report.bench`) and of experiments."""
     m = len(ev.regions)
     npar = ev.np
     if scaled:
@@ -137,6 +141,8 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True):
              "jac": lambda z: np.concatenate([2 * z[:6], np.zeros(z.size - 6)])[None, :]}]
     if any(rg.dim for rg in ev.regions):
         cons.append({"type": "ineq", "fun": cons_ball, "jac": cons_ball_jac})
+    if not exact_gradients:
+        cons = [{k: v for k, v in c.items() if k != "jac"} for c in cons]
     bounds = [(None, None)] * 6
     k = 0
     for rg in ev.regions:
@@ -150,7 +156,8 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True):
     z0 = np.concatenate([u0, p0 / sp, [t0 / st]])
     obj = np.zeros(z0.size); obj[-1] = -1.0
     from scipy.optimize import minimize  # loaded on first use: a fixed-contact check never needs it
-    res = minimize(lambda z: -z[-1], z0, jac=lambda z: obj, method="SLSQP", bounds=bounds,
+    res = minimize(lambda z: -z[-1], z0, jac=(lambda z: obj) if exact_gradients else None,
+                   method="SLSQP", bounds=bounds,
                    constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
     u, ps, _ = unpack(res.x)
     u = unit(u)

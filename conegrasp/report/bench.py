@@ -12,7 +12,10 @@ Sections
     (``Oracle(value=False)``) and with ζ* (``Oracle(value=True)``), against the
     independent qhull Ferrari–Canny with 16-edge inscribed/circumscribed cones
     (:mod:`conegrasp.cones.linearized`);
-(b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``;
+(b) Algorithm 1 on the wedge at ρ = 4, methods ``decoupled`` and ``nlp``, beside
+    the baseline ``paper-slsqp``: the paper's formulation (40) handed to plain
+    scipy SLSQP as the paper's authors would (finite-difference gradients, no
+    variable scaling) from 20 random starts, best of the starts, no oracle;
 (c) Algorithm 2 on the wedge (κ = 1, ρ^U = 4, ε_ρ = 1e-4), beside the paper's
     ρ^S and CPU time.
 
@@ -106,13 +109,47 @@ def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> 
     return rows
 
 
-def bench_algorithm1(methods=("decoupled", "nlp"), repeats: int = 3, rho: float = 4.0) -> list[dict]:
-    """Section (b): Algorithm 1 on the wedge at ρ (default 4), per method."""
+#: starts of the ``paper-slsqp`` baseline of section (b)
+PAPER_SLSQP_STARTS = 20
+
+
+def paper_slsqp(problem, kappa: float, rho: float, starts: int = PAPER_SLSQP_STARTS, rng=0):
+    """The baseline of section (b): (40) by plain SLSQP (finite differences, unscaled)
+    from ``starts`` random starts (the first at the planned contacts). Returns the best
+    (u, placement parameters, ζ) found; no oracle confirmation."""
+    from ..problem1.local import nlp_local
+    from ..problem1.placement import Evaluator
+
+    rng = np.random.default_rng(rng)
+    regions = problem.regions(rho)
+    ev = Evaluator(problem, kappa, regions)
+    best = (None, None, -math.inf)
+    for k in range(starts):
+        u0 = rng.standard_normal(6)
+        ps0 = [rg.initial() if k == 0 or rg.dim == 0 else rg.sample(1, rng)[0] for rg in regions]
+        u, ps, z = nlp_local(ev, u0, ps0, scaled=False, exact_gradients=False)
+        if z > best[2]:
+            best = (u, ps, z)
+    return best
+
+
+def bench_algorithm1(methods=("decoupled", "nlp", "paper-slsqp"), repeats: int = 3,
+                     rho: float = 4.0) -> list[dict]:
+    """Section (b): Algorithm 1 on the wedge at ρ (default 4), per method; ``paper-slsqp``
+    is the baseline :func:`paper_slsqp` (one run)."""
     from ..problem1 import solve_problem1
 
     problem = wedge_problem()
     rows = []
     for m in methods:
+        if m == "paper-slsqp":
+            (u, ps, z), med, best = _timed(lambda: paper_slsqp(problem, 1.0, rho), 1, warmup=0)
+            rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best,
+                         "cpu_s": _LAST_CPU[0], "repeats": 1,
+                         "force_closure": None if z == 0 else z < 0, "certified": False,
+                         "zeta_star": z, "paper_zeta_star": PAPER["zeta_rho4"],
+                         "paper_time_s": PAPER["alg1_time_rho4"], "baseline": True})
+            continue
         reps = repeats if m != "nlp" else max(1, min(repeats, 1))
         r, med, best = _timed(lambda: solve_problem1(problem, 1.0, rho, method=m, rng=0),
                               reps, warmup=1 if m != "nlp" else 0)
@@ -185,6 +222,15 @@ def render(report: dict) -> str:
             L.append(f"  {r['method']:<12}{r['median_s']:>10.3f}{r['min_s']:>9.3f}{r['cpu_s']:>9.3f}{r['repeats']:>6}  "
                      f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+13.6e}"
                      f"{r['paper_zeta_star']:>+13.4e}{r['paper_time_s']:>9.2f}")
+        base = [r for r in report["algorithm1"] if r.get("baseline")]
+        if base:
+            L.append(f"  paper-slsqp: the paper's (40) by plain scipy SLSQP (finite differences, "
+                     f"unscaled), {PAPER_SLSQP_STARTS} starts, no oracle (the baseline)")
+            for r in report["algorithm1"]:
+                if not r.get("baseline"):
+                    target = " (target >= 100x)" if r["method"] == "decoupled" else ""
+                    L.append(f"  {r['method']} is {base[0]['median_s'] / r['median_s']:.0f}x faster "
+                             f"than the baseline{target}")
         L.append("")
     if "algorithm2" in report:
         L.append("(c) Algorithm 2 (rho^S), wedge, kappa = 1, rho^U = 4, eps_rho = 1e-4")
@@ -206,8 +252,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--edges", type=int, default=16, help="edges of the linearized cones")
     p.add_argument("--alg1-repeats", type=int, default=3, help="Algorithm 1 repeats (nlp: 1)")
     p.add_argument("--alg2-repeats", type=int, default=1, help="Algorithm 2 repeats")
-    p.add_argument("--methods", nargs="+", default=["decoupled", "nlp"],
-                   help="Algorithm 1 methods (decoupled, nlp, sample, global)")
+    p.add_argument("--methods", nargs="+", default=["decoupled", "nlp", "paper-slsqp"],
+                   help="Algorithm 1 methods (decoupled, nlp, sample, global) and the baseline "
+                        "paper-slsqp (plain SLSQP on (40), finite differences, 20 starts)")
     p.add_argument("--roots", nargs="+", default=["bisection", "secant"],
                    choices=["bisection", "secant"], help="Algorithm 2 root finders")
     p.add_argument("--only", nargs="+", choices=["oracle", "algorithm1", "algorithm2"],
