@@ -83,6 +83,7 @@ class Programs:
         self._closure_solver = None
         self._twist_template()
         self._tw_solver = None
+        self._tw_memo = None
 
     def _closure_template(self):
         """CSC structure of the closure program's A, with slots for the Ĝ entries.
@@ -218,24 +219,31 @@ class Programs:
         Clarabel's s = b − A [v, t] form (A = −row).
         """
         nv = 7
-        rows = np.hstack([self._tw_S @ Gh.T, self._tw_t[:, None]])
-        A = np.vstack([np.concatenate([u0, [0.0]])[None, :], -rows,
-                       np.zeros((1, nv)), np.eye(nv)[:6]])
-        # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
-        data = A.ravel(order="F")          # A is stored dense, column by column
-        big = float(np.max(np.abs(rows))) if rows.size else 1.0
+        memo = self._tw_memo
+        if memo is not None and memo[0] is Gh:
+            _, base, nr, big, nrows = memo  # the rows of Ĝ: the same through an ascent
+        else:
+            rows = np.hstack([self._tw_S @ Gh.T, self._tw_t[:, None]])
+            A = np.vstack([np.zeros((1, nv)), -rows, np.zeros((1, nv)), np.eye(nv)[:6]])
+            # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
+            base = A.ravel(order="F")      # A is stored dense, column by column
+            nr, nrows = A.shape[0], rows.shape[0]
+            big = float(np.max(np.abs(rows))) if rows.size else 1.0
+            self._tw_memo = (Gh, base, nr, big, nrows)
+        data = base.copy()
+        data[0:6 * nr:nr] = u0             # row 0 is u0ᵀ v = 1
         key = (tol, radius, int(round(math.log2(big))) if big > 0 and math.isfinite(big) else 0)
         cached = self._tw_solver
         if cached is not None and cached[0] == key:
             cached[1].update(A=data)
             sol = cached[1].solve()
         else:
-            nr = A.shape[0]
             Acsc = CSC(data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr), (nr, nv))
-            b = np.concatenate([[1.0], np.zeros(rows.shape[0]), [radius], np.zeros(6)])
+            b = np.concatenate([[1.0], np.zeros(nrows), [radius], np.zeros(6)])
             q = np.zeros(nv); q[6] = -1.0
+            # every step is re-evaluated exactly by the ascent: no iterative refinement
             cl = clarabel_.DefaultSolver(zero_quadratic(nv), q, Acsc, b, self._tw_cones,
-                                        clarabel_.settings(tol.solver_eps))
+                                        clarabel_.settings(tol.solver_eps, refine=False))
             sol = cl.solve()
             if cl.is_data_update_allowed():
                 self._tw_solver = (key, cl)

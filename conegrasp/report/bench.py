@@ -211,6 +211,12 @@ def render(report: dict) -> str:
                      f"{r['cpu_ms']:>9.3f}  "
                      f"{_verdict(r['force_closure']):<10}{r['zeta_star']:>+14.6e}  {br:<32}  "
                      f"{_fmt(r['verified'], '')}")
+        for grasp in dict.fromkeys(r["grasp"] for r in report["oracle"]):
+            by = {r["method"]: r for r in report["oracle"] if r["grasp"] == grasp}
+            q = [r for m, r in by.items() if m.startswith("qhull")]
+            if q and "oracle zeta*" in by:
+                L.append(f"  {grasp}: oracle zeta* is {q[0]['median_ms'] / by['oracle zeta*']['median_ms']:.1f}x "
+                         f"faster than {q[0]['method']}" + (" (target >= 10x)" if by["oracle zeta*"]["force_closure"] and "16-edge" in q[0]["method"] else ""))
         L.append(f"  paper: zeta*(rho=0) = {PAPER['zeta_rho0']:+.4e}, "
                  f"zeta*(rho=4) = {PAPER['zeta_rho4']:+.4e}; target <= 2 ms for the verdict")
         L.append("")

@@ -37,11 +37,14 @@ SecondOrderCone = clarabel.SecondOrderConeT
 DefaultSolver = clarabel.DefaultSolver
 
 
-def settings(eps: float, max_iter: int = 200) -> "clarabel.DefaultSettings":
+def settings(eps: float, max_iter: int = 200, refine: bool = True) -> "clarabel.DefaultSettings":
     """Quiet settings with gap and feasibility tolerance ``eps`` and presolve off
     (the problems are tiny and their structure is fixed; presolve would change
-    the layout of cached solvers)."""
+    the layout of cached solvers). ``refine=False`` turns off the iterative
+    refinement of the KKT solves: about a fifth less time per solve, for
+    programs whose answer is re-evaluated exactly anyway (the ζ* ascent's steps)."""
     s = clarabel.DefaultSettings()
+    s.iterative_refinement_enable = bool(refine)
     s.verbose = False
     s.tol_gap_abs = eps
     s.tol_gap_rel = eps
