@@ -268,3 +268,25 @@ def test_certifies_closure_is_the_tests_yes():
     assert o.certifies_closure(p, 1.0) and not o.certifies_closure(p, 20.0)
     with pytest.raises(InputError, match="kappa"):
         o.certifies_closure(w, 0.5)
+
+
+def test_ascent_merging_keeps_zeta_star(monkeypatch):
+    # an ascent that reaches a point an earlier ascent passed through stops there; the
+    # largest end over all ascents must not move (beyond solver noise) for that
+    import conegrasp.oracle as oracle_mod
+
+    grasps = [g for g in (random_grasp(s) for s in range(30))
+              if Oracle(value=False).test(g).force_closure]
+    assert len(grasps) >= 8
+    # a start on an earlier path stops after one step
+    visited: list = []
+    oracle_mod.ascend_twist(grasps[0], 1.0, np.ones(6), visited=visited)
+    assert len(visited) >= 2
+    n_before = len(visited)
+    _, _, it = oracle_mod.ascend_twist(grasps[0], 1.0, visited[0], visited=visited)
+    assert it == 1 and len(visited) == n_before
+    merged = [Oracle().test(g).zeta_star for g in grasps]
+    monkeypatch.setattr(oracle_mod, "ASCENT_MERGE", 0.0)       # never merge
+    full = [Oracle().test(g).zeta_star for g in grasps]
+    for g, a, b in zip(grasps, merged, full):
+        assert a == pytest.approx(b, abs=1e-9 * g.scale())

@@ -154,12 +154,23 @@ def _zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     return float(np.min(layout.margins_scaled(Gh, u / n))) if n > 0 else -math.inf
 
 
+#: an ascent whose iterate comes within this angle (1 − cos) of a point that an earlier
+#: ascent of the same grasp passed through stops there: from there on it would follow
+#: (to the solver's accuracy) the earlier path, whose end is already among the results
+ASCENT_MERGE = 1e-10
+
+
 def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 100,
-                 tol: Tolerances = DEFAULT, Gh: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
+                 tol: Tolerances = DEFAULT, Gh: np.ndarray | None = None,
+                 visited: list | None = None) -> tuple[np.ndarray, float, int]:
     """Local ascent of ζ(u) = min_i ζ_i(u) on the unit sphere from u0.
 
     Each step solves ``max t s.t. ζ_i(v) ≥ t, u_kᵀv = 1`` and sets
     u_{k+1} = v/‖v‖; while ζ < 0 this never decreases ζ.
+
+    ``visited`` (a list of unit twists, shared by the ascents of one grasp)
+    collects the iterates; an ascent reaching within :data:`ASCENT_MERGE` of
+    one of them stops (its end would be that earlier ascent's).
 
     Returns
     -------
@@ -195,6 +206,10 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
                 u, z = unew, znew
             return u, z, it
         u, z = unew, znew
+        if visited is not None:
+            if visited and float(np.max(np.array(visited) @ u)) > 1.0 - ASCENT_MERGE:
+                return u, z, it
+            visited.append(u)
     return u, z, max_iter
 
 
@@ -359,8 +374,9 @@ class Oracle:
                 starts += list(self.rng.standard_normal((self.extra_starts, 6)))
                 best_u, best_z = None, -math.inf
                 if self.value:
+                    visited: list = []
                     for u0 in starts:
-                        u, z, _ = ascend_twist(grasp, kappa, u0, tol=tol, Gh=Gh)
+                        u, z, _ = ascend_twist(grasp, kappa, u0, tol=tol, Gh=Gh, visited=visited)
                         if z > best_z:
                             best_u, best_z = u, z
                 else:
