@@ -176,8 +176,11 @@ class Programs:
             sol = solver[1].solve()
         else:
             A = CSC(data, self._A_indices, self._A_indptr, self._A_shape)
+            # the forces are re-verified in numpy and s is compared with a band far wider
+            # than the solver's accuracy: iterative refinement only on the fallback (fresh)
             cl = clarabel_.DefaultSolver(self._closure_P, self._closure_q, A, self._closure_b,
-                                        self._closure_cones, clarabel_.settings(tol.solver_eps))
+                                        self._closure_cones,
+                                        clarabel_.settings(tol.solver_eps, refine=fresh))
             sol = cl.solve()
             if cl.is_data_update_allowed() and not fresh:
                 self._closure_solver = (key, cl)
