@@ -262,8 +262,10 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
         say(f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
                   progress)
     u, ps, z = best
-    if method == "decoupled":
-        # joint polish of the best point (a KKT point of (40)); kept only if it improves
+    if method == "decoupled" and any(rg.dim and rg.rho > 0 for rg in regions):
+        # joint polish of the best point (a KKT point of (40)); kept only if it improves.
+        # With every contact fixed (ρ = 0) there is nothing to place: the twist ascent of
+        # the starts is the oracle's, converged to 1e-13 of the grasp's size
         u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=POLISH_MAXITER)
         if z2 > z:
             u, ps, z = u2, ps2, z2
