@@ -354,8 +354,10 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
     evals = 0
     while True:
         eps = eps_rho if eps_rho is not None else max(eps_rel * r, 1e-12)
+        # a force-closure answer at a ρ^U below the cap is not kept (ρ^U grows), so it is not
+        # re-checked; the run that ends the search re-checks its answer
         res = solve_problem2(problem, kappa, rho_upper=r, eps_rho=min(eps, r) if r > 0 else eps,
-                             root="secant")
+                             root="secant", recheck_upper=r >= ru_max)
         evals += int(res.evaluations)
         if res.status != "force-closure up to rho^U" or r >= ru_max:
             return res, evals

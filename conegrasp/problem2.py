@@ -311,8 +311,9 @@ ROOTS = ("bisection", "secant", "certified")
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
-                   recheck_boost: int = 3, tol: Tolerances = DEFAULT,
-                   progress: bool = False, margin: float = 0.0) -> Problem2Result:
+                   recheck_boost: int = 3, recheck_upper: bool = True,
+                   tol: Tolerances = DEFAULT, progress: bool = False,
+                   margin: float = 0.0) -> Problem2Result:
     """Algorithm 2: ρ^S for a given κ.
 
     Parameters
@@ -342,6 +343,11 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         cold search with this many times the starts and another seed; if that
         refutes it, the search goes on below. 0 skips the re-check (used by the
         global method, which proves the lower end by other means).
+    recheck_upper : bool
+        Re-check a force-closure answer at ρ^U (with ``recheck_boost``). False
+        for a caller that, on "force-closure up to rho^U", searches again with
+        a larger ρ^U (the batch's growing ρ^U): the answer at this ρ^U is then
+        not reported, and the final run re-checks its own.
     margin : float
         Quality margin δ ≥ 0 (units of ζ): ρ^S(δ) is the largest radius at which every
         placement keeps ζ* ≤ −δ (δ = 0, the default, is the paper's ρ^S). A radius is
@@ -410,7 +416,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     br.add(rU)
     if br.is_safe(rU):
         zU = rU.zeta_star
-        if recheck_boost >= 1:
+        if recheck_boost >= 1 and recheck_upper:
             rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
             br.add(rc)
             zU = max(zU, rc.zeta_star)

@@ -84,3 +84,16 @@ def test_rigid_motion_keeps_rho_s(seed):
     base = solve_problem2(wedge_problem(), 1.0, 4.0, 1e-3, root="secant")
     moved = solve_problem2(wedge_problem().transformed(R, p), 1.0, 4.0, 1e-3, root="secant")
     assert abs(moved.rho_s - base.rho_s) <= 1e-3
+
+
+def test_recheck_upper_only_skips_the_recheck_at_rho_upper(wedge):
+    # force-closure at rho^U = 1 (rho^S = 2.5): with recheck_upper the answer at rho^U is
+    # re-checked by a boosted cold search (one more evaluation), without it it is not
+    a = solve_problem2(wedge, 1.0, 1.0, 1e-2, root="secant")
+    b = solve_problem2(wedge, 1.0, 1.0, 1e-2, root="secant", recheck_upper=False)
+    assert a.status == b.status == "force-closure up to rho^U"
+    assert a.rho_s == b.rho_s == 1.0
+    assert b.evaluations == a.evaluations - 1
+    # below rho^U the final rho1 is still re-checked
+    c = solve_problem2(wedge, 1.0, 4.0, 1e-2, root="secant", recheck_upper=False)
+    assert len(c.recheck_iterations) >= 1 and c.rho_s == pytest.approx(2.5, abs=1e-2)
