@@ -64,8 +64,9 @@ normal."""
 SMOOTH_POLISH_ITER = 50
 """SLSQP iterations of the per-face polish of ζ_i with interpolated normals."""
 
-SMOOTH_POLISH_FTOL = 1e-13
-"""SLSQP ``ftol`` of that polish."""
+SMOOTH_POLISH_FTOL = 1e-10
+"""SLSQP ``ftol`` of that polish (an absolute tolerance on ζ_i, far below the decision
+bands; 1e-13 before, for the same ζ* to six digits on experiments/bench_mesh_scaling.py)."""
 
 PIN_LIMIT = 100_000
 """Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
