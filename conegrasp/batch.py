@@ -373,7 +373,11 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     while the fixed-contact scores are still computed.
     """
     from .oracle import Oracle
+    from .oracle.build import reset_programs
 
+    # fresh solvers for every grasp: a row does not depend on the grasps scored before it
+    # in this worker (nor on the chunking), and equals the same scores in a fresh process
+    reset_programs()
     g = problem.grasp
     row["contact_positions"] = g.positions.tolist()
     row["contact_normals"] = g.normals.tolist()

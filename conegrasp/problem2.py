@@ -37,6 +37,7 @@ import numpy as np
 from .errors import InputError
 from .grasp import check_kappa, check_rho
 from .oracle import Oracle
+from .oracle.build import history_free
 from .uncertain import UncertainGrasp
 from .numerics import DEFAULT, Tolerances, single_blas_thread
 from .cones.margin import contact_margins
@@ -308,6 +309,7 @@ ROOTS = ("bisection", "secant", "certified")
 
 
 @single_blas_thread
+@history_free
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
@@ -502,6 +504,7 @@ LOCAL_EPS = 2e-3
 PROOF_TIME_LIMIT = 60.0
 
 
+@history_free
 def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
                           eps_rho: float = 1e-4, *, progress: bool = False,
                           time_limit: float = PROOF_TIME_LIMIT, screen_time: float = 2.0,
@@ -690,6 +693,7 @@ class CurveResult:
 
 
 @single_blas_thread
+@history_free
 def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = None,
                    eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, with_critical: bool = True, tol: Tolerances = DEFAULT,
@@ -742,6 +746,7 @@ def log_bisect(holds, lo: float, hi: float, rel_tol: float, at_lo: bool | None =
     return math.sqrt(lo * hi)
 
 
+@history_free
 def critical_kappa(problem: UncertainGrasp, *, kappa_max: float = 1e8, rel_tol: float = 1e-9,
                    tol: Tolerances = DEFAULT) -> float:
     """κ at which the nominal grasp stops being force-closure (ρ^S reaches 0).

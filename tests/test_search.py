@@ -61,3 +61,54 @@ def test_bad_inputs(wedge):
         solve_problem1(wedge, 1.0, 1.0, method="magic")
     with pytest.raises(InputError, match="rho"):
         solve_problem1(wedge, 1.0, 6.0)  # past the wedge's regular bound (5.31: C3 near an edge)
+
+
+def test_answers_do_not_depend_on_what_ran_before():
+    # the oracle's solvers are cached and updated in place; every top-level call starts
+    # from fresh ones, so the same call gives the same answer, bit for bit, whatever ran
+    # before it in the process (a batch row equals a fresh check or tolerance)
+    from _randgrasps import random_plane_problem
+
+    from conegrasp.oracle import Oracle
+    from conegrasp.problem2 import solve_problem2
+
+    from _randgrasps import random_rotation
+
+    rng = np.random.default_rng(21)
+    a = random_plane_problem(rng)
+    b = a.transformed(random_rotation(3), np.array([1.0, -2.0, 0.5]))  # same contact types
+    first = solve_problem1(a, 1.0, 0.5)
+    first2 = solve_problem2(a, 1.0, 2.0, 1e-2, root="secant")
+    for _ in range(2):          # other work in between, with the same contact types too
+        solve_problem1(b, 1.0, 0.7)
+        solve_problem2(b, 1.0, 2.0, 1e-2, root="secant")
+        Oracle().test(a.grasp, 1.3)
+    again = solve_problem1(a, 1.0, 0.5)
+    again2 = solve_problem2(a, 1.0, 2.0, 1e-2, root="secant")
+    assert again.zeta_star == first.zeta_star and again.verdict == first.verdict
+    assert np.array_equal(again.twist, first.twist)
+    assert again2.rho_s == first2.rho_s and again2.evaluations == first2.evaluations
+
+
+def test_every_top_level_call_builds_its_own_solvers(monkeypatch):
+    # what makes answers history-free: a top-level solve_problem1 / solve_problem2 call
+    # starts from new programs (so new Clarabel solvers); calls nested inside it share them
+    import conegrasp.oracle.build as build
+    from conegrasp.data.examples import wedge_problem
+    from conegrasp.problem2 import solve_problem2
+
+    built = []
+    real = build.Programs.__init__
+
+    def counting(self, layout):
+        built.append(layout.types)
+        real(self, layout)
+
+    monkeypatch.setattr(build.Programs, "__init__", counting)
+    w = wedge_problem()
+    solve_problem1(w, 1.0, 1.0)
+    solve_problem1(w, 1.0, 1.0)
+    assert len(built) == 2                      # one layout, built anew by each call
+    built.clear()
+    r = solve_problem2(w, 1.0, 4.0, 1e-2, root="secant")
+    assert r.evaluations > 3 and len(built) == 1  # its Algorithm-1 runs share the programs

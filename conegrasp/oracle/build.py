@@ -10,7 +10,9 @@ kept as cached solvers whose data are updated in place
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 
 import numpy as np
 
@@ -255,14 +257,55 @@ class Programs:
         return x[:6], float(x[6]), status
 
 
-_PROGRAM_CACHE: dict = {}
+class _Local(threading.local):
+    """Per-thread state: the cached programs (a Clarabel solver is not shared between
+    threads) and the depth of :func:`history_free` calls."""
+
+    def __init__(self):
+        self.cache: dict = {}
+        self.depth = 0
+
+
+_LOCAL = _Local()
 
 
 def programs(layout: Layout) -> Programs:
-    prog = _PROGRAM_CACHE.get(layout.types)
+    """The cached programs of a contact-type layout (this thread's)."""
+    cache = _LOCAL.cache
+    prog = cache.get(layout.types)
     if prog is None:
-        prog = _PROGRAM_CACHE[layout.types] = Programs(layout)
+        prog = cache[layout.types] = Programs(layout)
     return prog
+
+
+def reset_programs() -> None:
+    """Drop this thread's cached programs and their solvers."""
+    _LOCAL.cache.clear()
+
+
+def history_free(func):
+    """Decorator: ``func`` starts from freshly built solvers when it is not called from
+    inside another such function.
+
+    The cached solvers are updated in place, and Clarabel keeps state across such
+    updates (its equilibration scaling), so without this an answer could depend, at the
+    level of the solver's accuracy, on what ran before in the process; a local search
+    amplifies that into a different path. With it, ``check``, ``tolerance``, a batch row
+    and the same call in a fresh process agree to the last digit.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        state = _LOCAL
+        if state.depth == 0:
+            state.cache.clear()
+        state.depth += 1
+        try:
+            return func(*args, **kwargs)
+        finally:
+            state.depth -= 1
+
+    return wrapper
 
 
 def build_closure_problem(grasp: Grasp, kappa: float = 1.0):

@@ -34,6 +34,7 @@ from ..errors import InputError
 from ..grasp import check_kappa, check_rho
 from ..numerics import DEFAULT, Tolerances, single_blas_thread
 from ..oracle import OracleResult
+from ..oracle.build import history_free
 from ..uncertain import UncertainGrasp
 from .global_ import DEFAULT_TIME_LIMIT, solve_problem1_global
 from .local import solve_local
@@ -68,6 +69,7 @@ METHODS = {"decoupled": _decoupled, "nlp": _nlp, "sample": _sample, "global": _g
 
 
 @single_blas_thread
+@history_free
 def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                    method: str = "decoupled", n_starts: int | None = None, rng=0,
                    warm: list | None = None, seeds: list | None = None,
