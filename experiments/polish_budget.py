@@ -13,7 +13,8 @@ batch benchmark's object and poses), and for every polish call re-runs it with
 
 printing the gain over the block ascent's point (relative to the grasp's
 size) and the time of each. The library's budget
-(:data:`conegrasp.problem1.local.POLISH_MAXITER`) was chosen from this table.
+(:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`, the ``polish_iterations``
+of mesh regions; other regions keep 300) was chosen from this table.
 
 Usage: python experiments/polish_budget.py [--mesh-grasps 5] [--random 12]
 """

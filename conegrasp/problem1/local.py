@@ -42,11 +42,6 @@ from .result import confirm, nominal_oracle
 #: of the best point then converges the rest (a KKT point of (40))
 STALL = 1e-8
 
-#: SLSQP iterations of the decoupled method's final polish. Measured on wedge, pipe, 12
-#: random plane grasps and 10 mesh problems (experiments/polish_budget.py): every gain the
-#: polish makes with 300 iterations it makes within 60 (to 1e-11 of the grasp's size),
-#: while a run that cannot gain anything otherwise spends up to 300 iterations finding so
-POLISH_MAXITER = 60
 
 
 def nlp_scales(ev: Evaluator, u0, ps0) -> tuple[np.ndarray, float]:
@@ -266,7 +261,8 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
         # joint polish of the best point (a KKT point of (40)); kept only if it improves.
         # With every contact fixed (ρ = 0) there is nothing to place: the twist ascent of
         # the starts is the oracle's, converged to 1e-13 of the grasp's size
-        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=POLISH_MAXITER)
+        budget = max(rg.polish_iterations for rg in regions if rg.dim and rg.rho > 0)
+        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget)
         if z2 > z:
             u, ps, z = u2, ps2, z2
     return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,

@@ -60,6 +60,11 @@ class Region(ABC):
         What the contact slides on: ``"fixed"`` (nothing), ``"plane"``,
         ``"mesh"`` or, for a parametric patch, its surface's ``kind``
         (``"cylinder"``, ``"torus"``, ``"sphere"``, ``"parametric"``).
+    polish_iterations : int
+        SLSQP iterations that Algorithm 1's final NLP polish needs on this kind of
+        region (the polish gets the largest over the grasp's regions): smooth charts
+        converge slowly near a maximiser, a mesh chart gains nothing past a few dozen
+        (:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`).
     """
 
     center: np.ndarray
@@ -67,6 +72,7 @@ class Region(ABC):
     rho: float
     dim: int = 2
     surface_kind: str = "surface"
+    polish_iterations: int = 300
 
     @abstractmethod
     def initial(self) -> np.ndarray:

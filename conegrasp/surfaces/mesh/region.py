@@ -61,6 +61,12 @@ FACE_NUDGE = 1e-9
 face edge are moved into their face, so that the chart picks that face's
 normal."""
 
+MESH_POLISH_ITERATIONS = 60
+"""SLSQP iterations of Algorithm 1's final polish on mesh regions (``polish_iterations``).
+On 10 two-finger problems on a 2,048-face capsule (experiments/polish_budget.py) every gain a
+300-iteration polish made was made within 60 (to 1e-11 of the grasp's size), while a polish
+that could gain nothing ran the 300 (piecewise-linear chart: SLSQP dithers at face edges)."""
+
 SMOOTH_POLISH_ITER = 50
 """SLSQP iterations of the per-face polish of ζ_i with interpolated normals."""
 
@@ -110,6 +116,7 @@ class MeshRegion(Region):
     """
 
     dim = 3
+    polish_iterations = MESH_POLISH_ITERATIONS
     surface_kind = "mesh"
 
     def __init__(self, surface, center, normal, rho: float, faces, center_face: int):
