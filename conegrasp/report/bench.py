@@ -139,6 +139,8 @@ def bench_algorithm1(methods=("decoupled", "nlp", "paper-slsqp"), repeats: int =
     is the baseline :func:`paper_slsqp` (one run)."""
     from ..problem1 import solve_problem1
 
+    import scipy.optimize  # noqa: F401  (imported on first use by the searches: not timed)
+
     problem = wedge_problem()
     rows = []
     for m in methods:
