@@ -92,23 +92,25 @@ def test_answers_do_not_depend_on_what_ran_before():
 
 def test_every_top_level_call_builds_its_own_solvers(monkeypatch):
     # what makes answers history-free: a top-level solve_problem1 / solve_problem2 call
-    # starts from new programs (so new Clarabel solvers); calls nested inside it share them
-    import conegrasp.oracle.build as build
+    # starts from new Clarabel solvers for the oracle's cached programs; calls nested
+    # inside it share them
     from conegrasp.data.examples import wedge_problem
     from conegrasp.problem2 import solve_problem2
+    from conegrasp.solvers import clarabel_
 
     built = []
-    real = build.Programs.__init__
+    real = clarabel_.DefaultSolver
 
-    def counting(self, layout):
-        built.append(layout.types)
-        real(self, layout)
+    def counting(*args, **kwargs):
+        built.append(1)
+        return real(*args, **kwargs)
 
-    monkeypatch.setattr(build.Programs, "__init__", counting)
+    monkeypatch.setattr(clarabel_, "DefaultSolver", counting)
     w = wedge_problem()
     solve_problem1(w, 1.0, 1.0)
+    first = len(built)
     solve_problem1(w, 1.0, 1.0)
-    assert len(built) == 2                      # one layout, built anew by each call
+    assert first > 0 and len(built) == 2 * first   # the same solvers built again
     built.clear()
     r = solve_problem2(w, 1.0, 4.0, 1e-2, root="secant")
-    assert r.evaluations > 3 and len(built) == 1  # its Algorithm-1 runs share the programs
+    assert r.evaluations > 3 and len(built) <= 2 * first  # its runs share the solvers

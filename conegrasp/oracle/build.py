@@ -159,6 +159,12 @@ class Programs:
             cones.append(NonnegativeCone(len(nn_rows)))
         self._tw_cones = cones + cones_soc + [SecondOrderCone(7)]
 
+    def drop_solvers(self) -> None:
+        """Forget the cached Clarabel solvers (the next solve builds new ones)."""
+        self._closure_solver = None
+        self._tw_solver = None
+        self._tw_memo = None
+
     def reset_twist_solver(self) -> None:
         """Drop the cached twist-step solver (after a failed step; rebuilt on the next call)."""
         self._tw_solver = None
@@ -279,13 +285,15 @@ def programs(layout: Layout) -> Programs:
 
 
 def reset_programs() -> None:
-    """Drop this thread's cached programs and their solvers."""
-    _LOCAL.cache.clear()
+    """Drop this thread's cached solvers (the programs' templates, which depend on the
+    contact types alone, are kept)."""
+    for prog in _LOCAL.cache.values():
+        prog.drop_solvers()
 
 
 def history_free(func):
     """Decorator: ``func`` starts from freshly built solvers when it is not called from
-    inside another such function.
+    inside another such function (:func:`reset_programs`).
 
     The cached solvers are updated in place, and Clarabel keeps state across such
     updates (its equilibration scaling), so without this an answer could depend, at the
@@ -298,7 +306,7 @@ def history_free(func):
     def wrapper(*args, **kwargs):
         state = _LOCAL
         if state.depth == 0:
-            state.cache.clear()
+            reset_programs()
         state.depth += 1
         try:
             return func(*args, **kwargs)
