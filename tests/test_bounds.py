@@ -274,7 +274,9 @@ def test_pipe_rho_s_bracket():
     from conegrasp.data.examples import pipe_problem
     res = solve_problem2_global(pipe_problem(), 1.0, eps_rho=1e-3, time_limit=300)
     assert res.status == "bracketed" and res.width <= 1e-3
-    assert res.rho_s_lower <= 1.8880 <= res.rho_s_upper
+    # the paper prints 1.8880: its value lies in [1.88795, 1.88805], which the proven
+    # bracket must meet (its upper end is a verified witness radius: ρ^S is at most that)
+    assert res.rho_s_lower <= 1.88805 and 1.88795 <= res.rho_s_upper
 
 
 @pytest.mark.parametrize("kappa", [2.0, math.inf])

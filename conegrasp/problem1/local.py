@@ -90,7 +90,9 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True,
         sp, st = nlp_scales(ev, u0, ps0)
     else:
         sp, st = np.ones(npar), 1.0
-    rho2 = np.array([float(rg.rho) ** 2 if rg.rho > 0 else 1.0 for rg in ev.regions if rg.dim])
+    # the ball constraint ρ² − ‖r − r0‖² in units of ρ² (1 where ρ² underflows or is 0)
+    rho2 = np.array([float(rg.rho) ** 2 if float(rg.rho) ** 2 > 0 else 1.0
+                     for rg in ev.regions if rg.dim])
     if not scaled:
         rho2 = np.ones_like(rho2)
 
