@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -57,6 +58,18 @@ __all__ = ["Oracle", "OracleResult", "Verification", "check_fixed", "ascend_twis
            "verify_certificate", "cone_violations", "build_closure_problem", "regular_simplex",
            "SIMPLEX", "SIMPLEX_INRADIUS", "cvxpy_closure", "ZetaBracket", "zeta_star_bracket",
            "zeta_bracket", "verify_inner"]
+
+
+class _ClosureStep(NamedTuple):
+    """What :meth:`Oracle._closure` returns."""
+
+    layout: Layout
+    G: np.ndarray
+    Gh: np.ndarray
+    s: float
+    duals: np.ndarray
+    status: str
+    forces: np.ndarray | None
 
 
 @dataclass
@@ -299,16 +312,23 @@ class Oracle:
         """
         kappa = check_kappa(kappa)
         try:
-            layout = layout_of(grasp)
-            mu, mu_s = grasp.friction(kappa)
-            G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
-            s, X, _, _, _ = programs(layout).closure(Gh, self.tol)
+            return self._closure(grasp, kappa).forces is not None
         except (SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError):
             return self.test(grasp, kappa).force_closure is True
-        if not s > self.tol.decision:
-            return False
-        forces = layout.forces_from_scaled(X / s, mu, mu_s)
-        return bool(verify_certificate(grasp, kappa, True, None, forces, self.tol, G=G).ok)
+
+    def _closure(self, grasp: Grasp, kappa: float, fresh: bool = False) -> "_ClosureStep":
+        """The closure program on the grasp and, when its margin s clears the decision
+        band, its contact forces re-verified in numpy (``forces`` None otherwise)."""
+        layout = layout_of(grasp)
+        mu, mu_s = grasp.friction(kappa)
+        G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
+        s, X, duals, status, _ = programs(layout).closure(Gh, self.tol, fresh=fresh)
+        forces = None
+        if s > self.tol.decision:
+            f = layout.forces_from_scaled(X / s, mu, mu_s)          # (7, q)
+            if verify_certificate(grasp, kappa, True, None, f, self.tol, G=G).ok:
+                forces = f
+        return _ClosureStep(layout, G, Gh, s, duals, status, forces)
 
     def _rescaled(self, grasp: Grasp, kappa: float, hints) -> OracleResult:
         """The test on the grasp moved to its centroid and scaled to unit size.
@@ -354,40 +374,34 @@ class Oracle:
     def _attempt(self, grasp: Grasp, kappa: float, hints, fresh: bool = False) -> OracleResult:
         """One run of the closure and distance programs (see the module docstring)."""
         tol = self.tol
-        layout = layout_of(grasp)
-        prog = programs(layout)
-        mu, mu_s = grasp.friction(kappa)
-        G, Gh = layout.matrices(grasp.positions, grasp.normals, mu, mu_s)
-        ix = layout.index
         scale = grasp.scale()
         t0 = time.perf_counter()
-        s, X, duals, status, t_solve = prog.closure(Gh, tol, fresh=fresh)
+        layout, G, Gh, s, duals, status, forces = self._closure(grasp, kappa, fresh=fresh)
+        ix = layout.index
+        prog = programs(layout)
         dnorm = np.linalg.norm(duals, axis=1)
-        if s > tol.decision:
-            forces = layout.forces_from_scaled(X / s, mu, mu_s)          # (7, q)
-            ver = verify_certificate(grasp, kappa, True, None, forces, tol, G=G)
-            if ver.ok:
-                # certified upper bound on ζ*: ball of radius s/(6 max_j N_j) lies in K
-                N = float(np.max(forces[:, ix.qn].sum(axis=1)))
-                upper = -SIMPLEX_INRADIUS / N
-                starts = [-d for d, dn in zip(duals, dnorm) if dn > 0] + hints
-                starts += list(self.rng.standard_normal((self.extra_starts, 6)))
-                best_u, best_z = None, -math.inf
-                if self.value:
-                    visited: list = []
-                    for u0 in starts:
-                        u, z, _ = ascend_twist(grasp, kappa, u0, tol=tol, Gh=Gh, visited=visited)
-                        if z > best_z:
-                            best_u, best_z = u, z
-                else:
-                    U0 = np.array(starts)
-                    U0 = U0 / np.linalg.norm(U0, axis=1, keepdims=True)
-                    Z = np.min(layout.margins_scaled(Gh, U0), axis=1)
-                    k = int(np.argmax(Z))
-                    best_u, best_z = U0[k], float(Z[k])
-                t_solve = time.perf_counter() - t0
-                return OracleResult(grasp, kappa, True, best_z, best_z, upper, best_u, forces, s,
-                                    status, t_solve, tol)
+        if forces is not None:
+            # certified upper bound on ζ*: ball of radius s/(6 max_j N_j) lies in K
+            N = float(np.max(forces[:, ix.qn].sum(axis=1)))
+            upper = -SIMPLEX_INRADIUS / N
+            starts = [-d for d, dn in zip(duals, dnorm) if dn > 0] + hints
+            starts += list(self.rng.standard_normal((self.extra_starts, 6)))
+            best_u, best_z = None, -math.inf
+            if self.value:
+                visited: list = []
+                for u0 in starts:
+                    u, z, _ = ascend_twist(grasp, kappa, u0, tol=tol, Gh=Gh, visited=visited)
+                    if z > best_z:
+                        best_u, best_z = u, z
+            else:
+                U0 = np.array(starts)
+                U0 = U0 / np.linalg.norm(U0, axis=1, keepdims=True)
+                Z = np.min(layout.margins_scaled(Gh, U0), axis=1)
+                k = int(np.argmax(Z))
+                best_u, best_z = U0[k], float(Z[k])
+            t_solve = time.perf_counter() - t0
+            return OracleResult(grasp, kappa, True, best_z, best_z, upper, best_u, forces, s,
+                                status, t_solve, tol)
         # not (verifiably) force-closure: nearest point of K to the origin
         x, dstatus, _, u_dual = prog.distance(Gh, tol)
         w = Gh @ x

@@ -249,7 +249,7 @@ class Programs:
             cached[1].update(A=data)
             sol = cached[1].solve()
         else:
-            Acsc = CSC(data, np.tile(np.arange(nr), nv), np.arange(0, nr * nv + 1, nr), (nr, nv))
+            Acsc = CSC.dense_columns(data, (nr, nv))
             b = np.concatenate([[1.0], np.zeros(nrows), [radius], np.zeros(6)])
             q = np.zeros(nv); q[6] = -1.0
             # every step is re-evaluated exactly by the ascent: no iterative refinement

@@ -43,7 +43,6 @@ from .result import confirm, nominal_oracle
 STALL = 1e-8
 
 
-
 def nlp_scales(ev: Evaluator, u0, ps0) -> tuple[np.ndarray, float]:
     """Variable scales of the epigraph NLP: (per-parameter scale, scale of t).
 
@@ -86,15 +85,13 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True,
     benchmark (:mod:`conegrasp.report.bench`) and of experiments."""
     m = len(ev.regions)
     npar = ev.np
+    moving = [rg for rg in ev.regions if rg.dim]
     if scaled:
         sp, st = nlp_scales(ev, u0, ps0)
+        # the ball constraint ρ² − ‖r − r0‖² in units of ρ² (1 where ρ² underflows or is 0)
+        rho2 = np.array([float(rg.rho) ** 2 if float(rg.rho) ** 2 > 0 else 1.0 for rg in moving])
     else:
-        sp, st = np.ones(npar), 1.0
-    # the ball constraint ρ² − ‖r − r0‖² in units of ρ² (1 where ρ² underflows or is 0)
-    rho2 = np.array([float(rg.rho) ** 2 if float(rg.rho) ** 2 > 0 else 1.0
-                     for rg in ev.regions if rg.dim])
-    if not scaled:
-        rho2 = np.ones_like(rho2)
+        sp, st, rho2 = np.ones(npar), 1.0, np.ones(len(moving))
 
     def unpack(z):
         return z[:6], ev.split(z[6:6 + npar] * sp), z[-1] * st
@@ -259,11 +256,12 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
         say(f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
                   progress)
     u, ps, z = best
-    if method == "decoupled" and any(rg.dim and rg.rho > 0 for rg in regions):
+    movable = [rg for rg in regions if rg.dim and rg.rho > 0]
+    if method == "decoupled" and movable:
         # joint polish of the best point (a KKT point of (40)); kept only if it improves.
         # With every contact fixed (ρ = 0) there is nothing to place: the twist ascent of
         # the starts is the oracle's, converged to 1e-13 of the grasp's size
-        budget = max(rg.polish_iterations for rg in regions if rg.dim and rg.rho > 0)
+        budget = max(rg.polish_iterations for rg in movable)
         u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget)
         if z2 > z:
             u, ps, z = u2, ps2, z2

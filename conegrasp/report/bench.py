@@ -217,8 +217,10 @@ def render(report: dict) -> str:
             by = {r["method"]: r for r in report["oracle"] if r["grasp"] == grasp}
             q = [r for m, r in by.items() if m.startswith("qhull")]
             if q and "oracle zeta*" in by:
-                L.append(f"  {grasp}: oracle zeta* is {q[0]['median_ms'] / by['oracle zeta*']['median_ms']:.1f}x "
-                         f"faster than {q[0]['method']}" + (" (target >= 10x)" if by["oracle zeta*"]["force_closure"] and "16-edge" in q[0]["method"] else ""))
+                ours, theirs = by["oracle zeta*"], q[0]
+                target = ours["force_closure"] and "16-edge" in theirs["method"]
+                L.append(f"  {grasp}: oracle zeta* is {theirs['median_ms'] / ours['median_ms']:.1f}x "
+                         f"faster than {theirs['method']}" + (" (target >= 10x)" if target else ""))
         L.append(f"  paper: zeta*(rho=0) = {PAPER['zeta_rho0']:+.4e}, "
                  f"zeta*(rho=4) = {PAPER['zeta_rho4']:+.4e}; target <= 2 ms for the verdict")
         L.append("")

@@ -93,11 +93,16 @@ class CSC:
             raise ValueError(f"CSC.from_dense: need a 2-D array, got shape {A.shape}")
         nr, nc = A.shape
         if keep_zeros:
-            return cls(A.ravel(order="F"), np.tile(np.arange(nr), nc),
-                       np.arange(0, nr * nc + 1, nr), (nr, nc))
+            return cls.dense_columns(A.ravel(order="F"), (nr, nc))
         cols, rows = np.nonzero(A.T)               # column-major order, rows sorted
         indptr = np.searchsorted(cols, np.arange(nc + 1))
         return cls(A[rows, cols], rows, indptr, (nr, nc))
+
+    @classmethod
+    def dense_columns(cls, data, shape) -> "CSC":
+        """Every entry stored: ``data`` is the matrix of ``shape`` column by column."""
+        nr, nc = int(shape[0]), int(shape[1])
+        return cls(data, np.tile(np.arange(nr), nc), np.arange(0, nr * nc + 1, nr), (nr, nc))
 
     @classmethod
     def empty(cls, n: int, m: int | None = None) -> "CSC":
@@ -128,8 +133,9 @@ def solve(P, q, A, b, cones, eps: float):
 
     ``P`` (only its upper triangle is used) and ``A`` may be dense arrays or
     :class:`CSC`."""
-    Pm = as_csc(P if isinstance(P, CSC) else np.triu(P.toarray() if hasattr(P, "toarray") else P))
-    solver = clarabel.DefaultSolver(Pm, np.asarray(q, float), as_csc(A), np.asarray(b, float),
+    if not isinstance(P, CSC):
+        P = CSC.from_dense(np.triu(P.toarray() if hasattr(P, "toarray") else P))
+    solver = clarabel.DefaultSolver(P, np.asarray(q, float), as_csc(A), np.asarray(b, float),
                                     cones, settings(eps))
     sol = solver.solve()
     return sol, status_of(sol)
