@@ -165,6 +165,8 @@ class MeshRegion(Region):
         # at a corner: the normals of a face form a spherical triangle inside a small cap)
         self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
         self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
+        self._centroids = self.surface.face_centroids[self.faces]         # (k, 3)
+        self._radii = self.surface.face_radii[self.faces]                 # (k,)
 
     # -- normals -------------------------------------------------------------
 
@@ -209,21 +211,25 @@ class MeshRegion(Region):
         """Closest point of the region's triangles to q: (local face index, point).
 
         Fast exact path: if q projects into some triangle at a distance not
-        larger than its distance to every other triangle's plane, that
+        larger than a lower bound of its distance to every other triangle
+        (plane distance and distance past the nearest edge line), that
         projection is the closest point. Otherwise trimesh's point-triangle
-        query decides.
+        query decides, on the triangles those lower bounds cannot rule out.
         """
         rel = q[None, :] - self.disc_center                      # (k, 3)
         h = np.einsum("ij,ij->i", rel, self.normals)
         p2 = np.einsum("ij,ijk->ik", rel, self.frames)           # (k, 2)
-        inside = np.all(np.einsum("ijk,ik->ij", self._A, p2) <= self._b + IN_FACE_SLACK, axis=1)
+        out = np.max(np.einsum("ijk,ik->ij", self._A, p2) - self._b, axis=1)
+        inside = out <= IN_FACE_SLACK
         ah = np.abs(h)
+        # a triangle lies in its plane, inside the half-plane of each edge (unit rows of A):
+        # no point of it is nearer to q than √(h² + (distance past the farthest edge line)²)
+        lb = np.sqrt(h * h + np.maximum(out, 0.0) ** 2)
         if np.any(inside):
             j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
-            if ah[j] <= np.min(ah[~inside], initial=math.inf):
+            if ah[j] <= np.min(lb[~inside], initial=math.inf):
                 return j, q - h[j] * self.normals[j]
-        j, cp, _ = closest_on_triangles(q, self.tris, self.surface.face_centroids[self.faces],
-                                        self.surface.face_radii[self.faces])
+        j, cp, _ = closest_on_triangles(q, self.tris, self._centroids, self._radii, lb=lb)
         return j, cp
 
     def _pin(self, p, r, j: int):

@@ -11,7 +11,7 @@ triangles :func:`closest_on_triangles` must measure exactly (their lower
 bound may equal the best distance up to round-off)."""
 
 
-def closest_on_triangles(q, tris, centroids, radii, first: int = 8):
+def closest_on_triangles(q, tris, centroids, radii, first: int = 8, lb=None):
     """Exact closest point of a set of triangles to q, touching few of them.
 
     A triangle's points lie within ``radii[j]`` of ``centroids[j]``, so
@@ -26,6 +26,8 @@ def closest_on_triangles(q, tris, centroids, radii, first: int = 8):
     tris : (k, 3, 3) float
     centroids : (k, 3) float
     radii : (k,) float
+    lb : (k,) float, optional
+        ``‖q − c_j‖ − r_j`` if the caller has it.
 
     Returns
     -------
@@ -34,14 +36,17 @@ def closest_on_triangles(q, tris, centroids, radii, first: int = 8):
     point : (3,) float
     distance : float
     """
-    lb = np.linalg.norm(centroids - q[None, :], axis=1) - radii
+    if lb is None:
+        lb = np.linalg.norm(centroids - q[None, :], axis=1) - radii
     k = len(lb)
     m = min(first, k)
     cand = np.argpartition(lb, m - 1)[:m] if m < k else np.arange(k)
     cp = trimesh.triangles.closest_point(tris[cand], np.repeat(q[None, :], len(cand), axis=0))
     d = np.linalg.norm(cp - q[None, :], axis=1)
     best = float(d.min())
-    more = np.setdiff1d(np.flatnonzero(lb <= best * (1 + BOUND_SLACK_REL) + 1e-300), cand)
+    need = lb <= best * (1 + BOUND_SLACK_REL) + 1e-300
+    need[cand] = False
+    more = np.flatnonzero(need)
     if more.size:
         cp2 = trimesh.triangles.closest_point(tris[more], np.repeat(q[None, :], len(more), axis=0))
         cand = np.concatenate([cand, more])
