@@ -555,3 +555,52 @@ def test_smooth_face_bounds_hold_on_every_face(ctype, smooth_pipe):
     assert len(tight) >= 40
     # the smooth normal's term is needed: without it the flat bound is beaten somewhere
     assert above_flat > 0
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_smooth_split_bounds_hold_on_every_face(ctype, smooth_pipe):
+    # the finer bounds (sub-triangles, each with its own reference normal) prune polishes in
+    # best_placement: they must stay above the smooth ζ_i on every face's piece of the region
+    # (sampled densely, sub-triangle corners included), and be tighter than the face bounds
+    from conegrasp.surfaces.mesh.region import _SPLIT, SMOOTH_BOUND_SPLIT
+    pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
+    rg = smooth_pipe.region(pt, 3.0)
+    rng = np.random.default_rng(12)
+    grid = _SPLIT.reshape(-1, 3)
+    tighter, total = 0, 0
+    for _ in range(8):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        split = rg._split_bounds(u, ctype, 0.4, 0.3)
+        face = rg._face_bounds(u, ctype, 0.4, 0.3)
+        for j in range(len(rg.faces)):
+            T = np.asarray(rg.tri2d[j])
+            P = np.vstack([rng.dirichlet(np.ones(3), 80), grid]) @ T
+            P = P[np.linalg.norm(P, axis=1) <= rg.disc_radius[j]]     # the face ∩ disc
+            if not len(P):
+                continue
+            z = np.array([rg._zeta_face(u, ctype, 0.4, 0.3, j, p)[0] for p in P])
+            assert np.all(z <= split[j] + 1e-12), (ctype, j, float(z.max() - split[j]))
+            total += 1
+            tighter += int(split[j] < face[j])
+    assert SMOOTH_BOUND_SPLIT >= 2 and total >= 40
+    assert tighter >= 0.5 * total, (tighter, total)
+
+
+@pytest.mark.parametrize("ctype", [ContactType.PCWF, ContactType.SFCE])
+def test_smooth_split_bounds_exact_part_on_a_flat_face(ctype):
+    # on a flat face the smooth normal is the face normal (e_S = 0): the split bound is the
+    # supergradient part alone, which a wrong gradient would push below the sampled ζ_i
+    box = trimesh.creation.box(extents=(40.0, 40.0, 40.0)).subdivide().subdivide()
+    s = MeshSurface(box, normals="smooth")
+    pt, _ = s.snap([20.0, 3.0, 2.0])
+    rg = s.region(pt, 6.0)
+    rng = np.random.default_rng(13)
+    for _ in range(6):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        split = rg._split_bounds(u, ctype, 0.4, 0.3)
+        for j in range(len(rg.faces)):
+            P = np.vstack([rng.dirichlet(np.ones(3), 60), np.eye(3)]) @ np.asarray(rg.tri2d[j])
+            P = P[np.linalg.norm(P, axis=1) <= rg.disc_radius[j]]
+            if len(P):
+                z = np.array([rg._zeta_face(u, ctype, 0.4, 0.3, j, p)[0] for p in P])
+                assert np.all(z <= split[j] + 1e-12), (j, float(z.max() - split[j]))

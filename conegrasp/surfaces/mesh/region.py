@@ -52,6 +52,7 @@ import trimesh
 
 from ...cones.margin import cone_law_partials, margin_grad
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
+from ...numerics import skew
 from ..base import Region
 from ..plane import max_margin_affine
 from .triangles import closest_on_triangles
@@ -74,6 +75,12 @@ SMOOTH_POLISH_FTOL = 1e-10
 """SLSQP ``ftol`` of that polish (an absolute tolerance on ζ_i, far below the decision
 bands; 1e-13 before, for the same ζ* to six digits on experiments/bench_mesh_scaling.py)."""
 
+SMOOTH_BOUND_SPLIT = 4
+"""Before a face is polished with interpolated normals, its bound is refined on the
+``SMOOTH_BOUND_SPLIT²`` sub-triangles of a regular split (:meth:`MeshRegion._split_bound`):
+each sub-triangle's own reference normal makes the normal-change term about
+``SMOOTH_BOUND_SPLIT`` times smaller, so fewer faces need the polish."""
+
 PIN_LIMIT = 100_000
 """Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
 
@@ -88,6 +95,22 @@ opposite edge (or at a vertex) for the chart's Jacobian."""
 POLISH_FEAS_REL = 1e-9
 """A polished smooth-mode maximiser is kept only if it satisfies its face's edge
 half-planes and the disc within this relative slack; otherwise the flat optimum is."""
+
+def _split_weights(n: int) -> np.ndarray:
+    """(n², 3, 3) barycentric weights of the corners of the n² sub-triangles of a
+    regular split of a triangle (sub-corner = weights @ corners)."""
+    def w(i, k):
+        return np.array([n - i - k, i, k], float) / n
+    tris = []
+    for i in range(n):
+        for k in range(n - i):
+            tris.append([w(i, k), w(i + 1, k), w(i, k + 1)])
+            if i + k <= n - 2:
+                tris.append([w(i + 1, k), w(i + 1, k + 1), w(i, k + 1)])
+    return np.array(tris)
+
+
+_SPLIT = _split_weights(SMOOTH_BOUND_SPLIT)
 
 
 class MeshRegion(Region):
@@ -165,6 +188,7 @@ class MeshRegion(Region):
         # at a corner: the normals of a face form a spherical triangle inside a small cap)
         self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
         self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
+        self._split = None
         self._centroids = self.surface.face_centroids[self.faces]         # (k, 3)
         self._radii = self.surface.face_radii[self.faces]                 # (k,)
 
@@ -403,6 +427,60 @@ class MeshRegion(Region):
             bound = bound + lip * e
         return bound
 
+    def _split_geometry(self):
+        """Per face and sub-triangle (:data:`SMOOTH_BOUND_SPLIT`), built on first use:
+        centroid s (in-face), its point x, its smooth normal n_S, the largest corner
+        distance e_S of the smooth normal from n_S, and the corners relative to s."""
+        if self._split is None:
+            V = np.einsum("svc,kcx->ksvx", _SPLIT, np.asarray(self.tri2d))   # (k, m, 3, 2)
+            s0 = V.mean(axis=2)                                                # (k, m, 2)
+
+            def nrm(p):   # smooth normal at in-face points p (k, ..., 2)
+                m = (np.einsum("kxd,k...d->k...x", self._mA, p)
+                     + self._mb.reshape((len(p),) + (1,) * (p.ndim - 2) + (3,)))
+                return m / np.linalg.norm(m, axis=-1, keepdims=True)
+            n = nrm(s0)
+            e = np.max(np.linalg.norm(nrm(V) - n[:, :, None, :], axis=3), axis=2)
+            x = self.disc_center[:, None, :] + np.einsum("kjx,kmx->kmj", self.frames, s0)
+            rel = V - s0[:, :, None, :]
+            self._split = (s0, x, n, e, rel, np.max(np.linalg.norm(rel, axis=3), axis=2))
+        return self._split
+
+    def _split_bounds(self, u, ctype: ContactType, mu: float, mu_s: float) -> np.ndarray:
+        """(k,) upper bounds of the smooth-normal ζ_i over each face ∩ disc, finer than
+        :meth:`_face_bounds`.
+
+        Each face is split into sub-triangles S (:data:`SMOOTH_BOUND_SPLIT`). On
+        each, with its reference normal n_S (the smooth normal at its centroid
+        s), ζ_i(x, n_S) is concave on the face's plane, so ζ_i(s) + g·(p − s)
+        bounds it (g a supergradient, p over S and over the disc); the smooth
+        normal n' differs from n_S by at most e_S, the largest corner distance
+        (the normals of S form a spherical triangle in a small cap), and the
+        change of ζ_i with the normal is bounded as in :meth:`_face_bounds`
+        with e_S in place of the face's normal deviation.
+        """
+        s0, x, n, e, rel, R = self._split_geometry()
+        eps, phi = u[:3], u[3:]
+        delta = eps + x @ skew(phi).T                                      # (k, m, 3)  ε + φ × x
+        D = np.einsum("yj,kjx->kxy", skew(phi), self.frames)               # (k, 2, 3) dδ/dp2
+        dn = np.einsum("kmj,kmj->km", delta, n)
+        tv = delta - dn[..., None] * n
+        dt = np.linalg.norm(tv, axis=2)
+        zeta, dz_dt, _ = cone_law_partials(TYPE_CODES[ctype], dn, dt, n @ phi, mu, mu_s)
+        w = np.where(dt > 0, dz_dt / np.where(dt > 0, dt, 1.0), 0.0)
+        g = (np.einsum("kxj,kmj->kmx", D, n)
+             + w[..., None] * np.einsum("kxj,kmj->kmx", D, tv))             # (k, m, 2)
+        lin_tri = np.max(np.einsum("kmvx,kmx->kmv", rel, g), axis=2)
+        lin_disc = (-np.einsum("kmx,kmx->km", g, s0)
+                    + np.linalg.norm(g, axis=2) * self.disc_radius[:, None])
+        reach = np.linalg.norm(phi) * R
+        lip = (np.abs(dn) + reach) * 0.5 * e + dt + reach
+        if ctype is not ContactType.FPC:
+            lip = lip + mu * (np.linalg.norm(delta, axis=2) + reach)
+            if ctype.is_soft:
+                lip = lip + mu_s * np.linalg.norm(phi)
+        return np.max(zeta + np.minimum(lin_tri, lin_disc) + lip * e, axis=1)
+
     def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):
         """ζ_i with each face's flat normal at in-face points p2 (k, 2), a supergradient
         in p2 (k, 2) and the movement δ (k, 3) there.
@@ -504,6 +582,7 @@ class MeshRegion(Region):
         bound = self._face_bounds(np.asarray(u, float), ctype, mu, mu_s)
         flat_bound = (self._face_bounds(np.asarray(u, float), ctype, mu, mu_s, smooth=False)
                       if self.smooth else bound)
+        split = None  # smooth mode: the finer bounds (_split_bounds), computed when first needed
         for j in np.argsort(-bound):
             if self.disc_radius[j] <= 0:
                 continue
@@ -517,6 +596,10 @@ class MeshRegion(Region):
                 # bound (lip · normal_dev); polish only if that can still beat the best
                 slack = bound[j] - flat_bound[j]
                 if z_flat + slack <= best[1]:
+                    continue
+                if split is None:
+                    split = self._split_bounds(np.asarray(u, float), ctype, mu, mu_s)
+                if split[j] <= best[1]:
                     continue
                 p2 = self._polish_smooth(u, ctype, mu, mu_s, j, p2)
             p2 = self._into_face(j, p2, nudge)
