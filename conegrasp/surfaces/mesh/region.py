@@ -579,10 +579,13 @@ class MeshRegion(Region):
         # ζ_i is concave on each face's plane, so its tangent plane at the disc centre
         # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
         # best bound first and skipped once the bound cannot beat the best value found.
-        bound = self._face_bounds(np.asarray(u, float), ctype, mu, mu_s)
-        flat_bound = (self._face_bounds(np.asarray(u, float), ctype, mu, mu_s, smooth=False)
-                      if self.smooth else bound)
-        split = None  # smooth mode: the finer bounds (_split_bounds), computed when first needed
+        u = np.asarray(u, float)
+        bound = self._face_bounds(u, ctype, mu, mu_s)
+        if self.smooth:
+            # the smooth ζ_i differs from the flat one by at most the Lipschitz term of the
+            # bound (smooth − flat bound); the finer split bounds order and prune the faces
+            slack = bound - self._face_bounds(u, ctype, mu, mu_s, smooth=False)
+            bound = np.minimum(bound, self._split_bounds(u, ctype, mu, mu_s))
         for j in np.argsort(-bound):
             if self.disc_radius[j] <= 0:
                 continue
@@ -592,14 +595,8 @@ class MeshRegion(Region):
                                       self.normals[j], float(self.disc_radius[j]),
                                       self.lin_A[j], self.lin_b[j])
             if self.smooth:
-                # the smooth ζ_i differs from the flat one by at most the Lipschitz term of the
-                # bound (lip · normal_dev); polish only if that can still beat the best
-                slack = bound[j] - flat_bound[j]
-                if z_flat + slack <= best[1]:
-                    continue
-                if split is None:
-                    split = self._split_bounds(np.asarray(u, float), ctype, mu, mu_s)
-                if split[j] <= best[1]:
+                # polish only if the flat maximum plus the normal-change term can still win
+                if z_flat + slack[j] <= best[1]:
                     continue
                 p2 = self._polish_smooth(u, ctype, mu, mu_s, j, p2)
             p2 = self._into_face(j, p2, nudge)
