@@ -238,13 +238,16 @@ def edge_use_counts(mesh) -> np.ndarray:
     return np.diff(np.concatenate([starts, [code.size]]))
 
 
-def _candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
+                     faces: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (a < b) of boxes [lo, hi] (n, 3) that overlap, by a uniform-grid hash.
 
     The cell is the median box extent; a box is entered in every cell
     it touches (all of them, enumerated with ``np.repeat``), boxes sharing a
     cell are candidate pairs, and pairs whose boxes do not overlap are
-    dropped. Vectorised: no per-face Python work.
+    dropped. With ``faces`` (n, 3) vertex indices, pairs of faces sharing a
+    vertex are dropped first (on a fine mesh nearly every overlapping pair is
+    a pair of neighbours). Vectorised: no per-face Python work.
     """
     n = len(lo)
     ext = np.max(hi - lo, axis=1)
@@ -279,7 +282,14 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.nda
     code = np.sort(a * n + b)
     code = code[np.concatenate([[True], code[1:] != code[:-1]])]
     a, b = code // n, code % n
-    keep = (a != b) & np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+    keep = a != b
+    if faces is not None:
+        Fa, Fb = faces[a], faces[b]
+        for i in range(3):
+            for j in range(3):
+                keep &= Fa[:, i] != Fb[:, j]
+    a, b = a[keep], b[keep]
+    keep = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
     return a[keep], b[keep]
 
 
@@ -295,12 +305,7 @@ def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
     T = np.asarray(mesh.triangles, float)
     F = np.asarray(mesh.faces, np.int64)
     pad = BOX_PAD_REL * float(np.linalg.norm(mesh.extents))
-    a, b = _candidate_pairs(T.min(axis=1) - pad, T.max(axis=1) + pad)
-    share = np.zeros(len(a), bool)
-    for i in range(3):
-        for j in range(3):
-            share |= F[a, i] == F[b, j]
-    a, b = a[~share], b[~share]
+    a, b = _candidate_pairs(T.min(axis=1) - pad, T.max(axis=1) + pad, faces=F)
     if a.size == 0:
         return np.zeros((0, 2), int)
     hit = np.zeros(len(a), bool)
@@ -348,7 +353,11 @@ def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
     repairs : list of str
     """
     repairs = []
-    bodies = mesh.split(only_watertight=False)
+    # one connected body (the common case): no split copies; the face adjacency this reads
+    # is cached on the mesh and reused by MeshSurface
+    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency,
+                                                      node_count=len(mesh.faces))
+    bodies = mesh.split(only_watertight=False) if labels.max(initial=0) > 0 else []
     if len(bodies) <= 1:
         bodies = [mesh]
     for k, bd in enumerate(bodies):
