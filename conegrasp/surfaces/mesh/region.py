@@ -158,19 +158,16 @@ class MeshRegion(Region):
         frames = [tangent_frame(n) for n in self.normals]
         self.frames = np.array([np.stack(fr, axis=1) for fr in frames])  # (k, 3, 2)
         # triangle edge half-planes in in-face coordinates: A p <= b
-        self.lin_A, self.lin_b, self.tri2d = [], [], []
-        for j in range(len(self.faces)):
-            P = (self.tris[j] - self.disc_center[j]) @ self.frames[j]    # (3, 2)
-            A, b = [], []
-            for a_i in range(3):
-                p0, p1, p2 = P[a_i], P[(a_i + 1) % 3], P[(a_i + 2) % 3]
-                e = p1 - p0
-                nrm = np.array([e[1], -e[0]])
-                if nrm @ (p2 - p0) > 0:
-                    nrm = -nrm
-                nrm /= np.linalg.norm(nrm)
-                A.append(nrm); b.append(float(nrm @ p0))
-            self.lin_A.append(np.array(A)); self.lin_b.append(np.array(b)); self.tri2d.append(P)
+        P = np.matmul(self.tris - self.disc_center[:, None, :], self.frames)   # (k, 3, 2)
+        A = np.empty((len(self.faces), 3, 2))
+        for a_i in range(3):
+            p0, p1, p2 = P[:, a_i], P[:, (a_i + 1) % 3], P[:, (a_i + 2) % 3]
+            e = p1 - p0
+            nrm = np.stack([e[:, 1], -e[:, 0]], axis=1)
+            nrm[np.einsum("ij,ij->i", nrm, p2 - p0) > 0] *= -1.0
+            A[:, a_i] = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+        b = np.einsum("kax,kax->ka", A, P)
+        self.lin_A, self.lin_b, self.tri2d = list(A), list(b), list(P)
         self._A = np.array(self.lin_A).reshape(-1, 3, 2)
         self._b = np.array(self.lin_b).reshape(-1, 3)
         self._cache = {}

@@ -134,6 +134,10 @@ class MeshSurface(Surface):
         self.adj = adj
         self.adj_edges = np.asarray(mesh.face_adjacency_edges, int)   # (A, 2)
         self.adj_angles = np.asarray(mesh.face_adjacency_angles, float)
+        V = np.asarray(mesh.vertices, float)
+        self._edge_max = float(np.max(np.linalg.norm(V[self.adj_edges[:, 0]]
+                                                     - V[self.adj_edges[:, 1]], axis=1),
+                                      initial=0.0))
         self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
         defect = np.asarray(mesh.vertex_defects, float)
         sv = np.zeros(len(mesh.vertices), bool)
@@ -251,6 +255,21 @@ class MeshSurface(Surface):
 
     # -- regions and regularity --------------------------------------------
 
+    def _edges_near(self, center, limit: float) -> np.ndarray:
+        """Rows of the adjacency edges that may come within ``limit`` of center.
+
+        A point of an edge is within the longest edge length L of one of its
+        ends, so an edge with both ends farther than limit + L from center
+        stays beyond the limit; the ends near center come from the vertex
+        KD-tree (trimesh's, built once per mesh). All rows for an infinite
+        limit or a limit that reaches most of the mesh.
+        """
+        if not math.isfinite(limit) or limit + self._edge_max >= 0.25 * self.diag:
+            return np.arange(len(self.adj_edges))
+        near = np.zeros(len(self.mesh.vertices), bool)
+        near[self.mesh.kdtree.query_ball_point(center, limit + self._edge_max)] = True
+        return np.flatnonzero(near[self.adj_edges[:, 0]] | near[self.adj_edges[:, 1]])
+
     def _reach(self, center, start_face: int, limit: float, cross_sharp: bool):
         """Minimax Dijkstra from ``start_face``.
 
@@ -263,7 +282,9 @@ class MeshSurface(Surface):
         """
         V = self.mesh.vertices
         E = self.adj_edges
-        d_edge = point_segment_distance(center, V[E[:, 0]], V[E[:, 1]])
+        rows = self._edges_near(center, limit)
+        d_edge = np.full(len(E), math.inf)        # beyond the limit: never entered
+        d_edge[rows] = point_segment_distance(center, V[E[rows, 0]], V[E[rows, 1]])
         faces = self.mesh.faces
         best_sing = (math.inf, {})
         reach = {}
