@@ -604,3 +604,25 @@ def test_smooth_split_bounds_exact_part_on_a_flat_face(ctype):
             if len(P):
                 z = np.array([rg._zeta_face(u, ctype, 0.4, 0.3, j, p)[0] for p in P])
                 assert np.all(z <= split[j] + 1e-12), (j, float(z.max() - split[j]))
+
+
+@pytest.mark.parametrize("ctype", [ContactType.PCWF, ContactType.SFCE])
+def test_smooth_pruning_never_loses_a_face(ctype, monkeypatch):
+    # the bounds only skip faces that cannot win: with every bound made useless (every face
+    # solved and polished) best_placement finds nothing better than with the pruning. A
+    # coarse ellipsoid, where the smooth normal turns far across a face (a pruning that
+    # ignored the normal-change term loses faces here)
+    m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    m.apply_scale((40.0, 30.0, 20.0))
+    s = MeshSurface(m, normals="smooth", sharp_angle=60.0)
+    pt = s.closest_face(np.array([40.0, 4.0, 3.0]))[0]
+    rg = s.region(pt, 12.0)
+    rng = np.random.default_rng(14)
+    us = [v / np.linalg.norm(v) for v in rng.standard_normal((30, 6))]
+    pruned = [rg.best_placement(u, ctype, 0.4, 0.3)[1] for u in us]
+    k = len(rg.faces)
+    monkeypatch.setattr(MeshRegion, "_face_bounds",
+                        lambda self, u, c, m, ms, smooth=None: np.full(k, 2e9 if smooth is None else 1e9))
+    monkeypatch.setattr(MeshRegion, "_split_bounds", lambda self, u, c, m, ms: np.full(k, np.inf))
+    full = [rg.best_placement(u, ctype, 0.4, 0.3)[1] for u in us]
+    assert np.all(np.array(pruned) >= np.array(full) - 1e-12), np.array(full) - np.array(pruned)
