@@ -55,6 +55,7 @@ from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import skew
 from ..base import Region
 from ..plane import max_margin_affine
+from .boundary import boundary_max
 from .triangles import closest_on_triangles
 
 FACE_NUDGE = 1e-9
@@ -532,14 +533,24 @@ class MeshRegion(Region):
 
         ``p2`` is the exact maximiser with the face's flat normal (a concave
         problem); with the Phong normal ζ_i is a small perturbation of it on
-        one face, so a local SLSQP solve from there is taken as the face's
-        maximum. Returns the better of start and polished point.
+        one face, so a local solve from there is taken as the face's maximum:
+        :func:`~conegrasp.surfaces.mesh.boundary.boundary_max` along the
+        boundary if it ends at a KKT point, else SLSQP. Returns the better of
+        start and polished point.
         """
         from scipy.optimize import minimize
 
         u = np.asarray(u, float)
         A, b, a2 = self.lin_A[j], self.lin_b[j], float(self.disc_radius[j]) ** 2
         z0 = self._zeta_face(u, ctype, mu, mu_s, j, p2)[0]
+        # the flat maximiser is nearly always on the piece's boundary, and so is the smooth
+        # one: follow the boundary, and keep the answer if it is a KKT point
+        fast = boundary_max(lambda x: self._zeta_face(u, ctype, mu, mu_s, j, x), A, b,
+                            math.sqrt(a2), p2)
+        if fast is not None and fast.ok:
+            return fast.p if fast.z > z0 else p2
+        if fast is not None and fast.z > z0:
+            p2, z0 = fast.p, fast.z
 
         def fun(x):
             z, g = self._zeta_face(u, ctype, mu, mu_s, j, x)
