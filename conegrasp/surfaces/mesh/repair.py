@@ -54,7 +54,7 @@ def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
                          "(holes)")
     if not mesh.is_winding_consistent:
         raise InputError(where, "mesh faces are not consistently oriented (mixed winding)")
-    if mesh.volume <= 0:
+    if signed_volume(mesh) <= 0:
         raise InputError(where, "mesh faces are oriented inward (negative volume); "
                          "flip the winding")
 
@@ -217,10 +217,17 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
                              f"surface); {_REMEDY}")
         n = int(np.sum(np.any(np.asarray(m.faces) != before, axis=1)))
         repairs.append(f"reoriented {n} faces for a consistent winding")
-    if m.volume < 0:
+    if signed_volume(m) < 0:
         m.invert()
         repairs.append("inverted the winding (faces pointed inward: negative volume)")
     return m, repairs
+
+
+def signed_volume(mesh) -> float:
+    """Volume enclosed by a closed mesh, negative for inward faces (Σ v0·(v1 × v2) / 6;
+    trimesh's ``volume`` computes all mass properties for it)."""
+    T = np.asarray(mesh.triangles, float)
+    return float(np.einsum("ij,ij->", T[:, 0], np.cross(T[:, 1], T[:, 2]))) / 6.0
 
 
 def _closed(mesh) -> bool:
@@ -277,20 +284,22 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
     first = np.repeat(p, partners)
     second = first + 1 + (np.arange(total, dtype=np.int64)
                           - np.repeat(np.cumsum(partners) - partners, partners))
-    a, b = owner[first], owner[second]
-    a, b = np.minimum(a, b), np.maximum(a, b)
+    a, b = owner[first], owner[second]          # a < b: owners ascend within a run
     code = np.sort(a * n + b)
     code = code[np.concatenate([[True], code[1:] != code[:-1]])]
     a, b = code // n, code % n
-    keep = a != b
     if faces is not None:
-        Fa, Fb = faces[a], faces[b]
+        F = np.asarray(faces, np.int32)
+        Fa, Fb = F[a], F[b]
+        keep = np.ones(len(a), bool)
         for i in range(3):
             for j in range(3):
                 keep &= Fa[:, i] != Fb[:, j]
-    a, b = a[keep], b[keep]
-    keep = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
-    return a[keep], b[keep]
+        a, b = a[keep], b[keep]
+    for ax in range(3):                          # box overlap, one axis at a time
+        keep = (lo[a, ax] <= hi[b, ax]) & (lo[b, ax] <= hi[a, ax])
+        a, b = a[keep], b[keep]
+    return a, b
 
 
 def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
