@@ -144,9 +144,10 @@ def _fix_degenerate(V, F, area_tol, where):
                      f"(e.g. MeshLab 'remove duplicate/zero-area faces', then close holes)")
 
 
-def _edge_report(mesh, where, repair_hint: str = "") -> None:
-    """Raise if ``mesh`` is not a closed two-manifold, with the remedy."""
-    counts = edge_use_counts(mesh)
+def _edge_report(mesh, where, repair_hint: str = "", counts=None) -> None:
+    """Raise if ``mesh`` is not a closed two-manifold, with the remedy (``counts``: its
+    :func:`edge_use_counts`, if at hand)."""
+    counts = edge_use_counts(mesh) if counts is None else counts
     if np.any(counts > 2):
         raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
                          f"shared by more than two faces{repair_hint}; {_REMEDY}")
@@ -187,9 +188,11 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     diag = float(np.linalg.norm(np.ptp(m.vertices[used], axis=0)))
     if diag <= 0:
         raise InputError(where, "mesh has zero size")
-    if not _closed(m):
+    counts = edge_use_counts(m)          # valid while the faces are unchanged
+    if not np.all(counts == 2):
         n0 = len(np.unique(m.faces))
         m.merge_vertices(merge_tex=True, merge_norm=True)
+        counts = None
         n1 = len(np.unique(m.faces))
         if n1 < n0:
             repairs.append(f"merged {n0 - n1} vertices duplicated at texture/normal seams")
@@ -198,6 +201,7 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     if not keep.all():
         n = int((~keep).sum())
         m.update_faces(keep)
+        counts = None
         repairs.append(f"dropped {n} duplicate face{'s' if n > 1 else ''}")
     area_tol = DEGENERATE_AREA_REL * diag ** 2
     if _degenerate(m.vertices, m.faces, area_tol).size:
@@ -205,10 +209,11 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
                                   area_tol, where)
         m = trimesh.Trimesh(V, F, process=False)
         m.remove_unreferenced_vertices()
+        counts = None
         parts = [f"{v} {k}" for k, v in (("dropped", c["dropped"]), ("collapsed (needles)",
                  c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
         repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
-    _edge_report(m, where)
+    _edge_report(m, where, counts=counts)
     if not m.is_winding_consistent:
         before = np.asarray(m.faces).copy()
         trimesh.repair.fix_winding(m)
@@ -228,11 +233,6 @@ def signed_volume(mesh) -> float:
     trimesh's ``volume`` computes all mass properties for it)."""
     T = np.asarray(mesh.triangles, float)
     return float(np.einsum("ij,ij->", T[:, 0], np.cross(T[:, 1], T[:, 2]))) / 6.0
-
-
-def _closed(mesh) -> bool:
-    """Every edge shared by exactly two faces."""
-    return bool(np.all(edge_use_counts(mesh) == 2))
 
 
 def edge_use_counts(mesh) -> np.ndarray:
