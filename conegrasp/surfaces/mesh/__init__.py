@@ -9,6 +9,9 @@ One idea per module:
     several disjoint ones), :func:`self_intersections`.
 ``triangles``
     Point–triangle geometry: :func:`closest_on_triangles`.
+``boundary``
+    :func:`boundary_max`: a local maximum along the boundary of one face's
+    piece (triangle ∩ disc), the fast path of the smooth-normal polish.
 ``surface``
     :class:`MeshSurface`: closest points, face and smooth (Phong) normals,
     sharp edges and singular vertices, ρ^U, regions.
@@ -28,8 +31,10 @@ from __future__ import annotations
 from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
                      SELF_INTERSECTION_TOL, edge_use_counts, one_body, repair_mesh,
                      self_intersections, validate_mesh)
+from .boundary import BoundaryMax, boundary_max
 from .triangles import closest_on_triangles, point_segment_distance
-from .region import FACE_NUDGE, PIN_LIMIT, SMOOTH_POLISH_FTOL, SMOOTH_POLISH_ITER, MeshRegion
+from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FTOL,
+                     SMOOTH_POLISH_ITER, MeshRegion)
 from .surface import (NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL, VERTEX_DEFECT_DEG,
                       MeshSurface)
 from .load import LENGTH_UNITS, load_mesh_object, parse_mesh_surface
@@ -39,4 +44,5 @@ __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface"
            "DEGENERATE_AREA_REL", "FACE_NUDGE", "SMOOTH_POLISH_ITER", "SMOOTH_POLISH_FTOL",
            "PIN_LIMIT", "MAX_SLIVER_REPAIRS", "NEEDLE_RATIO", "SELF_INTERSECTION_TOL",
            "validate_mesh", "repair_mesh", "one_body", "self_intersections", "edge_use_counts",
-           "closest_on_triangles", "point_segment_distance"]
+           "closest_on_triangles", "point_segment_distance", "boundary_max", "BoundaryMax",
+           "SMOOTH_BOUND_SPLIT"]
