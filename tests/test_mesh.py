@@ -626,3 +626,32 @@ def test_smooth_pruning_never_loses_a_face(ctype, monkeypatch):
     monkeypatch.setattr(MeshRegion, "_split_bounds", lambda self, u, c, m, ms: np.full(k, np.inf))
     full = [rg.best_placement(u, ctype, 0.4, 0.3)[1] for u in us]
     assert np.all(np.array(pruned) >= np.array(full) - 1e-12), np.array(full) - np.array(pruned)
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+def test_smooth_polish_fast_path_never_below_slsqp(ctype, monkeypatch):
+    # the per-face polish follows the piece's boundary (and looks at its corners) instead of
+    # SLSQP; on a coarse ellipsoid, where the smooth ζ_i is far from concave on a face, its
+    # face maxima must be at least SLSQP's (to 1e-7) on every face
+    import conegrasp.surfaces.mesh.region as region_mod
+    from conegrasp.surfaces.plane import max_margin_affine
+    m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    m.apply_scale((40.0, 30.0, 20.0))
+    s = MeshSurface(m, normals="smooth", sharp_angle=60.0)
+    rg = s.region(s.closest_face(np.array([40.0, 4.0, 3.0]))[0], 12.0)
+    rng = np.random.default_rng(15)
+    fast_path = region_mod.boundary_max
+    gains = []
+    for _ in range(5):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        for j in np.flatnonzero(rg.disc_radius > 0):
+            p2, _ = max_margin_affine(u, ctype, 0.4, 0.3, rg.disc_center[j], rg.frames[j],
+                                      rg.normals[j], float(rg.disc_radius[j]), rg.lin_A[j],
+                                      rg.lin_b[j])
+            monkeypatch.setattr(region_mod, "boundary_max", fast_path)
+            z_fast = rg._zeta_face(u, ctype, 0.4, 0.3, j, rg._polish_smooth(u, ctype, 0.4, 0.3, j, p2))[0]
+            monkeypatch.setattr(region_mod, "boundary_max", lambda *a, **k: None)
+            z_slsqp = rg._zeta_face(u, ctype, 0.4, 0.3, j, rg._polish_smooth(u, ctype, 0.4, 0.3, j, p2))[0]
+            gains.append(z_fast - z_slsqp)
+    gains = np.array(gains)
+    assert len(gains) >= 100 and gains.min() >= -1e-7, gains.min()

@@ -77,6 +77,29 @@ def _edge_piece(A, b, a, i):
     return (base, d, lo, hi) if lo <= hi else None
 
 
+def piece_corners(A, b, a: float) -> np.ndarray:
+    """(m, 2) corners of the piece {A p ≤ b, ‖p‖ ≤ a}: triangle vertices inside the disc
+    and the points where an edge leaves the disc (inside the other edges)."""
+    tol = ACTIVE_TOL * max(a, 1e-300)
+    out = []
+    for i in range(len(b)):
+        for k in range(i + 1, len(b)):
+            M = np.array([A[i], A[k]])
+            if abs(np.linalg.det(M)) < 1e-14:
+                continue
+            v = np.linalg.solve(M, [b[i], b[k]])
+            if v @ v <= a * a * (1 + 2 * ACTIVE_TOL) and np.all(A @ v - b <= tol):
+                out.append(v)
+        piece = _edge_piece(A, b, a, i)
+        if piece is not None:
+            base, d, lo, hi = piece
+            for t in (lo, hi):
+                v = base + t * d
+                if abs(v @ v - a * a) <= 2 * tol * a:
+                    out.append(v)
+    return np.array(out).reshape(-1, 2)
+
+
 def _arc_limits(A, b, a, theta0):
     """The arc of the circle ‖q‖ = a inside every edge half-plane around θ0: (lo, hi)."""
     ups, downs = [], []

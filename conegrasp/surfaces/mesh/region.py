@@ -55,7 +55,7 @@ from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import skew
 from ..base import Region
 from ..plane import max_margin_affine
-from .boundary import boundary_max
+from .boundary import boundary_max, piece_corners
 from .triangles import closest_on_triangles
 
 FACE_NUDGE = 1e-9
@@ -545,11 +545,23 @@ class MeshRegion(Region):
         z0 = self._zeta_face(u, ctype, mu, mu_s, j, p2)[0]
         # the flat maximiser is nearly always on the piece's boundary, and so is the smooth
         # one: follow the boundary, and keep the answer if it is a KKT point
-        fast = boundary_max(lambda x: self._zeta_face(u, ctype, mu, mu_s, j, x), A, b,
-                            math.sqrt(a2), p2)
+        def f(x):
+            return self._zeta_face(u, ctype, mu, mu_s, j, x)
+        fast = boundary_max(f, A, b, math.sqrt(a2), p2)
         if fast is not None and fast.ok:
-            return fast.p if fast.z > z0 else p2
-        if fast is not None and fast.z > z0:
+            # the smooth ζ_i need not be concave on a coarse face: a corner of the piece
+            # (where a start from the flat maximiser rarely looks) may hold a higher maximum
+            best_p, best_z = (fast.p, fast.z) if fast.z > z0 else (p2, z0)
+            corners = piece_corners(A, b, math.sqrt(a2))
+            zc = [f(c)[0] for c in corners]
+            if not zc or max(zc) <= best_z:
+                return best_p
+            c = corners[int(np.argmax(zc))]
+            other = boundary_max(f, A, b, math.sqrt(a2), c)
+            if other is not None and other.ok:
+                return other.p if other.z > best_z else best_p
+            p2, z0 = (c, max(zc))
+        elif fast is not None and fast.z > z0:
             p2, z0 = fast.p, fast.z
 
         def fun(x):
