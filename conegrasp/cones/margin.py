@@ -72,6 +72,19 @@ def _penalty_partials(k: int, fric, tors, mu, mu_s):
     return np.where(h > 0, mu * fric / safe, 0.0), np.where(h > 0, mu_s * tors / safe, 0.0)
 
 
+def _one_code(code):
+    """The code if every element of ``code`` is the same (the common case: one contact type
+    for all contacts), else None."""
+    first = int(code.flat[0]) if code.size else None
+    return first if first is not None and bool(np.all(code == first)) else None
+
+
+def _full(x, shape):
+    """x as an array of ``shape`` (broadcast, writable)."""
+    x = np.asarray(x, float)
+    return x if x.shape == shape else np.array(np.broadcast_to(x, shape))
+
+
 def _select(code, values):
     """values[k] where code == k (values computed for every k)."""
     return np.select([code == k for k in range(len(values))], values)
@@ -100,6 +113,10 @@ def cone_law(code, d_n, d_t, d_s, mu, mu_s):
         return d_n - _penalty(int(code), fric, tors)
     code = np.asarray(code)
     fric, tors = np.broadcast_arrays(fric, tors)
+    k = _one_code(code)
+    if k is not None:   # the same values as the selection below, without computing all four
+        return _full(d_n - _penalty(k, fric, tors),
+                     np.broadcast_shapes(code.shape, fric.shape, np.shape(d_n)))
     return d_n - _select(code, [_penalty(k, fric, tors) for k in range(4)])
 
 
@@ -118,6 +135,11 @@ def cone_law_partials(code, d_n, d_t, d_s, mu, mu_s):
         return zeta, -a, -b
     code = np.asarray(code)
     fric, tors = np.broadcast_arrays(fric, tors)
+    k = _one_code(code)
+    if k is not None:
+        a, b = _penalty_partials(k, fric, tors, mu, mu_s)
+        shape = np.broadcast_shapes(code.shape, fric.shape)
+        return zeta, -_full(a, shape), -_full(b, shape)
     parts = [_penalty_partials(k, fric, tors, mu, mu_s) for k in range(4)]
     return (zeta, -_select(code, [np.broadcast_to(p[0], fric.shape) for p in parts]),
             -_select(code, [np.broadcast_to(p[1], fric.shape) for p in parts]))

@@ -52,7 +52,7 @@ import trimesh
 
 from ...cones.margin import cone_law_partials, margin_grad
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
-from ...numerics import skew
+from ...numerics import cross, skew
 from ..base import Region
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
@@ -492,8 +492,8 @@ class MeshRegion(Region):
         eps, phi = u[:3], u[3:]
         n = self.normals
         x = self.disc_center + np.einsum("kij,kj->ki", self.frames, p2)
-        delta = eps[None, :] + np.cross(phi[None, :], x)                         # (k, 3)
-        D = np.cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
+        delta = eps[None, :] + cross(phi[None, :], x)                         # (k, 3)
+        D = cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
         dn = np.einsum("ij,ij->i", delta, n)
         tv = delta - dn[:, None] * n                                              # tangential δ
         dt = np.linalg.norm(tv, axis=1)
