@@ -153,6 +153,7 @@ class MeshSurface(Surface):
         self._nb_face = other[order]
         self._nb_row = rows[order]
         self._nb_ptr = np.searchsorted(owner[order], np.arange(F + 1))
+        self._rho_upper_memo = {}
         self.corner_normals = (self._smooth_corner_normals() if normals == "smooth"
                                else np.repeat(self.inward[:, None, :], 3, axis=1))  # (F, 3, 3)
 
@@ -328,9 +329,16 @@ class MeshSurface(Surface):
         feature : dict
             ``kind`` ("edge" or "vertex"), its vertices, dihedral angle (deg).
         """
-        pt, _, _, f = self.closest_face(center)
-        _, (ru, feat) = self._reach(pt, f, math.inf, cross_sharp=False)
-        return ru, feat
+        key = np.asarray(center, float).tobytes()
+        hit = self._rho_upper_memo.get(key)
+        if hit is None:        # a whole-surface search on a smooth mesh: asked once per point
+            pt, _, _, f = self.closest_face(center)
+            _, hit = self._reach(pt, f, math.inf, cross_sharp=False)
+            if len(self._rho_upper_memo) > 4096:
+                self._rho_upper_memo.clear()
+            self._rho_upper_memo[key] = hit
+        ru, feat = hit
+        return ru, dict(feat)
 
     def rho_upper(self, center) -> float:
         """ρ^U: radius at which the region around ``center`` first meets a singular point."""
