@@ -78,9 +78,11 @@ bands; 1e-13 before, for the same ζ* to six digits on experiments/bench_mesh_sc
 
 SMOOTH_BOUND_SPLIT = 4
 """Before a face is polished with interpolated normals, its bound is refined on the
-``SMOOTH_BOUND_SPLIT²`` sub-triangles of a regular split (:meth:`MeshRegion._split_bound`):
+``SMOOTH_BOUND_SPLIT²`` sub-triangles of a regular split (:meth:`MeshRegion._split_bounds`):
 each sub-triangle's own reference normal makes the normal-change term about
-``SMOOTH_BOUND_SPLIT`` times smaller, so fewer faces need the polish."""
+``SMOOTH_BOUND_SPLIT`` times smaller, so fewer faces need the polish (4: 2,533 -> 1,298
+polishes on the 81,920-face ellipsoid of experiments/bench_mesh_scaling.py; 6 and 8 gain
+another 8% and 13% for 2.3x and 4x the bound's work)."""
 
 PIN_LIMIT = 100_000
 """Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
@@ -548,10 +550,14 @@ class MeshRegion(Region):
         def f(x):
             return self._zeta_face(u, ctype, mu, mu_s, j, x)
         fast = boundary_max(f, A, b, math.sqrt(a2), p2)
+        best_p, best_z = p2, z0              # the best point seen; SLSQP starts from start
+        start = p2
+        if fast is not None and fast.z > best_z:
+            best_p, best_z = fast.p, fast.z
+            start = fast.p
         if fast is not None and fast.ok:
             # the smooth ζ_i need not be concave on a coarse face: a corner of the piece
             # (where a start from the flat maximiser rarely looks) may hold a higher maximum
-            best_p, best_z = (fast.p, fast.z) if fast.z > z0 else (p2, z0)
             corners = piece_corners(A, b, math.sqrt(a2))
             zc = [f(c)[0] for c in corners]
             if not zc or max(zc) <= best_z:
@@ -560,9 +566,7 @@ class MeshRegion(Region):
             other = boundary_max(f, A, b, math.sqrt(a2), c)
             if other is not None and other.ok:
                 return other.p if other.z > best_z else best_p
-            p2, z0 = (c, max(zc))
-        elif fast is not None and fast.z > z0:
-            p2, z0 = fast.p, fast.z
+            start = c
 
         def fun(x):
             z, g = self._zeta_face(u, ctype, mu, mu_s, j, x)
@@ -572,16 +576,17 @@ class MeshRegion(Region):
                 {"type": "ineq", "fun": lambda x: np.array([a2 - x @ x]),
                  "jac": lambda x: -2.0 * x[None, :]}]
         try:
-            res = minimize(fun, np.asarray(p2, float), jac=True, method="SLSQP", constraints=cons,
+            res = minimize(fun, np.asarray(start, float), jac=True, method="SLSQP",
+                           constraints=cons,
                            options={"maxiter": SMOOTH_POLISH_ITER, "ftol": SMOOTH_POLISH_FTOL})
         except (ValueError, np.linalg.LinAlgError):
-            return p2
+            return best_p
         x = res.x
         scale = math.sqrt(a2) + 1.0
         if (not np.all(np.isfinite(x)) or np.any(A @ x - b > POLISH_FEAS_REL * scale)
                 or x @ x > a2 * (1 + POLISH_FEAS_REL) + 1e-18):
-            return p2
-        return x if -res.fun > z0 else p2
+            return best_p
+        return x if -res.fun > best_z else best_p
 
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact SOCP per clipped triangle, best face.
