@@ -10,8 +10,10 @@ it — and accepts its answer only at a first-order (KKT) point of the
 two-dimensional problem: the gradient in the cone of the outward normals of
 the active constraints, or, where the cone law has a kink on the boundary,
 a point across which the derivative along it turns from rising to falling
-while the gradient points out of the piece. Otherwise (an interior maximum, a second turn of the
-active set) it says so, and the caller runs its general solver.
+while the gradient points out of the piece. The search turns at corners (up
+to :data:`MAX_LEGS` boundary pieces); where it cannot end at such a point (an
+interior maximum, the evaluation budget spent) it says so, and the caller
+runs its general solver.
 
 In-face coordinates: the piece is ``{p : A p ≤ b, ‖p‖ ≤ a}`` with unit rows of
 A (three edges) and the disc centred at the origin.
