@@ -73,6 +73,11 @@ the object's bounding-box diagonal."""
 DEFAULT_EPS_RHO_REL_BRACKET = 0.01
 """Default ε_ρ of each run of the growing Algorithm 2: this fraction of its ρ^U."""
 
+PROBE_STARTS = 2
+"""Cold starts of a probe of the batch's secant search next to an evaluated radius
+(``n_starts_probe`` of :func:`conegrasp.problem2.solve_problem2`; a full evaluation runs 8):
+the final ρ1 is re-checked with 24 cold starts of another seed plus the remaining 6."""
+
 DEFAULT_RHO_CAP_REL = 0.1
 """Default ρ^U cap: this fraction of the object's bounding-box diagonal (the regular bound
 of each contact applies below it)."""
@@ -324,19 +329,25 @@ def _empty_row(gid: int) -> dict:
 
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
                      rho_start: float | None = None, eps_rho: float | None = None,
-                     eps_rel: float = 0.01):
+                     eps_rel: float = 0.01, n_starts_probe: int | None = PROBE_STARTS):
     """Algorithm 2 with a growing ρ^U: ρ^S below a small radius costs small regions.
 
     Runs :func:`conegrasp.problem2.solve_problem2` (secant root) with ρ^U =
     ``rho_start``, 4·``rho_start``, ... (never past ``rho_cap`` nor the
     regular bound of the contacts) until the grasp is not force-closure at
     ρ^U, so that the regions searched stay near the size of ρ^S; ρ^S ≥ the
-    final ρ^U is reported as ``force-closure up to rho^U``.
+    final ρ^U is reported as ``force-closure up to rho^U``. Each run takes
+    every Algorithm-1 result of the runs before it (``prior``): ρ = 0 and the
+    smaller ρ^U are not evaluated again, and their answers, twists and
+    placements join the bracket and the warm starts.
 
     Parameters
     ----------
     eps_rho : float, optional
         ε_ρ; default ``eps_rel`` × the final ρ^U.
+    n_starts_probe : int, optional
+        Cold starts of a secant probe next to an evaluated radius (default
+        :data:`PROBE_STARTS`; None: the full cold set).
 
     Returns
     -------
@@ -352,15 +363,18 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
         ru_max = problem.default_rho_upper()
     r = ru_max if rho_start is None else min(rho_start, ru_max)
     evals = 0
+    prior: list = []
     while True:
         eps = eps_rho if eps_rho is not None else max(eps_rel * r, 1e-12)
         # a force-closure answer at a ρ^U below the cap is not kept (ρ^U grows), so it is not
         # re-checked; the run that ends the search re-checks its answer
         res = solve_problem2(problem, kappa, rho_upper=r, eps_rho=min(eps, r) if r > 0 else eps,
-                             root="secant", recheck_upper=r >= ru_max)
+                             root="secant", recheck_upper=r >= ru_max,
+                             n_starts_probe=n_starts_probe, prior=prior)
         evals += int(res.evaluations)
         if res.status != "force-closure up to rho^U" or r >= ru_max:
             return res, evals
+        prior = res.results
         r = min(4.0 * r, ru_max)
 
 

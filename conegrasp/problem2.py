@@ -4,11 +4,13 @@
 (Section 5), so ρ^S — the supremum of radii without loss of force-closure —
 is the smallest root of ζ*(ρ) = 0. :func:`solve_problem2` follows the paper's
 Algorithm 2 step by step (bisection with tolerance ε_ρ, returning the table of
-loops as in Tables 1 and 2); ``root="secant"`` evaluates ζ* at a pair of radii
-0.9 ε_ρ apart around the false-position estimate of the root, which brackets
-the same ρ^S to the same width with far fewer evaluations of Algorithm 1
-because ζ*(ρ) is nearly piecewise linear (falling back to bisection steps when
-the estimate misses twice).
+loops as in Tables 1 and 2); ``root="secant"`` probes one radius at a time, 0.45 ε_ρ
+below an estimate of the root from straight lines through the answers on
+either side (:meth:`_Bracket.estimate`), so that the next probe, 0.9 ε_ρ
+above, closes the bracket: the same ρ^S to the same width with far fewer
+evaluations of Algorithm 1, because ζ*(ρ) is nearly piecewise linear (a
+bisection step where the lines disagree, as at a jump of ζ*(ρ) on a mesh, or
+after two misses).
 
 Safety comes first. Only a force-closure answer moves ρ1; an undecided
 answer counts on the unsafe side, like a not-force-closure one. Each
@@ -43,7 +45,7 @@ from .numerics import DEFAULT, Tolerances, single_blas_thread
 from .cones.margin import contact_margins
 from .problem1 import Problem1Result, Problem1Verification, Seed, nominal_oracle, solve_problem1
 from .problem1.global_ import DECISIONS, decide_sign
-from .problem1.placement import say
+from .problem1.placement import random_twist, say
 from .solvers.scip_ import check_regions
 from .validate import as_positive, as_scalar
 from .verdict import Verdict
@@ -57,7 +59,9 @@ class Problem2Result:
     ----------
     rho_s : float
         Supremum radius without loss of force-closure: the midpoint of the
-        final bracket, never above ``rho_s_upper_certified``.
+        final bracket (``root="secant"``: or, when lower, where the straight
+        line through ζ* at its two ends crosses −δ; see :meth:`_Bracket.crossing`),
+        never above ``rho_s_upper_certified``.
     iterations : list of dict
         One entry per loop of the search: ``loop, rho1, rho2, rho, zeta_star, verdict``
         (Tables 1, 2; ``rho1, rho2`` the bracket before the loop).
@@ -65,7 +69,8 @@ class Problem2Result:
         ρ^U used.
     eps_rho : float
     zeta0, zeta_upper : float
-        ζ*(0) and ζ*(ρ^U).
+        ζ*(0) and ζ*(ρ^U) (nan when ρ^U was not evaluated: the secant search, started
+        from earlier answers, found an unsafe radius below it first).
     status : str
         ``"bisection"``, ``"secant"``, ``"not force-closure at rho = 0"``,
         ``"undecided at rho = 0"``, ``"force-closure up to rho^U"`` or
@@ -203,9 +208,16 @@ class _ZetaOfRho:
     the worst twists of the nearest radii *added*, and evaluates every earlier
     placement that lies in the current regions (:class:`~conegrasp.problem1.local.Seed`),
     so a witness is never lost at a larger radius.
+
+    A *probe* of the root search (``probe=True``) runs only the first
+    ``n_starts_probe`` of those cold starts when an earlier radius lies within
+    :data:`PROBE_NEAR` of it (its worst twist is then among the warm starts); its
+    answer only steers the search, since the final ρ1 is re-checked with the
+    boosted cold set plus every cold start of the plain check not yet run at it.
     """
 
-    def __init__(self, problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress):
+    def __init__(self, problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress,
+                 n_starts_probe=None, prior=()):
         self.problem, self.kappa, self.method = problem, kappa, method
         if isinstance(rng, (int, np.integer)):
             self.seed = int(rng)
@@ -213,10 +225,32 @@ class _ZetaOfRho:
             self.seed = int(np.random.default_rng(rng).integers(2 ** 31))
         self.tol, self.progress = tol, progress
         self.n_starts, self.n_starts_warm = n_starts, n_starts_warm
-        self.results: list[Problem1Result] = []
+        self.n_starts_probe = n_starts_probe
+        self.results: list[Problem1Result] = list(prior)
+        self.n_prior = len(self.results)
+        #: radius -> how many of the plain check's cold starts (this seed) have run there
+        self.cold_run: dict[float, int] = {}
         self.nominal = nominal_oracle(problem, kappa, tol) if method != "global" else None
 
-    def __call__(self, rho: float, boost: int = 1, seed_offset: int = 0) -> Problem1Result:
+    @property
+    def evaluations(self) -> int:
+        """Algorithm-1 runs made here (the prior results not counted)."""
+        return len(self.results) - self.n_prior
+
+    @property
+    def plain_starts(self) -> int:
+        """Cold starts of a plain ``check`` (Algorithm 1's default when ``n_starts`` is None)."""
+        return self.n_starts or (8 if self.method == "decoupled" else 24)
+
+    def cold_twists(self, n: int) -> list:
+        """The first ``n`` cold starts of a plain check with this seed, as
+        :func:`~conegrasp.problem1.placement.cold_starts` draws them."""
+        rng = np.random.default_rng(self.seed)
+        return [np.asarray(self.nominal.twist, float)] + [random_twist(self.problem.grasp, rng)
+                                                           for _ in range(n - 1)]
+
+    def __call__(self, rho: float, boost: int = 1, seed_offset: int = 0,
+                 probe: bool = False) -> Problem1Result:
         warm = None
         if self.results and self.n_starts_warm > 0:
             near = sorted(self.results, key=lambda r: abs(r.rho - rho))[:self.n_starts_warm]
@@ -224,15 +258,31 @@ class _ZetaOfRho:
         seeds = [Seed.of(r) for r in self.results
                  if r.rho <= rho or r.verdict is Verdict.NOT_FORCE_CLOSURE]
         n = self.n_starts
+        local = self.method in ("decoupled", "nlp")
         if boost > 1:
-            n = boost * (self.n_starts or (8 if self.method == "decoupled" else 24))
+            n = boost * self.plain_starts
+            done = self.cold_run.get(rho, 0)
+            if local and done < self.plain_starts:
+                # the plain check's starts that a probe left out at this radius
+                warm = (warm or []) + self.cold_twists(self.plain_starts)[done:]
+        elif (probe and local and self.n_starts_probe is not None
+              and self.n_starts_probe < self.plain_starts
+              and any(0 < abs(r.rho - rho) <= PROBE_NEAR * rho for r in self.results)):
+            n = self.n_starts_probe
         res = solve_problem1(self.problem, self.kappa, rho, method=self.method, n_starts=n,
                              rng=self.seed + seed_offset, warm=warm, seeds=seeds, tol=self.tol,
                              nominal=self.nominal)
+        if seed_offset == 0 and boost == 1:
+            self.cold_run[rho] = max(self.cold_run.get(rho, 0), n or self.plain_starts)
         self.results.append(res)
         say(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
                   self.progress)
         return res
+
+
+#: a probe of the root search runs fewer cold starts when an earlier radius lies within this
+#: fraction of it (see :class:`_ZetaOfRho`)
+PROBE_NEAR = 0.1
 
 
 class _Bracket:
@@ -295,10 +345,78 @@ class _Bracket:
         r2 = self.rho2
         return min((z for r, z in self.unsafe if r == r2), default=0.0)
 
+    def right(self):
+        """Unsafe (radius, ζ*) at or above ρ2, by radius, one per ζ* value (a witness enters
+        twice, at its radius and at its displacement: the smaller is kept)."""
+        out, seen = [], set()
+        for r, z in sorted(self.unsafe):
+            if r >= self.rho2 and z not in seen:
+                seen.add(z)
+                out.append((r, z))
+        return out
+
+    def estimate(self, z0: float, stale: tuple = (0, 0)) -> float | None:
+        """Where ζ*(ρ) crosses −δ inside (ρ1, ρ2), or None when the answers so far do not say.
+
+        Three straight lines give estimates: the secant through the two largest
+        force-closure radii (L), the one through the two smallest unsafe ones
+        (R), and false position across the bracket (F), the Illinois way: the
+        value at an end that ``stale = (k1, k2)`` probes in a row have not moved
+        is halved k − 1 times, so that F cannot creep towards a root from one
+        side. ζ*(ρ) is piecewise linear in ρ on a mesh, with jumps where a face of
+        another normal enters the regions: then L passes ρ2 while R falls below
+        ρ1, no line can be trusted, and the answer is None (a bisection step).
+        Otherwise the mean of the estimates inside the bracket.
+        """
+        a, b = self.rho1, self.rho2
+        d = self.margin
+        left = self.left() or [(0.0, z0)]
+        right = self.right()
+
+        def line(p, q, wp=1.0, wq=1.0):
+            (r0, g0), (r1, g1) = (p[0], wp * (p[1] + d)), (q[0], wq * (q[1] + d))
+            return r0 - g0 * (r1 - r0) / (g1 - g0) if g1 > g0 and r1 != r0 else None
+
+        L = line(left[-2], left[-1]) if len(left) >= 2 else None
+        R = line(right[0], right[1]) if len(right) >= 2 else None
+        F = (line(left[-1], (b, self.z2()), 0.5 ** max(stale[0] - 1, 0),
+                  0.5 ** max(stale[1] - 1, 0)) if right and right[0][0] == b else None)
+        if L is not None and R is not None and L >= b and R <= a:
+            return None
+        inside = [c for c in (L, R, F) if c is not None and math.isfinite(c) and a < c < b]
+        return sum(inside) / len(inside) if inside else None
+
+    def extrapolate(self, z0: float) -> float | None:
+        """The left secant L alone (see :meth:`estimate`), wherever it falls."""
+        left = self.left() or [(0.0, z0)]
+        if len(left) < 2:
+            return None
+        (r0, g0), (r1, g1) = [(r, z + self.margin) for r, z in left[-2:]]
+        return r1 - g1 * (r1 - r0) / (g1 - g0) if g1 > g0 else None
+
+    def crossing(self) -> float:
+        """The midpoint of [ρ1, ρ2], or, when lower, where the straight line through the
+        largest ζ* found at each end crosses −δ (ζ*(ρ) is nearly linear across a
+        narrow bracket; the largest values, as ζ* is a maximum, put the crossing
+        nearest ρ1). Never above the midpoint: a witness that another search finds
+        inside the bracket lies above the root, and so, far more often than not,
+        above this value."""
+        a, b = self.rho1, self.rho2
+        mid = 0.5 * (a + b)
+        za = max((z for r, z in self.safe if r == a), default=None)
+        zb = max((z for r, z in self.unsafe if r == b), default=None)
+        if za is None or zb is None or not za + self.margin < 0 < zb + self.margin:
+            return mid
+        return min(mid, a - (za + self.margin) * (b - a) / (zb - za))
+
     @property
     def upper_certified(self) -> float:
         return math.inf if self.witness is None else self.witness.displacement()
 
+
+#: the secant search probes below ρ^U before evaluating it while the secant through the answers
+#: below puts the root under this fraction of ρ^U
+DEFER_UPPER = 0.8
 
 #: how many times the cold re-check may refute the final ρ1 before Algorithm 2 gives up
 MAX_RECHECKS = 6
@@ -315,7 +433,8 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
                    recheck_boost: int = 3, recheck_upper: bool = True,
                    tol: Tolerances = DEFAULT, progress: bool = False,
-                   margin: float = 0.0) -> Problem2Result:
+                   margin: float = 0.0, n_starts_probe: int | None = None,
+                   prior: list | None = None) -> Problem2Result:
     """Algorithm 2: ρ^S for a given κ.
 
     Parameters
@@ -355,6 +474,18 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         placement keeps ζ* ≤ −δ (δ = 0, the default, is the paper's ρ^S). A radius is
         refuted by a verified placement whose ζ exceeds −δ (its twist and placement
         re-check in numpy). Not available with ``root="certified"``.
+    n_starts_probe : int, optional
+        Cold starts of a probe of the secant search at a radius within
+        :data:`PROBE_NEAR` of an evaluated one (whose worst twist is a warm start);
+        None (default): the full cold set. Probes only steer the search: the
+        final ρ1 is re-checked with the boosted cold set *and* every start of the
+        full cold set not yet run there, and any witness a probe finds is kept.
+    prior : list of Problem1Result, optional
+        Algorithm-1 results of this problem and κ from an earlier run (the
+        batch's growing ρ^U): those at radii ≤ ρ^U join the bracket, all of
+        them give warm twists and seed placements, and ρ = 0 is not evaluated
+        again when among them. ``evaluations`` counts only the new runs;
+        ``results`` holds the prior ones too.
 
     Returns
     -------
@@ -385,12 +516,27 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                          f"{ru_regular:.6g} of the contact surfaces")
     if not math.isfinite(rho_upper):
         raise InputError("rho_upper", "must be finite")
+    if n_starts_probe is not None and (not isinstance(n_starts_probe, (int, np.integer))
+                                       or n_starts_probe < 1):
+        raise InputError("n_starts_probe", f"must be an integer >= 1, got {n_starts_probe!r}")
+    prior = list(prior or [])
+    for r in prior:
+        if not isinstance(r, Problem1Result) or r.kappa != kappa or r.method != method or \
+                (r.problem is not None and r.problem is not problem):
+            raise InputError("prior", "must be Algorithm-1 results of this problem, kappa and "
+                             "method")
     t0 = time.perf_counter()
-    f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress)
+    f = _ZetaOfRho(problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress,
+                   n_starts_probe, prior)
     say(f"Algorithm 2 ({root}, kappa = {kappa:g}, rho^U = {rho_upper:g}, eps = {eps_rho:g})",
               progress)
     br = _Bracket(rho_upper, margin)
-    r0 = f(0.0)
+    r0 = next((r for r in prior if r.rho == 0), None)
+    if r0 is None:
+        r0 = f(0.0)
+    for r in prior:
+        if r.rho <= rho_upper and r is not r0:
+            br.add(r)
     br.add(r0)
     common = dict(rho_upper=rho_upper, eps_rho=eps_rho, kappa=kappa, method=method, margin=margin)
     iterations: list = []
@@ -402,7 +548,7 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         rho1, rho2 = bracket if bracket is not None else (br.rho1, br.rho2)
         return Problem2Result(min(rho_s, upper), iterations, zeta0=r0.zeta_star,
                               zeta_upper=zeta_upper, status=status, rho1=rho1, rho2=rho2,
-                              time=time.perf_counter() - t0, evaluations=len(f.results),
+                              time=time.perf_counter() - t0, evaluations=f.evaluations,
                               witness=br.witness, results=f.results, rho_s_upper_certified=upper,
                               rho_s_lower_certified=lower, undecided_from=br.undecided_from,
                               rechecks=rechecks, recheck_iterations=recheck_rows, **common)
@@ -414,20 +560,10 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         return result(0.0, status, math.nan, bracket=(0.0, 0.0))
     if rho_upper == 0:
         return result(0.0, "force-closure up to rho^U", r0.zeta_star, bracket=(0.0, 0.0))
-    rU = f(rho_upper)
-    br.add(rU)
-    if br.is_safe(rU):
-        zU = rU.zeta_star
-        if recheck_boost >= 1 and recheck_upper:
-            rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
-            br.add(rc)
-            zU = max(zU, rc.zeta_star)
-        if br.rho2 >= rho_upper and not br.unsafe:
-            return result(rho_upper, "force-closure up to rho^U", zU,
-                          bracket=(rho_upper, rho_upper))
     loop = 0
     misses = 0
     rechecks = 0
+    stale = [0, 0]      # probes in a row that moved neither ρ1 nor ρ2 (for the Illinois step)
 
     def run(rho, phase="search", **kw):
         nonlocal loop
@@ -437,6 +573,9 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         rho1, rho2 = br.rho1, br.rho2
         res = f(rho, **kw)
         br.add(res)
+        if phase == "search":
+            stale[0] = 0 if br.rho1 != rho1 else stale[0] + 1
+            stale[1] = 0 if br.rho2 != rho2 else stale[1] + 1
         row = {"loop": loop if phase == "search" else len(rows) + 1, "rho1": rho1,
                "rho2": rho2, "rho": rho, "zeta_star": res.zeta_star, "verdict": str(res.verdict)}
         if margin > 0:
@@ -444,42 +583,54 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         rows.append(row)
         return res
 
+    w = 0.45 * eps_rho
+    if root == "secant":
+        # answers from below ρ^U at hand (a smaller ρ^U's run): while their secant puts the
+        # root well inside, probe there first; ρ^U is evaluated only if no probe is unsafe
+        s = br.extrapolate(r0.zeta_star)
+        while s is not None and s < DEFER_UPPER * rho_upper and len(br.left()) >= 2:
+            rho = max(s - w, br.rho1 + 2 * w)
+            if rho >= rho_upper - 2 * w:
+                break
+            if not br.is_safe(run(rho, probe=True)):
+                break
+            s = br.extrapolate(r0.zeta_star)
+    rU = None if br.unsafe else f(rho_upper)
+    if rU is not None:
+        br.add(rU)
+    if rU is not None and br.is_safe(rU):
+        zU = rU.zeta_star
+        if recheck_boost >= 1 and recheck_upper:
+            rc = f(rho_upper, boost=recheck_boost, seed_offset=7919)
+            br.add(rc)
+            zU = max(zU, rc.zeta_star)
+        if br.rho2 >= rho_upper and not br.unsafe:
+            return result(rho_upper, "force-closure up to rho^U", zU,
+                          bracket=(rho_upper, rho_upper))
+
     while True:
         while br.rho2 - br.rho1 > eps_rho:
             rho1, rho2 = br.rho1, br.rho2
             if root == "bisection":
                 run(0.5 * (rho1 + rho2))
                 continue
-            # secant through the two largest radii known to be force-closure (ζ* is smooth
-            # there), else false position across the bracket; then probe s ± 0.45 ε
-            left = br.left() or [(0.0, r0.zeta_star)]
-            z2 = br.z2()
-            if len(left) >= 2 and misses < 2:
-                (ra, za), (rb, zb) = left[-2], left[-1]
-                s = rb - zb * (rb - ra) / (zb - za) if zb != za else 0.5 * (rho1 + rho2)
-            elif misses < 2 and z2 > left[-1][1]:
-                s = rho1 - left[-1][1] * (rho2 - rho1) / (z2 - left[-1][1])
+            # one probe at a time, placed by the estimate of the root (re-estimated after each
+            # answer): 0.45 ε below it, so that the next probe, 0.9 ε above, closes the
+            # bracket; a probe within 0.9 ε of an end of the bracket sits exactly 0.9 ε from
+            # it (its answer either way leaves a bracket of width ≤ ε or moves that end).
+            # Two misses in a row (the answer on the other side of the estimate) or no
+            # estimate: a bisection step
+            s = br.estimate(r0.zeta_star, tuple(stale)) if misses < 2 else None
+            if s is None:
+                rho, misses = 0.5 * (rho1 + rho2), 0
+            elif rho2 - rho1 <= 4 * w:
+                rho = rho1 + 2 * w if s - rho1 <= rho2 - s else rho2 - 2 * w
             else:
-                s = 0.5 * (rho1 + rho2)
-            if not math.isfinite(s):
-                s = 0.5 * (rho1 + rho2)
-            w = 0.45 * eps_rho
-            lo = min(max(s - w, rho1 + 0.05 * eps_rho), rho2 - 2 * w)
-            probes = [0.5 * (rho1 + rho2)] if misses >= 2 else [lo, lo + 2 * w]
-            sides = set()
-            for rho in probes:
-                if not br.rho1 < rho < br.rho2:
-                    continue
-                res = run(rho)
-                if br.is_safe(res):
-                    sides.add("left")
-                else:
-                    sides.add("right")
-                    break
-            if not sides:  # both probes fell outside the (moved) bracket
-                run(0.5 * (br.rho1 + br.rho2))
-                continue
-            misses = 0 if (len(sides) == 2 or len(probes) == 1) else misses + 1
+                rho = min(max(s - w, rho1 + 2 * w), rho2 - 2 * w)
+            res = run(rho, probe=True)
+            if s is not None:
+                hit = br.is_safe(res) == (rho <= s)
+                misses = 0 if hit or br.rho2 - br.rho1 <= eps_rho else misses + 1
         # the final ρ1: a cold search with more starts and another seed must agree
         rho1 = br.rho1
         if rho1 <= 0 or rechecks >= MAX_RECHECKS or recheck_boost < 1:
@@ -489,7 +640,9 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
             break
         rechecks += 1
     status = root if br.rho2 - br.rho1 <= eps_rho else "recheck limit"
-    return result(0.5 * (br.rho1 + br.rho2), status, rU.zeta_star, rechecks)
+    rho_s = br.crossing() if root == "secant" else 0.5 * (br.rho1 + br.rho2)
+    return result(rho_s, status, math.nan if rU is None else rU.zeta_star,
+                  rechecks)
 
 
 # ---------------------------------------------------------------------------
