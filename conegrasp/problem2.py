@@ -209,11 +209,14 @@ class _ZetaOfRho:
     placement that lies in the current regions (:class:`~conegrasp.problem1.local.Seed`),
     so a witness is never lost at a larger radius.
 
-    A *probe* of the root search (``probe=True``) runs only the first
-    ``n_starts_probe`` of those cold starts when an earlier radius lies within
-    :data:`PROBE_NEAR` of it (its worst twist is then among the warm starts); its
-    answer only steers the search, since the final ρ1 is re-checked with the
-    boosted cold set plus every cold start of the plain check not yet run at it.
+    *Quick steering* (``n_starts_probe`` set, as the batch does): a probe of the
+    root search (``probe=True``) runs only the first ``n_starts_probe`` of those
+    cold starts when an earlier radius lies within :data:`PROBE_NEAR` of it (its
+    worst twist is then among the warm starts), and no evaluation but the
+    re-checks runs the NLP polish (on mesh regions it seldom moves ζ*). Such
+    answers only steer the search: the final ρ1 is re-checked, polished, with the
+    boosted cold set plus every cold start of the plain check not yet run at it,
+    and any witness found anywhere is verified and kept.
     """
 
     def __init__(self, problem, kappa, method, rng, tol, n_starts, n_starts_warm, progress,
@@ -258,6 +261,8 @@ class _ZetaOfRho:
         seeds = [Seed.of(r) for r in self.results
                  if r.rho <= rho or r.verdict is Verdict.NOT_FORCE_CLOSURE]
         n = self.n_starts
+        # quick steering (n_starts_probe set): only the re-checks run the NLP polish
+        polish = boost > 1 or self.n_starts_probe is None
         local = self.method in ("decoupled", "nlp")
         if boost > 1:
             n = boost * self.plain_starts
@@ -271,7 +276,7 @@ class _ZetaOfRho:
             n = self.n_starts_probe
         res = solve_problem1(self.problem, self.kappa, rho, method=self.method, n_starts=n,
                              rng=self.seed + seed_offset, warm=warm, seeds=seeds, tol=self.tol,
-                             nominal=self.nominal)
+                             nominal=self.nominal, polish=polish)
         if seed_offset == 0 and boost == 1:
             self.cold_run[rho] = max(self.cold_run.get(rho, 0), n or self.plain_starts)
         self.results.append(res)
@@ -282,7 +287,7 @@ class _ZetaOfRho:
 
 #: a probe of the root search runs fewer cold starts when an earlier radius lies within this
 #: fraction of it (see :class:`_ZetaOfRho`)
-PROBE_NEAR = 0.1
+PROBE_NEAR = 0.5
 
 
 class _Bracket:
@@ -475,9 +480,10 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         refuted by a verified placement whose ζ exceeds −δ (its twist and placement
         re-check in numpy). Not available with ``root="certified"``.
     n_starts_probe : int, optional
-        Cold starts of a probe of the secant search at a radius within
-        :data:`PROBE_NEAR` of an evaluated one (whose worst twist is a warm start);
-        None (default): the full cold set. Probes only steer the search: the
+        Quick steering: cold starts of a probe of the secant search at a radius
+        within :data:`PROBE_NEAR` of an evaluated one (whose worst twist is a warm
+        start); and only the re-checks run the NLP polish. None (default): every
+        evaluation is a full one. These answers only steer the search: the
         final ρ1 is re-checked with the boosted cold set *and* every start of the
         full cold set not yet run there, and any witness a probe finds is kept.
     prior : list of Problem1Result, optional

@@ -53,12 +53,13 @@ def _nlp(problem, kappa, rho, **kw):
     return solve_local(problem, kappa, rho, method="nlp", **kw)
 
 
-def _sample(problem, kappa, rho, *, n_starts=None, time_limit=None, nominal=None, **kw):
+def _sample(problem, kappa, rho, *, n_starts=None, time_limit=None, nominal=None, polish=True,
+            **kw):
     return solve_problem1_sample(problem, kappa, rho, nominal=nominal, **kw)
 
 
 def _global(problem, kappa, rho, *, n_starts=None, warm=None, seeds=None, time_limit=None,
-            nominal=None, zeta_bracket=False, **kw):
+            nominal=None, zeta_bracket=False, polish=True, **kw):
     # SCIP searches the whole regions: starts, warm twists and seeds have no role there
     return solve_problem1_global(problem, kappa, rho, time_limit=DEFAULT_TIME_LIMIT
                                  if time_limit is None else time_limit, **kw)
@@ -75,7 +76,7 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
                    warm: list | None = None, seeds: list | None = None,
                    tol: Tolerances = DEFAULT, progress: bool = False,
                    time_limit: float | None = None, nominal: OracleResult | None = None,
-                   zeta_bracket: bool = False) -> Problem1Result:
+                   zeta_bracket: bool = False, polish: bool = True) -> Problem1Result:
     """Algorithm 1: is the grasp force-closure for every placement within ρ?
 
     Parameters
@@ -111,6 +112,10 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         With every contact fixed (ρ = 0) and a force-closure answer, tighten ``zeta_upper``
         to a certified bracket of ζ* (:func:`conegrasp.oracle.zeta_star_bracket`, up to
         about 2 s; ``extra["zeta_bracket"]`` says how tight). ``conegrasp check`` sets it.
+    polish : bool
+        ``decoupled`` only: polish the best start by the joint NLP (default). False
+        skips it, for a quick answer that only steers a search (the probes of
+        Algorithm 2's secant search; a witness found is verified all the same).
 
     Returns
     -------
@@ -127,4 +132,4 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
     return METHODS[method](problem, kappa, rho, n_starts=n_starts, rng=rng, warm=warm,
                            seeds=seeds, tol=tol, progress=progress, time_limit=time_limit,
-                           nominal=nominal, zeta_bracket=zeta_bracket)
+                           nominal=nominal, zeta_bracket=zeta_bracket, polish=bool(polish))

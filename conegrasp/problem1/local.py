@@ -229,7 +229,8 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
 def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: str = "decoupled",
                 n_starts: int | None = None, rng=0, warm: list | None = None,
                 seeds: list | None = None, tol: Tolerances = DEFAULT, progress: bool = False,
-                nominal: OracleResult | None = None, zeta_bracket: bool = False, **_ignored):
+                nominal: OracleResult | None = None, zeta_bracket: bool = False,
+                polish: bool = True, **_ignored):
     """Algorithm 1 by a local method (``decoupled`` or ``nlp``), multistart, confirmed by
     :func:`~conegrasp.problem1.result.confirm`. Arguments as
     :func:`conegrasp.problem1.solve_problem1` (already validated there)."""
@@ -257,7 +258,7 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
                   progress)
     u, ps, z = best
     movable = [rg for rg in regions if rg.dim and rg.rho > 0]
-    if method == "decoupled" and movable:
+    if method == "decoupled" and movable and polish:
         # joint polish of the best point (a KKT point of (40)); kept only if it improves.
         # With every contact fixed (ρ = 0) there is nothing to place: the twist ascent of
         # the starts is the oracle's, converged to 1e-13 of the grasp's size
