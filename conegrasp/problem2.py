@@ -17,8 +17,11 @@ answer counts on the unsafe side, like a not-force-closure one. Each
 evaluation of Algorithm 1 runs the same cold starts as a plain ``check`` with
 the worst twists of the nearest radii *added*, and re-evaluates every
 placement found at smaller radii (regions are nested in ρ), so a verified
-witness is never lost at a larger radius. The final ρ1 is re-checked by a
-cold search with more starts; ``rho_s_upper_certified`` is the smallest
+witness is never lost at a larger radius (with ``n_starts_probe``, the batch's
+quick steering, a probe next to an evaluated radius runs fewer cold starts and
+no NLP polish: its answer only steers). The final ρ1 is re-checked by a cold
+search with more starts and another seed, polished, plus every start of the
+plain check not yet run there; ``rho_s_upper_certified`` is the smallest
 displacement of a verified not-force-closure placement, and ρ^S never exceeds it.
 
 :func:`solve_problem3` runs Algorithm 2 over a list of κ, including κ = inf

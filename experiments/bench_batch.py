@@ -121,7 +121,8 @@ def rho_section(folder, h5, fc):
     print(f"[2] rho^S (batch: secant, growing rho^U), {len(times)} grasps: "
           f"median {statistics.median(times):.3f} s, max {max(times):.3f} s; "
           f"rho_s median {statistics.median(x['rho_s'] for x in rows):.3e} m; "
-          f"CPU {cpu / max(1, len(rows)):.2f} s per grasp (mean)")
+          f"CPU {cpu / max(1, len(rows)):.2f} s per grasp (mean); Algorithm-1 runs per grasp "
+          f"median {statistics.median(x['rho_s_evaluations'] for x in rows):g}")
     # the library's Algorithm-2 defaults on the same problems
     from conegrasp.batch import load_object
     from conegrasp.cones.models import Contact
