@@ -6,8 +6,10 @@ ends of the x and y axes. Each case writes the mesh (STL) and a grasp file to
 a temporary directory and runs the command in-process
 (``conegrasp.cli.main(["check", FILE, "--rho", R, "--json"])``, progress to a buffer),
 so the time includes reading and validating the mesh, snapping, region
-extraction and Algorithm 1 — everything but the Python start-up. Each case is
-run ``--repeat`` times and the best time is kept.
+extraction and Algorithm 1 — everything but the Python start-up. The four
+cases take turns in each of ``--repeat`` rounds and the best wall-clock and
+CPU times of each are kept (CPU time, the process's own, is the steadier
+measure on a shared machine: time other tenants take is not counted).
 
 Prints the times and the two ratios the issue asks for:
 81,920 / 1,280 faces (face normals) and smooth / face normals (81,920 faces).
@@ -21,6 +23,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import pathlib
 import sys
 import tempfile
@@ -55,17 +58,20 @@ def write_case(root: pathlib.Path, subdivisions: int, normals: str) -> pathlib.P
     return path
 
 
-def run_check(path: pathlib.Path, rho: float) -> tuple[float, dict]:
+def run_check(path: pathlib.Path, rho: float, cpu: bool = False):
+    """(wall seconds, JSON answer) of one in-process ``check``; with ``cpu`` also the CPU
+    seconds of this process, (wall, cpu, answer)."""
     from conegrasp.cli import main
 
     buf, err = io.StringIO(), io.StringIO()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
         rc = main(["check", str(path), "--rho", str(rho), "--json"])
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     if rc != 0:
         raise SystemExit(f"{path.name}: exit {rc}: {err.getvalue().strip()}")
-    return dt, json.loads(buf.getvalue())
+    out = json.loads(buf.getvalue())
+    return (dt, dc, out) if cpu else (dt, out)
 
 
 def main(argv=None) -> int:
@@ -73,26 +79,27 @@ def main(argv=None) -> int:
     ap.add_argument("--rho", type=float, default=2.0)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args(argv)
-    times = {}
+    cases = [(sub, normals) for sub in (3, 6) for normals in ("faces", "smooth")]
+    wall, cpu, answer = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         root = pathlib.Path(tmp)
-        for sub in (3, 6):
-            for normals in ("faces", "smooth"):
-                path = write_case(root, sub, normals)
-                best, out = float("inf"), None
-                for _ in range(args.repeat):
-                    dt, out = run_check(path, args.rho)
-                    best = min(best, dt)
-                F = 20 * 4 ** sub
-                times[(F, normals)] = best
-                print(f"{F:>6} faces  normals={normals:<6}  check --rho {args.rho:g}: {best:7.2f} s"
-                      f"   zeta* = {out['zeta_star']:+.5e}  verdict = {out['verdict']}", flush=True)
-    r_size = times[(81920, "faces")] / times[(1280, "faces")]
-    r_smooth = times[(81920, "smooth")] / times[(81920, "faces")]
-    print(f"ratio 81,920 / 1,280 faces (face normals): {r_size:.2f}  (target <= 2.5)")
-    print(f"ratio smooth / face normals (81,920 faces): {r_smooth:.2f}  (target <= 2.5)")
-    print(f"ratio 81,920 / 1,280 faces (smooth normals): "
-          f"{times[(81920, 'smooth')] / times[(1280, 'smooth')]:.2f}")
+        paths = {c: write_case(root, *c) for c in cases}
+        # the cases take turns in every round, so that a slow spell of a shared machine
+        # falls on all of them; the best of the rounds is kept, wall-clock and CPU
+        for _ in range(args.repeat):
+            for c in cases:
+                dt, dc, answer[c] = run_check(paths[c], args.rho, cpu=True)
+                wall[c], cpu[c] = min(wall.get(c, math.inf), dt), min(cpu.get(c, math.inf), dc)
+    for sub, normals in cases:
+        out = answer[(sub, normals)]
+        print(f"{20 * 4 ** sub:>6} faces  normals={normals:<6}  check --rho {args.rho:g}: "
+              f"{wall[(sub, normals)]:7.2f} s wall, {cpu[(sub, normals)]:7.2f} s CPU"
+              f"   zeta* = {out['zeta_star']:+.5e}  verdict = {out['verdict']}", flush=True)
+    for name, t in (("wall-clock", wall), ("CPU", cpu)):
+        print(f"{name}: ratio 81,920 / 1,280 faces (face normals): "
+              f"{t[(6, 'faces')] / t[(3, 'faces')]:.2f}  (target <= 2.5); ratio smooth / face "
+              f"normals (81,920 faces): {t[(6, 'smooth')] / t[(6, 'faces')]:.2f}  (target <= 2.5); "
+              f"81,920 / 1,280 with smooth normals: {t[(6, 'smooth')] / t[(3, 'smooth')]:.2f}")
     return 0
 
 
