@@ -267,11 +267,16 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
     owner = np.repeat(np.arange(n, dtype=np.int64), count)
     k = np.arange(owner.size, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
     sy, sz = span[owner, 1], span[owner, 2]
-    c = i0[owner] + np.stack([k // (sy * sz), (k // sz) % sy, k % sz], axis=1)
+    off = np.stack([k // (sy * sz), (k // sz) % sy, k % sz], axis=1)   # cell − i0 of the owner
+    c = i0[owner] + off
     dims = i1.max(axis=0) + 1
     keys = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+    # bit j: this cell is the owner's lowest along axis j. Two boxes share the cells of the
+    # intersection of their ranges; the lowest of those is, on each axis, the larger of the two
+    # lowest, so a pair is kept in the one shared cell where every axis is some owner's lowest
+    low = ((off[:, 0] == 0) | ((off[:, 1] == 0) << 1) | ((off[:, 2] == 0) << 2)).astype(np.uint8)
     order = np.lexsort((owner, keys))
-    keys, owner = keys[order], owner[order]
+    keys, owner, low = keys[order], owner[order], low[order]
     # all pairs within each run of equal keys: entry p pairs with p+1 .. end of its run
     start = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
     size = np.diff(np.concatenate([start, [len(keys)]]))
@@ -284,10 +289,8 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
     first = np.repeat(p, partners)
     second = first + 1 + (np.arange(total, dtype=np.int64)
                           - np.repeat(np.cumsum(partners) - partners, partners))
-    a, b = owner[first], owner[second]          # a < b: owners ascend within a run
-    code = np.sort(a * n + b)
-    code = code[np.concatenate([[True], code[1:] != code[:-1]])]
-    a, b = code // n, code % n
+    once = (low[first] | low[second]) == 7
+    a, b = owner[first[once]], owner[second[once]]   # a < b: owners ascend within a run
     if faces is not None:
         F = np.asarray(faces, np.int32)
         Fa, Fb = F[a], F[b]
