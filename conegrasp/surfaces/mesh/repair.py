@@ -182,7 +182,7 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     m = mesh.copy()
     if len(m.faces) == 0:
         raise InputError(where, "mesh has no faces")
-    used = np.unique(m.faces)
+    used = np.flatnonzero(np.bincount(np.asarray(m.faces).ravel(), minlength=len(m.vertices)))
     if not np.all(np.isfinite(m.vertices[used])):
         raise InputError(where, "mesh has non-finite vertex coordinates")
     diag = float(np.linalg.norm(np.ptp(m.vertices[used], axis=0)))

@@ -127,8 +127,8 @@ class MeshSurface(Surface):
         self.snap_tol = SNAP_TOLERANCE_REL * self.diag if snap_tol is None else float(snap_tol)
         self.triangles = np.asarray(mesh.triangles, float)            # (F, 3, 3)
         self.face_centroids = self.triangles.mean(axis=1)             # (F, 3)
-        self.face_radii = np.max(np.linalg.norm(self.triangles - self.face_centroids[:, None, :],
-                                                axis=2), axis=1)      # (F,)
+        rel = self.triangles - self.face_centroids[:, None, :]
+        self.face_radii = np.sqrt(np.max(np.einsum("fvx,fvx->fv", rel, rel), axis=1))  # (F,)
         self.inward = -np.asarray(mesh.face_normals, float)           # (F, 3)
         adj = np.asarray(mesh.face_adjacency, int)                    # (A, 2)
         self.adj = adj
@@ -139,7 +139,11 @@ class MeshSurface(Surface):
                                                      - V[self.adj_edges[:, 1]], axis=1),
                                       initial=0.0))
         self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
-        defect = np.asarray(mesh.vertex_defects, float)
+        # 2π minus the angle sum at each vertex (trimesh's vertex_defects, without its sparse
+        # matrix)
+        defect = 2.0 * math.pi - np.bincount(np.asarray(mesh.faces).ravel(),
+                                             weights=np.asarray(mesh.face_angles).ravel(),
+                                             minlength=len(mesh.vertices))
         sv = np.zeros(len(mesh.vertices), bool)
         sv[self.adj_edges[self.sharp].ravel()] = True
         sv |= np.abs(defect) > math.radians(VERTEX_DEFECT_DEG)
