@@ -22,7 +22,7 @@ from conegrasp.grasp import Grasp
 from conegrasp.uncertain import UncertainGrasp
 from conegrasp.problem2 import critical_kappa
 
-from _acronym import MU, box_cases, hand_pose, rot_y, write_box
+from _acronym import box_cases, hand_pose, rot_y, write_box
 
 ROOT = Path(__file__).resolve().parents[1]
 
