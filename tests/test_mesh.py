@@ -655,3 +655,30 @@ def test_smooth_polish_fast_path_never_below_slsqp(ctype, monkeypatch):
             gains.append(z_fast - z_slsqp)
     gains = np.array(gains)
     assert len(gains) >= 100 and gains.min() >= -1e-7, gains.min()
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
+@pytest.mark.parametrize("normals", ["faces", "smooth"])
+def test_best_placement_invariant_under_similarity(ctype, normals):
+    # the exact inner maximisation (face bounds, split bounds, boundary polish) works in each
+    # face's own frame: a rotated, translated and scaled copy of the mesh, with the twist and
+    # μ_s carried along, gives the same maximum times the scale
+    m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    m.apply_scale((40.0, 30.0, 20.0))
+    rng = np.random.default_rng(16)
+    R = trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3]
+    t, s = np.array([12.0, -7.0, 3.0]), 2.5
+    T = np.eye(4); T[:3, :3] = s * R; T[:3, 3] = t
+    moved = m.copy(); moved.apply_transform(T)
+    a = MeshSurface(m, normals=normals, sharp_angle=60.0)
+    b = MeshSurface(moved, normals=normals, sharp_angle=60.0)
+    c0 = a.closest_face(np.array([40.0, 4.0, 3.0]))[0]
+    ra, rb = a.region(c0, 9.0), b.region(s * R @ c0 + t, s * 9.0)
+    for _ in range(4):
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        eps, phi = u[:3], u[3:]
+        # δ'(s R r + t) = s R δ(r) for ε' = s R ε − R φ × t, φ' = R φ
+        u2 = np.concatenate([s * R @ eps - np.cross(R @ phi, t), R @ phi])
+        za = ra.best_placement(u, ctype, 0.4, 0.3)[1]
+        zb = rb.best_placement(u2, ctype, 0.4, 0.3 * s)[1]
+        assert zb == pytest.approx(s * za, rel=1e-7, abs=1e-9), (za, zb / s)
