@@ -135,6 +135,8 @@ class MeshSurface(Surface):
         self.adj_edges = np.asarray(mesh.face_adjacency_edges, int)   # (A, 2)
         self.adj_angles = np.asarray(mesh.face_adjacency_angles, float)
         V = np.asarray(mesh.vertices, float)
+        self._V, self._F = V, np.asarray(mesh.faces)     # plain arrays for the per-contact work
+        self._vertex_tree = None
         self._edge_max = float(np.max(np.linalg.norm(V[self.adj_edges[:, 0]]
                                                      - V[self.adj_edges[:, 1]], axis=1),
                                       initial=0.0))
@@ -271,8 +273,11 @@ class MeshSurface(Surface):
         """
         if not math.isfinite(limit) or limit + self._edge_max >= 0.25 * self.diag:
             return np.arange(len(self.adj_edges))
-        near = np.zeros(len(self.mesh.vertices), bool)
-        near[self.mesh.kdtree.query_ball_point(center, limit + self._edge_max)] = True
+        if self._vertex_tree is None:      # our own (trimesh's cached one re-hashes the mesh
+            from scipy.spatial import cKDTree   # on every access)
+            self._vertex_tree = cKDTree(self._V)
+        near = np.zeros(len(self._V), bool)
+        near[self._vertex_tree.query_ball_point(center, limit + self._edge_max)] = True
         return np.flatnonzero(near[self.adj_edges[:, 0]] | near[self.adj_edges[:, 1]])
 
     def _reach(self, center, start_face: int, limit: float, cross_sharp: bool):
@@ -285,12 +290,12 @@ class MeshSurface(Surface):
             Smallest radius at which the region reaches a singular point
             (inf if none within ``limit``) and a description of it.
         """
-        V = self.mesh.vertices
+        V = self._V
         E = self.adj_edges
         rows = self._edges_near(center, limit)
         d_edge = np.full(len(E), math.inf)        # beyond the limit: never entered
         d_edge[rows] = point_segment_distance(center, V[E[rows, 0]], V[E[rows, 1]])
-        faces = self.mesh.faces
+        faces = self._F
         best_sing = (math.inf, {})
         reach = {}
         heap = [(0.0, start_face)]
