@@ -52,7 +52,7 @@ import trimesh
 
 from ...cones.margin import cone_law_partials, margin_grad
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
-from ...numerics import cross, skew
+from ...numerics import cross
 from ..base import Region
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
@@ -114,6 +114,47 @@ def _split_weights(n: int) -> np.ndarray:
 
 
 _SPLIT = _split_weights(SMOOTH_BOUND_SPLIT)
+
+
+def _flat_supergradient(ctype: ContactType, mu: float, mu_s: float, phi, delta, n, D):
+    """ζ_i with the fixed normals n at movements δ, and a supergradient in the in-face
+    coordinates p2 (``D`` = dδ/dp2, shape (..., 2, 3)); leading axes broadcast.
+
+    With a fixed normal n, d_s = nᵀφ does not depend on p2, ∂d_n/∂p2 = Dᵀn and
+    ∂d_t/∂p2 = Dᵀ(δ − d_n n)/d_t, so ∂ζ/∂p2 = ∂d_n/∂p2 + (∂ζ/∂d_t) ∂d_t/∂p2
+    (:func:`~conegrasp.cones.margin.cone_law_partials`). At d_t = 0 the second
+    term is dropped (0 is a supergradient of −μ d_t there).
+
+    Returns
+    -------
+    zeta, g, d_n, d_t
+    """
+    dn = np.einsum("...j,...j->...", delta, n)
+    tv = delta - dn[..., None] * n                                           # tangential δ
+    dt = np.linalg.norm(tv, axis=-1)
+    zeta, dz_dt, _ = cone_law_partials(TYPE_CODES[ctype], dn, dt, n @ phi, mu, mu_s)
+    w = np.where(dt > 0, dz_dt / np.where(dt > 0, dt, 1.0), 0.0)           # ∂ζ/∂d_t / d_t
+    g = np.einsum("...kj,...j->...k", D, n) + w[..., None] * np.einsum("...kj,...j->...k", D, tv)
+    return zeta, g, dn, dt
+
+
+def _normal_change(ctype: ContactType, mu: float, mu_s: float, dn, dt, dnorm, reach,
+                   phi_norm: float, e):
+    """Upper bound of how much ζ_i changes on a piece when its normal moves from a
+    reference n to any n' with ‖n' − n‖ ≤ e.
+
+    Every cone law is ζ_i = d_n − h(d_t, d_s) with h Lipschitz (μ in d_t, μ_s in
+    d_s), so the change is at most
+    |Δd_n| + μ|Δd_t| + μ_s|Δd_s| ≤ (|d_n| e/2 + d_t) e + μ ‖δ‖ e + μ_s ‖φ‖ e
+    (|δ·Δn| = |d_n (n·n' − 1) + t·n'|, 1 − n·n' = e²/2, |t·n'| ≤ d_t e; the two
+    tangent projectors differ by sin θ ≤ e in norm). ``dn``, ``dt`` and ``dnorm``
+    (‖δ‖) are taken at one point of the piece; ``reach`` = ‖φ‖ × the piece's
+    distance from it bounds how much each of them moves over the piece.
+    """
+    lip = (np.abs(dn) + reach) * 0.5 * e + (dt + reach)
+    if ctype is not ContactType.FPC:
+        lip = lip + mu * (dnorm + reach) + (mu_s * phi_norm if ctype.is_soft else 0.0)
+    return lip * e
 
 
 class MeshRegion(Region):
@@ -406,25 +447,15 @@ class MeshRegion(Region):
         use_tri = bound_tri < bound_disc
         bound = np.where(use_tri, bound_tri, bound_disc)
         if self.smooth if smooth is None else smooth:
-            # Every cone law is ζ_i = d_n − h(d_t, d_s) with h Lipschitz (μ in d_t, μ_s in d_s),
-            # so moving the normal from the flat n to the smooth n' (e = ‖n' − n‖ ≤ normal_dev,
-            # δ = d_n n + t) changes ζ_i by at most
-            #   |Δd_n| + μ|Δd_t| + μ_s|Δd_s| ≤ (|d_n| e/2 + d_t) e + μ ‖δ‖ e + μ_s ‖φ‖ e
-            # (|δ·Δn| = |d_n (n·n' − 1) + t·n'|, 1 − n·n' = e²/2, |t·n'| ≤ d_t e; the two
-            # tangent projectors differ by sin θ ≤ e in norm), with |d_n|, d_t and ‖δ‖ bounded
-            # on the piece by their values at x0 plus ‖φ‖·(distance from x0)
+            # the smooth normal n' of a face is within normal_dev of its flat normal
+            # (_normal_change), with d_n, d_t, ‖δ‖ taken where the bound was linearised
             R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
-            e = self.normal_dev
             d0 = np.where(use_tri[:, None], d_t, d_c)
             reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
             dn0 = np.einsum("ij,ij->i", d0, self.normals)
             dt0 = np.linalg.norm(d0 - dn0[:, None] * self.normals, axis=1)
-            dn_max, dt_max = np.abs(dn0) + reach, dt0 + reach
-            dmax = np.linalg.norm(d0, axis=1) + reach
-            lip = dn_max * 0.5 * e + dt_max
-            if ctype is not ContactType.FPC:
-                lip = lip + mu * dmax + (mu_s * np.linalg.norm(phi) if ctype.is_soft else 0.0)
-            bound = bound + lip * e
+            bound = bound + _normal_change(ctype, mu, mu_s, dn0, dt0, np.linalg.norm(d0, axis=1),
+                                           reach, np.linalg.norm(phi), self.normal_dev)
         return bound
 
     def _split_geometry(self):
@@ -461,47 +492,24 @@ class MeshRegion(Region):
         """
         s0, x, n, e, rel, R = self._split_geometry()
         eps, phi = u[:3], u[3:]
-        delta = eps + x @ skew(phi).T                                      # (k, m, 3)  ε + φ × x
-        D = np.einsum("yj,kjx->kxy", skew(phi), self.frames)               # (k, 2, 3) dδ/dp2
-        dn = np.einsum("kmj,kmj->km", delta, n)
-        tv = delta - dn[..., None] * n
-        dt = np.linalg.norm(tv, axis=2)
-        zeta, dz_dt, _ = cone_law_partials(TYPE_CODES[ctype], dn, dt, n @ phi, mu, mu_s)
-        w = np.where(dt > 0, dz_dt / np.where(dt > 0, dt, 1.0), 0.0)
-        g = (np.einsum("kxj,kmj->kmx", D, n)
-             + w[..., None] * np.einsum("kxj,kmj->kmx", D, tv))             # (k, m, 2)
+        delta = eps + cross(phi, x)                                        # (k, m, 3)
+        D = cross(phi, np.transpose(self.frames, (0, 2, 1)))[:, None]      # (k, 1, 2, 3)
+        zeta, g, dn, dt = _flat_supergradient(ctype, mu, mu_s, phi, delta, n, D)  # g (k, m, 2)
         lin_tri = np.max(np.einsum("kmvx,kmx->kmv", rel, g), axis=2)
         lin_disc = (-np.einsum("kmx,kmx->km", g, s0)
                     + np.linalg.norm(g, axis=2) * self.disc_radius[:, None])
-        reach = np.linalg.norm(phi) * R
-        lip = (np.abs(dn) + reach) * 0.5 * e + dt + reach
-        if ctype is not ContactType.FPC:
-            lip = lip + mu * (np.linalg.norm(delta, axis=2) + reach)
-            if ctype.is_soft:
-                lip = lip + mu_s * np.linalg.norm(phi)
-        return np.max(zeta + np.minimum(lin_tri, lin_disc) + lip * e, axis=1)
+        change = _normal_change(ctype, mu, mu_s, dn, dt, np.linalg.norm(delta, axis=2),
+                                np.linalg.norm(phi) * R, np.linalg.norm(phi), e)
+        return np.max(zeta + np.minimum(lin_tri, lin_disc) + change, axis=1)
 
     def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):
         """ζ_i with each face's flat normal at in-face points p2 (k, 2), a supergradient
-        in p2 (k, 2) and the movement δ (k, 3) there.
-
-        ζ_i comes from :func:`~conegrasp.cones.margin.cone_law_partials`; the
-        gradient is its chain rule. With the flat normal n, d_s = nᵀφ does not
-        depend on p2, ∂d_n/∂p2 = Dᵀn and ∂d_t/∂p2 = Dᵀ(δ − d_n n)/d_t, with D =
-        dδ/dp2, so ∂ζ/∂p2 = ∂d_n/∂p2 + (∂ζ/∂d_t) ∂d_t/∂p2. At d_t = 0 the second
-        term is dropped (0 is a supergradient of −μ d_t there).
-        """
+        in p2 (k, 2) (:func:`_flat_supergradient`) and the movement δ (k, 3) there."""
         eps, phi = u[:3], u[3:]
-        n = self.normals
         x = self.disc_center + np.einsum("kij,kj->ki", self.frames, p2)
         delta = eps[None, :] + cross(phi[None, :], x)                         # (k, 3)
         D = cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))    # (k, 2, 3)
-        dn = np.einsum("ij,ij->i", delta, n)
-        tv = delta - dn[:, None] * n                                              # tangential δ
-        dt = np.linalg.norm(tv, axis=1)
-        zeta, dz_dt, _ = cone_law_partials(TYPE_CODES[ctype], dn, dt, n @ phi, mu, mu_s)
-        w = np.where(dt > 0, dz_dt / np.where(dt > 0, dt, 1.0), 0.0)             # ∂ζ/∂d_t / d_t
-        g = np.einsum("ikj,ij->ik", D, n) + w[:, None] * np.einsum("ikj,ij->ik", D, tv)
+        zeta, g, _, _ = _flat_supergradient(ctype, mu, mu_s, phi, delta, self.normals, D)
         return zeta, g, delta
 
     def _into_face(self, j: int, p2, slack: float):
