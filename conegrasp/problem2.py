@@ -48,7 +48,8 @@ from .numerics import DEFAULT, Tolerances, single_blas_thread
 from .cones.margin import contact_margins
 from .problem1 import Problem1Result, Problem1Verification, Seed, nominal_oracle, solve_problem1
 from .problem1.global_ import DECISIONS, decide_sign
-from .problem1.placement import random_twist, say
+from .problem1.local import default_starts
+from .problem1.placement import cold_set, say
 from .solvers.scip_ import check_regions
 from .validate import as_positive, as_scalar
 from .verdict import Verdict
@@ -246,14 +247,13 @@ class _ZetaOfRho:
     @property
     def plain_starts(self) -> int:
         """Cold starts of a plain ``check`` (Algorithm 1's default when ``n_starts`` is None)."""
-        return self.n_starts or (8 if self.method == "decoupled" else 24)
+        return self.n_starts or default_starts(self.method)
 
     def cold_twists(self, n: int) -> list:
         """The first ``n`` cold starts of a plain check with this seed, as
         :func:`~conegrasp.problem1.placement.cold_starts` draws them."""
-        rng = np.random.default_rng(self.seed)
-        return [np.asarray(self.nominal.twist, float)] + [random_twist(self.problem.grasp, rng)
-                                                           for _ in range(n - 1)]
+        return cold_set(self.problem.grasp, n, np.random.default_rng(self.seed),
+                        self.nominal.twist)
 
     def __call__(self, rho: float, boost: int = 1, seed_offset: int = 0,
                  probe: bool = False) -> Problem1Result:

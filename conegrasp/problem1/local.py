@@ -226,6 +226,11 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     return u, ps, z, it
 
 
+def default_starts(method: str) -> int:
+    """Cold starts of Algorithm 1 by a local method when ``n_starts`` is not given."""
+    return 8 if method == "decoupled" else 24
+
+
 def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: str = "decoupled",
                 n_starts: int | None = None, rng=0, warm: list | None = None,
                 seeds: list | None = None, tol: Tolerances = DEFAULT, progress: bool = False,
@@ -240,7 +245,7 @@ def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: st
     ev = Evaluator(problem, kappa, regions)
     oracle = Oracle(tol=tol, value=False, rng=rng)
     if n_starts is None:
-        n_starts = 8 if method == "decoupled" else 24
+        n_starts = default_starts(method)
     if nominal is None:
         nominal = nominal_oracle(problem, kappa, tol)
     starts = cold_starts(ev, n_starts, rng, warm, nominal.twist)

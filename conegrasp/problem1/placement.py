@@ -53,12 +53,19 @@ def say(msg: str, enabled: bool):
         print(msg, file=sys.stderr, flush=True)
 
 
-def cold_starts(ev: Evaluator, n_starts: int, rng, warm, nominal_twist) -> list:
-    """Initial twists: the cold set (the nominal fixed-contact ζ* twist, then random
-    twists from ``rng``), with the warm twists *added* (never replacing a cold start)."""
+def cold_set(grasp: Grasp, n_starts: int, rng, nominal_twist) -> list:
+    """The cold starts: the nominal fixed-contact ζ* twist, then random twists from ``rng``
+    (:func:`random_twist`), ``n_starts`` in all (at least the nominal one)."""
     starts = [np.asarray(nominal_twist, float)]
     while len(starts) < n_starts:
-        starts.append(random_twist(ev.grasp, rng))
+        starts.append(random_twist(grasp, rng))
+    return starts
+
+
+def cold_starts(ev: Evaluator, n_starts: int, rng, warm, nominal_twist) -> list:
+    """Initial twists: the cold set (:func:`cold_set`), with the warm twists *added*
+    (never replacing a cold start)."""
+    starts = cold_set(ev.grasp, n_starts, rng, nominal_twist)
     for w in warm or []:
         w = np.asarray(w, float)
         nw = float(np.linalg.norm(w))
