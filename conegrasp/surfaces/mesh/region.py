@@ -230,8 +230,6 @@ class MeshRegion(Region):
         self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
         self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
         self._split = None
-        self._centroids = self.surface.face_centroids[self.faces]         # (k, 3)
-        self._radii = self.surface.face_radii[self.faces]                 # (k,)
 
     # -- normals -------------------------------------------------------------
 
@@ -294,7 +292,7 @@ class MeshRegion(Region):
             j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
             if ah[j] <= np.min(lb[~inside], initial=math.inf):
                 return j, q - h[j] * self.normals[j]
-        j, cp, _ = closest_on_triangles(q, self.tris, self._centroids, self._radii, lb=lb)
+        j, cp, _ = closest_on_triangles(q, self.tris, lb=lb)
         return j, cp
 
     def _pin(self, p, r, j: int):

@@ -143,9 +143,9 @@ class MeshSurface(Surface):
         self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
         # 2π minus the angle sum at each vertex (trimesh's vertex_defects, without its sparse
         # matrix)
-        defect = 2.0 * math.pi - np.bincount(np.asarray(mesh.faces).ravel(),
+        defect = 2.0 * math.pi - np.bincount(self._F.ravel(),
                                              weights=np.asarray(mesh.face_angles).ravel(),
-                                             minlength=len(mesh.vertices))
+                                             minlength=len(V))
         sv = np.zeros(len(mesh.vertices), bool)
         sv[self.adj_edges[self.sharp].ravel()] = True
         sv |= np.abs(defect) > math.radians(VERTEX_DEFECT_DEG)
@@ -267,8 +267,8 @@ class MeshSurface(Surface):
 
         A point of an edge is within the longest edge length L of one of its
         ends, so an edge with both ends farther than limit + L from center
-        stays beyond the limit; the ends near center come from the vertex
-        KD-tree (trimesh's, built once per mesh). All rows for an infinite
+        stays beyond the limit; the ends near center come from the surface's
+        vertex KD-tree (scipy's, built on first use). All rows for an infinite
         limit or a limit that reaches most of the mesh.
         """
         if not math.isfinite(limit) or limit + self._edge_max >= 0.25 * self.diag:
