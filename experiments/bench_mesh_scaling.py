@@ -58,9 +58,8 @@ def write_case(root: pathlib.Path, subdivisions: int, normals: str) -> pathlib.P
     return path
 
 
-def run_check(path: pathlib.Path, rho: float, cpu: bool = False):
-    """(wall seconds, JSON answer) of one in-process ``check``; with ``cpu`` also the CPU
-    seconds of this process, (wall, cpu, answer)."""
+def run_check(path: pathlib.Path, rho: float):
+    """(wall seconds, CPU seconds of this process, JSON answer) of one in-process ``check``."""
     from conegrasp.cli import main
 
     buf, err = io.StringIO(), io.StringIO()
@@ -70,8 +69,7 @@ def run_check(path: pathlib.Path, rho: float, cpu: bool = False):
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
     if rc != 0:
         raise SystemExit(f"{path.name}: exit {rc}: {err.getvalue().strip()}")
-    out = json.loads(buf.getvalue())
-    return (dt, dc, out) if cpu else (dt, out)
+    return dt, dc, json.loads(buf.getvalue())
 
 
 def main(argv=None) -> int:
@@ -88,7 +86,7 @@ def main(argv=None) -> int:
         # falls on all of them; the best of the rounds is kept, wall-clock and CPU
         for _ in range(args.repeat):
             for c in cases:
-                dt, dc, answer[c] = run_check(paths[c], args.rho, cpu=True)
+                dt, dc, answer[c] = run_check(paths[c], args.rho)
                 wall[c], cpu[c] = min(wall.get(c, math.inf), dt), min(cpu.get(c, math.inf), dc)
     for sub, normals in cases:
         out = answer[(sub, normals)]
