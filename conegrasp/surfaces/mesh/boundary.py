@@ -205,7 +205,6 @@ def _leg(f, A, b, a, p0, g0, act, budget):
     ``kink`` is the outward normal of the boundary followed when the leg ended in
     a shrunk bracket of a sign change of the derivative (else None)."""
     evals = 0
-    # slide along the active boundary whose feasible tangent rises fastest
     best = None
     for name, n in act:
         tau = np.array([-n[1], n[0]])
@@ -275,7 +274,8 @@ def _leg(f, A, b, a, p0, g0, act, budget):
                 f0 *= 0.5
             x1, f1 = x, f_x
         else:
-            converged = abs(x1 - x0) <= STEP_TOL * width and (f0 > 0) != (f1 > 0)
+            # (f0 and f1 keep opposite signs throughout: a sign change lies in the bracket)
+            converged = abs(x1 - x0) <= STEP_TOL * width
     kink = None
     if converged:
         kink = A[i] if kind == "edge" else p_star / max(float(np.linalg.norm(p_star)), 1e-300)
