@@ -621,8 +621,8 @@ def test_smooth_pruning_never_loses_a_face(ctype, monkeypatch):
     us = [v / np.linalg.norm(v) for v in rng.standard_normal((30, 6))]
     pruned = [rg.best_placement(u, ctype, 0.4, 0.3)[1] for u in us]
     k = len(rg.faces)
-    monkeypatch.setattr(MeshRegion, "_face_bounds",
-                        lambda self, u, c, m, ms, smooth=None: np.full(k, 2e9 if smooth is None else 1e9))
+    monkeypatch.setattr(MeshRegion, "_face_bound_parts",
+                        lambda self, u, c, m, ms, smooth: (np.full(k, 1e9), np.full(k, 1e9)))
     monkeypatch.setattr(MeshRegion, "_split_bounds", lambda self, u, c, m, ms: np.full(k, np.inf))
     full = [rg.best_placement(u, ctype, 0.4, 0.3)[1] for u in us]
     assert np.all(np.array(pruned) >= np.array(full) - 1e-12), np.array(full) - np.array(pruned)

@@ -424,7 +424,17 @@ class MeshRegion(Region):
 
     def _face_bounds(self, u, ctype: ContactType, mu: float, mu_s: float,
                      smooth: bool | None = None) -> np.ndarray:
-        """(k,) upper bounds of ζ_i(u, ·) over each face's piece (supergradient bounds).
+        """(k,) upper bounds of ζ_i(u, ·) over each face's piece: the flat bound of
+        :meth:`_face_bound_parts`, plus its normal-change term with smooth normals
+        (``smooth``: default the region's mode; False gives the flat bound)."""
+        flat, change = self._face_bound_parts(u, ctype, mu, mu_s,
+                                              self.smooth if smooth is None else smooth)
+        return flat if change is None else flat + change
+
+    def _face_bound_parts(self, u, ctype: ContactType, mu: float, mu_s: float, smooth: bool):
+        """((k,) flat bounds, (k,) normal-change terms or None): supergradient bounds of
+        ζ_i(u, ·) over each face's piece with the face's flat normal, and (``smooth``)
+        how much the smooth normal can add to them.
 
         ζ_i is concave on each face's plane, so its linearisation at any point
         of the plane bounds it above. Two bounds are taken and the smaller
@@ -444,17 +454,17 @@ class MeshRegion(Region):
         bound_tri = z_t + np.max(np.einsum("kvj,kj->kv", rel, g_t), axis=1)
         use_tri = bound_tri < bound_disc
         bound = np.where(use_tri, bound_tri, bound_disc)
-        if self.smooth if smooth is None else smooth:
-            # the smooth normal n' of a face is within normal_dev of its flat normal
-            # (_normal_change), with d_n, d_t, ‖δ‖ taken where the bound was linearised
-            R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
-            d0 = np.where(use_tri[:, None], d_t, d_c)
-            reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
-            dn0 = np.einsum("ij,ij->i", d0, self.normals)
-            dt0 = np.linalg.norm(d0 - dn0[:, None] * self.normals, axis=1)
-            bound = bound + _normal_change(ctype, mu, mu_s, dn0, dt0, np.linalg.norm(d0, axis=1),
-                                           reach, np.linalg.norm(phi), self.normal_dev)
-        return bound
+        if not smooth:
+            return bound, None
+        # the smooth normal n' of a face is within normal_dev of its flat normal
+        # (_normal_change), with d_n, d_t, ‖δ‖ taken where the bound was linearised
+        R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
+        d0 = np.where(use_tri[:, None], d_t, d_c)
+        reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
+        dn0 = np.einsum("ij,ij->i", d0, self.normals)
+        dt0 = np.linalg.norm(d0 - dn0[:, None] * self.normals, axis=1)
+        return bound, _normal_change(ctype, mu, mu_s, dn0, dt0, np.linalg.norm(d0, axis=1),
+                                     reach, np.linalg.norm(phi), self.normal_dev)
 
     def _split_geometry(self):
         """Per face and sub-triangle (:data:`SMOOTH_BOUND_SPLIT`), built on first use:
@@ -611,12 +621,11 @@ class MeshRegion(Region):
         # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
         # best bound first and skipped once the bound cannot beat the best value found.
         u = np.asarray(u, float)
-        bound = self._face_bounds(u, ctype, mu, mu_s)
+        bound, slack = self._face_bound_parts(u, ctype, mu, mu_s, self.smooth)
         if self.smooth:
-            # the smooth ζ_i differs from the flat one by at most the Lipschitz term of the
-            # bound (smooth − flat bound); the finer split bounds order and prune the faces
-            slack = bound - self._face_bounds(u, ctype, mu, mu_s, smooth=False)
-            bound = np.minimum(bound, self._split_bounds(u, ctype, mu, mu_s))
+            # the smooth ζ_i differs from the flat one by at most the normal-change term
+            # (slack); the finer split bounds order and prune the faces
+            bound = np.minimum(bound + slack, self._split_bounds(u, ctype, mu, mu_s))
         for j in np.argsort(-bound):
             if self.disc_radius[j] <= 0:
                 continue
