@@ -185,3 +185,59 @@ def test_coarse_mesh_error_names_the_ways_out(tmp_path):
                               obj={"sharp_angle": 45, "normals": "smooth", "snap_tolerance": 5.0},
                               name="s.yaml"))
     assert len(P2.regions(5.0)) == 4
+
+
+def _star_corpus(seed=0):
+    """Closed meshes, star-shaped or not, crossing themselves or not: random radial
+    bumps and vertex jitter on icospheres, a torus, two crossing shells."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(40):
+        s = trimesh.creation.icosphere(subdivisions=int(rng.integers(1, 4)))
+        V = np.asarray(s.vertices).copy()
+        V *= np.exp(rng.normal(0, [0.05, 0.3, 0.8][k % 3], (len(V), 1)))    # radial bumps
+        if k % 4 == 3:
+            V += rng.normal(0, 0.15, V.shape)                                # jitter: folds
+        V = V * rng.uniform(0.2, 3, 3) + rng.normal(0, 5, 3)
+        out.append(trimesh.Trimesh(V, s.faces, process=False))
+    out.append(trimesh.creation.torus(2.0, 0.5))
+    inner = trimesh.creation.icosphere(subdivisions=2)
+    outer = trimesh.creation.icosphere(subdivisions=3)
+    outer.apply_scale([1.2, 1.2, 0.8])
+    out.append(trimesh.util.concatenate([inner, outer]))
+    return out
+
+
+def test_star_certificate_never_hides_a_crossing():
+    """The shortcut is a proof: wherever it holds, the pair search finds nothing; it
+    holds on convex meshes either way round and fails on meshes that cross."""
+    from conegrasp.surfaces.mesh import star_certificate
+    held = crossed = 0
+    for m in _star_corpus():
+        cert = star_certificate(m.triangles)
+        found = len(self_intersections(m, star=False))
+        assert not (cert and found)
+        held += cert
+        crossed += found > 0
+        assert len(self_intersections(m)) == (0 if cert else found if found < 10 else 10)
+    assert held >= 10 and crossed >= 5          # the corpus has both kinds
+    for convex in (trimesh.creation.box(), trimesh.creation.cylinder(1, 3, sections=64),
+                   trimesh.creation.capsule()):
+        assert star_certificate(convex.triangles)
+        convex.invert()
+        assert star_certificate(convex.triangles)
+
+
+def test_star_certificate_needs_the_degree_check():
+    """Two concentric shells that cross: every face faces the centre the right way, so
+    only the solid-angle sum (8π, winding number 2) refuses the certificate."""
+    from conegrasp.surfaces.mesh import star_certificate
+    inner = trimesh.creation.icosphere(subdivisions=2)
+    outer = trimesh.creation.icosphere(subdivisions=3)
+    outer.apply_scale([1.2, 1.2, 0.8])
+    two = trimesh.util.concatenate([inner, outer])
+    T = np.asarray(two.triangles)
+    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    assert np.all(np.einsum("ij,ij->i", n, T[:, 0]) > 0)       # all faces outward from 0
+    assert not star_certificate(T)
+    assert len(self_intersections(two)) > 0

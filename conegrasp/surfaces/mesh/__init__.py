@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
                      SELF_INTERSECTION_TOL, edge_use_counts, one_body, repair_mesh,
-                     self_intersections, validate_mesh)
+                     self_intersections, star_certificate, validate_mesh)
 from .boundary import BoundaryMax, boundary_max
 from .triangles import closest_on_triangles, point_segment_distance
 from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FTOL,
@@ -43,6 +43,6 @@ __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface"
            "NORMAL_MODES", "SHARP_ANGLE_DEG", "VERTEX_DEFECT_DEG", "SNAP_TOLERANCE_REL",
            "DEGENERATE_AREA_REL", "FACE_NUDGE", "SMOOTH_POLISH_ITER", "SMOOTH_POLISH_FTOL",
            "PIN_LIMIT", "MAX_SLIVER_REPAIRS", "NEEDLE_RATIO", "SELF_INTERSECTION_TOL",
-           "validate_mesh", "repair_mesh", "one_body", "self_intersections", "edge_use_counts",
+           "validate_mesh", "repair_mesh", "one_body", "self_intersections", "star_certificate", "edge_use_counts",
            "closest_on_triangles", "point_segment_distance", "boundary_max", "BoundaryMax",
            "SMOOTH_BOUND_SPLIT"]

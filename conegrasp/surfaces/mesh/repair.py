@@ -75,6 +75,10 @@ SELF_INTERSECTION_TOL = 1e-9
 """Relative tolerance (of an edge's length) of the segment-triangle tests
 that look for self-intersections."""
 
+STAR_MARGIN_REL = 1e-9
+"""Least distance, relative to the mesh's diagonal, from the centre to every
+face's plane for :func:`star_certificate` to hold."""
+
 _REMEDY = ("repair it in a mesh tool (e.g. trimesh: mesh.fill_holes(), or "
            "MeshLab/Blender 'make manifold') and save it again")
 
@@ -305,16 +309,20 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
     return a, b
 
 
-def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
+def self_intersections(mesh: trimesh.Trimesh, limit: int = 10, star: bool = True) -> np.ndarray:
     """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``).
 
     Candidate pairs are faces with overlapping bounding boxes
     (:func:`_candidate_pairs`, a uniform-grid hash); pairs sharing a vertex
     are skipped; each remaining pair is tested by the segment-triangle
     (Möller–Trumbore) test of the three edges of each face against the
-    other. Coplanar overlaps are not detected.
+    other. Coplanar overlaps are not detected. A closed surface that
+    :func:`star_certificate` shows star-shaped skips the pair search: it
+    cannot cross itself (``star=False`` searches anyway).
     """
     T = np.asarray(mesh.triangles, float)
+    if star and star_certificate(T):
+        return np.zeros((0, 2), int)
     F = np.asarray(mesh.faces, np.int64)
     pad = BOX_PAD_REL * float(np.linalg.norm(mesh.extents))
     a, b = _candidate_pairs(T.min(axis=1) - pad, T.max(axis=1) + pad, faces=F)
@@ -327,6 +335,56 @@ def self_intersections(mesh: trimesh.Trimesh, limit: int = 10) -> np.ndarray:
             hit |= _segment_hits_triangle(P0, P1, T[B])
     pairs = np.stack([a[hit], b[hit]], axis=1)
     return pairs[:limit]
+
+
+def star_certificate(T: np.ndarray) -> bool:
+    """True if the closed triangle surface ``T`` (F, 3, 3) is star-shaped about its centroid,
+    which proves that no two of its faces cross.
+
+    The test: the volume centroid c lies strictly on the same side of every
+    face's plane (by ``STAR_MARGIN_REL`` of the diagonal) as the face's
+    orientation says, and the faces' solid angles seen from c (Van
+    Oosterom–Strackee) sum to 4π, not a multiple of it. Then the central
+    projection of the surface onto the unit sphere about c is, face by face,
+    an orientation-keeping injection, and its degree (the winding number
+    about c, Σ Ω / 4π) is 1: a generic direction has exactly one preimage.
+    Two faces whose interiors crossed would give an open set of directions
+    with two preimages, so none cross. Convex meshes pass; so do many
+    non-convex ones (a bunny about its centroid may not). ``False`` proves
+    nothing: :func:`self_intersections` then searches face pairs.
+    """
+    T = np.asarray(T, float)
+    if T.ndim != 3 or len(T) < 4 or not np.all(np.isfinite(T)):
+        return False
+    # coordinates as contiguous (3, F) columns: the products below are plain vector ops
+    o = T[0, 0].copy()                                       # an origin near the surface
+    A, B, C = (np.ascontiguousarray((T[:, k] - o).T) for k in range(3))
+
+    def cross(x, y):
+        return np.array([x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2],
+                         x[0] * y[1] - x[1] * y[0]])
+
+    def dot(x, y):
+        return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+    triple = dot(A, cross(B, C))                             # 6 × signed tetra volume
+    vol = float(triple.sum())
+    if not vol:
+        return False
+    c = (A + B + C) @ triple / (4.0 * vol)                   # volume centroid (about o)
+    sign = 1.0 if vol > 0 else -1.0
+    a, b, cc = A - c[:, None], B - c[:, None], C - c[:, None]
+    N = cross(b - a, cc - a)                                 # face normal × 2 area
+    diag = float(np.linalg.norm(np.max([A.max(axis=1), B.max(axis=1), C.max(axis=1)], axis=0)
+                                - np.min([A.min(axis=1), B.min(axis=1), C.min(axis=1)], axis=0)))
+    # distance of c from each face's plane, positive on the inner side of that face
+    if not np.all(sign * dot(N, a) > STAR_MARGIN_REL * diag * np.sqrt(dot(N, N))):
+        return False
+    num = sign * dot(a, cross(b, cc))
+    la, lb, lc = np.sqrt(dot(a, a)), np.sqrt(dot(b, b)), np.sqrt(dot(cc, cc))
+    den = la * lb * lc + dot(a, b) * lc + dot(a, cc) * lb + dot(b, cc) * la
+    omega = 2.0 * np.arctan2(num, den)                       # each in (0, 2π) here
+    return bool(np.all(num > 0) and abs(float(omega.sum()) - 4.0 * np.pi) < 1.0)
 
 
 def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
