@@ -458,6 +458,37 @@ def test_smooth_chart_dn_matches_finite_differences(smooth_pipe):
 
 
 @pytest.mark.parametrize("ctype", list(ContactType))
+def test_smooth_zeta_face_float_kernel_matches_margin_grad(ctype, smooth_pipe):
+    """The smooth polish's float kernel: the same ζ_i and in-face gradient as
+    face_normal + margin_grad (the vectorised reference), at random twists and points,
+    kinks of SFCl and d_t = 0 included; and its gradient matches finite differences."""
+    from conegrasp.cones.margin import margin_grad
+    pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
+    rg = smooth_pipe.region(pt, 3.0)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        j = int(rng.integers(len(rg.faces)))
+        p2 = rg.tri2d[j].T @ rng.dirichlet(np.ones(3))
+        u = rng.standard_normal(6)
+        if rng.random() < 0.2:           # a pure normal push: d_t = 0 at the face normal
+            u[:3] = rg.normals[j] * rng.standard_normal()
+            u[3:] = 0.0
+        z, g = rg._zeta_face(u, ctype, 0.4, 0.3, j, p2)
+        r = rg.disc_center[j] + rg.frames[j] @ p2
+        n, dn2 = rg.face_normal(j, p2)
+        z_ref, _, g_r, g_n = margin_grad(ctype, 0.4, 0.3, u, r, n)
+        assert z == pytest.approx(z_ref, abs=1e-12)
+        assert g == pytest.approx(rg.frames[j].T @ g_r + dn2.T @ g_n, abs=1e-10)
+        if ctype in (ContactType.FPC, ContactType.PCWF, ContactType.SFCE):
+            h = 1e-6
+            fd = [(rg._zeta_face(u, ctype, 0.4, 0.3, j, p2 + h * e)[0]
+                   - rg._zeta_face(u, ctype, 0.4, 0.3, j, p2 - h * e)[0]) / (2 * h)
+                  for e in np.eye(2)]
+            if np.linalg.norm(u[:3]) > 1e-3 and u[3:].any():
+                assert fd == pytest.approx(g, abs=1e-5 * (1 + np.linalg.norm(g)))
+
+
+@pytest.mark.parametrize("ctype", list(ContactType))
 def test_smooth_best_placement_beats_every_sample(ctype, smooth_pipe):
     pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
     rg = smooth_pipe.region(pt, 3.0)

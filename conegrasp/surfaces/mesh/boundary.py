@@ -57,17 +57,18 @@ class BoundaryMax:
 
 def _edge_piece(A, b, a, i):
     """Edge i as q(t) = b_i A_i + t d_i: (base, direction, t_lo, t_hi), or None if empty."""
-    d = np.array([-A[i, 1], A[i, 0]])
-    base = b[i] * A[i]
-    w2 = a * a - b[i] * b[i]
+    (A0, A1), bi = (float(A[i, 0]), float(A[i, 1])), float(b[i])
+    w2 = a * a - bi * bi
     if w2 < 0:
         return None
     lo, hi = -math.sqrt(w2), math.sqrt(w2)
+    bx, by = bi * A0, bi * A1                       # base; direction (−A1, A0)
     for k in range(len(b)):
         if k == i:
             continue
-        s = float(A[k] @ d)
-        rhs = float(b[k] - A[k] @ base)
+        Ak0, Ak1 = float(A[k, 0]), float(A[k, 1])
+        s = Ak1 * A0 - Ak0 * A1
+        rhs = float(b[k]) - (Ak0 * bx + Ak1 * by)
         if abs(s) < 1e-15:
             if rhs < -ACTIVE_TOL * a:
                 return None
@@ -76,30 +77,34 @@ def _edge_piece(A, b, a, i):
             hi = min(hi, rhs / s)
         else:
             lo = max(lo, rhs / s)
-    return (base, d, lo, hi) if lo <= hi else None
+    return (np.array([bx, by]), np.array([-A1, A0]), lo, hi) if lo <= hi else None
 
 
 def piece_corners(A, b, a: float) -> np.ndarray:
     """(m, 2) corners of the piece {A p ≤ b, ‖p‖ ≤ a}: triangle vertices inside the disc
     and the points where an edge leaves the disc (inside the other edges)."""
     tol = ACTIVE_TOL * max(a, 1e-300)
+    rows, rhs = np.asarray(A, float).tolist(), np.asarray(b, float).tolist()
     out = []
-    for i in range(len(b)):
-        for k in range(i + 1, len(b)):
-            M = np.array([A[i], A[k]])
-            if abs(np.linalg.det(M)) < 1e-14:
+    for i in range(len(rhs)):
+        for k in range(i + 1, len(rhs)):
+            (a0, a1), (c0, c1) = rows[i], rows[k]
+            det = a0 * c1 - a1 * c0
+            if abs(det) < 1e-14:
                 continue
-            v = np.linalg.solve(M, [b[i], b[k]])
-            if v @ v <= a * a * (1 + 2 * ACTIVE_TOL) and np.all(A @ v - b <= tol):
-                out.append(v)
+            vx = (rhs[i] * c1 - a1 * rhs[k]) / det       # Cramer's rule
+            vy = (a0 * rhs[k] - rhs[i] * c0) / det
+            if (vx * vx + vy * vy <= a * a * (1 + 2 * ACTIVE_TOL)
+                    and all(r0 * vx + r1 * vy - bb <= tol for (r0, r1), bb in zip(rows, rhs))):
+                out.append((vx, vy))
         piece = _edge_piece(A, b, a, i)
         if piece is not None:
             base, d, lo, hi = piece
             for t in (lo, hi):
-                v = base + t * d
-                if abs(v @ v - a * a) <= 2 * tol * a:
-                    out.append(v)
-    return np.array(out).reshape(-1, 2)
+                vx, vy = float(base[0] + t * d[0]), float(base[1] + t * d[1])
+                if abs(vx * vx + vy * vy - a * a) <= 2 * tol * a:
+                    out.append((vx, vy))
+    return np.array(out, float).reshape(-1, 2)
 
 
 def _arc_limits(A, b, a, theta0):
@@ -121,22 +126,26 @@ def _arc_limits(A, b, a, theta0):
 
 def _kkt(g, normals) -> bool:
     """g in the cone of the outward normals (one or two of them; any pair of more)."""
-    gn = float(np.linalg.norm(g))
+    g0, g1 = float(g[0]), float(g[1])
+    gn = math.hypot(g0, g1)
     tol = KKT_TOL * max(gn, 1e-300)
     if gn == 0:
         return True
-    if len(normals) == 1:
-        n = normals[0]
-        return float(g @ n) >= -tol and abs(float(g[0] * n[1] - g[1] * n[0])) <= tol
-    for x in range(len(normals)):
-        for y in range(x + 1, len(normals)):
-            M = np.column_stack([normals[x], normals[y]])
-            if abs(np.linalg.det(M)) < 1e-12:
+    ns = [(float(n[0]), float(n[1])) for n in normals]
+    if len(ns) == 1:
+        n0, n1 = ns[0]
+        return g0 * n0 + g1 * n1 >= -tol and abs(g0 * n1 - g1 * n0) <= tol
+    for x in range(len(ns)):
+        for y in range(x + 1, len(ns)):
+            (a0, a1), (c0, c1) = ns[x], ns[y]
+            det = a0 * c1 - c0 * a1                   # of the columns n_x, n_y
+            if abs(det) < 1e-12:
                 if _kkt(g, [normals[x]]):
                     return True
                 continue
-            lam = np.linalg.solve(M, g)
-            if np.all(lam >= -KKT_TOL * gn):
+            lx = (g0 * c1 - c0 * g1) / det            # g = lx n_x + ly n_y (Cramer)
+            ly = (a0 * g1 - g0 * a1) / det
+            if lx >= -KKT_TOL * gn and ly >= -KKT_TOL * gn:
                 return True
     return False
 

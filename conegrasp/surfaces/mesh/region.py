@@ -50,7 +50,7 @@ import math
 import numpy as np
 import trimesh
 
-from ...cones.margin import cone_law_partials, margin_grad
+from ...cones.margin import cone_law_partials
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import cross
 from ..base import Region
@@ -230,6 +230,7 @@ class MeshRegion(Region):
         self.normal_dev = np.max(np.linalg.norm(Nc - self.normals[:, None, :], axis=2), axis=1)
         self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
         self._split = None
+        self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
 
     # -- normals -------------------------------------------------------------
 
@@ -540,11 +541,46 @@ class MeshRegion(Region):
         return p2
 
     def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
-        """ζ_i and its gradient in the in-face coordinates p2 of local face j (smooth normal)."""
-        r = self.disc_center[j] + self.frames[j] @ p2
-        n, dn2 = self.face_normal(j, p2)
-        z, _, g_r, g_n = margin_grad(ctype, mu, mu_s, u, r, n)
-        return z, self.frames[j].T @ g_r + dn2.T @ g_n
+        """ζ_i and its gradient in the in-face coordinates p2 of local face j (smooth normal).
+
+        The smooth polish's inner loop, so it is written on Python floats: the
+        same formulas as :meth:`face_normal` and :func:`margin_grad` (δ = ε + φ × r,
+        n = m/‖m‖ with m = M p2 + m0, the gradient F^T ∇_r ζ + (∂n/∂p2)^T ∇_n ζ),
+        which a test compares it with.
+        """
+        data = self._face_floats.get(j)
+        if data is None:
+            data = self._face_floats[j] = (tuple(self.disc_center[j].tolist()),
+                                           tuple(self.frames[j].ravel().tolist()),
+                                           tuple(self._mA[j].ravel().tolist()),
+                                           tuple(self._mb[j].tolist()))
+        (c0, c1, c2), (F00, F01, F10, F11, F20, F21), (M00, M01, M10, M11, M20, M21), \
+            (b0, b1, b2) = data
+        e0, e1, e2, f0, f1, f2 = u.tolist() if isinstance(u, np.ndarray) else u
+        x, y = float(p2[0]), float(p2[1])
+        rx, ry, rz = c0 + F00 * x + F01 * y, c1 + F10 * x + F11 * y, c2 + F20 * x + F21 * y
+        mx, my, mz = M00 * x + M01 * y + b0, M10 * x + M11 * y + b1, M20 * x + M21 * y + b2
+        nm = math.sqrt(mx * mx + my * my + mz * mz)
+        nx, ny, nz = mx / nm, my / nm, mz / nm
+        dx, dy, dz = e0 + f1 * rz - f2 * ry, e1 + f2 * rx - f0 * rz, e2 + f0 * ry - f1 * rx
+        d_n = nx * dx + ny * dy + nz * dz
+        tx, ty, tz = dx - d_n * nx, dy - d_n * ny, dz - d_n * nz
+        d_t = math.sqrt(tx * tx + ty * ty + tz * tz)
+        d_s = nx * f0 + ny * f1 + nz * f2
+        z, a, bb = cone_law_partials(TYPE_CODES[ctype], d_n, d_t, d_s, mu, mu_s)
+        if d_t > 0:
+            tx, ty, tz = tx / d_t, ty / d_t, tz / d_t
+        else:
+            tx = ty = tz = 0.0
+        gx, gy, gz = nx + a * tx, ny + a * ty, nz + a * tz              # ∇_δ ζ
+        hx = dx - a * d_n * tx + bb * f0                                 # ∇_n ζ
+        hy = dy - a * d_n * ty + bb * f1
+        hz = dz - a * d_n * tz + bb * f2
+        rgx, rgy, rgz = gy * f2 - gz * f1, gz * f0 - gx * f2, gx * f1 - gy * f0   # ∇_r ζ
+        k = nx * hx + ny * hy + nz * hz                                  # (I − n nᵀ) ∇_n ζ / ‖m‖
+        wx, wy, wz = (hx - k * nx) / nm, (hy - k * ny) / nm, (hz - k * nz) / nm
+        return float(z), np.array([F00 * rgx + F10 * rgy + F20 * rgz + M00 * wx + M10 * wy + M20 * wz,
+                                   F01 * rgx + F11 * rgy + F21 * rgz + M01 * wx + M11 * wy + M21 * wz])
 
     def _polish_smooth(self, u, ctype, mu, mu_s, j: int, p2):
         """Local max of ζ_i with the interpolated normal over triangle j ∩ disc, from p2.
