@@ -13,6 +13,9 @@ measure on a shared machine: time other tenants take is not counted).
 
 Prints the times and the two ratios the issue asks for:
 81,920 / 1,280 faces (face normals) and smooth / face normals (81,920 faces).
+The ellipsoid is star-shaped, so its self-intersection test on load is the
+O(faces) star certificate; the last line times that beside the face-pair search
+a mesh of the same size that is not star-shaped gets instead.
 
     python experiments/bench_mesh_scaling.py [--rho 2] [--repeat 2]
 """
@@ -98,7 +101,27 @@ def main(argv=None) -> int:
               f"{t[(6, 'faces')] / t[(3, 'faces')]:.2f}  (target <= 2.5); ratio smooth / face "
               f"normals (81,920 faces): {t[(6, 'smooth')] / t[(6, 'faces')]:.2f}  (target <= 2.5); "
               f"81,920 / 1,280 with smooth normals: {t[(6, 'smooth')] / t[(3, 'smooth')]:.2f}")
+    self_intersection_note(args.repeat)
     return 0
+
+
+def self_intersection_note(repeat: int) -> None:
+    """What the star-shaped shortcut of the self-intersection test saves here, and what a
+    mesh of the same size that is not star-shaped pays instead (the face-pair search)."""
+    from conegrasp.surfaces.mesh import self_intersections, star_certificate
+
+    mesh = ellipsoid(6)
+    t_star = t_pairs = math.inf
+    for _ in range(max(repeat, 1)):
+        t0 = time.process_time()
+        held = star_certificate(mesh.triangles)
+        t1 = time.process_time()
+        found = len(self_intersections(mesh, star=False))
+        t2 = time.process_time()
+        t_star, t_pairs = min(t_star, t1 - t0), min(t_pairs, t2 - t1)
+    print(f"self-intersection test at 81,920 faces (CPU): star certificate {t_star:.3f} s "
+          f"({'holds' if held else 'fails'}); the face-pair search a mesh that is not "
+          f"star-shaped gets {t_pairs:.3f} s ({found} crossings)")
 
 
 if __name__ == "__main__":
