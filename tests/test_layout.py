@@ -101,3 +101,24 @@ def test_cone_law_is_the_one_margin():
             num_b = (float(cone_law(TYPE_CODES[ct], d[0], dt, ds + h, mu, mus)) - z) / h
             assert float(a) == pytest.approx(num_a, abs=1e-5)
             assert float(b) == pytest.approx(num_b, abs=1e-5)
+
+
+def test_point_margin_is_contact_margins():
+    """The regions' single-point float form agrees with the vectorised law (all four
+    laws, points far from the origin, twists with no rotation or no translation)."""
+    from conegrasp.cones.margin import contact_margins, point_margin
+    from conegrasp.cones.models import TYPE_CODES, ContactType
+
+    rng = np.random.default_rng(5)
+    for k in range(2000):
+        ct = list(ContactType)[k % 4]
+        u = rng.standard_normal(6)
+        if k % 7 == 0:                # a pure translation, then a pure rotation
+            u[slice(3, 6) if k % 14 == 0 else slice(0, 3)] = 0.0
+        r = rng.standard_normal(3) * 10.0 ** rng.uniform(-2, 2)
+        n = rng.standard_normal(3); n /= np.linalg.norm(n)
+        mu, mus = rng.uniform(0, 1.5), rng.uniform(0, 2)
+        ref = contact_margins(u, r[None], n[None], np.array([TYPE_CODES[ct]]), np.array([mu]),
+                              np.array([mus]))[0]
+        scale = np.linalg.norm(u[:3]) + np.linalg.norm(u[3:]) * (1 + np.linalg.norm(r))
+        assert point_margin(ct, mu, mus, u, r, n) == pytest.approx(ref, abs=1e-13 * scale)

@@ -207,6 +207,20 @@ def contact_margins(u: np.ndarray, positions: np.ndarray, normals: np.ndarray,
 margins = contact_margins
 
 
+def point_margin(ctype: ContactType, mu: float, mu_s: float, u, r, n) -> float:
+    """ζ_i of one contact at point r with inward unit normal n under twist u, on Python
+    floats (the regions' placements evaluate single points in their inner loops); the
+    same movement and :func:`cone_law` as :func:`contact_margins`, to round-off."""
+    e0, e1, e2, f0, f1, f2 = np.asarray(u, float).tolist()
+    rx, ry, rz = np.asarray(r, float).tolist()
+    nx, ny, nz = np.asarray(n, float).tolist()
+    dx, dy, dz = e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx)
+    d_n = dx * nx + dy * ny + dz * nz
+    tx, ty, tz = dx - d_n * nx, dy - d_n * ny, dz - d_n * nz
+    return float(cone_law(TYPE_CODES[ctype], d_n, math.sqrt(tx * tx + ty * ty + tz * tz),
+                          nx * f0 + ny * f1 + nz * f2, mu, mu_s))
+
+
 def margin_grad(ctype: ContactType, mu: float, mu_s: float, u: np.ndarray, r: np.ndarray,
                 n: np.ndarray):
     """ζ_i and its gradients with respect to u, r and n.

@@ -18,8 +18,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..cones.margin import contact_margins
-from ..cones.models import TYPE_CODES, ContactType
+from ..cones.margin import point_margin
+from ..cones.models import ContactType
 from ..errors import InputError, RegionError
 from ..numerics import DEFAULT
 
@@ -220,8 +220,7 @@ class Region(ABC):
     def margin(self, u, ctype: ContactType, mu: float, mu_s: float, p) -> float:
         """ζ_i(u) for this contact placed at parameters p."""
         r, n, _, _ = self.evaluate(np.asarray(p, dtype=float))
-        return float(contact_margins(np.asarray(u, float), r[None, :], n[None, :],
-                              np.array([TYPE_CODES[ctype]]), np.array([mu]), np.array([mu_s]))[0])
+        return point_margin(ctype, mu, mu_s, u, r, n)
 
 
 class Surface(ABC):

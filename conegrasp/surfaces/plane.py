@@ -147,46 +147,59 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         ng = float(np.linalg.norm(g))
         p = rho * g / ng if ng > 0 else np.zeros(k)
         return p, zeta_at(p)
-    # variables [p (k), t]; s = b - A x in cones
+    # variables [p (k), t]; s = b - A x in cones: the nonnegative rows (the edges A p ≤ b;
+    # the head of FPC; the two heads of SFCl), then the law's second-order cone, then the ball
     nv = k + 1
-    A_nn, b_nn, A_soc, b_soc, cones = [], [], [], [], []
-    if lin_A is not None:
-        for a, bb in zip(np.atleast_2d(lin_A), np.atleast_1d(lin_b)):
-            A_nn.append(np.concatenate([a, [0.0]])); b_nn.append(bb)
+    lin_A = None if lin_A is None else np.atleast_2d(np.asarray(lin_A, float))
+    n_lin = 0 if lin_A is None else len(lin_A)
+    n_law = {ContactType.FPC: 0, ContactType.PCWF: 3, ContactType.SFCL: 3,
+             ContactType.SFCE: 4}[ctype]
+    n_nn = n_lin + {ContactType.FPC: 1, ContactType.SFCL: 2}.get(ctype, 0)
+    A = np.zeros((n_nn + n_law + k + 1, nv))
+    b = np.zeros(len(A))
+    if n_lin:
+        A[:n_lin, :k] = lin_A
+        b[:n_lin] = np.atleast_1d(lin_b)
     # d_n(p) - t = dn0 + dn1·p - t  (≥ 0 or head of SOC)
-    head = np.concatenate([-dn1, [1.0]]), dn0
+    head = np.concatenate([-dn1, [1.0]])
     if ctype is ContactType.FPC:
-        A_nn.append(head[0]); b_nn.append(head[1])
+        A[n_lin] = head
+        b[n_lin] = dn0
     else:
         to, tt = o @ D, t @ D
-        so, st = float(o @ delta0), float(t @ delta0)
-        rows = [head, (np.concatenate([-mu * to, [0.0]]), mu * so),
-                (np.concatenate([-mu * tt, [0.0]]), mu * st)]
+        r = n_nn
+        A[r] = head
+        b[r] = dn0
+        A[r + 1, :k], b[r + 1] = -mu * to, mu * float(o @ delta0)
+        A[r + 2, :k], b[r + 2] = -mu * tt, mu * float(t @ delta0)
         if ctype is ContactType.SFCE:
-            rows.append((np.zeros(nv), mu_s * ds))
-        for a, bb in rows:
-            A_soc.append(a); b_soc.append(bb)
-        cones.append(SecondOrderCone(len(rows)))
+            b[r + 3] = mu_s * ds
         if ctype is ContactType.SFCL:
-            for sign in (1.0, -1.0):
-                A_nn.append(head[0]); b_nn.append(head[1] + sign * mu_s * ds)
+            for row, sign in ((n_lin, 1.0), (n_lin + 1, -1.0)):
+                A[row] = head
+                b[row] = dn0 + sign * mu_s * ds
     # ‖p‖ ≤ rho
-    A_soc.append(np.zeros(nv)); b_soc.append(rho)
-    for j in range(k):
-        a = np.zeros(nv); a[j] = -1.0
-        A_soc.append(a); b_soc.append(0.0)
-    cones.append(SecondOrderCone(k + 1))
-    all_cones = ([NonnegativeCone(len(A_nn))] if A_nn else []) + cones
-    A = np.array(A_nn + A_soc)
-    b = np.array(b_nn + b_soc)
+    r = n_nn + n_law
+    b[r] = rho
+    A[r + 1:, :k] = -np.eye(k)
+    key = (ctype, n_nn, k)
+    cones = _PLACEMENT_CONES.get(key)
+    if cones is None:
+        cones = _PLACEMENT_CONES[key] = (([NonnegativeCone(n_nn)] if n_nn else [])
+                                         + ([SecondOrderCone(n_law)] if n_law else [])
+                                         + [SecondOrderCone(k + 1)])
     q = np.zeros(nv); q[-1] = -1.0
-    solver = DefaultSolver(zero_quadratic(nv), q, dense_csc(A), b, all_cones, _SETTINGS)
+    solver = DefaultSolver(zero_quadratic(nv), q, dense_csc(A), b, cones, _SETTINGS)
     sol = solver.solve()
     p = np.array(sol.x[:k])
     nrm = float(np.linalg.norm(p))
     if nrm > rho:
         p *= rho / nrm
     return p, zeta_at(p)
+
+
+#: the cone lists of the placement SOCP, by (contact type, nonnegative rows, k)
+_PLACEMENT_CONES: dict = {}
 
 
 class Plane(Surface):

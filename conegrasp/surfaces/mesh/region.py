@@ -231,6 +231,7 @@ class MeshRegion(Region):
         self._j0 = int(np.flatnonzero(self.faces == self.center_face)[0])
         self._split = None
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
+        self._bound_geo = None
 
     # -- normals -------------------------------------------------------------
 
@@ -445,27 +446,38 @@ class MeshRegion(Region):
         meshes, where a face is much smaller than the disc.
         """
         u = np.asarray(u, float)
-        phi = u[3:]
-        z_c, g_c, d_c = self._zeta_grad_at(u, ctype, mu, mu_s, np.zeros((len(self.faces), 2)))
-        bound_disc = z_c + np.linalg.norm(g_c, axis=1) * self.disc_radius
-        P = np.asarray(self.tri2d)                                               # (k, 3, 2)
-        p0 = P.mean(axis=1)                                                      # (k, 2)
-        z_t, g_t, d_t = self._zeta_grad_at(u, ctype, mu, mu_s, p0)
-        rel = P - p0[:, None, :]
-        bound_tri = z_t + np.max(np.einsum("kvj,kj->kv", rel, g_t), axis=1)
+        eps, phi = u[:3], u[3:]
+        X, rel, R_tri = self._bound_geometry()
+        # both linearisation points of every face in one pass: [disc centres, centroids]
+        delta = eps + cross(phi, X)                                              # (2, k, 3)
+        D = cross(phi[None, None, :], np.transpose(self.frames, (0, 2, 1)))      # (k, 2, 3)
+        zeta, g, dn, dt = _flat_supergradient(ctype, mu, mu_s, phi, delta, self.normals, D)
+        bound_disc = zeta[0] + np.linalg.norm(g[0], axis=1) * self.disc_radius
+        bound_tri = zeta[1] + np.max(np.einsum("kvj,kj->kv", rel, g[1]), axis=1)
         use_tri = bound_tri < bound_disc
         bound = np.where(use_tri, bound_tri, bound_disc)
         if not smooth:
             return bound, None
         # the smooth normal n' of a face is within normal_dev of its flat normal
         # (_normal_change), with d_n, d_t, ‖δ‖ taken where the bound was linearised
-        R_tri = np.max(np.linalg.norm(rel, axis=2), axis=1)
-        d0 = np.where(use_tri[:, None], d_t, d_c)
+        d0 = np.where(use_tri[:, None], delta[1], delta[0])
         reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
-        dn0 = np.einsum("ij,ij->i", d0, self.normals)
-        dt0 = np.linalg.norm(d0 - dn0[:, None] * self.normals, axis=1)
-        return bound, _normal_change(ctype, mu, mu_s, dn0, dt0, np.linalg.norm(d0, axis=1),
+        return bound, _normal_change(ctype, mu, mu_s, np.where(use_tri, dn[1], dn[0]),
+                                     np.where(use_tri, dt[1], dt[0]), np.linalg.norm(d0, axis=1),
                                      reach, np.linalg.norm(phi), self.normal_dev)
+
+    def _bound_geometry(self):
+        """The linearisation points of :meth:`_face_bound_parts`, built on first use:
+        X (2, k, 3) the disc centres and the triangles' centroids, the corners relative
+        to the centroid (k, 3, 2) in-face, and the largest corner distance (k,)."""
+        if self._bound_geo is None:
+            P = np.asarray(self.tri2d)                                           # (k, 3, 2)
+            p0 = P.mean(axis=1)                                                  # (k, 2)
+            x_t = self.disc_center + np.einsum("kij,kj->ki", self.frames, p0)
+            rel = P - p0[:, None, :]
+            self._bound_geo = (np.stack([self.disc_center, x_t]), rel,
+                               np.max(np.linalg.norm(rel, axis=2), axis=1))
+        return self._bound_geo
 
     def _split_geometry(self):
         """Per face and sub-triangle (:data:`SMOOTH_BOUND_SPLIT`), built on first use:
@@ -525,20 +537,28 @@ class MeshRegion(Region):
         """Move in-face coordinates p2 towards the centroid until every edge of
         triangle j holds with ``slack`` (the solver's answer may sit on or a hair
         outside an edge), then back into the disc."""
-        A, b = self.lin_A[j], self.lin_b[j]
-        cen = self.tri2d[j].mean(axis=0)
-        gc = A @ cen - b                              # < 0 strictly
+        (a00, a01), (a10, a11), (a20, a21) = self.lin_A[j].tolist()
+        b0, b1, b2 = self.lin_b[j].tolist()
+        (v0x, v0y), (v1x, v1y), (v2x, v2y) = self.tri2d[j].tolist()
+        cx, cy = (v0x + v1x + v2x) / 3.0, (v0y + v1y + v2y) / 3.0
+        rows = ((a00, a01, b0), (a10, a11, b1), (a20, a21, b2))
+        gc = [r0 * cx + r1 * cy - bb for r0, r1, bb in rows]          # < 0 strictly
+        x, y = float(p2[0]), float(p2[1])
+        a = float(self.disc_radius[j])
         for _ in range(8):
-            gp = A @ p2 - b
-            need = (gp + slack) / np.where(gp - gc > 0, gp - gc, np.inf)
-            t = float(np.clip(np.max(need, initial=0.0), 0.0, 1.0))
-            p2 = p2 + t * (cen - p2)
-            nr = float(np.linalg.norm(p2))
-            if nr > self.disc_radius[j]:
-                p2 = p2 * (self.disc_radius[j] / nr)
-            if np.all(A @ p2 - b <= -0.5 * slack):
+            t = 0.0
+            for (r0, r1, bb), g0 in zip(rows, gc):
+                gp = r0 * x + r1 * y - bb
+                if gp - g0 > 0:
+                    t = max(t, (gp + slack) / (gp - g0))
+            t = min(t, 1.0)
+            x, y = x + t * (cx - x), y + t * (cy - y)
+            nr = math.sqrt(x * x + y * y)
+            if nr > a:
+                x, y = x * (a / nr), y * (a / nr)
+            if all(r0 * x + r1 * y - bb <= -0.5 * slack for r0, r1, bb in rows):
                 break
-        return p2
+        return np.array([x, y])
 
     def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
         """ζ_i and its gradient in the in-face coordinates p2 of local face j (smooth normal).
