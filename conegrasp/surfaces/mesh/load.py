@@ -109,8 +109,8 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         raise InputError(f"{where}.mesh", f"{path.name} holds no triangle mesh")
     if scale != 1.0:
         loaded.apply_scale(scale)
-    fixed, repairs = repair_mesh(loaded, f"{where}.mesh")
-    fixed, more = one_body(fixed, obj_spec.get("body"), where)
+    repaired, repairs = repair_mesh(loaded, f"{where}.mesh")
+    fixed, more = one_body(repaired, obj_spec.get("body"), where)
     repairs += more
     if repairs and not repair:
         raise InputError(f"{where}.mesh", f"needs repairs ({'; '.join(repairs)}) and "
@@ -131,8 +131,9 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
             raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
         kw["snap_tol"] = st
     gunits = str(obj_spec.get("grasp_units", "mm")).lower()
+    # repair_mesh ends with validate_mesh's checks; a union or a chosen body is checked again
     surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
-                       normals=normals, **kw)
+                       normals=normals, validated=fixed is repaired, **kw)
     surf.repairs = list(repairs)
     surf.units = gunits if gunits in LENGTH_UNITS else ""
     return surf

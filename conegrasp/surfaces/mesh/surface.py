@@ -87,6 +87,11 @@ class MeshSurface(Surface):
         Normal field (:data:`NORMAL_MODES`). ``faces``: each face's own
         normal. ``smooth``: Phong normals for meshes approximating smooth
         surfaces — see the module docstring.
+    validated : bool
+        The caller has already checked the mesh as :func:`validate_mesh` would
+        (:func:`~conegrasp.surfaces.mesh.load.load_mesh_object` after
+        :func:`repair_mesh`, which ends with the same checks); the checks are
+        then not repeated.
 
     Attributes
     ----------
@@ -108,7 +113,7 @@ class MeshSurface(Surface):
 
     def __init__(self, mesh: trimesh.Trimesh, sharp_angle: float = SHARP_ANGLE_DEG,
                  snap_tol: float | None = None, name: str = "", where: str = "object.mesh",
-                 normals: str = "faces"):
+                 normals: str = "faces", validated: bool = False):
         if not isinstance(mesh, trimesh.Trimesh):
             raise InputError(where, "must be a triangle mesh")
         if normals not in NORMAL_MODES:
@@ -119,7 +124,10 @@ class MeshSurface(Surface):
         sharp_angle = float(sharp_angle)
         if not 0.0 < sharp_angle < 180.0:
             raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
-        validate_mesh(mesh, where)
+        if not validated:
+            validate_mesh(mesh, where)
+        elif not np.all(np.isfinite(mesh.vertices)):      # the one check that costs nothing
+            raise InputError(where, "mesh has non-finite vertex coordinates")
         self.mesh = mesh
         self.name = name
         self.sharp_angle = sharp_angle
