@@ -67,6 +67,23 @@ def test_margins_scaled_match_grasp_margins():
         assert np.allclose(lay.margins_scaled(Gh, U[0]), g.margins(U[0], kappa), atol=1e-12)
 
 
+@pytest.mark.parametrize("ctype", [ContactType.FPC, ContactType.PCWF, ContactType.SFCE,
+                                   ContactType.SFCL])
+def test_margins_scaled_one_type_fast_path_is_the_gathered_one(ctype):
+    """Grasps of one contact type take the reshaped path (SFCl, whose block holds
+    auxiliary variables, never does): bitwise the values of the gathered path, which
+    mixed layouts take."""
+    g = random_grasp(4, types=[ctype] * 5)
+    lay = layout_of(g)
+    assert (lay.uniform is ctype) == (ctype is not ContactType.SFCL)
+    assert layout_of(random_grasp(3, types=MIXED)).uniform is None
+    Gh = scaled_matrix(g, 2.0)
+    U = np.random.default_rng(6).standard_normal((40, 6))
+    assert np.array_equal(lay.margins_scaled(Gh, U), lay._margins_gathered(U @ Gh))
+    assert np.array_equal(lay.margins_scaled(Gh, U[0]), lay._margins_gathered(U[:1] @ Gh)[0])
+    assert np.allclose(lay.margins_scaled(Gh, U), [g.margins(u, 2.0) for u in U], atol=1e-12)
+
+
 def test_cone_rows_describe_cones():
     """x feasible for cone_rows ⇔ unscaled forces in the friction cones (16)-(19)."""
     g = random_grasp(4, types=MIXED)

@@ -179,9 +179,33 @@ class Layout:
         -------
         (m,) or (k, m) float
         """
-        ix = self.index
         U = np.asarray(U, dtype=float)
         D = np.atleast_2d(U) @ Gh
+        t = self.uniform
+        if t is not None:      # one block layout for every contact: reshape, no gathers
+            V = D.reshape(len(D), len(self.types), NVARS[t])
+            if t is ContactType.FPC:
+                Z = V[:, :, 0].copy()
+            else:
+                pen = np.hypot(V[:, :, 1], V[:, :, 2])
+                Z = V[:, :, 0] - (np.hypot(pen, V[:, :, 3]) if t is ContactType.SFCE else pen)
+        else:
+            Z = self._margins_gathered(D)
+        return Z[0] if U.ndim == 1 else Z
+
+    @cached_property
+    def uniform(self):
+        """The contact type if every contact has the same one, with its variables in one
+        block [f_n, f_o, f_t, f_s] (FPC, PCwF, SFCe; SFCl's block holds auxiliary variables),
+        else None."""
+        t = self.types[0] if self.types else None
+        if t is None or t is ContactType.SFCL or any(k is not t for k in self.types):
+            return None
+        return t
+
+    def _margins_gathered(self, D: np.ndarray) -> np.ndarray:
+        """(k, m) ζ_i from scaled movements D (k, n), any layout (index gathers)."""
+        ix = self.index
         Z = D[:, ix.xn].copy()
         if ix.fric.size:
             tang = np.hypot(D[:, ix.xo], D[:, ix.xt])
@@ -193,7 +217,7 @@ class Layout:
                 pen[:, ix.soft_in_fric_l] = np.maximum(tang[:, ix.soft_in_fric_l],
                                                        np.abs(ds[:, ix.l_in_soft]))
             Z[:, ix.fric] -= pen
-        return Z[0] if U.ndim == 1 else Z
+        return Z
 
     def forces_from_scaled(self, X: np.ndarray, mu: np.ndarray, mu_s: np.ndarray) -> np.ndarray:
         """Physical forces (…, q) from scaled variables (…, n); vectorised :meth:`unscale`."""
