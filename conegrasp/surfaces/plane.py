@@ -127,20 +127,50 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     tolerance :attr:`~conegrasp.numerics.Tolerances.placement_solver_eps`.
     """
     u = np.asarray(u, float)
-    eps, phi = u[:3], u[3:]
     E = np.asarray(E, float)
     k = E.shape[1]
-    delta0 = eps + cross(phi, r0)
-    D = cross(phi, E.T).T  # dδ/dp, (3, k)
     o, t = tangent_frame(n) if frame is None else frame
-    dn0, dn1 = float(n @ delta0), n @ D
-    ds = float(n @ phi)
     code = TYPE_CODES[ctype]
+    if k == 2:
+        # planes and mesh faces: the movement and its projections on Python floats (this
+        # runs once per face and twist in the placements' inner loop)
+        e0, e1, e2, f0, f1, f2 = u.tolist()
+        rx, ry, rz = np.asarray(r0, float).tolist()
+        (a0, b0), (a1, b1), (a2, b2) = E.tolist()
+        nx, ny, nz = np.asarray(n, float).tolist()
+        ox, oy, oz = np.asarray(o, float).tolist()
+        tx, ty, tz = np.asarray(t, float).tolist()
+        d0 = (e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx))
+        Da = (f1 * a2 - f2 * a1, f2 * a0 - f0 * a2, f0 * a1 - f1 * a0)    # dδ/dp, columns
+        Db = (f1 * b2 - f2 * b1, f2 * b0 - f0 * b2, f0 * b1 - f1 * b0)
 
-    def zeta_at(p):
-        delta = delta0 + D @ p
-        return float(cone_law(code, float(n @ delta), math.hypot(o @ delta, t @ delta), ds,
-                              mu, mu_s))
+        def dot(x, y):
+            return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+        nv3, ov3, tv3 = (nx, ny, nz), (ox, oy, oz), (tx, ty, tz)
+        dn0, dn1 = dot(nv3, d0), np.array([dot(nv3, Da), dot(nv3, Db)])
+        ds = nx * f0 + ny * f1 + nz * f2
+        so, st = dot(ov3, d0), dot(tv3, d0)
+        to, tt = np.array([dot(ov3, Da), dot(ov3, Db)]), np.array([dot(tv3, Da), dot(tv3, Db)])
+
+        def zeta_at(p):
+            p0, p1 = float(p[0]), float(p[1])
+            dl = (d0[0] + Da[0] * p0 + Db[0] * p1, d0[1] + Da[1] * p0 + Db[1] * p1,
+                  d0[2] + Da[2] * p0 + Db[2] * p1)
+            return float(cone_law(code, dot(nv3, dl), math.hypot(dot(ov3, dl), dot(tv3, dl)),
+                                  ds, mu, mu_s))
+    else:
+        eps, phi = u[:3], u[3:]
+        delta0 = eps + cross(phi, r0)
+        D = cross(phi, E.T).T  # dδ/dp, (3, k)
+        dn0, dn1 = float(n @ delta0), n @ D
+        ds = float(n @ phi)
+        so, st = float(o @ delta0), float(t @ delta0)
+        to, tt = o @ D, t @ D
+
+        def zeta_at(p):
+            delta = delta0 + D @ p
+            return float(cone_law(code, float(n @ delta), math.hypot(o @ delta, t @ delta), ds,
+                                  mu, mu_s))
 
     if ctype is ContactType.FPC and lin_A is None:
         g = dn1
@@ -166,12 +196,11 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         A[n_lin] = head
         b[n_lin] = dn0
     else:
-        to, tt = o @ D, t @ D
         r = n_nn
         A[r] = head
         b[r] = dn0
-        A[r + 1, :k], b[r + 1] = -mu * to, mu * float(o @ delta0)
-        A[r + 2, :k], b[r + 2] = -mu * tt, mu * float(t @ delta0)
+        A[r + 1, :k], b[r + 1] = -mu * to, mu * so
+        A[r + 2, :k], b[r + 2] = -mu * tt, mu * st
         if ctype is ContactType.SFCE:
             b[r + 3] = mu_s * ds
         if ctype is ContactType.SFCL:

@@ -687,9 +687,11 @@ class MeshRegion(Region):
                 continue
             if bound[j] <= best[1]:
                 break
+            # (the face's frame columns are tangent_frame of its normal: passed, not rebuilt)
             p2, z_flat = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
                                       self.normals[j], float(self.disc_radius[j]),
-                                      self.lin_A[j], self.lin_b[j])
+                                      self.lin_A[j], self.lin_b[j],
+                                      frame=(self.frames[j][:, 0], self.frames[j][:, 1]))
             if self.smooth:
                 # polish only if the flat maximum plus the normal-change term can still win
                 if z_flat + slack[j] <= best[1]:
