@@ -241,3 +241,23 @@ def test_star_certificate_needs_the_degree_check():
     assert np.all(np.einsum("ij,ij->i", n, T[:, 0]) > 0)       # all faces outward from 0
     assert not star_certificate(T)
     assert len(self_intersections(two)) > 0
+
+
+def test_winding_check_is_trimeshs_on_closed_meshes():
+    """The one-sort winding check answers as trimesh's is_winding_consistent on closed
+    meshes with some faces flipped (and on the flipped-back ones)."""
+    from conegrasp.surfaces.mesh.repair import winding_consistent
+    rng = np.random.default_rng(8)
+    meshes = [trimesh.creation.icosphere(subdivisions=2), trimesh.creation.box(),
+              trimesh.creation.torus(2.0, 0.5), trimesh.creation.capsule()]
+    seen = set()
+    for m in meshes:
+        for k in range(6):
+            F = np.asarray(m.faces).copy()
+            flip = rng.random(len(F)) < [0.0, 0.01, 0.5, 1.0, 0.0, 0.1][k]
+            F[flip] = F[flip][:, ::-1]
+            t = trimesh.Trimesh(m.vertices, F, process=False)
+            ours = winding_consistent(t.faces)
+            assert ours == t.is_winding_consistent
+            seen.add(ours)
+    assert seen == {True, False}

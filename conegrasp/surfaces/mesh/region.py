@@ -56,7 +56,6 @@ from ...numerics import cross
 from ..base import Region
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
-from .triangles import closest_on_triangles
 
 FACE_NUDGE = 1e-9
 """Relative distance (times the region radius) by which exact maximisers on a
@@ -214,6 +213,7 @@ class MeshRegion(Region):
         self.lin_A, self.lin_b, self.tri2d = list(A), list(b), list(P)
         self._A = np.array(self.lin_A).reshape(-1, 3, 2)
         self._b = np.array(self.lin_b).reshape(-1, 3)
+        self._tri2d = np.array(self.tri2d).reshape(-1, 3, 2)
         self._cache = {}
         self._pinned = {}
         # smooth normals: m(p2) = mA p2 + mb (the barycentric blend of the corner normals is
@@ -294,8 +294,26 @@ class MeshRegion(Region):
             j = int(np.flatnonzero(inside)[np.argmin(ah[inside])])
             if ah[j] <= np.min(lb[~inside], initial=math.inf):
                 return j, q - h[j] * self.normals[j]
-        j, cp, _ = closest_on_triangles(q, self.tris, lb=lb)
-        return j, cp
+        return self._closest_in_planes(h, p2, inside)
+
+    def _closest_in_planes(self, h, p2, inside):
+        """The exact closest point of every triangle, from q's plane distances h (k,) and
+        in-face coordinates p2 (k, 2): a triangle is planar, so its nearest point to q is
+        the nearest point of its 2-D triangle to p2 (p2 itself inside; else on an edge),
+        at distance √(h² + d₂²). The nearest triangle wins (ties: the lowest index)."""
+        P = self._tri2d                                         # (k, 3, 2)
+        a, e = P, np.roll(P, -1, axis=1) - P                    # edge k: a_k + t e_k
+        L2 = np.einsum("kvx,kvx->kv", e, e)
+        t = np.clip(np.einsum("kvx,kvx->kv", p2[:, None, :] - a, e)
+                    / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+        c = a + t[..., None] * e                                # nearest point of each edge
+        d2 = np.einsum("kvx,kvx->kv", p2[:, None, :] - c, p2[:, None, :] - c)
+        v = np.argmin(d2, axis=1)
+        k = np.arange(len(P))
+        near = np.where(inside[:, None], p2, c[k, v])           # (k, 2)
+        dist2 = h * h + np.where(inside, 0.0, d2[k, v])
+        j = int(np.argmin(dist2))
+        return j, self.disc_center[j] + self.frames[j] @ near[j]
 
     def _pin(self, p, r, j: int):
         """Make evaluate(p) answer the point r on local face j (exact maximisers

@@ -52,7 +52,7 @@ def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
     if np.any(counts == 1):
         raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
                          "(holes)")
-    if not mesh.is_winding_consistent:
+    if not winding_consistent(mesh.faces):
         raise InputError(where, "mesh faces are not consistently oriented (mixed winding)")
     if signed_volume(mesh) <= 0:
         raise InputError(where, "mesh faces are oriented inward (negative volume); "
@@ -218,10 +218,10 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
                  c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
         repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
     _edge_report(m, where, counts=counts)
-    if not m.is_winding_consistent:
+    if not winding_consistent(m.faces):
         before = np.asarray(m.faces).copy()
         trimesh.repair.fix_winding(m)
-        if not m.is_winding_consistent:
+        if not winding_consistent(m.faces):
             raise InputError(where, "mesh faces cannot be oriented consistently (a non-orientable "
                              f"surface); {_REMEDY}")
         n = int(np.sum(np.any(np.asarray(m.faces) != before, axis=1)))
@@ -247,6 +247,16 @@ def edge_use_counts(mesh) -> np.ndarray:
         return np.zeros(0, int)
     starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
     return np.diff(np.concatenate([starts, [code.size]]))
+
+
+def winding_consistent(faces) -> bool:
+    """Every directed edge of ``faces`` (F, 3) used once: on a closed two-manifold (every
+    edge shared by exactly two faces) the two faces of each edge then traverse it in
+    opposite directions, trimesh's ``is_winding_consistent``, from one sort of edge codes."""
+    F = np.asarray(faces, np.int64)
+    E = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    code = np.sort(E[:, 0] * (int(F.max(initial=0)) + 1) + E[:, 1])
+    return bool(code.size == 0 or np.all(code[1:] != code[:-1]))
 
 
 def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,

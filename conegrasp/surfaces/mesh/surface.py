@@ -163,7 +163,8 @@ class MeshSurface(Surface):
         rows = np.concatenate([np.arange(len(adj)), np.arange(len(adj))])
         owner = np.concatenate([adj[:, 0], adj[:, 1]])
         other = np.concatenate([adj[:, 1], adj[:, 0]])
-        order = np.argsort(owner, kind="stable")
+        # the stable order by owner, as a plain sort of unique keys (owner, position)
+        order = np.argsort(owner * len(owner) + np.arange(len(owner)))
         self._nb_face = other[order]
         self._nb_row = rows[order]
         self._nb_ptr = np.searchsorted(owner[order], np.arange(F + 1))
