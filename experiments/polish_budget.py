@@ -12,9 +12,10 @@ batch benchmark's object and poses), and for every polish call re-runs it with
   scaling of :func:`conegrasp.problem1.local.nlp_scales`),
 
 printing the gain over the block ascent's point (relative to the grasp's
-size) and the time of each. The library's budget
-(:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`, the ``polish_iterations``
-of mesh regions; other regions keep 300) was chosen from this table.
+size) and the time of each. The library's budgets
+(:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`, smooth normals, and
+``MESH_POLISH_ITERATIONS_FACES``, face normals: the ``polish_iterations`` of mesh regions;
+other regions keep 300) were chosen from this table.
 
 Usage: python experiments/polish_budget.py [--mesh-grasps 5] [--random 12]
 """

@@ -64,7 +64,8 @@ class Region(ABC):
         SLSQP iterations that Algorithm 1's final NLP polish needs on this kind of
         region (the polish gets the largest over the grasp's regions): smooth charts
         converge slowly near a maximiser, a mesh chart gains nothing past a few dozen
-        (:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`).
+        (:data:`conegrasp.surfaces.mesh.region.MESH_POLISH_ITERATIONS`, ``_FACES`` with face
+        normals).
     """
 
     center: np.ndarray

@@ -63,10 +63,17 @@ face edge are moved into their face, so that the chart picks that face's
 normal."""
 
 MESH_POLISH_ITERATIONS = 60
-"""SLSQP iterations of Algorithm 1's final polish on mesh regions (``polish_iterations``).
-On 10 two-finger problems on a 2,048-face capsule (experiments/polish_budget.py) every gain a
-300-iteration polish made was made within 60 (to 1e-11 of the grasp's size), while a polish
-that could gain nothing ran the 300 (piecewise-linear chart: SLSQP dithers at face edges)."""
+"""SLSQP iterations of Algorithm 1's final polish on mesh regions with smooth normals
+(``polish_iterations``). On 10 two-finger problems on a 2,048-face capsule
+(experiments/polish_budget.py) every gain a 300-iteration polish made was made within 60 (to
+1e-11 of the grasp's size), while a polish that could gain nothing ran the 300 (piecewise-linear
+chart: SLSQP dithers at face edges). With smooth normals on the 81,920-face ellipsoid of
+experiments/bench_mesh_scaling.py 30 iterations keep only three quarters of the gain."""
+
+MESH_POLISH_ITERATIONS_FACES = 30
+"""The same budget with face normals: on those capsule problems (face normals) 30 iterations
+lose at most 1e-10 of the grasp's size against 300, in half the time of 60; on the ellipsoids
+of experiments/bench_mesh_scaling.py the polish gains nothing there at any budget."""
 
 SMOOTH_POLISH_ITER = 50
 """SLSQP iterations of the per-face polish of ζ_i with interpolated normals."""
@@ -182,8 +189,11 @@ class MeshRegion(Region):
     """
 
     dim = 3
-    polish_iterations = MESH_POLISH_ITERATIONS
     surface_kind = "mesh"
+
+    @property
+    def polish_iterations(self) -> int:
+        return MESH_POLISH_ITERATIONS if self.smooth else MESH_POLISH_ITERATIONS_FACES
 
     def __init__(self, surface, center, normal, rho: float, faces, center_face: int):
         self.surface = surface
