@@ -17,7 +17,9 @@ The ellipsoid is star-shaped, so its self-intersection test on load is the
 O(faces) star certificate; the last line times that beside the face-pair search
 a mesh of the same size that is not star-shaped gets instead.
 
-    python experiments/bench_mesh_scaling.py [--rho 2] [--repeat 2]
+    python experiments/bench_mesh_scaling.py [--rho 2] [--repeat 5]
+
+(Five rounds: on this shared machine best-of-2 ratios scatter from 1.9 to 3.4.)
 """
 
 from __future__ import annotations
@@ -78,7 +80,7 @@ def run_check(path: pathlib.Path, rho: float):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rho", type=float, default=2.0)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     cases = [(sub, normals) for sub in (3, 6) for normals in ("faces", "smooth")]
     wall, cpu, answer = {}, {}, {}
@@ -102,7 +104,27 @@ def main(argv=None) -> int:
               f"normals (81,920 faces): {t[(6, 'smooth')] / t[(6, 'faces')]:.2f}  (target <= 2.5); "
               f"81,920 / 1,280 with smooth normals: {t[(6, 'smooth')] / t[(3, 'smooth')]:.2f}")
     self_intersection_note(args.repeat)
+    load_note(args.repeat)
     return 0
+
+
+def load_note(repeat: int) -> None:
+    """The whole-mesh part of each check: reading, repairing and validating the mesh and
+    building its surface (``load_mesh_object``), best CPU time of ``repeat``."""
+    from conegrasp.surfaces.mesh import load_mesh_object
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for sub in (3, 6):
+            stl = pathlib.Path(tmp) / f"ell{sub}.stl"
+            ellipsoid(sub).export(stl)
+            best = math.inf
+            for _ in range(max(repeat, 1)):
+                c0 = time.process_time()
+                load_mesh_object({"mesh": str(stl)})
+                best = min(best, time.process_time() - c0)
+            out.append(f"{20 * 4 ** sub:,} faces {best:.3f} s")
+    print("mesh load alone (CPU, in the times above): " + ", ".join(out))
 
 
 def self_intersection_note(repeat: int) -> None:
