@@ -114,3 +114,36 @@ def test_every_top_level_call_builds_its_own_solvers(monkeypatch):
     built.clear()
     r = solve_problem2(w, 1.0, 4.0, 1e-2, root="secant")
     assert r.evaluations > 3 and len(built) <= 2 * first  # its runs share the solvers
+
+
+def test_block_ascent_lets_the_oracle_decide_where_it_stops(monkeypatch):
+    """Two point contacts with friction are never force-closure (nothing resists a spin
+    about the line through them). With the rounds' twist step made useless, every block
+    ascent stops at a negative ζ; the exact fixed-contact test at the placement it stopped
+    on must still answer with the oracle's consistent twist (ζ ≥ 0 there)."""
+    from conegrasp.cones.models import Contact
+    from conegrasp.grasp import Grasp
+    from conegrasp.oracle import Oracle
+    from conegrasp.problem1 import local
+    from conegrasp.problem1.placement import Evaluator, random_twist, unit
+    from conegrasp.surfaces.plane import Plane
+    from conegrasp.uncertain import UncertainGrasp
+
+    cs = (Contact("PCwF", [10.0, 0, 0], [-1.0, 0, 0], 0.5),
+          Contact("PCwF", [-10.0, 0, 0], [1.0, 0.2, 0], 0.5))
+    g = Grasp(cs)
+    problem = UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
+    ev = Evaluator(problem, 1.0, problem.regions(2.0))
+    monkeypatch.setattr(local, "best_twist",
+                        lambda grasp, kappa, u0, oracle, ascent_iter=3:
+                        (unit(u0), grasp.margin(unit(u0), kappa)))
+    rng = np.random.default_rng(2)
+    starts = [random_twist(g, rng) for _ in range(8)]
+    tol = 1e-9 * g.scale()
+    for u0 in starts:
+        u, ps, z, _ = local.decoupled_local(ev, 1.0, u0, Oracle(value=False))
+        assert z >= -tol
+        assert float(np.min(ev.zetas(u, ps))) == pytest.approx(z, abs=1e-12)
+    monkeypatch.setattr(local, "_decide_at", lambda ev, kappa, oracle, u, ps, z: (u, ps, z))
+    stopped = [local.decoupled_local(ev, 1.0, u0, Oracle(value=False))[2] for u0 in starts]
+    assert min(stopped) < -tol          # without the decision the ascents do stop below 0

@@ -15,7 +15,8 @@ certified fixed-contact oracle at the placement r* they found.
     inner problem is a small exact SOCP; for fixed placements the best u is
     the fixed-contact ζ* (exact distance SOCP when not force-closure, sphere
     ascent by SOCP steps otherwise). Alternating the two never decreases ζ;
-    the best point is polished by the NLP.
+    an ascent that stops below 0 lets the oracle decide at its placement
+    (:func:`_decide_at`); the best point is polished by the NLP.
 
 A force-closure answer from a local search is *not* a proof over the whole
 regions (``certified`` is False); the global method of
@@ -206,12 +207,14 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     stall = STALL * ev.grasp.scale()
     it = 0
     path = []
+    merged = False
     V = np.array(visited) if visited else None
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
         g = ev.grasp.placed(R, N, trusted=True)
         u_new, _ = best_twist(g, kappa, u, oracle)
         if V is not None and it > 1 and float(np.max(np.abs(V @ u_new))) > 1 - MERGE:
+            merged = True
             break
         path.append(u_new)
         ps_new = best_placements(ev, u_new, ps)
@@ -223,7 +226,33 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
         u, ps, z = u_new, ps_new, z_new
     if visited is not None:
         visited.extend(path)
+    if z < 0 and not merged:
+        u, ps, z = _decide_at(ev, kappa, oracle, u, ps, z)
     return u, ps, z, it
+
+
+def _decide_at(ev: Evaluator, kappa: float, oracle: Oracle, u, ps, z):
+    """Let the exact fixed-contact oracle decide at the placement a block ascent ended on.
+
+    A round's twist step is a 3-step ascent, so the ascent can stop with ζ < 0 at a
+    placement that is not force-closure (seen on faceted meshes: both contacts on a face's
+    rim, the grasp line a hair outside a friction cone). The closure program settles it;
+    when it certifies no closure, the oracle's consistent twist (ζ ≥ 0 there) replaces u
+    and the placements answer that twist. Returns (u, ps, z), never with a lower z.
+    """
+    R, N = ev.placement(ps)
+    g = ev.grasp.placed(R, N, trusted=True)
+    if oracle.certifies_closure(g, kappa):
+        return u, ps, z
+    res = oracle.test(g, kappa)
+    if res.force_closure is not False or not res.zeta_lower > z:
+        return u, ps, z
+    u2 = unit(res.twist)
+    ps2 = best_placements(ev, u2, ps)
+    z2 = float(np.min(ev.zetas(u2, ps2)))
+    if z2 >= res.zeta_lower:
+        return u2, ps2, z2
+    return u2, ps, float(np.min(ev.zetas(u2, ps)))
 
 
 def default_starts(method: str) -> int:
