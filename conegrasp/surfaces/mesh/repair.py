@@ -239,10 +239,18 @@ def signed_volume(mesh) -> float:
     return float(np.einsum("ij,ij->", T[:, 0], np.cross(T[:, 1], T[:, 2]))) / 6.0
 
 
+def _sorted_edge_codes(faces, directed: bool) -> np.ndarray:
+    """The three edges of each face (F, 3) as sorted int64 codes a·(V + 1) + b (a < b
+    first unless ``directed``)."""
+    E = np.asarray(faces, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    if not directed:
+        E = np.sort(E, axis=1)
+    return np.sort(E[:, 0] * (int(E.max(initial=0)) + 1) + E[:, 1])
+
+
 def edge_use_counts(mesh) -> np.ndarray:
     """(e,) int: for each distinct undirected edge, how many face sides use it (sort-based)."""
-    E = np.sort(np.asarray(mesh.faces, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    code = np.sort(E[:, 0] * (int(E.max(initial=0)) + 1) + E[:, 1])
+    code = _sorted_edge_codes(mesh.faces, directed=False)
     if code.size == 0:
         return np.zeros(0, int)
     starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
@@ -253,9 +261,7 @@ def winding_consistent(faces) -> bool:
     """Every directed edge of ``faces`` (F, 3) used once: on a closed two-manifold (every
     edge shared by exactly two faces) the two faces of each edge then traverse it in
     opposite directions, trimesh's ``is_winding_consistent``, from one sort of edge codes."""
-    F = np.asarray(faces, np.int64)
-    E = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    code = np.sort(E[:, 0] * (int(F.max(initial=0)) + 1) + E[:, 1])
+    code = _sorted_edge_codes(faces, directed=True)
     return bool(code.size == 0 or np.all(code[1:] != code[:-1]))
 
 
