@@ -221,16 +221,14 @@ class MeshRegion(Region):
             A[:, a_i] = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
         b = np.einsum("kax,kax->ka", A, P)
         self.lin_A, self.lin_b, self.tri2d = list(A), list(b), list(P)
-        self._A = np.array(self.lin_A).reshape(-1, 3, 2)
-        self._b = np.array(self.lin_b).reshape(-1, 3)
-        self._tri2d = np.array(self.tri2d).reshape(-1, 3, 2)
+        self._A, self._b, self._tri2d = A, b, P       # the same, as (k, 3, 2), (k, 3), (k, 3, 2)
         self._cache = {}
         self._pinned = {}
         # smooth normals: m(p2) = mA p2 + mb (the barycentric blend of the corner normals is
         # affine in the in-face coordinates p2), n = m / ‖m‖
         self.smooth = surface.normal_mode == "smooth"
         Nc = surface.corner_normals[self.faces]                         # (k, 3, 3) corner × xyz
-        M = np.concatenate([np.transpose(np.array(self.tri2d).reshape(-1, 3, 2), (0, 2, 1)),
+        M = np.concatenate([np.transpose(self._tri2d, (0, 2, 1)),
                             np.ones((len(self.faces), 1, 3))], axis=1)  # (k, 3, 3)
         W = np.linalg.inv(M)                                            # bary = W [p2; 1]
         self._mA = np.einsum("jcx,jcd->jxd", Nc, W[:, :, :2])           # (k, 3, 2)
@@ -288,8 +286,8 @@ class MeshRegion(Region):
         Fast exact path: if q projects into some triangle at a distance not
         larger than a lower bound of its distance to every other triangle
         (plane distance and distance past the nearest edge line), that
-        projection is the closest point. Otherwise trimesh's point-triangle
-        query decides, on the triangles those lower bounds cannot rule out.
+        projection is the closest point. Otherwise every triangle's nearest
+        point is computed in its plane (:meth:`_closest_in_planes`).
         """
         rel = q[None, :] - self.disc_center                      # (k, 3)
         h = np.einsum("ij,ij->i", rel, self.normals)
@@ -499,7 +497,7 @@ class MeshRegion(Region):
         X (2, k, 3) the disc centres and the triangles' centroids, the corners relative
         to the centroid (k, 3, 2) in-face, and the largest corner distance (k,)."""
         if self._bound_geo is None:
-            P = np.asarray(self.tri2d)                                           # (k, 3, 2)
+            P = self._tri2d                                                      # (k, 3, 2)
             p0 = P.mean(axis=1)                                                  # (k, 2)
             x_t = self.disc_center + np.einsum("kij,kj->ki", self.frames, p0)
             rel = P - p0[:, None, :]
@@ -512,7 +510,7 @@ class MeshRegion(Region):
         centroid s (in-face), its point x, its smooth normal n_S, the largest corner
         distance e_S of the smooth normal from n_S, and the corners relative to s."""
         if self._split is None:
-            V = np.einsum("svc,kcx->ksvx", _SPLIT, np.asarray(self.tri2d))   # (k, m, 3, 2)
+            V = np.einsum("svc,kcx->ksvx", _SPLIT, self._tri2d)              # (k, m, 3, 2)
             s0 = V.mean(axis=2)                                                # (k, m, 2)
 
             def nrm(p):   # smooth normal at in-face points p (k, ..., 2)

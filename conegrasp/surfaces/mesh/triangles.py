@@ -11,7 +11,7 @@ triangles :func:`closest_on_triangles` must measure exactly (their lower
 bound may equal the best distance up to round-off)."""
 
 
-def closest_on_triangles(q, tris, centroids=None, radii=None, first: int = 8, lb=None):
+def closest_on_triangles(q, tris, centroids, radii, first: int = 8):
     """Exact closest point of a set of triangles to q, touching few of them.
 
     A triangle's points lie within ``radii[j]`` of ``centroids[j]``, so
@@ -24,12 +24,8 @@ def closest_on_triangles(q, tris, centroids=None, radii=None, first: int = 8, lb
     ----------
     q : (3,) float
     tris : (k, 3, 3) float
-    centroids : (k, 3) float, optional
-    radii : (k,) float, optional
-        For the default lower bounds ``‖q − c_j‖ − r_j`` (not needed with ``lb``).
-    lb : (k,) float, optional
-        The caller's own lower bounds of each triangle's distance to q (any valid
-        ones; tighter bounds measure fewer triangles).
+    centroids : (k, 3) float
+    radii : (k,) float
 
     Returns
     -------
@@ -38,8 +34,7 @@ def closest_on_triangles(q, tris, centroids=None, radii=None, first: int = 8, lb
     point : (3,) float
     distance : float
     """
-    if lb is None:
-        lb = np.linalg.norm(centroids - q[None, :], axis=1) - radii
+    lb = np.linalg.norm(centroids - q[None, :], axis=1) - radii
     k = len(lb)
     m = min(first, k)
     cand = np.argpartition(lb, m - 1)[:m] if m < k else np.arange(k)
