@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from ..cones.margin import cone_law
-from ..cones.models import TYPE_CODES, ContactType, as_vector, tangent_frame, unit_normal
+from ..cones.margin import point_margin
+from ..cones.models import ContactType, as_vector, tangent_frame, unit_normal
 from ..errors import InputError, RegionError
 from ..numerics import DEFAULT, cross
 from ..solvers.clarabel_ import (DefaultSolver, NonnegativeCone, SecondOrderCone, dense_csc,
@@ -118,7 +118,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     -------
     p : (k,) float
     zeta : float
-        ζ_i at the maximiser (recomputed by :func:`~conegrasp.cones.margin.cone_law`,
+        ζ_i at the maximiser (recomputed by :func:`~conegrasp.cones.margin.point_margin`,
         not the solver's objective).
 
     Notes
@@ -130,7 +130,6 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     E = np.asarray(E, float)
     k = E.shape[1]
     o, t = tangent_frame(n) if frame is None else frame
-    code = TYPE_CODES[ctype]
     if k == 2:
         # planes and mesh faces: the movement and its projections on Python floats (this
         # runs once per face and twist in the placements' inner loop)
@@ -151,13 +150,6 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         ds = nx * f0 + ny * f1 + nz * f2
         so, st = dot(ov3, d0), dot(tv3, d0)
         to, tt = np.array([dot(ov3, Da), dot(ov3, Db)]), np.array([dot(tv3, Da), dot(tv3, Db)])
-
-        def zeta_at(p):
-            p0, p1 = float(p[0]), float(p[1])
-            dl = (d0[0] + Da[0] * p0 + Db[0] * p1, d0[1] + Da[1] * p0 + Db[1] * p1,
-                  d0[2] + Da[2] * p0 + Db[2] * p1)
-            return float(cone_law(code, dot(nv3, dl), math.hypot(dot(ov3, dl), dot(tv3, dl)),
-                                  ds, mu, mu_s))
     else:
         eps, phi = u[:3], u[3:]
         delta0 = eps + cross(phi, r0)
@@ -167,10 +159,8 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         so, st = float(o @ delta0), float(t @ delta0)
         to, tt = o @ D, t @ D
 
-        def zeta_at(p):
-            delta = delta0 + D @ p
-            return float(cone_law(code, float(n @ delta), math.hypot(o @ delta, t @ delta), ds,
-                                  mu, mu_s))
+    def zeta_at(p):
+        return point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
 
     if ctype is ContactType.FPC and lin_A is None:
         g = dn1
