@@ -239,6 +239,9 @@ def _decide_at(ev: Evaluator, kappa: float, oracle: Oracle, u, ps, z):
     rim, the grasp line a hair outside a friction cone). The closure program settles it;
     when it certifies no closure, the oracle's consistent twist (ζ ≥ 0 there) replaces u
     and the placements answer that twist. Returns (u, ps, z), never with a lower z.
+    (The closure program alone, not :meth:`Oracle.test`, in the common force-closure case:
+    it is cheaper and draws nothing from the oracle's random generator, which the search
+    shares.)
     """
     R, N = ev.placement(ps)
     g = ev.grasp.placed(R, N, trusted=True)
