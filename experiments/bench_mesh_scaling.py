@@ -93,6 +93,8 @@ def main(argv=None) -> int:
             for c in cases:
                 dt, dc, answer[c] = run_check(paths[c], args.rho)
                 wall[c], cpu[c] = min(wall.get(c, math.inf), dt), min(cpu.get(c, math.inf), dc)
+        load_line, fine = load_note(root, args.repeat)     # the meshes the cases just read
+        star_line = self_intersection_note(fine.mesh, args.repeat)
     for sub, normals in cases:
         out = answer[(sub, normals)]
         print(f"{20 * 4 ** sub:>6} faces  normals={normals:<6}  check --rho {args.rho:g}: "
@@ -103,36 +105,34 @@ def main(argv=None) -> int:
               f"{t[(6, 'faces')] / t[(3, 'faces')]:.2f}  (target <= 2.5); ratio smooth / face "
               f"normals (81,920 faces): {t[(6, 'smooth')] / t[(6, 'faces')]:.2f}  (target <= 2.5); "
               f"81,920 / 1,280 with smooth normals: {t[(6, 'smooth')] / t[(3, 'smooth')]:.2f}")
-    self_intersection_note(args.repeat)
-    load_note(args.repeat)
+    print(star_line)
+    print(load_line)
     return 0
 
 
-def load_note(repeat: int) -> None:
-    """The whole-mesh part of each check: reading, repairing and validating the mesh and
-    building its surface (``load_mesh_object``), best CPU time of ``repeat``."""
+def load_note(root: pathlib.Path, repeat: int):
+    """The whole-mesh part of each check: reading, repairing and validating the cases'
+    meshes in ``root`` and building their surfaces (``load_mesh_object``), best CPU time
+    of ``repeat``. Returns the line to print and the 81,920-face surface."""
     from conegrasp.surfaces.mesh import load_mesh_object
 
     out = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for sub in (3, 6):
-            stl = pathlib.Path(tmp) / f"ell{sub}.stl"
-            ellipsoid(sub).export(stl)
-            best = math.inf
-            for _ in range(max(repeat, 1)):
-                c0 = time.process_time()
-                load_mesh_object({"mesh": str(stl)})
-                best = min(best, time.process_time() - c0)
-            out.append(f"{20 * 4 ** sub:,} faces {best:.3f} s")
-    print("mesh load alone (CPU, in the times above): " + ", ".join(out))
+    for sub in (3, 6):
+        best = math.inf
+        for _ in range(max(repeat, 1)):
+            c0 = time.process_time()
+            surf = load_mesh_object({"mesh": str(root / f"ell{sub}.stl")})
+            best = min(best, time.process_time() - c0)
+        out.append(f"{20 * 4 ** sub:,} faces {best:.3f} s")
+    return "mesh load alone (CPU, in the times above): " + ", ".join(out), surf
 
 
-def self_intersection_note(repeat: int) -> None:
-    """What the star-shaped shortcut of the self-intersection test saves here, and what a
-    mesh of the same size that is not star-shaped pays instead (the face-pair search)."""
+def self_intersection_note(mesh, repeat: int) -> str:
+    """What the star-shaped shortcut of the self-intersection test saves on ``mesh``, and
+    what a mesh of the same size that is not star-shaped pays instead (the face-pair
+    search). Returns the line to print."""
     from conegrasp.surfaces.mesh import self_intersections, star_certificate
 
-    mesh = ellipsoid(6)
     t_star = t_pairs = math.inf
     for _ in range(max(repeat, 1)):
         t0 = time.process_time()
@@ -141,9 +141,9 @@ def self_intersection_note(repeat: int) -> None:
         found = len(self_intersections(mesh, star=False))
         t2 = time.process_time()
         t_star, t_pairs = min(t_star, t1 - t0), min(t_pairs, t2 - t1)
-    print(f"self-intersection test at 81,920 faces (CPU): star certificate {t_star:.3f} s "
-          f"({'holds' if held else 'fails'}); the face-pair search a mesh that is not "
-          f"star-shaped gets {t_pairs:.3f} s ({found} crossings)")
+    return (f"self-intersection test at {len(mesh.faces):,} faces (CPU): star certificate "
+            f"{t_star:.3f} s ({'holds' if held else 'fails'}); the face-pair search a mesh "
+            f"that is not star-shaped gets {t_pairs:.3f} s ({found} crossings)")
 
 
 if __name__ == "__main__":
