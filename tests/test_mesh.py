@@ -713,3 +713,78 @@ def test_best_placement_invariant_under_similarity(ctype, normals):
         za = ra.best_placement(u, ctype, 0.4, 0.3)[1]
         zb = rb.best_placement(u2, ctype, 0.4, 0.3 * s)[1]
         assert zb == pytest.approx(s * za, rel=1e-7, abs=1e-9), (za, zb / s)
+
+
+def _jittered_fine_sphere():
+    # 81,920 faces, above the size at which closest-point queries use the centroid tree
+    fine = trimesh.creation.icosphere(subdivisions=6, radius=30.0)
+    rng = np.random.default_rng(5)
+    fine.vertices += rng.normal(scale=0.01, size=fine.vertices.shape)
+    return fine
+
+
+def test_closest_by_tree_equals_full_scan():
+    # the centroid-tree path must return what the full scan returns (face, point, distance,
+    # ties to the lowest face) on points near, on and far from a large mesh, and on a mesh
+    # whose faces have very different sizes
+    from conegrasp.surfaces.mesh.surface import CENTROID_TREE_MIN_FACES
+    from conegrasp.surfaces.mesh.triangles import closest_on_triangles
+    big = _jittered_fine_sphere()
+    # a box split unevenly: faces of very different radii in one tree
+    box = trimesh.creation.box(extents=(80.0, 60.0, 40.0)).subdivide_to_size(4.0)
+    assert len(big.faces) >= CENTROID_TREE_MIN_FACES
+    rng = np.random.default_rng(9)
+    for m in (big, box):
+        s = MeshSurface(m)
+        s_full_faces = len(s.triangles)
+        qs = [s.face_centroids[i] for i in rng.integers(0, s_full_faces, 40)]       # on faces
+        qs += [np.asarray(m.vertices[i], float) for i in rng.integers(0, len(m.vertices), 20)]
+        qs += list(rng.normal(scale=50.0, size=(40, 3)))                             # off it
+        qs += [np.zeros(3), np.array([1e4, 0.0, 0.0])]
+        for q in qs:
+            f1, p1, d1 = s._closest_by_tree(q)
+            f0, p0, d0 = closest_on_triangles(q, s.triangles, s.face_centroids, s.face_radii)
+            assert f1 == f0 and d1 == d0 and np.array_equal(p1, p0), (q, f0, f1, d0, d1)
+
+
+def test_read_mesh_stl_same_as_trimesh(tmp_path):
+    # the STL fast path must give trimesh's processed mesh vertex for vertex: binary and ASCII
+    # STL, vertices that differ below trimesh's merge precision, and a face with a NaN vertex
+    from conegrasp.surfaces.mesh.load import read_mesh, unique_rows_first
+    rng = np.random.default_rng(3)
+    ico = trimesh.creation.icosphere(subdivisions=3, radius=20.0)
+    soup = ico.triangles.copy()
+    soup[::7, 0] += 1e-10                    # merged by trimesh (8 digits)
+    soup[::11, 1] += 1e-6                    # kept apart
+    meshes = {"ico": ico, "box": trimesh.creation.box(),
+              "soup": trimesh.Trimesh(soup.reshape(-1, 3), np.arange(soup.size // 3).reshape(-1, 3),
+                                      process=False)}
+    nan = ico.triangles.copy()
+    nan[5, 2] = np.nan
+    meshes["nan"] = trimesh.Trimesh(nan.reshape(-1, 3), np.arange(nan.size // 3).reshape(-1, 3),
+                                    process=False)
+    for name, m in meshes.items():
+        for ascii_ in (False, True):
+            path = tmp_path / f"{name}{int(ascii_)}.stl"
+            path.write_bytes(trimesh.exchange.stl.export_stl_ascii(m).encode() if ascii_
+                             else trimesh.exchange.stl.export_stl(m))
+            ref = trimesh.load(str(path), force="mesh", process=True)
+            got = read_mesh(path)
+            assert np.array_equal(got.vertices, ref.vertices), name
+            assert np.array_equal(got.faces, ref.faces), name
+            assert np.array_equal(got.face_normals, ref.face_normals), name
+    # the grouping itself, against trimesh's on integer rows with many repeats
+    rows = rng.integers(-3, 3, size=(5000, 3)) * (10 ** 9)
+    first, inv = unique_rows_first(rows)
+    ref_first, ref_inv = trimesh.grouping.unique_rows(rows, keep_order=True)
+    assert np.array_equal(first, ref_first) and np.array_equal(inv, ref_inv)
+
+
+def test_corner_angles_match_trimesh():
+    from conegrasp.surfaces.mesh.surface import corner_angles
+    for m in (trimesh.creation.icosphere(3), trimesh.creation.capsule(), wedge_mesh(),
+              trimesh.creation.cylinder(1.0, 3.0, sections=64)):
+        T = m.triangles
+        a = corner_angles(T[:, 0], T[:, 1], T[:, 2])
+        assert np.allclose(a, m.face_angles, atol=1e-12, rtol=0)
+        assert np.allclose(a.sum(axis=1), np.pi, atol=1e-12)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import pathlib
 
+import numpy as np
 import trimesh
 
 from ...errors import InputError
@@ -24,6 +25,82 @@ LENGTH_UNITS = {"m": 1000.0, "cm": 10.0, "mm": 1.0, "um": 1e-3, "in": 25.4, "ft"
 
 _OBJECT_KEYS = {"mesh", "scale", "units", "grasp_units", "sharp_angle", "snap_tolerance",
                 "normals", "name", "type", "repair", "body"}
+
+
+def unique_rows_first(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the distinct rows of an (n, k) int64 array, by first occurrence.
+
+    The same answer as ``trimesh.grouping.unique_rows(rows, keep_order=True)``
+    (``rows[first][inverse] == rows``, ``first`` ascending), computed by one
+    sort of a 64-bit mix of each row instead of a sort of the rows as
+    byte strings (trimesh's way when the integers do not pack into 64 bits,
+    as vertex coordinates at 1e-8 resolution do not). Every row is checked
+    against its group's first row, so a mixing collision cannot merge two
+    different rows: then the rows are grouped by trimesh's function instead.
+
+    Returns
+    -------
+    first : (u,) int
+        Index of the first occurrence of each distinct row, ascending.
+    inverse : (n,) int
+        Group of each row (an index into ``first``).
+    """
+    rows = np.ascontiguousarray(rows, np.int64)
+    n = len(rows)
+    if n == 0 or rows.ndim != 2:
+        return trimesh.grouping.unique_rows(rows, keep_order=True)
+    u = rows.view(np.uint64)
+    with np.errstate(over="ignore"):      # the mix wraps around modulo 2**64 by design
+        h = u[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+        for j in range(1, rows.shape[1]):
+            h = (h ^ (h >> np.uint64(29)) ^ u[:, j]) * np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(31)
+    order = np.argsort(h)
+    hs = h[order]
+    new = np.empty(n, bool)
+    new[0] = True
+    np.not_equal(hs[1:], hs[:-1], out=new[1:])
+    first = np.minimum.reduceat(order, np.flatnonzero(new))      # lowest index of each group
+    inverse = np.empty(n, np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    if not np.array_equal(rows[first[inverse]], rows):           # a collision: no shortcut
+        return trimesh.grouping.unique_rows(rows, keep_order=True)
+    rank = np.argsort(first)                                     # groups by first occurrence
+    renumber = np.empty(len(first), np.int64)
+    renumber[rank] = np.arange(len(first))
+    return first[rank], renumber[inverse]
+
+
+def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
+    """Read a mesh file as ``trimesh.load(path, force="mesh", process=True)`` does.
+
+    An STL file is a triangle soup (three fresh vertices per face), where
+    trimesh's vertex merge dominates the reading of a large mesh. For STL the
+    file is read unprocessed and trimesh's processing is repeated step by
+    step — non-finite values removed, vertices merged at trimesh's merge
+    precision (``tol.merge``), ``update_vertices`` — with the grouping by
+    :func:`unique_rows_first`: the same mesh, vertex for vertex (tested), in
+    about a third of the time. Other formats go through trimesh unchanged
+    (they may carry texture coordinates or vertex normals, which its merge
+    keeps apart).
+    """
+    if path.suffix.lower() != ".stl":
+        return trimesh.load(str(path), force="mesh", process=True)
+    mesh = trimesh.load(str(path), force="mesh", process=False)
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+        return mesh
+    mesh.remove_infinite_values()
+    if len(mesh.faces) == 0:
+        return mesh
+    digits = trimesh.util.decimal_to_digits(trimesh.tol.merge)
+    referenced = np.zeros(len(mesh.vertices), bool)
+    referenced[mesh.faces] = True
+    ints = (np.asarray(mesh.vertices) * (10 ** digits)).round().astype(np.int64)
+    first, inv = unique_rows_first(ints[referenced])
+    inverse = np.zeros(len(mesh.vertices), np.int64)
+    inverse[referenced] = inv
+    mesh.update_vertices(mask=np.flatnonzero(referenced)[first], inverse=inverse)
+    return mesh
 
 
 def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
@@ -102,7 +179,7 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
     if not isinstance(repair, bool):
         raise InputError(f"{where}.repair", "must be true or false")
     try:
-        loaded = trimesh.load(str(path), force="mesh", process=True)
+        loaded = read_mesh(path)
     except Exception as exc:  # trimesh raises many kinds
         raise InputError(f"{where}.mesh", f"cannot read {path.name}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(getattr(loaded, "faces", [])) == 0:

@@ -52,6 +52,10 @@ SHARP_ANGLE_DEG = 30.0
 """Default dihedral threshold (degrees) between adjacent face normals above
 which an edge is sharp (singular)."""
 
+CENTROID_TREE_MIN_FACES = 20_000
+"""From this many faces on, closest-point queries on the whole mesh go through a
+KD-tree of the face centroids (its build costs about four full scans)."""
+
 VERTEX_DEFECT_DEG = 30.0
 """Angle defect (degrees) above which a vertex not on a sharp edge is a
 singular cone point."""
@@ -64,6 +68,20 @@ NORMAL_MODES = ("faces", "smooth")
 """Normal fields of a mesh: ``faces`` (piecewise constant, each face's own
 normal) or ``smooth`` (Phong: interpolated vertex normals, continuous across
 smooth edges, split at sharp edges)."""
+
+
+def corner_angles(A, B, C) -> np.ndarray:
+    """(F, 3) interior angle of each triangle (corners A, B, C, each (F, 3)) at each corner.
+
+    ``atan2(|e1 × e2|, e1 · e2)`` with the cross product's norm (twice the
+    area) shared by the three corners: trimesh's ``face_angles`` (arccos of
+    the unit edges' dot products) to rounding, accurate also near 0 and π.
+    """
+    ab, ac, bc = B - A, C - A, C - B
+    twice_area = np.linalg.norm(np.cross(ab, ac), axis=1)
+    return np.stack([np.arctan2(twice_area, np.einsum("ij,ij->i", ab, ac)),
+                     np.arctan2(twice_area, -np.einsum("ij,ij->i", ab, bc)),
+                     np.arctan2(twice_area, np.einsum("ij,ij->i", ac, bc))], axis=1)
 
 
 class MeshSurface(Surface):
@@ -131,30 +149,38 @@ class MeshSurface(Surface):
         self.mesh = mesh
         self.name = name
         self.sharp_angle = sharp_angle
-        self.diag = float(np.linalg.norm(mesh.extents))
+        V = np.asarray(mesh.vertices, float)
+        self._V, self._F = V, np.asarray(mesh.faces)     # plain arrays for the per-contact work
+        # the whole-mesh arrays on (F, 3) columns (corners A, B, C): numpy reduces the small
+        # axes of (F, 3, 3) arrays far more slowly
+        A, B, C = V[self._F[:, 0]], V[self._F[:, 1]], V[self._F[:, 2]]
+        lo = np.minimum(np.minimum(A, B), C).min(axis=0)
+        hi = np.maximum(np.maximum(A, B), C).max(axis=0)
+        self.diag = float(np.linalg.norm(hi - lo))                    # mesh.extents' diagonal
         self.snap_tol = SNAP_TOLERANCE_REL * self.diag if snap_tol is None else float(snap_tol)
-        self.triangles = np.asarray(mesh.triangles, float)            # (F, 3, 3)
-        self.face_centroids = self.triangles.mean(axis=1)             # (F, 3)
-        rel = self.triangles - self.face_centroids[:, None, :]
-        self.face_radii = np.sqrt(np.max(np.einsum("fvx,fvx->fv", rel, rel), axis=1))  # (F,)
+        self.triangles = np.stack([A, B, C], axis=1)                  # (F, 3, 3)
+        self.face_centroids = (A + B + C) / 3.0                       # (F, 3)
+        r2 = [np.einsum("ij,ij->i", X - self.face_centroids, X - self.face_centroids)
+              for X in (A, B, C)]
+        self.face_radii = np.sqrt(np.maximum(np.maximum(r2[0], r2[1]), r2[2]))  # (F,)
         self.inward = -np.asarray(mesh.face_normals, float)           # (F, 3)
         adj = np.asarray(mesh.face_adjacency, int)                    # (A, 2)
         self.adj = adj
         self.adj_edges = np.asarray(mesh.face_adjacency_edges, int)   # (A, 2)
-        self.adj_angles = np.asarray(mesh.face_adjacency_angles, float)
-        V = np.asarray(mesh.vertices, float)
-        self._V, self._F = V, np.asarray(mesh.faces)     # plain arrays for the per-contact work
-        self._vertex_tree = None
-        self._edge_max = float(np.max(np.linalg.norm(V[self.adj_edges[:, 0]]
-                                                     - V[self.adj_edges[:, 1]], axis=1),
-                                      initial=0.0))
+        # the angle between the two faces' normals (trimesh's face_adjacency_angles)
+        self.adj_angles = np.arccos(np.clip(np.einsum("ij,ij->i", self.inward[adj[:, 0]],
+                                                      self.inward[adj[:, 1]]), -1.0, 1.0))
+        dE = V[self.adj_edges[:, 0]] - V[self.adj_edges[:, 1]]
+        self._edge_max = math.sqrt(float(np.max(np.einsum("ij,ij->i", dE, dE), initial=0.0)))
         self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
+        self.face_angles = corner_angles(A, B, C)                    # (F, 3)
         # 2π minus the angle sum at each vertex (trimesh's vertex_defects, without its sparse
         # matrix)
-        defect = 2.0 * math.pi - np.bincount(self._F.ravel(),
-                                             weights=np.asarray(mesh.face_angles).ravel(),
+        defect = 2.0 * math.pi - np.bincount(self._F.ravel(), weights=self.face_angles.ravel(),
                                              minlength=len(V))
-        sv = np.zeros(len(mesh.vertices), bool)
+        self._vertex_tree = None
+        self._centroid_tree = None       # built by the first closest-point query of a large mesh
+        sv = np.zeros(len(V), bool)
         sv[self.adj_edges[self.sharp].ravel()] = True
         sv |= np.abs(defect) > math.radians(VERTEX_DEFECT_DEG)
         self.singular_vertex = sv
@@ -197,7 +223,7 @@ class MeshSurface(Surface):
         ii, jj = np.concatenate(ii), np.concatenate(jj)
         g = coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(3 * F, 3 * F))
         _, label = connected_components(g, directed=False)
-        w = np.asarray(self.mesh.face_angles, float).reshape(-1)            # (3F,)
+        w = self.face_angles.reshape(-1)                                    # (3F,)
         contrib = w[:, None] * np.repeat(self.inward, 3, axis=0)            # (3F, 3)
         acc = np.zeros((label.max() + 1, 3))
         np.add.at(acc, label, contrib)
@@ -232,10 +258,42 @@ class MeshSurface(Surface):
     def closest_face(self, point):
         """Like :meth:`closest`, also returning the face index."""
         point = np.asarray(point, float).reshape(3)
-        f, pt, dist = closest_on_triangles(point, self.triangles, self.face_centroids,
-                                           self.face_radii)
+        if len(self.triangles) < CENTROID_TREE_MIN_FACES:
+            f, pt, dist = closest_on_triangles(point, self.triangles, self.face_centroids,
+                                               self.face_radii)
+        else:
+            f, pt, dist = self._closest_by_tree(point)
         pt = np.asarray(pt, float)
         return pt, self.normal_at(pt, f), dist, f
+
+    def _closest_by_tree(self, point):
+        """:func:`closest_on_triangles` over the whole mesh, with the same answer (ties
+        included), touching only the faces near ``point``.
+
+        A KD-tree of the face centroids (scipy's, built on first use) gives the
+        faces of the nearest centroids, whose exact distance bounds the answer
+        by ``best``; every face whose lower bound ``‖q − c_j‖ − r_j`` does not
+        exceed ``best`` has its centroid within ``best + max r_j``, so the
+        faces in that ball (ascending, so ties still go to the lowest index)
+        hold the answer.
+        """
+        if self._centroid_tree is None:
+            from scipy.spatial import cKDTree
+
+            self._centroid_tree = cKDTree(self.face_centroids, balanced_tree=False,
+                                          compact_nodes=False)
+            self._radius_max = float(np.max(self.face_radii))
+        _, near = self._centroid_tree.query(point, k=8)
+        near = np.sort(np.asarray(near, int))
+        _, _, best = closest_on_triangles(point, self.triangles[near], self.face_centroids[near],
+                                          self.face_radii[near])
+        reach = best * (1 + 1e-9) + self._radius_max + 1e-300
+        cand = np.sort(np.asarray(self._centroid_tree.query_ball_point(point, reach), int))
+        if cand.size == 0:              # rounding: the ball missed the faces just measured
+            cand = near
+        j, pt, dist = closest_on_triangles(point, self.triangles[cand], self.face_centroids[cand],
+                                           self.face_radii[cand])
+        return int(cand[j]), pt, dist
 
     def snap(self, position, where: str = "contact", tol: float | None = None):
         """Snap a planned contact position onto the mesh.
