@@ -261,3 +261,39 @@ def test_winding_check_is_trimeshs_on_closed_meshes():
             assert ours == t.is_winding_consistent
             seen.add(ours)
     assert seen == {True, False}
+
+
+def test_mesh_topology_is_trimeshs():
+    """One sort gives trimesh's edge counts, winding answer and face adjacency (the same
+    rows with the same edges) on closed meshes with faces shuffled and flipped, and on
+    an open and a non-manifold mesh (counts; the winding is then not asked)."""
+    from conegrasp.surfaces.mesh.repair import edge_use_counts, mesh_topology, winding_consistent
+    rng = np.random.default_rng(12)
+    meshes = [trimesh.creation.icosphere(subdivisions=3), trimesh.creation.box(),
+              trimesh.creation.torus(2.0, 0.5), trimesh.creation.capsule(),
+              trimesh.creation.cylinder(1.0, 3.0, sections=40)]
+    seen = set()
+    for m in meshes:
+        for flip_rate in (0.0, 0.05, 1.0):
+            F = np.asarray(m.faces)[rng.permutation(len(m.faces))].copy()
+            flip = rng.random(len(F)) < flip_rate
+            F[flip] = F[flip][:, ::-1]
+            t = trimesh.Trimesh(m.vertices, F, process=False)
+            topo = mesh_topology(t.faces)
+            assert np.array_equal(topo.counts, edge_use_counts(t))
+            assert topo.winding_consistent == t.is_winding_consistent == winding_consistent(F)
+            seen.add(topo.winding_consistent)
+            rows = {tuple(r) + tuple(e) for r, e in zip(topo.adjacency, topo.adjacency_edges)}
+            ref = {tuple(r) + tuple(e) for r, e in zip(t.face_adjacency, t.face_adjacency_edges)}
+            assert len(rows) == len(topo.adjacency) and rows == ref
+    assert seen == {True, False}
+    ico = trimesh.creation.icosphere(subdivisions=1)
+    open_ = trimesh.Trimesh(ico.vertices, ico.faces[3:], process=False)
+    topo = mesh_topology(open_.faces)
+    assert topo.winding_consistent is None and np.sum(topo.counts == 1) > 0
+    assert {tuple(r) for r in topo.adjacency} == {tuple(r) for r in open_.face_adjacency}
+    fan = trimesh.Trimesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1.0]]),
+                          np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]]), process=False)
+    topo = mesh_topology(fan.faces)
+    assert np.array_equal(topo.counts, edge_use_counts(fan)) and topo.counts.max() == 3
+    assert len(topo.adjacency) == 0 and topo.winding_consistent is None

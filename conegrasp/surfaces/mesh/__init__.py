@@ -29,15 +29,16 @@ Every public name of these modules is importable from here.
 from __future__ import annotations
 
 from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
-                     SELF_INTERSECTION_TOL, edge_use_counts, one_body, repair_mesh,
-                     self_intersections, star_certificate, validate_mesh)
+                     SELF_INTERSECTION_TOL, Topology, edge_use_counts, mesh_topology, one_body,
+                     repair_mesh, repair_with_topology, self_intersections, star_certificate,
+                     validate_mesh)
 from .boundary import BoundaryMax, boundary_max
 from .triangles import closest_on_triangles, point_segment_distance
 from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FTOL,
                      SMOOTH_POLISH_ITER, MeshRegion)
-from .surface import (NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL, VERTEX_DEFECT_DEG,
-                      MeshSurface)
-from .load import LENGTH_UNITS, load_mesh_object, parse_mesh_surface
+from .surface import (CENTROID_TREE_MIN_FACES, NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL,
+                      VERTEX_DEFECT_DEG, MeshSurface, corner_angles)
+from .load import LENGTH_UNITS, load_mesh_object, parse_mesh_surface, read_mesh, unique_rows_first
 
 __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface", "LENGTH_UNITS",
            "NORMAL_MODES", "SHARP_ANGLE_DEG", "VERTEX_DEFECT_DEG", "SNAP_TOLERANCE_REL",
@@ -45,4 +46,5 @@ __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface"
            "PIN_LIMIT", "MAX_SLIVER_REPAIRS", "NEEDLE_RATIO", "SELF_INTERSECTION_TOL",
            "validate_mesh", "repair_mesh", "one_body", "self_intersections", "star_certificate", "edge_use_counts",
            "closest_on_triangles", "point_segment_distance", "boundary_max", "BoundaryMax",
-           "SMOOTH_BOUND_SPLIT"]
+           "SMOOTH_BOUND_SPLIT", "Topology", "mesh_topology", "repair_with_topology",
+           "CENTROID_TREE_MIN_FACES", "corner_angles", "read_mesh", "unique_rows_first"]

@@ -17,7 +17,7 @@ import numpy as np
 import trimesh
 
 from ...errors import InputError
-from .repair import one_body, repair_mesh
+from .repair import one_body, repair_with_topology
 from .surface import NORMAL_MODES, MeshSurface
 
 LENGTH_UNITS = {"m": 1000.0, "cm": 10.0, "mm": 1.0, "um": 1e-3, "in": 25.4, "ft": 304.8}
@@ -89,7 +89,8 @@ def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
     mesh = trimesh.load(str(path), force="mesh", process=False)
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         return mesh
-    mesh.remove_infinite_values()
+    if not np.all(np.isfinite(mesh.vertices)):       # (it rebuilds the arrays even when not)
+        mesh.remove_infinite_values()
     if len(mesh.faces) == 0:
         return mesh
     digits = trimesh.util.decimal_to_digits(trimesh.tol.merge)
@@ -186,8 +187,8 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         raise InputError(f"{where}.mesh", f"{path.name} holds no triangle mesh")
     if scale != 1.0:
         loaded.apply_scale(scale)
-    repaired, repairs = repair_mesh(loaded, f"{where}.mesh")
-    fixed, more = one_body(repaired, obj_spec.get("body"), where)
+    repaired, repairs, topology = repair_with_topology(loaded, f"{where}.mesh")
+    fixed, more = one_body(repaired, obj_spec.get("body"), where, topology=topology)
     repairs += more
     if repairs and not repair:
         raise InputError(f"{where}.mesh", f"needs repairs ({'; '.join(repairs)}) and "
@@ -210,7 +211,8 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
     gunits = str(obj_spec.get("grasp_units", "mm")).lower()
     # repair_mesh ends with validate_mesh's checks; a union or a chosen body is checked again
     surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
-                       normals=normals, validated=fixed is repaired, **kw)
+                       normals=normals, validated=fixed is repaired,
+                       topology=topology if fixed is repaired else None, **kw)
     surf.repairs = list(repairs)
     surf.units = gunits if gunits in LENGTH_UNITS else ""
     return surf

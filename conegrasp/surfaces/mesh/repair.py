@@ -10,6 +10,8 @@ picks one of several disjoint ones. Each repair is reported as a sentence.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import trimesh
 
@@ -24,12 +26,13 @@ BOX_PAD_REL = 1e-12
 diagonal, in the search for self-intersections (so that boxes that only touch
 still count as overlapping)."""
 
-def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
+def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> "Topology":
     """Raise :class:`InputError` with a one-line reason if the mesh is unusable.
 
     Checks, in order: non-empty, finite vertices, no degenerate (zero-area)
     faces, every edge shared by exactly two faces (closed and manifold),
-    consistent winding, outward orientation (positive volume).
+    consistent winding, outward orientation (positive volume). Returns the
+    mesh's :class:`Topology` (its face adjacency, for the surface).
     """
     if len(mesh.faces) == 0:
         raise InputError(where, "mesh has no faces")
@@ -45,18 +48,20 @@ def validate_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh") -> None:
     if bad.size:
         raise InputError(where, f"mesh has {bad.size} degenerate (zero-area) face"
                          f"{'s' if bad.size > 1 else ''}, e.g. face {int(bad[0])}")
-    counts = edge_use_counts(mesh)
+    topo = mesh_topology(mesh.faces)
+    counts = topo.counts
     if np.any(counts > 2):
         raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
                          "shared by more than two faces")
     if np.any(counts == 1):
         raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
                          "(holes)")
-    if not winding_consistent(mesh.faces):
+    if not topo.winding_consistent:
         raise InputError(where, "mesh faces are not consistently oriented (mixed winding)")
     if signed_volume(mesh) <= 0:
         raise InputError(where, "mesh faces are oriented inward (negative volume); "
                          "flip the winding")
+    return topo
 
 
 
@@ -161,6 +166,12 @@ def _edge_report(mesh, where, repair_hint: str = "", counts=None) -> None:
 
 
 def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
+    """:func:`repair_with_topology` without the topology: (mesh, repairs)."""
+    m, repairs, _ = repair_with_topology(mesh, where)
+    return m, repairs
+
+
+def repair_with_topology(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     """Repair what can be repaired safely and say what was done.
 
     In order: merge vertices duplicated at texture or normal seams (only if
@@ -181,6 +192,8 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     repairs : list of str
         One sentence per repair, e.g. ``"merged 332 vertices duplicated at
         texture/normal seams"``.
+    topology : Topology
+        Of the returned mesh's faces (for :func:`one_body` and the surface).
     """
     repairs = []
     m = mesh.copy()
@@ -192,11 +205,12 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     diag = float(np.linalg.norm(np.ptp(m.vertices[used], axis=0)))
     if diag <= 0:
         raise InputError(where, "mesh has zero size")
-    counts = edge_use_counts(m)          # valid while the faces are unchanged
+    topo = mesh_topology(m.faces)        # valid while the faces are unchanged
+    counts = topo.counts
     if not np.all(counts == 2):
         n0 = len(np.unique(m.faces))
         m.merge_vertices(merge_tex=True, merge_norm=True)
-        counts = None
+        topo = None
         n1 = len(np.unique(m.faces))
         if n1 < n0:
             repairs.append(f"merged {n0 - n1} vertices duplicated at texture/normal seams")
@@ -205,31 +219,42 @@ def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
     if not keep.all():
         n = int((~keep).sum())
         m.update_faces(keep)
-        counts = None
+        topo = None
         repairs.append(f"dropped {n} duplicate face{'s' if n > 1 else ''}")
     area_tol = DEGENERATE_AREA_REL * diag ** 2
-    if _degenerate(m.vertices, m.faces, area_tol).size:
+    V, F = np.asarray(m.vertices, float), np.asarray(m.faces)
+    A = V[F[:, 0]]
+    N = np.cross(V[F[:, 1]] - A, V[F[:, 2]] - A)     # 2 × area × normal: the area and the volume
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    volume = None                                    # Σ A·N / 6 while these faces stand
+    if rep.any() or np.any(0.5 * np.sqrt(np.einsum("ij,ij->i", N, N)) <= area_tol):
         V, F, c = _fix_degenerate(np.asarray(m.vertices, float), np.asarray(m.faces, int),
                                   area_tol, where)
         m = trimesh.Trimesh(V, F, process=False)
         m.remove_unreferenced_vertices()
-        counts = None
+        topo = None
         parts = [f"{v} {k}" for k, v in (("dropped", c["dropped"]), ("collapsed (needles)",
                  c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
         repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
-    _edge_report(m, where, counts=counts)
-    if not winding_consistent(m.faces):
+    else:
+        volume = float(np.einsum("ij,ij->", A, N)) / 6.0
+    if topo is None:
+        topo = mesh_topology(m.faces)
+    _edge_report(m, where, counts=topo.counts)
+    if not topo.winding_consistent:
         before = np.asarray(m.faces).copy()
         trimesh.repair.fix_winding(m)
-        if not winding_consistent(m.faces):
+        topo = mesh_topology(m.faces)
+        if not topo.winding_consistent:
             raise InputError(where, "mesh faces cannot be oriented consistently (a non-orientable "
                              f"surface); {_REMEDY}")
         n = int(np.sum(np.any(np.asarray(m.faces) != before, axis=1)))
         repairs.append(f"reoriented {n} faces for a consistent winding")
-    if signed_volume(m) < 0:
-        m.invert()
+        volume = None
+    if (signed_volume(m) if volume is None else volume) < 0:
+        m.invert()              # reverses every face: the same edges and adjacency
         repairs.append("inverted the winding (faces pointed inward: negative volume)")
-    return m, repairs
+    return m, repairs, topo
 
 
 def signed_volume(mesh) -> float:
@@ -255,6 +280,53 @@ def edge_use_counts(mesh) -> np.ndarray:
         return np.zeros(0, int)
     starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
     return np.diff(np.concatenate([starts, [code.size]]))
+
+
+class Topology(NamedTuple):
+    """Edge structure of a triangle mesh from one sort (:func:`mesh_topology`)."""
+
+    counts: np.ndarray
+    """(e,) int: face sides using each distinct undirected edge (:func:`edge_use_counts`)."""
+    winding_consistent: bool | None
+    """Whether the two faces of every edge traverse it in opposite directions (None
+    unless every edge is used exactly twice)."""
+    adjacency: np.ndarray
+    """(A, 2) int: faces sharing an edge used by exactly two of them, each row
+    ascending, in the order of the edges (trimesh's ``face_adjacency`` rows, in
+    another order)."""
+    adjacency_edges: np.ndarray
+    """(A, 2) int: the vertices of each such edge, ascending (as trimesh's
+    ``face_adjacency_edges``)."""
+
+
+def mesh_topology(faces) -> Topology:
+    """Edge counts, winding and face adjacency of ``faces`` (F, 3) from one argsort.
+
+    Each face side becomes the code ``min·(V + 1) + max`` of its two vertices;
+    one stable sort of the 3F codes groups the sides of each edge, edges in
+    lexicographic order. The adjacency holds trimesh's ``face_adjacency`` rows
+    with their edges (tested); the one sort replaces separate ones for the
+    edge counts, the winding check and trimesh's adjacency on every load.
+    """
+    F = np.asarray(faces, np.int64).reshape(-1, 3)
+    E = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)                    # side k belongs to face k // 3
+    if len(E) == 0:
+        z = np.zeros((0, 2), np.int64)
+        return Topology(np.zeros(0, int), None, z, z)
+    lo, hi = np.minimum(E[:, 0], E[:, 1]), np.maximum(E[:, 0], E[:, 1])
+    code = lo * (int(hi.max()) + 1) + hi
+    order = np.argsort(code, kind="stable")
+    cs = code[order]
+    starts = np.flatnonzero(np.concatenate([[True], cs[1:] != cs[:-1]]))
+    counts = np.diff(np.concatenate([starts, [cs.size]]))
+    pair = starts[counts == 2]
+    i, j = order[pair], order[pair + 1]                            # the two sides of each edge
+    winding = bool(np.all(E[i, 0] != E[j, 0])) if np.all(counts == 2) else None
+    fa, fb = i // 3, j // 3
+    keep = fa != fb
+    fa, fb, i = fa[keep], fb[keep], i[keep]
+    adjacency = np.stack([np.minimum(fa, fb), np.maximum(fa, fb)], axis=1)
+    return Topology(counts, winding, adjacency, np.stack([lo[i], hi[i]], axis=1))
 
 
 def winding_consistent(faces) -> bool:
@@ -421,7 +493,8 @@ def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
     return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
 
 
-def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
+def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object",
+             topology: Topology | None = None):
     """Make the object one rigid, closed surface with nothing buried inside.
 
     The mesh is split into connected bodies. A body whose surface crosses
@@ -433,16 +506,18 @@ def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object"):
     index into the pieces sorted by decreasing volume (0 = largest) or
     ``largest``.
 
+    ``topology`` is the mesh's :class:`Topology` if at hand (from
+    :func:`repair_with_topology`); its face adjacency splits the bodies.
+
     Returns
     -------
     mesh : trimesh.Trimesh
     repairs : list of str
     """
     repairs = []
-    # one connected body (the common case): no split copies; the face adjacency this reads
-    # is cached on the mesh and reused by MeshSurface
-    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency,
-                                                      node_count=len(mesh.faces))
+    adjacency = (mesh_topology(mesh.faces) if topology is None else topology).adjacency
+    # one connected body (the common case): no split copies
+    labels = trimesh.graph.connected_component_labels(adjacency, node_count=len(mesh.faces))
     bodies = mesh.split(only_watertight=False) if labels.max(initial=0) > 0 else []
     if len(bodies) <= 1:
         bodies = [mesh]

@@ -45,7 +45,7 @@ from ...errors import InputError, RegionError
 from ...numerics import DEFAULT
 from ..base import RHO_UPPER_SLACK, Surface
 from .region import MeshRegion
-from .repair import validate_mesh
+from .repair import mesh_topology, validate_mesh
 from .triangles import closest_on_triangles, point_segment_distance
 
 SHARP_ANGLE_DEG = 30.0
@@ -70,15 +70,17 @@ normal) or ``smooth`` (Phong: interpolated vertex normals, continuous across
 smooth edges, split at sharp edges)."""
 
 
-def corner_angles(A, B, C) -> np.ndarray:
+def corner_angles(A, B, C, twice_area=None) -> np.ndarray:
     """(F, 3) interior angle of each triangle (corners A, B, C, each (F, 3)) at each corner.
 
     ``atan2(|e1 × e2|, e1 · e2)`` with the cross product's norm (twice the
-    area) shared by the three corners: trimesh's ``face_angles`` (arccos of
-    the unit edges' dot products) to rounding, accurate also near 0 and π.
+    area, ``twice_area`` if given) shared by the three corners: trimesh's
+    ``face_angles`` (arccos of the unit edges' dot products) to rounding,
+    accurate also near 0 and π.
     """
     ab, ac, bc = B - A, C - A, C - B
-    twice_area = np.linalg.norm(np.cross(ab, ac), axis=1)
+    if twice_area is None:
+        twice_area = np.linalg.norm(np.cross(ab, ac), axis=1)
     return np.stack([np.arctan2(twice_area, np.einsum("ij,ij->i", ab, ac)),
                      np.arctan2(twice_area, -np.einsum("ij,ij->i", ab, bc)),
                      np.arctan2(twice_area, np.einsum("ij,ij->i", ac, bc))], axis=1)
@@ -110,6 +112,10 @@ class MeshSurface(Surface):
         (:func:`~conegrasp.surfaces.mesh.load.load_mesh_object` after
         :func:`repair_mesh`, which ends with the same checks); the checks are
         then not repeated.
+    topology : Topology, optional
+        The mesh's :func:`~conegrasp.surfaces.mesh.repair.mesh_topology`, if
+        the caller has it (the face adjacency comes from it; computed here
+        otherwise).
 
     Attributes
     ----------
@@ -122,6 +128,8 @@ class MeshSurface(Surface):
         Each face lies within ``face_radii[f]`` of ``face_centroids[f]`` (the
         bounds :func:`~conegrasp.surfaces.mesh.triangles.closest_on_triangles`
         prunes with).
+    face_angles : (F, 3) float
+        Interior angle at each corner (:func:`corner_angles`).
     corner_normals : (F, 3, 3) float
         Inward unit normal at each corner of each face (all equal to the face
         normal in ``faces`` mode).
@@ -131,7 +139,7 @@ class MeshSurface(Surface):
 
     def __init__(self, mesh: trimesh.Trimesh, sharp_angle: float = SHARP_ANGLE_DEG,
                  snap_tol: float | None = None, name: str = "", where: str = "object.mesh",
-                 normals: str = "faces", validated: bool = False):
+                 normals: str = "faces", validated: bool = False, topology=None):
         if not isinstance(mesh, trimesh.Trimesh):
             raise InputError(where, "must be a triangle mesh")
         if normals not in NORMAL_MODES:
@@ -143,9 +151,11 @@ class MeshSurface(Surface):
         if not 0.0 < sharp_angle < 180.0:
             raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
         if not validated:
-            validate_mesh(mesh, where)
+            topology = validate_mesh(mesh, where)
         elif not np.all(np.isfinite(mesh.vertices)):      # the one check that costs nothing
             raise InputError(where, "mesh has non-finite vertex coordinates")
+        if topology is None:
+            topology = mesh_topology(mesh.faces)
         self.mesh = mesh
         self.name = name
         self.sharp_angle = sharp_angle
@@ -154,26 +164,28 @@ class MeshSurface(Surface):
         # the whole-mesh arrays on (F, 3) columns (corners A, B, C): numpy reduces the small
         # axes of (F, 3, 3) arrays far more slowly
         A, B, C = V[self._F[:, 0]], V[self._F[:, 1]], V[self._F[:, 2]]
-        lo = np.minimum(np.minimum(A, B), C).min(axis=0)
-        hi = np.maximum(np.maximum(A, B), C).max(axis=0)
-        self.diag = float(np.linalg.norm(hi - lo))                    # mesh.extents' diagonal
+        used = np.bincount(self._F.ravel(), minlength=len(V)) > 0
+        Vu = V if used.all() else V[used]
+        self.diag = float(np.linalg.norm(Vu.max(axis=0) - Vu.min(axis=0)))  # mesh.extents'
         self.snap_tol = SNAP_TOLERANCE_REL * self.diag if snap_tol is None else float(snap_tol)
         self.triangles = np.stack([A, B, C], axis=1)                  # (F, 3, 3)
         self.face_centroids = (A + B + C) / 3.0                       # (F, 3)
         r2 = [np.einsum("ij,ij->i", X - self.face_centroids, X - self.face_centroids)
               for X in (A, B, C)]
         self.face_radii = np.sqrt(np.maximum(np.maximum(r2[0], r2[1]), r2[2]))  # (F,)
-        self.inward = -np.asarray(mesh.face_normals, float)           # (F, 3)
-        adj = np.asarray(mesh.face_adjacency, int)                    # (A, 2)
+        N = np.cross(B - A, C - A)                                    # 2 × area × outward normal
+        twice_area = np.sqrt(np.einsum("ij,ij->i", N, N))
+        self.inward = N / -twice_area[:, None]           # (F, 3): -mesh.face_normals, to rounding
+        adj = np.asarray(topology.adjacency, int)                     # (A, 2)
         self.adj = adj
-        self.adj_edges = np.asarray(mesh.face_adjacency_edges, int)   # (A, 2)
+        self.adj_edges = np.asarray(topology.adjacency_edges, int)    # (A, 2)
         # the angle between the two faces' normals (trimesh's face_adjacency_angles)
         self.adj_angles = np.arccos(np.clip(np.einsum("ij,ij->i", self.inward[adj[:, 0]],
                                                       self.inward[adj[:, 1]]), -1.0, 1.0))
         dE = V[self.adj_edges[:, 0]] - V[self.adj_edges[:, 1]]
         self._edge_max = math.sqrt(float(np.max(np.einsum("ij,ij->i", dE, dE), initial=0.0)))
         self.sharp = self.adj_angles > math.radians(sharp_angle)      # (A,) bool
-        self.face_angles = corner_angles(A, B, C)                    # (F, 3)
+        self.face_angles = corner_angles(A, B, C, twice_area)        # (F, 3)
         # 2π minus the angle sum at each vertex (trimesh's vertex_defects, without its sparse
         # matrix)
         defect = 2.0 * math.pi - np.bincount(self._F.ravel(), weights=self.face_angles.ravel(),
