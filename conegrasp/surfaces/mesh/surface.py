@@ -237,8 +237,8 @@ class MeshSurface(Surface):
         _, label = connected_components(g, directed=False)
         w = self.face_angles.reshape(-1)                                    # (3F,)
         contrib = w[:, None] * np.repeat(self.inward, 3, axis=0)            # (3F, 3)
-        acc = np.zeros((label.max() + 1, 3))
-        np.add.at(acc, label, contrib)
+        acc = np.stack([np.bincount(label, weights=contrib[:, k], minlength=label.max() + 1)
+                        for k in range(3)], axis=1)                          # np.add.at, faster
         acc /= np.linalg.norm(acc, axis=1, keepdims=True)
         return acc[label].reshape(F, 3, 3)
 
