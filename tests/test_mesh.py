@@ -773,6 +773,15 @@ def test_read_mesh_stl_same_as_trimesh(tmp_path):
             assert np.array_equal(got.vertices, ref.vertices), name
             assert np.array_equal(got.faces, ref.faces), name
             assert np.array_equal(got.face_normals, ref.face_normals), name
+    # an ASCII STL of two solids sharing a face: trimesh merges each solid on its own
+    a, b = trimesh.creation.box(), trimesh.creation.box()
+    b.apply_translation([1.0, 0.0, 0.0])
+    path = tmp_path / "two_solids.stl"
+    path.write_text(trimesh.exchange.stl.export_stl_ascii(a).replace("solid", "solid A", 1)
+                    + trimesh.exchange.stl.export_stl_ascii(b).replace("solid", "solid B", 1))
+    ref, got = trimesh.load(str(path), force="mesh", process=True), read_mesh(path)
+    assert len(ref.vertices) == 16
+    assert np.array_equal(got.vertices, ref.vertices) and np.array_equal(got.faces, ref.faces)
     # the grouping itself, against trimesh's on integer rows with many repeats
     rows = rng.integers(-3, 3, size=(5000, 3)) * (10 ** 9)
     first, inv = unique_rows_first(rows)

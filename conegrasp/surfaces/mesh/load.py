@@ -82,12 +82,16 @@ def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
     :func:`unique_rows_first`: the same mesh, vertex for vertex (tested), in
     about a third of the time. Other formats go through trimesh unchanged
     (they may carry texture coordinates or vertex normals, which its merge
-    keeps apart).
+    keeps apart), and so does an ASCII STL of several solids (trimesh merges
+    the vertices of each solid apart from the others').
     """
     if path.suffix.lower() != ".stl":
         return trimesh.load(str(path), force="mesh", process=True)
-    mesh = trimesh.load(str(path), force="mesh", process=False)
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+    mesh = trimesh.load(str(path), process=False)
+    if not isinstance(mesh, trimesh.Trimesh):
+        # several solids (ASCII STL): trimesh merges each on its own, then concatenates
+        return trimesh.load(str(path), force="mesh", process=True)
+    if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         return mesh
     if not np.all(np.isfinite(mesh.vertices)):       # (it rebuilds the arrays even when not)
         mesh.remove_infinite_values()
