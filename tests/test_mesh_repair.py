@@ -246,7 +246,7 @@ def test_star_certificate_needs_the_degree_check():
 def test_winding_check_is_trimeshs_on_closed_meshes():
     """The one-sort winding check answers as trimesh's is_winding_consistent on closed
     meshes with some faces flipped (and on the flipped-back ones)."""
-    from conegrasp.surfaces.mesh.repair import winding_consistent
+    from conegrasp.surfaces.mesh.repair import mesh_topology
     rng = np.random.default_rng(8)
     meshes = [trimesh.creation.icosphere(subdivisions=2), trimesh.creation.box(),
               trimesh.creation.torus(2.0, 0.5), trimesh.creation.capsule()]
@@ -257,7 +257,7 @@ def test_winding_check_is_trimeshs_on_closed_meshes():
             flip = rng.random(len(F)) < [0.0, 0.01, 0.5, 1.0, 0.0, 0.1][k]
             F[flip] = F[flip][:, ::-1]
             t = trimesh.Trimesh(m.vertices, F, process=False)
-            ours = winding_consistent(t.faces)
+            ours = mesh_topology(t.faces).winding_consistent
             assert ours == t.is_winding_consistent
             seen.add(ours)
     assert seen == {True, False}
@@ -267,7 +267,10 @@ def test_mesh_topology_is_trimeshs():
     """One sort gives trimesh's edge counts, winding answer and face adjacency (the same
     rows with the same edges) on closed meshes with faces shuffled and flipped, and on
     an open and a non-manifold mesh (counts; the winding is then not asked)."""
-    from conegrasp.surfaces.mesh.repair import edge_use_counts, mesh_topology, winding_consistent
+    from conegrasp.surfaces.mesh.repair import mesh_topology
+
+    def counts(m):   # face sides per distinct edge, edges in lexicographic order (numpy's)
+        return np.unique(np.sort(np.asarray(m.edges), axis=1), axis=0, return_counts=True)[1]
     rng = np.random.default_rng(12)
     meshes = [trimesh.creation.icosphere(subdivisions=3), trimesh.creation.box(),
               trimesh.creation.torus(2.0, 0.5), trimesh.creation.capsule(),
@@ -280,8 +283,8 @@ def test_mesh_topology_is_trimeshs():
             F[flip] = F[flip][:, ::-1]
             t = trimesh.Trimesh(m.vertices, F, process=False)
             topo = mesh_topology(t.faces)
-            assert np.array_equal(topo.counts, edge_use_counts(t))
-            assert topo.winding_consistent == t.is_winding_consistent == winding_consistent(F)
+            assert np.array_equal(topo.counts, counts(t))
+            assert topo.winding_consistent == t.is_winding_consistent
             seen.add(topo.winding_consistent)
             rows = {tuple(r) + tuple(e) for r, e in zip(topo.adjacency, topo.adjacency_edges)}
             ref = {tuple(r) + tuple(e) for r, e in zip(t.face_adjacency, t.face_adjacency_edges)}
@@ -295,5 +298,5 @@ def test_mesh_topology_is_trimeshs():
     fan = trimesh.Trimesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1.0]]),
                           np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]]), process=False)
     topo = mesh_topology(fan.faces)
-    assert np.array_equal(topo.counts, edge_use_counts(fan)) and topo.counts.max() == 3
+    assert np.array_equal(topo.counts, counts(fan)) and topo.counts.max() == 3
     assert len(topo.adjacency) == 0 and topo.winding_consistent is None

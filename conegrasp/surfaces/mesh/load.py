@@ -213,7 +213,7 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
             raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
         kw["snap_tol"] = st
     gunits = str(obj_spec.get("grasp_units", "mm")).lower()
-    # repair_mesh ends with validate_mesh's checks; a union or a chosen body is checked again
+    # the repair ends with validate_mesh's checks; a union or a chosen body is checked again
     surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
                        normals=normals, validated=fixed is repaired,
                        topology=topology if fixed is repaired else None, **kw)

@@ -88,11 +88,18 @@ _REMEDY = ("repair it in a mesh tool (e.g. trimesh: mesh.fill_holes(), or "
            "MeshLab/Blender 'make manifold') and save it again")
 
 
-def _degenerate(V, F, area_tol) -> np.ndarray:
-    """(k,) indices of faces with a repeated vertex or an area at most ``area_tol``."""
+def _face_cross(V, F) -> np.ndarray:
+    """(F, 3): (v1 − v0) × (v2 − v0) of each face, twice its area times its unit normal."""
+    A = V[F[:, 0]]
+    return np.cross(V[F[:, 1]] - A, V[F[:, 2]] - A)
+
+
+def _degenerate(V, F, area_tol, N=None) -> np.ndarray:
+    """(k,) indices of faces with a repeated vertex or an area at most ``area_tol``
+    (``N``: their :func:`_face_cross`, if at hand)."""
     rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    T = V[F]
-    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    N = _face_cross(V, F) if N is None else N
+    area = 0.5 * np.sqrt(np.einsum("ij,ij->i", N, N))
     return np.flatnonzero(rep | (area <= area_tol))
 
 
@@ -153,16 +160,15 @@ def _fix_degenerate(V, F, area_tol, where):
                      f"(e.g. MeshLab 'remove duplicate/zero-area faces', then close holes)")
 
 
-def _edge_report(mesh, where, repair_hint: str = "", counts=None) -> None:
-    """Raise if ``mesh`` is not a closed two-manifold, with the remedy (``counts``: its
-    :func:`edge_use_counts`, if at hand)."""
-    counts = edge_use_counts(mesh) if counts is None else counts
+def _edge_report(counts, where) -> None:
+    """Raise if a mesh with these edge-use ``counts`` (:attr:`Topology.counts`) is not a
+    closed two-manifold, with the remedy."""
     if np.any(counts > 2):
         raise InputError(where, f"mesh is not manifold: {int(np.sum(counts > 2))} edges are "
-                         f"shared by more than two faces{repair_hint}; {_REMEDY}")
+                         f"shared by more than two faces; {_REMEDY}")
     if np.any(counts == 1):
         raise InputError(where, f"mesh is not closed: {int(np.sum(counts == 1))} boundary edges "
-                         f"(holes){repair_hint}; {_REMEDY}")
+                         f"(holes); {_REMEDY}")
 
 
 def repair_mesh(mesh: trimesh.Trimesh, where: str = "object.mesh"):
@@ -222,14 +228,11 @@ def repair_with_topology(mesh: trimesh.Trimesh, where: str = "object.mesh"):
         topo = None
         repairs.append(f"dropped {n} duplicate face{'s' if n > 1 else ''}")
     area_tol = DEGENERATE_AREA_REL * diag ** 2
-    V, F = np.asarray(m.vertices, float), np.asarray(m.faces)
-    A = V[F[:, 0]]
-    N = np.cross(V[F[:, 1]] - A, V[F[:, 2]] - A)     # 2 × area × normal: the area and the volume
-    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    volume = None                                    # Σ A·N / 6 while these faces stand
-    if rep.any() or np.any(0.5 * np.sqrt(np.einsum("ij,ij->i", N, N)) <= area_tol):
-        V, F, c = _fix_degenerate(np.asarray(m.vertices, float), np.asarray(m.faces, int),
-                                  area_tol, where)
+    V, F = np.asarray(m.vertices, float), np.asarray(m.faces, int)
+    N = _face_cross(V, F)                            # for the areas and the volume
+    volume = None                                    # Σ v0·N / 6 while these faces stand
+    if _degenerate(V, F, area_tol, N).size:
+        V, F, c = _fix_degenerate(V, F, area_tol, where)
         m = trimesh.Trimesh(V, F, process=False)
         m.remove_unreferenced_vertices()
         topo = None
@@ -237,10 +240,10 @@ def repair_with_topology(mesh: trimesh.Trimesh, where: str = "object.mesh"):
                  c["collapsed"]), ("flipped (caps)", c["flipped"])) if v]
         repairs.append(f"removed {sum(c.values())} zero-area faces ({', '.join(parts)})")
     else:
-        volume = float(np.einsum("ij,ij->", A, N)) / 6.0
+        volume = float(np.einsum("ij,ij->", V[F[:, 0]], N)) / 6.0
     if topo is None:
         topo = mesh_topology(m.faces)
-    _edge_report(m, where, counts=topo.counts)
+    _edge_report(topo.counts, where)
     if not topo.winding_consistent:
         before = np.asarray(m.faces).copy()
         trimesh.repair.fix_winding(m)
@@ -264,29 +267,18 @@ def signed_volume(mesh) -> float:
     return float(np.einsum("ij,ij->", T[:, 0], np.cross(T[:, 1], T[:, 2]))) / 6.0
 
 
-def _sorted_edge_codes(faces, directed: bool) -> np.ndarray:
-    """The three edges of each face (F, 3) as sorted int64 codes a·(V + 1) + b (a < b
-    first unless ``directed``)."""
-    E = np.asarray(faces, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    if not directed:
-        E = np.sort(E, axis=1)
-    return np.sort(E[:, 0] * (int(E.max(initial=0)) + 1) + E[:, 1])
-
-
 def edge_use_counts(mesh) -> np.ndarray:
-    """(e,) int: for each distinct undirected edge, how many face sides use it (sort-based)."""
-    code = _sorted_edge_codes(mesh.faces, directed=False)
-    if code.size == 0:
-        return np.zeros(0, int)
-    starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]]))
-    return np.diff(np.concatenate([starts, [code.size]]))
+    """(e,) int: for each distinct undirected edge, how many face sides use it
+    (:attr:`Topology.counts` of :func:`mesh_topology`)."""
+    return mesh_topology(mesh.faces).counts
 
 
 class Topology(NamedTuple):
     """Edge structure of a triangle mesh from one sort (:func:`mesh_topology`)."""
 
     counts: np.ndarray
-    """(e,) int: face sides using each distinct undirected edge (:func:`edge_use_counts`)."""
+    """(e,) int: face sides using each distinct undirected edge, edges in lexicographic
+    order."""
     winding_consistent: bool | None
     """Whether the two faces of every edge traverse it in opposite directions (None
     unless every edge is used exactly twice)."""
@@ -327,14 +319,6 @@ def mesh_topology(faces) -> Topology:
     fa, fb, i = fa[keep], fb[keep], i[keep]
     adjacency = np.stack([np.minimum(fa, fb), np.maximum(fa, fb)], axis=1)
     return Topology(counts, winding, adjacency, np.stack([lo[i], hi[i]], axis=1))
-
-
-def winding_consistent(faces) -> bool:
-    """Every directed edge of ``faces`` (F, 3) used once: on a closed two-manifold (every
-    edge shared by exactly two faces) the two faces of each edge then traverse it in
-    opposite directions, trimesh's ``is_winding_consistent``, from one sort of edge codes."""
-    code = _sorted_edge_codes(faces, directed=True)
-    return bool(code.size == 0 or np.all(code[1:] != code[:-1]))
 
 
 def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
