@@ -15,12 +15,14 @@ import math
 import numpy as np
 
 from ..cones.margin import point_margin
-from ..cones.models import ContactType, as_vector, tangent_frame, unit_normal
+from ..cones.models import TYPE_CODES, ContactType, as_vector, tangent_frame, unit_normal
 from ..errors import InputError, RegionError
 from ..numerics import DEFAULT, cross
 from ..solvers.clarabel_ import (DefaultSolver, NonnegativeCone, SecondOrderCone, dense_csc,
                                  settings, zero_quadratic)
 from .base import RHO_UPPER_SLACK, Region, Surface
+from .facemax import STATS as FACE_STATS
+from .facemax import face_max
 
 COPLANAR_REL = 1e-6
 """Largest distance of a polygon vertex from the plane, relative to the
@@ -97,7 +99,8 @@ _SETTINGS = settings(DEFAULT.placement_solver_eps)
 
 
 def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, rho: float,
-                      lin_A=None, lin_b=None, frame=None) -> tuple[np.ndarray, float]:
+                      lin_A=None, lin_b=None, frame=None,
+                      exact: bool = True) -> tuple[np.ndarray, float]:
     """max over p of ζ_i(u, r0 + E p) with ‖p‖ ≤ ρ (and lin_A p ≤ lin_b).
 
     Parameters
@@ -113,6 +116,10 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     lin_b : (l,) float, optional
     frame : pair of (3,) float, optional
         The tangents (o, t) of n (:func:`~conegrasp.cones.models.tangent_frame`), if at hand.
+    exact : bool
+        On a plane (k = 2), first try the closed form of
+        :func:`conegrasp.surfaces.facemax.face_max`, which certifies its maximiser
+        by the KKT conditions; the SOCP runs only when it cannot. False: always the SOCP.
 
     Returns
     -------
@@ -123,7 +130,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
 
     Notes
     -----
-    The SOCP is solved by Clarabel (:mod:`conegrasp.solvers.clarabel_`) to the
+    The SOCP (every k; for k = 2 only where the closed form declines) is solved by Clarabel (:mod:`conegrasp.solvers.clarabel_`) to the
     tolerance :attr:`~conegrasp.numerics.Tolerances.placement_solver_eps`.
     """
     u = np.asarray(u, float)
@@ -146,10 +153,28 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         def dot(x, y):
             return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
         nv3, ov3, tv3 = (nx, ny, nz), (ox, oy, oz), (tx, ty, tz)
-        dn0, dn1 = dot(nv3, d0), np.array([dot(nv3, Da), dot(nv3, Db)])
+        dn0, g0, g1 = dot(nv3, d0), dot(nv3, Da), dot(nv3, Db)
         ds = nx * f0 + ny * f1 + nz * f2
         so, st = dot(ov3, d0), dot(tv3, d0)
-        to, tt = np.array([dot(ov3, Da), dot(ov3, Db)]), np.array([dot(tv3, Da), dot(tv3, Db)])
+        to0, to1, tt0, tt1 = dot(ov3, Da), dot(ov3, Db), dot(tv3, Da), dot(tv3, Db)
+        if exact:
+            # the closed form with its KKT check (conegrasp.surfaces.facemax); the SOCP
+            # below only when that cannot certify its answer
+            lin = (() if lin_A is None else
+                   [(r[0], r[1], bb) for r, bb in zip(np.asarray(lin_A, float).reshape(-1, 2).tolist(),
+                                                      np.atleast_1d(np.asarray(lin_b, float)).tolist())])
+            ans = face_max(TYPE_CODES[ctype], dn0, g0, g1,
+                           (mu * to0, mu * to1, mu * tt0, mu * tt1), mu * so, mu * st,
+                           mu_s * ds, float(rho), lin)
+            if ans is not None:
+                p = np.array(ans[:2])
+                nrm = math.hypot(ans[0], ans[1])
+                if nrm > rho:
+                    p *= rho / nrm
+                return p, point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
+            FACE_STATS["socp"] += 1
+        dn1 = np.array([g0, g1])
+        to, tt = np.array([to0, to1]), np.array([tt0, tt1])
     else:
         eps, phi = u[:3], u[3:]
         delta0 = eps + cross(phi, r0)
