@@ -797,3 +797,42 @@ def test_corner_angles_match_trimesh():
         a = corner_angles(T[:, 0], T[:, 1], T[:, 2])
         assert np.allclose(a, m.face_angles, atol=1e-12, rtol=0)
         assert np.allclose(a.sum(axis=1), np.pi, atol=1e-12)
+
+
+@pytest.mark.parametrize("ctype", [ContactType.FPC, ContactType.PCWF, ContactType.SFCE])
+@pytest.mark.parametrize("radius", [0.6, 3.0])
+def test_flat_fast_path_matches_numpy_path_and_every_face(ctype, radius):
+    # the Python-float placement (face normals) against the numpy path with the SOCP on every
+    # face and against the exhaustive maximum (every face solved, no pruning): the same
+    # maximum, on a curved mesh with regions of a few and of many faces
+    from conegrasp.surfaces.plane import max_margin_affine
+    m = trimesh.creation.icosphere(subdivisions=3, radius=10.0)
+    m.apply_scale((1.0, 0.8, 0.6))
+    s = MeshSurface(m)
+    rng = np.random.default_rng(21)
+    checked = 0
+    for q in rng.standard_normal((4, 3)):
+        pt = s.closest_face(10.0 * q / np.linalg.norm(q))[0]
+        rg = s.region(pt, radius)
+        for _ in range(10):
+            u = rng.standard_normal(6); u /= np.linalg.norm(u)
+            p, z = rg.best_placement(u, ctype, 0.4, 0.3)
+            best0 = (np.zeros(3), rg.margin(u, ctype, 0.4, 0.3, np.zeros(3)))
+            _, z_np = rg._best_by_bounds(u, ctype, 0.4, 0.3, best0, 1e-9 * rg.rho)
+            every = max(max_margin_affine(u, ctype, 0.4, 0.3, rg.disc_center[j], rg.frames[j],
+                                          rg.normals[j], float(rg.disc_radius[j]), rg.lin_A[j],
+                                          rg.lin_b[j], exact=False)[1]
+                        for j in np.flatnonzero(rg.disc_radius > 0))
+            # the value is ζ at the placement it returns, on the region
+            r, n, _, _ = rg.evaluate(p)
+            assert np.linalg.norm(r - rg.center) <= rg.rho * (1 + 1e-9)
+            assert z == pytest.approx(float(contact_margins(u, r[None], n[None],
+                                                            np.array([TYPE_CODES[ctype]]),
+                                                            np.array([0.4]), np.array([0.3]))[0]),
+                                      abs=1e-13)
+            scale = 10.0
+            assert z >= z_np - 1e-10 * scale
+            assert z >= every - 1e-8 * scale         # the SOCP's answers may sit a hair outside
+            assert z <= every + 1e-8 * scale
+            checked += 1
+    assert checked == 40

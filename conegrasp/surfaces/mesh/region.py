@@ -54,6 +54,8 @@ from ...cones.margin import cone_law_partials
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import cross
 from ..base import Region
+from ..facemax import STATS as FACE_STATS
+from ..facemax import face_max
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
 
@@ -240,6 +242,7 @@ class MeshRegion(Region):
         self._split = None
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
         self._bound_geo = None
+        self._flat = None           # per local face, the same as floats (_best_flat)
 
     # -- normals -------------------------------------------------------------
 
@@ -686,8 +689,107 @@ class MeshRegion(Region):
             return best_p
         return x if -res.fun > best_z else best_p
 
+    def _flat_floats(self):
+        """Per local face, as Python floats (built on first use): disc centre, frame
+        columns o, t, normal, disc radius, edge half-planes [(a0, a1, b)], centroid
+        (in-face) and the corners relative to it (:meth:`_best_flat`)."""
+        if self._flat is None:
+            rows = []
+            X, rel, _ = self._bound_geometry()
+            cen = self._tri2d.mean(axis=1)
+            for j in range(len(self.faces)):
+                F = self.frames[j]
+                rows.append((tuple(self.disc_center[j].tolist()), tuple(F[:, 0].tolist()),
+                             tuple(F[:, 1].tolist()), tuple(self.normals[j].tolist()),
+                             float(self.disc_radius[j]),
+                             [(a[0], a[1], bb) for a, bb in zip(self._A[j].tolist(),
+                                                                self._b[j].tolist())],
+                             tuple(cen[j].tolist()), [tuple(v) for v in rel[j].tolist()]))
+            self._flat = rows
+        return self._flat
+
+    def _best_flat(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
+        """:meth:`best_placement` with face normals and a point or elliptic soft contact,
+        on Python floats: per face the coefficients of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²)
+        in the in-face coordinates, the same supergradient bounds as
+        :meth:`_face_bound_parts` (at the disc centre over the disc, at the centroid over
+        the triangle; the smaller), and the face maximum in closed form
+        (:func:`~conegrasp.surfaces.facemax.face_max`, certified by its KKT check) or,
+        where that declines, by the SOCP. Regions are a handful of faces, where numpy's
+        per-call cost on (k, 3) arrays would dominate."""
+        code = TYPE_CODES[ctype]
+        e0, e1, e2, f0, f1, f2 = u.tolist()
+        soft = code == 3
+        cand = []
+        for j, (c, o, t, n, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
+            if a_f <= 0:
+                continue
+            cx, cy, cz = c
+            d0 = (e0 + f1 * cz - f2 * cy, e1 + f2 * cx - f0 * cz, e2 + f0 * cy - f1 * cx)
+            Da = (f1 * o[2] - f2 * o[1], f2 * o[0] - f0 * o[2], f0 * o[1] - f1 * o[0])
+            Db = (f1 * t[2] - f2 * t[1], f2 * t[0] - f0 * t[2], f0 * t[1] - f1 * t[0])
+            a = n[0] * d0[0] + n[1] * d0[1] + n[2] * d0[2]
+            g0 = n[0] * Da[0] + n[1] * Da[1] + n[2] * Da[2]
+            g1 = n[0] * Db[0] + n[1] * Db[1] + n[2] * Db[2]
+            if code == 0:
+                W = (0.0, 0.0, 0.0, 0.0)
+                c0 = c1 = sig = 0.0
+            else:
+                W = (mu * (o[0] * Da[0] + o[1] * Da[1] + o[2] * Da[2]),
+                     mu * (o[0] * Db[0] + o[1] * Db[1] + o[2] * Db[2]),
+                     mu * (t[0] * Da[0] + t[1] * Da[1] + t[2] * Da[2]),
+                     mu * (t[0] * Db[0] + t[1] * Db[1] + t[2] * Db[2]))
+                c0 = mu * (o[0] * d0[0] + o[1] * d0[1] + o[2] * d0[2])
+                c1 = mu * (t[0] * d0[0] + t[1] * d0[1] + t[2] * d0[2])
+                sig = mu_s * (n[0] * f0 + n[1] * f1 + n[2] * f2) if soft else 0.0
+            W00, W01, W10, W11 = W
+            # supergradient bounds: at the disc centre (p = 0) over the disc, at the
+            # centroid over the triangle (ζ concave on the face's plane)
+            bnd = math.inf
+            for px, py, over_disc in ((0.0, 0.0, True), (pc[0], pc[1], False)):
+                w0 = W00 * px + W01 * py + c0
+                w1 = W10 * px + W11 * py + c1
+                h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
+                z = a + g0 * px + g1 * py - h
+                if h > 0:
+                    G0, G1 = g0 - (W00 * w0 + W10 * w1) / h, g1 - (W01 * w0 + W11 * w1) / h
+                else:
+                    G0, G1 = g0, g1
+                if over_disc:
+                    bnd = min(bnd, z + math.hypot(G0, G1) * a_f)
+                else:
+                    bnd = min(bnd, z + max(G0 * vx + G1 * vy for vx, vy in rel))
+            cand.append((bnd, j, a, g0, g1, W, c0, c1, sig, a_f, lin))
+        cand.sort(key=lambda row: -row[0])
+        for bnd, j, a, g0, g1, W, c0, c1, sig, a_f, lin in cand:
+            if bnd <= best[1]:
+                break
+            ans = face_max(code, a, g0, g1, W, c0, c1, sig, a_f, lin)
+            if ans is None:
+                FACE_STATS["socp"] += 1
+                p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
+                                          self.normals[j], a_f, self._A[j], self._b[j],
+                                          frame=(self.frames[j][:, 0], self.frames[j][:, 1]),
+                                          exact=False)
+            else:
+                p2 = np.array(ans[:2])
+                nr = math.hypot(ans[0], ans[1])
+                if nr > a_f:
+                    p2 *= a_f / nr
+            p2 = self._into_face(j, p2, nudge)
+            r = self.disc_center[j] + self.frames[j] @ p2
+            self._pin(r - self.center, r, j)
+            z = self.margin(u, ctype, mu, mu_s, r - self.center)
+            if z > best[1]:
+                best = (r - self.center, z)
+        return best
+
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
-        """max over r ∈ R of ζ_i(u, r): exact SOCP per clipped triangle, best face.
+        """max over r ∈ R of ζ_i(u, r): exact maximum per clipped triangle, best face.
+
+        With face normals and an FPC, PCwF or SFCe contact, :meth:`_best_flat` (Python
+        floats, closed form per face); otherwise :meth:`_best_by_bounds`. Both visit the
+        faces best bound first and stop once no bound beats the best value found.
 
         Returns
         -------
@@ -699,6 +801,14 @@ class MeshRegion(Region):
             return np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3))
         best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
         nudge = FACE_NUDGE * self.rho
+        if not self.smooth and ctype is not ContactType.SFCL:
+            return self._best_flat(np.asarray(u, float), ctype, mu, mu_s, best, nudge)
+        return self._best_by_bounds(u, ctype, mu, mu_s, best, nudge)
+
+    def _best_by_bounds(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
+        """:meth:`best_placement` in numpy (every mode and contact type): the bounds of
+        :meth:`_face_bound_parts` (and :meth:`_split_bounds` with smooth normals), the
+        SOCP (or closed form) per face, the smooth polish."""
         # ζ_i is concave on each face's plane, so its tangent plane at the disc centre
         # bounds it above: max over the disc ≤ ζ(c_f) + ‖∇ζ(c_f)‖ a_f. Faces are visited
         # best bound first and skipped once the bound cannot beat the best value found.
