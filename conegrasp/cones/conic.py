@@ -17,6 +17,7 @@ cones (36)-(39) are again standard cones. μ = 0 (the frictionless limit
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -323,6 +324,40 @@ def layout_of(grasp) -> Layout:
     return lay
 
 
+#: up to this many contacts, :func:`scaled_matrix` builds Ĝ on Python floats
+#: (:func:`_scaled_small`): the searches rebuild it for every placement of a few contacts,
+#: where the vectorised :meth:`Layout.matrices` is mostly numpy's per-call cost
+SMALL_GRASP = 4
+
+
+def _scaled_small(layout: Layout, P: np.ndarray, N: np.ndarray, mu, mu_s) -> np.ndarray:
+    """Ĝ of a few FPC/PCwF/SFCe contacts, column by column on Python floats: the same
+    columns as :meth:`Layout.matrices` (tangents by the formula of
+    :func:`conegrasp.cones.models.tangent_frame`), to round-off."""
+    cols = []
+    mu = np.broadcast_to(np.asarray(mu, float), (len(layout.types),)).tolist()
+    mu_s = np.broadcast_to(np.asarray(mu_s, float), (len(layout.types),)).tolist()
+    for t, (rx, ry, rz), (nx, ny, nz), m, ms in zip(layout.types, P.tolist(), N.tolist(), mu, mu_s):
+        cols.append((nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx))
+        if t is ContactType.FPC:
+            continue
+        # o = helper × n / ‖·‖, t = n × o (tangent_frame's helper rule)
+        if abs(nx) < 0.9:
+            ox, oy, oz = 0.0, -nz, ny
+        else:
+            ox, oy, oz = nz, 0.0, -nx
+        s = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+        ox, oy, oz = ox * s, oy * s, oz * s
+        tx, ty, tz = ny * oz - nz * oy, nz * ox - nx * oz, nx * oy - ny * ox
+        cols.append((m * ox, m * oy, m * oz, m * (ry * oz - rz * oy), m * (rz * ox - rx * oz),
+                     m * (rx * oy - ry * ox)))
+        cols.append((m * tx, m * ty, m * tz, m * (ry * tz - rz * ty), m * (rz * tx - rx * tz),
+                     m * (rx * ty - ry * tx)))
+        if t is ContactType.SFCE:
+            cols.append((0.0, 0.0, 0.0, ms * nx, ms * ny, ms * nz))
+    return np.array(cols).T.copy()
+
+
 def scaled_matrix(grasp, kappa: float, positions=None, normals=None) -> np.ndarray:
     """Ĝ of a grasp (optionally at other positions/normals) with friction after κ.
 
@@ -331,4 +366,7 @@ def scaled_matrix(grasp, kappa: float, positions=None, normals=None) -> np.ndarr
     mu, mu_s = grasp.friction(kappa)
     P = grasp.positions if positions is None else np.asarray(positions, dtype=float)
     N = grasp.normals if normals is None else np.asarray(normals, dtype=float)
-    return layout_of(grasp).matrices(P, N, mu, mu_s)[1]
+    layout = layout_of(grasp)
+    if len(layout.types) <= SMALL_GRASP and ContactType.SFCL not in layout.types:
+        return _scaled_small(layout, P, N, mu, mu_s)
+    return layout.matrices(P, N, mu, mu_s)[1]

@@ -161,7 +161,7 @@ def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
 # The oracle
 # ---------------------------------------------------------------------------
 
-def _zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
+def zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as :meth:`conegrasp.grasp.Grasp.margin` of the unit twist)."""
     n = math.sqrt(float(u @ u))
     return float(np.min(layout.margins_scaled(Gh, u / n))) if n > 0 else -math.inf
@@ -200,7 +200,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         Gh = scaled_matrix(grasp, kappa)
     u = np.asarray(u0, dtype=float)
     u = u / np.linalg.norm(u)
-    z = _zeta_scaled(layout, Gh, u)
+    z = zeta_scaled(layout, Gh, u)
     step_tol = 1e-13 * grasp.scale()
     for it in range(1, max_iter + 1):
         if z >= 0:
@@ -213,7 +213,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         if status not in clarabel_.SOLVED | clarabel_.ALMOST_SOLVED or not np.all(np.isfinite(v)):
             return u, z, it
         unew = v / np.linalg.norm(v)
-        znew = _zeta_scaled(layout, Gh, unew)
+        znew = zeta_scaled(layout, Gh, unew)
         if znew <= z + step_tol:
             if znew > z:
                 u, z = unew, znew
@@ -356,7 +356,7 @@ class Oracle:
             return u / np.linalg.norm(u)
 
         u = back(r.twist) if np.all(np.isfinite(r.twist)) else r.twist
-        z = _zeta_scaled(layout, Gh, u) if np.all(np.isfinite(u)) else -math.inf
+        z = zeta_scaled(layout, Gh, u) if np.all(np.isfinite(u)) else -math.inf
         forces = None
         if r.forces is not None:
             forces = np.array(r.forces, float)
@@ -417,7 +417,7 @@ class Oracle:
             candidates.append(U[:, -1])
         candidates += [-d / dn for d, dn in zip(duals, dnorm) if dn > 0]
         candidates += hints
-        scored = [(_zeta_scaled(layout, Gh, u), u) for u in candidates]
+        scored = [(zeta_scaled(layout, Gh, u), u) for u in candidates]
         z, u = max(scored, key=lambda p: p[0])
         t_solve = time.perf_counter() - t0
         if z >= -tol.zero_margin * scale:

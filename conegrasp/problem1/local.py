@@ -31,10 +31,12 @@ import time
 
 import numpy as np
 
+from ..cones.conic import layout_of, scaled_matrix
 from ..cones.margin import margin_grad
 from ..grasp import Grasp
 from ..numerics import DEFAULT, Tolerances
 from ..oracle import Oracle, OracleResult, ascend_twist
+from ..oracle import zeta_scaled
 from ..uncertain import UncertainGrasp
 from .placement import Evaluator, cold_starts, say, unit
 from .result import confirm, nominal_oracle
@@ -178,13 +180,16 @@ def best_placements(ev: Evaluator, u, ps_start=None):
 
 def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int = 3):
     """Improve u for fixed contacts: exact when not force-closure, SOCP ascent otherwise."""
-    z0 = grasp.margin(unit(u0), kappa)
+    # Ĝ once: ζ at u0 from it (the value of grasp.margin), and the ascent's program rows
+    Gh = scaled_matrix(grasp, kappa)
+    u0 = unit(u0)
+    z0 = zeta_scaled(layout_of(grasp), Gh, u0)
     if z0 >= 0:
         res = oracle.test(grasp, kappa)
         if res.force_closure is False and res.zeta_lower >= z0:
             return res.twist, res.zeta_lower
-        return unit(u0), z0
-    u, z, _ = ascend_twist(grasp, kappa, u0, max_iter=ascent_iter, tol=oracle.tol)
+        return u0, z0
+    u, z, _ = ascend_twist(grasp, kappa, u0, max_iter=ascent_iter, tol=oracle.tol, Gh=Gh)
     return u, z
 
 
