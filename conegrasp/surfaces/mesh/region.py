@@ -50,7 +50,7 @@ import math
 import numpy as np
 import trimesh
 
-from ...cones.margin import cone_law_partials
+from ...cones.margin import cone_law_partials, point_margin
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import cross
 from ..base import Region
@@ -243,6 +243,7 @@ class MeshRegion(Region):
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
         self._bound_geo = None
         self._flat = None           # per local face, the same as floats (_best_flat)
+        self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin_flat)
 
     # -- normals -------------------------------------------------------------
 
@@ -690,17 +691,26 @@ class MeshRegion(Region):
         return x if -res.fun > best_z else best_p
 
     def _flat_floats(self):
-        """Per local face, as Python floats (built on first use): disc centre, frame
-        columns o, t, normal, disc radius, edge half-planes [(a0, a1, b)], centroid
-        (in-face) and the corners relative to it (:meth:`_best_flat`)."""
+        """Per local face, as Python floats (built on first use), for :meth:`_best_flat`:
+        the vectors whose products with the twist u = [ε; φ] give the margin's
+        coefficients at the disc centre c, the disc radius, the edge half-planes
+        [(a0, a1, b)], the centroid (in-face) and the corners relative to it.
+
+        With (o, t, n) right-handed (n = o × t, as tangent_frame makes them): d_n =
+        u·[n; c×n], o·δ = u·[o; c×o], t·δ = u·[t; c×t], d_s = φ·n, and in the in-face
+        coordinates ∂d_n/∂p = (−φ·t, φ·o), ∂(o·δ, t·δ)/∂p = φ·n [[0, −1], [1, 0]]."""
         if self._flat is None:
             rows = []
             X, rel, _ = self._bound_geometry()
             cen = self._tri2d.mean(axis=1)
+            c, n = self.disc_center, self.normals
+            o, t = self.frames[:, :, 0], self.frames[:, :, 1]
+            cn, co, ct = cross(c, n), cross(c, o), cross(c, t)
             for j in range(len(self.faces)):
-                F = self.frames[j]
-                rows.append((tuple(self.disc_center[j].tolist()), tuple(F[:, 0].tolist()),
-                             tuple(F[:, 1].tolist()), tuple(self.normals[j].tolist()),
+                rows.append((tuple(n[j].tolist() + cn[j].tolist()),
+                             tuple(o[j].tolist() + co[j].tolist()),
+                             tuple(t[j].tolist() + ct[j].tolist()),
+                             tuple(n[j].tolist()), tuple(o[j].tolist()), tuple(t[j].tolist()),
                              float(self.disc_radius[j]),
                              [(a[0], a[1], bb) for a, bb in zip(self._A[j].tolist(),
                                                                 self._b[j].tolist())],
@@ -710,61 +720,60 @@ class MeshRegion(Region):
 
     def _best_flat(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
         """:meth:`best_placement` with face normals and a point or elliptic soft contact,
-        on Python floats: per face the coefficients of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²)
-        in the in-face coordinates, the same supergradient bounds as
-        :meth:`_face_bound_parts` (at the disc centre over the disc, at the centroid over
-        the triangle; the smaller), and the face maximum in closed form
-        (:func:`~conegrasp.surfaces.facemax.face_max`, certified by its KKT check) or,
-        where that declines, by the SOCP. Regions are a handful of faces, where numpy's
-        per-call cost on (k, 3) arrays would dominate."""
+        on Python floats (regions are a handful of faces, where numpy's per-call cost on
+        (k, 3) arrays would dominate).
+
+        Per face: the coefficients of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²) in its in-face
+        coordinates (:meth:`_flat_floats`; W = μ φ·n times a quarter turn), the same two
+        supergradient bounds as :meth:`_face_bound_parts` (at the disc centre over the disc,
+        at the centroid over the triangle; the smaller) to order and prune the faces, and
+        the face maximum in closed form (:func:`~conegrasp.surfaces.facemax.face_max`,
+        certified by its KKT check) or, where that declines, by the SOCP."""
         code = TYPE_CODES[ctype]
         e0, e1, e2, f0, f1, f2 = u.tolist()
-        soft = code == 3
         cand = []
-        for j, (c, o, t, n, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
+        for j, (rn, ro, rt, n, o, t, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
             if a_f <= 0:
                 continue
-            cx, cy, cz = c
-            d0 = (e0 + f1 * cz - f2 * cy, e1 + f2 * cx - f0 * cz, e2 + f0 * cy - f1 * cx)
-            Da = (f1 * o[2] - f2 * o[1], f2 * o[0] - f0 * o[2], f0 * o[1] - f1 * o[0])
-            Db = (f1 * t[2] - f2 * t[1], f2 * t[0] - f0 * t[2], f0 * t[1] - f1 * t[0])
-            a = n[0] * d0[0] + n[1] * d0[1] + n[2] * d0[2]
-            g0 = n[0] * Da[0] + n[1] * Da[1] + n[2] * Da[2]
-            g1 = n[0] * Db[0] + n[1] * Db[1] + n[2] * Db[2]
+            a = (e0 * rn[0] + e1 * rn[1] + e2 * rn[2]
+                 + f0 * rn[3] + f1 * rn[4] + f2 * rn[5])
+            g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
+            g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
             if code == 0:
-                W = (0.0, 0.0, 0.0, 0.0)
-                c0 = c1 = sig = 0.0
+                lam = c0 = c1 = sig = 0.0
             else:
-                W = (mu * (o[0] * Da[0] + o[1] * Da[1] + o[2] * Da[2]),
-                     mu * (o[0] * Db[0] + o[1] * Db[1] + o[2] * Db[2]),
-                     mu * (t[0] * Da[0] + t[1] * Da[1] + t[2] * Da[2]),
-                     mu * (t[0] * Db[0] + t[1] * Db[1] + t[2] * Db[2]))
-                c0 = mu * (o[0] * d0[0] + o[1] * d0[1] + o[2] * d0[2])
-                c1 = mu * (t[0] * d0[0] + t[1] * d0[1] + t[2] * d0[2])
-                sig = mu_s * (n[0] * f0 + n[1] * f1 + n[2] * f2) if soft else 0.0
-            W00, W01, W10, W11 = W
-            # supergradient bounds: at the disc centre (p = 0) over the disc, at the
-            # centroid over the triangle (ζ concave on the face's plane)
-            bnd = math.inf
-            for px, py, over_disc in ((0.0, 0.0, True), (pc[0], pc[1], False)):
-                w0 = W00 * px + W01 * py + c0
-                w1 = W10 * px + W11 * py + c1
-                h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
-                z = a + g0 * px + g1 * py - h
-                if h > 0:
-                    G0, G1 = g0 - (W00 * w0 + W10 * w1) / h, g1 - (W01 * w0 + W11 * w1) / h
-                else:
-                    G0, G1 = g0, g1
-                if over_disc:
-                    bnd = min(bnd, z + math.hypot(G0, G1) * a_f)
-                else:
-                    bnd = min(bnd, z + max(G0 * vx + G1 * vy for vx, vy in rel))
-            cand.append((bnd, j, a, g0, g1, W, c0, c1, sig, a_f, lin))
+                fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
+                lam = mu * fn
+                c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2]
+                           + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
+                c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2]
+                           + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
+                sig = mu_s * fn if code == 3 else 0.0
+            # supergradient bounds (ζ concave on the face's plane); w = W p + c,
+            # ∇ζ = g − Wᵀw/h: at the disc centre over the disc
+            h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
+            if h > 0:
+                G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
+            else:
+                G0, G1 = g0, g1
+            bnd = a - h + math.sqrt(G0 * G0 + G1 * G1) * a_f
+            # and at the centroid over the triangle
+            px, py = pc
+            w0, w1 = c0 - lam * py, c1 + lam * px
+            h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
+            if h > 0:
+                G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
+            else:
+                G0, G1 = g0, g1
+            (v0x, v0y), (v1x, v1y), (v2x, v2y) = rel
+            tri = a + g0 * px + g1 * py - h + max(G0 * v0x + G1 * v0y, G0 * v1x + G1 * v1y,
+                                                  G0 * v2x + G1 * v2y)
+            cand.append((min(bnd, tri), j, a, g0, g1, lam, c0, c1, sig, a_f, lin))
         cand.sort(key=lambda row: -row[0])
-        for bnd, j, a, g0, g1, W, c0, c1, sig, a_f, lin in cand:
+        for bnd, j, a, g0, g1, lam, c0, c1, sig, a_f, lin in cand:
             if bnd <= best[1]:
                 break
-            ans = face_max(code, a, g0, g1, W, c0, c1, sig, a_f, lin)
+            ans = face_max(code, a, g0, g1, (0.0, -lam, lam, 0.0), c0, c1, sig, a_f, lin)
             if ans is None:
                 FACE_STATS["socp"] += 1
                 p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
@@ -778,11 +787,25 @@ class MeshRegion(Region):
                     p2 *= a_f / nr
             p2 = self._into_face(j, p2, nudge)
             r = self.disc_center[j] + self.frames[j] @ p2
-            self._pin(r - self.center, r, j)
-            z = self.margin(u, ctype, mu, mu_s, r - self.center)
+            p = r - self.center
+            # pinned: evaluate(p) answers r with this face's normal, the point and normal
+            # the margin is taken at here
+            self._pin_flat(p, r, j)
+            z = point_margin(ctype, mu, mu_s, u, r, self.normals[j])
             if z > best[1]:
-                best = (r - self.center, z)
+                best = (p, z)
         return best
+
+    def _pin_flat(self, p, r, j: int):
+        """:meth:`_pin` with face normals: the normal and the chart's Jacobian of face j
+        are constant, built once per face."""
+        fixed = self._pin_fixed.get(j)
+        if fixed is None:
+            nf = self.normals[j]
+            fixed = self._pin_fixed[j] = (nf.copy(), np.eye(3) - np.outer(nf, nf), np.zeros((3, 3)))
+        if len(self._pinned) > PIN_LIMIT:
+            self._pinned.clear()
+        self._pinned[p.tobytes()] = (r, *fixed)
 
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact maximum per clipped triangle, best face.
