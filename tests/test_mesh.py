@@ -836,3 +836,17 @@ def test_flat_fast_path_matches_numpy_path_and_every_face(ctype, radius):
             assert z <= every + 1e-8 * scale
             checked += 1
     assert checked == 40
+
+
+def test_rho_upper_of_a_mesh_without_singular_points_is_inf_without_a_search():
+    # an icosphere has no sharp edge and no singular vertex: rho^U is inf at once, as the
+    # whole-surface search finds; a box's corner region still gets the search's answer
+    s = MeshSurface(trimesh.creation.icosphere(subdivisions=3, radius=5.0))
+    pt, _, _, f = s.closest_face(np.array([5.0, 1.0, 0.5]))
+    assert s._no_singular
+    assert s.rho_upper(pt) == math.inf
+    assert s._reach(pt, f, math.inf, cross_sharp=False)[1][0] == math.inf
+    b = MeshSurface(box_mesh((2.0, 2.0, 2.0)))
+    assert not b._no_singular
+    pt, _, _, _ = b.closest_face(np.array([0.5, 0.3, 1.0]))      # on the top face z = 1
+    assert b.rho_upper(pt) == pytest.approx(0.5, rel=1e-9)        # the edge x = 1

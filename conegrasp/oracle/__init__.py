@@ -44,7 +44,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..cones.conic import Layout, layout_of
+from ..cones.conic import SMALL_GRASP, Layout, layout_of
+from ..cones.models import ContactType
 from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
 from ..numerics import DEFAULT, Tolerances
@@ -164,7 +165,16 @@ def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
 def zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as :meth:`conegrasp.grasp.Grasp.margin` of the unit twist)."""
     n = math.sqrt(float(u @ u))
-    return float(np.min(layout.margins_scaled(Gh, u / n))) if n > 0 else -math.inf
+    if not n > 0:
+        return -math.inf
+    t = layout.uniform
+    if t is ContactType.SFCE and len(layout.types) <= SMALL_GRASP:
+        # a few elliptic soft contacts (the searches' two-finger grasps): the law on floats,
+        # d_n − ‖(μd_o, μd_t, μ_s d_s)‖ per block of four (as margins_scaled)
+        d = (u @ Gh).tolist()
+        return min(d[k] - math.sqrt(d[k + 1] * d[k + 1] + d[k + 2] * d[k + 2] + d[k + 3] * d[k + 3])
+                   for k in range(0, len(d), 4)) / n
+    return float(np.min(layout.margins_scaled(Gh, u / n)))
 
 
 #: an ascent whose iterate comes within this angle (1 − cos) of a point that an earlier

@@ -196,6 +196,7 @@ class MeshSurface(Surface):
         sv[self.adj_edges[self.sharp].ravel()] = True
         sv |= np.abs(defect) > math.radians(VERTEX_DEFECT_DEG)
         self.singular_vertex = sv
+        self._no_singular = not bool(np.any(self.sharp)) and not bool(np.any(sv))
         # CSR adjacency: for each face, the adjacency rows it belongs to
         F = len(mesh.faces)
         rows = np.concatenate([np.arange(len(adj)), np.arange(len(adj))])
@@ -417,6 +418,10 @@ class MeshSurface(Surface):
         feature : dict
             ``kind`` ("edge" or "vertex"), its vertices, dihedral angle (deg).
         """
+        if self._no_singular:
+            # no sharp edge and no singular vertex anywhere: no region ever reaches one (the
+            # search below would visit every face to find that out)
+            return math.inf, {}
         key = np.asarray(center, float).tobytes()
         hit = self._rho_upper_memo.get(key)
         if hit is None:        # a whole-surface search on a smooth mesh: asked once per point
