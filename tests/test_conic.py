@@ -160,7 +160,7 @@ def test_wedge_scaled_form_carries_the_oracle_forces(wedge_grasp):
 def test_small_grasp_matrix_on_floats_matches_the_vectorised_one():
     # scaled_matrix builds Ĝ of up to SMALL_GRASP contacts on Python floats; the columns
     # must be those of Layout.matrices, tangents included (normals near the helper switch)
-    from conegrasp.cones.conic import SMALL_GRASP, Layout, _scaled_small
+    from conegrasp.cones.conic import SMALL_GRASP, Layout, scaled_small
     from conegrasp.cones.models import ContactType as C
     rng = np.random.default_rng(5)
     kinds = [C.FPC, C.PCWF, C.SFCE]
@@ -173,5 +173,5 @@ def test_small_grasp_matrix_on_floats_matches_the_vectorised_one():
             N[0] = [0.9 + rng.uniform(-1e-9, 1e-9), 0.3, 0.2]
         N /= np.linalg.norm(N, axis=1)[:, None]
         mu, mu_s = rng.random(m), rng.random(m)
-        np.testing.assert_allclose(_scaled_small(lay, P, N, mu, mu_s),
+        np.testing.assert_allclose(scaled_small(lay, P, N, mu, mu_s),
                                    lay.matrices(P, N, mu, mu_s)[1], rtol=0, atol=1e-13)

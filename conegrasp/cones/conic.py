@@ -325,12 +325,17 @@ def layout_of(grasp) -> Layout:
 
 
 #: up to this many contacts, :func:`scaled_matrix` builds Ĝ on Python floats
-#: (:func:`_scaled_small`): the searches rebuild it for every placement of a few contacts,
+#: (:func:`scaled_small`): the searches rebuild it for every placement of a few contacts,
 #: where the vectorised :meth:`Layout.matrices` is mostly numpy's per-call cost
 SMALL_GRASP = 4
 
 
-def _scaled_small(layout: Layout, P: np.ndarray, N: np.ndarray, mu, mu_s) -> np.ndarray:
+def small_layout(layout: Layout) -> bool:
+    """Does :func:`scaled_small` take this layout (at most SMALL_GRASP contacts, no SFCl)?"""
+    return len(layout.types) <= SMALL_GRASP and ContactType.SFCL not in layout.types
+
+
+def scaled_small(layout: Layout, P: np.ndarray, N: np.ndarray, mu, mu_s) -> np.ndarray:
     """Ĝ of a few FPC/PCwF/SFCe contacts, column by column on Python floats: the same
     columns as :meth:`Layout.matrices` (tangents by the formula of
     :func:`conegrasp.cones.models.tangent_frame`), to round-off."""
@@ -367,6 +372,6 @@ def scaled_matrix(grasp, kappa: float, positions=None, normals=None) -> np.ndarr
     P = grasp.positions if positions is None else np.asarray(positions, dtype=float)
     N = grasp.normals if normals is None else np.asarray(normals, dtype=float)
     layout = layout_of(grasp)
-    if len(layout.types) <= SMALL_GRASP and ContactType.SFCL not in layout.types:
-        return _scaled_small(layout, P, N, mu, mu_s)
+    if small_layout(layout):
+        return scaled_small(layout, P, N, mu, mu_s)
     return layout.matrices(P, N, mu, mu_s)[1]

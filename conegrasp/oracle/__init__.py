@@ -185,11 +185,15 @@ ASCENT_MERGE = 1e-10
 
 def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 100,
                  tol: Tolerances = DEFAULT, Gh: np.ndarray | None = None,
-                 visited: list | None = None) -> tuple[np.ndarray, float, int]:
+                 visited: list | None = None,
+                 scale: float | None = None) -> tuple[np.ndarray, float, int]:
     """Local ascent of ζ(u) = min_i ζ_i(u) on the unit sphere from u0.
 
     Each step solves ``max t s.t. ζ_i(v) ≥ t, u_kᵀv = 1`` and sets
     u_{k+1} = v/‖v‖; while ζ < 0 this never decreases ζ.
+
+    ``Gh`` and ``scale`` are the grasp's scaled matrix at κ and its size
+    (:meth:`~conegrasp.grasp.Grasp.scale`), when the caller has them.
 
     ``visited`` (a list of unit twists, shared by the ascents of one grasp)
     collects the iterates; an ascent reaching within :data:`ASCENT_MERGE` of
@@ -211,7 +215,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     u = np.asarray(u0, dtype=float)
     u = u / np.linalg.norm(u)
     z = zeta_scaled(layout, Gh, u)
-    step_tol = 1e-13 * grasp.scale()
+    step_tol = 1e-13 * (grasp.scale() if scale is None else scale)
     for it in range(1, max_iter + 1):
         if z >= 0:
             return u, z, it - 1

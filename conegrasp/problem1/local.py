@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from ..cones.conic import layout_of, scaled_matrix
+from ..cones.conic import layout_of, scaled_matrix, scaled_small, small_layout
 from ..cones.margin import margin_grad
 from ..grasp import Grasp
 from ..numerics import DEFAULT, Tolerances
@@ -170,18 +170,27 @@ def nlp_local(ev: Evaluator, u0, ps0, maxiter: int = 300, scaled: bool = True,
 
 def best_placements(ev: Evaluator, u, ps_start=None):
     """Per-contact maximisation of ζ_i(u, r_i) over R_i (the decoupled inner problem)."""
-    out = []
+    return best_placements_with_values(ev, u, ps_start)[0]
+
+
+def best_placements_with_values(ev: Evaluator, u, ps_start=None):
+    """:func:`best_placements` and the ζ_i(u, r_i) each region reports at its maximiser."""
+    out, zs = [], []
     for i, rg in enumerate(ev.regions):
-        p, _ = rg.best_placement(u, ev.types[i], ev.mu[i], ev.mu_s[i],
+        p, z = rg.best_placement(u, ev.types[i], ev.mu[i], ev.mu_s[i],
                                  None if ps_start is None else ps_start[i])
         out.append(np.asarray(p, float))
-    return out
+        zs.append(float(z))
+    return out, zs
 
 
-def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int = 3):
-    """Improve u for fixed contacts: exact when not force-closure, SOCP ascent otherwise."""
+def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int = 3,
+               Gh=None, scale: float | None = None):
+    """Improve u for fixed contacts: exact when not force-closure, SOCP ascent otherwise.
+    ``Gh`` (the grasp's scaled matrix at κ) and ``scale`` (its size) when at hand."""
     # Ĝ once: ζ at u0 from it (the value of grasp.margin), and the ascent's program rows
-    Gh = scaled_matrix(grasp, kappa)
+    if Gh is None:
+        Gh = scaled_matrix(grasp, kappa)
     u0 = unit(u0)
     z0 = zeta_scaled(layout_of(grasp), Gh, u0)
     if z0 >= 0:
@@ -189,8 +198,14 @@ def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int 
         if res.force_closure is False and res.zeta_lower >= z0:
             return res.twist, res.zeta_lower
         return u0, z0
-    u, z, _ = ascend_twist(grasp, kappa, u0, max_iter=ascent_iter, tol=oracle.tol, Gh=Gh)
+    u, z, _ = ascend_twist(grasp, kappa, u0, max_iter=ascent_iter, tol=oracle.tol, Gh=Gh,
+                           scale=scale)
     return u, z
+
+
+def scale_of(R: np.ndarray) -> float:
+    """:meth:`conegrasp.grasp.Grasp.scale` of contacts at positions R (m, 3)."""
+    return 1.0 + float(np.max(np.linalg.norm(R - R.mean(axis=0), axis=1)))
 
 
 #: a start whose twist comes within this angle (1 − cos) of a point an earlier start
@@ -207,23 +222,28 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     earlier start (from there the path, and so the result, is the same).
     """
     u = unit(u0)
-    ps = best_placements(ev, u)
-    z = float(np.min(ev.zetas(u, ps)))
+    # ζ_i at the maximisers as the regions report them (the values ev.zetas gives there)
+    ps, zs = best_placements_with_values(ev, u)
+    z = min(zs)
     stall = STALL * ev.grasp.scale()
     it = 0
     path = []
     merged = False
     V = np.array(visited) if visited else None
+    layout = layout_of(ev.grasp)
+    small = small_layout(layout)
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
         g = ev.grasp.placed(R, N, trusted=True)
-        u_new, _ = best_twist(g, kappa, u, oracle)
+        # Ĝ from the placement and the evaluator's friction after κ (scaled_matrix of g)
+        Gh = scaled_small(layout, R, N, ev.mu, ev.mu_s) if small else None
+        u_new, _ = best_twist(g, kappa, u, oracle, Gh=Gh, scale=scale_of(R))
         if V is not None and it > 1 and float(np.max(np.abs(V @ u_new))) > 1 - MERGE:
             merged = True
             break
         path.append(u_new)
-        ps_new = best_placements(ev, u_new, ps)
-        z_new = float(np.min(ev.zetas(u_new, ps_new)))
+        ps_new, zs = best_placements_with_values(ev, u_new, ps)
+        z_new = min(zs)
         if z_new <= z + stall:
             if z_new > z:
                 u, ps, z = u_new, ps_new, z_new
