@@ -135,7 +135,7 @@ def test_block_ascent_lets_the_oracle_decide_where_it_stops(monkeypatch):
     problem = UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
     ev = Evaluator(problem, 1.0, problem.regions(2.0))
     monkeypatch.setattr(local, "best_twist",
-                        lambda grasp, kappa, u0, oracle, ascent_iter=3:
+                        lambda grasp, kappa, u0, oracle, ascent_iter=3, **_:
                         (unit(u0), grasp.margin(unit(u0), kappa)))
     rng = np.random.default_rng(2)
     starts = [random_twist(g, rng) for _ in range(8)]
