@@ -86,6 +86,7 @@ class Programs:
         self._twist_template()
         self._tw_solver = None
         self._tw_memo = None
+        self._tw_template = None
 
     def _closure_template(self):
         """CSC structure of the closure program's A, with slots for the Ĝ entries.
@@ -234,12 +235,22 @@ class Programs:
         if memo is not None and memo[0] is Gh:
             _, base, nr, big, nrows = memo  # the rows of Ĝ: the same through an ascent
         else:
-            rows = np.hstack([self._tw_S @ Gh.T, self._tw_t[:, None]])
-            A = np.vstack([np.zeros((1, nv)), -rows, np.zeros((1, nv)), np.eye(nv)[:6]])
-            # ball: s = [radius; -v] ∈ SOC(7)  ⇔  ‖v‖ ≤ radius
-            base = A.ravel(order="F")      # A is stored dense, column by column
-            nr, nrows = A.shape[0], rows.shape[0]
-            big = float(np.max(np.abs(rows))) if rows.size else 1.0
+            # A = [u0ᵀ 0; −(S Ĝᵀ) −t; 0; I₆ 0] (the ball: s = [radius; −v] ∈ SOC(7) ⇔
+            # ‖v‖ ≤ radius), stored dense column by column: the parts that do not depend on
+            # Ĝ come from a template built once
+            rows = self._tw_S @ Gh.T                       # (nrows, 6)
+            nrows = rows.shape[0]
+            nr = nrows + 8
+            tpl = self._tw_template
+            if tpl is None or tpl.size != nv * nr:
+                A = np.zeros((nr, nv))
+                A[1:1 + nrows, 6] = -self._tw_t
+                A[2 + nrows:, :6] = np.eye(6)
+                tpl = self._tw_template = A.ravel(order="F")
+            base = tpl.copy()
+            base.reshape(nv, nr)[:6, 1:1 + nrows] = -rows.T
+            big = max(float(np.max(np.abs(rows))) if rows.size else 0.0,
+                      float(np.max(np.abs(self._tw_t))) if self._tw_t.size else 0.0) or 1.0
             self._tw_memo = (Gh, base, nr, big, nrows)
         data = base.copy()
         data[0:6 * nr:nr] = u0             # row 0 is u0ᵀ v = 1
