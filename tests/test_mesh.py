@@ -850,3 +850,59 @@ def test_rho_upper_of_a_mesh_without_singular_points_is_inf_without_a_search():
     assert not b._no_singular
     pt, _, _, _ = b.closest_face(np.array([0.5, 0.3, 1.0]))      # on the top face z = 1
     assert b.rho_upper(pt) == pytest.approx(0.5, rel=1e-9)        # the edge x = 1
+
+
+def _faceted_regions():
+    """Regions whose faces meet at an angle, so that a face's disc centre (the region centre
+    projected on the face's plane) often lies outside the face: the side of a coarse
+    cylinder, a coarse icosphere, and a box's face near an edge (allow_singular)."""
+    out = []
+    cyl = MeshSurface(trimesh.creation.cylinder(radius=0.03, height=0.08, sections=40))
+    for q in ([-0.0278, -0.0109, -0.0218], [0.0288, -0.0081, -0.0164], [0.03, 0.0, 0.01]):
+        pt = cyl.closest_face(np.array(q))[0]
+        for rho in (0.6e-3, 1.4e-3, 3e-3):
+            out.append(cyl.region(pt, rho))
+    ico = MeshSurface(trimesh.creation.icosphere(subdivisions=1, radius=10.0))
+    for q in ([10.0, 1.0, 0.5], [3.0, -9.0, 2.0]):
+        pt = ico.closest_face(np.array(q))[0]
+        out.append(ico.region(pt, 2.5))
+    return out
+
+
+def test_into_face_lands_in_the_triangle_and_the_disc():
+    # the nudge after each face maximum must end inside triangle ∩ disc, from points on and
+    # a hair outside the piece's boundary (it used to scale towards the disc centre, which
+    # can lie outside the triangle, and leave points off the mesh)
+    rng = np.random.default_rng(31)
+    for rg in _faceted_regions():
+        slack = 1e-9 * rg.rho
+        for j in np.flatnonzero(rg.disc_radius > 0):
+            a = float(rg.disc_radius[j])
+            T = np.asarray(rg.tri2d[j])
+            for _ in range(30):
+                w = rng.dirichlet(np.ones(3))
+                p = w @ T
+                if rng.random() < 0.5:          # onto the rim, or a hair past an edge
+                    p = p * (a / np.linalg.norm(p)) * (1 + 1e-9)
+                else:
+                    k = rng.integers(3)
+                    p = T[k] + (T[(k + 1) % 3] - T[k]) * rng.random()
+                    p = p + 1e-10 * rg.rho * rng.standard_normal(2)
+                q = rg._into_face(j, p, slack)
+                assert np.linalg.norm(q) <= a * (1 + 1e-12)
+                assert np.all(rg.lin_A[j] @ q - rg.lin_b[j] <= 1e-12 * rg.rho)
+
+
+@pytest.mark.parametrize("ctype", [ContactType.PCWF, ContactType.SFCE, ContactType.SFCL])
+def test_best_placement_lies_on_the_mesh_and_in_the_ball(ctype):
+    # every placement the exact inner maximisation returns is a point of the region: on a
+    # triangle of the mesh (not on a face's plane beside it) and within rho of the centre
+    rng = np.random.default_rng(32)
+    for rg in _faceted_regions():
+        for _ in range(25):
+            u = rng.standard_normal(6); u /= np.linalg.norm(u)
+            p, z = rg.best_placement(u, ctype, 0.5, 0.01)
+            r, n, _, _ = rg.evaluate(p)
+            assert np.linalg.norm(r - rg.center) <= rg.rho * (1 + 1e-9)
+            _, _, dist = rg.surface.closest(r)
+            assert dist <= 1e-12 * (1 + np.linalg.norm(r)), dist

@@ -107,18 +107,26 @@ class Problem1Result:
         problem = self.problem if problem is None else problem
         if problem is None:
             raise ValueError("verify() needs the problem (this result does not carry it)")
-        eps = tol.on_surface if isinstance(tol, Tolerances) else float(tol)
-        ok_place = []
-        for i, (c, s) in enumerate(zip(problem.grasp.contacts, problem.surfaces)):
-            r = self.placement[i]
-            dist_ball = float(np.linalg.norm(r - c.position))
-            if s is None:
-                ok_place.append(dist_ball <= eps)
-            else:
-                _, _, d_surf = s.closest(r)
-                ok_place.append(dist_ball <= self.rho + eps and
-                                d_surf <= eps * max(1.0, np.linalg.norm(r)))
+        ok_place = placements_in_regions(problem, self.placement, self.rho, tol)
         return Problem1Verification(bool(all(ok_place)), ok_place, self.oracle.verify())
+
+
+def placements_in_regions(problem: UncertainGrasp, placement, rho: float,
+                          tol: Tolerances = DEFAULT) -> list:
+    """Per contact: does r_i lie in its region of radius ρ (within ρ of the planned point,
+    on its surface to ``tol.on_surface``; a fixed contact at its planned point)?"""
+    eps = tol.on_surface if isinstance(tol, Tolerances) else float(tol)
+    ok_place = []
+    for i, (c, s) in enumerate(zip(problem.grasp.contacts, problem.surfaces)):
+        r = np.asarray(placement[i], float)
+        dist_ball = float(np.linalg.norm(r - c.position))
+        if s is None:
+            ok_place.append(dist_ball <= eps)
+        else:
+            _, _, d_surf = s.closest(r)
+            ok_place.append(bool(dist_ball <= rho + eps and
+                                 d_surf <= eps * max(1.0, np.linalg.norm(r))))
+    return ok_place
 
 
 @dataclass
@@ -257,7 +265,11 @@ def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, me
         conf = known if known is not None else orc.test(grasp.placed(Rc, Nc), kappa, hints=[uc])
         if conf.zeta_lower > zc:
             uc, zc = unit(conf.twist), float(conf.zeta_lower)
-        witness = conf.force_closure is False and conf.verify().ok
+        # a witness is a verified consistent twist at a placement of the regions (the
+        # search's placements are, by construction; checked here all the same, as the
+        # result's verify() does)
+        witness = (conf.force_closure is False and conf.verify().ok
+                   and all(placements_in_regions(problem, Rc, rho, tol)))
         scored.append((zc, uc, pc, Rc, Nc, src, conf, witness))
     wits = [c for c in scored if c[7]]
     pick = max(wits or scored, key=lambda c: c[0])

@@ -244,6 +244,7 @@ class MeshRegion(Region):
         self._bound_geo = None
         self._flat = None           # per local face, the same as floats (_best_flat)
         self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin_flat)
+        self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
 
     # -- normals -------------------------------------------------------------
 
@@ -563,31 +564,80 @@ class MeshRegion(Region):
         zeta, g, _, _ = _flat_supergradient(ctype, mu, mu_s, phi, delta, self.normals, D)
         return zeta, g, delta
 
-    def _into_face(self, j: int, p2, slack: float):
-        """Move in-face coordinates p2 towards the centroid until every edge of
-        triangle j holds with ``slack`` (the solver's answer may sit on or a hair
-        outside an edge), then back into the disc."""
-        (a00, a01), (a10, a11), (a20, a21) = self.lin_A[j].tolist()
-        b0, b1, b2 = self.lin_b[j].tolist()
+    def _inner_point(self, j: int):
+        """A point strictly inside triangle j ∩ its disc (in-face coordinates, Python floats),
+        built on first use: the triangle's nearest point to the disc centre, moved towards the
+        centroid as far as the disc keeps it halfway between that point's radius and the rim.
+        (Neither the centroid nor the disc centre will do: the first may lie outside the disc,
+        the second outside the triangle.)"""
+        hit = self._inner.get(j)
+        if hit is not None:
+            return hit
         (v0x, v0y), (v1x, v1y), (v2x, v2y) = self.tri2d[j].tolist()
-        cx, cy = (v0x + v1x + v2x) / 3.0, (v0y + v1y + v2y) / 3.0
-        rows = ((a00, a01, b0), (a10, a11, b1), (a20, a21, b2))
-        gc = [r0 * cx + r1 * cy - bb for r0, r1, bb in rows]          # < 0 strictly
-        x, y = float(p2[0]), float(p2[1])
+        gx, gy = (v0x + v1x + v2x) / 3.0, (v0y + v1y + v2y) / 3.0
         a = float(self.disc_radius[j])
-        for _ in range(8):
-            t = 0.0
-            for (r0, r1, bb), g0 in zip(rows, gc):
-                gp = r0 * x + r1 * y - bb
-                if gp - g0 > 0:
-                    t = max(t, (gp + slack) / (gp - g0))
-            t = min(t, 1.0)
-            x, y = x + t * (cx - x), y + t * (cy - y)
-            nr = math.sqrt(x * x + y * y)
-            if nr > a:
-                x, y = x * (a / nr), y * (a / nr)
-            if all(r0 * x + r1 * y - bb <= -0.5 * slack for r0, r1, bb in rows):
-                break
+        # nearest point of the triangle to the origin (the disc centre)
+        rows = list(zip(self.lin_A[j].tolist(), self.lin_b[j].tolist()))
+        if all(r0 * 0.0 + r1 * 0.0 <= bb for (r0, r1), bb in rows):
+            cx, cy = 0.0, 0.0
+        else:
+            best = (math.inf, 0.0, 0.0)
+            for (px, py), (qx, qy) in (((v0x, v0y), (v1x, v1y)), ((v1x, v1y), (v2x, v2y)),
+                                       ((v2x, v2y), (v0x, v0y))):
+                ex, ey = qx - px, qy - py
+                L2 = ex * ex + ey * ey
+                t = min(max(-(px * ex + py * ey) / L2, 0.0), 1.0) if L2 > 0 else 0.0
+                x, y = px + t * ex, py + t * ey
+                d = x * x + y * y
+                if d < best[0]:
+                    best = (d, x, y)
+            _, cx, cy = best
+        dc = math.hypot(cx, cy)
+        target = 0.5 * (dc + a)             # keep the point this far from the disc centre
+        # the largest s ≤ 1 with ‖(1 − s) c + s g‖ ≤ target (convex in s: bisection)
+        lo, hi = 0.0, 1.0
+        if math.hypot(gx, gy) > target:
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if math.hypot(cx + mid * (gx - cx), cy + mid * (gy - cy)) <= target:
+                    lo = mid
+                else:
+                    hi = mid
+            s = lo
+        else:
+            s = 1.0
+        hit = self._inner[j] = (cx + s * (gx - cx), cy + s * (gy - cy))
+        return hit
+
+    def _into_face(self, j: int, p2, slack: float):
+        """The point nearest p2 on the segment from p2 to :meth:`_inner_point` where every
+        edge of triangle j holds with ``slack`` and the disc holds (the maximiser may sit on
+        or a hair outside an edge; the chart must then give this face's normal). The set is
+        convex and holds the inner point (when the piece is wider than the slack), so the
+        first such point on the segment is the largest of each constraint's entry point."""
+        ix, iy = self._inner_point(j)
+        x, y = float(p2[0]), float(p2[1])
+        dx, dy = ix - x, iy - y
+        a = float(self.disc_radius[j])
+        t = 0.0
+        for (r0, r1), bb in zip(self.lin_A[j].tolist(), self.lin_b[j].tolist()):
+            gp = r0 * x + r1 * y - bb + slack          # > 0: the edge is violated at p2
+            if gp > 0:
+                rate = r0 * dx + r1 * dy               # < 0: moving towards the inner point
+                t = max(t, gp / -rate if rate < 0 else 1.0)
+        # the disc: ‖p2 + t d‖ ≤ a from the smaller root on
+        A2 = dx * dx + dy * dy
+        if x * x + y * y > a * a and A2 > 0:
+            B = x * dx + y * dy
+            C = x * x + y * y - a * a
+            disc = B * B - A2 * C
+            t_in = (-B - math.sqrt(disc)) / A2 if disc >= 0 else 1.0
+            t = max(t, t_in)
+        t = min(t, 1.0)
+        x, y = x + t * dx, y + t * dy
+        nr = math.hypot(x, y)
+        if nr > a:                  # the root's round-off
+            x, y = x * (a / nr), y * (a / nr)
         return np.array([x, y])
 
     def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
