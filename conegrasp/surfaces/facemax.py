@@ -134,7 +134,10 @@ def face_max(code: int, a: float, g0: float, g1: float, W, c0: float, c1: float,
             y = (-W10 * w0 + W00 * w1) / det
             if x * x + y * y <= r2:
                 inside_disc = True
-                if in_half_planes(x, y, 0.0):
+                # a stationary point (checked: the gradient vanishes to round-off, where h
+                # is smooth; at the apex of PCwF's cone, ‖v‖ ≤ 1 is the optimality condition)
+                if in_half_planes(x, y, 0.0) and (sigma == 0.0 or _kkt_ok(value, grad, x, y, rho,
+                                                                          (), slack)):
                     STATS["closed_form"] += 1
                     return x, y, value(x, y)
     # 2. on the half-planes' lines, inside K: kept if it passes the KKT check (the

@@ -578,7 +578,7 @@ class MeshRegion(Region):
         a = float(self.disc_radius[j])
         # nearest point of the triangle to the origin (the disc centre)
         rows = list(zip(self.lin_A[j].tolist(), self.lin_b[j].tolist()))
-        if all(r0 * 0.0 + r1 * 0.0 <= bb for (r0, r1), bb in rows):
+        if all(bb >= 0.0 for _, bb in rows):          # the disc centre is in the triangle
             cx, cy = 0.0, 0.0
         else:
             best = (math.inf, 0.0, 0.0)
@@ -751,7 +751,7 @@ class MeshRegion(Region):
         coordinates ∂d_n/∂p = (−φ·t, φ·o), ∂(o·δ, t·δ)/∂p = φ·n [[0, −1], [1, 0]]."""
         if self._flat is None:
             rows = []
-            X, rel, _ = self._bound_geometry()
+            _, rel, _ = self._bound_geometry()
             cen = self._tri2d.mean(axis=1)
             c, n = self.disc_center, self.normals
             o, t = self.frames[:, :, 0], self.frames[:, :, 1]
