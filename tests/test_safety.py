@@ -214,3 +214,28 @@ def test_nearly_parallel_normals_answer():
         r = Oracle().test(Grasp(tuple(cs)), math.inf)
         assert r.force_closure is not True
         assert r.force_closure is None or r.verify().ok
+
+
+def test_faceted_cylinder_witnesses_lie_on_the_mesh():
+    # a two-finger soft grasp on the side of a 40-section cylinder (faces at 9° to each other):
+    # every witness Algorithm 2 keeps, and the worst placement of each run, must be a placement
+    # of the regions (on the mesh, within rho), and rho^S below the witness. Release fe83c8d
+    # nudged face maxima off their triangles here and kept an off-surface witness
+    import trimesh
+
+    from conegrasp.batch import growing_problem2
+    from conegrasp.surfaces.mesh import MeshSurface
+    from conegrasp.uncertain import UncertainGrasp
+
+    s = MeshSurface(trimesh.creation.cylinder(radius=0.03, height=0.08, sections=40))
+    P = np.array([[-0.02784752033884063, -0.010922263639919131, -0.021813588275485914],
+                  [0.028805649605953266, -0.008129421831967836, -0.016421220828445025]])
+    N = np.array([[0.9238793541756101, 0.3826838629052152, 0.0],
+                  [-0.9723701961211225, 0.2334442153821118, 0.0]])
+    g = Grasp(tuple(Contact("SFCe", P[i], N[i], 0.5, 0.0026666666666666666) for i in range(2)))
+    prob = UncertainGrasp(g, (s, s))
+    res, _ = growing_problem2(prob, 1.0, rho_cap=0.01166, rho_start=0.001166, eps_rel=0.01)
+    assert res.witness is not None and res.witness.verify().ok
+    assert res.rho_s <= res.rho_s_upper_certified
+    for r in res.results:
+        assert r.verify().placements_in_regions, (r.rho, r.verdict)
