@@ -5,7 +5,7 @@ Both users of Clarabel build their problems in Clarabel's standard form
 fixed-contact oracle (:mod:`conegrasp.oracle.build`: the closure and twist
 programs, kept as cached solvers and updated in place) and the disc regions'
 best placement (:func:`conegrasp.surfaces.plane.max_margin_affine`, a tiny SOCP
-per contact). Tolerances come from :class:`conegrasp.numerics.Tolerances`.
+per contact and face, where the closed form of :mod:`conegrasp.surfaces.facemax` declines). Tolerances come from :class:`conegrasp.numerics.Tolerances`.
 
 Matrices are handed to Clarabel as :class:`CSC`, a plain holder of the three
 compressed-column arrays. Clarabel reads a matrix through exactly those

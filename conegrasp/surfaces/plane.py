@@ -4,8 +4,9 @@ On a plane the normal is constant and the contact point is affine in the two
 in-plane parameters p, r = r0 + E p with E = [e1 e2]. For a fixed twist u the
 functional movement is affine in p, so ζ_i(u, r) is concave in p and its
 maximum over the disc (optionally cut by linear constraints, as for a
-triangle of a mesh) is a small SOCP, solved exactly by
-:func:`max_margin_affine`.
+triangle of a mesh) is solved exactly by :func:`max_margin_affine`: in closed
+form with a KKT certificate (:mod:`conegrasp.surfaces.facemax`), or as a small
+SOCP where that declines.
 """
 
 from __future__ import annotations

@@ -15,10 +15,12 @@ Regions (eq. (11))
 Exact inner maximisation
     On one flat triangle, ζ_i(u, r) is concave in the in-face coordinates
     (the functional movement is affine in r, the normal is constant), so the
-    maximum of ζ_i over triangle ∩ ball is a small SOCP solved exactly by
-    :func:`~conegrasp.surfaces.plane.max_margin_affine` with the triangle's
-    three edge half-planes; :meth:`MeshRegion.best_placement` takes the best
-    face. Faces are pruned by a supergradient upper bound. In ``smooth`` mode
+    maximum of ζ_i over triangle ∩ ball is found exactly: in closed form with a
+    KKT certificate (:func:`~conegrasp.surfaces.facemax.face_max`; with face
+    normals on Python floats, :meth:`MeshRegion._best_flat`), or as the small
+    SOCP of :func:`~conegrasp.surfaces.plane.max_margin_affine` with the
+    triangle's three edge half-planes where the certificate declines;
+    :meth:`MeshRegion.best_placement` takes the best face. Faces are pruned by a supergradient upper bound. In ``smooth`` mode
     the normal varies over a face and ζ_i is no longer concave: the flat-
     normal SOCP optimum starts a local SLSQP solve with the Phong normal on
     that face (exact derivatives, :func:`conegrasp.cones.margin.margin_grad`), and
