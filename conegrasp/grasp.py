@@ -18,6 +18,13 @@ from .errors import InputError
 from .validate import MAX_LENGTH, check_kappa, check_rho  # noqa: F401  (re-exported)
 
 
+def positions_scale(positions: np.ndarray) -> float:
+    """:meth:`Grasp.scale` of contacts at ``positions`` (m, 3): 1 + the largest distance of
+    a contact from their centroid."""
+    p = np.asarray(positions, float)
+    return 1.0 + float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+
+
 @dataclass(frozen=True)
 class Grasp:
     """Contacts with nominal friction, at fixed positions.
@@ -80,8 +87,7 @@ class Grasp:
 
         Used to make tolerances on ζ independent of the length unit.
         """
-        p = self.positions
-        return 1.0 + float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+        return positions_scale(self.positions)
 
     def placed(self, positions, normals=None, *, trusted: bool = False) -> "Grasp":
         """The same contacts at other positions (and normals).

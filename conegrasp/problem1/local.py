@@ -33,7 +33,7 @@ import numpy as np
 
 from ..cones.conic import layout_of, scaled_matrix, scaled_small, small_layout
 from ..cones.margin import margin_grad
-from ..grasp import Grasp
+from ..grasp import Grasp, positions_scale
 from ..numerics import DEFAULT, Tolerances
 from ..oracle import Oracle, OracleResult, ascend_twist
 from ..oracle import zeta_scaled
@@ -203,11 +203,6 @@ def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int 
     return u, z
 
 
-def scale_of(R: np.ndarray) -> float:
-    """:meth:`conegrasp.grasp.Grasp.scale` of contacts at positions R (m, 3)."""
-    return 1.0 + float(np.max(np.linalg.norm(R - R.mean(axis=0), axis=1)))
-
-
 #: a start whose twist comes within this angle (1 − cos) of a point an earlier start
 #: passed through follows that start's path; its ascent stops there
 MERGE = 1e-10
@@ -237,7 +232,7 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
         g = ev.grasp.placed(R, N, trusted=True)
         # Ĝ from the placement and the evaluator's friction after κ (scaled_matrix of g)
         Gh = scaled_small(layout, R, N, ev.mu, ev.mu_s) if small else None
-        u_new, _ = best_twist(g, kappa, u, oracle, Gh=Gh, scale=scale_of(R))
+        u_new, _ = best_twist(g, kappa, u, oracle, Gh=Gh, scale=positions_scale(R))
         if V is not None and it > 1 and float(np.max(np.abs(V @ u_new))) > 1 - MERGE:
             merged = True
             break

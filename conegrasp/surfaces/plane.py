@@ -138,6 +138,10 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     E = np.asarray(E, float)
     k = E.shape[1]
     o, t = tangent_frame(n) if frame is None else frame
+
+    def zeta_at(p):
+        return point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
+
     if k == 2:
         # planes and mesh faces: the movement and its projections on Python floats (this
         # runs once per face and twist in the placements' inner loop)
@@ -172,7 +176,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
                 nrm = math.hypot(ans[0], ans[1])
                 if nrm > rho:
                     p *= rho / nrm
-                return p, point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
+                return p, zeta_at(p)
             FACE_STATS["socp"] += 1
         dn1 = np.array([g0, g1])
         to, tt = np.array([to0, to1]), np.array([tt0, tt1])
@@ -184,9 +188,6 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
         ds = float(n @ phi)
         so, st = float(o @ delta0), float(t @ delta0)
         to, tt = o @ D, t @ D
-
-    def zeta_at(p):
-        return point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
 
     if ctype is ContactType.FPC and lin_A is None:
         g = dn1

@@ -245,7 +245,7 @@ class MeshRegion(Region):
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
         self._bound_geo = None
         self._flat = None           # per local face, the same as floats (_best_flat)
-        self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin_flat)
+        self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin)
         self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
 
     # -- normals -------------------------------------------------------------
@@ -332,13 +332,20 @@ class MeshRegion(Region):
 
     def _pin(self, p, r, j: int):
         """Make evaluate(p) answer the point r on local face j (exact maximisers
-        may lie on an edge, where the nearest face is ambiguous)."""
-        nf = self.normals[j]
-        dr = np.eye(3) - np.outer(nf, nf)
-        n, dn = self._point_normal(j, np.asarray(r, float), dr)
+        may lie on an edge, where the nearest face is ambiguous). With face normals
+        the normal and the chart Jacobian of face j are constant, built once per face
+        (evaluate hands out copies)."""
+        fixed = None if self.smooth else self._pin_fixed.get(j)
+        if fixed is None:
+            nf = self.normals[j]
+            dr = np.eye(3) - np.outer(nf, nf)
+            n, dn = self._point_normal(j, np.asarray(r, float), dr)
+            fixed = (n, dr, dn)
+            if not self.smooth:
+                self._pin_fixed[j] = fixed
         if len(self._pinned) > PIN_LIMIT:
             self._pinned.clear()
-        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), n, dr, dn)
+        self._pinned[np.asarray(p, float).tobytes()] = (np.asarray(r, float), *fixed)
 
     def evaluate(self, p):
         p = np.asarray(p, float)
@@ -842,22 +849,11 @@ class MeshRegion(Region):
             p = r - self.center
             # pinned: evaluate(p) answers r with this face's normal, the point and normal
             # the margin is taken at here
-            self._pin_flat(p, r, j)
+            self._pin(p, r, j)
             z = point_margin(ctype, mu, mu_s, u, r, self.normals[j])
             if z > best[1]:
                 best = (p, z)
         return best
-
-    def _pin_flat(self, p, r, j: int):
-        """:meth:`_pin` with face normals: the normal and the chart's Jacobian of face j
-        are constant, built once per face."""
-        fixed = self._pin_fixed.get(j)
-        if fixed is None:
-            nf = self.normals[j]
-            fixed = self._pin_fixed[j] = (nf.copy(), np.eye(3) - np.outer(nf, nf), np.zeros((3, 3)))
-        if len(self._pinned) > PIN_LIMIT:
-            self._pinned.clear()
-        self._pinned[p.tobytes()] = (r, *fixed)
 
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact maximum per clipped triangle, best face.
