@@ -61,6 +61,11 @@ from ..facemax import face_max
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
 
+try:  # the compiled face loop (numba); the Python-float path below is its reference
+    from .. import facejit as _jit
+except ImportError:  # pragma: no cover - numba is a dependency
+    _jit = None
+
 FACE_NUDGE = 1e-9
 """Relative distance (times the region radius) by which exact maximisers on a
 face edge are moved into their face, so that the chart picks that face's
@@ -245,6 +250,7 @@ class MeshRegion(Region):
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
         self._bound_geo = None
         self._flat = None           # per local face, the same as floats (_best_flat)
+        self._flat_np = None        # the same as arrays (the compiled face loop)
         self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin)
         self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
 
@@ -777,6 +783,25 @@ class MeshRegion(Region):
             self._flat = rows
         return self._flat
 
+    def _flat_arrays(self):
+        """:meth:`_flat_floats` as arrays for the compiled face loop
+        (:func:`conegrasp.surfaces.facejit.best_flat`), built on first use."""
+        if self._flat_np is None:
+            fl = self._flat_floats()
+            F = len(fl)
+            rows = np.array([[rn, ro, rt] for rn, ro, rt, *_ in fl], float).reshape(F, 3, 6)
+            frame = np.array([[n, o, t] for _, _, _, n, o, t, *_ in fl], float).reshape(F, 3, 3)
+            a_f = np.array([row[6] for row in fl], float)
+            lin = np.array([row[7] for row in fl], float).reshape(F, -1, 3)
+            pc = np.array([row[8] for row in fl], float).reshape(F, 2)
+            rel = np.array([row[9] for row in fl], float).reshape(F, 3, 2)
+            inner = np.array([self._inner_point(j) if a_f[j] > 0 else (0.0, 0.0)
+                              for j in range(F)], float).reshape(F, 2)
+            self._flat_np = (rows, frame, a_f, lin, pc, rel, inner,
+                             np.ascontiguousarray(self.disc_center, float),
+                             np.ascontiguousarray(self.frames, float))
+        return self._flat_np
+
     def _best_flat(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
         """:meth:`best_placement` with face normals and a point or elliptic soft contact,
         on Python floats (regions are a handful of faces, where numpy's per-call cost on
@@ -789,6 +814,18 @@ class MeshRegion(Region):
         the face maximum in closed form (:func:`~conegrasp.surfaces.facemax.face_max`,
         certified by its KKT check) or, where that declines, by the SOCP."""
         code = TYPE_CODES[ctype]
+        if _jit is not None and _jit.enabled():
+            status, j, z, rx, ry, rz, closed = _jit.best_flat(
+                code, u, float(mu), float(mu_s), float(best[1]), float(nudge), *self._flat_arrays())
+            FACE_STATS["closed_form"] += closed
+            if status == 0:
+                if j < 0:
+                    return best
+                r = np.array([rx, ry, rz])
+                p = r - self.center
+                self._pin(p, r, j)
+                return p, z
+            # a face the closed form declined: the Python path below, with its SOCP
         e0, e1, e2, f0, f1, f2 = u.tolist()
         cand = []
         for j, (rn, ro, rt, n, o, t, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
