@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,6 +118,15 @@ def skew(v) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+# ---------------------------------------------------------------- compiled kernels
+
+def jit_enabled() -> bool:
+    """Are the compiled (numba) inner loops on? They are unless the environment variable
+    ``CONEGRASP_JIT`` is "0", which selects the Python reference code they mirror (for
+    benchmarks that compare the two side by side, and for tests)."""
+    return os.environ.get("CONEGRASP_JIT", "1") != "0"
+
+
 # ---------------------------------------------------------------- BLAS policy
 # BLAS threading policy of the solvers.
 # 
@@ -125,6 +136,16 @@ def skew(v) -> np.ndarray:
 # than with 1. The package's entry points therefore run with one BLAS thread,
 # through threadpoolctl (which knows every BLAS that numpy and scipy may have
 # loaded), and restore the caller's setting on return.
+
+class _Held(threading.local):
+    """Per thread: the limits of the enclosing :func:`blas_threads` blocks."""
+
+    def __init__(self):
+        self.stack: list = []
+
+
+_BLAS_HELD = _Held()
+
 
 @contextlib.contextmanager
 def blas_threads(n: int | None = 1):
@@ -141,8 +162,19 @@ def blas_threads(n: int | None = 1):
         return
     if int(n) != n or n < 1:
         raise ValueError(f"blas_threads: n must be an integer >= 1 or None, got {n!r}")
-    with threadpool_limits(limits=int(n), user_api="blas"):
+    held = _BLAS_HELD.stack
+    if held and held[-1] == int(n):
+        # already limited to n by an enclosing block of this thread (Algorithm 2 calls
+        # Algorithm 1 dozens of times): threadpoolctl's scan of the loaded libraries costs
+        # milliseconds per entry, and the setting is already the one asked for
         yield
+        return
+    with threadpool_limits(limits=int(n), user_api="blas"):
+        held.append(int(n))
+        try:
+            yield
+        finally:
+            held.pop()
 
 
 def single_blas_thread(func):

@@ -16,13 +16,18 @@ import threading
 
 import numpy as np
 
-from ..cones.conic import Layout, layout_of
+from ..cones.conic import NVARS, Layout, layout_of
 from ..cones.models import ContactType
 from ..grasp import Grasp
-from ..numerics import Tolerances
+from ..numerics import Tolerances, jit_enabled
 from ..solvers import clarabel_
 from ..solvers.clarabel_ import CSC, zero_quadratic
 from ..solvers.clarabel_ import NonnegativeCone, SecondOrderCone, ZeroCone
+
+try:  # the compiled twist step (numba); Clarabel is its fallback
+    from . import twistjit as _twjit
+except ImportError:  # pragma: no cover - numba is a dependency
+    _twjit = None
 
 def regular_simplex(dim: int = 6) -> np.ndarray:
     """(dim+1, dim) float: vertices of a regular simplex, centroid 0, circumradius 1.
@@ -87,6 +92,13 @@ class Programs:
         self._tw_solver = None
         self._tw_memo = None
         self._tw_template = None
+        # the cone blocks for the compiled twist step (every type but SFCl's max law)
+        if ContactType.SFCL in layout.types:
+            self._tw_blocks = None
+        else:
+            self._tw_blocks = (np.array(layout.offsets, np.int64),
+                               np.array([NVARS[t] for t in layout.types], np.int64))
+        self.twist_stats = {"compiled": 0, "clarabel": 0}
 
     def _closure_template(self):
         """CSC structure of the closure program's A, with slots for the Ĝ entries.
@@ -229,7 +241,18 @@ class Programs:
 
         Variables [v (6), t]; each cone row is (selection of Ĝᵀv) + coef·t, in
         Clarabel's s = b − A [v, t] form (A = −row).
+
+        Without SFCl contacts the step is first solved by the compiled barrier method
+        (:mod:`conegrasp.oracle.twistjit`), and by Clarabel only where that fails.
         """
+        if self._tw_blocks is not None and _twjit is not None and jit_enabled():
+            ok, v, t = _twjit.twist_step(np.ascontiguousarray(Gh, dtype=float),
+                                         self._tw_blocks[0], self._tw_blocks[1],
+                                         np.ascontiguousarray(u0, dtype=float), float(radius))
+            if ok:
+                self.twist_stats["compiled"] += 1
+                return v, float(t), "Solved"
+        self.twist_stats["clarabel"] += 1
         nv = 7
         memo = self._tw_memo
         if memo is not None and memo[0] is Gh:

@@ -15,19 +15,14 @@ process, such as a Dask worker, loads the machine code instead of compiling it.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 from numba import njit
 
+from ..numerics import jit_enabled as enabled  # noqa: F401  (the switch, re-exported)
 from .facemax import ACTIVE_REL, CIRCLE_SAMPLES, KKT_REL
 
 _TWO_PI = 2.0 * math.pi
-
-
-def enabled() -> bool:
-    """Is the compiled path on (``CONEGRASP_JIT`` unset or not "0")?"""
-    return os.environ.get("CONEGRASP_JIT", "1") != "0"
 
 
 @njit(cache=True, nogil=True)

@@ -1,0 +1,89 @@
+"""The compiled twist step (conegrasp.oracle.twistjit) against Clarabel on the same SOCP."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conegrasp.cones.conic import layout_of, scaled_matrix
+from conegrasp.cones.models import Contact
+from conegrasp.grasp import Grasp
+from conegrasp.numerics import DEFAULT
+from conegrasp.oracle import ascend_twist, twistjit, zeta_scaled
+from conegrasp.oracle.build import programs
+
+
+def _grasp(rng, ctype, m):
+    """m contacts around the origin, normals roughly inward (often force-closure)."""
+    P = rng.standard_normal((m, 3)) * 0.05
+    N = -P / np.linalg.norm(P, axis=1)[:, None] + 0.3 * rng.standard_normal((m, 3))
+    N /= np.linalg.norm(N, axis=1)[:, None]
+    mu_s = 0.004 if ctype in ("SFCe", "SFCl") else 0.0
+    return Grasp(tuple(Contact(ctype, P[i], N[i], 0.5, mu_s) for i in range(m)))
+
+
+@pytest.mark.parametrize("ctype", ["SFCe", "PCwF", "FPC"])
+def test_twist_step_matches_clarabel(ctype, monkeypatch):
+    rng = np.random.default_rng({"SFCe": 1, "PCwF": 2, "FPC": 3}[ctype])
+    solved = 0
+    for trial in range(150):
+        g = _grasp(rng, ctype, int(rng.integers(2, 5)))
+        Gh = scaled_matrix(g, 1.0)
+        lay = layout_of(g)
+        prog = programs(lay)
+        u = rng.standard_normal(6); u /= np.linalg.norm(u)
+        start, size = prog._tw_blocks
+        ok, v, t = twistjit.twist_step(Gh, start, size, u, 10.0)
+        monkeypatch.setenv("CONEGRASP_JIT", "0")
+        vc, tc, status = prog.twist_step(Gh, u, DEFAULT)
+        monkeypatch.setenv("CONEGRASP_JIT", "1")
+        if not ok:
+            continue
+        solved += 1
+        size_t = max(1.0, abs(tc))
+        # feasible: on the plane, in the ball, and every contact's ζ_i(v) at least t
+        assert abs(u @ v - 1.0) <= 1e-12
+        assert np.linalg.norm(v) <= 10.0 * (1 + 1e-12)
+        z = np.min(lay.margins_scaled(Gh, v))
+        assert z >= t - 1e-12 * size_t
+        # optimal: as good as the conic solver's answer (to its tolerance), never far above
+        if status == "Solved":
+            assert t >= tc - 1e-9 * size_t
+            assert t <= tc + 1e-8 * size_t
+    assert solved >= 140
+
+
+def test_ascent_with_compiled_step_reaches_the_same_zeta(monkeypatch):
+    rng = np.random.default_rng(5)
+    checked = 0
+    for trial in range(80):
+        g = _grasp(rng, "SFCe", 3 + trial % 2)
+        u0 = rng.standard_normal(6)
+        monkeypatch.setenv("CONEGRASP_JIT", "1")
+        u1, z1, _ = ascend_twist(g, 1.0, u0, max_iter=200)
+        monkeypatch.setenv("CONEGRASP_JIT", "0")
+        u2, z2, _ = ascend_twist(g, 1.0, u0, max_iter=200)
+        if z1 >= 0 or z2 >= 0:
+            continue                      # not force-closure: the ascent stops at once
+        checked += 1
+        assert z1 == pytest.approx(z2, rel=1e-7, abs=1e-9)
+        assert z1 == pytest.approx(zeta_scaled(layout_of(g), scaled_matrix(g, 1.0), u1), abs=1e-15)
+    assert checked >= 25
+
+
+def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
+    rng = np.random.default_rng(9)
+    g = _grasp(rng, "SFCe", 2)
+    Gh = scaled_matrix(g, 1.0)
+    start, size = programs(layout_of(g))._tw_blocks
+    assert not twistjit.twist_step(Gh, start, size, np.zeros(6), 10.0)[0]
+    assert not twistjit.twist_step(Gh, start, size, np.full(6, np.nan), 10.0)[0]
+    bad = Gh.copy(); bad[0, 0] = np.inf
+    assert not twistjit.twist_step(bad, start, size, np.eye(6)[0], 10.0)[0]
+    # SFCl's max law is not one cone: always the conic solver
+    gl = _grasp(rng, "SFCl", 2)
+    prog = programs(layout_of(gl))
+    assert prog._tw_blocks is None
+    before = prog.twist_stats["clarabel"]
+    v, t, status = prog.twist_step(scaled_matrix(gl, 1.0), np.eye(6)[2], DEFAULT)
+    assert prog.twist_stats["clarabel"] == before + 1 and math.isfinite(t)
