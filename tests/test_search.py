@@ -134,6 +134,8 @@ def test_block_ascent_lets_the_oracle_decide_where_it_stops(monkeypatch):
     g = Grasp(cs)
     problem = UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in g.contacts))
     ev = Evaluator(problem, 1.0, problem.regions(2.0))
+    # the rounds' twist through best_twist (the Python path), made useless
+    monkeypatch.setenv("CONEGRASP_JIT", "0")
     monkeypatch.setattr(local, "best_twist",
                         lambda grasp, kappa, u0, oracle, ascent_iter=3, **_:
                         (unit(u0), grasp.margin(unit(u0), kappa)))

@@ -87,3 +87,29 @@ def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
     before = prog.twist_stats["clarabel"]
     v, t, status = prog.twist_step(scaled_matrix(gl, 1.0), np.eye(6)[2], DEFAULT)
     assert prog.twist_stats["clarabel"] == before + 1 and math.isfinite(t)
+
+
+def test_ball_max_is_the_oracles_zeta_where_not_force_closure():
+    # the not-force-closure twist of the searches' rounds: max ζ over the unit ball equals
+    # the oracle's certified ζ* (the distance program), and is 0 on force-closure grasps
+    from conegrasp.oracle import Oracle
+    rng = np.random.default_rng(11)
+    seen = {True: 0, False: 0}
+    for trial in range(120):
+        g = _grasp(rng, ["SFCe", "PCwF", "FPC"][trial % 3], int(rng.integers(2, 5)))
+        Gh = scaled_matrix(g, 1.0)
+        start, size = programs(layout_of(g))._tw_blocks
+        ok, u, t = twistjit.ball_max(Gh, start, size)
+        res = Oracle(value=False).test(g, 1.0)
+        if not ok or res.force_closure is None:
+            continue
+        seen[res.force_closure] += 1
+        if res.force_closure:
+            assert abs(t) <= 1e-9
+        else:
+            assert np.linalg.norm(u) <= 1 + 1e-12
+            assert t == pytest.approx(res.zeta_lower, rel=1e-7, abs=1e-10)
+            un = u / np.linalg.norm(u)
+            assert twistjit.zeta(Gh, start, size, un) == pytest.approx(
+                zeta_scaled(layout_of(g), Gh, un), abs=1e-13)
+    assert seen[True] >= 10 and seen[False] >= 30

@@ -48,12 +48,17 @@ from ..cones.conic import SMALL_GRASP, Layout, layout_of
 from ..cones.models import ContactType
 from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
-from ..numerics import DEFAULT, Tolerances
+from ..numerics import DEFAULT, Tolerances, jit_enabled
 from ..solvers import clarabel_
 from ..verdict import Verdict
 from .build import SIMPLEX, SIMPLEX_INRADIUS, build_closure_problem, programs, regular_simplex
 from .certify import Verification, cone_violations, verify_certificate
 from .inner import ZetaBracket, verify_inner, zeta_bracket
+
+try:  # the compiled ascent (numba); the loop of ascend_twist is its reference
+    from . import twistjit as _twjit
+except ImportError:  # pragma: no cover - numba is a dependency
+    _twjit = None
 
 __all__ = ["Oracle", "OracleResult", "Verification", "check_fixed", "ascend_twist",
            "verify_certificate", "cone_violations", "build_closure_problem", "regular_simplex",
@@ -213,10 +218,28 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         from ..cones.conic import scaled_matrix
         Gh = scaled_matrix(grasp, kappa)
     u = np.asarray(u0, dtype=float)
-    u = u / np.linalg.norm(u)
-    z = zeta_scaled(layout, Gh, u)
     step_tol = 1e-13 * (grasp.scale() if scale is None else scale)
-    for it in range(1, max_iter + 1):
+    first = 1
+    if prog._tw_blocks is not None and _twjit is not None and jit_enabled():
+        # the whole ascent compiled (the same steps and stopping rules); a failed step
+        # hands over to the loop below, which solves it with the conic solver
+        n0 = 0 if visited is None else len(visited)
+        V = np.empty((n0 + max_iter + 1, 6))
+        if n0:
+            V[:n0] = visited
+        status, u, z, it, nv = _twjit.ascend(np.ascontiguousarray(Gh, dtype=float),
+                                             prog._tw_blocks[0], prog._tw_blocks[1], u,
+                                             max_iter, step_tol, 10.0, V, n0, ASCENT_MERGE,
+                                             visited is not None)
+        if visited is not None:
+            visited.extend(V[n0:nv].copy())
+        if status == 0:
+            return u, z, it
+        first = it
+    else:
+        u = u / np.linalg.norm(u)
+        z = zeta_scaled(layout, Gh, u)
+    for it in range(first, max_iter + 1):
         if z >= 0:
             return u, z, it - 1
         try:

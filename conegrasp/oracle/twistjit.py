@@ -49,23 +49,23 @@ OUTER_MAX = 40
 
 
 @njit(cache=True, nogil=True)
-def _barrier(x, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
+def _barrier(x, p, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
     """Gradient and Hessian of the barrier objective at x = (w, t) (into grad, hess), the
     rows' values Y (y0 = d_0 − t, then d_1, …) and each block's slack S (y0, or
     y0² − ‖d_rest‖²; the last entry is the ball's). False outside the domain."""
-    w = x[:5]
-    t = x[5]
-    for a in range(6):
+    n = p + 1
+    t = x[p]
+    for a in range(n):
         grad[a] = 0.0
-        for b in range(6):
+        for b in range(n):
             hess[a, b] = 0.0
-    grad[5] = -tau
+    grad[p] = -tau
     for j in range(C.shape[0]):
         y = C[j]
-        for a in range(5):
-            y += Qg[j, a] * w[a]
+        for a in range(p):
+            y += Qg[j, a] * x[a]
         Y[j] = y
-    gs = np.empty(6)
+    gs = np.empty(n)
     for i in range(nb):
         k = start[i]
         q = size[i]
@@ -76,14 +76,14 @@ def _barrier(x, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
         if q == 1:
             S[i] = y0
             inv = 1.0 / y0
-            for a in range(5):
+            for a in range(p):
                 grad[a] -= Qg[k, a] * inv
-            grad[5] += inv
+            grad[p] += inv
             inv2 = inv * inv
-            for a in range(6):
-                aa = Qg[k, a] if a < 5 else -1.0
-                for b in range(6):
-                    bb = Qg[k, b] if b < 5 else -1.0
+            for a in range(n):
+                aa = Qg[k, a] if a < p else -1.0
+                for b in range(n):
+                    bb = Qg[k, b] if b < p else -1.0
                     hess[a, b] += aa * bb * inv2
             continue
         r2 = 0.0
@@ -94,22 +94,22 @@ def _barrier(x, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
             return False
         S[i] = s
         # ∇s = 2 y0 a0 − 2 Σ y_m a_m, ∇²s = 2 a0 a0ᵀ − 2 Σ a_m a_mᵀ (a0 = (Qg_k, −1))
-        for a in range(5):
+        for a in range(p):
             v = y0 * Qg[k, a]
             for m in range(1, q):
                 v -= Y[k + m] * Qg[k + m, a]
             gs[a] = 2.0 * v
-        gs[5] = -2.0 * y0
+        gs[p] = -2.0 * y0
         inv = 1.0 / s
-        for a in range(6):
+        for a in range(n):
             grad[a] -= gs[a] * inv
         inv2 = inv * inv
-        for a in range(6):
-            a0a = Qg[k, a] if a < 5 else -1.0
-            for b in range(a, 6):
-                a0b = Qg[k, b] if b < 5 else -1.0
+        for a in range(n):
+            a0a = Qg[k, a] if a < p else -1.0
+            for b in range(a, n):
+                a0b = Qg[k, b] if b < p else -1.0
                 h2 = a0a * a0b
-                if a < 5 and b < 5:
+                if a < p and b < p:
                     for m in range(1, q):
                         h2 -= Qg[k + m, a] * Qg[k + m, b]
                 val = gs[a] * gs[b] * inv2 - 2.0 * h2 * inv
@@ -117,29 +117,29 @@ def _barrier(x, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
                 if b != a:
                     hess[b, a] += val
     ww = 0.0
-    for a in range(5):
-        ww += w[a] * w[a]
+    for a in range(p):
+        ww += x[a] * x[a]
     sb = s_ball_const - ww
     if not sb > 0.0:
         return False
     S[nb] = sb
     inv = 1.0 / sb
-    for a in range(5):
-        grad[a] += 2.0 * w[a] * inv
+    for a in range(p):
+        grad[a] += 2.0 * x[a] * inv
     inv2 = inv * inv
-    for a in range(5):
-        for b in range(5):
-            hess[a, b] += 4.0 * w[a] * w[b] * inv2
+    for a in range(p):
+        for b in range(p):
+            hess[a, b] += 4.0 * x[a] * x[b] * inv2
         hess[a, a] += 2.0 * inv
     return True
 
 
 @njit(cache=True, nogil=True)
-def _change(alpha, tau, x, dx, Y, D, S, start, size, nb):
+def _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb):
     """f(x + α dx) − f(x), from the rows' values Y, their rates D along dx and the slacks
     S at x, without the cancellation of subtracting two large values of f (−τ t
     dominates f on the central path's far end). inf when x + α dx leaves the domain."""
-    df = -tau * alpha * dx[5]
+    df = -tau * alpha * dx[p]
     for i in range(nb):
         k = start[i]
         q = size[i]
@@ -159,7 +159,7 @@ def _change(alpha, tau, x, dx, Y, D, S, start, size, nb):
         df -= math.log1p(rel)
     # the ball: sb − (2 w·dw α + α² ‖dw‖²)
     dd = 0.0
-    for a in range(5):
+    for a in range(p):
         dd += alpha * dx[a] * (2.0 * x[a] + alpha * dx[a])
     rel = -dd / S[nb]
     if not rel > -1.0:
@@ -199,11 +199,91 @@ def _solve_pd(H, b, out):
 
 
 @njit(cache=True, nogil=True)
+def _centre_path(C, Qg, p, start, size, s_ball, t0, sizeof, gap_goal):
+    """The barrier method on x = (w (p,), t) from w = 0, t = t0 (strictly feasible):
+    (ok, x) with the duality gap below ``gap_goal``; τ starts at ν/sizeof."""
+    n = p + 1
+    nb = start.shape[0]
+    ncol = C.shape[0]
+    nu_bar = 1.0
+    for i in range(nb):
+        nu_bar += 1.0 if size[i] == 1 else 2.0
+    x = np.zeros(n)
+    x[p] = t0
+    tau = nu_bar / sizeof
+    grad = np.empty(n)
+    hess = np.empty((n, n))
+    rhs = np.empty(n)
+    dx = np.empty(n)
+    Y = np.empty(ncol)
+    D = np.empty(ncol)
+    S = np.empty(nb + 1)
+    for _ in range(OUTER_MAX):
+        prev = math.inf
+        for _ in range(NEWTON_MAX):
+            if not _barrier(x, p, tau, C, Qg, start, size, nb, s_ball, grad, hess, Y, S):
+                return False, x
+            for a in range(n):
+                rhs[a] = -grad[a]
+            if not _solve_pd(hess, rhs, dx):
+                return False, x
+            dec = 0.0
+            for a in range(n):
+                dec -= grad[a] * dx[a]
+            if not math.isfinite(dec) or dec < 0.0:
+                return False, x
+            if 0.5 * dec <= NEWTON_TOL:
+                break
+            if 0.5 * dec <= STALL_DEC and dec > 0.25 * prev:
+                break           # no longer converging quadratically: round-off
+            prev = dec
+            for j in range(ncol):
+                r = 0.0
+                for a in range(p):
+                    r += Qg[j, a] * dx[a]
+                D[j] = r
+            for i in range(nb):
+                D[start[i]] -= dx[p]
+            alpha = 1.0
+            ok = False
+            for _ in range(60):
+                if _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb) <= -0.25 * alpha * dec:
+                    ok = True
+                    break
+                alpha *= 0.5
+            if not ok:
+                break           # no descent at this τ to round-off: go on to the next τ
+            for a in range(n):
+                x[a] += alpha * dx[a]
+        if nu_bar / tau <= gap_goal:
+            return True, x
+        tau *= MU
+    return False, x
+
+
+@njit(cache=True, nogil=True)
+def _margins_at(C, start, size):
+    """min_i ζ_i of the rows' values C (d per column) and whether they are finite."""
+    z0 = math.inf
+    for i in range(start.shape[0]):
+        kk = start[i]
+        q = size[i]
+        if q == 1:
+            zi = C[kk]
+        else:
+            r = 0.0
+            for m in range(1, q):
+                r += C[kk + m] * C[kk + m]
+            zi = C[kk] - math.sqrt(r)
+        z0 = min(z0, zi)
+    return z0
+
+
+@njit(cache=True, nogil=True)
 def twist_step(Gh, start, size, u0, radius):
     """(ok, v (6,), t): the twist step (module docstring) for the cone blocks given by
     ``start``/``size`` (columns of Gh; size 1 = FPC, 3 = PCwF, 4 = SFCe)."""
     v = np.zeros(6)
-    nb = start.shape[0]
     uu = 0.0
     for a in range(6):
         uu += u0[a] * u0[a]
@@ -251,78 +331,231 @@ def twist_step(Gh, start, size, u0, radius):
     if not s_ball > 0.0 or not big > 0.0 or not math.isfinite(big):
         return False, v, 0.0
     # ζ_i at v0 and a strictly feasible t below all of them
-    z0 = math.inf
-    nu_bar = 1.0
-    for i in range(nb):
-        kk = start[i]
-        q = size[i]
-        if q == 1:
-            zi = C[kk]
-            nu_bar += 1.0
-        else:
-            r = 0.0
-            for m in range(1, q):
-                r += C[kk + m] * C[kk + m]
-            zi = C[kk] - math.sqrt(r)
-            nu_bar += 2.0
-        z0 = min(z0, zi)
+    z0 = _margins_at(C, start, size)
     if not math.isfinite(z0):
         return False, v, 0.0
     sizeof = max(abs(z0), 1e-3 * big)
-    x = np.zeros(6)
-    x[5] = z0 - 0.5 * sizeof
-    gap_goal = GAP_REL * max(abs(z0), big)
-    tau = nu_bar / sizeof
-    grad = np.empty(6)
-    hess = np.empty((6, 6))
-    rhs = np.empty(6)
-    dx = np.empty(6)
-    Y = np.empty(ncol)
-    D = np.empty(ncol)
-    S = np.empty(nb + 1)
-    for _ in range(OUTER_MAX):
-        prev = math.inf
-        for _ in range(NEWTON_MAX):
-            if not _barrier(x, tau, C, Qg, start, size, nb, s_ball, grad, hess, Y, S):
-                return False, v, 0.0
+    ok, x = _centre_path(C, Qg, 5, start, size, s_ball, z0 - 0.5 * sizeof, sizeof,
+                         GAP_REL * max(abs(z0), big))
+    if not ok:
+        return False, v, 0.0
+    for a in range(6):
+        s = v0[a]
+        for c in range(5):
+            s += Q[a, c] * x[c]
+        v[a] = s
+    return True, v, x[5]
+
+
+@njit(cache=True, nogil=True)
+def ball_max(Gh, start, size):
+    """(ok, u (6,), t): max t s.t. ζ_i(u) ≥ t, ‖u‖ ≤ 1 — a convex program (ζ_i concave),
+    whose value is ζ* where the grasp is not force-closure (and 0, at u = 0, where it
+    is). The not-force-closure twist of the searches' rounds."""
+    u = np.zeros(6)
+    ncol = Gh.shape[1]
+    big = 0.0
+    for j in range(ncol):
+        for a in range(6):
+            big = max(big, abs(Gh[a, j]))
+    if not big > 0.0 or not math.isfinite(big):
+        return False, u, 0.0
+    C = np.zeros(ncol)
+    Qg = np.empty((ncol, 6))
+    for j in range(ncol):
+        for a in range(6):
+            Qg[j, a] = Gh[a, j]
+    ok, x = _centre_path(C, Qg, 6, start, size, 1.0, -0.5 * big, big, GAP_REL * big)
+    if not ok:
+        return False, u, 0.0
+    for a in range(6):
+        u[a] = x[a]
+    return True, u, x[6]
+
+
+@njit(cache=True, nogil=True)
+def small_matrix(P, N, codes, mu, mu_s):
+    """Ĝ (6, n) of a few FPC/PCwF/SFCe contacts at positions P and unit normals N with
+    friction mu, mu_s after κ: :func:`conegrasp.cones.conic.scaled_small` compiled."""
+    m = P.shape[0]
+    ncol = 0
+    for i in range(m):
+        ncol += 1 if codes[i] == 0 else (3 if codes[i] == 1 else 4)
+    G = np.empty((6, ncol))
+    c = 0
+    for i in range(m):
+        rx, ry, rz = P[i, 0], P[i, 1], P[i, 2]
+        nx, ny, nz = N[i, 0], N[i, 1], N[i, 2]
+        G[0, c], G[1, c], G[2, c] = nx, ny, nz
+        G[3, c], G[4, c], G[5, c] = ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx
+        c += 1
+        if codes[i] == 0:
+            continue
+        if abs(nx) < 0.9:
+            ox, oy, oz = 0.0, -nz, ny
+        else:
+            ox, oy, oz = nz, 0.0, -nx
+        s = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+        ox, oy, oz = ox * s, oy * s, oz * s
+        tx, ty, tz = ny * oz - nz * oy, nz * ox - nx * oz, nx * oy - ny * ox
+        mm = mu[i]
+        G[0, c], G[1, c], G[2, c] = mm * ox, mm * oy, mm * oz
+        G[3, c] = mm * (ry * oz - rz * oy)
+        G[4, c] = mm * (rz * ox - rx * oz)
+        G[5, c] = mm * (rx * oy - ry * ox)
+        c += 1
+        G[0, c], G[1, c], G[2, c] = mm * tx, mm * ty, mm * tz
+        G[3, c] = mm * (ry * tz - rz * ty)
+        G[4, c] = mm * (rz * tx - rx * tz)
+        G[5, c] = mm * (rx * ty - ry * tx)
+        c += 1
+        if codes[i] == 3:
+            ms = mu_s[i]
+            G[0, c], G[1, c], G[2, c] = 0.0, 0.0, 0.0
+            G[3, c], G[4, c], G[5, c] = ms * nx, ms * ny, ms * nz
+            c += 1
+    return G
+
+
+@njit(cache=True, nogil=True)
+def zeta(Gh, start, size, u):
+    """ζ(u/‖u‖) = min_i ζ_i from Ĝᵀu (:func:`conegrasp.oracle.zeta_scaled`)."""
+    uu = 0.0
+    for a in range(6):
+        uu += u[a] * u[a]
+    n = math.sqrt(uu)
+    if not n > 0:
+        return -math.inf
+    z = math.inf
+    for i in range(start.shape[0]):
+        k = start[i]
+        d0 = 0.0
+        for a in range(6):
+            d0 += u[a] * Gh[a, k]
+        r = 0.0
+        for m in range(1, size[i]):
+            d = 0.0
             for a in range(6):
-                rhs[a] = -grad[a]
-            if not _solve_pd(hess, rhs, dx):
-                return False, v, 0.0
-            dec = 0.0
+                d += u[a] * Gh[a, k + m]
+            r += d * d
+        z = min(z, d0 - math.sqrt(r))
+    return z / n
+
+
+@njit(cache=True, nogil=True)
+def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
+    """The twist half of a block-ascent round at a placement (P, N):
+    :func:`conegrasp.problem1.local.best_twist` compiled, with its Ĝ and the
+    grasp's size.
+
+    Where ζ(u0) ≥ 0 (not force-closure), the answer is the maximiser of ζ over the unit
+    ball (:func:`ball_max`) if it is no worse than u0, as best_twist takes the oracle's.
+
+    Returns (status, u, z, it, Gh, scale): status 0, u is where the ascent ended; 2,
+    ζ(u0) ≥ 0 and :func:`ball_max` failed (the caller asks the oracle, as best_twist
+    does); 1, the step of iteration ``it`` failed (the caller goes on from u with the
+    conic solver)."""
+    Gh = small_matrix(P, N, codes, mu, mu_s)
+    m = P.shape[0]
+    cx = cy = cz = 0.0
+    for i in range(m):
+        cx += P[i, 0]
+        cy += P[i, 1]
+        cz += P[i, 2]
+    cx, cy, cz = cx / m, cy / m, cz / m
+    far = 0.0
+    for i in range(m):
+        dx, dy, dz = P[i, 0] - cx, P[i, 1] - cy, P[i, 2] - cz
+        far = max(far, math.sqrt(dx * dx + dy * dy + dz * dz))
+    scale = 1.0 + far
+    step_tol = 1e-13 * scale
+    nu = 0.0
+    for a in range(6):
+        nu += u0[a] * u0[a]
+    u = u0 / math.sqrt(nu)
+    z = zeta(Gh, start, size, u)
+    if z >= 0:
+        # not force-closure here: the best twist is the maximiser of ζ over the ball (the
+        # oracle's distance program, best_twist's answer); kept if it is no worse than u
+        ok, ub, tb = ball_max(Gh, start, size)
+        if not ok or not tb > 0.0:
+            return 2, u, z, 0, Gh, scale
+        zb = zeta(Gh, start, size, ub)
+        if zb >= z:
+            nb = 0.0
             for a in range(6):
-                dec -= grad[a] * dx[a]
-            if not math.isfinite(dec) or dec < 0.0:
-                return False, v, 0.0
-            if 0.5 * dec <= NEWTON_TOL:
-                break
-            if 0.5 * dec <= STALL_DEC and dec > 0.25 * prev:
-                break           # no longer converging quadratically: round-off
-            prev = dec
-            for j in range(ncol):
-                r = 0.0
-                for a in range(5):
-                    r += Qg[j, a] * dx[a]
-                D[j] = r
-            for i in range(nb):
-                D[start[i]] -= dx[5]
-            alpha = 1.0
-            ok = False
-            for _ in range(60):
-                if _change(alpha, tau, x, dx, Y, D, S, start, size, nb) <= -0.25 * alpha * dec:
-                    ok = True
-                    break
-                alpha *= 0.5
-            if not ok:
-                break           # no descent at this τ to round-off: go on to the next τ
-            for a in range(6):
-                x[a] += alpha * dx[a]
-        if nu_bar / tau <= gap_goal:
-            for a in range(6):
-                s = v0[a]
-                for c in range(5):
-                    s += Q[a, c] * x[c]
-                v[a] = s
-            return True, v, x[5]
-        tau *= MU
-    return False, v, 0.0
+                nb += ub[a] * ub[a]
+            return 0, ub / math.sqrt(nb), zb, 0, Gh, scale
+        return 0, u, z, 0, Gh, scale
+    for it in range(1, max_iter + 1):
+        if z >= 0:
+            return 0, u, z, it - 1, Gh, scale
+        ok, v, t = twist_step(Gh, start, size, u, radius)
+        fin = ok
+        for a in range(6):
+            if not math.isfinite(v[a]):
+                fin = False
+        if not fin:
+            return 1, u, z, it, Gh, scale
+        vv = 0.0
+        for a in range(6):
+            vv += v[a] * v[a]
+        unew = v / math.sqrt(vv)
+        znew = zeta(Gh, start, size, unew)
+        if znew <= z + step_tol:
+            if znew > z:
+                u, z = unew, znew
+            return 0, u, z, it, Gh, scale
+        u, z = unew, znew
+    return 0, u, z, max_iter, Gh, scale
+
+
+@njit(cache=True, nogil=True)
+def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_visited):
+    """:func:`conegrasp.oracle.ascend_twist` compiled: the ascent of ζ on the unit sphere by
+    twist steps from u0, stopping on a gain below ``step_tol``, at ζ ≥ 0, or (with
+    ``use_visited``) on reaching within ``merge`` (1 − cos) of a row of V[:nv], the
+    iterates of earlier ascents; the new iterates are appended to V.
+
+    Returns (status, u, z, it, nv): status 1 when the step of iteration ``it`` failed
+    (the caller goes on from u with the conic solver), else 0.
+    """
+    nu = 0.0
+    for a in range(6):
+        nu += u0[a] * u0[a]
+    u = u0 / math.sqrt(nu)
+    z = zeta(Gh, start, size, u)
+    for it in range(1, max_iter + 1):
+        if z >= 0:
+            return 0, u, z, it - 1, nv
+        ok, v, t = twist_step(Gh, start, size, u, radius)
+        fin = ok
+        for a in range(6):
+            if not math.isfinite(v[a]):
+                fin = False
+        if not fin:
+            return 1, u, z, it, nv
+        vv = 0.0
+        for a in range(6):
+            vv += v[a] * v[a]
+        unew = v / math.sqrt(vv)
+        znew = zeta(Gh, start, size, unew)
+        if znew <= z + step_tol:
+            if znew > z:
+                u, z = unew, znew
+            return 0, u, z, it, nv
+        u, z = unew, znew
+        if use_visited:
+            top = -math.inf
+            for r in range(nv):
+                c = 0.0
+                for a in range(6):
+                    c += V[r, a] * u[a]
+                top = max(top, c)
+            if nv > 0 and top > 1.0 - merge:
+                return 0, u, z, it, nv
+            if nv < V.shape[0]:
+                for a in range(6):
+                    V[nv, a] = u[a]
+                nv += 1
+    return 0, u, z, max_iter, nv

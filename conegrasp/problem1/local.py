@@ -34,9 +34,15 @@ import numpy as np
 from ..cones.conic import layout_of, scaled_matrix, scaled_small, small_layout
 from ..cones.margin import margin_grad
 from ..grasp import Grasp, positions_scale
-from ..numerics import DEFAULT, Tolerances
+from ..numerics import DEFAULT, Tolerances, jit_enabled
 from ..oracle import Oracle, OracleResult, ascend_twist
 from ..oracle import zeta_scaled
+from ..oracle.build import programs
+
+try:  # the compiled twist round (numba)
+    from ..oracle import twistjit as _twjit
+except ImportError:  # pragma: no cover - numba is a dependency
+    _twjit = None
 from ..uncertain import UncertainGrasp
 from .placement import Evaluator, cold_starts, say, unit
 from .result import confirm, nominal_oracle
@@ -203,6 +209,23 @@ def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int 
     return u, z
 
 
+def _twist_round(ev: Evaluator, kappa: float, R, N, u, oracle: Oracle, blocks, mu, mu_s,
+                 ascent_iter: int = 3):
+    """:func:`best_twist` at the placement (R, N) of a few FPC/PCwF/SFCe contacts, with Ĝ,
+    ζ and the ascent's steps compiled (:func:`conegrasp.oracle.twistjit.round_twist`);
+    the oracle where ζ(u) ≥ 0 and the conic solver after a failed step, as there."""
+    status, u2, z2, it, Gh, scale = _twjit.round_twist(
+        R, N, ev.codes, mu, mu_s, blocks[0], blocks[1], np.asarray(u, float), ascent_iter, 10.0)
+    if status == 0:
+        return u2
+    g = ev.grasp.placed(R, N, trusted=True)
+    if status == 2:
+        return best_twist(g, kappa, u2, oracle, Gh=Gh, scale=scale)[0]
+    # a compiled step failed: the rest of the ascent with the conic solver
+    return ascend_twist(g, kappa, u2, max_iter=ascent_iter - it + 1, tol=oracle.tol, Gh=Gh,
+                        scale=scale)[0]
+
+
 #: a start whose twist comes within this angle (1 − cos) of a point an earlier start
 #: passed through follows that start's path; its ascent stops there
 MERGE = 1e-10
@@ -227,12 +250,19 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     V = np.array(visited) if visited else None
     layout = layout_of(ev.grasp)
     small = small_layout(layout)
+    compiled = small and _twjit is not None and jit_enabled()
+    if compiled:
+        blocks = programs(layout)._tw_blocks
+        mu_a, mus_a = np.asarray(ev.mu, float), np.asarray(ev.mu_s, float)
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
-        g = ev.grasp.placed(R, N, trusted=True)
-        # Ĝ from the placement and the evaluator's friction after κ (scaled_matrix of g)
-        Gh = scaled_small(layout, R, N, ev.mu, ev.mu_s) if small else None
-        u_new, _ = best_twist(g, kappa, u, oracle, Gh=Gh, scale=positions_scale(R))
+        if compiled:
+            u_new = _twist_round(ev, kappa, R, N, u, oracle, blocks, mu_a, mus_a)
+        else:
+            g = ev.grasp.placed(R, N, trusted=True)
+            # Ĝ from the placement and the evaluator's friction after κ (scaled_matrix of g)
+            Gh = scaled_small(layout, R, N, ev.mu, ev.mu_s) if small else None
+            u_new, _ = best_twist(g, kappa, u, oracle, Gh=Gh, scale=positions_scale(R))
         if V is not None and it > 1 and float(np.max(np.abs(V @ u_new))) > 1 - MERGE:
             merged = True
             break
