@@ -306,20 +306,28 @@ def _point_margin(code, mu, mu_s, u, rx, ry, rz, nx, ny, nz):
 
 @njit(cache=True, nogil=True)
 def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, inner,
-              disc_center, frames):
+              disc_center, frames, centre):
     """The face loop of MeshRegion._best_flat, compiled.
 
     Arrays per local face j: ``rows`` (F, 3, 6) = the vectors [n; c×n], [o; c×o],
     [t; c×t]; ``frame`` (F, 3, 3) = n, o, t; ``a_f`` (F,) disc radii; ``lin`` (F, 3, 3)
     edge half-planes; ``pc`` (F, 2) centroids and ``rel`` (F, 3, 2) corners relative to
-    them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3), ``frames`` (F, 3, 2).
+    them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3), ``frames`` (F, 3, 2);
+    ``centre`` (6,) the region's centre and its normal. A NaN ``best_z`` stands for the
+    margin at the centre (computed here).
 
-    Returns (status, j, z, rx, ry, rz, closed): status 1 when a face's closed form
-    declined (the caller then runs the Python path); j = −1 when no face beats
+    Returns (status, j, z, rx, ry, rz, closed, z_centre): status 1 when a face's closed
+    form declined (the caller then runs the Python path); j = −1 when no face beats
     ``best_z``; (rx, ry, rz) the placement on face j and z its margin; closed the
-    number of faces answered in closed form.
+    number of faces answered in closed form; z_centre the margin at the centre (NaN
+    unless asked for).
     """
     e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
+    z_centre = math.nan
+    if math.isnan(best_z):
+        z_centre = _point_margin(code, mu, mu_s, u, centre[0], centre[1], centre[2],
+                                 centre[3], centre[4], centre[5])
+        best_z = z_centre
     F = a_f.shape[0]
     bnd = np.empty(F)
     coef = np.empty((F, 7))
@@ -382,7 +390,7 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
         af = a_f[j]
         ok, x, y, _ = face_max(code, a, g0, g1, 0.0, -lam, lam, 0.0, c0, c1, sig, af, lin[j])
         if not ok:
-            return 1, -1, bz, 0.0, 0.0, 0.0, closed
+            return 1, -1, bz, 0.0, 0.0, 0.0, closed, z_centre
         closed += 1
         nr = math.hypot(x, y)
         if nr > af:
@@ -396,4 +404,4 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
                           frame[j, 0, 2])
         if z > bz:
             bj, bz, brx, bry, brz = j, z, rx, ry, rz
-    return 0, bj, bz, brx, bry, brz, closed
+    return 0, bj, bz, brx, bry, brz, closed, z_centre

@@ -799,7 +799,8 @@ class MeshRegion(Region):
                               for j in range(F)], float).reshape(F, 2)
             self._flat_np = (rows, frame, a_f, lin, pc, rel, inner,
                              np.ascontiguousarray(self.disc_center, float),
-                             np.ascontiguousarray(self.frames, float))
+                             np.ascontiguousarray(self.frames, float),
+                             np.concatenate([self.center, self.center_normal]).astype(float))
         return self._flat_np
 
     def _best_flat(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
@@ -812,12 +813,16 @@ class MeshRegion(Region):
         supergradient bounds as :meth:`_face_bound_parts` (at the disc centre over the disc,
         at the centroid over the triangle; the smaller) to order and prune the faces, and
         the face maximum in closed form (:func:`~conegrasp.surfaces.facemax.face_max`,
-        certified by its KKT check) or, where that declines, by the SOCP."""
+        certified by its KKT check) or, where that declines, by the SOCP. ``best`` is the
+        (p, ζ) to beat; None for the region's centre."""
         code = TYPE_CODES[ctype]
         if _jit is not None and _jit.enabled():
-            status, j, z, rx, ry, rz, closed = _jit.best_flat(
-                code, u, float(mu), float(mu_s), float(best[1]), float(nudge), *self._flat_arrays())
+            status, j, z, rx, ry, rz, closed, zc = _jit.best_flat(
+                code, u, float(mu), float(mu_s), math.nan if best is None else float(best[1]),
+                float(nudge), *self._flat_arrays())
             FACE_STATS["closed_form"] += closed
+            if best is None:
+                best = (np.zeros(3), zc)
             if status == 0:
                 if j < 0:
                     return best
@@ -826,6 +831,8 @@ class MeshRegion(Region):
                 self._pin(p, r, j)
                 return p, z
             # a face the closed form declined: the Python path below, with its SOCP
+        if best is None:
+            best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
         e0, e1, e2, f0, f1, f2 = u.tolist()
         cand = []
         for j, (rn, ro, rt, n, o, t, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
@@ -907,10 +914,11 @@ class MeshRegion(Region):
         """
         if self.rho == 0:
             return np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3))
-        best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
         nudge = FACE_NUDGE * self.rho
         if not self.smooth and ctype is not ContactType.SFCL:
-            return self._best_flat(np.asarray(u, float), ctype, mu, mu_s, best, nudge)
+            # (the centre's margin, the first best, is computed there with the faces')
+            return self._best_flat(np.asarray(u, float), ctype, mu, mu_s, None, nudge)
+        best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
         return self._best_by_bounds(u, ctype, mu, mu_s, best, nudge)
 
     def _best_by_bounds(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
