@@ -48,7 +48,7 @@ NEWTON_MAX = 60
 OUTER_MAX = 40
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _barrier(x, p, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
     """Gradient and Hessian of the barrier objective at x = (w, t) (into grad, hess), the
     rows' values Y (y0 = d_0 − t, then d_1, …) and each block's slack S (y0, or
@@ -134,7 +134,7 @@ def _barrier(x, p, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb):
     """f(x + α dx) − f(x), from the rows' values Y, their rates D along dx and the slacks
     S at x, without the cancellation of subtracting two large values of f (−τ t
@@ -168,7 +168,7 @@ def _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb):
     return df
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _solve_pd(H, b, out):
     """out = H⁻¹ b by Cholesky (H symmetric 6×6); False if a pivot is not positive."""
     n = H.shape[0]
@@ -198,7 +198,7 @@ def _solve_pd(H, b, out):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _centre_path(C, Qg, p, start, size, s_ball, t0, sizeof, gap_goal):
     """The barrier method on x = (w (p,), t) from w = 0, t = t0 (strictly feasible):
     (ok, x) with the duality gap below ``gap_goal``; τ starts at ν/sizeof."""
@@ -261,7 +261,7 @@ def _centre_path(C, Qg, p, start, size, s_ball, t0, sizeof, gap_goal):
     return False, x
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _margins_at(C, start, size):
     """min_i ζ_i of the rows' values C (d per column) and whether they are finite."""
     z0 = math.inf
@@ -279,7 +279,7 @@ def _margins_at(C, start, size):
     return z0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def twist_step(Gh, start, size, u0, radius):
     """(ok, v (6,), t): the twist step (module docstring) for the cone blocks given by
     ``start``/``size`` (columns of Gh; size 1 = FPC, 3 = PCwF, 4 = SFCe)."""
@@ -347,7 +347,7 @@ def twist_step(Gh, start, size, u0, radius):
     return True, v, x[5]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def ball_max(Gh, start, size):
     """(ok, u (6,), t): max t s.t. ζ_i(u) ≥ t, ‖u‖ ≤ 1 — a convex program (ζ_i concave),
     whose value is ζ* where the grasp is not force-closure (and 0, at u = 0, where it
@@ -373,7 +373,7 @@ def ball_max(Gh, start, size):
     return True, u, x[6]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def small_matrix(P, N, codes, mu, mu_s):
     """Ĝ (6, n) of a few FPC/PCwF/SFCe contacts at positions P and unit normals N with
     friction mu, mu_s after κ: :func:`conegrasp.cones.conic.scaled_small` compiled."""
@@ -417,7 +417,7 @@ def small_matrix(P, N, codes, mu, mu_s):
     return G
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def zeta(Gh, start, size, u):
     """ζ(u/‖u‖) = min_i ζ_i from Ĝᵀu (:func:`conegrasp.oracle.zeta_scaled`)."""
     uu = 0.0
@@ -442,7 +442,7 @@ def zeta(Gh, start, size, u):
     return z / n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
     """The twist half of a block-ascent round at a placement (P, N):
     :func:`conegrasp.problem1.local.best_twist` compiled, with its Ĝ and the
@@ -510,7 +510,7 @@ def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
     return 0, u, z, max_iter, Gh, scale
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_visited):
     """:func:`conegrasp.oracle.ascend_twist` compiled: the ascent of ζ on the unit sphere by
     twist steps from u0, stopping on a gain below ``step_tol``, at ζ ≥ 0, or (with

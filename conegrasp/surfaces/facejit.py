@@ -25,14 +25,14 @@ from .facemax import ACTIVE_REL, CIRCLE_SAMPLES, KKT_REL
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     w0 = W00 * x + W01 * y + c0
     w1 = W10 * x + W11 * y + c1
     return a + g0 * x + g1 * y - math.sqrt(w0 * w0 + w1 * w1 + sg * sg)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     """(ok, ∂f/∂x, ∂f/∂y); ok False at the kink h = 0 of a non-constant W."""
     w0 = W00 * x + W01 * y + c0
@@ -45,7 +45,7 @@ def _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     return True, g0 - (W00 * w0 + W10 * w1) / h, g1 - (W01 * w0 + W11 * w1) / h
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _in_half_planes(x, y, lin, slack):
     for k in range(lin.shape[0]):
         if not lin[k, 0] * x + lin[k, 1] * y <= lin[k, 2] + slack:
@@ -53,7 +53,7 @@ def _in_half_planes(x, y, lin, slack):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
     if not ok:
@@ -95,7 +95,7 @@ def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c
     return best <= tol
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, hi):
     B = g0 * d0 + g1 * d1
     q0 = W00 * x0 + W01 * y0 + c0
@@ -114,14 +114,14 @@ def _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, 
     return hi if vh >= vl else lo
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     x, y = rho * math.cos(t), rho * math.sin(t)
     ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
     return ok, (-y * G0 + x * G1)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     """(ok, x, y): the maximiser of f on the circle ‖p‖ = ρ (facemax._circle_max)."""
     n = CIRCLE_SAMPLES
@@ -169,7 +169,7 @@ def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     return True, rho * math.cos(t), rho * math.sin(t)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def face_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
     """(ok, x, y, value): :func:`conegrasp.surfaces.facemax.face_max` (ok False where it
     returns None). ``lin`` is an (L, 3) array of half-planes a0 x + a1 y ≤ b (L may be 0)."""
@@ -259,7 +259,7 @@ def face_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
     return True, x, y, _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _into_face(x, y, ix, iy, a, lin, slack):
     """MeshRegion._into_face: towards the inner point until triangle ∩ disc holds."""
     dx, dy = ix - x, iy - y
@@ -285,7 +285,7 @@ def _into_face(x, y, ix, iy, a, lin, slack):
     return x, y
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _point_margin(code, mu, mu_s, u, rx, ry, rz, nx, ny, nz):
     e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
     dx, dy, dz = e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx)
@@ -304,7 +304,7 @@ def _point_margin(code, mu, mu_s, u, rx, ry, rz, nx, ny, nz):
     return d_n - math.hypot(fric, tors)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, inner,
               disc_center, frames, centre):
     """The face loop of MeshRegion._best_flat, compiled.

@@ -269,8 +269,25 @@ class MeshSurface(Surface):
         return pt, n, d
 
     def closest_face(self, point):
-        """Like :meth:`closest`, also returning the face index."""
+        """Like :meth:`closest`, also returning the face index.
+
+        The answers for the last few points asked are kept (a pure function of the
+        point): Algorithm 2 builds the regions of the same planned contacts at every
+        radius it tries."""
         point = np.asarray(point, float).reshape(3)
+        key = point.tobytes()
+        memo = self.__dict__.setdefault("_closest_memo", {})
+        hit = memo.get(key)
+        if hit is not None:
+            pt, n, dist, f = hit
+            return pt.copy(), n.copy(), dist, f
+        pt, n, dist, f = self._closest_face(point)
+        if len(memo) >= 32:
+            memo.clear()
+        memo[key] = (pt.copy(), n.copy(), dist, f)
+        return pt, n, dist, f
+
+    def _closest_face(self, point):
         if len(self.triangles) < CENTROID_TREE_MIN_FACES:
             f, pt, dist = closest_on_triangles(point, self.triangles, self.face_centroids,
                                                self.face_radii)
