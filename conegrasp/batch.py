@@ -523,6 +523,15 @@ def warm_worker(task: dict) -> None:
         load_object(task["mesh_path"], task["mesh_scale"], task["options"].normals)
     if "rho_s" in task["options"].scores:
         import scipy.optimize  # noqa: F401  (Algorithm 1's polish)
+    from .numerics import jit_enabled
+    if jit_enabled():
+        # the compiled kernels' machine code, loaded from numba's disk cache (compiled there
+        # the first time on a machine): part of the start-up, not of the first chunk
+        from .oracle import twistjit
+        twistjit.warm()
+        if "rho_s" in task["options"].scores:
+            from .surfaces import facejit
+            facejit.warm()
 
 
 def score_chunk(task: dict) -> list[dict]:

@@ -559,3 +559,18 @@ def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_vi
                     V[nv, a] = u[a]
                 nv += 1
     return 0, u, z, max_iter, nv
+
+
+def warm() -> None:
+    """Load (or, the first time on a machine, compile) this module's kernels now, on a tiny
+    two-contact problem, instead of inside the first timed call (a Dask worker's start-up)."""
+    P = np.array([[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]])
+    N = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    codes = np.array([3, 3], np.int64)
+    start, size = np.array([0, 4], np.int64), np.array([4, 4], np.int64)
+    mu, mu_s = np.array([0.5, 0.5]), np.array([0.004, 0.004])
+    u = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    round_twist(P, N, codes, mu, mu_s, start, size, u, 3, 10.0)
+    Gh = small_matrix(P, N, codes, mu, mu_s)
+    ascend(Gh, start, size, u, 3, 1e-14, 10.0, np.zeros((4, 6)), 0, 1e-10, True)
+    ball_max(Gh, start, size)

@@ -405,3 +405,19 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
         if z > bz:
             bj, bz, brx, bry, brz = j, z, rx, ry, rz
     return 0, bj, bz, brx, bry, brz, closed, z_centre
+
+
+def warm() -> None:
+    """Load (or, the first time on a machine, compile) the face kernels now, on one small
+    face, instead of inside the first timed call (a Dask worker's start-up)."""
+    lin = np.array([[0.0, -1.0, 0.5], [1.0, 1.0, 0.5], [-1.0, 1.0, 0.5]])
+    face_max(3, 1.0, 0.1, 0.2, 0.0, -0.1, 0.1, 0.0, 0.1, 0.1, 0.1, 1.0, lin)
+    F = 1
+    rows = np.zeros((F, 3, 6)); rows[0, 0, 2] = 1.0
+    frame = np.zeros((F, 3, 3)); frame[0, 0, 2] = 1.0; frame[0, 1, 0] = 1.0; frame[0, 2, 1] = 1.0
+    frames = np.zeros((F, 3, 2)); frames[0, 0, 0] = 1.0; frames[0, 1, 1] = 1.0
+    rel = np.array([[[0.0, -0.5], [0.5, 0.5], [-0.5, 0.5]]])
+    u = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    best_flat(3, u, 0.5, 0.004, math.nan, 1e-12, rows, frame, np.array([1.0]), lin[None],
+              np.zeros((F, 2)), rel, np.zeros((F, 2)), np.zeros((F, 3)), frames,
+              np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))
