@@ -106,3 +106,23 @@ def test_compiled_path_can_be_switched_off(monkeypatch):
     monkeypatch.delenv("CONEGRASP_JIT")
     assert facejit.enabled()
     assert TYPE_CODES[ContactType.SFCE] == 3
+
+
+def test_closest_point_compiled_equals_python():
+    # the region's closest point (its fast path and its in-plane path) and the barycentric
+    # coordinates there, against MeshRegion._closest and trimesh
+    rng = np.random.default_rng(12)
+    n = inside = 0
+    for rg in _regions():
+        arrays = rg._closest_arrays()
+        for _ in range(25):
+            q = rg.center + rng.standard_normal(3) * rg.rho * rng.choice([0.3, 1.0, 3.0])
+            j0, r0 = rg._closest(q)
+            j1, r1 = facejit.closest(q, *arrays)
+            assert j1 == j0
+            assert np.linalg.norm(r1 - r0) <= 1e-14 * (1.0 + np.linalg.norm(q))
+            b0 = trimesh.triangles.points_to_barycentric(rg.tris[j0][None], r0[None])[0]
+            assert np.allclose(facejit.barycentric(rg.tris[j1], r1), b0, rtol=0, atol=1e-12)
+            inside += bool(np.all(b0 > 1e-12))
+            n += 1
+    assert n >= 500 and 0 < inside < n    # points inside a face and on its edges

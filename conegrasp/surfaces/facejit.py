@@ -421,3 +421,89 @@ def warm() -> None:
     best_flat(3, u, 0.5, 0.004, math.nan, 1e-12, rows, frame, np.array([1.0]), lin[None],
               np.zeros((F, 2)), rel, np.zeros((F, 2)), np.zeros((F, 3)), frames,
               np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def closest(q, disc_center, normals, frames, A, b, tri2d):
+    """MeshRegion._closest compiled: (local face j, the closest point of the region's
+    triangles to q). The same two paths: the projection into a triangle when it is no
+    farther than a lower bound of every other triangle's distance, else every triangle's
+    nearest point in its plane (ties to the lowest index)."""
+    k = disc_center.shape[0]
+    h = np.empty(k)
+    p2 = np.empty((k, 2))
+    out = np.empty(k)
+    for j in range(k):
+        rx, ry, rz = q[0] - disc_center[j, 0], q[1] - disc_center[j, 1], q[2] - disc_center[j, 2]
+        h[j] = rx * normals[j, 0] + ry * normals[j, 1] + rz * normals[j, 2]
+        x = rx * frames[j, 0, 0] + ry * frames[j, 1, 0] + rz * frames[j, 2, 0]
+        y = rx * frames[j, 0, 1] + ry * frames[j, 1, 1] + rz * frames[j, 2, 1]
+        p2[j, 0], p2[j, 1] = x, y
+        o = -math.inf
+        for e in range(3):
+            o = max(o, A[j, e, 0] * x + A[j, e, 1] * y - b[j, e])
+        out[j] = o
+    # the fast path
+    jin = -1
+    for j in range(k):
+        if out[j] <= 1e-12 and (jin < 0 or abs(h[j]) < abs(h[jin])):
+            jin = j
+    if jin >= 0:
+        lbmin = math.inf
+        for j in range(k):
+            if not out[j] <= 1e-12:
+                oo = max(out[j], 0.0)
+                lbmin = min(lbmin, math.sqrt(h[j] * h[j] + oo * oo))
+        if abs(h[jin]) <= lbmin:
+            r = np.empty(3)
+            for a in range(3):
+                r[a] = q[a] - h[jin] * normals[jin, a]
+            return jin, r
+    # every triangle's nearest point in its plane
+    best = math.inf
+    bj = 0
+    bx = by = 0.0
+    for j in range(k):
+        x, y = p2[j, 0], p2[j, 1]
+        if out[j] <= 1e-12:
+            nx, ny, d2 = x, y, 0.0
+        else:
+            d2 = math.inf
+            nx = ny = 0.0
+            for e in range(3):
+                ax, ay = tri2d[j, e, 0], tri2d[j, e, 1]
+                ex, ey = tri2d[j, (e + 1) % 3, 0] - ax, tri2d[j, (e + 1) % 3, 1] - ay
+                L2 = ex * ex + ey * ey
+                t = ((x - ax) * ex + (y - ay) * ey) / (L2 if L2 > 0 else 1.0)
+                t = min(max(t, 0.0), 1.0)
+                cx, cy = ax + t * ex, ay + t * ey
+                dd = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+                if dd < d2:
+                    d2, nx, ny = dd, cx, cy
+        dist2 = h[j] * h[j] + d2
+        if dist2 < best:
+            best, bj, bx, by = dist2, j, nx, ny
+    r = np.empty(3)
+    for a in range(3):
+        r[a] = disc_center[bj, a] + (frames[bj, a, 0] * bx + frames[bj, a, 1] * by)
+    return bj, r
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def barycentric(tri, r):
+    """trimesh.triangles.points_to_barycentric (Cramer's rule) of one point r in triangle
+    tri (3, 3)."""
+    e0 = tri[1] - tri[0]
+    e1 = tri[2] - tri[0]
+    w = r - tri[0]
+    d00 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2]
+    d01 = e0[0] * e1[0] + e0[1] * e1[1] + e0[2] * e1[2]
+    d02 = e0[0] * w[0] + e0[1] * w[1] + e0[2] * w[2]
+    d11 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
+    d12 = e1[0] * w[0] + e1[1] * w[1] + e1[2] * w[2]
+    inv = 1.0 / (d00 * d11 - d01 * d01)
+    out = np.empty(3)
+    out[2] = (d00 * d12 - d01 * d02) * inv
+    out[1] = (d11 * d02 - d01 * d12) * inv
+    out[0] = 1 - out[1] - out[2]
+    return out

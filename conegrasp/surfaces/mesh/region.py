@@ -251,6 +251,7 @@ class MeshRegion(Region):
         self._bound_geo = None
         self._flat = None           # per local face, the same as floats (_best_flat)
         self._flat_np = None        # the same as arrays (the compiled face loop)
+        self._closest_np = None     # the arrays of _closest, for its compiled form
         self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin)
         self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
 
@@ -292,6 +293,13 @@ class MeshRegion(Region):
 
     def initial(self):
         return np.zeros(3)
+
+    def _closest_arrays(self):
+        """The arrays of :meth:`_closest` for its compiled form (contiguous, built once)."""
+        if self._closest_np is None:
+            self._closest_np = tuple(np.ascontiguousarray(a, dtype=float) for a in (
+                self.disc_center, self.normals, self.frames, self._A, self._b, self._tri2d))
+        return self._closest_np
 
     def _closest(self, q):
         """Closest point of the region's triangles to q: (local face index, point).
@@ -372,9 +380,13 @@ class MeshRegion(Region):
             dr = np.eye(3) - np.outer(nf, nf)
             _, dn = self._point_normal(self._j0, self.center, dr)
             return self.center.copy(), self.center_normal.copy(), dr, dn
-        j, r = self._closest(q)
+        if _jit is not None and _jit.enabled():
+            j, r = _jit.closest(q, *self._closest_arrays())
+            bary = _jit.barycentric(self.tris[j], r)
+        else:
+            j, r = self._closest(q)
+            bary = trimesh.triangles.points_to_barycentric(self.tris[j][None], r[None])[0]
         n = self.normals[j]
-        bary = trimesh.triangles.points_to_barycentric(self.tris[j][None], r[None])[0]
         inside = bary > BARY_EDGE
         if np.all(inside):
             dr = np.eye(3) - np.outer(n, n)
