@@ -32,7 +32,7 @@ def test_twist_step_matches_clarabel(ctype, monkeypatch):
         lay = layout_of(g)
         prog = programs(lay)
         u = rng.standard_normal(6); u /= np.linalg.norm(u)
-        start, size = prog._tw_blocks
+        start, size = prog.cone_blocks
         ok, v, t = twistjit.twist_step(Gh, start, size, u, 10.0)
         monkeypatch.setenv("CONEGRASP_JIT", "0")
         vc, tc, status = prog.twist_step(Gh, u, DEFAULT)
@@ -75,7 +75,7 @@ def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
     rng = np.random.default_rng(9)
     g = _grasp(rng, "SFCe", 2)
     Gh = scaled_matrix(g, 1.0)
-    start, size = programs(layout_of(g))._tw_blocks
+    start, size = programs(layout_of(g)).cone_blocks
     assert not twistjit.twist_step(Gh, start, size, np.zeros(6), 10.0)[0]
     assert not twistjit.twist_step(Gh, start, size, np.full(6, np.nan), 10.0)[0]
     bad = Gh.copy(); bad[0, 0] = np.inf
@@ -83,7 +83,7 @@ def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
     # SFCl's max law is not one cone: always the conic solver
     gl = _grasp(rng, "SFCl", 2)
     prog = programs(layout_of(gl))
-    assert prog._tw_blocks is None
+    assert prog.cone_blocks is None
     before = prog.twist_stats["clarabel"]
     v, t, status = prog.twist_step(scaled_matrix(gl, 1.0), np.eye(6)[2], DEFAULT)
     assert prog.twist_stats["clarabel"] == before + 1 and math.isfinite(t)
@@ -98,7 +98,7 @@ def test_ball_max_is_the_oracles_zeta_where_not_force_closure():
     for trial in range(120):
         g = _grasp(rng, ["SFCe", "PCwF", "FPC"][trial % 3], int(rng.integers(2, 5)))
         Gh = scaled_matrix(g, 1.0)
-        start, size = programs(layout_of(g))._tw_blocks
+        start, size = programs(layout_of(g)).cone_blocks
         ok, u, t = twistjit.ball_max(Gh, start, size)
         res = Oracle(value=False).test(g, 1.0)
         if not ok or res.force_closure is None:

@@ -220,7 +220,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     u = np.asarray(u0, dtype=float)
     step_tol = 1e-13 * (grasp.scale() if scale is None else scale)
     first = 1
-    if prog._tw_blocks is not None and _twjit is not None and jit_enabled():
+    if prog.cone_blocks is not None and _twjit is not None and jit_enabled():
         # the whole ascent compiled (the same steps and stopping rules); a failed step
         # hands over to the loop below, which solves it with the conic solver
         n0 = 0 if visited is None else len(visited)
@@ -228,7 +228,7 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
         if n0:
             V[:n0] = visited
         status, u, z, it, nv = _twjit.ascend(np.ascontiguousarray(Gh, dtype=float),
-                                             prog._tw_blocks[0], prog._tw_blocks[1], u,
+                                             prog.cone_blocks[0], prog.cone_blocks[1], u,
                                              max_iter, step_tol, 10.0, V, n0, ASCENT_MERGE,
                                              visited is not None)
         if visited is not None:

@@ -29,6 +29,7 @@ try:  # the compiled twist step (numba); Clarabel is its fallback
 except ImportError:  # pragma: no cover - numba is a dependency
     _twjit = None
 
+
 def regular_simplex(dim: int = 6) -> np.ndarray:
     """(dim+1, dim) float: vertices of a regular simplex, centroid 0, circumradius 1.
 
@@ -92,12 +93,14 @@ class Programs:
         self._tw_solver = None
         self._tw_memo = None
         self._tw_template = None
-        # the cone blocks for the compiled twist step (every type but SFCl's max law)
+        #: (first column, size) of each contact's cone block of Ĝ, for the compiled twist
+        #: step and ascent (twistjit); None with an SFCl contact (a max law, not one cone)
         if ContactType.SFCL in layout.types:
-            self._tw_blocks = None
+            self.cone_blocks = None
         else:
-            self._tw_blocks = (np.array(layout.offsets, np.int64),
-                               np.array([NVARS[t] for t in layout.types], np.int64))
+            self.cone_blocks = (np.array(layout.offsets, np.int64),
+                                np.array([NVARS[t] for t in layout.types], np.int64))
+        #: twist steps solved by the compiled barrier method and by Clarabel (plain counts)
         self.twist_stats = {"compiled": 0, "clarabel": 0}
 
     def _closure_template(self):
@@ -245,9 +248,9 @@ class Programs:
         Without SFCl contacts the step is first solved by the compiled barrier method
         (:mod:`conegrasp.oracle.twistjit`), and by Clarabel only where that fails.
         """
-        if self._tw_blocks is not None and _twjit is not None and jit_enabled():
+        if self.cone_blocks is not None and _twjit is not None and jit_enabled():
             ok, v, t = _twjit.twist_step(np.ascontiguousarray(Gh, dtype=float),
-                                         self._tw_blocks[0], self._tw_blocks[1],
+                                         self.cone_blocks[0], self.cone_blocks[1],
                                          np.ascontiguousarray(u0, dtype=float), float(radius))
             if ok:
                 self.twist_stats["compiled"] += 1

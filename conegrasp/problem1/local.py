@@ -38,14 +38,14 @@ from ..numerics import DEFAULT, Tolerances, jit_enabled
 from ..oracle import Oracle, OracleResult, ascend_twist
 from ..oracle import zeta_scaled
 from ..oracle.build import programs
+from ..uncertain import UncertainGrasp
+from .placement import Evaluator, cold_starts, say, unit
+from .result import confirm, nominal_oracle
 
 try:  # the compiled twist round (numba)
     from ..oracle import twistjit as _twjit
 except ImportError:  # pragma: no cover - numba is a dependency
     _twjit = None
-from ..uncertain import UncertainGrasp
-from .placement import Evaluator, cold_starts, say, unit
-from .result import confirm, nominal_oracle
 
 #: block ascent stops when a round gains less than STALL × the grasp's size; the NLP polish
 #: of the best point then converges the rest (a KKT point of (40))
@@ -252,7 +252,7 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     small = small_layout(layout)
     compiled = small and _twjit is not None and jit_enabled()
     if compiled:
-        blocks = programs(layout)._tw_blocks
+        blocks = programs(layout).cone_blocks
         mu_a, mus_a = np.asarray(ev.mu, float), np.asarray(ev.mu_s, float)
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
