@@ -145,6 +145,9 @@ class BatchResult:
     workers : int
     startup : float
         Seconds spent starting or connecting to the cluster.
+    scoring : float
+        Seconds from sending the first chunk to writing the last one's rows: the scoring
+        alone, without reading the dataset, starting the cluster or shutting it down.
     """
 
     out: Path
@@ -157,6 +160,7 @@ class BatchResult:
     rate: float = 0.0
     workers: int = 0
     startup: float = 0.0
+    scoring: float = 0.0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -815,8 +819,10 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
 
     if tasks and workers == 0 and scheduler is None:
         summary.workers = 0
+        t_sc = time.perf_counter()
         for task in tasks:
             finish(score_chunk(task))
+        summary.scoring = time.perf_counter() - t_sc
     elif tasks:
         _run_dask(tasks, finish, workers, scheduler, summary)
     bar.update(0, force=True)
@@ -873,6 +879,7 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
         if tasks:  # every worker imports the scorer and loads the mesh once, before the chunks
             client.run(warm_worker, tasks[0])
         summary.startup = time.perf_counter() - t0
+        t_sc = time.perf_counter()
         futures = [client.submit(score_chunk, t, pure=False) for t in tasks]
         for fut in as_completed(futures):
             try:
@@ -881,6 +888,7 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
                 rows = _failed_rows(futures.index(fut), tasks, exc)
             finish(rows)
             fut.release()
+        summary.scoring = time.perf_counter() - t_sc
     finally:
         client.close()
         if cluster is not None:

@@ -9,7 +9,9 @@ preset (ACRONYM-like), SFCe pads with mu = 0.5. Prints:
    rho^U grown from 0.01 x diagonal up to 0.1 x diagonal, eps_rho 1% of it) beside the library's
    defaults for Algorithm 2 (bisection, eps_rho = 1e-4, rho^U = 0.1 x diagonal);
 3. zeta0 + mu_min through a LocalCluster with 1 and with 2 workers (rows per
-   second of scoring, cluster start-up excluded and included).
+   second of scoring: from the first chunk sent to the last rows written; and, as
+   earlier releases measured it, with the client's set-up and the cluster's shutdown,
+   and with the start-up as well).
 
 Usage: python experiments/bench_batch.py [--n 400] [--n-rho 12] [--out DIR]
 """
@@ -151,16 +153,19 @@ def cluster_section(h5, folder):
     """3. LocalCluster, 1 and 2 workers."""
     import conegrasp as cg
 
-    rates = {}
+    rates, old = {}, {}
     for w in (1, 2):
         out = folder / f"cluster{w}.parquet"
         shutil.rmtree(out, ignore_errors=True)
         r = cg.batch(h5, out, workers=w, scores="zeta0,mu_min", progress=False, chunk_size=25)
         n = r.scored + r.misses + r.errors
-        rates[w] = n / (r.time - r.startup)
-        print(f"[3] LocalCluster {w} worker(s): {rates[w]:.1f} rows/s scoring "
-              f"({n / r.time:.1f} rows/s with the {r.startup:.1f} s start-up)")
-    print(f"    2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
+        rates[w] = n / r.scoring
+        old[w] = n / (r.time - r.startup)
+        print(f"[3] LocalCluster {w} worker(s): {rates[w]:.1f} rows/s scoring (first chunk sent to "
+              f"last rows written); {old[w]:.1f} rows/s with the client's set-up and the "
+              f"cluster's shutdown; {n / r.time:.1f} rows/s with the {r.startup:.1f} s start-up too")
+    print(f"    2 workers / 1 worker: {rates[2] / rates[1]:.2f}x "
+          f"({old[2] / old[1]:.2f}x with set-up and shutdown)")
 
 
 if __name__ == "__main__":

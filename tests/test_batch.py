@@ -113,12 +113,14 @@ def test_batch_box_on_a_two_worker_local_cluster(tmp_path):
     res = cg.batch(h5, out, mesh_root=tmp_path, workers=2, chunk_size=3, scores="zeta0,mu_min",
                    progress=False)
     assert res.workers == 2 and res.selected == n and res.skipped == 0
+    # the scoring alone: after the start-up, before the shutdown
+    assert 0 < res.scoring < res.time - res.startup
     rows = _rows(out)
     assert [r["grasp"] for r in rows] == list(range(n))
     _check_box_rows(rows, with_rho=False)
     # a second run over the same out finds every row done
     again = cg.batch(h5, out, mesh_root=tmp_path, workers=0, scores="zeta0,mu_min", progress=False)
-    assert again.skipped == n and again.scored == 0
+    assert again.skipped == n and again.scored == 0 and again.scoring == 0.0
     assert len(_rows(out)) == n
 
 
