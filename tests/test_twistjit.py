@@ -113,3 +113,32 @@ def test_ball_max_is_the_oracles_zeta_where_not_force_closure():
             assert twistjit.zeta(Gh, start, size, un) == pytest.approx(
                 zeta_scaled(layout_of(g), Gh, un), abs=1e-13)
     assert seen[True] >= 10 and seen[False] >= 30
+
+
+def test_rho_s_on_a_mesh_is_the_same_with_and_without_the_compiled_loops(monkeypatch):
+    # end to end, on a faceted capsule: Algorithm 2 as the batch runs it, once on the compiled
+    # kernels and once on the Python/Clarabel reference; the same ρ^S (to the search's
+    # round-off), and neither above the other's certified witness radius
+    import trimesh
+    from conegrasp.batch import growing_problem2
+    from conegrasp.surfaces.mesh import MeshSurface
+    from conegrasp.uncertain import UncertainGrasp
+    s = MeshSurface(trimesh.creation.capsule(height=0.06, radius=0.03, count=[16, 16]))
+    rng = np.random.default_rng(4)
+    checked = 0
+    for _ in range(3):
+        d = rng.standard_normal(3); d[2] *= 0.05; d /= np.linalg.norm(d)   # near the waist
+        P = np.array([s.closest(0.05 * d)[0], s.closest(-0.05 * d)[0]])
+        N = np.array([s.closest(p)[1] for p in P])
+        g = Grasp(tuple(Contact("SFCe", P[i], N[i], 0.5, 0.004) for i in range(2)))
+        out = {}
+        for mode in ("1", "0"):
+            monkeypatch.setenv("CONEGRASP_JIT", mode)
+            res, _ = growing_problem2(UncertainGrasp(g, (s, s)), 1.0, rho_cap=0.012,
+                                      rho_start=0.0012, eps_rel=0.01)
+            out[mode] = res
+        a, b = out["1"], out["0"]
+        assert a.rho_s == pytest.approx(b.rho_s, rel=1e-6)
+        assert a.rho_s <= b.rho_s_upper_certified and b.rho_s <= a.rho_s_upper_certified
+        checked += a.rho_s > 0
+    assert checked >= 2
