@@ -487,27 +487,10 @@ def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
                 nb += ub[a] * ub[a]
             return 0, ub / math.sqrt(nb), zb, 0, Gh, scale
         return 0, u, z, 0, Gh, scale
-    for it in range(1, max_iter + 1):
-        if z >= 0:
-            return 0, u, z, it - 1, Gh, scale
-        ok, v, t = twist_step(Gh, start, size, u, radius)
-        fin = ok
-        for a in range(6):
-            if not math.isfinite(v[a]):
-                fin = False
-        if not fin:
-            return 1, u, z, it, Gh, scale
-        vv = 0.0
-        for a in range(6):
-            vv += v[a] * v[a]
-        unew = v / math.sqrt(vv)
-        znew = zeta(Gh, start, size, unew)
-        if znew <= z + step_tol:
-            if znew > z:
-                u, z = unew, znew
-            return 0, u, z, it, Gh, scale
-        u, z = unew, znew
-    return 0, u, z, max_iter, Gh, scale
+    # the ascent from u0 (it normalises u0 as above), without a merge list
+    status, u, z, it, _ = ascend(Gh, start, size, u0, max_iter, step_tol, radius,
+                                 np.empty((0, 6)), 0, 0.0, False)
+    return status, u, z, it, Gh, scale
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
