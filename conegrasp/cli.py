@@ -92,16 +92,24 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return h + " (default: %(default)s)"
 
 
-def _int(name, minimum):
+def _int(name, minimum, maximum=2 ** 63 - 1):
     def conv(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: not an integer: {text!r}") from None
-        if v < minimum or v > 2 ** 63 - 1:
-            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}, got {text}")
+        if v < minimum or v > maximum:
+            cap = "" if maximum == 2 ** 63 - 1 else f" and <= {maximum} (the cap)"
+            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}{cap}, "
+                                             f"got {text}")
         return v
     return conv
+
+
+def _starts(text):
+    from .validate import MAX_STARTS   # validate imports numpy only
+
+    return _int("starts", 1, MAX_STARTS)(text)
 
 
 def _input_notes(problem) -> dict:
@@ -627,7 +635,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sc.add_argument("--rho", type=_float("rho"), default=0.0,
                     help="contact-region radius rho >= 0 (length units)")
     method(sc)
-    sc.add_argument("--starts", type=_int("starts", 1), default=None,
+    sc.add_argument("--starts", type=_starts, default=None,
                     help="number of local searches, >= 1 (default 8 for decoupled, 24 for nlp)")
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
     sc.add_argument("--time-limit", type=_float("time_limit"), default=None,
@@ -678,7 +686,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     ss.add_argument("--rho", type=_float("rho"), default=0.0,
                     help="contact-region radius rho >= 0 (length units)")
     method(ss)
-    ss.add_argument("--starts", type=int, default=None,
+    ss.add_argument("--starts", type=_starts, default=None,
                     help="number of local searches (default 8 for decoupled, 24 for nlp)")
     ss.add_argument("--out", required=True, metavar="FILE",
                     help="output file: .png, .pdf, .svg (matplotlib) or .glb, .ply (3D scene)")

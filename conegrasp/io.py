@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -71,6 +72,35 @@ MAX_MAGNITUDE = 1e6
 """Largest absolute value of a number in a grasp file (lengths in the file's
 unit): beyond it the conic programs lose all accuracy, so such a file is
 refused at the door rather than answered wrongly."""
+
+
+def _cap(name: str, default: int) -> int:
+    """A size cap, overridable by the environment variable ``CONEGRASP_<name>``."""
+    text = os.environ.get(f"CONEGRASP_{name}")
+    if text is None:
+        return default
+    try:
+        value = int(text)
+    except ValueError:
+        raise InputError(f"CONEGRASP_{name}", f"must be an integer, got {text!r}") from None
+    if value < 1:
+        raise InputError(f"CONEGRASP_{name}", f"must be >= 1, got {value}")
+    return value
+
+
+MAX_FILE_BYTES = 16 * 2 ** 20
+"""Largest grasp file (or grasp spec on standard input) read, in bytes
+(``CONEGRASP_MAX_FILE_BYTES`` overrides it)."""
+
+MAX_VALUES = 200_000
+"""Largest number of values (mappings, lists and scalars, every alias counted
+as the copy it stands for) in one parsed grasp file
+(``CONEGRASP_MAX_VALUES`` overrides it). A YAML "alias bomb" of 550 bytes
+stands for 10⁹ values; it is refused from the composed node graph, before any
+value is built or walked."""
+
+MAX_CONTACTS = 1024
+"""Largest number of contacts in one grasp (``CONEGRASP_MAX_CONTACTS`` overrides it)."""
 
 DEFAULT_UNITS = "mm"
 """Length unit of a grasp file without ``units`` (the paper's examples)."""
@@ -94,8 +124,16 @@ def load_spec(spec: str) -> UncertainGrasp:
                          f"({', '.join(EXAMPLES)}) nor an existing file")
     if path.is_dir():
         raise InputError("spec", f"{spec!r} is a directory, not a grasp file")
+    if not path.is_file():
+        raise InputError("spec", f"{spec!r} is not a regular file")
+    cap = _cap("MAX_FILE_BYTES", MAX_FILE_BYTES)
     try:
-        text = path.read_text(encoding="utf-8")
+        with open(path, "rb") as fh:
+            raw = fh.read(cap + 1)
+        if len(raw) > cap:
+            raise InputError("spec", f"{spec}: larger than the cap of {cap} bytes "
+                             "(set CONEGRASP_MAX_FILE_BYTES to raise it)")
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("spec", f"cannot read {spec!r}: {exc.__class__.__name__}") from None
     data = parse_text(text, path.suffix.lower(), spec)
@@ -122,6 +160,10 @@ def load_spec_text(text: str, *, name: str = "stdin", base_dir: Path | str = "."
     """
     if not isinstance(text, str) or not text.strip():
         raise InputError("spec", f"{name}: empty input (expected a YAML or JSON grasp spec)")
+    cap = _cap("MAX_FILE_BYTES", MAX_FILE_BYTES)
+    if len(text) > cap:
+        raise InputError("spec", f"{name}: larger than the cap of {cap} bytes "
+                         "(set CONEGRASP_MAX_FILE_BYTES to raise it)")
     if fmt is None:
         fmt = "json" if text.lstrip().startswith("{") else "yaml"
     if fmt not in ("yaml", "json"):
@@ -237,11 +279,111 @@ def grasp_loader():
             seen[key] = key_node.start_mark.line + 1
         return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
+    def get_single_data(loader):
+        # the node graph is checked before anything is built: an alias stands for a copy of
+        # its anchor's whole subtree, and every later walk of the data expands it
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        check_node_graph(node)
+        return loader.construct_document(node)
+
+    GraspLoader.get_single_data = get_single_data
     GraspLoader.add_constructor("tag:yaml.org,2002:int", construct_int)
     GraspLoader.add_constructor("tag:yaml.org,2002:float", construct_float)
     GraspLoader.construct_mapping = construct_mapping
     _LOADER = GraspLoader
     return GraspLoader
+
+
+def check_node_graph(root, cap: int | None = None) -> None:
+    """Refuse a composed YAML node graph that stands for more than ``cap`` values.
+
+    Counts every mapping, sequence and scalar with each alias expanded (sizes are
+    memoised per node, so the count costs the graph's distinct nodes, not its
+    expansion) and refuses recursive aliases (a node inside itself). The error
+    names the field (``contacts[0].mu``) down to the first node an alias points to.
+
+    Parameters
+    ----------
+    root : yaml.Node
+    cap : int, optional
+        Default :data:`MAX_VALUES` (``CONEGRASP_MAX_VALUES``).
+    """
+    import yaml
+
+    cap = _cap("MAX_VALUES", MAX_VALUES) if cap is None else cap
+
+    def children(node):
+        if isinstance(node, yaml.MappingNode):
+            return [c for pair in node.value for c in pair]
+        if isinstance(node, yaml.SequenceNode):
+            return list(node.value)
+        return []
+
+    size, refs, state = {}, {}, {}
+    stack = [(root, False)]
+    while stack:
+        node, leaving = stack.pop()
+        key = id(node)
+        if leaving:
+            size[key] = 1 + sum(size[id(c)] for c in children(node))
+            state[key] = 2
+            continue
+        refs[key] = refs.get(key, 0) + 1
+        st = state.get(key)
+        if st == 2:
+            continue
+        if st == 1:
+            raise InputError(_node_field(root, node), "a YAML alias refers to a value that "
+                             "contains it (recursive data); write the values out")
+        state[key] = 1
+        stack.append((node, True))
+        stack.extend((c, False) for c in children(node))
+    total = size[id(root)]
+    if total <= cap:
+        return
+    # name the field: follow the heaviest branch while it is over the cap, through mapping
+    # keys and list items, and stop at the first node that aliases share
+    path, node = "", root
+    while True:
+        if isinstance(node, yaml.MappingNode):
+            items = [(f"{path}.{k.value}" if path else str(k.value), v) for k, v in node.value]
+        elif isinstance(node, yaml.SequenceNode):
+            items = [(f"{path}[{i}]", v) for i, v in enumerate(node.value)]
+        else:
+            break
+        if not items:
+            break
+        label, child = max(items, key=lambda it: size[id(it[1])])
+        if size[id(child)] <= cap or refs.get(id(child), 0) > 1:
+            if refs.get(id(child), 0) > 1 and size[id(child)] * 2 > size[id(node)]:
+                path = label
+            break
+        path, node = label, child
+    aliases = any(n > 1 for n in refs.values())
+    raise InputError(path or "spec", f"stands for {total:.3g} values"
+                     + (" with its YAML aliases expanded" if aliases else "")
+                     + f", more than the cap of {cap} (set CONEGRASP_MAX_VALUES to raise it)")
+
+
+def _node_field(root, target) -> str:
+    """Dotted field path of the first place ``target`` appears under ``root`` (YAML nodes)."""
+    import yaml
+
+    seen, stack = set(), [(root, "")]
+    while stack:
+        node, path = stack.pop()
+        if node is target and path:
+            return path
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            stack.extend((v, f"{path}.{k.value}" if path else str(k.value)) for k, v in node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend((v, f"{path}[{i}]") for i, v in enumerate(node.value))
+    return "spec"
 
 
 def check_numbers(data, where: str = "") -> None:
@@ -318,6 +460,10 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
     items = data.get("contacts")
     if not isinstance(items, list) or not items:
         raise InputError("contacts", "must be a non-empty list of contacts")
+    max_contacts = _cap("MAX_CONTACTS", MAX_CONTACTS)
+    if len(items) > max_contacts:
+        raise InputError("contacts", f"{len(items)} contacts, more than the cap of {max_contacts} "
+                         "(set CONEGRASP_MAX_CONTACTS to raise it)")
     mesh = None
     if data.get("object") is not None:
         obj = data["object"]

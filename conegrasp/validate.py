@@ -88,3 +88,9 @@ def as_positive(x, name: str) -> float:
     if not v > 0:
         raise InputError(name, f"must be > 0, got {v:g}")
     return v
+
+
+MAX_STARTS = 10_000
+"""Most local searches (``--starts``) one Algorithm-1 run takes: each is a full ascent, so a
+larger number is a typing slip that would run for hours."""
+

@@ -84,3 +84,75 @@ def test_unreadable_and_malformed(tmp_path):
         load_spec(str(bad))
     with pytest.raises(InputError, match="directory"):
         load_spec(str(tmp_path))
+
+
+# ---------------------------------------------------------------------------
+# bounded work for any file: alias bombs, recursive aliases, size caps
+# ---------------------------------------------------------------------------
+
+def _alias_bomb(levels=9, width=10) -> str:
+    """A YAML list standing for width**(levels + 1) numbers in about 60 bytes per level."""
+    cur = "&b0 [" + ", ".join(["1"] * width) + "]"
+    for i in range(1, levels + 1):
+        cur = f"&b{i} [{cur}, " + ", ".join([f"*b{i - 1}"] * (width - 1)) + "]"
+    return cur
+
+
+@pytest.mark.parametrize("key, field", [("mu", "contacts[0].mu"), ("position", "contacts[0].position"),
+                                         ("name", "contacts[0].name"), ("surface", "contacts[0].surface")])
+def test_yaml_alias_bomb_is_refused_at_once_naming_the_field(tmp_path, key, field):
+    import time
+
+    item = {"type": "PCwF", "position": "[0, 0, 0]", "normal": "[0, 0, 1]", "mu": "0.5"}
+    item[key] = _alias_bomb()
+    text = "contacts:\n- " + "\n  ".join(f"{k}: {v}" for k, v in item.items()) + "\n"
+    assert len(text) < 700
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text)
+    t = time.perf_counter()
+    with pytest.raises(InputError) as exc:
+        load_spec(str(path))
+    assert time.perf_counter() - t < 0.5
+    assert exc.value.field == field and "cap of 200000" in str(exc.value)
+    assert "aliases" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_recursive_yaml_alias_is_refused(tmp_path):
+    path = tmp_path / "rec.yaml"
+    path.write_text("contacts: &a [*a]\n")
+    with pytest.raises(InputError, match="recursive") as exc:
+        load_spec(str(path))
+    assert exc.value.field == "contacts"
+
+
+def test_small_aliases_are_still_read(tmp_path):
+    d = wedge_dict()
+    text = yaml.safe_dump(d).replace("surface: plane", "surface: &s plane", 1)
+    text = text.replace("surface: plane", "surface: *s")
+    assert "*s" in text
+    (tmp_path / "w.yaml").write_text(text)
+    assert load_spec(str(tmp_path / "w.yaml")).m == 7
+
+
+def test_caps_on_values_contacts_and_file_size(tmp_path, monkeypatch):
+    d = wedge_dict()
+    monkeypatch.setenv("CONEGRASP_MAX_CONTACTS", "6")
+    with pytest.raises(InputError, match=r"7 contacts, more than the cap of 6") as exc:
+        problem_from_dict(d)
+    assert exc.value.field == "contacts"
+    monkeypatch.delenv("CONEGRASP_MAX_CONTACTS")
+    path = tmp_path / "w.json"
+    path.write_text(json.dumps(d))
+    monkeypatch.setenv("CONEGRASP_MAX_FILE_BYTES", "100")
+    with pytest.raises(InputError, match="larger than the cap of 100 bytes"):
+        load_spec(str(path))
+    monkeypatch.setenv("CONEGRASP_MAX_FILE_BYTES", "many")
+    with pytest.raises(InputError, match="CONEGRASP_MAX_FILE_BYTES: must be an integer"):
+        load_spec(str(path))
+    monkeypatch.delenv("CONEGRASP_MAX_FILE_BYTES")
+    # a plain (alias-free) YAML file over the value cap names the heavy field
+    monkeypatch.setenv("CONEGRASP_MAX_VALUES", "50")
+    (tmp_path / "w.yaml").write_text(yaml.safe_dump(d))
+    with pytest.raises(InputError, match="cap of 50") as exc:
+        load_spec(str(tmp_path / "w.yaml"))
+    assert exc.value.field == "contacts" and "aliases" not in str(exc.value)
