@@ -328,7 +328,10 @@ def _empty_row(gid: int) -> dict:
             "contact_positions": None, "contact_normals": None, "contact_faces": None,
             "force_closure": None, "zeta0": None, "mu_min": None, "rho_s": None,
             "rho_s_upper_certified": None, "rho_s_status": None, "rho_s_evaluations": None,
-            "time_zeta0": None, "time_mu_min": None, "time_rho_s": None}
+            "time_zeta0": None, "time_mu_min": None, "time_rho_s": None,
+            # unit-free columns (conegrasp.quality.batch_scores)
+            "quality_normalized": None, "quality_length": None, "rho_s_rel": None,
+            "rank_score": None}
 
 
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
@@ -427,6 +430,10 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
                        rho_s_status=res.status, rho_s_evaluations=evals)
         row["time_rho_s"] = time.perf_counter() - t
+    from .quality import batch_scores   # quality_normalized, rho_s_rel, rank_score
+
+    row.update(batch_scores(g, zeta="zeta0" in opts.scores, rho_s=row["rho_s"],
+                            gravity=row.get("gravity")))
     return row
 
 
@@ -569,7 +576,9 @@ def _schema(labels: dict, kind: str, has_width: bool):
               ("contact_faces", pa.list_(pa.int64())), ("force_closure", pa.bool_()),
               ("zeta0", f64), ("mu_min", f64), ("rho_s", f64), ("rho_s_upper_certified", f64),
               ("rho_s_status", pa.string()), ("rho_s_evaluations", pa.int64()),
-              ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64)]
+              ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64),
+              ("quality_normalized", f64), ("quality_length", f64), ("rho_s_rel", f64),
+              ("rank_score", f64)]
     if kind == "poses":
         fields.append(("pose", pa.list_(f64)))
         if has_width:

@@ -23,6 +23,13 @@ What is computed
     found for the raw problem); the worst placement of the rescaled problem
     could differ, as the two maximise different functions, so it is a
     quality of that placement, not a separately searched worst case.
+
+Batch columns built on it (:func:`batch_scores`)
+    ``quality_normalized`` as above, at the planned contacts;
+    ``rho_s_rel`` = ρ^S / L, the tolerated contact-position error as a
+    fraction of the same length L (for two pads L is half the distance
+    between the contacts); ``rank_score`` (:func:`rank_score`), the
+    recommended column to sort by, best first.
 """
 
 from __future__ import annotations
@@ -55,12 +62,65 @@ def normalized_grasp(grasp: Grasp, placement=None, normals=None) -> Grasp:
                        for k, r, n in zip(grasp.contacts, placement, normals)), grasp.name)
 
 
+def normalized_zeta(grasp: Grasp, kappa: float = 1.0, placement=None, normals=None) -> float:
+    """ζ* of :func:`normalized_grasp` by the fixed-contact oracle (``quality_normalized``);
+    None when the oracle gives no finite value."""
+    from .oracle import Oracle
+
+    q = float(Oracle().test(normalized_grasp(grasp, placement, normals), kappa).zeta_star)
+    return q if math.isfinite(q) else None
+
+
+def rank_score(quality: float | None, gravity: float | None = None) -> float | None:
+    """The recommended ranking column (larger is better).
+
+    ``−quality_normalized``: the radius of the largest ball of wrenches
+    (forces, and torques in units of the grasp's size L) that the contacts
+    resist with unit total normal force; positive for force-closure,
+    negative (minus the distance to closure) for a grasp that is not. When
+    the ``gravity`` score is known (the largest multiple of the object's
+    weight the grasp holds in the worst direction with the gripper's
+    force), a force-closure grasp that cannot hold its weight (gravity < 1)
+    is scaled down by that fraction: it is a grasp that closes but would
+    drop the object. None when ``quality`` is None.
+    """
+    if quality is None or not math.isfinite(quality):
+        return None
+    r = -float(quality)
+    if r > 0 and gravity is not None and math.isfinite(gravity):
+        r *= min(1.0, max(0.0, float(gravity)))
+    return r
+
+
+def batch_scores(grasp: Grasp, *, zeta: bool, rho_s: float | None = None,
+                 gravity: float | None = None) -> dict:
+    """The unit- and origin-free batch columns of one grasp (see the module docstring).
+
+    Parameters
+    ----------
+    grasp : Grasp
+        The planned contacts (the batch's nominal grasp).
+    zeta : bool
+        Compute ``quality_normalized`` (one oracle test) and ``rank_score``.
+    rho_s : float, optional
+        ρ^S in the grasp's length unit, for ``rho_s_rel``.
+    gravity : float, optional
+        The ``gravity`` score, for ``rank_score``.
+    """
+    _, L = normalization(grasp)
+    out = {"quality_length": L}
+    if zeta:
+        q = normalized_zeta(grasp)
+        out["quality_normalized"] = q
+        out["rank_score"] = rank_score(q, gravity)
+    if rho_s is not None and math.isfinite(rho_s):
+        out["rho_s_rel"] = float(rho_s) / L
+    return out
+
+
 def normalized_quality(problem, placement, normals, kappa: float) -> dict:
     """JSON keys ``quality_normalized`` (ζ* of the rescaled grasp at r*) and
     ``quality_length`` (L, in the problem's unit); see the module docstring."""
-    from .oracle import Oracle
-
-    c, L = normalization(problem.grasp)
-    res = Oracle().test(normalized_grasp(problem.grasp, placement, normals), kappa)
-    q = float(res.zeta_star)
-    return {"quality_normalized": q if math.isfinite(q) else None, "quality_length": L}
+    _, L = normalization(problem.grasp)
+    return {"quality_normalized": normalized_zeta(problem.grasp, kappa, placement, normals),
+            "quality_length": L}
