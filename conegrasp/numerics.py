@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import os
+import tempfile
 import threading
 from dataclasses import dataclass
 
@@ -125,6 +127,134 @@ def jit_enabled() -> bool:
     ``CONEGRASP_JIT`` is "0", which selects the Python reference code they mirror (for
     benchmarks that compare the two side by side, and for tests)."""
     return os.environ.get("CONEGRASP_JIT", "1") != "0"
+
+
+_log = logging.getLogger("conegrasp.jit")
+_CACHE = {"dir": None, "uncached": False}
+
+
+def _writable_dir(path: str) -> bool:
+    """Can a file be created in ``path`` (made if missing)? numba's own test of a cache dir."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+        return True
+    except OSError:
+        return False
+
+
+def kernel_cache_dirs() -> list[str]:
+    """Where the compiled kernels are cached when numba's own places (``$NUMBA_CACHE_DIR``,
+    ``__pycache__`` beside the package, ``~/.cache/numba``) are not writable, in order:
+    ``$XDG_CACHE_HOME/conegrasp/numba`` (``~/.cache`` when unset), then
+    ``<tempdir>/conegrasp-numba-<uid>``."""
+    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    dirs = [os.path.join(xdg, "conegrasp", "numba")]
+    try:
+        tmp = tempfile.gettempdir()
+    except OSError:  # no writable temporary directory at all
+        return dirs
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return dirs + [os.path.join(tmp, f"conegrasp-numba-{uid}")]
+
+
+def kernel_compiler():
+    """The decorator the kernel modules compile with (``@njit(cache=True, ...)``).
+
+    It is ``numba.njit``, with three fallbacks so that the package runs wherever it is
+    installed: the cache goes where numba puts it if that is writable, else into the first
+    writable directory of :func:`kernel_cache_dirs`, else the kernels are compiled in every
+    process without a cache (a warning says so once); a cache file that cannot be read
+    (truncated, corrupt: ``EOFError``, ``UnpicklingError``, ...) is discarded and rebuilt with
+    a warning. Raises ImportError when the kernels are off (``CONEGRASP_JIT=0``: numba is then
+    never imported) or numba is missing or broken; the kernel modules' importers then run the
+    Python reference code.
+    """
+    if not jit_enabled():
+        raise ImportError("the compiled kernels are off (CONEGRASP_JIT=0)")
+    try:
+        import numba
+    except Exception as exc:  # missing ([jit] extra) or broken (llvmlite, NumPy ABI)
+        raise ImportError(f"numba is not usable: {exc}") from exc
+
+    def njit(**options):
+        options.pop("cache", None)
+
+        def decorate(func):
+            try:
+                disp = _cached(numba, func, options)
+            except Exception as exc:  # numba refuses the function: the Python path runs
+                raise ImportError(f"numba cannot compile {func.__qualname__}: {exc}") from exc
+            _guard_cache(disp)
+            return disp
+
+        return decorate
+
+    return njit
+
+
+def _cached(numba, func, options):
+    """numba.njit(cache=True) where some cache directory is writable, else without cache."""
+    if not _CACHE["uncached"]:
+        try:
+            return numba.njit(cache=True, **options)(func)
+        except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+            if "locator" not in str(exc):
+                raise
+        if _CACHE["dir"] is None:
+            for path in kernel_cache_dirs():
+                if _writable_dir(path):
+                    _CACHE["dir"] = path
+                    numba.config.CACHE_DIR = path
+                    os.environ["NUMBA_CACHE_DIR"] = path  # Dask workers find the same cache
+                    _log.info("conegrasp: note: compiled kernels cached in %s", path)
+                    break
+        if _CACHE["dir"] is not None:
+            try:
+                return numba.njit(cache=True, **options)(func)
+            except RuntimeError as exc:
+                if "locator" not in str(exc):
+                    raise
+        _CACHE["uncached"] = True
+        _log.warning("conegrasp: note: no writable cache directory for the compiled kernels "
+                     "(tried numba's, %s); they are compiled in each process (set "
+                     "NUMBA_CACHE_DIR, or CONEGRASP_JIT=0 for the Python code)",
+                     ", ".join(kernel_cache_dirs()))
+    return numba.njit(cache=False, **options)(func)
+
+
+def _guard_cache(disp) -> None:
+    """A dispatcher's cache that cannot be read is discarded (and rebuilt), not raised."""
+    cache = getattr(disp, "_cache", None)
+    load = getattr(cache, "load_overload", None)
+    if load is None or getattr(load, "_conegrasp_guard", False):
+        return
+
+    def load_overload(sig, target_context):
+        try:
+            return load(sig, target_context)
+        except Exception as exc:  # EOFError, pickle.UnpicklingError, ...: a damaged file
+            where = getattr(cache, "cache_path", "?")
+            _log.warning("conegrasp: note: the compiled-kernel cache of %s in %s is unreadable "
+                         "(%s: %s); discarded and rebuilt", disp.py_func.__qualname__, where,
+                         exc.__class__.__name__, exc)
+            try:
+                cache.flush()  # an empty index: the kernel is compiled and saved anew
+            except Exception:  # a cache we cannot rewrite: compiled for this process only
+                pass
+            return None
+
+    save = cache.save_overload
+
+    def save_overload(sig, data):
+        try:
+            save(sig, data)
+        except OSError as exc:  # the directory went read-only, the disk is full: no cache
+            _log.debug("compiled kernel %s not cached: %s", disp.py_func.__qualname__, exc)
+
+    load_overload._conegrasp_guard = True
+    cache.load_overload = load_overload
+    cache.save_overload = save_overload
 
 
 # ---------------------------------------------------------------- BLAS policy

@@ -33,7 +33,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..numerics import kernel_compiler
+
+# numba's njit with the package's cache fallbacks; ImportError (the importer then runs
+# the Python reference) when CONEGRASP_JIT=0, without importing numba, or without numba
+njit = kernel_compiler()
 
 #: τ is multiplied by this per centring
 MU = 200.0

@@ -9,7 +9,9 @@ Python path with its SOCP. Set the environment variable ``CONEGRASP_JIT=0`` to
 use the Python path everywhere (benchmarks compare the two side by side).
 
 Compiled on first use and cached on disk (numba's ``cache=True``), so a new
-process, such as a Dask worker, loads the machine code instead of compiling it.
+process, such as a Dask worker, loads the machine code instead of compiling it;
+where no cache directory is writable the kernels are compiled per process, and a
+damaged cache is rebuilt (:func:`conegrasp.numerics.kernel_compiler`).
 """
 
 from __future__ import annotations
@@ -17,10 +19,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..numerics import jit_enabled as enabled  # noqa: F401  (the switch, re-exported)
+from ..numerics import kernel_compiler
 from .facemax import ACTIVE_REL, CIRCLE_SAMPLES, KKT_REL
+
+# numba's njit with the package's cache fallbacks; ImportError (the importer then runs
+# the Python reference) when CONEGRASP_JIT=0, without importing numba, or without numba
+njit = kernel_compiler()
 
 _TWO_PI = 2.0 * math.pi
 
