@@ -40,8 +40,28 @@ Output (``out``, e.g. ``results.parquet``)
     Each finished chunk is written to a hidden temporary file and renamed,
     so a killed run loses no finished row and never leaves a partial part;
     a rerun with the same ``out`` scores only the grasps that have no row
-    yet. ``_batch.json`` records the options; a rerun with other options is
-    refused rather than mixed into the same table.
+    yet. ``_batch.json`` records the options and the identity of the dataset
+    and mesh (size and SHA-256 of their bytes); a rerun with other options, or
+    after the dataset or mesh changed, is refused rather than mixed into the
+    same table.
+
+One writer, whole parts
+    A run holds ``_batch.lock`` in ``out`` (an advisory ``flock``, released by
+    the system when the process dies, with the holder's PID in the file): a
+    second run on the same ``out`` is refused, naming the lock and that PID; a
+    lock file left by a dead process is taken over. Each part file's name
+    carries the SHA-256 of its bytes, and every part is read back whole right
+    after it is written and on every rerun: a truncated, emptied or bit-flipped
+    part is reported by name and its grasps are not counted as done
+    (``repair=True`` sets it aside as ``.damaged-<name>`` and rescores them).
+    ``retry_errors=True`` rescores the grasps whose earlier rows are errors.
+
+Failures
+    Unusable input, an output that cannot be created or written, a cluster that
+    does not start: :class:`~conegrasp.errors.InputError` naming the field
+    (the command line: one line, exit 2); rows already written are kept.
+    Solver output meant for a terminal is sent to stderr while grasps are
+    scored, so stdout carries only the results.
 
 Lengths (positions, ρ^S, ε_ρ) are in the dataset's unit (metres for
 ACRONYM); ζ* is computed in that unit too.
@@ -49,9 +69,12 @@ ACRONYM); ζ* is computed in that unit too.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import math
 import os
+import re
 import sys
 import time
 import uuid
@@ -89,6 +112,14 @@ MU_MIN_MAX_SCALE = 1e6
 """Friction scale-up beyond which a grasp counts as never force-closure (mu_min = inf)."""
 
 META_FILE = "_batch.json"
+LOCK_FILE = "_batch.lock"
+
+#: part file names: run id, chunk counter, the first 16 hex digits of the SHA-256 of the bytes
+_PART_NAME = re.compile(r"^part-[0-9a-f]{8}-\d{6}(?:-([0-9a-f]{16}))?\.parquet$")
+
+#: schema metadata key of a part rewritten from another (``retry_errors``, ``repair``): the
+#: other part's name, removed once this one is in place (also on a rerun after a kill)
+_SUPERSEDES = b"conegrasp.supersedes"
 
 
 @dataclass(frozen=True)
@@ -148,6 +179,10 @@ class BatchResult:
     scoring : float
         Seconds from sending the first chunk to writing the last one's rows: the scoring
         alone, without reading the dataset, starting the cluster or shutting it down.
+    damaged : int
+        Damaged part files set aside (``repair``); their grasps are scored again.
+    retried : int
+        Error rows of earlier runs removed to be scored again (``retry_errors``).
     """
 
     out: Path
@@ -161,6 +196,8 @@ class BatchResult:
     workers: int = 0
     startup: float = 0.0
     scoring: float = 0.0
+    damaged: int = 0
+    retried: int = 0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -197,15 +234,29 @@ def load_object(mesh_path, scale: float = 1.0, normals: str = "faces") -> _Objec
     import trimesh
 
     from .surfaces.mesh import MeshSurface
+    from .validate import MAX_LENGTH
 
-    try:
-        mesh = trimesh.load(str(mesh_path), force="mesh", process=True)
+    p = Path(mesh_path)
+    if p.is_dir():
+        raise InputError("mesh", f"{p.name} is a directory, not a mesh file")
+    if not p.is_file():
+        raise InputError("mesh", f"{p.name}: {'not found' if not p.exists() else 'not a regular file'}")
+    try:  # unprocessed first, so that non-finite vertices are seen before trimesh drops them
+        mesh = trimesh.load(str(mesh_path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds
-        raise InputError("mesh", f"cannot read {Path(mesh_path).name}: {exc.__class__.__name__}") from None
+        raise InputError("mesh", f"cannot read {p.name} as a {p.suffix or 'mesh'} file "
+                         f"({_error_text(exc)})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise InputError("mesh", f"{Path(mesh_path).name} holds no triangle mesh")
+        raise InputError("mesh", f"{p.name} holds no triangle mesh (not a {p.suffix} mesh, "
+                         "or an empty one)")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError("mesh", f"{p.name} has non-finite vertex coordinates (NaN or inf)")
+    mesh.process()
     if scale != 1.0:
         mesh.apply_scale(scale)
+    if float(np.max(np.abs(mesh.vertices))) > MAX_LENGTH:
+        raise InputError("mesh", f"{p.name}: coordinates beyond {MAX_LENGTH:g} (length units, "
+                         f"scale {scale:g} applied)")
     obj = _Object(mesh, diag=float(np.linalg.norm(mesh.extents)))
     try:
         obj.surface = MeshSurface(mesh, name=Path(mesh_path).stem, where="mesh", normals=normals)
@@ -331,7 +382,7 @@ def _empty_row(gid: int) -> dict:
             "time_zeta0": None, "time_mu_min": None, "time_rho_s": None,
             # unit-free columns (conegrasp.quality.batch_scores)
             "quality_normalized": None, "quality_length": None, "rho_s_rel": None,
-            "rank_score": None}
+            "rank_score": None, "pad_contact_fraction": None, "pad_edge_contact": None}
 
 
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
@@ -478,11 +529,16 @@ def _pose_task_rows(task: dict) -> list[dict]:
             row["status"], row["error"] = "miss", jc.miss
             return
         row["contact_faces"] = jc.faces.tolist()
+        row["pad_contact_fraction"] = jc.fraction.tolist()
+        row["pad_edge_contact"] = jc.edge.tolist()
         pts, nrm = jc.positions, jc.normals
-        if obj.surface is not None:   # the surface's normal field (Phong when smooth)
-            nrm = np.array([obj.surface.normal_at(p, int(f)) for p, f in zip(pts, jc.faces)])
-        cs = tuple(Contact(ctype, pts[i], nrm[i], mu, mu_s, name=f"C{i + 1}",
-                           where=f"contacts[{i}]") for i in range(2))
+        if obj.surface is not None:   # the surface's normal field (Phong when smooth) on a
+            # face; a pad on a convex edge pushes along its own normal (conegrasp.gripper)
+            nrm = np.array([n if e else obj.surface.normal_at(p, int(f))
+                            for p, n, f, e in zip(pts, nrm, jc.faces, jc.edge)])
+        # the touched patch's torsional friction (a pad half over an edge has less)
+        cs = tuple(Contact(ctype, pts[i], nrm[i], mu, mu_s * float(jc.torsion_scale[i]),
+                           name=f"C{i + 1}", where=f"contacts[{i}]") for i in range(2))
         surf = (obj.surface, obj.surface) if obj.surface is not None else ()
         problem = UncertainGrasp(Grasp(cs, f"grasp-{ids[k]}"), surf)
         hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
@@ -490,7 +546,7 @@ def _pose_task_rows(task: dict) -> list[dict]:
                       surface_error=obj.surface_error, mu_hint=hint,
                       rho_start=DEFAULT_RHO_START_REL * obj.diag)
 
-    return _rows(ids, fill)
+    return _rows(ids, fill, task.get("row_errors"))
 
 
 def _spec_task_rows(task: dict) -> list[dict]:
@@ -504,17 +560,21 @@ def _spec_task_rows(task: dict) -> list[dict]:
                                     default_name=f"grasp-{gid}")
         score_problem(problem, opts, row, rho_cap=opts.rho_upper, eps_rho=opts.eps_rho)
 
-    return _rows(task["ids"], fill)
+    return _rows(task["ids"], fill, task.get("row_errors"))
 
 
-def _rows(ids, fill) -> list[dict]:
+def _rows(ids, fill, row_errors: dict | None = None) -> list[dict]:
     """One row per grasp id: ``fill(k, row)`` scores the k-th grasp into its row, and an
-    exception becomes that row's ``error`` (one bad grasp never stops the run)."""
+    exception becomes that row's ``error`` (one bad grasp never stops the run); a grasp
+    whose row in the dataset is unusable (``row_errors``, id → reason) is an error row."""
     rows = []
+    row_errors = row_errors or {}
     for k, gid in enumerate(ids):
         t0 = time.perf_counter()
         row = _empty_row(gid)
         try:
+            if gid in row_errors:
+                raise ConegraspError(row_errors[gid])
             fill(k, row)
         except Exception as exc:  # one bad grasp never stops the run
             row["status"], row["error"] = "error", _error_text(exc)
@@ -527,6 +587,11 @@ def warm_worker(task: dict) -> None:
     """Prepare a worker for ``task``'s kind of chunk: import the scoring modules and load
     the object mesh into this process's cache (:func:`load_object`), so that the first
     chunk a worker scores costs what the others do (part of the cluster's start-up)."""
+    with _stdout_to_stderr():
+        _warm_worker(task)
+
+
+def _warm_worker(task: dict) -> None:
     from . import oracle, problem2  # noqa: F401  (the scorer's imports)
     from .gripper import close_fingers  # noqa: F401
 
@@ -550,7 +615,7 @@ def score_chunk(task: dict) -> list[dict]:
 
     Label columns travel with the task and are copied into the rows.
     """
-    with blas_threads(1):
+    with blas_threads(1), _stdout_to_stderr():
         rows = _pose_task_rows(task) if task["kind"] == "poses" else _spec_task_rows(task)
     for name, vals in task["labels"].items():
         for row, v in zip(rows, vals):
@@ -561,6 +626,39 @@ def score_chunk(task: dict) -> list[dict]:
             if task["widths"] is not None:
                 row["width"] = task["width_of"][row["grasp"]]
     return rows
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Send everything written to stdout, by Python or by native solver code (MKL Pardiso's
+    "not positive definite", a solver's work-space failures), to stderr for the duration,
+    so that stdout carries only the results (``batch --json``)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):   # no usable stdout: nothing to protect
+        saved = None
+    try:
+        if saved is not None:
+            os.dup2(2, 1)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if saved is not None:
+            _flush_c_stdio()
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (a native printf still in the buffer would
+    otherwise reach fd 1 after it is restored)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
 
 
 # ---------------------------------------------------------------------------
@@ -578,7 +676,8 @@ def _schema(labels: dict, kind: str, has_width: bool):
               ("rho_s_status", pa.string()), ("rho_s_evaluations", pa.int64()),
               ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64),
               ("quality_normalized", f64), ("quality_length", f64), ("rho_s_rel", f64),
-              ("rank_score", f64)]
+              ("rank_score", f64), ("pad_contact_fraction", pa.list_(f64)),
+              ("pad_edge_contact", pa.list_(pa.bool_()))]
     if kind == "poses":
         fields.append(("pose", pa.list_(f64)))
         if has_width:
@@ -590,76 +689,354 @@ def _schema(labels: dict, kind: str, has_width: bool):
     return pa.schema(fields)
 
 
+def _file_identity(path) -> dict:
+    """Size and SHA-256 of a file's bytes (``_batch.json``: a rerun after the dataset or its
+    mesh changed is refused)."""
+    h = hashlib.sha256()
+    size = 0
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+                size += len(block)
+    except OSError as exc:
+        raise InputError("dataset", f"cannot read {Path(path).name}: {_os_reason(exc)}") from None
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def _os_reason(exc: BaseException) -> str:
+    """One line for an OSError (``No space left on device``) or any other exception."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return _error_text(exc)
+
+
+#: keys of ``_batch.json`` that identify the input files; an output written before they were
+#: recorded is not refused for lacking them
+_IDENTITY_KEYS = ("dataset_identity", "mesh_identity")
+
+
+class OutputLock:
+    """``_batch.lock`` in a result directory: one writer at a time.
+
+    An advisory ``flock`` on the file (the system releases it when the holding process
+    ends, however it ends), with the holder's PID and host written in it for the message
+    of a refused second run. A lock file of a dead process is simply taken over.
+    """
+
+    def __init__(self, directory):
+        self.path = Path(directory) / LOCK_FILE
+        self.fd = None
+
+    def acquire(self) -> "OutputLock":
+        import fcntl
+        import socket
+
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise InputError("out", f"cannot create the lock {self.path}: "
+                                 f"{_os_reason(exc)}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.read(fd, 200).decode("utf-8", "replace").split()
+                os.close(fd)
+                who = f"process {holder[0]}" if holder else "another process"
+                if len(holder) > 1 and holder[1] != socket.gethostname():
+                    who += f" on {holder[1]}"
+                raise InputError("out", f"{self.path} is held by {who} (another batch is writing "
+                                 "to this output); wait for it to finish or use another --out") from None
+            except OSError as exc:   # a file system without flock
+                os.close(fd)
+                raise InputError("out", f"cannot lock {self.path}: {_os_reason(exc)}") from None
+            # a holder that released the lock unlinks the file: make sure ours is the live one
+            try:
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
+        self.fd = fd
+        return self
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)
+        os.close(self.fd)
+        self.fd = None
+
+
+class DamagedPart(Exception):
+    """A part file that does not read back whole (``reason`` says how)."""
+
+    def __init__(self, path, reason: str):
+        self.path, self.reason = Path(path), reason
+        super().__init__(f"{self.path.name}: {reason}")
+
+
+def read_part(path):
+    """One part file as a :class:`pyarrow.Table`, checked whole.
+
+    The bytes must match the SHA-256 prefix in the name (older parts carry none), the
+    whole table must decode and hold the ``grasp`` and ``status`` columns.
+
+    Raises
+    ------
+    DamagedPart
+    """
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DamagedPart(path, f"unreadable: {_os_reason(exc)}") from None
+    if not data:
+        raise DamagedPart(path, "empty file")
+    m = _PART_NAME.match(path.name)
+    if m and m.group(1) and hashlib.sha256(data).hexdigest()[:16] != m.group(1):
+        raise DamagedPart(path, "its bytes do not match the checksum in its name "
+                          "(truncated or changed after it was written)")
+    try:
+        import pyarrow as pa
+
+        table = pq.read_table(pa.BufferReader(data))
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... on damaged files
+        raise DamagedPart(path, f"does not decode ({_error_text(exc)})") from None
+    if "grasp" not in table.column_names or "status" not in table.column_names:
+        raise DamagedPart(path, "has no grasp/status columns")
+    return table
+
+
+def _load_parts(directory):
+    """(tables by path, damaged parts, superseded paths) of a result directory; a part that
+    a readable rewrite supersedes is left out of the tables."""
+    tables, damaged = {}, []
+    for f in sorted(Path(directory).glob("part-*.parquet")):
+        try:
+            tables[f] = read_part(f)
+        except DamagedPart as exc:
+            damaged.append(exc)
+    superseded = set()
+    for t in tables.values():
+        old = (t.schema.metadata or {}).get(_SUPERSEDES)
+        if old is not None:
+            superseded.add(Path(directory) / old.decode())
+    for f in superseded:
+        tables.pop(f, None)
+    damaged = [d for d in damaged if d.path not in superseded]
+    return tables, damaged, superseded
+
+
 class ResultStore:
-    """A directory of Parquet part files, one per finished chunk (see the module docstring)."""
+    """A directory of Parquet part files, one per finished chunk (see the module docstring).
+
+    Creating it takes the output's lock (:class:`OutputLock`); :meth:`close` releases it.
+    """
 
     def __init__(self, out, meta: dict, schema):
         self.dir = Path(out)
         self.schema = schema
+        self.lock = None
         if self.dir.exists() and not self.dir.is_dir():
             raise InputError("out", f"{out} exists and is not a batch result directory")
-        self.dir.mkdir(parents=True, exist_ok=True)
-        mpath = self.dir / META_FILE
-        if mpath.exists():
-            try:
-                old = json.loads(mpath.read_text())
-            except (OSError, json.JSONDecodeError):
-                raise InputError("out", f"{mpath} is unreadable; use another --out") from None
-            diff = sorted(k for k in set(old) | set(meta) if old.get(k) != meta.get(k))
-            if diff:
-                raise InputError("out", f"{out} holds results of another run (differs in "
-                                 f"{', '.join(diff)}); use another --out or remove it")
-        else:
-            parts = list(self.dir.glob("part-*.parquet"))
-            if parts:
-                raise InputError("out", f"{out} holds part files but no {META_FILE}")
-            tmp = self.dir / f".{META_FILE}.tmp"
-            tmp.write_text(json.dumps(meta, indent=2, sort_keys=True))
-            os.replace(tmp, mpath)
-        for stale in self.dir.glob(".part-*.tmp"):
-            stale.unlink()
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError("out", f"cannot create {out}: {_os_reason(exc)}") from None
+        self.lock = OutputLock(self.dir).acquire()
+        try:
+            self._open(out, meta)
+        except BaseException:
+            self.close()
+            raise
         self.run = uuid.uuid4().hex[:8]
         self.count = 0
+        self.tables: dict = {}
+
+    def _open(self, out, meta: dict) -> None:
+        mpath = self.dir / META_FILE
+        try:
+            if mpath.exists():
+                try:
+                    old = json.loads(mpath.read_text())
+                    if not isinstance(old, dict):
+                        raise ValueError
+                except (UnicodeDecodeError, ValueError):
+                    raise InputError("out", f"{mpath} is unreadable; use another --out") from None
+                keys = {k for k in set(old) | set(meta)
+                        if not (k in _IDENTITY_KEYS and k not in old)}
+                diff = sorted(k for k in keys if old.get(k) != meta.get(k))
+                changed = [k for k in diff if k in _IDENTITY_KEYS]
+                if changed and len(changed) == len(diff):
+                    what = " and ".join(k.split("_")[0] for k in changed)
+                    raise InputError("out", f"the {what} changed since {out} was started (size or "
+                                     "SHA-256 differ from _batch.json); use another --out or "
+                                     "remove it")
+                if diff:
+                    raise InputError("out", f"{out} holds results of another run (differs in "
+                                     f"{', '.join(diff)}); use another --out or remove it")
+            else:
+                if list(self.dir.glob("part-*.parquet")):
+                    raise InputError("out", f"{out} holds part files but no {META_FILE}")
+                tmp = self.dir / f".{META_FILE}.tmp"
+                tmp.write_text(json.dumps(meta, indent=2, sort_keys=True))
+                os.replace(tmp, mpath)
+            for stale in self.dir.glob(".part-*.tmp"):   # a killed run's (we hold the lock)
+                stale.unlink()
+        except OSError as exc:
+            raise InputError("out", f"cannot use {out}: {_os_reason(exc)}") from None
+
+    def close(self) -> None:
+        """Release the output's lock."""
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+    def scan(self, *, repair: bool = False) -> int:
+        """Read every part back whole; returns the number of damaged parts set aside.
+
+        A damaged part is refused (naming it) unless ``repair``: then it is renamed
+        ``.damaged-<name>`` (kept for inspection, read by nothing) and its grasps count as
+        not done. A part left behind by an interrupted rewrite is removed. Grasps with rows
+        in two parts are refused, or with ``repair`` kept in the first part only.
+        """
+        tables, damaged, superseded = _load_parts(self.dir)
+        try:
+            for f in superseded:   # the rewrite is in place: finish it
+                if f.exists():
+                    f.unlink()
+            if damaged and not repair:
+                more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""
+                raise InputError("out", f"damaged part file {damaged[0]}{more}; its grasps are "
+                                 "not counted as done: rerun with --repair to rescore them")
+            for d in damaged:
+                os.replace(d.path, d.path.with_name(f".damaged-{d.path.name}"))
+                print(f"batch: note: set aside the damaged part file {d.path.name} as "
+                      f".damaged-{d.path.name} ({d.reason}); its grasps are scored again",
+                      file=sys.stderr)
+            seen: dict = {}
+            for f, t in list(tables.items()):
+                dup = [g for g in t.column("grasp").to_pylist() if g in seen]
+                if dup and not repair:
+                    raise InputError("out", f"grasp {dup[0]} has rows in {seen[dup[0]].name} and "
+                                     f"{f.name}; rerun with --repair to keep one of them")
+                if dup:
+                    tables[f] = self._rewrite_without(f, t, set(dup))
+                for g in t.column("grasp").to_pylist():
+                    seen.setdefault(g, f)
+        except OSError as exc:
+            raise InputError("out", f"cannot repair {self.dir}: {_os_reason(exc)}") from None
+        self.tables = {f: t for f, t in tables.items() if t is not None}
+        return len(damaged)
 
     def done(self) -> set:
-        """Grasp ids that already have a row."""
-        import pyarrow.parquet as pq
-
+        """Grasp ids that already have a row (after :meth:`scan`)."""
         out = set()
-        for f in sorted(self.dir.glob("part-*.parquet")):
-            out.update(pq.read_table(f, columns=["grasp"]).column("grasp").to_pylist())
+        for t in self.tables.values():
+            out.update(t.column("grasp").to_pylist())
         return out
 
-    def write(self, rows: list[dict]) -> Path:
-        """Write one chunk's rows atomically (temporary file, then rename)."""
+    def drop_errors(self, ids) -> int:
+        """Remove the error rows of grasps ``ids`` (``retry_errors``) so that they are scored
+        again; returns how many. Each part is rewritten without them before the old one is
+        removed, so that a kill at any point loses no other row and duplicates none."""
+        ids = set(int(i) for i in ids)
+        dropped = 0
+        for f, t in list(self.tables.items()):
+            err = [g for g, st in zip(t.column("grasp").to_pylist(), t.column("status").to_pylist())
+                   if st == "error" and g in ids]
+            if not err:
+                continue
+            dropped += len(err)
+            self.tables[f] = self._rewrite_without(f, t, set(err))
+            if self.tables[f] is None:
+                del self.tables[f]
+        return dropped
+
+    def _rewrite_without(self, path: Path, table, ids: set):
+        """``table`` (the part at ``path``) without the rows of ``ids``; None when none is left."""
         import pyarrow as pa
+
+        keep = pa.array([g not in ids for g in table.column("grasp").to_pylist()])
+        rest = table.filter(keep)
+        new = None
+        if rest.num_rows:
+            meta = dict(rest.schema.metadata or {})
+            meta[_SUPERSEDES] = path.name.encode()
+            new = self._write_table(rest.replace_schema_metadata(meta))
+        try:
+            path.unlink()
+        except OSError as exc:
+            raise InputError("out", f"cannot remove {path.name}: {_os_reason(exc)}") from None
+        return None if new is None else read_part(new)
+
+    def write(self, rows: list[dict]) -> Path:
+        """Write one chunk's rows atomically (temporary file, read back whole, then rename)."""
+        import pyarrow as pa
+
+        return self._write_table(pa.Table.from_pylist(rows, schema=self.schema))
+
+    def _write_table(self, table) -> Path:
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(rows, schema=self.schema)
-        name = f"part-{self.run}-{self.count:06d}.parquet"
+        stem = f"part-{self.run}-{self.count:06d}"
         self.count += 1
-        tmp = self.dir / f".{name}.tmp"
-        pq.write_table(table, tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.dir / name)
-        return self.dir / name
+        tmp = self.dir / f".{stem}.parquet.tmp"
+        try:
+            pq.write_table(table, tmp)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+                data = fh.read()
+            try:
+                back = read_part(tmp)
+            except DamagedPart as exc:
+                raise InputError("out", f"{stem}: the part file just written does not read back "
+                                 f"({exc.reason}); the rows written before are kept") from None
+            if (back.column_names != table.column_names or any(
+                    back.column(c).to_pylist() != table.column(c).to_pylist()
+                    for c in ("grasp", "status", "error"))):
+                raise InputError("out", f"{stem}: the part file just written reads back other "
+                                 "rows; the rows written before are kept")
+            final = self.dir / f"{stem}-{hashlib.sha256(data).hexdigest()[:16]}.parquet"
+            os.replace(tmp, final)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise InputError("out", f"cannot write a part file in {self.dir}: {_os_reason(exc)} "
+                             "(the rows written before are kept; rerun to resume)") from None
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        return final
 
 
 def read_results(out):
-    """All rows of a batch result directory as a :class:`pyarrow.Table`, sorted by ``grasp``."""
-    import pyarrow.parquet as pq
+    """All rows of a batch result directory as a :class:`pyarrow.Table`, sorted by ``grasp``.
+
+    Every part is checked whole (:func:`read_part`); a damaged one raises
+    :class:`InputError` naming it.
+    """
+    import pyarrow as pa
 
     p = Path(out)
     if not p.is_dir():
         raise InputError("out", f"no batch results at {out}")
-    files = sorted(p.glob("part-*.parquet"))
-    if not files:
-        import pyarrow as pa
+    tables, damaged, _ = _load_parts(p)
+    if damaged:
+        raise InputError("out", f"damaged part file {damaged[0]}; rerun the batch with --repair "
+                         "to rescore its grasps")
+    if not tables:
         return pa.table({"grasp": pa.array([], pa.int64())})
-    import pyarrow as pa
-    table = pa.concat_tables([pq.read_table(f) for f in files])
-    return table.sort_by("grasp")
+    return pa.concat_tables(list(tables.values())).sort_by("grasp")
 
 
 # ---------------------------------------------------------------------------
@@ -712,21 +1089,34 @@ def _parse_scores(scores) -> tuple:
 
 
 def _positive_or_none(v, name):
+    from .validate import MAX_LENGTH
+
     if v is None:
         return None
     try:
         v = float(v)
     except (TypeError, ValueError):
         raise InputError(name, "must be a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(name, "must be a positive number")
+    if not (math.isfinite(v) and 0 < v <= MAX_LENGTH):
+        raise InputError(name, f"must be a positive number <= {MAX_LENGTH:g}, got {v:g}")
     return v
+
+
+def _check_gripper(grip):
+    """The gripper's lengths within the grasp-file bound (:data:`conegrasp.validate.MAX_LENGTH`)."""
+    from .validate import MAX_LENGTH
+
+    for key in ("half_opening", "depth", "pad_radius"):
+        v = float(getattr(grip, key))
+        if abs(v) > MAX_LENGTH:
+            raise InputError(f"gripper.{key}", f"must be at most {MAX_LENGTH:g} in size, got {v:g}")
+    return grip
 
 
 def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=None,
           rho_upper=None, limit=None, sample=None, seed=0, workers=None, scheduler=None,
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
-          progress=True) -> BatchResult:
+          progress=True, repair=False, retry_errors=False, allow_outside=False) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
     Parameters
@@ -760,13 +1150,28 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         Grasps per task (default 4 with ``rho_s``, 64 without).
     progress : bool
         Progress with rate and ETA on stderr.
+    repair : bool
+        Set damaged part files aside (``.damaged-<name>``) and score their grasps again
+        (without it a damaged part refuses the run, naming it).
+    retry_errors : bool
+        Score again the grasps whose rows from earlier runs are errors (``status = "error"``,
+        e.g. a chunk whose worker died), replacing those rows.
+    allow_outside : bool
+        Follow a dataset mesh path that leads outside ``mesh_root``.
 
     Returns
     -------
     BatchResult
+
+    Raises
+    ------
+    InputError
+        Bad options or dataset, an output that cannot be created, locked or written, a
+        damaged part (without ``repair``), a cluster that does not start. Rows already
+        written are kept.
     """
     from .cones.models import ContactType
-    from .datasets import read_dataset, select
+    from .datasets import check_friction, read_dataset, select
     from .gripper import get_gripper
 
     t_start = time.perf_counter()
@@ -774,26 +1179,29 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     ctype = ContactType.parse(contact, "contact")
     if ctype not in (ContactType.SFCE, ContactType.PCWF):
         raise InputError("contact", "must be SFCe or PCwF")
-    grip = get_gripper(gripper)
+    grip = _check_gripper(get_gripper(gripper))
     eps_rho = _positive_or_none(eps_rho, "eps_rho")
     rho_upper = _positive_or_none(rho_upper, "rho_upper")
-    if mu is not None:
-        try:
-            mu = float(mu)
-        except (TypeError, ValueError):
-            raise InputError("mu", "must be a number") from None
-        if not (math.isfinite(mu) and mu >= 0):
-            raise InputError("mu", "must be a number >= 0")
+    mu = check_friction(mu, "mu")
     if normals not in ("faces", "smooth"):
         raise InputError("normals", "must be faces or smooth")
-    if workers is not None and (int(workers) != workers or workers < 0):
+    if workers is not None and (isinstance(workers, bool) or int(workers) != workers
+                                or workers < 0):
         raise InputError("workers", "must be a non-negative integer")
-    ds = read_dataset(dataset, mesh_root=mesh_root, mesh=mesh)
+    if chunk_size is None:
+        chunk_size = 4 if "rho_s" in scores else 64
+    if isinstance(chunk_size, bool) or int(chunk_size) != chunk_size or chunk_size < 1:
+        raise InputError("chunk_size", "must be a positive integer")
+    chunk_size = int(chunk_size)
+    if out is None or not str(out):
+        raise InputError("out", "give a result directory")
+    ds = read_dataset(dataset, mesh_root=mesh_root, mesh=mesh, allow_outside=allow_outside)
     if ds.kind == "poses":
         mu_used = mu if mu is not None else ds.friction
         if mu_used is None:
             raise InputError("mu", f"{Path(dataset).name} carries no friction; give --mu")
-        load_object(ds.mesh_path, ds.mesh_scale, normals)  # fail fast on an unreadable mesh
+        with _stdout_to_stderr():   # fail fast on an unreadable mesh
+            load_object(ds.mesh_path, ds.mesh_scale, normals)
     else:
         mu_used = None
     opts = ScoreOptions(scores, ctype.value, mu, grip, eps_rho, rho_upper, normals)
@@ -802,17 +1210,27 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
             "mesh": None if ds.mesh_path is None else str(Path(ds.mesh_path).resolve()),
             "mesh_scale": ds.mesh_scale, "scores": list(scores), "contact": ctype.value,
             "mu": mu_used, "gripper": asdict(grip), "eps_rho": eps_rho, "rho_upper": rho_upper,
-            "normals": normals}
+            "normals": normals, "dataset_identity": _file_identity(ds.source),
+            "mesh_identity": None if ds.mesh_path is None else _file_identity(ds.mesh_path)}
     store = ResultStore(out, meta, _schema(ds.labels, ds.kind, ds.widths is not None))
+    try:
+        return _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler,
+                           progress, repair, retry_errors, t_start)
+    finally:
+        store.close()
+
+
+def _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler, progress,
+                repair, retry_errors, t_start) -> BatchResult:
+    """The run of :func:`batch` once its output is open and locked."""
+    damaged = store.scan(repair=repair)
+    retried = store.drop_errors(idx) if retry_errors else 0
     done = store.done()
     todo = [int(i) for i in idx if int(i) not in done]
-    summary = BatchResult(Path(out), len(idx), len(idx) - len(todo))
-    if chunk_size is None:
-        chunk_size = 4 if "rho_s" in scores else 64
-    if int(chunk_size) != chunk_size or chunk_size < 1:
-        raise InputError("chunk_size", "must be a positive integer")
-    tasks = [_task(ds, todo[k:k + int(chunk_size)], opts, mu_used)
-             for k in range(0, len(todo), int(chunk_size))]
+    summary = BatchResult(store.dir, len(idx), len(idx) - len(todo), damaged=damaged,
+                          retried=retried)
+    tasks = [_task(ds, todo[k:k + chunk_size], opts, mu_used)
+             for k in range(0, len(todo), chunk_size)]
     bar = _Progress(len(todo), progress)
 
     def finish(rows):
@@ -844,16 +1262,19 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
 def _task(ds, ids: list, opts: ScoreOptions, mu) -> dict:
     labels = {k: [v.item() if hasattr(v, "item") else v for v in np.asarray(a)[ids]]
               for k, a in ds.labels.items()}
+    # paths leave the client absolute: workers may run in any directory
+    row_errors = {i: ds.row_errors[i] for i in ids if i in ds.row_errors}
     if ds.kind == "poses":
         poses = ds.poses[ids]
         return {"kind": "poses", "ids": ids, "poses": poses, "options": opts, "mu": mu,
-                "mesh_path": str(ds.mesh_path), "mesh_scale": ds.mesh_scale,
+                "mesh_path": str(Path(ds.mesh_path).absolute()), "mesh_scale": ds.mesh_scale,
                 "widths": None if ds.widths is None else ds.widths[ids],
                 "pose_of": {i: ds.poses[i].reshape(-1).tolist() for i in ids},
                 "width_of": None if ds.widths is None else {i: float(ds.widths[i]) for i in ids},
-                "labels": labels}
+                "labels": labels, "row_errors": row_errors}
     return {"kind": "specs", "ids": ids, "specs": [ds.specs[i] for i in ids], "options": opts,
-            "base_dir": str(ds.base_dir), "labels": labels}
+            "base_dir": str(Path(ds.base_dir).absolute()), "labels": labels,
+            "row_errors": row_errors}
 
 
 def _failed_rows(k: int, tasks: list, exc: BaseException) -> list[dict]:
@@ -871,34 +1292,54 @@ def _failed_rows(k: int, tasks: list, exc: BaseException) -> list[dict]:
 def _run_dask(tasks, finish, workers, scheduler, summary):
     from dask.distributed import Client, LocalCluster, as_completed
 
-    cluster = None
+    cluster = client = None
     t0 = time.perf_counter()
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError("scheduler", f"cannot connect to {scheduler}: {exc.__class__.__name__}") from None
-    else:
-        n = workers if workers else (os.cpu_count() or 1)
-        cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
-                               dashboard_address=None, host="127.0.0.1", silence_logs=40)
-        client = Client(cluster)
+    field = "scheduler" if scheduler is not None else "workers"
     try:
+        if scheduler is not None:
+            try:
+                client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise InputError("scheduler", f"cannot connect to {scheduler}: "
+                                 f"{exc.__class__.__name__}") from None
+        else:
+            n = workers if workers else (os.cpu_count() or 1)
+            cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
+                                   dashboard_address=None, host="127.0.0.1", silence_logs=50)
+            client = Client(cluster)
         summary.workers = len(client.scheduler_info().get("workers", {}))
+        if summary.workers == 0:
+            raise InputError(field, f"the Dask cluster has no workers ({scheduler or 'LocalCluster'})")
         if tasks:  # every worker imports the scorer and loads the mesh once, before the chunks
             client.run(warm_worker, tasks[0])
+    except ConegraspError:
+        _close_cluster(client, cluster)
+        raise
+    except Exception as exc:  # Nanny failed to start, CommClosedError, ...: the environment
+        _close_cluster(client, cluster)
+        raise InputError(field, f"the Dask cluster did not start: {_error_text(exc)}") from None
+    try:
         summary.startup = time.perf_counter() - t0
         t_sc = time.perf_counter()
         futures = [client.submit(score_chunk, t, pure=False) for t in tasks]
         for fut in as_completed(futures):
             try:
                 rows = fut.result()
+            except OSError as exc:   # the cluster went away (CommClosedError is an OSError)
+                raise InputError(field, f"lost the Dask cluster ({_error_text(exc)}); the "
+                                 "finished rows are kept: rerun to resume") from None
             except Exception as exc:  # a worker died on this chunk: its rows say so
                 rows = _failed_rows(futures.index(fut), tasks, exc)
             finish(rows)
             fut.release()
         summary.scoring = time.perf_counter() - t_sc
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close_cluster(client, cluster)
+
+
+def _close_cluster(client, cluster) -> None:
+    """Close the client and the cluster it started; a cluster already gone is not an error."""
+    for thing in (client, cluster):
+        if thing is not None:
+            with contextlib.suppress(Exception):
+                thing.close()

@@ -537,6 +537,12 @@ def add_batch_arguments(sub) -> None:
     sp.add_argument("--mu", type=_float("mu"), default=None, help="friction (default: the dataset's)")
     sp.add_argument("--normals", choices=("faces", "smooth"), default="faces", help="mesh normals")
     sp.add_argument("--chunk-size", type=int, default=None, help="grasps per task")
+    sp.add_argument("--repair", action="store_true",
+                    help="set damaged part files of an earlier run aside and rescore their grasps")
+    sp.add_argument("--retry-errors", action="store_true",
+                    help="rescore the grasps whose rows of an earlier run are errors")
+    sp.add_argument("--allow-outside", action="store_true",
+                    help="follow a dataset's mesh path that leads outside --mesh-root")
     sp.add_argument("--json", action="store_true", help="print the run summary as JSON")
     sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
@@ -549,7 +555,9 @@ def cmd_batch(args) -> int:
                 scores=args.scores, eps_rho=args.eps_rho, rho_upper=args.rho_upper,
                 limit=args.limit, sample=args.sample, seed=args.seed, workers=args.workers,
                 scheduler=args.scheduler, gripper=args.gripper, contact=args.contact, mu=args.mu,
-                normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet)
+                normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet,
+                repair=args.repair, retry_errors=args.retry_errors,
+                allow_outside=args.allow_outside)
     d = res.as_dict()
     if args.json:
         print(json.dumps(jsonable(d)))
@@ -710,6 +718,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     else:
         sub.add_parser("bench", help=bhelp)
     add_batch_arguments(sub)
+    for sp in set(sub.choices.values()):   # also after the subcommand: check FILE --debug
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show tracebacks of internal errors")
     return p
 
 
@@ -756,6 +767,12 @@ def _emit(text: str) -> bool:
         return False
 
 
+def _one_line(exc: BaseException) -> str:
+    """``Class: first line of the message`` of an unexpected exception."""
+    text = str(exc).strip().splitlines()
+    return f"{exc.__class__.__name__}: {text[0]}" if text else exc.__class__.__name__
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_command(argv))
@@ -776,7 +793,7 @@ def main(argv=None) -> int:
         if args.command == "batch":
             return cmd_batch(args)
     except ConegraspError as exc:
-        print(f"conegrasp: error: {exc}", file=sys.stderr)
+        print(f"conegrasp: error: {(str(exc).splitlines() or [''])[0]}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("conegrasp: interrupted", file=sys.stderr)
@@ -784,6 +801,11 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. piped into `head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except Exception as exc:  # never a traceback for users
+        if args.debug:
+            raise
+        print(f"conegrasp: internal error: {_one_line(exc)} (rerun with --debug)", file=sys.stderr)
+        return EXIT_INTERNAL
     cmd, text = {"check": (cmd_check, text_check), "tolerance": (cmd_tolerance, text_tolerance),
                  "curve": (cmd_curve, text_curve), "show": (cmd_show, text_check)}[args.command]
     specs = list(args.spec)
@@ -807,7 +829,7 @@ def main(argv=None) -> int:
         except Exception as exc:  # never a traceback for users
             if args.debug:
                 raise
-            print(f"conegrasp: internal error: {prefix}{exc.__class__.__name__}: {exc} "
+            print(f"conegrasp: internal error: {prefix}{_one_line(exc)} "
                   "(rerun with --debug)", file=sys.stderr)
             codes.append(EXIT_INTERNAL)
             continue

@@ -27,6 +27,19 @@ JSONL (``.jsonl``)
     (mesh paths relative to the JSONL file). A line may add ``label`` (a
     number, kept as column ``label``); blank lines and lines starting with
     ``#`` are skipped.
+
+Bad rows
+    A CSV row with a field that is not a number, and a JSONL line that is not
+    a JSON object (malformed, a key given twice as the grasp-file reader
+    refuses it, a label that is not a number), become grasps whose row is an
+    error (:attr:`Dataset.row_errors`), like a pose that is not rigid; a bad
+    header, a missing array or a file that cannot be read refuses the dataset.
+
+Mesh paths
+    A dataset's own mesh path (``object/file``, the ``.npz``'s ``mesh``) must
+    stay inside the mesh root unless ``allow_outside`` is given; every path is
+    made absolute here, so that workers started in other directories read the
+    same files.
 """
 
 from __future__ import annotations
@@ -84,9 +97,11 @@ class Dataset:
     specs: list | None = None
     labels: dict = field(default_factory=dict)
     base_dir: Path = Path(".")
+    row_errors: dict = field(default_factory=dict)
+    """Grasp index → why its row in the file is unusable (it is scored as an error row)."""
 
 
-def read_dataset(path, mesh_root=None, mesh=None) -> Dataset:
+def read_dataset(path, mesh_root=None, mesh=None, allow_outside: bool = False) -> Dataset:
     """Read a dataset file, choosing the reader by suffix.
 
     Parameters
@@ -98,6 +113,9 @@ def read_dataset(path, mesh_root=None, mesh=None) -> Dataset:
         dataset file's directory).
     mesh : str or Path, optional
         Object mesh overriding the one the dataset names (pose datasets).
+    allow_outside : bool
+        Follow a dataset's mesh path that leads outside the mesh root (``..``,
+        an absolute path, a symbolic link); refused by default.
 
     Raises
     ------
@@ -106,13 +124,20 @@ def read_dataset(path, mesh_root=None, mesh=None) -> Dataset:
         malformed file.
     """
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise InputError("dataset", f"file not found: {path}")
+    if not p.is_file():
+        raise InputError("dataset", f"{path} is not a regular file")
+    p = p.resolve()
+    if mesh_root is not None:
+        mesh_root = Path(mesh_root).resolve()
+        if not mesh_root.is_dir():
+            raise InputError("mesh_root", f"not a directory: {mesh_root}")
     suffix = p.suffix.lower()
     if suffix in (".h5", ".hdf5"):
-        ds = read_acronym(p, mesh_root)
+        ds = read_acronym(p, mesh_root, allow_outside)
     elif suffix == ".npz":
-        ds = read_npz(p, mesh_root)
+        ds = read_npz(p, mesh_root, allow_outside)
     elif suffix == ".csv":
         ds = read_csv(p)
     elif suffix == ".jsonl":
@@ -121,12 +146,16 @@ def read_dataset(path, mesh_root=None, mesh=None) -> Dataset:
         raise InputError("dataset", f"unknown dataset format {suffix!r} "
                          "(expected .h5/.hdf5 ACRONYM, .npz, .csv or .jsonl)")
     if mesh is not None:
-        ds.mesh_path = Path(mesh)
+        ds.mesh_path = Path(mesh).resolve()
     if ds.mesh_path is None:
         raise InputError("mesh", f"{p.name} names no object mesh; give one with --mesh")
-    if not ds.mesh_path.is_file():
+    if not ds.mesh_path.exists():
         raise InputError("mesh", f"mesh file not found: {ds.mesh_path}"
                          + ("" if mesh is not None else " (set --mesh-root)"))
+    if ds.mesh_path.is_dir():
+        raise InputError("mesh", f"{ds.mesh_path} is a directory, not a mesh file")
+    if not ds.mesh_path.is_file():
+        raise InputError("mesh", f"{ds.mesh_path} is not a regular file (a FIFO or a device?)")
     return ds
 
 
@@ -134,10 +163,26 @@ def _root(path: Path, mesh_root) -> Path:
     return path.parent if mesh_root is None else Path(mesh_root)
 
 
+def _mesh_in_root(root: Path, rel, field_name: str, allow_outside: bool) -> Path:
+    """``root / rel`` made absolute; refused when it leads outside ``root`` (unless allowed)."""
+    if not isinstance(rel, str) or not rel.strip() or "\x00" in rel:
+        raise InputError(field_name, f"must be a mesh path (a non-empty string), got {rel!r}")
+    root = root.resolve()
+    full = (root / rel).resolve()
+    if not allow_outside and not full.is_relative_to(root):
+        raise InputError(field_name, f"{rel!r} leads outside the mesh root {root} "
+                         "(give --allow-outside to follow it)")
+    return full
+
+
 def check_poses(T, field_name: str = "grasps/transforms") -> np.ndarray:
-    """(N, 4, 4) float poses, checked for shape and finiteness (per-pose rigidity is
-    checked at scoring time so that one bad pose never stops a run)."""
-    T = np.asarray(T, dtype=float)
+    """(N, 4, 4) real poses, checked for type and shape (per-pose rigidity and finiteness
+    are checked at scoring time so that one bad pose never stops a run)."""
+    T = np.asarray(T)
+    if T.dtype.kind not in "fiu":
+        raise InputError(field_name, f"must be a real (N, 4, 4) array, got dtype {T.dtype} "
+                         f"({'complex values' if T.dtype.kind == 'c' else 'not numbers'})")
+    T = T.astype(float)
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(field_name, f"must have shape (N, 4, 4), got {T.shape}")
     return T
@@ -167,7 +212,7 @@ def _labels_of(arrays: dict, n: int, skip) -> dict:
     return out
 
 
-def read_acronym(path, mesh_root=None) -> Dataset:
+def read_acronym(path, mesh_root=None, allow_outside: bool = False) -> Dataset:
     """Read an ACRONYM grasp file (HDF5, see the module docstring)."""
     import h5py
 
@@ -176,46 +221,89 @@ def read_acronym(path, mesh_root=None) -> Dataset:
         f = h5py.File(path, "r")
     except OSError as exc:
         raise InputError("dataset", f"cannot read {path.name} as HDF5: {exc}") from None
-    with f:
-        if "grasps/transforms" not in f:
-            raise InputError("grasps/transforms", f"missing in {path.name}")
-        T = check_poses(f["grasps/transforms"][()])
-        n = len(T)
-        labels = {}
-        if "grasps/qualities" in f:
-            found = {}
+    try:
+        with f:
+            return _read_acronym(f, h5py, path, mesh_root, allow_outside)
+    except (OSError, KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        text = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError("dataset", f"cannot read {path.name}: {exc.__class__.__name__}"
+                         + (f": {text}" if text else "")) from None
 
-            def visit(name, obj):
-                if isinstance(obj, h5py.Dataset) and obj.ndim == 1 and obj.shape[0] == n:
-                    found[name] = np.asarray(obj[()])
 
-            f["grasps/qualities"].visititems(visit)
-            short = [k.rsplit("/", 1)[-1] for k in found]
-            for k, s in zip(found, short):
-                name = s if short.count(s) == 1 else k.replace("/", "_")
-                labels[name] = found[k]
-        mesh_path = None
-        if "object/file" in f:
-            raw = f["object/file"][()]
-            if isinstance(raw, np.ndarray):
-                raw = raw.reshape(-1)[0]
-            rel = raw.decode("utf-8") if isinstance(raw, bytes) else str(raw)
-            mesh_path = _root(path, mesh_root) / rel
-        scale = float(np.asarray(f["object/scale"][()]).reshape(-1)[0]) if "object/scale" in f else 1.0
-        friction = (float(np.asarray(f["object/friction"][()]).reshape(-1)[0])
-                    if "object/friction" in f else None)
+def _h5_array(f, h5py, key: str):
+    obj = f[key]
+    if not isinstance(obj, h5py.Dataset):
+        raise InputError(key, f"must be an array, got an HDF5 {obj.__class__.__name__.lower()}")
+    return obj[()]
+
+
+def _h5_scalar(f, h5py, key: str):
+    a = np.asarray(_h5_array(f, h5py, key)).reshape(-1)
+    if a.size != 1 or a.dtype.kind not in "fiu":
+        raise InputError(key, f"must be one real number, got {a.size} of dtype {a.dtype}")
+    return float(a[0])
+
+
+def _read_acronym(f, h5py, path, mesh_root, allow_outside) -> Dataset:
+    if "grasps/transforms" not in f:
+        raise InputError("grasps/transforms", f"missing in {path.name}")
+    T = check_poses(_h5_array(f, h5py, "grasps/transforms"))
+    n = len(T)
+    labels = {}
+    if "grasps/qualities" in f:
+        found = {}
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and obj.ndim == 1 and obj.shape[0] == n:
+                found[name] = np.asarray(obj[()])
+
+        f["grasps/qualities"].visititems(visit)
+        short = [k.rsplit("/", 1)[-1] for k in found]
+        for k, s in zip(found, short):
+            name = s if short.count(s) == 1 else k.replace("/", "_")
+            labels[name] = found[k]
+    mesh_path = None
+    if "object/file" in f:
+        raw = _h5_array(f, h5py, "object/file")
+        if isinstance(raw, np.ndarray):
+            raw = raw.reshape(-1)[0] if raw.size == 1 else None
+        rel = raw.decode("utf-8") if isinstance(raw, bytes) else raw
+        mesh_path = _mesh_in_root(_root(path, mesh_root), rel, "object/file", allow_outside)
+    scale = _h5_scalar(f, h5py, "object/scale") if "object/scale" in f else 1.0
+    friction = _h5_scalar(f, h5py, "object/friction") if "object/friction" in f else None
     _check_scale_friction(scale, friction)
     return Dataset(path, "poses", n, mesh_path, scale, friction, T, None, None, labels, path.parent)
 
 
-def _check_scale_friction(scale, friction):
-    if not (math.isfinite(scale) and scale > 0):
-        raise InputError("object/scale", f"must be a positive number, got {scale!r}")
-    if friction is not None and not (math.isfinite(friction) and friction >= 0):
-        raise InputError("object/friction", f"must be a number >= 0, got {friction!r}")
+def _check_scale_friction(scale, friction, prefix: str = "object/"):
+    """The dataset's mesh scale in [1/cap, cap] and friction in [0, cap], cap the largest
+    number of a grasp file (:data:`conegrasp.validate.MAX_LENGTH`)."""
+    from .validate import MAX_LENGTH
+
+    if not (math.isfinite(scale) and 1.0 / MAX_LENGTH <= scale <= MAX_LENGTH):
+        raise InputError(f"{prefix}scale", f"must be a number in [{1 / MAX_LENGTH:g}, "
+                         f"{MAX_LENGTH:g}], got {scale!r}")
+    check_friction(friction, f"{prefix}friction")
 
 
-def read_npz(path, mesh_root=None) -> Dataset:
+def check_friction(mu, field_name: str = "mu"):
+    """A friction coefficient as grasp files take it: finite, >= 0 and at most the largest
+    number of a grasp file (:data:`conegrasp.validate.MAX_LENGTH`); None passes."""
+    from .validate import MAX_LENGTH
+
+    if mu is None:
+        return None
+    if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)):
+        raise InputError(field_name, f"must be a number, got {mu!r}")
+    mu = float(mu)
+    if not (math.isfinite(mu) and 0 <= mu <= MAX_LENGTH):
+        raise InputError(field_name, f"must be a finite number in [0, {MAX_LENGTH:g}], got {mu!r}")
+    return mu
+
+
+def read_npz(path, mesh_root=None, allow_outside: bool = False) -> Dataset:
     """Read a ``.npz`` pose table (see the module docstring)."""
     path = Path(path)
     try:
@@ -231,22 +319,43 @@ def read_npz(path, mesh_root=None) -> Dataset:
     widths = _widths(arrays.get("width"), n)
     mesh_path = None
     if "mesh" in arrays:
-        mesh_path = _root(path, mesh_root) / str(arrays["mesh"].reshape(-1)[0])
-    scale = float(arrays["scale"].reshape(-1)[0]) if "scale" in arrays else 1.0
-    friction = float(arrays["friction"].reshape(-1)[0]) if "friction" in arrays else None
-    _check_scale_friction(scale, friction)
+        rel = arrays["mesh"].reshape(-1)
+        rel = (None if rel.size != 1 or rel.dtype.kind not in "US" else
+               rel[0].decode("utf-8", "replace") if rel.dtype.kind == "S" else str(rel[0]))
+        mesh_path = _mesh_in_root(_root(path, mesh_root), rel, "mesh", allow_outside)
+
+    def scalar(key):
+        a = arrays[key].reshape(-1)
+        if a.size != 1 or a.dtype.kind not in "fiu":
+            raise InputError(key, f"must be one real number, got {a.size} of dtype {a.dtype}")
+        return float(a[0])
+
+    scale = scalar("scale") if "scale" in arrays else 1.0
+    friction = scalar("friction") if "friction" in arrays else None
+    _check_scale_friction(scale, friction, prefix="")
     labels = _labels_of(arrays, n, skip={key, "width", "mesh", "scale", "friction"})
     return Dataset(path, "poses", n, mesh_path, scale, friction, T, widths, None, labels, path.parent)
 
 
-def _widths(w, n):
+def _widths(w, n, row_errors: dict | None = None):
+    """(n,) openings; a bad value refuses the file, or with ``row_errors`` marks its row."""
+    from .validate import MAX_LENGTH
+
     if w is None:
         return None
-    w = np.asarray(w, float).reshape(-1)
+    w = np.asarray(w)
+    if w.dtype.kind not in "fiu":
+        raise InputError("width", f"must be real numbers, got dtype {w.dtype}")
+    w = w.astype(float).reshape(-1)
     if len(w) != n:
         raise InputError("width", f"must have one value per grasp ({n}), got {len(w)}")
-    if not np.all(np.isfinite(w) & (w > 0)):
-        raise InputError("width", "must be positive numbers")
+    bad = ~(np.isfinite(w) & (w > 0) & (w <= MAX_LENGTH))
+    if np.any(bad):
+        if row_errors is None:
+            raise InputError("width", f"must be positive numbers <= {MAX_LENGTH:g}")
+        for i in np.flatnonzero(bad):
+            row_errors.setdefault(int(i), f"width: row {i + 1}: must be a positive number "
+                                  f"<= {MAX_LENGTH:g}, got {w[i]!r}")
     return w
 
 
@@ -269,13 +378,21 @@ def read_csv(path) -> Dataset:
     if not rows:
         raise InputError("dataset", f"{path.name} has no rows")
 
-    def column(name):
+    row_errors: dict = {}
+
+    def column(name, strict=False):
+        """The column as floats; a bad entry refuses the column when ``strict`` (labels),
+        else makes its row an error row (NaN in the array)."""
         vals = []
         for i, r in enumerate(rows):
             try:
                 vals.append(float(r[name]))
             except (TypeError, ValueError):
-                raise InputError(f"{name}", f"row {i + 1}: not a number: {r.get(name)!r}") from None
+                if strict:
+                    raise InputError(f"{name}", f"row {i + 1}: not a number: "
+                                     f"{r.get(name)!r}") from None
+                row_errors.setdefault(i, f"{name}: row {i + 1}: not a number: {r.get(name)!r}")
+                vals.append(math.nan)
         return np.array(vals)
 
     n = len(rows)
@@ -287,53 +404,72 @@ def read_csv(path) -> Dataset:
 
         q = np.stack([column(c) for c in ("qx", "qy", "qz", "qw")], axis=1)
         norms = np.linalg.norm(q, axis=1)
-        if not np.all(norms > 0):
-            raise InputError("qw", "a quaternion is zero")
+        bad = ~(np.isfinite(norms) & (norms > 0))
+        for i in np.flatnonzero(bad):
+            row_errors.setdefault(int(i), f"qw: row {i + 1}: the quaternion is zero or not finite")
+        q[bad] = [0.0, 0.0, 0.0, 1.0]
         T = np.tile(np.eye(4), (n, 1, 1))
-        T[:, :3, :3] = Rotation.from_quat(q / norms[:, None]).as_matrix()
+        T[:, :3, :3] = Rotation.from_quat(q / np.where(bad, 1.0, norms)[:, None]).as_matrix()
         T[:, :3, 3] = np.stack([column(c) for c in "xyz"], axis=1)
         used = set(QUAT_COLUMNS)
     else:
         raise InputError("dataset", f"{path.name}: need columns m00..m33 or x,y,z,qw,qx,qy,qz")
-    widths = _widths(column("width"), n) if "width" in header else None
+    widths = _widths(column("width"), n, row_errors) if "width" in header else None
     labels = {}
     for c in header:
         if c in used or c == "width":
             continue
         try:
-            labels[c] = column(c)
+            labels[c] = column(c, strict=True)
         except InputError:
             continue  # a non-numeric column is not a label
-    return Dataset(path, "poses", n, None, 1.0, None, T, widths, None, labels, path.parent)
+    return Dataset(path, "poses", n, None, 1.0, None, T, widths, None, labels, path.parent,
+                   row_errors)
 
 
 def read_jsonl(path) -> Dataset:
     """Read a JSONL list of grasp specs (see the module docstring)."""
-    path = Path(path)
+    from .io import _json_pairs, _parse_int
+
+    path = Path(path).resolve()
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("dataset", f"cannot read {path.name}: {exc.__class__.__name__}") from None
-    specs, labels = [], []
+    specs, labels, row_errors = [], [], {}
     for k, line in enumerate(lines):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
-        try:
-            d = json.loads(s)
+        where = f"{path.name} line {k + 1}"
+        d, lab = None, None
+        try:   # the grasp-file reader's rules: no key twice, huge integers kept finite-checked
+            d = json.loads(s, object_pairs_hook=_json_pairs, parse_int=_parse_int,
+                           parse_constant=float)
+            if not isinstance(d, dict):
+                raise InputError("dataset", f"{where}: must be a JSON object (a grasp spec)")
+            lab = d.pop("label", None)
+            if lab is not None and (isinstance(lab, bool) or not isinstance(lab, (int, float))
+                                    or not math.isfinite(lab)):
+                lab = None
+                raise InputError("label", f"{where}: must be a finite number")
         except json.JSONDecodeError as exc:
-            raise InputError("dataset", f"{path.name} line {k + 1}: malformed JSON: {exc.msg}") from None
-        if not isinstance(d, dict):
-            raise InputError("dataset", f"{path.name} line {k + 1}: must be a JSON object (a grasp spec)")
-        lab = d.pop("label", None)
-        if lab is not None and not isinstance(lab, (int, float, bool)):
-            raise InputError("label", f"{path.name} line {k + 1}: must be a number")
+            row_errors[len(specs)] = f"dataset: {where}: malformed JSON: {exc.msg}"
+            d = None
+        except RecursionError:
+            row_errors[len(specs)] = f"dataset: {where}: nested too deeply"
+            d = None
+        except InputError as exc:
+            row_errors[len(specs)] = (str(exc) if exc.field in ("dataset", "label")
+                                      else f"{exc.field}: {where}: {exc.reason}")
+            d = None
         labels.append(math.nan if lab is None else float(lab))
         specs.append(d)
     if not specs:
         raise InputError("dataset", f"{path.name} holds no grasp specs")
     lab = {"label": np.array(labels)} if any(not math.isnan(x) for x in labels) else {}
-    return Dataset(path, "specs", len(specs), specs=specs, labels=lab, base_dir=path.parent)
+    return Dataset(path, "specs", len(specs), specs=specs, labels=lab, base_dir=path.parent,
+                   row_errors=row_errors)
 
 
 def select(n: int, limit=None, sample=None, seed=0) -> np.ndarray:
@@ -353,6 +489,8 @@ def select(n: int, limit=None, sample=None, seed=0) -> np.ndarray:
     if sample is not None:
         if int(sample) != sample or sample < 0:
             raise InputError("sample", "must be a non-negative integer")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError("seed", f"must be an integer >= 0, got {seed!r}")
         rng = np.random.default_rng(seed)
         return np.sort(rng.choice(n, size=min(int(sample), n), replace=False))
     return np.arange(n)

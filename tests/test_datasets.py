@@ -101,9 +101,17 @@ def test_jsonl_specs(tmp_path):
     assert ds.kind == "specs" and ds.n == 2
     assert ds.labels["label"][0] == 1 and np.isnan(ds.labels["label"][1])
     assert "label" not in ds.specs[0]
-    (tmp_path / "b.jsonl").write_text(json.dumps(spec) + "\n{oops\n")
-    with pytest.raises(InputError, match="line 2: malformed JSON"):
-        read_dataset(tmp_path / "b.jsonl")
+    # bad lines are bad grasps, not a bad dataset: each becomes an error row
+    (tmp_path / "b.jsonl").write_text(json.dumps(spec) + "\n{oops\n[1, 2]\n"
+                                      + '{"contacts": [], "contacts": []}\n'
+                                      + json.dumps({**spec, "label": "yes"}) + "\n")
+    ds = read_dataset(tmp_path / "b.jsonl")
+    assert ds.n == 5 and ds.specs[0] == spec and ds.specs[1:] == [None] * 4
+    assert sorted(ds.row_errors) == [1, 2, 3, 4]
+    assert ds.row_errors[1].startswith("dataset: b.jsonl line 2: malformed JSON")
+    assert "line 3: must be a JSON object" in ds.row_errors[2]
+    assert ds.row_errors[3].startswith("contacts: b.jsonl line 4: duplicate key")
+    assert ds.row_errors[4].startswith("label: b.jsonl line 5: must be a finite number")
 
 
 def test_pose_problem():
@@ -129,3 +137,101 @@ def test_select():
         select(10, limit=2, sample=2)
     with pytest.raises(InputError, match="limit"):
         select(10, limit=-1)
+
+
+def test_csv_bad_rows_become_row_errors(tmp_path):
+    write_box(tmp_path)
+    poses, _, _ = box_cases()
+    lines = ["x,y,z,qw,qx,qy,qz,width"]
+    for k, T in enumerate(poses[:4]):
+        q = Rotation.from_matrix(T[:3, :3]).as_quat()
+        vals = [repr(float(v)) for v in [*T[:3, 3], q[3], q[0], q[1], q[2], 0.08]]
+        if k == 1:
+            vals[2] = "abc"
+        if k == 2:
+            vals[3:7] = ["0", "0", "0", "0"]
+        if k == 3:
+            vals[7] = "-1"
+        lines.append(",".join(vals))
+    (tmp_path / "q.csv").write_text("\n".join(lines) + "\n")
+    ds = read_dataset(tmp_path / "q.csv", mesh=tmp_path / "meshes" / "box.obj")
+    assert ds.n == 4 and sorted(ds.row_errors) == [1, 2, 3]
+    assert ds.row_errors[1] == "z: row 2: not a number: 'abc'"
+    assert "quaternion is zero" in ds.row_errors[2] and ds.row_errors[3].startswith("width: row 4")
+    assert np.allclose(ds.poses[0], poses[0], atol=1e-12)
+
+
+def test_mesh_path_confined_to_the_mesh_root(tmp_path):
+    write_box(tmp_path)
+    poses, _, _ = box_cases()
+    for rel in ("../outside.obj", "/etc/passwd", "meshes/../../x.obj"):
+        h5 = tmp_path / "esc.h5"
+        with h5py.File(h5, "w") as f:
+            f["grasps/transforms"] = poses
+            f["object/file"] = rel
+        with pytest.raises(InputError, match="object/file: .* leads outside the mesh root"):
+            read_dataset(h5, mesh_root=tmp_path)
+    (tmp_path / "outside").mkdir()
+    write_box(tmp_path / "outside")
+    with h5py.File(h5, "w") as f:
+        f["grasps/transforms"] = poses
+        f["object/file"] = "../outside/meshes/box.obj"
+    ds = read_dataset(h5, mesh_root=tmp_path / "meshes", allow_outside=True)
+    assert ds.mesh_path == (tmp_path / "outside" / "meshes" / "box.obj").resolve()
+    # relative roots are made absolute here, on the client
+    import os
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        ds = read_dataset("grasps/box.h5", mesh_root=".")
+    finally:
+        os.chdir(cwd)
+    assert ds.mesh_path.is_absolute() and ds.mesh_path == (tmp_path / "meshes" / "box.obj").resolve()
+
+
+@pytest.mark.parametrize("store, match", [
+    (lambda f: f.create_group("grasps/transforms"), "grasps/transforms: must be an array, got an HDF5 group"),
+    (lambda f: f.__setitem__("grasps/transforms", np.array([b"abc"] * 16).reshape(1, 4, 4)),
+     "grasps/transforms: must be a real .*not numbers"),
+    (lambda f: f.__setitem__("grasps/transforms", np.tile(np.eye(4), (2, 1, 1)) * (1 + 1j)),
+     "grasps/transforms: must be a real .*complex"),
+])
+def test_acronym_transforms_of_the_wrong_kind(tmp_path, store, match):
+    bad = tmp_path / "bad.h5"
+    with h5py.File(bad, "w") as f:
+        store(f)
+        f["object/file"] = "meshes/box.obj"
+    with pytest.raises(InputError, match=match):
+        read_dataset(bad, mesh_root=tmp_path)
+
+
+@pytest.mark.parametrize("key, value, field", [
+    ("object/friction", 1e308, "object/friction"), ("object/friction", np.nan, "object/friction"),
+    ("object/friction", -0.1, "object/friction"), ("object/scale", 1e300, "object/scale"),
+    ("object/scale", 0.0, "object/scale"), ("object/scale", np.array([1.0, 2.0]), "object/scale"),
+])
+def test_acronym_friction_and_scale_are_range_checked(tmp_path, key, value, field):
+    write_box(tmp_path)
+    h5 = tmp_path / "grasps" / "box.h5"
+    with h5py.File(h5, "a") as f:
+        del f[key]
+        f[key] = value
+    with pytest.raises(InputError) as exc:
+        read_dataset(h5, mesh_root=tmp_path)
+    assert exc.value.field == field and "\n" not in str(exc.value)
+
+
+def test_mesh_that_is_a_directory_or_a_fifo(tmp_path):
+    import os
+    write_box(tmp_path)
+    np.savez(tmp_path / "p.npz", poses=box_cases()[0])
+    with pytest.raises(InputError, match="is a directory"):
+        read_dataset(tmp_path / "p.npz", mesh=tmp_path / "meshes")
+    os.mkfifo(tmp_path / "fifo.obj")
+    with pytest.raises(InputError, match="not a regular file"):
+        read_dataset(tmp_path / "p.npz", mesh=tmp_path / "fifo.obj")
+
+
+def test_select_refuses_a_negative_seed():
+    with pytest.raises(InputError, match="seed: must be an integer >= 0"):
+        select(10, sample=2, seed=-1)
