@@ -59,8 +59,9 @@ LAYERS: dict[str, int] = {
     # 5 -- the certified fixed-contact oracle (and the quality built on it); the SCIP model
     #      of (40), which is posed over the regions of an uncertain grasp
     "conegrasp.oracle": 5, "conegrasp.quality": 5, "conegrasp.solvers.scip_": 5,
-    # 6 -- Algorithm 1
-    "conegrasp.problem1": 6,
+    # 6 -- Algorithm 1; proofs of force-closure over whole regions (the fixed-contact oracle
+    #      at piece centres, the regions' pieces)
+    "conegrasp.problem1": 6, "conegrasp.proof": 6,
     # 7 -- Algorithms 2 and 3
     "conegrasp.problem2": 7,
     # 8 -- inputs: the paper's examples and numbers, test objects, files, grippers, datasets

@@ -1,0 +1,367 @@
+"""Proofs of force-closure over whole regions: branch and bound over products of pieces.
+
+:func:`certify_regions` answers Problem 1 *with a proof* at one radius ρ: every region R_i
+is covered by flat convex pieces (:mod:`.pieces`); for each product of one piece per contact
+a certificate is sought —
+
+1. for two contacts with friction, one of them soft, Nguyen's geometric condition
+   (:mod:`.nguyen`: the segment between the contacts inside both cones at every placement);
+2. otherwise, or where that fails, the affine-force-policy SOCP of :mod:`.affine` (contact
+   forces that adapt linearly to the placement realise 12 wrenches around the origin with an
+   error bound below the inradius).
+
+A product that neither proves is tested at its centre placement by the certified
+fixed-contact oracle: a verified not-force-closure there is a **witness** (the placement lies
+in the regions: the answer is "not force-closure", proven); an undecided centre (ζ* = 0
+within the band, as where contacts can merge into an antipodal pair) makes the answer
+**undecided** (a plateau counts as unsafe); otherwise the piece that contributes most to the
+error bound is split in two (:func:`.pieces.split`) and both products are queued, the worst
+first. The answer is **proven** when every product is; ``time_limit`` and ``max_products``
+bound the work (the answer is then undecided, with the reason).
+
+How many-contact grasps are handled: a product is split one piece at a time (the piece the
+error bound blames), so the work grows with how close ρ is to ρ^S, not as pieces^m; the
+affine policy makes the error second order in the piece size on flat pieces, so few splits
+are needed away from ρ^S.
+
+:func:`prove_radius` finds the largest radius it can prove below a given upper end (the
+local search's ρ^S or its witness radius), lowering that upper end whenever the branching
+meets a witness below it.
+
+Evidence (:meth:`RegionProof.verify`) is re-checked in numpy: each leaf product's Nguyen
+margin or (x0, K) with its error bound and residuals, and the witness's twist against the
+dual cones at its placement (the oracle's own check).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, RegionError
+from ..grasp import check_kappa, check_rho
+from ..oracle import Oracle
+from ..quality import normalization
+from . import affine, nguyen
+from .pieces import Piece, UnsupportedRegion, region_pieces, split
+
+log = logging.getLogger(__name__)
+
+MIN_PIECE_REL = 1e-4
+"""A piece is not split below this fraction of ρ (the product is then undecided)."""
+
+MAX_PRODUCTS = 4000
+"""Products examined by one :func:`certify_regions` call unless told otherwise."""
+
+STATUSES = ("proven", "not force-closure", "undecided", "unsupported")
+
+
+@dataclass
+class Witness:
+    """A verified not-force-closure placement found by the branching."""
+
+    placement: np.ndarray
+    normals: np.ndarray
+    twist: np.ndarray
+    oracle: object
+    displacement: float
+
+    def verify(self) -> bool:
+        return bool(self.oracle.verify().ok)
+
+
+@dataclass
+class RegionProof:
+    """The answer of :func:`certify_regions` at one radius.
+
+    Attributes
+    ----------
+    rho, kappa : float
+    status : str
+        ``"proven"`` (force-closure at every placement), ``"not force-closure"`` (a
+        verified witness), ``"undecided"`` (time, product limit, a plateau or an
+        unresolvable piece: counts as unsafe) or ``"unsupported"`` (a region the proof
+        cannot cover).
+    reason : str
+        Why, in words.
+    leaves : list
+        The proven products: ``("nguyen", pieces, margin)`` or ``("affine", certificate)``.
+    witness : Witness or None
+    products, solves : int
+        Products examined and SOCPs solved.
+    time : float
+    """
+
+    rho: float
+    kappa: float
+    status: str
+    reason: str
+    leaves: list = field(default_factory=list, repr=False)
+    witness: Witness | None = None
+    products: int = 0
+    solves: int = 0
+    time: float = 0.0
+    time_limit_hit: bool = False
+    shift: np.ndarray | None = field(default=None, repr=False)
+    scale: float = 1.0
+
+    @property
+    def proven(self) -> bool:
+        return self.status == "proven"
+
+    def verify(self) -> bool:
+        """Re-check every leaf's evidence (and the witness) in numpy."""
+        if self.status == "not force-closure":
+            return self.witness is not None and self.witness.verify()
+        if self.status != "proven":
+            return True        # nothing is claimed
+        for leaf in self.leaves:
+            if leaf[0] == "nguyen":
+                _, pcs, mus = leaf
+                if not nguyen.margin(pcs[0], pcs[1], mus[0], mus[1]) > nguyen.STRICT:
+                    return False
+            else:
+                cert = leaf[1]
+                lays = affine._layout_all(cert.contacts)
+                if len(cert.solutions) != len(affine.TARGETS):
+                    return False
+                errs = [affine.check_solution(cert.contacts, lays, sol.target, sol.x0, sol.K)[0]
+                        for sol in cert.solutions]
+                if not affine.target_budget([s.target for s in cert.solutions], errs) < \
+                        affine.SAFETY:
+                    return False
+        return True
+
+    def __repr__(self) -> str:
+        return (f"RegionProof({self.status}, rho={self.rho:.6g}, kappa={self.kappa:g}, "
+                f"{self.products} products, {self.solves} SOCPs, time={self.time:.3g} s)")
+
+
+def _contact_data(problem, pieces, kappa, shift, L):
+    mu, mu_s = problem.grasp.friction(kappa)
+    out = []
+    for p in pieces:
+        c = problem.grasp.contacts[p.contact]
+        eta = 2.0 * math.sin(0.5 * p.normal_dev)
+        out.append(affine.ContactData(c.type, float(mu[p.contact]), float(mu_s[p.contact]) / L,
+                                      (p.center - shift) / L, p.normal, p.E, p.radius / L, eta))
+    return out
+
+
+def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: float = 60.0,
+                    max_products: int = MAX_PRODUCTS, oracle: Oracle | None = None,
+                    nguyen_first: bool = True) -> RegionProof:
+    """Prove force-closure for every placement of the regions of radius ρ (or refute it).
+
+    Parameters
+    ----------
+    problem : UncertainGrasp
+    rho : float
+        Radius ρ ≥ 0 of the regions (eq. (11)).
+    kappa : float
+        Friction reduction rate κ ≥ 1.
+    time_limit : float
+        Seconds of branching before the answer becomes undecided.
+    max_products : int
+        Products examined before the answer becomes undecided.
+
+    Returns
+    -------
+    RegionProof
+    """
+    t0 = time.perf_counter()
+    rho = check_rho(rho)
+    kappa = check_kappa(kappa)
+    shift, L = normalization(problem.grasp)
+    oracle = oracle or Oracle(value=False)
+    out = RegionProof(rho, kappa, "undecided", "", shift=shift, scale=L)
+    try:
+        regions = problem.regions(rho)
+        cover = [region_pieces(i, reg) for i, reg in enumerate(regions)]
+    except UnsupportedRegion as exc:
+        out.status, out.reason = "unsupported", str(exc)
+        return out
+    except (RegionError, InputError) as exc:
+        out.status, out.reason = "unsupported", str(exc)
+        return out
+    g = problem.grasp
+    mu, mu_s = g.friction(kappa)
+    use_nguyen = nguyen_first and nguyen.applicable(g.types, mu, mu_s)
+    r0 = g.positions
+    counter = itertools.count()
+    heap = [(-math.inf, next(counter), tuple(prod)) for prod in itertools.product(*cover)]
+    heapq.heapify(heap)
+    while heap:
+        if time.perf_counter() - t0 > time_limit:
+            out.reason, out.time_limit_hit = f"time limit {time_limit:g} s", True
+            break
+        if out.products >= max_products:
+            out.reason = f"product limit {max_products}"
+            break
+        _, _, prod = heapq.heappop(heap)
+        out.products += 1
+        if use_nguyen and nguyen.proves(prod[0], prod[1], float(mu[0]), float(mu[1])):
+            out.leaves.append(("nguyen", prod, (float(mu[0]), float(mu[1]))))
+            continue
+        cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
+        out.solves += len(cert.solutions)
+        if cert.proven:
+            out.leaves.append(("affine", cert))
+            continue
+        # the centre placement: a witness, a plateau, or a reason to split
+        P = np.array([p.center for p in prod])
+        N = np.array([p.normal for p in prod])
+        res = oracle.test(g.placed(P, N, trusted=True), kappa)
+        if res.force_closure is False and res.verify().ok:
+            disp = float(np.max(np.linalg.norm(P - r0, axis=1)))
+            out.witness = Witness(P, N, res.twist, res, disp)
+            out.status, out.reason = "not force-closure", "verified witness at a piece centre"
+            out.time = time.perf_counter() - t0
+            return out
+        if res.force_closure is None:
+            out.reason = "undecided placement (zeta* = 0 within the band: a plateau)"
+            break
+        movable = [j for j, p in enumerate(prod) if p.radius > MIN_PIECE_REL * max(rho, 1e-300)]
+        if not movable:
+            out.reason = "pieces at the smallest size and still not proven"
+            break
+        j = cert.blame if cert.blame in movable else max(movable, key=lambda j: prod[j].radius)
+        for child in split(prod[j]):
+            new = prod[:j] + (child,) + prod[j + 1:]
+            heapq.heappush(heap, (-cert.error, next(counter), new))
+    else:
+        out.status, out.reason = "proven", f"{len(out.leaves)} products proven"
+    out.time = time.perf_counter() - t0
+    return out
+
+
+@dataclass
+class RadiusProof:
+    """The answer of :func:`prove_radius`.
+
+    Attributes
+    ----------
+    rho_proven : float
+        The largest radius proven (every placement force-closure); 0 when only the nominal
+        grasp is, None when not even that is proven.
+    proof : RegionProof or None
+        The certificate at ``rho_proven``.
+    witness : Witness or None
+        The smallest-displacement witness the branching met (it lowers the upper end).
+    upper : float
+        The upper end after the branching (the given one, or a witness radius below it).
+    attempts : list of (rho, status)
+    status : str
+    time : float
+    """
+
+    rho_proven: float | None
+    proof: RegionProof | None
+    witness: Witness | None
+    upper: float
+    attempts: list
+    status: str
+    time: float
+
+    @property
+    def ratio(self) -> float:
+        """upper / rho_proven (inf when nothing above 0 is proven)."""
+        if not self.rho_proven:
+            return math.inf
+        return self.upper / self.rho_proven
+
+    def verify(self) -> bool:
+        ok = self.proof is None or self.proof.verify()
+        if self.witness is not None:
+            ok = ok and self.witness.verify()
+        return ok
+
+
+def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
+                 time_limit: float = 60.0, rel_tol: float = 2e-3,
+                 attempt_limit: float | None = None) -> RadiusProof:
+    """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
+
+    Tries ``upper·(1 − rel_tol)`` first (the local search's ρ^S is usually close), steps
+    down when a proof fails (to a witness radius when the branching finds one below), then
+    bisects between the largest proven and the smallest failed radius until they are within
+    ``rel_tol`` of each other or ``time_limit`` is spent.
+
+    Parameters
+    ----------
+    upper : float
+        An upper end of ρ^S (the local Algorithm 2's ρ^S or witness radius).
+    """
+    t0 = time.perf_counter()
+    kappa = check_kappa(kappa)
+    upper = check_rho(upper, "upper")
+    oracle = Oracle(value=False)
+    attempts = []
+    best, best_proof, witness = None, None, None
+    hi = upper
+    fail = upper
+
+    def left():
+        return time_limit - (time.perf_counter() - t0)
+
+    def attempt(rho):
+        nonlocal witness, hi, fail
+        cap = attempt_limit if attempt_limit is not None else max(0.5, time_limit / 6)
+        budget = max(0.05, min(left(), cap))
+        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle)
+        attempts.append((rho, pr.status))
+        log.info("proof at rho = %.6g: %s (%s)", rho, pr.status, pr.reason)
+        if pr.status == "not force-closure":
+            if witness is None or pr.witness.displacement < witness.displacement:
+                witness = pr.witness
+            hi = min(hi, pr.witness.displacement)
+        if not pr.proven:
+            fail = min(fail, rho)
+        return pr
+
+    pr0 = attempt(0.0)
+    if pr0.status == "unsupported":
+        return RadiusProof(None, None, None, upper, attempts, f"unsupported: {pr0.reason}",
+                           time.perf_counter() - t0)
+    if not pr0.proven:
+        return RadiusProof(None, None, witness, 0.0 if witness else upper, attempts,
+                           f"nominal grasp not proven: {pr0.reason}", time.perf_counter() - t0)
+    best, best_proof = 0.0, pr0
+    if upper <= 0:
+        return RadiusProof(0.0, pr0, witness, upper, attempts, "proven", time.perf_counter() - t0)
+    rho = hi * (1 - rel_tol)
+    steps = (0.99, 0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
+    k = 0
+    while left() > 0:
+        pr = attempt(rho)
+        if pr.proven:
+            best, best_proof = rho, pr
+            break
+        if pr.status == "not force-closure":
+            rho = hi * (1 - rel_tol)
+            if rho <= best:
+                break
+            continue
+        if k >= len(steps):
+            break
+        rho = hi * steps[k]
+        k += 1
+    # bisect between the largest proven and the smallest failed radius
+    while left() > 0 and best is not None:
+        top = min(fail, hi)
+        if top - best <= 1.01 * rel_tol * top:
+            break
+        rho = 0.5 * (best + top)
+        pr = attempt(rho)
+        if pr.proven:
+            best, best_proof = rho, pr
+    status = "proven" if best and best > 0 else "only the nominal grasp proven"
+    if left() <= 0:
+        status += " (time limit)"
+    return RadiusProof(best, best_proof, witness, hi, attempts, status, time.perf_counter() - t0)

@@ -1,0 +1,429 @@
+"""Force-closure of a whole product of pieces: affine force policies (one SOCP per target wrench).
+
+**What is proven.** Let each contact i slide on a flat piece (:mod:`.pieces`): its point is
+r_i = c_i + E_i p_i with ‖p_i‖ ≤ s_i, its normal within an angle δ_i of n̄_i. Write its
+contact force in the local frame B̄_i = [n̄_i o_i t_i] (and torsion about the normal) as a
+vector x_i in its cone K_i (eqs. (16)–(19), with μ = μ0/κ). The wrench of contact i is
+G_i(r_i) x_i. The grasp is force-closure at a placement r when its wrench cone is all of R^6,
+i.e. when the 12 targets ±e_j are the resultants of forces in the cones up to errors ε_j
+with √(Σ_j ε_j²) < 1 (:func:`target_budget`): then the realised points' hull still holds the
+origin inside.
+
+We let the forces **adapt to the placement**: x_i(p) = x_i0 + Σ_j K_ij p_j (an affinely
+adjustable robust counterpart). On a flat piece the normal is constant and
+
+    G_i(c_i + E_i p_i) x = Ĝ_i x + [0; (E_i p_i) × F_i x],
+
+with Ĝ_i = G_i(c_i) and F_i the force columns of B̄_i. So the resultant
+
+    Σ_i G_i x_i(p) = Σ_i Ĝ_i x_i0                                              (= w_j)
+                   + Σ_j (Σ_i Ĝ_i K_ij + [0; [E_j]× F_j x_j0]) p_j               (= 0)
+                   + Σ_i [0; (E_i p_i) × F_i Σ_j K_ij p_j]                     (remainder)
+
+where ``[E_j]×`` takes each column e of E_j to the matrix f ↦ e × f. The first two lines
+are linear *equality* constraints on (x0, K); the remainder is bounded by
+Σ_i s_i Σ_j s_j ‖K^f_ij‖_F (K^f the force rows; F_i has orthonormal columns). A normal that
+turns on the piece (smooth mesh normals) rotates the cone's frame by R with
+‖R − I‖ ≤ η_i = 2 sin(δ_i/2); the wrench then moves by at most η_i (2 + ‖r_i‖) ‖x_i(p)‖, which
+is added to the error bound (a first-order term: such pieces need smaller splits).
+
+The forces must lie in their cones for *every* p: with k^g_i = Σ_j s_j ‖K_ij[g, :]‖ the
+largest change of the rows of group g (normal, tangential, torsion), it suffices that
+
+* FPC: x_i0,n − k^n_i ≥ 0;
+* PCwF / SFCe: ‖(x_i0,t/μ, x_i0,s/μ_s)‖ ≤ x_i0,n − k^n_i − k^t_i/μ − k^s_i/μ_s
+  (the triangle inequality of the cone's norm);
+* SFCl: ‖x_i0,t‖/μ + |x_i0,s|/μ_s ≤ x_i0,n − k^n_i − k^t_i/μ − k^s_i/μ_s;
+
+and for a normal that turns by δ_i, the half-angle of the cone is taken smaller by δ_i (a
+vector within angle α − δ of n̄ is within α of the turned normal): μ → tan(atan μ − δ) and
+μ_s → μ_s·tan(atan μ − δ)/μ.
+
+All of this is a second-order cone program in (x0, K) per target: minimise the error bound
+subject to the equalities and the robust cone constraints. The product is **proven** when
+the targets' bounds, recomputed in numpy from the solution together with the equality
+residuals (:func:`check_solution`), pass :func:`target_budget`. Everything is
+computed in the grasp's normalised frame (origin at the planned contacts' centroid, lengths
+divided by the grasp's length), where forces and torques are commensurate and the result
+is free of the unit and origin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cones.models import ContactType, tangent_frame
+from ..solvers.clarabel_ import (CSC, NonnegativeCone, SecondOrderCone, ZeroCone, settings,
+                                 status_of)
+from ..errors import SolverError
+
+#: the unit target wrenches ±e_j
+TARGETS = np.concatenate([np.eye(6), -np.eye(6)])
+
+SAFETY = 0.999
+"""A product is proven when the combined error budget of :func:`target_budget` is below this."""
+
+
+def target_budget(targets, errors) -> float:
+    """√(Σ_j ε_j²) with ε_j = the larger error bound of the targets ±e_j (inf if any is missing).
+
+    Why this proves closure: realise the scaled targets ±e_j/ε_j (by homogeneity each with an
+    error ≤ 1). Their hull, the cross-polytope with semi-axes 1/ε_j, holds the ball of radius
+    1/√(Σ ε_j²) about the origin; vertices moved by less than that radius still hold the
+    origin inside their hull, so the wrench cone of the realised forces is all of R^6 when
+    √(Σ ε_j²) < 1.
+    """
+    T = np.asarray(targets, float).reshape(-1, 6)
+    eps = np.full(6, -1.0)
+    for t, e in zip(T, errors):
+        j = int(np.argmax(np.abs(t)))
+        if not (abs(abs(t[j]) - 1.0) == 0 and np.count_nonzero(t) == 1):
+            return math.inf
+        eps[j] = max(eps[j], e)
+    seen = {(int(np.argmax(np.abs(t))), float(np.sign(t[int(np.argmax(np.abs(t)))]))) for t in T}
+    if len(seen) != 12 or np.any(eps < 0):
+        return math.inf
+    return float(math.sqrt(float(np.sum(eps ** 2))))
+
+CONE_BUFFER = 1e-9
+"""Slack demanded of each robust cone inequality in the program (normalised force units),
+so that the solver's feasibility tolerance cannot leave a recomputed margin below 0."""
+
+_SETTINGS = settings(1e-9, max_iter=100)
+
+
+@dataclass
+class ContactData:
+    """One contact of a product, in the normalised frame."""
+
+    type: ContactType
+    mu: float
+    mu_s: float
+    center: np.ndarray
+    normal: np.ndarray
+    E: np.ndarray
+    radius: float
+    eta: float
+
+    def layout(self):
+        """Active components and the scaled-norm groups: (comps, Ĝ (6, q), F (3, q), groups).
+
+        comps : list of 'n', 'o', 't', 's'; groups: list of (indices, factor) of the
+        tangential and torsion groups, factor = 1/μ or 1/μ_s (after the normal's turn).
+        """
+        n = self.normal
+        o, t = tangent_frame(n)
+        c = self.center
+        mu, mus = self.mu, self.mu_s
+        if self.eta > 0 and mu > 0:          # shrink the cone by the normal's turn
+            delta = 2.0 * math.asin(min(1.0, 0.5 * self.eta))
+            ang = math.atan(mu) - delta
+            if ang <= 0:
+                mu_eff = 0.0
+            else:
+                mu_eff = math.tan(ang)
+            mus = mus * (mu_eff / mu)
+            mu = mu_eff
+        comps, cols, fcols = ["n"], [np.concatenate([n, np.cross(c, n)])], [n]
+        groups = []
+        friction = self.type is not ContactType.FPC and mu > 0
+        if friction:
+            comps += ["o", "t"]
+            cols += [np.concatenate([o, np.cross(c, o)]), np.concatenate([t, np.cross(c, t)])]
+            fcols += [o, t]
+            groups.append(([1, 2], 1.0 / mu))
+        if self.type.is_soft and mus > 0:
+            comps.append("s")
+            cols.append(np.concatenate([np.zeros(3), n]))
+            fcols.append(np.zeros(3))
+            groups.append(([len(comps) - 1], 1.0 / mus))
+        return comps, np.stack(cols, axis=1), np.stack(fcols, axis=1), groups
+
+
+class _Builder:
+    """Rows of Clarabel's A z + s = b, grouped by cone (zero, nonnegative, SOCs)."""
+
+    def __init__(self):
+        self.nvar = 0
+        self.blocks = []        # (cone kind, dim, rows: list of (dict col->coef, const))
+
+    def var(self, k: int = 1) -> np.ndarray:
+        idx = np.arange(self.nvar, self.nvar + k)
+        self.nvar += k
+        return idx
+
+    def add(self, kind: str, rows):
+        """rows: list of (cols, coefs, const) meaning the cone's entry is const + coefs·z."""
+        self.blocks.append((kind, rows))
+
+    def build(self):
+        order = {"zero": 0, "nn": 1, "soc": 2}
+        blocks = sorted(self.blocks, key=lambda b: order[b[0]])
+        nrows = sum(len(r) for _, r in blocks)
+        A = np.zeros((nrows, self.nvar))
+        b = np.zeros(nrows)
+        cones = []
+        k = 0
+        zero = nn = 0
+        for kind, rows in blocks:
+            for cols, coefs, const in rows:
+                np.add.at(A[k], cols, -np.asarray(coefs, float))   # s = b − A z = const + coefs·z
+                b[k] = const
+                k += 1
+            if kind == "zero":
+                zero += len(rows)
+            elif kind == "nn":
+                nn += len(rows)
+            else:
+                cones.append(len(rows))
+        cone_list = []
+        if zero:
+            cone_list.append(ZeroCone(zero))
+        if nn:
+            cone_list.append(NonnegativeCone(nn))
+        cone_list += [SecondOrderCone(d) for d in cones]
+        return A, b, cone_list
+
+
+@dataclass
+class TargetSolution:
+    """(x0, K) of one target: ``x0[i]`` (q_i,), ``K[i][j]`` (q_i, d_j) or None."""
+
+    target: np.ndarray
+    x0: list
+    K: list
+    error: float
+    ok: bool
+
+
+@dataclass
+class ProductCertificate:
+    """The evidence for one product of pieces.
+
+    ``solutions`` holds one :class:`TargetSolution` per target tried (all 12 when proven; the
+    first failing one ends the list otherwise). ``error`` is the largest recomputed error
+    bound (proven when below ``SAFETY × INRADIUS``); ``blame`` the contact whose piece
+    contributes most to it (the one to split next).
+    """
+
+    contacts: list
+    solutions: list
+    proven: bool
+    error: float
+    blame: int
+    status: str = ""
+
+
+def _layout_all(contacts):
+    return [c.layout() for c in contacts]
+
+
+def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) -> ProductCertificate:
+    """Try to prove force-closure for every placement of one product of pieces."""
+    lays = _layout_all(contacts)
+    k = len(contacts)
+    d = [0 if c.radius <= 0 else c.E.shape[1] for c in contacts]
+    movable = [j for j in range(k) if d[j] > 0]
+    B = _Builder()
+    X = [B.var(len(lay[0])) for lay in lays]
+    K = [[B.var(len(lays[i][0]) * d[j]).reshape(len(lays[i][0]), d[j]) if d[j] else None
+          for j in range(k)] for i in range(k)]
+    # equalities: Σ Ĝ_i x0_i = w (const filled per target); linear terms vanish
+    eq_rows = []
+    for r in range(6):
+        cols = np.concatenate([X[i] for i in range(k)])
+        coefs = np.concatenate([lays[i][1][r] for i in range(k)])
+        eq_rows.append([cols, coefs, 0.0])
+    lin_rows = []
+    for j in movable:
+        Fj = lays[j][2]
+        for col in range(d[j]):
+            e = contacts[j].E[:, col]
+            cross_e = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+            T = cross_e @ Fj                       # torque of (E_j p) × F_j x0_j, per unit p
+            for r in range(6):
+                cols = [np.concatenate([K[i][j][:, col] for i in range(k)])]
+                coefs = [np.concatenate([lays[i][1][r] for i in range(k)])]
+                if r >= 3:
+                    cols.append(X[j])
+                    coefs.append(T[r - 3])
+                lin_rows.append([np.concatenate(cols), np.concatenate(coefs), 0.0])
+    B.add("zero", eq_rows + lin_rows)
+    # norm auxiliaries and robust cone constraints
+    objective = {}
+
+    def obj(idx, w):
+        objective[int(idx)] = objective.get(int(idx), 0.0) + w
+
+    for i in range(k):
+        comps, Gh, Fi, groups = lays[i]
+        ci = contacts[i]
+        s = [contacts[j].radius for j in range(k)]
+        kn_terms, kg_terms = [], {gi: [] for gi in range(len(groups))}
+        f_rows = [r for r, cname in enumerate(comps) if cname != "s"]
+        X_terms = []
+        for j in movable:
+            Kij = K[i][j]
+            # a_n ≥ ‖K_ij[n]‖
+            a = B.var()
+            B.add("soc", [[a, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[0]])
+            kn_terms.append((a[0], s[j]))
+            for gi, (idx, _) in enumerate(groups):
+                g = B.var()
+                B.add("soc", [[g, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[idx].ravel()])
+                kg_terms[gi].append((g[0], s[j]))
+            af = B.var()
+            B.add("soc", [[af, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[f_rows].ravel()])
+            obj(af[0], ci.radius * s[j])
+            if ci.eta > 0:
+                X_terms.append((af[0], s[j]))
+                tor = [r for r, cname in enumerate(comps) if cname == "s"]
+                if tor:
+                    at = B.var()
+                    B.add("soc", [[at, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[tor].ravel()])
+                    X_terms.append((at[0], s[j]))
+        if ci.eta > 0:
+            bi = B.var()
+            B.add("soc", [[bi, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in X[i]])
+            Ci = ci.eta * (2.0 + float(np.linalg.norm(ci.center)) + ci.radius)
+            obj(bi[0], Ci)
+            for v, w in X_terms:
+                obj(v, Ci * w)
+        # robust cone constraint: head = x0n − Σ s_j a_n − Σ_g f_g Σ s_j a_g − buffer
+        head_cols = [X[i][0]] + [v for v, _ in kn_terms]
+        head_coefs = [1.0] + [-w for _, w in kn_terms]
+        for gi, (idx, fac) in enumerate(groups):
+            head_cols += [v for v, _ in kg_terms[gi]]
+            head_coefs += [-fac * w for _, w in kg_terms[gi]]
+        if not groups:
+            B.add("nn", [[head_cols, head_coefs, -CONE_BUFFER]])
+        elif ci.type is ContactType.SFCL and len(groups) == 2:
+            extra = []
+            for idx, fac in groups:
+                g = B.var()
+                if len(idx) == 1:
+                    B.add("nn", [[[g[0], X[i][idx[0]]], [1.0, -1.0], 0.0],
+                                 [[g[0], X[i][idx[0]]], [1.0, 1.0], 0.0]])
+                else:
+                    B.add("soc", [[g, [1.0], 0.0]] + [[[X[i][r]], [1.0], 0.0] for r in idx])
+                extra.append((g[0], fac))
+            B.add("nn", [[head_cols + [v for v, _ in extra],
+                          head_coefs + [-f for _, f in extra], -CONE_BUFFER]])
+        else:
+            rows = [[head_cols, head_coefs, -CONE_BUFFER]]
+            for idx, fac in groups:
+                rows += [[[X[i][r]], [fac], 0.0] for r in idx]
+            B.add("soc", rows)
+    A, b_base, cones = B.build()
+    nz = len(eq_rows)
+    q = np.zeros(B.nvar)
+    for kk, w in objective.items():
+        q[kk] += w
+    Acsc = CSC.from_dense(A)
+    P = CSC.empty(B.nvar)
+    sols = []
+    blame = max(movable, key=lambda j: contacts[j].radius) if movable else 0
+    status = "proven"
+    share = np.zeros(k)
+    for w in targets:
+        b = b_base.copy()
+        b[:nz] = -w                                  # zero rows: −w + Σ Ĝ x0 = 0
+        try:
+            solver = _new_solver(P, q, Acsc, b, cones)
+            sol = solver.solve()
+            st = status_of(sol)
+        except SolverError as exc:
+            status = f"solver: {exc}"
+            sols.append(TargetSolution(w, [], [], math.inf, False))
+            break
+        if st not in ("Solved", "AlmostSolved"):
+            status = f"target infeasible ({st})"
+            sols.append(TargetSolution(w, [], [], math.inf, False))
+            break
+        z = np.asarray(sol.x)
+        x0 = [z[X[i]] for i in range(k)]
+        Ks = [[None if K[i][j] is None else z[K[i][j]] for j in range(k)] for i in range(k)]
+        err, parts = check_solution(contacts, lays, w, x0, Ks)
+        sols.append(TargetSolution(w, x0, Ks, err, err < 1.0))
+        share = np.maximum(share, parts)
+        if not err < SAFETY:                         # one axis alone exceeds the budget
+            status = f"error bound {err:.3g} >= 1 on one target"
+            break
+    total = target_budget([s_.target for s_ in sols], [s_.error for s_ in sols])
+    proven = len(sols) == len(targets) and total < SAFETY
+    if not proven and status == "proven":
+        status = f"combined error {total:.3g} >= 1"
+    if movable and np.any(share[movable] > 0) and math.isfinite(total):
+        blame = movable[int(np.argmax(share[movable]))]
+    return ProductCertificate(contacts, sols, proven, total, blame, status)
+
+
+def _new_solver(P, q, A, b, cones):
+    import clarabel
+    return clarabel.DefaultSolver(P, q, A, b, cones, _SETTINGS)
+
+
+def _cross_mat(e):
+    return np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+
+
+def check_solution(contacts, lays, w, x0, K) -> tuple[float, np.ndarray]:
+    """The error bound of one target's (x0, K), recomputed in numpy (inf if a cone fails).
+
+    Returns the total bound (remainder + normal turn + equality residuals) and each
+    contact's share of the remainder and turn terms (for choosing the piece to split).
+    """
+    k = len(contacts)
+    d = [0 if c.radius <= 0 else c.E.shape[1] for c in contacts]
+    s = np.array([c.radius for c in contacts])
+    res = np.zeros(6)
+    for i in range(k):
+        res += lays[i][1] @ x0[i]
+    total = float(np.linalg.norm(res - w))
+    parts = np.zeros(k)
+    for j in range(k):
+        if d[j] == 0:
+            continue
+        L = np.zeros((6, d[j]))
+        for i in range(k):
+            L += lays[i][1] @ K[i][j]
+        Fj = lays[j][2]
+        for col in range(d[j]):
+            L[3:, col] += _cross_mat(contacts[j].E[:, col]) @ Fj @ x0[j]
+        total += s[j] * float(np.linalg.norm(L))
+    for i in range(k):
+        comps, Gh, Fi, groups = lays[i]
+        ci = contacts[i]
+        f_rows = [r for r, cn in enumerate(comps) if cn != "s"]
+        kn = sum(s[j] * float(np.linalg.norm(K[i][j][0])) for j in range(k) if d[j])
+        kg = [sum(s[j] * float(np.linalg.norm(K[i][j][idx])) for j in range(k) if d[j])
+              for idx, _ in groups]
+        head = float(x0[i][0]) - kn - sum(f * g for (idx, f), g in zip(groups, kg))
+        if not groups:
+            margin = head
+        elif ci.type is ContactType.SFCL and len(groups) == 2:
+            margin = head - sum(f * float(np.linalg.norm(x0[i][idx])) for idx, f in groups)
+        else:
+            v = np.concatenate([f * x0[i][idx] for idx, f in groups])
+            margin = head - float(np.linalg.norm(v))
+        if not margin >= 0:
+            return math.inf, np.where(np.arange(k) == i, 1.0, 0.0)
+        rem = ci.radius * sum(s[j] * float(np.linalg.norm(K[i][j][f_rows]))
+                              for j in range(k) if d[j])
+        turn = 0.0
+        if ci.eta > 0:
+            xn = float(np.linalg.norm(x0[i])) + sum(s[j] * float(np.linalg.norm(K[i][j]))
+                                                   for j in range(k) if d[j])
+            turn = ci.eta * (2.0 + float(np.linalg.norm(ci.center)) + ci.radius) * xn
+        parts[i] += rem + turn
+        total += rem + turn
+    # blame: a contact's own share plus the remainder terms its displacement drives
+    for j in range(k):
+        if d[j]:
+            parts[j] += s[j] * sum(float(np.linalg.norm(K[i][j][[r for r, cn in
+                                   enumerate(lays[i][0]) if cn != 's']])) * s[i]
+                                   for i in range(k))
+    return total, parts
