@@ -784,6 +784,8 @@ def main(argv=None) -> int:
         parser.print_help()
         return EXIT_INPUT
     try:
+        from .extras import for_command
+        for_command(args)  # a missing optional dependency: one line naming the extra, exit 2
         if args.command == "reproduce":
             from .report.reproduce import run as reproduce_run
             return int(reproduce_run(args) or 0)
