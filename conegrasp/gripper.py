@@ -7,14 +7,41 @@ a grasp dataset stores): the two finger pads are centred at
 
 with ``h`` the half-opening, ``e_close`` the closing axis (x) and
 ``e_approach`` the approach axis (z). Closing moves the + pad along −e_close
-and the − pad along +e_close until each first meets the object. The contact
-of a pad is the first point where the ray from its centre along its closing
-direction enters the mesh, within the span 2h (the pad can travel up to the
-other pad's start; an object off the centre line is pushed, as a real
-gripper with coupled fingers does). A pad whose ray first meets a face from
-behind started *inside* the object; a pad whose ray meets nothing within the
-span closes on nothing. Both are recorded misses (:attr:`JawContacts.miss`),
-never exceptions.
+and the − pad along +e_close until each first meets the object, within the
+span 2h (the pad can travel up to the other pad's start; an object off the
+centre line is pushed, as a real gripper with coupled fingers does).
+
+A pad is a disc, not a point (:func:`close_fingers`)
+    Each pad closes as a bundle of parallel rays over its disc of radius a
+    (a square grid of spacing a / ``pad_rays``, clipped to the disc; equal
+    areas). The pad stops where any part of it first meets the object
+    (travel τ_min); the *touched patch* is the part of the pad within the
+    pad's compliance δ = ``compliance`` · a of that stop (rays entering the
+    mesh at travel ≤ τ_min + δ) and, when the pad meets a face (below), all
+    of that face's plane under the pad (a pad pressed on a face it reaches
+    conforms to it, as the previous single-ray model assumed). The contact
+    is the surface point under the patch's centroid (the ray from the
+    centroid of the touched part of the pad), its normal the patch's mean
+    inward normal, and μ_s shrinks with the patch
+    (:attr:`JawContacts.torsion_scale`). ``pad_contact_fraction``
+    (:attr:`JawContacts.fraction`) is the touched share of the pad.
+
+    Face or edge. The pad first meets the plane of the face it touches at
+    the pad's rim in the direction the face tilts towards (or everywhere,
+    when the face is parallel to the pad). If the first touch is there, the
+    pad's rim rests on the face: a *face* contact, with the face's normal.
+    If it is not, the face ends under the pad at a convex edge or vertex of
+    the object (a rim, a corner, a facet edge of a curved mesh): an
+    *edge–face* contact (:attr:`JawContacts.edge`), whose normal is the
+    pad's own closing direction (a flat pad pushes along its normal), and
+    whose patch is the compliance strip alone.
+
+    A pad with a ray that first meets a face from behind started *inside* the
+    object; a pad none of whose rays meets the object within the span closes
+    on nothing. Both are recorded misses (:attr:`JawContacts.miss`), never
+    exceptions; a pad whose centre ray misses but whose rim touches is a
+    contact. ``pad_radius = 0`` (or ``pad_rays = 0``) is the single ray from
+    the pad centre.
 
 Presets (:data:`PRESETS`)
     ``franka``: the Franka Emika Panda hand as ACRONYM uses it (metres):
@@ -28,7 +55,11 @@ Soft contacts
     A pad pressed with normal force f_n over a disc of radius a with uniform
     pressure can resist a torsion up to (2/3)·μ·a·f_n, so the SFCe torsional
     coefficient (a length, like the paper's μ_s0) is
-    :func:`torsional_friction` = (2/3)·μ·a.
+    :func:`torsional_friction` = (2/3)·μ·a. Over a touched patch P of the
+    pad (uniform pressure) it is μ times the mean distance of P's points from
+    P's centroid; :attr:`JawContacts.torsion_scale` is that mean over the
+    full pad's (1 for a full pad, smaller for the half disc of a pad half
+    over an edge or the strip of an edge contact), computed on the ray grid.
 """
 
 from __future__ import annotations
@@ -41,6 +72,22 @@ from .errors import InputError
 
 PAD_PRESSURE_FACTOR = 2.0 / 3.0
 """Torsional friction of a disc pad under uniform pressure: μ_s = factor · μ · a."""
+
+PAD_RAYS = 3
+"""Default rays per pad radius of the pad's ray grid (3: 29 rays over the disc)."""
+
+PAD_COMPLIANCE = 0.1
+"""Default pad compliance δ as a fraction of the pad radius (0.8 mm for the Franka pad)."""
+
+PARALLEL_SIN = 1e-6
+"""A face whose normal is within this sine of the closing direction is parallel to the pad."""
+
+COPLANAR_TOL = 1e-6
+"""Rays hit the first-touched face's plane when their normals agree to this (1 − cos) and
+their hits lie within this fraction of the pad radius of the plane."""
+
+BARYCENTRIC_TOL = 1e-9
+"""Ray–triangle test: a ray this close (barycentric) to a triangle's edge hits it."""
 
 
 @dataclass(frozen=True)
@@ -56,9 +103,14 @@ class Gripper:
     depth : float
         Pad-centre position along the approach axis (z), length units.
     pad_radius : float
-        Finger-pad contact patch radius a ≥ 0, length units (for μ_s).
+        Finger-pad radius a ≥ 0, length units (the pad's ray bundle and μ_s).
     units : str
         Length unit of the numbers above (``m`` or ``mm``; informative).
+    pad_rays : int
+        Rays per pad radius of the pad's ray grid (0: the centre ray only).
+    compliance : float
+        Pad compliance δ as a fraction of a (the depth within which the pad
+        touches beyond its first touch).
     """
 
     name: str
@@ -66,6 +118,8 @@ class Gripper:
     depth: float
     pad_radius: float
     units: str = "m"
+    pad_rays: int = PAD_RAYS
+    compliance: float = PAD_COMPLIANCE
 
     def __post_init__(self):
         for key in ("half_opening", "depth", "pad_radius"):
@@ -76,6 +130,21 @@ class Gripper:
             raise InputError("gripper.half_opening", "must be > 0")
         if self.pad_radius < 0:
             raise InputError("gripper.pad_radius", "must be >= 0")
+        if not (isinstance(self.pad_rays, (int, np.integer)) and 0 <= self.pad_rays <= 32):
+            raise InputError("gripper.pad_rays", "must be an integer in 0..32")
+        if not (isinstance(self.compliance, (int, float, np.floating))
+                and np.isfinite(self.compliance) and self.compliance >= 0):
+            raise InputError("gripper.compliance", "must be a finite number >= 0")
+
+    def pad_grid(self) -> np.ndarray:
+        """(m, 2) offsets of the pad's rays in the pad plane (units of length, along the
+        hand's y and z axes): a square grid of spacing a / pad_rays clipped to the disc."""
+        n = int(self.pad_rays)
+        if self.pad_radius == 0 or n == 0:
+            return np.zeros((1, 2))
+        i, j = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij")
+        keep = i * i + j * j <= n * n
+        return np.column_stack([i[keep], j[keep]]).astype(float) * (self.pad_radius / n)
 
     def scaled(self, factor: float) -> "Gripper":
         """The same gripper with every length multiplied by ``factor``."""
@@ -161,9 +230,15 @@ class JawContacts:
     faces : (2,) int
         Mesh faces hit (−1 on a miss).
     travel : (2,) float
-        Distance each pad travelled before contact (NaN on a miss).
+        Distance each pad travelled before its first touch (NaN on a miss).
     miss : str or None
         Why the grasp has no two contacts (None when it has).
+    fraction : (2,) float
+        ``pad_contact_fraction``: the touched share of each pad (NaN on a miss).
+    edge : (2,) bool
+        The pad meets a convex edge or vertex (normal: the pad's closing direction).
+    torsion_scale : (2,) float
+        μ_s of the touched patch over μ_s of the full pad (see the module docstring).
     """
 
     positions: np.ndarray
@@ -171,10 +246,21 @@ class JawContacts:
     faces: np.ndarray
     travel: np.ndarray
     miss: str | None = None
+    fraction: np.ndarray = None
+    edge: np.ndarray = None
+    torsion_scale: np.ndarray = None
+
+    def __post_init__(self):
+        if self.fraction is None:
+            self.fraction = np.full(2, np.nan if self.miss else 1.0)
+        if self.edge is None:
+            self.edge = np.zeros(2, bool)
+        if self.torsion_scale is None:
+            self.torsion_scale = np.full(2, np.nan if self.miss else 1.0)
 
 
 def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[JawContacts]:
-    """Close the gripper at every pose and find the two first contacts.
+    """Close the gripper at every pose and find where each pad touches (module docstring).
 
     Parameters
     ----------
@@ -194,40 +280,154 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
     centres, dirs = gripper.pads(T, half_openings)
     h = (np.full(n, gripper.half_opening) if half_openings is None
          else np.asarray(half_openings, float).reshape(n))
-    origins = centres.reshape(-1, 3)
-    directions = dirs.reshape(-1, 3)
+    grid = gripper.pad_grid()
+    full_torsion = _mean_spread(grid)
+    tris = np.asarray(mesh.triangles, float)
     out_normals = np.asarray(mesh.face_normals, float)
-    first_face = np.full(2 * n, -1, int)
-    first_loc = np.full((2 * n, 3), np.nan)
-    if n:
-        tri, ray, loc = mesh.ray.intersects_id(origins, directions, multiple_hits=False,
-                                               return_locations=True)
-        if len(ray):
-            first_face[ray] = tri
-            first_loc[ray] = np.asarray(loc, float).reshape(-1, 3)
-    travel = np.einsum("ij,ij->i", first_loc - origins, directions)
+    faces = np.asarray(mesh.faces, int)
+    tree = (np.asarray(mesh.vertices, float), faces[:, 0], faces[:, 1], faces[:, 2])
+    a = float(gripper.pad_radius)
+    delta = gripper.compliance * a
     out = []
     for k in range(n):
-        faces = first_face[2 * k:2 * k + 2]
-        loc = first_loc[2 * k:2 * k + 2]
-        t = travel[2 * k:2 * k + 2]
-        miss = None
+        e1, e2 = T[k, :3, 1], T[k, :3, 2]
+        pads, miss = [], None
         for j, side in enumerate(("+", "-")):
-            f = faces[j]
-            if f >= 0 and out_normals[f] @ directions[2 * k + j] > 0:
-                miss = f"finger {side} starts inside the object"
-                break
-        if miss is None:
-            for j, side in enumerate(("+", "-")):
-                if faces[j] < 0 or not t[j] <= 2.0 * h[k]:
-                    miss = f"finger {side} closes on nothing"
+            pad = _close_pad(centres[k, j], dirs[k, j], e1, e2, 2.0 * h[k], grid, a, delta,
+                             tris, out_normals, tree)
+            if isinstance(pad, str):
+                miss = f"finger {side} {pad}"
+                # a pad starting inside is the reason whichever finger it is
+                if pad.startswith("starts"):
                     break
+                continue
+            pads.append(pad)
         if miss is not None:
             out.append(JawContacts(np.full((2, 3), np.nan), np.full((2, 3), np.nan),
                                    np.full(2, -1, int), np.full(2, np.nan), miss))
             continue
-        out.append(JawContacts(loc.copy(), -out_normals[faces].copy(), faces.copy(), t.copy()))
+        pos, nrm, face, travel, frac, edge, spread = (np.array(v) for v in zip(*pads))
+        scale = spread / full_torsion if full_torsion > 0 else np.ones(2)
+        out.append(JawContacts(pos, nrm, face.astype(int), travel, None, frac, edge.astype(bool),
+                               scale))
     return out
+
+
+def _mean_spread(offsets: np.ndarray) -> float:
+    """Mean distance of the (m, 2) points from their centroid (torsion of a uniform patch)."""
+    if len(offsets) == 0:
+        return 0.0
+    return float(np.mean(np.linalg.norm(offsets - offsets.mean(axis=0), axis=1)))
+
+
+def _cross(x, y):
+    """Cross product along the last axis (numpy.cross without its axis handling)."""
+    out = np.empty(np.broadcast_shapes(x.shape, y.shape))
+    out[..., 0] = x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1]
+    out[..., 1] = x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2]
+    out[..., 2] = x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
+    return out
+
+
+def _ray_hits(origins, d, tris):
+    """Möller–Trumbore: ray parameters t (m, K) of rays origins + t·d against triangles
+    (K, 3, 3); inf where a ray misses a triangle or the triangle is edge-on."""
+    v0 = tris[:, 0]
+    e1, e2 = tris[:, 1] - v0, tris[:, 2] - v0
+    p = _cross(d[None], e2)
+    det = np.einsum("kj,kj->k", e1, p)
+    size = np.sqrt(np.einsum("kj,kj->k", e1, e1) * np.einsum("kj,kj->k", e2, e2))
+    ok = np.abs(det) > 1e-12 * size
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tv = origins[:, None, :] - v0[None]
+    u = np.einsum("mkj,kj->mk", tv, p) * inv
+    q = _cross(tv, e1[None])
+    v = np.einsum("mkj,j->mk", q, d) * inv
+    t = np.einsum("mkj,kj->mk", q, e2) * inv
+    tol = BARYCENTRIC_TOL
+    hit = ok[None] & (u >= -tol) & (v >= -tol) & (u + v <= 1 + tol) & (t >= 0)
+    return np.where(hit, t, np.inf)
+
+
+def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach):
+    if reach is not None:
+        return "closes on nothing"
+    far = span + float(np.linalg.norm(np.ptp(tris.reshape(-1, 3), axis=0)))
+    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, far)
+
+
+def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach=None):
+    """One pad's contact (position, inward normal, face, travel, fraction, edge, spread)
+    or the reason it has none (``starts inside the object`` / ``closes on nothing``).
+
+    The rays are tested against the triangles in the box swept by the pad over ``reach``
+    (default the span); a pad that meets nothing there is looked at again over the span
+    plus the object's diagonal, to tell a pad inside a large object from one that misses.
+    """
+    origins = c + grid[:, :1] * e1 + grid[:, 1:] * e2
+    length = span if reach is None else reach
+    # the triangles whose shadow on the pad plane meets the pad's square, within the travel
+    verts, f0, f1, f2 = tree
+    proj = (verts - c) @ np.column_stack([e1, e2, d])
+    p0, p1, p2 = proj[f0], proj[f1], proj[f2]           # (F, 3) per corner of each face
+    lo = np.minimum(np.minimum(p0, p1), p2)
+    hi = np.maximum(np.maximum(p0, p1), p2)
+    r = a * (1 + 1e-9) + 1e-12 * max(span, 1.0)
+    cand = np.flatnonzero((lo[:, 0] <= r) & (hi[:, 0] >= -r) & (lo[:, 1] <= r)
+                          & (hi[:, 1] >= -r) & (hi[:, 2] >= 0) & (lo[:, 2] <= length))
+    if len(cand) == 0:
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach)
+    t = _ray_hits(origins, d, tris[cand])
+    front = (out_normals[cand] @ d) < 0             # the ray enters the object there
+    t_front = np.where(front[None], t, np.inf)
+    t_back = np.where(front[None], np.inf, t)
+    first_front, first_back = t_front.min(axis=1), t_back.min(axis=1)
+    tie = 1e-12 * max(span, 1.0)
+    if np.any(first_back < first_front - tie):
+        return "starts inside the object"
+    hit = first_front <= span
+    if not hit.any():
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach)
+    face_of = cand[np.argmin(t_front, axis=1)]
+    travel = np.where(hit, first_front, np.inf)
+    j0 = int(np.argmin(travel))
+    tau = float(travel[j0])
+    nu = -out_normals[face_of]                        # inward normals of each ray's face
+    x = origins + np.where(hit, first_front, 0.0)[:, None] * d
+    nu0 = nu[j0]
+    g = nu0 - (nu0 @ d) * d
+    tilt = float(np.linalg.norm(g))
+    edge = False
+    if tilt > PARALLEL_SIN and len(grid) > 1:
+        reach = grid @ np.array([g @ e1, g @ e2]) / tilt   # how far each ray sits along the tilt
+        spacing = a / max(1.0, np.sqrt(len(grid) / np.pi))
+        edge = bool(reach[j0] < reach.max() - 0.5 * spacing)
+    touched = hit & (travel <= tau + delta)
+    if not edge:   # the face's plane under the pad: the pad conforms to the face it meets
+        ltol = COPLANAR_TOL * max(a, 1e-300)
+        touched |= (hit & (nu @ nu0 >= 1.0 - COPLANAR_TOL)
+                    & (np.abs((x - x[j0]) @ nu0) <= ltol))
+    idx = np.flatnonzero(touched)
+    w = grid[idx]
+    wc = w.mean(axis=0)
+    # the contact: the surface point under the touched patch's centroid
+    oc = c + wc[0] * e1 + wc[1] * e2
+    tc = _ray_hits(oc[None], d, tris[cand])[0]
+    tc = np.where(front, tc, np.inf)
+    kc = int(np.argmin(tc))
+    if np.isfinite(tc[kc]) and tc[kc] <= tau + delta + COPLANAR_TOL * a + tie:
+        pos, face = oc + tc[kc] * d, int(cand[kc])
+    else:   # the centroid lies over a gap of the patch: the touched ray nearest to it
+        jn = idx[int(np.argmin(np.linalg.norm(w - wc, axis=1)))]
+        pos, face = x[jn], int(face_of[jn])
+    if edge:
+        normal = d.copy()
+    else:
+        mean = nu[idx].sum(axis=0)
+        normal = mean / np.linalg.norm(mean)
+        if len(idx) == np.sum(nu[idx] @ nu0 >= 1.0 - COPLANAR_TOL):
+            normal = nu0.copy()   # one plane: its normal exactly
+    return (pos, normal, face, tau, len(idx) / len(grid), edge, _mean_spread(w))
 
 
 SAMPLER_OFFSET = 1e-4

@@ -41,7 +41,9 @@ def box_cases():
     """
     poses, outcome, mu_min = [], [], []
     for k, alpha in enumerate(np.radians([0.0, 8.0, 15.0, 22.0, 35.0, 45.0])):
-        for shift in ((0.0, 0.0, 0.0), (0.0, 0.01, -0.02)):
+        # the shifted pinch keeps the whole pad (radius 0.008) on the faces at every tilt:
+        # at 45 degrees a shift of -0.02 put the pad over the box's bottom edge
+        for shift in ((0.0, 0.0, 0.0), (0.0, 0.01, -0.015)):
             poses.append(hand_pose(rot_y(alpha), shift))
             outcome.append("fc" if math.tan(alpha) < MU else "slip")
             mu_min.append(math.tan(alpha))

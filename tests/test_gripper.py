@@ -102,3 +102,123 @@ def test_contacts_move_with_a_rigid_motion_of_the_scene(rotvec, shift, alpha):
     assert np.allclose(a.positions @ M[:3, :3].T + M[:3, 3], b.positions, atol=1e-9)
     assert np.allclose(a.normals @ M[:3, :3].T, b.normals, atol=1e-9)
     assert math.isclose(a.travel.sum(), b.travel.sum(), abs_tol=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# pads that touch as pads do: the ray bundle over the pad
+# ---------------------------------------------------------------------------
+
+def _half_disc_torsion_ratio(n=400):
+    """Mean distance from its centroid of a half disc over that of the full disc (2a/3),
+    on a fine grid (a = 1)."""
+    u = (np.arange(-n, n + 1) + 0.0) / n
+    y, z = np.meshgrid(u, u)
+    full = y * y + z * z <= 1
+    half = full & (z <= 0)
+    def spread(mask):
+        p = np.column_stack([y[mask], z[mask]])
+        return np.mean(np.linalg.norm(p - p.mean(axis=0), axis=1))
+    return spread(half) / spread(full)
+
+
+def test_pad_grid_is_symmetric_and_fills_the_disc():
+    g = PRESETS["franka"].pad_grid()
+    assert len(g) == 29 and np.allclose(g.mean(axis=0), 0, atol=1e-18)
+    assert np.max(np.linalg.norm(g, axis=1)) == pytest.approx(0.008)
+    assert len(Gripper("point", 0.04, 0.1, 0.0).pad_grid()) == 1
+    with pytest.raises(InputError, match="gripper.pad_rays"):
+        Gripper("bad", 0.04, 0.1, 0.01, pad_rays=-1)
+
+
+def test_pad_half_over_an_edge_touches_with_a_smaller_patch_and_smaller_mu_s():
+    mesh = trimesh.creation.box(extents=BOX)          # +-x faces end at z = +-0.05
+    g = PRESETS["franka"]
+    on_face, = close_fingers(g, mesh, hand_pose(np.eye(3), (0.0, 0.0, 0.0))[None])
+    # pad centres 0.1 mm below the top edge: the upper half of each pad is over nothing
+    at_edge, = close_fingers(g, mesh, hand_pose(np.eye(3), (0.0, 0.0, 0.0499))[None])
+    assert on_face.miss is None and at_edge.miss is None
+    assert np.allclose(on_face.fraction, 1.0) and np.allclose(on_face.torsion_scale, 1.0)
+    # 18 of the 29 rays (the rows at and below the centre) touch
+    assert np.allclose(at_edge.fraction, 18 / 29)
+    assert np.all(at_edge.torsion_scale < 0.9)
+    # near the continuum half disc's ratio (0.69), to the grid's resolution
+    assert at_edge.torsion_scale[0] == pytest.approx(_half_disc_torsion_ratio(), rel=0.15)
+    mu_s_face = torsional_friction(0.5, g.pad_radius) * on_face.torsion_scale
+    mu_s_edge = torsional_friction(0.5, g.pad_radius) * at_edge.torsion_scale
+    assert np.all(mu_s_edge < mu_s_face)
+    # the contact is the patch's centroid, on the face, below the pad centre; the face is
+    # parallel to the pad: a face contact with the face's normal
+    assert np.allclose(np.abs(at_edge.positions[:, 0]), 0.02, atol=1e-12)
+    assert np.all(at_edge.positions[:, 2] < 0.0499 - 0.002)
+    assert np.allclose(at_edge.normals, [[-1, 0, 0], [1, 0, 0]])
+    assert not at_edge.edge.any()
+
+
+def test_pad_that_grazes_with_its_centre_but_touches_with_its_rim_is_scored(tmp_path):
+    import conegrasp as cg
+    from conegrasp.batch import read_results
+
+    from _acronym import write_box
+
+    # pad centres 4 mm above the top edge of the +-x faces: the centre rays miss the box,
+    # the lower part of each pad (radius 8 mm) touches it
+    T = hand_pose(np.eye(3), (0.0, 0.0, 0.054))
+    centre_only = Gripper("centre ray", 0.041, 0.1034, 0.008, pad_rays=0)
+    jc0, = close_fingers(centre_only, trimesh.creation.box(extents=BOX), T[None])
+    assert "closes on nothing" in jc0.miss             # what a single ray sees
+    h5 = write_box(tmp_path, poses=T[None])
+    cg.batch(h5, tmp_path / "out", mesh_root=tmp_path, workers=0, scores="zeta0,mu_min",
+             progress=False)
+    row, = read_results(tmp_path / "out").to_pylist()
+    assert row["status"] == "scored" and row["error"] is None
+    frac = row["pad_contact_fraction"]
+    assert len(frac) == 2 and all(0 < f < 0.5 for f in frac)
+    assert all(p[2] < 0.05 for p in row["contact_positions"])
+    assert row["force_closure"] is True and row["zeta0"] < 0
+
+
+def _rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def test_pad_on_a_convex_edge_pushes_along_its_own_normal():
+    # a box turned 30 degrees about z: the pads closing along x meet its vertical edges
+    mesh = trimesh.creation.box(extents=BOX)
+    mesh.apply_transform(np.block([[_rot_z(math.radians(30)), np.zeros((3, 1))],
+                                   [np.zeros((1, 3)), np.ones((1, 1))]]))
+    v = np.asarray(mesh.vertices)
+    top = v[np.argmax(v[:, 0])]                        # the edge farthest along +x
+    T = hand_pose(np.eye(3), (0.0, top[1], 0.0))
+    jc, = close_fingers(PRESETS["franka"], mesh, T[None])
+    # the + pad meets the edge (the - pad, on the far side, meets a face 30 degrees off)
+    assert jc.miss is None and list(jc.edge) == [True, False]
+    assert np.allclose(jc.normals[0], [-1, 0, 0])      # the pad's own closing direction
+    assert abs(jc.normals[1] @ [1, 0, 0]) < 0.9        # the face's normal
+    # the contact lies at the edge, to the ray grid's spacing (a / 3); a strip of the pad
+    assert abs(jc.positions[0, 0] - top[0]) < 0.008 / 3
+    assert jc.fraction[0] < 0.3 and jc.fraction[1] == 1.0
+
+
+def test_cone_rim_pinch_is_force_closure_with_pads_not_with_centre_rays():
+    """A cone of half-angle 30 deg (mu = 0.5): pads closing across it just above the base
+    press on the base rim, an edge, along their own normals (force-closure); the centre
+    rays meet the sides, whose normals are 30 deg off the closing line (tan 30 > 0.5)."""
+    from conegrasp.cones.models import Contact
+    from conegrasp.grasp import Grasp
+    from conegrasp.oracle import Oracle
+
+    r = 0.03
+    mesh = trimesh.creation.cone(radius=r, height=r / math.tan(math.radians(30)), sections=64)
+    T = hand_pose(_rot_z(0.02), (0.0, 0.0, 0.004))
+    verdicts = []
+    for g in (PRESETS["franka"], Gripper("centre ray", 0.041, 0.1034, 0.008, pad_rays=0)):
+        jc, = close_fingers(g, mesh, T[None])
+        assert jc.miss is None
+        cs = tuple(Contact("SFCe", jc.positions[i], jc.normals[i], 0.5,
+                           torsional_friction(0.5, 0.008) * jc.torsion_scale[i])
+                   for i in range(2))
+        verdicts.append(Oracle().test(Grasp(cs)).force_closure)
+        if g.pad_rays:
+            assert jc.edge.all() and np.all(np.abs(jc.positions[:, 2]) < 0.003)
+    assert verdicts == [True, False]
