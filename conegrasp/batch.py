@@ -144,6 +144,9 @@ class ScoreOptions:
         Mesh normal mode (``faces`` or ``smooth``).
     kappa : float
         Friction reduction rate for ``rho_s``.
+    certify_time : float
+        Seconds per grasp for the proof of ``rho_s_certified`` (:func:`conegrasp.proof.prove_radius`;
+        0 skips it).
     """
 
     scores: tuple = SCORES
@@ -154,6 +157,7 @@ class ScoreOptions:
     rho_upper: float | None = None
     normals: str = "faces"
     kappa: float = 1.0
+    certify_time: float = 2.0
 
 
 @dataclass
@@ -379,6 +383,8 @@ def _empty_row(gid: int) -> dict:
             "contact_positions": None, "contact_normals": None, "contact_faces": None,
             "force_closure": None, "zeta0": None, "mu_min": None, "rho_s": None,
             "rho_s_upper_certified": None, "rho_s_status": None, "rho_s_evaluations": None,
+            "rho_s_certified": None, "rho_s_bracket_ratio": None, "rho_s_certificate": None,
+            "time_certificate": None,
             "time_zeta0": None, "time_mu_min": None, "time_rho_s": None,
             # unit-free columns (conegrasp.quality.batch_scores)
             "quality_normalized": None, "quality_length": None, "rho_s_rel": None,
@@ -477,6 +483,17 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
                                           rho_start=rho_start, eps_rho=eps_rho,
                                           eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
+            if opts.certify_time > 0:
+                from .problem2 import certify_result
+
+                tc = time.perf_counter()
+                certify_result(res, problem, time_limit=opts.certify_time)
+                c = res.certificate
+                row["rho_s_certified"] = c.rho_proven
+                row["rho_s_certificate"] = c.status
+                if c.rho_proven:
+                    row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
+                row["time_certificate"] = time.perf_counter() - tc
             up = float(res.rho_s_upper_certified)
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
                        rho_s_status=res.status, rho_s_evaluations=evals)
@@ -674,6 +691,8 @@ def _schema(labels: dict, kind: str, has_width: bool):
               ("contact_faces", pa.list_(pa.int64())), ("force_closure", pa.bool_()),
               ("zeta0", f64), ("mu_min", f64), ("rho_s", f64), ("rho_s_upper_certified", f64),
               ("rho_s_status", pa.string()), ("rho_s_evaluations", pa.int64()),
+              ("rho_s_certified", f64), ("rho_s_bracket_ratio", f64),
+              ("rho_s_certificate", pa.string()), ("time_certificate", f64),
               ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64),
               ("quality_normalized", f64), ("quality_length", f64), ("rho_s_rel", f64),
               ("rank_score", f64), ("pad_contact_fraction", pa.list_(f64)),
@@ -728,7 +747,9 @@ class OutputLock:
         self.path = Path(directory) / LOCK_FILE
         self.fd = None
 
-    def acquire(self) -> "OutputLock":
+    def acquire(self, wait: bool = False) -> "OutputLock":
+        """Take the lock; held by another process: :class:`InputError` naming it, or with
+        ``wait`` block until it is released."""
         import fcntl
         import socket
 
@@ -739,7 +760,7 @@ class OutputLock:
                 raise InputError("out", f"cannot create the lock {self.path}: "
                                  f"{_os_reason(exc)}") from None
             try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
             except BlockingIOError:
                 holder = os.read(fd, 200).decode("utf-8", "replace").split()
                 os.close(fd)
@@ -841,7 +862,7 @@ class ResultStore:
     Creating it takes the output's lock (:class:`OutputLock`); :meth:`close` releases it.
     """
 
-    def __init__(self, out, meta: dict, schema):
+    def __init__(self, out, meta: dict, schema, wait: bool = False):
         self.dir = Path(out)
         self.schema = schema
         self.lock = None
@@ -851,7 +872,9 @@ class ResultStore:
             self.dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError("out", f"cannot create {out}: {_os_reason(exc)}") from None
-        self.lock = OutputLock(self.dir).acquire()
+        if wait and (self.dir / LOCK_FILE).exists():
+            print(f"batch: waiting for the lock {self.dir / LOCK_FILE}", file=sys.stderr)
+        self.lock = OutputLock(self.dir).acquire(wait=wait)
         try:
             self._open(out, meta)
         except BaseException:
@@ -1116,7 +1139,8 @@ def _check_gripper(grip):
 def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=None,
           rho_upper=None, limit=None, sample=None, seed=0, workers=None, scheduler=None,
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
-          progress=True, repair=False, retry_errors=False, allow_outside=False) -> BatchResult:
+          progress=True, repair=False, retry_errors=False, allow_outside=False, wait=False,
+          certify_time=2.0) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
     Parameters
@@ -1158,6 +1182,9 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         e.g. a chunk whose worker died), replacing those rows.
     allow_outside : bool
         Follow a dataset mesh path that leads outside ``mesh_root``.
+    wait : bool
+        When another run holds ``out``'s lock, wait for it instead of refusing (the rows
+        it wrote then count as done).
 
     Returns
     -------
@@ -1204,7 +1231,10 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
             load_object(ds.mesh_path, ds.mesh_scale, normals)
     else:
         mu_used = None
-    opts = ScoreOptions(scores, ctype.value, mu, grip, eps_rho, rho_upper, normals)
+    from .validate import as_scalar
+    certify_time = as_scalar(certify_time, "certify_time", minimum=0.0)
+    opts = ScoreOptions(scores, ctype.value, mu, grip, eps_rho, rho_upper, normals,
+                        certify_time=certify_time)
     idx = select(ds.n, limit, sample, seed)
     meta = {"dataset": str(Path(dataset).resolve()),
             "mesh": None if ds.mesh_path is None else str(Path(ds.mesh_path).resolve()),
@@ -1212,7 +1242,7 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
             "mu": mu_used, "gripper": asdict(grip), "eps_rho": eps_rho, "rho_upper": rho_upper,
             "normals": normals, "dataset_identity": _file_identity(ds.source),
             "mesh_identity": None if ds.mesh_path is None else _file_identity(ds.mesh_path)}
-    store = ResultStore(out, meta, _schema(ds.labels, ds.kind, ds.widths is not None))
+    store = ResultStore(out, meta, _schema(ds.labels, ds.kind, ds.widths is not None), wait=wait)
     try:
         return _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler,
                            progress, repair, retry_errors, t_start)

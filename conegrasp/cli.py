@@ -198,6 +198,12 @@ def problem2_dict(problem, res) -> dict:
         "decision_band": problem.grasp.scale() * _tolerances().margin_decision,
         "margin": res.margin,
     }
+    if getattr(res, "certificate", None) is not None:
+        c = res.certificate
+        out["certificate"] = c.to_dict()
+        out["rho_s_certified"] = c.rho_proven
+        out["bracket_ratio"] = (none_if_inf(res.rho_s_upper_certified / c.rho_proven)
+                                if c.rho_proven else None)
     out.update(_input_notes(problem))
     if res.witness is not None:
         out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
@@ -239,7 +245,36 @@ def cmd_check(args, spec) -> dict:
                          n_starts=args.starts, progress=args.progress or (
                              args.method == "global" and not args.quiet),
                          time_limit=args.time_limit, zeta_bracket=True)
-    return problem1_dict(problem, res)
+    out = problem1_dict(problem, res)
+    if getattr(args, "certify", False):
+        _certify_check(problem, res, out, args)
+    return out
+
+
+def _certify_check(problem, res, out: dict, args) -> None:
+    """``check --certify``: the proof over whole regions decides the answer.
+
+    Proven: force-closure, certified. A witness of the branching: not force-closure (its
+    placement and twist replace the search's). Undecided (time, a plateau): force-closure
+    becomes undecided; a verified not-force-closure of the search stays.
+    """
+    from .proof import certify_regions
+
+    if getattr(args, "time_limit", None) is not None and args.method != "global":
+        limit = args.time_limit
+    else:
+        limit = args.certify_time
+    pr = certify_regions(problem, res.rho, res.kappa, time_limit=limit)
+    out["certificate"] = pr.to_dict()
+    if pr.status == "proven":
+        out["force_closure"], out["certified"] = True, True
+    elif pr.status == "not force-closure":
+        w = pr.witness
+        out["force_closure"], out["certified"] = False, True
+        out["twist"], out["contacts"] = w.twist, w.placement
+        out["zeta_star"] = float(w.oracle.zeta_star)
+    elif out.get("force_closure") is True:
+        out["force_closure"], out["certified"] = None, False
 
 
 def cmd_tolerance(args, spec) -> dict:
@@ -273,6 +308,11 @@ def cmd_tolerance(args, spec) -> dict:
     res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
                          method=args.method, root=args.root, rng=args.seed,
                          progress=not args.quiet, margin=args.margin)
+    certify = args.certify if args.certify is not None else problem.m == 2
+    if certify and args.margin == 0:
+        from .problem2 import certify_result
+
+        certify_result(res, problem, time_limit=args.certify_time)
     out = problem2_dict(problem, res)
     out["rho_upper_source"] = _rho_upper_source(problem, args)
     if getattr(args, "plot", None):
@@ -525,6 +565,8 @@ def add_batch_arguments(sub) -> None:
                     help="eps_rho of Algorithm 2, length units (default 1%% of the final rho^U)")
     sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                     help="cap on rho^U, length units (default 0.1 x object diagonal)")
+    sp.add_argument("--certify-time", type=_float("certify_time"), default=2.0,
+                    help="seconds per grasp for the proof of rho_s_certified (0: no proof)")
     g = sp.add_mutually_exclusive_group()
     g.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     g.add_argument("--sample", type=int, default=None, help="a random subset of N grasps (--seed)")
@@ -543,6 +585,8 @@ def add_batch_arguments(sub) -> None:
                     help="rescore the grasps whose rows of an earlier run are errors")
     sp.add_argument("--allow-outside", action="store_true",
                     help="follow a dataset's mesh path that leads outside --mesh-root")
+    sp.add_argument("--wait", action="store_true",
+                    help="when another batch writes to --out, wait for it instead of exiting 2")
     sp.add_argument("--json", action="store_true", help="print the run summary as JSON")
     sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
@@ -553,18 +597,21 @@ def cmd_batch(args) -> int:
 
     res = batch(args.dataset, args.out, mesh_root=args.mesh_root, mesh=args.mesh,
                 scores=args.scores, eps_rho=args.eps_rho, rho_upper=args.rho_upper,
+                certify_time=args.certify_time,
                 limit=args.limit, sample=args.sample, seed=args.seed, workers=args.workers,
                 scheduler=args.scheduler, gripper=args.gripper, contact=args.contact, mu=args.mu,
                 normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet,
                 repair=args.repair, retry_errors=args.retry_errors,
-                allow_outside=args.allow_outside)
+                allow_outside=args.allow_outside, wait=args.wait)
     d = res.as_dict()
     if args.json:
         print(json.dumps(jsonable(d)))
     else:
         print(f"{d['out']}: {d['scored']} scored, {d['misses']} misses, {d['errors']} errors "
               f"({d['skipped']} of {d['selected']} already done) in {d['time']:.1f} s "
-              f"({d['rate']:.2f} grasps/s, {d['workers']} workers)")
+              f"({d['rate']:.2f} grasps/s, {d['workers']} workers)"
+              + (f"; {d['damaged']} damaged part files set aside" if d["damaged"] else "")
+              + (f"; {d['retried']} error rows rescored" if d["retried"] else ""))
     return 0
 
 
@@ -648,6 +695,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sc.add_argument("--progress", action="store_true", help="one line per local search on stderr")
     sc.add_argument("--time-limit", type=_float("time_limit"), default=None,
                     help="seconds for --method global (SCIP; default 120)")
+    sc.add_argument("--certify", action=argparse.BooleanOptionalAction, default=False,
+                    help="prove the answer over whole regions (conegrasp.proof: branch and bound "
+                         "over products of pieces; planes and meshes)")
+    sc.add_argument("--certify-time", type=_float("certify_time"), default=30.0,
+                    help="seconds for the proof of --certify")
     exit_code(sc)
     sc.add_argument("--quiet", "-q", action="store_true",
                     help="print nothing; the exit status carries the verdict (implies --exit-code, "
@@ -673,6 +725,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                         help="quality margin: the largest radius at which every placement keeps "
                              "zeta* <= -DELTA (default 0, the paper's rho^S)")
         if name == "tolerance":
+            st.add_argument("--certify", action=argparse.BooleanOptionalAction, default=None,
+                            help="prove a lower end of rho^S over whole regions "
+                                 "(rho_s_lower_certified; default: on for two-contact grasps, "
+                                 "where it is cheap, off otherwise)")
+            st.add_argument("--certify-time", type=_float("certify_time"), default=10.0,
+                            help="seconds for the proof of --certify")
             st.add_argument("--time-limit", type=_float("time_limit"), default=None,
                             help="seconds for the whole certified bracket (--method global; "
                                  "default 600)")

@@ -96,6 +96,9 @@ class Problem2Result:
         Smallest radius whose answer was undecided (counted as unsafe).
     rechecks : int
         Times the cold re-check of ρ1 refuted it (the search then went on below).
+    certificate : conegrasp.proof.RadiusProof or None
+        The proof over whole regions (:func:`certify_result`), when asked for: its
+        ``rho_proven`` is ``rho_s_lower_certified``.
     recheck_iterations : list of dict
         The cold re-checks of ρ1 (same keys as ``iterations``).
     """
@@ -122,6 +125,7 @@ class Problem2Result:
     recheck_iterations: list = field(default_factory=list)
     time_limit_hit: bool = False
     margin: float = 0.0
+    certificate: object = field(default=None, repr=False)
 
     @property
     def rho_s_lower(self) -> float:
@@ -157,7 +161,8 @@ class Problem2Result:
               if math.isfinite(self.rho_s_upper_certified)
               else "no not-force-closure placement found up to rho^U")
         lo = self.rho_s_lower_certified
-        lo_txt = (f"force-closure proven up to {lo:.6g}" if lo is not None and lo > 0 else
+        lo_txt = (f"force-closure proven for every placement up to {lo:.6g}"
+                  if lo is not None and lo > 0 else
                   "force-closure below rho^S found by local search, not proven over the regions")
         return f"{up}; {lo_txt}"
 
@@ -652,6 +657,33 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
     rho_s = br.crossing() if root == "secant" else 0.5 * (br.rho1 + br.rho2)
     return result(rho_s, status, math.nan if rU is None else rU.zeta_star,
                   rechecks)
+
+
+def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
+                   time_limit: float = 10.0) -> Problem2Result:
+    """Prove a lower end of ρ^S over whole regions (:func:`conegrasp.proof.prove_radius`).
+
+    The proof starts just below the local ``rho_s`` (or ρ^U when the grasp held up to it).
+    Its proven radius becomes ``rho_s_lower_certified``; a verified witness the branching
+    meets below ``rho_s_upper_certified`` lowers it, and ``rho_s`` with it, so the result
+    never reports a ρ^S above a witness it found. Updates ``res`` in place and returns it.
+    """
+    from .proof import prove_radius
+
+    if res.margin > 0 or res.method == "global":
+        return res
+    top = res.rho_s if res.rho_s > 0 else 0.0
+    proof = prove_radius(problem, res.kappa, top, time_limit=time_limit)
+    res.certificate = proof
+    if proof.rho_proven is not None:
+        res.rho_s_lower_certified = max(res.rho_s_lower_certified or 0.0, proof.rho_proven)
+    w = proof.witness
+    if w is not None and w.displacement < res.rho_s_upper_certified:
+        res.rho_s_upper_certified = w.displacement
+        res.rho_s = min(res.rho_s, w.displacement)
+    if res.rho_s_lower_certified is not None and res.rho_s < res.rho_s_lower_certified:
+        res.rho_s = res.rho_s_lower_certified
+    return res
 
 
 # ---------------------------------------------------------------------------

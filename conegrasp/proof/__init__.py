@@ -128,7 +128,7 @@ class RegionProof:
                     return False
             else:
                 cert = leaf[1]
-                lays = affine._layout_all(cert.contacts)
+                lays = affine.layout_all(cert.contacts)
                 if len(cert.solutions) != len(affine.TARGETS):
                     return False
                 errs = [affine.check_solution(cert.contacts, lays, sol.target, sol.x0, sol.K)[0]
@@ -137,6 +137,19 @@ class RegionProof:
                         affine.SAFETY:
                     return False
         return True
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the CLI's ``certificate`` object)."""
+        out = {"status": self.status, "reason": self.reason, "rho": self.rho,
+               "kappa": self.kappa, "products": self.products, "solves": self.solves,
+               "proven_products": len(self.leaves), "time": self.time,
+               "time_limit_hit": self.time_limit_hit, "verified": self.verify()}
+        if self.witness is not None:
+            w = self.witness
+            out["witness"] = {"contacts": w.placement.tolist(), "normals": w.normals.tolist(),
+                              "twist": np.asarray(w.twist).tolist(),
+                              "displacement": w.displacement, "verified": w.verify()}
+        return out
 
     def __repr__(self) -> str:
         return (f"RegionProof({self.status}, rho={self.rho:.6g}, kappa={self.kappa:g}, "
@@ -276,6 +289,19 @@ class RadiusProof:
             return math.inf
         return self.upper / self.rho_proven
 
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the CLI's ``certificate`` object of ``tolerance``)."""
+        return {"status": self.status, "rho_proven": self.rho_proven,
+                "upper": None if math.isinf(self.upper) else self.upper,
+                "ratio": None if math.isinf(self.ratio) else self.ratio,
+                "time": self.time, "attempts": [{"rho": r, "status": s} for r, s in self.attempts],
+                "witness": None if self.witness is None else {
+                    "contacts": self.witness.placement.tolist(),
+                    "twist": np.asarray(self.witness.twist).tolist(),
+                    "displacement": self.witness.displacement,
+                    "verified": self.witness.verify()},
+                "verified": self.verify()}
+
     def verify(self) -> bool:
         ok = self.proof is None or self.proof.verify()
         if self.witness is not None:
@@ -326,9 +352,6 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         return pr
 
     pr0 = attempt(0.0)
-    if pr0.status == "unsupported":
-        return RadiusProof(None, None, None, upper, attempts, f"unsupported: {pr0.reason}",
-                           time.perf_counter() - t0)
     if not pr0.proven:
         return RadiusProof(None, None, witness, 0.0 if witness else upper, attempts,
                            f"nominal grasp not proven: {pr0.reason}", time.perf_counter() - t0)
@@ -340,6 +363,9 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     k = 0
     while left() > 0:
         pr = attempt(rho)
+        if pr.status == "unsupported":
+            return RadiusProof(0.0, pr0, witness, hi, attempts, f"unsupported: {pr.reason}",
+                               time.perf_counter() - t0)
         if pr.proven:
             best, best_proof = rho, pr
             break

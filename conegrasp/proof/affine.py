@@ -217,13 +217,13 @@ class ProductCertificate:
     status: str = ""
 
 
-def _layout_all(contacts):
+def layout_all(contacts):
     return [c.layout() for c in contacts]
 
 
 def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) -> ProductCertificate:
     """Try to prove force-closure for every placement of one product of pieces."""
-    lays = _layout_all(contacts)
+    lays = layout_all(contacts)
     k = len(contacts)
     d = [0 if c.radius <= 0 else c.E.shape[1] for c in contacts]
     movable = [j for j in range(k) if d[j] > 0]

@@ -1,0 +1,160 @@
+"""Proofs over whole regions (conegrasp.proof): proven radii, witnesses, evidence, laws."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import conegrasp as cg
+from conegrasp.oracle import Oracle
+from conegrasp.proof import certify_regions, prove_radius
+from conegrasp.proof import nguyen
+from conegrasp.problem2 import certify_result
+from conegrasp.surfaces import MeshSurface
+
+
+def pinch(mesh, p1, p2, mu=0.5, pad=8.0, contact="SFCe"):
+    """Two pads snapped onto a mesh (face normals), both sliding on it."""
+    S = MeshSurface(mesh)
+    cs = []
+    for i, p in enumerate((p1, p2)):
+        pt, n, _ = S.closest(np.asarray(p, float))
+        cs.append(cg.Contact(contact, pt, n, mu=mu, mu_s=2 / 3 * mu * pad, name=f"C{i + 1}"))
+    return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S))
+
+
+def box_pinch(offset=5.0):
+    return pinch(trimesh.creation.box(extents=(40, 60, 100)), [-20, 0, 0], [20, offset, 0])
+
+
+def no_witness_by_sampling(problem, rho, n=400, seed=0):
+    """A dense sampler of placement pairs finds no verified not-force-closure placement."""
+    rng = np.random.default_rng(seed)
+    regs = problem.regions(rho)
+    samples = [r.sample_placements(n, rng) for r in regs]
+    oracle = Oracle(value=False)
+    for k in range(n):
+        P = np.array([s[1][k] for s in samples])
+        N = np.array([s[2][k] for s in samples])
+        res = oracle.test(problem.grasp.placed(P, N, trusted=True))
+        if res.force_closure is False and res.verify().ok:
+            return False
+    return True
+
+
+def test_box_pinch_proven_close_to_closed_form():
+    # two soft pads 40 mm apart offset by 5 mm: the segment leaves the cones (μ = 0.5) at
+    # 2ρ = 0.5·40 − 5, so Nguyen's condition holds up to ρ = 7.5 exactly
+    pb = box_pinch()
+    rp = prove_radius(pb, 1.0, 7.6, time_limit=20)
+    assert rp.rho_proven is not None and 7.5 * 0.99 <= rp.rho_proven <= 7.5 + 1e-9
+    assert rp.verify()
+    assert rp.proof.proven and rp.proof.leaves[0][0] == "nguyen"
+
+
+def test_witness_above_rho_s_is_verified_and_inside():
+    pb = box_pinch()
+    pr = certify_regions(pb, 9.5, time_limit=20)
+    assert pr.status == "not force-closure"
+    assert pr.witness.displacement <= 9.5 + 1e-9
+    assert pr.verify()
+    for reg, p in zip(pb.regions(9.5), pr.witness.placement):
+        assert np.linalg.norm(p - reg.center) <= 9.5 + 1e-9
+
+
+def test_wedge_region_proof_and_tampered_evidence():
+    p = cg.example("wedge")
+    pr = certify_regions(p, 1.0, time_limit=30)
+    assert pr.proven and pr.verify()
+    bad = copy.deepcopy(pr)
+    leaf = next(l for l in bad.leaves if l[0] == "affine")
+    sol = leaf[1].solutions[0]
+    sol.x0[0] = sol.x0[0] * 0.5            # forces that no longer realise their target
+    assert not bad.verify()
+    bad2 = copy.deepcopy(pr)
+    leaf = next(l for l in bad2.leaves if l[0] == "affine")
+    leaf[1].contacts[0].radius *= 50.0     # a piece larger than the proof covered
+    assert not bad2.verify()
+
+
+def test_tampered_nguyen_leaf_fails():
+    pb = box_pinch()
+    pr = certify_regions(pb, 7.0, time_limit=20)
+    assert pr.proven
+    bad = copy.deepcopy(pr)
+    kind, pcs, mus = bad.leaves[0]
+    bad.leaves[0] = (kind, pcs, (0.01, 0.01))   # claims the pinch holds with far less friction
+    assert not bad.verify()
+
+
+def test_nguyen_applicability():
+    from conegrasp.cones.models import ContactType as T
+    assert nguyen.applicable((T.SFCE, T.SFCE), (0.5, 0.5), (1.0, 1.0))
+    assert nguyen.applicable((T.SFCE, T.PCWF), (0.5, 0.5), (1.0, 0.0))
+    assert not nguyen.applicable((T.PCWF, T.PCWF), (0.5, 0.5), (0.0, 0.0))
+    assert not nguyen.applicable((T.SFCE, T.SFCE), (0.5, 0.0), (1.0, 1.0))
+    assert not nguyen.applicable((T.SFCE,) * 3, (0.5,) * 3, (1.0,) * 3)
+
+
+def test_parametric_patches_unsupported_with_reason():
+    rp = prove_radius(cg.example("pipe"), 1.0, 1.8, time_limit=10)
+    assert rp.rho_proven == 0.0
+    assert rp.status.startswith("unsupported") and "curved" in rp.status
+
+
+def test_rigid_motion_and_scale_keep_the_proven_radius():
+    pb = box_pinch(offset=3.0)
+    base = prove_radius(pb, 1.0, 8.6, time_limit=20).rho_proven
+    R = trimesh.transformations.rotation_matrix(0.7, [1, 2, 3])[:3, :3]
+    t = np.array([100.0, -50.0, 30.0])
+    mesh = trimesh.creation.box(extents=(40, 60, 100))
+    T = np.eye(4); T[:3, :3] = R; T[:3, 3] = t
+    mesh.apply_transform(T)
+    moved = pinch(mesh, R @ [-20, 0, 0] + t, R @ [20, 3.0, 0] + t)
+    assert prove_radius(moved, 1.0, 8.6, time_limit=20).rho_proven == pytest.approx(base, rel=3e-3)
+    small = trimesh.creation.box(extents=(0.04, 0.06, 0.1))
+    metres = pinch(small, [-0.02, 0, 0], [0.02, 0.003, 0], pad=0.008)
+    assert prove_radius(metres, 1.0, 8.6e-3, time_limit=20).rho_proven == \
+        pytest.approx(base * 1e-3, rel=3e-3)
+
+
+def test_nested_radii_monotone():
+    pb = box_pinch()
+    statuses = [certify_regions(pb, r, time_limit=10).status for r in (2.0, 5.0, 7.0, 7.4)]
+    assert statuses == ["proven"] * 4
+    assert certify_regions(pb, 8.5, time_limit=10).status != "proven"
+
+
+@pytest.mark.parametrize("sections,offset", [(16, 2.0), (24, 0.0), (40, 4.0)])
+def test_proven_radius_never_above_a_witness_on_faceted_cylinders(sections, offset):
+    cyl = trimesh.creation.cylinder(radius=20, height=80, sections=sections)
+    p = pinch(cyl, [-20, 0, offset], [20, 0, 0])
+    tol = cg.solve_problem2(p, rho_upper=12.0, eps_rho=0.05, root="secant")
+    certify_result(tol, p, time_limit=10)
+    lo, up = tol.rho_s_lower_certified, tol.rho_s_upper_certified
+    assert lo is not None and lo > 0
+    assert lo <= up and tol.rho_s <= up
+    assert no_witness_by_sampling(p, lo, n=300)
+    # the local search at the proven radius finds nothing either
+    res = cg.solve_problem1(p, 1.0, lo)
+    assert res.force_closure is not False
+
+
+def test_faceted_cone_rho_s_not_above_branching_witness():
+    cone = trimesh.creation.cone(radius=30, height=60, sections=24)
+    # two pads on opposite facets of the cone's side, a third of the way up
+    p = pinch(cone, [-20.0, 0.5, 20.0], [20.0, -0.5, 20.0])
+    tol = cg.solve_problem2(p, rho_upper=min(8.0, p.rho_upper_regular()), eps_rho=0.02,
+                            root="secant")
+    certify_result(tol, p, time_limit=15)
+    assert tol.rho_s <= tol.rho_s_upper_certified
+    if tol.certificate.witness is not None:
+        assert tol.rho_s <= tol.certificate.witness.displacement
+    lo = tol.rho_s_lower_certified
+    assert lo is not None and lo <= tol.rho_s_upper_certified
+    if lo > 0:
+        assert no_witness_by_sampling(p, lo, n=300, seed=3)
