@@ -36,6 +36,11 @@ Reading rules (the same for YAML and JSON):
 * Every number must be finite and at most :data:`MAX_MAGNITUDE` in size
   (a 400-digit integer or ``1e200`` is refused, naming the field).
 * A key given twice in one mapping is refused.
+* Work is bounded whatever the file: at most :data:`MAX_FILE_BYTES` bytes,
+  :data:`MAX_VALUES` values with YAML aliases counted as the copies they stand
+  for (checked on the node graph before anything is built; a recursive alias is
+  refused) and :data:`MAX_CONTACTS` contacts; each cap is named in its message
+  and overridden by ``CONEGRASP_MAX_FILE_BYTES`` / ``_VALUES`` / ``_CONTACTS``.
 * A non-zero ``mu`` or ``mu_s`` on an FPC contact (frictionless by
   definition) is refused rather than silently ignored (``0`` is accepted;
   ``mu_s`` on a PCwF contact is ignored, the model has no torsion).

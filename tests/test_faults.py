@@ -451,3 +451,20 @@ def test_relative_mesh_root_on_a_scheduler_with_workers_elsewhere(tmp_path):
     assert all(r["status"] != "error" for r in remote)
     for a, b in zip(remote, local):
         assert a["status"] == b["status"] and a["zeta0"] == b["zeta0"] and a["mu_min"] == b["mu_min"]
+
+
+def test_wait_takes_the_lock_once_it_is_released(box, capsys):
+    h5, out, before = box
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER.replace("120", "2"), str(out)],
+                              env=ENV, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        t = time.monotonic()
+        assert main(_batch_argv(h5, out, "--wait")) == 0
+        assert holder.poll() is not None and time.monotonic() - t > 0.5
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)
+        holder.stdout.close()
+    assert f"waiting for the lock {out / LOCK_FILE}" in capsys.readouterr().err
+    assert _grasps(out) == [r["grasp"] for r in before]
