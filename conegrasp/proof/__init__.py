@@ -311,13 +311,15 @@ class RadiusProof:
 
 def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  time_limit: float = 60.0, rel_tol: float = 2e-3,
-                 attempt_limit: float | None = None) -> RadiusProof:
+                 attempt_limit: float | None = None, tighten: bool = True) -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
     Tries ``upper·(1 − rel_tol)`` first (the local search's ρ^S is usually close), steps
     down when a proof fails (to a witness radius when the branching finds one below), then
     bisects between the largest proven and the smallest failed radius until they are within
-    ``rel_tol`` of each other or ``time_limit`` is spent.
+    ``rel_tol`` of each other or ``time_limit`` is spent. With ``tighten`` it then branches
+    at 1.005, 1.02 and 1.05 times the proven radius, where a witness at a piece centre
+    lowers the upper end (``upper``) towards the proven one.
 
     Parameters
     ----------
@@ -387,6 +389,15 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         pr = attempt(rho)
         if pr.proven:
             best, best_proof = rho, pr
+    # close the bracket from above: the branching just past the proven radius meets a
+    # witness at a piece centre (its displacement lowers the upper end)
+    if best and best > 0 and tighten:
+        for f in (1.005, 1.02, 1.05):
+            rho = best * f
+            if rho >= hi * (1 - rel_tol) or left() <= 0:
+                break
+            if attempt(rho).status == "not force-closure":
+                break
     status = "proven" if best and best > 0 else "only the nominal grasp proven"
     if left() <= 0:
         status += " (time limit)"
