@@ -319,10 +319,10 @@ def cmd_tolerance(args, spec) -> dict:
         from .report.plots import plot_tolerance
 
         pts = sorted((r.rho, r.zeta_star) for r in res.results)
-        out["plot"] = str(plot_tolerance(_plot_path(args, problem.name), [p[0] for p in pts],
-                                         [p[1] for p in pts], res.iterations, rho1=res.rho1,
-                                         rho2=res.rho2, rho_s=res.rho_s, title=problem.name,
-                                         kappa=kappa, zero_band=out["zero_band"]))
+        out["plot"] = _plot_path(args, problem.name)
+        plot_tolerance(out["plot"], [p[0] for p in pts], [p[1] for p in pts], res.iterations,
+                       rho1=res.rho1, rho2=res.rho2, rho_s=res.rho_s, title=problem.name,
+                       kappa=kappa, zero_band=out["zero_band"])
     return out
 
 
@@ -380,10 +380,11 @@ def cmd_curve(args, spec) -> dict:
     if getattr(args, "plot", None):
         from .report.plots import plot_curve
 
-        out["plot"] = str(plot_curve(_plot_path(args, problem.name), res.kappa, res.rho_s,
-                                     critical=ck if out["critical_kappa_resolved"] else None,
-                                     critical_beyond=None if out["critical_kappa_resolved"] else kres,
-                                     title=problem.name))
+        out["plot"] = _plot_path(args, problem.name)
+        plot_curve(out["plot"], res.kappa, res.rho_s,
+                   critical=ck if out["critical_kappa_resolved"] else None,
+                   critical_beyond=None if out["critical_kappa_resolved"] else kres,
+                   title=problem.name)
     return out
 
 
@@ -519,6 +520,8 @@ def text_tolerance(d) -> str:
         if near:
             lines.append(f"  (*) tolerance band: |zeta*| <= {dband:.1e}; a force-closure answer "
                          "there would be undecided, a verified twist still proves not force-closure")
+    if d.get("plot"):
+        lines.append(f"  plot written to {d['plot']}")
     return "\n".join(lines)
 
 
@@ -544,6 +547,8 @@ def text_curve(d) -> str:
                      "is below what the oracle can tell from zero friction)")
     else:
         lines.append(f"  the nominal grasp stops being force-closure at kappa = {ck:.4f}")
+    if d.get("plot"):
+        lines.append(f"  plot written to {d['plot']}")
     return "\n".join(lines)
 
 

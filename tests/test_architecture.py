@@ -47,7 +47,7 @@ EXCLUDED = {"conegrasp._aliases"}
 LAYERS: dict[str, int] = {
     # 0 -- the base every layer may use (a solver backend knows nothing of grasps)
     "conegrasp.errors": 0, "conegrasp.numerics": 0, "conegrasp.verdict": 0,
-    "conegrasp.validate": 0, "conegrasp.solvers": 0,
+    "conegrasp.validate": 0, "conegrasp.solvers": 0, "conegrasp.extras": 0,
     # 1 -- contact models, friction cones, ζ_i
     "conegrasp.cones": 1,
     # 2 -- where a contact may slide: planes, parametric patches, meshes; regions R_i

@@ -1,7 +1,6 @@
 """Figures (conegrasp.report.plots): the user's curves and the paper-figure fixes, rendered headlessly."""
 
 import math
-from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -24,8 +23,9 @@ ITS = [{"loop": 1, "rho1": 0.0, "rho2": 4.0, "rho": 2.0, "zeta_star": -0.01, "ve
 
 @pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
 def test_plot_tolerance_formats(tmp_path, suffix):
-    out = plot.plot_tolerance(tmp_path / f"t{suffix}", [0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05],
-                              ITS, rho1=2.5, rho2=3.0, rho_s=2.75, title="g", zero_band=1e-9)
+    out = tmp_path / f"t{suffix}"
+    plot.plot_tolerance(out, [0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05],
+                        ITS, rho1=2.5, rho2=3.0, rho_s=2.75, title="g", zero_band=1e-9)
     data = out.read_bytes()
     assert len(data) > 3000
     if suffix == ".png":
@@ -33,12 +33,12 @@ def test_plot_tolerance_formats(tmp_path, suffix):
 
 
 def test_plot_curve_limits(tmp_path):
-    out = plot.plot_curve(tmp_path / "c.png", [1, 2, 5, math.inf], [2.5, 2.2, 1.8, 1.3],
-                          critical=None, critical_beyond=5e4, title="g")
-    _check_png(out)
-    out = plot.plot_curve(tmp_path / "d.png", [1, 5, 11, math.inf], [1.9, 1.0, 0.0, 0.0],
-                          critical=11.31)
-    _check_png(out)
+    plot.plot_curve(tmp_path / "c.png", [1, 2, 5, math.inf], [2.5, 2.2, 1.8, 1.3],
+                    critical=None, critical_beyond=5e4, title="g")
+    _check_png(tmp_path / "c.png")
+    plot.plot_curve(tmp_path / "d.png", [1, 5, 11, math.inf], [1.9, 1.0, 0.0, 0.0],
+                    critical=11.31)
+    _check_png(tmp_path / "d.png")
 
 
 def test_rho_kappa_limit_visible_at_zero(tmp_path):
@@ -96,12 +96,12 @@ def test_every_plot_function_has_a_case():
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_each_plot_writes_a_readable_png(tmp_path, name):
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    assert matplotlib.get_backend().lower() == "agg"      # headless
     path = tmp_path / f"{name}.png"
     out = CASES[name](path)
-    assert Path(out) == path and path.stat().st_size > 3000
+    assert isinstance(out, Figure) and out.axes
+    assert path.stat().st_size > 3000
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     img = _check_png(path)
     # something was drawn beyond the white page: a good share of the pixels are not white
@@ -115,3 +115,38 @@ def test_plots_leave_no_open_figure(tmp_path):
     for name, make in CASES.items():
         make(tmp_path / f"{name}.png")
     assert len(plt.get_fignums()) == before
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_without_a_path_a_plot_returns_its_figure_and_writes_nothing(tmp_path, name, monkeypatch):
+    from matplotlib.figure import Figure
+
+    monkeypatch.chdir(tmp_path)
+    fig = CASES[name](None)
+    assert isinstance(fig, Figure) and fig.axes and fig.axes[0].lines
+    assert not any(tmp_path.iterdir())
+    fig.savefig(tmp_path / "later.png")  # the caller writes it when it wants
+    _check_png(tmp_path / "later.png")
+
+
+def test_the_package_never_touches_the_callers_backend_or_pyplot(tmp_path):
+    """A notebook's backend (here svg, set before the import) stays; pyplot is never imported:
+    importing conegrasp.view and conegrasp.report.plots, drawing a view and every plot."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys, matplotlib
+matplotlib.use("svg")
+from conegrasp.view import show
+from conegrasp.report import plots
+from conegrasp.data.examples import example
+fig = show(example("wedge"), rho=4.0, n_starts=1)
+assert type(fig).__name__ == "Figure" and fig.result.rho == 4.0
+plots.plot_curve({str(tmp_path / "c.png")!r}, [1, 2], [2.5, 2.2])
+assert matplotlib.get_backend() == "svg", matplotlib.get_backend()
+assert "matplotlib.pyplot" not in sys.modules
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "c.png").stat().st_size > 3000

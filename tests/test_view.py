@@ -125,12 +125,29 @@ def test_ply_loads_back(wedge_view, tmp_path):
 def test_show_parametric_and_unknown_format(tmp_path):
     from conegrasp.errors import InputError
 
+    from matplotlib.figure import Figure
+
     p = example("pipe")
-    path, res = show(p, tmp_path / "pipe.png", rho=1.0, n_starts=2, dpi=60)
-    img = _pixels(path)
-    assert img[..., :3].std() > 0.05 and res.rho == 1.0
+    fig = show(p, tmp_path / "pipe.png", rho=1.0, n_starts=2, dpi=60)
+    assert isinstance(fig, Figure) and fig.result.rho == 1.0
+    img = _pixels(tmp_path / "pipe.png")
+    assert img[..., :3].std() > 0.05
     with pytest.raises(InputError, match="out"):
         show(p, tmp_path / "pipe.bmp", rho=1.0)
+
+
+def test_show_returns_the_figure_and_writes_only_when_given_a_path(tmp_path, monkeypatch):
+    import trimesh
+    from matplotlib.figure import Figure
+
+    monkeypatch.chdir(tmp_path)
+    p = example("wedge")
+    fig = show(p, rho=4.0, n_starts=1)
+    assert isinstance(fig, Figure) and not any(tmp_path.iterdir())
+    assert fig.result.rho == 4.0 and fig.axes[0].name == "3d"
+    scene = show(p, tmp_path / "w.glb", rho=4.0, n_starts=1)
+    assert isinstance(scene, trimesh.Scene) and "screw_axis" in scene.graph.nodes_geometry
+    assert "screw_axis" in trimesh.load(tmp_path / "w.glb").graph.nodes_geometry
 
 
 def test_show_mesh_grasp(tmp_path):

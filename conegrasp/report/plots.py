@@ -1,4 +1,4 @@
-"""Figures (matplotlib, Agg backend; PNG, PDF or SVG by the file's suffix).
+"""Figures (matplotlib figures without pyplot; PNG, PDF or SVG by the file's suffix).
 
 The paper's figures (:mod:`conegrasp.report.reproduce`):
 
@@ -14,8 +14,11 @@ A user's own curves, in the same style (``conegrasp tolerance --plot``,
   and the final bracket [ρ1, ρ2];
 * :func:`plot_curve` — ρ^S(κ) with the form-closure limit ρ^S(∞) and κ_crit.
 
-Every function takes plain arrays, writes one file and returns its path; the
-computations live elsewhere. The 3D views of a grasp are in :mod:`conegrasp.report.view`.
+Every function takes plain arrays and returns a :class:`matplotlib.figure.Figure`
+(a notebook displays it), written to ``path`` when one is given (``None``: nothing is
+written); the computations live elsewhere. The package never calls ``matplotlib.use`` or
+pyplot: the figures are drawn on their own Agg canvas, so the caller's backend and pyplot's
+figure list stay untouched. matplotlib is the ``[view]`` extra. The 3D views of a grasp are in :mod:`conegrasp.report.view`.
 """
 
 from __future__ import annotations
@@ -23,14 +26,44 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..extras import MissingExtra
 
 DPI = 160
 _STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "savefig.bbox": "tight"}
+
+
+def require_matplotlib():
+    """The matplotlib module, or :class:`~conegrasp.extras.MissingExtra` naming ``[view]``."""
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise MissingExtra("figures", "view", "matplotlib") from exc
+    return matplotlib
+
+
+def _style():
+    """The figures' rc settings, for the block that draws and writes them."""
+    return require_matplotlib().rc_context(_STYLE)
+
+
+def new_figure(figsize, ncols: int = 1):
+    """A :class:`~matplotlib.figure.Figure` on its own Agg canvas, with ``ncols`` axes
+    (pyplot is not involved: the caller's backend and figure list are untouched)."""
+    require_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(1, ncols)
+
+
+def _finish(fig, path):
+    if path is not None:
+        fig.savefig(path, dpi=DPI)
+    return fig
 
 
 def _scale_label(scale: float) -> str:
@@ -39,13 +72,13 @@ def _scale_label(scale: float) -> str:
 
 
 def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s=None,
-                  zeta_scale=1.0, length_unit="mm", title="", paper_points=None) -> Path:
+                  zeta_scale=1.0, length_unit="mm", title="", paper_points=None):
     """ζ*(ρ) with the bisection points marked (Figures 8, 12).
 
     Parameters
     ----------
-    path : str or Path
-        Output PNG.
+    path : str or Path or None
+        The file to write (.png, .pdf, .svg); None writes nothing.
     rho, zeta : (k,) float
         The curve: radii (length units) and ζ* (for ‖u‖ = 1).
     bisection_rho, bisection_zeta : (l,) float
@@ -58,9 +91,9 @@ def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s
     paper_points : (rho, zeta) arrays, optional
         The paper's printed (ρ, ζ*) values, drawn as open circles.
     """
-    path = Path(path)
-    with plt.rc_context(_STYLE):
-        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    path = None if path is None else Path(path)
+    with _style():
+        fig, ax = new_figure((6.0, 4.0))
         ax.plot(rho, np.asarray(zeta) / zeta_scale, "-", color="C0", lw=1.6,
                 label=r"$\zeta^*(\rho)$, Algorithm 1 ($\kappa = 1$)")
         if len(bisection_rho):
@@ -78,13 +111,12 @@ def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s
         if title:
             ax.set_title(title)
         ax.legend(loc="upper left", fontsize=8)
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+        _finish(fig, path)
+    return fig
 
 
 def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"),
-                    length_unit="mm", title="", rho_marks=()) -> Path:
+                    length_unit="mm", title="", rho_marks=()):
     """The trajectory of a contact's worst placement r_i*(ρ) (Figure 9).
 
     Parameters
@@ -101,13 +133,13 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
     rho_marks : sequence of float
         Radii whose ball boundary is drawn as a dashed circle.
     """
-    path = Path(path)
+    path = None if path is None else Path(path)
     rho = np.asarray(rho, float)
     P = np.asarray(points, float)
     c = np.asarray(center, float)
     a, b = coords
-    with plt.rc_context(_STYLE):
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    with _style():
+        fig, (ax1, ax2) = new_figure((10.0, 4.2), 2)
         sc = ax1.scatter(P[:, a], P[:, b], c=rho, cmap="viridis", s=14, zorder=3)
         ax1.plot(P[:, a], P[:, b], "-", color="0.5", lw=0.8, zorder=2)
         ax1.plot([c[a]], [c[b]], "k*", ms=10, label=r"planned point $r_{01}$", zorder=4)
@@ -132,14 +164,13 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
         ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8)
         if title:
             fig.suptitle(title, y=1.03)
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+        _finish(fig, path)
+    return fig
 
 
 def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical=None,
                    length_unit="mm", title="", log_x=False, paper_limit=None,
-                   paper_critical=None) -> Path:
+                   paper_critical=None):
     """ρ^S versus κ (Algorithm 3; Figures 10, 13).
 
     Parameters
@@ -157,11 +188,11 @@ def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical
     paper_critical : float, optional
         The paper's printed κ at which ρ^S reaches 0, marked beside ours.
     """
-    path = Path(path)
+    path = None if path is None else Path(path)
     k = np.asarray(kappa, float)
     r = np.asarray(rho_s, float)
-    with plt.rc_context(_STYLE):
-        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    with _style():
+        fig, ax = new_figure((6.0, 4.0))
         ax.plot(k, r, "o-", color="C0", ms=4, lw=1.5, zorder=3, label=r"$\rho^S(\kappa)$, Algorithm 3")
         if paper_limit is not None:
             ax.axhline(paper_limit, color="0.55", ls="-", lw=5.0, alpha=0.35, zorder=2,
@@ -182,9 +213,8 @@ def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical
         if title:
             ax.set_title(title)
         ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+        _finish(fig, path)
+    return fig
 
 
 def _kappa_axis(k_fin, k_all):
@@ -193,12 +223,12 @@ def _kappa_axis(k_fin, k_all):
 
 
 def plot_tolerance(path, rho, zeta, iterations, *, rho1, rho2, rho_s, length_unit="length units",
-                   title="", kappa=1.0, zero_band=0.0) -> Path:
+                   title="", kappa=1.0, zero_band=0.0):
     """ζ*(ρ) as Algorithm 2 saw it, with its loops and final bracket.
 
     Parameters
     ----------
-    path : str or Path
+    path : str or Path or None
         Output file (.png, .pdf or .svg).
     rho, zeta : (k,) float
         Every radius Algorithm 2 evaluated (ρ = 0 and ρ^U included) and ζ*
@@ -210,11 +240,11 @@ def plot_tolerance(path, rho, zeta, iterations, *, rho1, rho2, rho_s, length_uni
     zero_band : float
         A loop moved ρ1 when ζ* < −zero_band (Algorithm 2's test), else ρ2.
     """
-    path = Path(path)
+    path = None if path is None else Path(path)
     rho = np.asarray(rho, float)
     zeta = np.asarray(zeta, float)
-    with plt.rc_context(_STYLE):
-        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    with _style():
+        fig, ax = new_figure((6.0, 4.0))
         ax.plot(rho, zeta, "-", color="0.6", lw=1.0, zorder=1,
                 label=r"$\zeta^*(\rho)$ at the radii evaluated (Algorithm 1)")
         fc = np.array([it["zeta_star"] < -zero_band for it in iterations], bool)
@@ -243,13 +273,12 @@ def plot_tolerance(path, rho, zeta, iterations, *, rho1, rho2, rho_s, length_uni
         ax.set_title(f"{title}: Algorithm 2 ($\\kappa = {kap}$)" if title else
                      f"Algorithm 2 ($\\kappa = {kap}$)")
         ax.legend(loc="best", fontsize=7)
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+        _finish(fig, path)
+    return fig
 
 
 def plot_curve(path, kappa, rho_s, *, critical=None, critical_beyond=None,
-               length_unit="length units", title="") -> Path:
+               length_unit="length units", title=""):
     """ρ^S(κ) with the frictionless (form-closure) limit and κ_crit (Algorithm 3).
 
     Parameters
@@ -261,13 +290,13 @@ def plot_curve(path, kappa, rho_s, *, critical=None, critical_beyond=None,
     critical_beyond : float, optional
         When κ_crit lies beyond what the solver resolves: the bound κ_crit > this.
     """
-    path = Path(path)
+    path = None if path is None else Path(path)
     k = np.asarray(kappa, float)
     r = np.asarray(rho_s, float)
     fin = np.isfinite(k)
     lim = r[~fin][0] if (~fin).any() else None
-    with plt.rc_context(_STYLE):
-        fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    with _style():
+        fig, ax = new_figure((6.0, 4.0))
         if fin.any():
             ax.plot(k[fin], r[fin], "o-", color="C0", ms=4, lw=1.5, zorder=3,
                     label=r"$\rho^S(\kappa)$, Algorithm 3")
@@ -285,9 +314,8 @@ def plot_curve(path, kappa, rho_s, *, critical=None, critical_beyond=None,
         _ylim_from_zero(ax, r)
         ax.set_title(f"{title}: $\\rho^S$ - $\\kappa$ curve" if title else r"$\rho^S$ - $\kappa$ curve")
         ax.legend(loc="best", fontsize=7)
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+        _finish(fig, path)
+    return fig
 
 
 def _limit_line(ax, value, label, **kw):

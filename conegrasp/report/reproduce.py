@@ -259,20 +259,21 @@ def _figures(out: Path, res: dict) -> dict:
         z = [p["zeta_star"] for p in r["curve"]]
         its = r["alg2"]["iterations"]
         paper_pts = ([row[3] for row in paper_rows], [row[4] * pscale for row in paper_rows])
-        figs[fig] = str(plot.plot_zeta_rho(out / fig, rho, z, bisection_rho=[i["rho"] for i in its],
-                                           bisection_zeta=[i["zeta_star"] for i in its],
-                                           rho_s=r["alg2"]["rho_s"], zeta_scale=cfg["zeta_scale"],
-                                           length_unit=cfg["unit"], title=title,
-                                           paper_points=paper_pts))
+        plot.plot_zeta_rho(out / fig, rho, z, bisection_rho=[i["rho"] for i in its],
+                           bisection_zeta=[i["zeta_star"] for i in its],
+                           rho_s=r["alg2"]["rho_s"], zeta_scale=cfg["zeta_scale"],
+                           length_unit=cfg["unit"], title=title, paper_points=paper_pts)
+        figs[fig] = str(out / fig)
     w = res["wedge"]
     i = CONFIG["wedge"]["trajectory_contact"]
     rho = np.array([p["rho"] for p in w["curve"]])
     P = np.array([p["placement"][i] for p in w["curve"]])
     c = np.array(example("wedge").grasp.contacts[i].position)
-    figs["fig09_wedge_r1_trajectory.png"] = str(plot.plot_trajectory(
+    plot.plot_trajectory(
         out / "fig09_wedge_r1_trajectory.png", rho, P, c, coords=(1, 2), names=("y", "z"),
         title="Example 1 (wedge): Figure 9, trajectory of $r_1^*$ (face $x = -25$)",
-        rho_marks=[1.0, 2.0, 3.0, 4.0], length_unit=CONFIG["wedge"]["unit"]))
+        rho_marks=[1.0, 2.0, 3.0, 4.0], length_unit=CONFIG["wedge"]["unit"])
+    figs["fig09_wedge_r1_trajectory.png"] = str(out / "fig09_wedge_r1_trajectory.png")
     for name, fig, title in (("wedge", "fig10_wedge_rho_kappa.png", "Example 1 (wedge): Figure 10"),
                              ("pipe", "fig13_pipe_rho_kappa.png", "Example 2 (pipe): Figure 13")):
         r = res[name]
@@ -280,7 +281,8 @@ def _figures(out: Path, res: dict) -> dict:
         inf = [p for p in r["alg3"] if math.isinf(p["kappa"])]
         show = fin if name == "wedge" else [p for p in fin if p["kappa"] <= 15.0]
         lim = inf[0]["rho_s"] if inf else None
-        figs[fig] = str(plot.plot_rho_kappa(
+        figs[fig] = str(out / fig)
+        plot.plot_rho_kappa(
             out / fig, [p["kappa"] for p in show], [p["rho_s"] for p in show],
             limit=lim, limit_label=(None if lim is None else
                                     f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f} "
@@ -288,7 +290,7 @@ def _figures(out: Path, res: dict) -> dict:
             critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
             log_x=(name == "wedge"),
             paper_limit=paper.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
-            paper_critical=paper.PIPE["kappa_zero"]["value"] if name == "pipe" else None))
+            paper_critical=paper.PIPE["kappa_zero"]["value"] if name == "pipe" else None)
     return figs
 
 

@@ -24,8 +24,9 @@ tested:
      the object would escape; d_n = n·(v + ω × r) ≥ 0 separates) is drawn as
      an arrow at r*_i.
 
-2. A renderer writes it: :func:`render_matplotlib` (``.png``, ``.pdf``,
-   ``.svg``; Agg backend, no display needed; each contact's artists are drawn
+2. A renderer draws or writes it: :func:`figure` (a matplotlib Figure on its own Agg
+   canvas: no pyplot, the caller's backend untouched), :func:`render_matplotlib` (``.png``,
+   ``.pdf``, ``.svg``; no display needed; each contact's artists are drawn
    in front of the semi-transparent object when the contact is seen from the
    camera and behind it when it is not, see :func:`contact_visibility`) or
    :func:`render_trimesh`
@@ -33,7 +34,7 @@ tested:
    ``nominal_C1``, ``placed_C1``, ``displacement_C1``, ``cone_C1``,
    ``velocity_C1``, ``screw_axis`` … — and ``.ply``, one coloured mesh).
 
-:func:`show` does both after running Algorithm 1.
+:func:`show` runs Algorithm 1 and returns the figure (or scene), written when given a path.
 """
 
 from __future__ import annotations
@@ -576,7 +577,8 @@ def contact_visibility(view: GraspView, elev: float | None = None, azim: float |
 
 def draw_matplotlib(view: GraspView, *, elev: float | None = None, azim: float | None = None,
                     size=(7.0, 6.0)):
-    """Draw the view on a new matplotlib figure (Agg); returns ``(fig, ax, visibility)``.
+    """Draw the view on a new matplotlib figure (its own Agg canvas, no pyplot); returns
+    ``(fig, ax, visibility)``.
 
     ``visibility`` is ``{"nominal": (m,) bool, "placed": (m,) bool}`` from
     :func:`contact_visibility` for the axes' own camera. Every contact artist
@@ -589,10 +591,9 @@ def draw_matplotlib(view: GraspView, *, elev: float | None = None, azim: float |
     markers, velocities and labels r*'s, and a displacement arrow is in front
     when either end is.
     """
-    import matplotlib
+    from .plots import new_figure, require_matplotlib  # own Agg canvas: no pyplot, no backend change
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    require_matplotlib()
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
@@ -600,7 +601,8 @@ def draw_matplotlib(view: GraspView, *, elev: float | None = None, azim: float |
     elev = DEFAULT_VIEW[0] if elev is None else elev
     azim = DEFAULT_VIEW[1] if azim is None else azim
     L = view.length
-    fig = plt.figure(figsize=size)
+    fig, first = new_figure(size)
+    first.remove()  # the 3D axes below replaces it
     # matplotlib sorts 3D artists by their mean depth, which puts a small marker wherever the
     # average of a large surface falls; the order is set here instead, from what the camera sees
     ax = fig.add_subplot(projection="3d", computed_zorder=False)
@@ -691,26 +693,30 @@ def draw_matplotlib(view: GraspView, *, elev: float | None = None, azim: float |
     return fig, ax, seen
 
 
-def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
-                      azim: float | None = None, dpi: int = 200, size=(7.0, 6.0)) -> Path:
-    """Write the view as PNG, PDF or SVG (by suffix) with matplotlib's Agg backend.
-
-    Contacts the camera does not see are drawn behind the semi-transparent
-    object (:func:`draw_matplotlib`).
-    """
+def figure(view: GraspView, *, elev: float | None = None, azim: float | None = None,
+           size=(7.0, 6.0)):
+    """The view as a :class:`matplotlib.figure.Figure` (a notebook displays it; nothing is
+    written). Contacts the camera does not see are drawn behind the semi-transparent object
+    (:func:`draw_matplotlib`)."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    with matplotlib.rc_context(_RC):
+        fig, _, _ = draw_matplotlib(view, elev=elev, azim=azim, size=size)
+    return fig
+
+
+_RC = {"font.size": 9, "savefig.bbox": "tight", "svg.fonttype": "none", "pdf.fonttype": 42}
+
+
+def render_matplotlib(view: GraspView, path, *, elev: float | None = None,
+                      azim: float | None = None, dpi: int = 200, size=(7.0, 6.0)) -> Path:
+    """Write the view as PNG, PDF or SVG (by suffix) on an Agg canvas (:func:`figure`)."""
+    import matplotlib
 
     path = Path(path)
-    with plt.rc_context({"font.size": 9, "savefig.bbox": "tight", "svg.fonttype": "none",
-                         "pdf.fonttype": 42}):
+    with matplotlib.rc_context(_RC):
         fig, _, _ = draw_matplotlib(view, elev=elev, azim=azim, size=size)
-        try:
-            fig.savefig(path, dpi=dpi)
-        finally:
-            plt.close(fig)
+        fig.savefig(path, dpi=dpi)
     return path
 
 
@@ -827,29 +833,47 @@ def render(view: GraspView, path, *, elev=None, azim=None, dpi: int = 200) -> Pa
     return render_trimesh(view, path)
 
 
-def show(problem, path, *, rho: float = 0.0, kappa: float = 1.0, method: str = "decoupled",
+def show(problem, path=None, *, rho: float = 0.0, kappa: float = 1.0, method: str = "decoupled",
          rng=0, n_starts=None, view=None, dpi: int = 200):
-    """Run Algorithm 1 at (κ, ρ) and write the view of its answer to ``path``.
+    """Run Algorithm 1 at (κ, ρ) and draw its answer, as ``conegrasp show`` does.
 
     Parameters
     ----------
     problem : UncertainGrasp
-    path : str or Path
-        ``.png``, ``.pdf``, ``.svg``, ``.glb`` or ``.ply``.
+    path : str or Path, optional
+        ``.png``, ``.pdf`` or ``.svg`` (the figure, written), ``.glb`` or ``.ply`` (a 3D
+        scene, written); None writes nothing.
     view : (float, float), optional
-        Camera elevation and azimuth in degrees (image formats only).
+        Camera elevation and azimuth in degrees (figures only).
 
     Returns
     -------
-    (Path, Problem1Result)
+    matplotlib.figure.Figure or trimesh.Scene
+        The figure (a notebook displays it), or for ``.glb``/``.ply`` the scene written. The
+        Algorithm-1 answer drawn is its ``result`` attribute (a :class:`Problem1Result`).
     """
     from ..problem1 import solve_problem1
 
-    suffix = Path(path).suffix.lower()
-    if suffix not in FORMATS:
+    suffix = None if path is None else Path(path).suffix.lower()
+    if suffix is not None and suffix not in FORMATS:
         raise InputError("out", f"unknown format {suffix or '(none)'!r} "
                          f"(use one of {', '.join(FORMATS)})")
     res = solve_problem1(problem, kappa, rho, method=method, rng=rng, n_starts=n_starts)
     gv = build_view(problem, res)
-    elev, azim = (None, None) if view is None else view
-    return render(gv, path, elev=elev, azim=azim, dpi=dpi), res
+    if suffix is not None and FORMATS[suffix] != "matplotlib":
+        import trimesh
+
+        render_trimesh(gv, path)
+        out = trimesh.Scene()
+        for name, m in scene_nodes(gv):
+            out.add_geometry(m, node_name=name, geom_name=name)
+    else:
+        elev, azim = (None, None) if view is None else view
+        out = figure(gv, elev=elev, azim=azim)
+        if path is not None:
+            import matplotlib
+
+            with matplotlib.rc_context(_RC):
+                out.savefig(Path(path), dpi=dpi)
+    out.result = res
+    return out
