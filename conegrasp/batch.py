@@ -87,7 +87,10 @@ from .errors import ConegraspError, InputError
 from .numerics import blas_threads
 
 SCORES = ("zeta0", "mu_min", "rho_s")
-"""Scores :func:`batch` can compute."""
+"""Scores :func:`batch` computes by default."""
+
+ALL_SCORES = SCORES + ("gravity",)
+"""Scores :func:`batch` can compute (``gravity``: :mod:`conegrasp.gravity`, on request)."""
 
 DEFAULT_RHO_START_REL = 0.01
 """First ρ^U of the growing Algorithm 2 (:func:`growing_problem2`): this fraction of
@@ -158,6 +161,10 @@ class ScoreOptions:
     normals: str = "faces"
     kappa: float = 1.0
     certify_time: float = 2.0
+    # the gravity score (conegrasp.gravity): newtons, kg, an object-frame direction or None
+    grip_force: float = 70.0
+    mass: float | None = None
+    gravity_direction: tuple | None = None
 
 
 @dataclass
@@ -388,7 +395,8 @@ def _empty_row(gid: int) -> dict:
             "time_zeta0": None, "time_mu_min": None, "time_rho_s": None,
             # unit-free columns (conegrasp.quality.batch_scores)
             "quality_normalized": None, "quality_length": None, "rho_s_rel": None,
-            "rank_score": None, "pad_contact_fraction": None, "pad_edge_contact": None}
+            "rank_score": None, "pad_contact_fraction": None, "pad_edge_contact": None,
+            "gravity": None, "gravity_direction": None, "time_gravity": None}
 
 
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
@@ -444,7 +452,8 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
 
 def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | None,
                   eps_rho: float | None, surface_error: str | None = None,
-                  mu_hint: float | None = None, rho_start: float | None = None) -> dict:
+                  mu_hint: float | None = None, rho_start: float | None = None,
+                  center=None) -> dict:
     """Fill the score columns of ``row`` for one :class:`UncertainGrasp`.
 
     ``surface_error`` (the mesh failed validation) makes ``rho_s`` an error
@@ -498,6 +507,14 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
                        rho_s_status=res.status, rho_s_evaluations=evals)
         row["time_rho_s"] = time.perf_counter() - t
+    if "gravity" in opts.scores:   # center: the object's centre of mass
+        from .gravity import STANDARD_GRAVITY, gravity_score
+
+        t = time.perf_counter()
+        dirs = None if opts.gravity_direction is None else np.array([opts.gravity_direction])
+        gr = gravity_score(g, center, opts.mass * STANDARD_GRAVITY, opts.grip_force, dirs)
+        row["gravity"], row["gravity_direction"] = float(gr.value), gr.direction.tolist()
+        row["time_gravity"] = time.perf_counter() - t
     from .quality import batch_scores   # quality_normalized, rho_s_rel, rank_score
 
     row.update(batch_scores(g, zeta="zeta0" in opts.scores, rho_s=row["rho_s"],
@@ -514,6 +531,10 @@ def _pose_task_rows(task: dict) -> list[dict]:
 
     opts: ScoreOptions = task["options"]
     obj = load_object(task["mesh_path"], task["mesh_scale"], opts.normals)
+    center = None
+    if "gravity" in opts.scores:
+        from .gravity import center_of_mass
+        center = center_of_mass(obj.mesh)
     gripper = opts.gripper
     ids, poses, widths = task["ids"], np.asarray(task["poses"], float), task["widths"]
     mu = task["mu"]
@@ -561,7 +582,7 @@ def _pose_task_rows(task: dict) -> list[dict]:
         hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
         score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps,
                       surface_error=obj.surface_error, mu_hint=hint,
-                      rho_start=DEFAULT_RHO_START_REL * obj.diag)
+                      rho_start=DEFAULT_RHO_START_REL * obj.diag, center=center)
 
     return _rows(ids, fill, task.get("row_errors"))
 
@@ -696,7 +717,8 @@ def _schema(labels: dict, kind: str, has_width: bool):
               ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64),
               ("quality_normalized", f64), ("quality_length", f64), ("rho_s_rel", f64),
               ("rank_score", f64), ("pad_contact_fraction", pa.list_(f64)),
-              ("pad_edge_contact", pa.list_(pa.bool_()))]
+              ("pad_edge_contact", pa.list_(pa.bool_())), ("gravity", f64),
+              ("gravity_direction", pa.list_(f64)), ("time_gravity", f64)]
     if kind == "poses":
         fields.append(("pose", pa.list_(f64)))
         if has_width:
@@ -1104,11 +1126,12 @@ def _parse_scores(scores) -> tuple:
         scores = [s.strip() for s in scores.split(",") if s.strip()]
     scores = tuple(scores)
     if not scores:
-        raise InputError("scores", f"give at least one of {', '.join(SCORES)}")
+        raise InputError("scores", f"give at least one of {', '.join(ALL_SCORES)}")
     for s in scores:
-        if s not in SCORES:
-            raise InputError("scores", f"unknown score {s!r} (expected some of {', '.join(SCORES)})")
-    return tuple(s for s in SCORES if s in scores)
+        if s not in ALL_SCORES:
+            raise InputError("scores", f"unknown score {s!r} (expected some of "
+                             f"{', '.join(ALL_SCORES)})")
+    return tuple(s for s in ALL_SCORES if s in scores)
 
 
 def _positive_or_none(v, name):
@@ -1140,7 +1163,8 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
           rho_upper=None, limit=None, sample=None, seed=0, workers=None, scheduler=None,
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
           progress=True, repair=False, retry_errors=False, allow_outside=False, wait=False,
-          certify_time=2.0) -> BatchResult:
+          certify_time=2.0, grip_force=70.0, mass=None, density=None,
+          gravity_direction=None) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
     Parameters
@@ -1185,6 +1209,11 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     wait : bool
         When another run holds ``out``'s lock, wait for it instead of refusing (the rows
         it wrote then count as done).
+    grip_force, mass, density, gravity_direction
+        The ``gravity`` score (:mod:`conegrasp.gravity`): the gripper's force per pad
+        (newtons, default the Franka hand's 70 N); the object's mass in kg (default the
+        dataset's ``object/mass``, else ``density`` (kg per cubic length unit) × the mesh's
+        volume); one load direction in the object frame (default: the worst).
 
     Returns
     -------
@@ -1233,8 +1262,12 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         mu_used = None
     from .validate import as_scalar
     certify_time = as_scalar(certify_time, "certify_time", minimum=0.0)
+    gravity = {}
+    if "gravity" in scores:
+        gravity = _gravity_options(ds, dataset, grip_force, mass, density, gravity_direction,
+                                   normals)
     opts = ScoreOptions(scores, ctype.value, mu, grip, eps_rho, rho_upper, normals,
-                        certify_time=certify_time)
+                        certify_time=certify_time, **gravity)
     idx = select(ds.n, limit, sample, seed)
     meta = {"dataset": str(Path(dataset).resolve()),
             "mesh": None if ds.mesh_path is None else str(Path(ds.mesh_path).resolve()),
@@ -1242,12 +1275,34 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
             "mu": mu_used, "gripper": asdict(grip), "eps_rho": eps_rho, "rho_upper": rho_upper,
             "normals": normals, "dataset_identity": _file_identity(ds.source),
             "mesh_identity": None if ds.mesh_path is None else _file_identity(ds.mesh_path)}
+    meta.update({k: list(v) if isinstance(v, tuple) else v   # only when gravity is asked
+                 for k, v in gravity.items()})
     store = ResultStore(out, meta, _schema(ds.labels, ds.kind, ds.widths is not None), wait=wait)
     try:
         return _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler,
                            progress, repair, retry_errors, t_start)
     finally:
         store.close()
+
+
+def _gravity_options(ds, dataset, grip_force, mass, density, direction, normals) -> dict:
+    """The gravity score's settings, checked once (one line naming the field)."""
+    from .gravity import _directions, check_grip_force, object_mass, read_dataset_mass
+
+    force = check_grip_force(grip_force)
+    if ds.kind != "poses":
+        raise InputError("scores", "gravity needs a pose dataset (an object mesh and its mass)")
+    obj = load_object(ds.mesh_path, ds.mesh_scale, normals)
+    m = object_mass(read_dataset_mass(dataset), mass, density, obj.mesh, Path(dataset).name)
+    if isinstance(direction, str):
+        try:
+            direction = [float(x) for x in direction.split(",")]
+        except ValueError:
+            raise InputError("gravity_direction", f"{direction!r}: give X,Y,Z") from None
+    if direction is not None and np.size(direction) != 3:
+        raise InputError("gravity_direction", "give three numbers X,Y,Z")
+    d = None if direction is None else tuple(_directions(direction)[0].tolist())
+    return {"grip_force": force, "mass": m, "gravity_direction": d}
 
 
 def _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler, progress,

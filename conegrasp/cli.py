@@ -565,7 +565,16 @@ def add_batch_arguments(sub) -> None:
                     "a rerun skips grasps already there")
     sp.add_argument("--mesh-root", default=None, help="directory of the dataset's relative mesh path")
     sp.add_argument("--mesh", default=None, help="object mesh (overrides the dataset's)")
-    sp.add_argument("--scores", default="zeta0,mu_min,rho_s", help="comma list of zeta0, mu_min, rho_s")
+    sp.add_argument("--scores", default="zeta0,mu_min,rho_s",
+                    help="comma list of zeta0, mu_min, rho_s, gravity")
+    sp.add_argument("--grip-force", type=_float("grip_force"), default=70.0,
+                    help="gravity: the gripper's force per pad, newtons (Franka hand: 70 N)")
+    sp.add_argument("--mass", type=_float("mass"), default=None,
+                    help="gravity: the object's mass, kg (default: the dataset's object/mass)")
+    sp.add_argument("--density", type=_float("density"), default=None,
+                    help="gravity: mass = density x mesh volume (kg per cubic length unit)")
+    sp.add_argument("--gravity-direction", default=None, metavar="X,Y,Z",
+                    help="gravity: one load direction in the object frame (default: the worst)")
     sp.add_argument("--eps-rho", type=_float("eps_rho"), default=None,
                     help="eps_rho of Algorithm 2, length units (default 1%% of the final rho^U)")
     sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
@@ -607,7 +616,8 @@ def cmd_batch(args) -> int:
                 scheduler=args.scheduler, gripper=args.gripper, contact=args.contact, mu=args.mu,
                 normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet,
                 repair=args.repair, retry_errors=args.retry_errors,
-                allow_outside=args.allow_outside, wait=args.wait)
+                allow_outside=args.allow_outside, wait=args.wait, grip_force=args.grip_force,
+                mass=args.mass, density=args.density, gravity_direction=args.gravity_direction)
     d = res.as_dict()
     if args.json:
         print(json.dumps(jsonable(d)))
