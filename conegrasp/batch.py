@@ -1287,22 +1287,14 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
 
 def _gravity_options(ds, dataset, grip_force, mass, density, direction, normals) -> dict:
     """The gravity score's settings, checked once (one line naming the field)."""
-    from .gravity import _directions, check_grip_force, object_mass, read_dataset_mass
+    from .gravity import check_grip_force, object_mass, parse_direction, read_dataset_mass
 
     force = check_grip_force(grip_force)
     if ds.kind != "poses":
         raise InputError("scores", "gravity needs a pose dataset (an object mesh and its mass)")
     obj = load_object(ds.mesh_path, ds.mesh_scale, normals)
     m = object_mass(read_dataset_mass(dataset), mass, density, obj.mesh, Path(dataset).name)
-    if isinstance(direction, str):
-        try:
-            direction = [float(x) for x in direction.split(",")]
-        except ValueError:
-            raise InputError("gravity_direction", f"{direction!r}: give X,Y,Z") from None
-    if direction is not None and np.size(direction) != 3:
-        raise InputError("gravity_direction", "give three numbers X,Y,Z")
-    d = None if direction is None else tuple(_directions(direction)[0].tolist())
-    return {"grip_force": force, "mass": m, "gravity_direction": d}
+    return {"grip_force": force, "mass": m, "gravity_direction": parse_direction(direction)}
 
 
 def _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler, progress,

@@ -85,7 +85,9 @@ class GravityResult:
     extra: dict = field(default_factory=dict)
 
 
-def _directions(directions) -> np.ndarray:
+def unit_directions(directions) -> np.ndarray:
+    """(k, 3) unit vectors from (k, 3) or (3,) directions; :class:`InputError` naming
+    ``gravity_direction`` for a zero or non-finite one."""
     D = np.asarray(directions, float).reshape(-1, 3)
     if len(D) == 0 or not np.all(np.isfinite(D)):
         raise InputError("gravity_direction", "must be finite (k, 3) directions")
@@ -123,7 +125,7 @@ def gravity_program(grasp, center, load_ratio: float, directions) -> dict:
     """
     from .solvers.clarabel_ import CSC, NonnegativeCone, SecondOrderCone, ZeroCone, zero_quadratic
 
-    D = _directions(directions)
+    D = unit_directions(directions)
     c = np.asarray(center, float).reshape(3)
     layout = layout_of(grasp)
     Gh = scaled_matrix(grasp, 1.0)
@@ -233,6 +235,20 @@ def gravity_score(grasp, center, weight: float, grip_force: float = DEFAULT_GRIP
         else:
             step *= 0.5
     return GravityResult(best, g, status, count)
+
+
+def parse_direction(direction) -> tuple | None:
+    """One load direction (``"X,Y,Z"`` or three numbers) as a unit 3-tuple, or None."""
+    if direction is None:
+        return None
+    if isinstance(direction, str):
+        try:
+            direction = [float(x) for x in direction.split(",")]
+        except ValueError:
+            raise InputError("gravity_direction", f"{direction!r}: give X,Y,Z") from None
+    if np.size(direction) != 3:
+        raise InputError("gravity_direction", "give three numbers X,Y,Z")
+    return tuple(unit_directions(direction)[0].tolist())
 
 
 def check_grip_force(grip_force) -> float:

@@ -59,6 +59,8 @@ LAYERS: dict[str, int] = {
     # 5 -- the certified fixed-contact oracle (and the quality built on it); the SCIP model
     #      of (40), which is posed over the regions of an uncertain grasp
     "conegrasp.oracle": 5, "conegrasp.quality": 5, "conegrasp.solvers.scip_": 5,
+    # (the weight a grasp holds with a force limit: an SOCP on the same cones)
+    "conegrasp.gravity": 5,
     # 6 -- Algorithm 1; proofs of force-closure over whole regions (the fixed-contact oracle
     #      at piece centres, the regions' pieces)
     "conegrasp.problem1": 6, "conegrasp.proof": 6,
