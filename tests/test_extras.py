@@ -102,3 +102,21 @@ def test_pyproject_extras_name_the_modules_the_code_asks_for():
     assert not core & set(OPTIONAL)
     assert extras["all"] == ["conegrasp[batch,global,view,jit]"]
     assert "conegrasp[all]" in extras["test"] and "pytest>=7" in extras["test"]
+
+
+@pytest.mark.slow
+def test_the_api_reference_builds_without_warnings(tmp_path):
+    """``python docs/api.py OUT`` (the [docs] extra): every public module gets a page and pdoc
+    warns about nothing (about 30 s)."""
+    pytest.importorskip("pdoc")
+    p = subprocess.run([sys.executable, str(REPO / "docs" / "api.py"), str(tmp_path / "api")],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "warning" not in p.stderr
+    pages = {str(f.relative_to(tmp_path / "api")) for f in (tmp_path / "api").rglob("*.html")}
+    for module in ("conegrasp.html", "conegrasp/oracle.html", "conegrasp/problem2.html",
+                   "conegrasp/surfaces/mesh/region.html", "conegrasp/report/view.html",
+                   "conegrasp/extras.html", "conegrasp/numerics.html"):
+        assert module in pages, module
+    text = (tmp_path / "api" / "conegrasp" / "problem2.html").read_text()
+    assert "solve_problem2" in text
