@@ -824,11 +824,14 @@ class DamagedPart(Exception):
         super().__init__(f"{self.path.name}: {reason}")
 
 
-def read_part(path):
+def read_part(path, columns=None):
     """One part file as a :class:`pyarrow.Table`, checked whole.
 
     The bytes must match the SHA-256 prefix in the name (older parts carry none), the
-    whole table must decode and hold the ``grasp`` and ``status`` columns.
+    table must decode and hold the ``grasp`` and ``status`` columns. ``columns`` (say
+    ``["grasp", "status"]``) decodes only those of a part whose name carries a checksum:
+    its bytes are the ones read back whole when it was written; an older part is decoded
+    whole all the same.
 
     Raises
     ------
@@ -844,13 +847,14 @@ def read_part(path):
     if not data:
         raise DamagedPart(path, "empty file")
     m = _PART_NAME.match(path.name)
-    if m and m.group(1) and hashlib.sha256(data).hexdigest()[:16] != m.group(1):
+    hashed = bool(m and m.group(1))
+    if hashed and hashlib.sha256(data).hexdigest()[:16] != m.group(1):
         raise DamagedPart(path, "its bytes do not match the checksum in its name "
                           "(truncated or changed after it was written)")
     try:
         import pyarrow as pa
 
-        table = pq.read_table(pa.BufferReader(data))
+        table = pq.read_table(pa.BufferReader(data), columns=columns if hashed else None)
     except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... on damaged files
         raise DamagedPart(path, f"does not decode ({_error_text(exc)})") from None
     if "grasp" not in table.column_names or "status" not in table.column_names:
@@ -858,13 +862,13 @@ def read_part(path):
     return table
 
 
-def _load_parts(directory):
+def _load_parts(directory, columns=None):
     """(tables by path, damaged parts, superseded paths) of a result directory; a part that
     a readable rewrite supersedes is left out of the tables."""
     tables, damaged = {}, []
     for f in sorted(Path(directory).glob("part-*.parquet")):
         try:
-            tables[f] = read_part(f)
+            tables[f] = read_part(f, columns)
         except DamagedPart as exc:
             damaged.append(exc)
     superseded = set()
@@ -953,7 +957,7 @@ class ResultStore:
         not done. A part left behind by an interrupted rewrite is removed. Grasps with rows
         in two parts are refused, or with ``repair`` kept in the first part only.
         """
-        tables, damaged, superseded = _load_parts(self.dir)
+        tables, damaged, superseded = _load_parts(self.dir, ["grasp", "status"])
         try:
             for f in superseded:   # the rewrite is in place: finish it
                 if f.exists():
@@ -974,7 +978,7 @@ class ResultStore:
                     raise InputError("out", f"grasp {dup[0]} has rows in {seen[dup[0]].name} and "
                                      f"{f.name}; rerun with --repair to keep one of them")
                 if dup:
-                    tables[f] = self._rewrite_without(f, t, set(dup))
+                    tables[f] = self._rewrite_without(f, set(dup))
                 for g in t.column("grasp").to_pylist():
                     seen.setdefault(g, f)
         except OSError as exc:
@@ -1001,15 +1005,17 @@ class ResultStore:
             if not err:
                 continue
             dropped += len(err)
-            self.tables[f] = self._rewrite_without(f, t, set(err))
+            self.tables[f] = self._rewrite_without(f, set(err))
             if self.tables[f] is None:
                 del self.tables[f]
         return dropped
 
-    def _rewrite_without(self, path: Path, table, ids: set):
-        """``table`` (the part at ``path``) without the rows of ``ids``; None when none is left."""
+    def _rewrite_without(self, path: Path, ids: set):
+        """The part at ``path`` rewritten without the rows of ``ids`` (its grasp and status
+        columns returned; None when no row is left)."""
         import pyarrow as pa
 
+        table = read_part(path)
         keep = pa.array([g not in ids for g in table.column("grasp").to_pylist()])
         rest = table.filter(keep)
         new = None
@@ -1021,7 +1027,7 @@ class ResultStore:
             path.unlink()
         except OSError as exc:
             raise InputError("out", f"cannot remove {path.name}: {_os_reason(exc)}") from None
-        return None if new is None else read_part(new)
+        return None if new is None else read_part(new, ["grasp", "status"])
 
     def write(self, rows: list[dict]) -> Path:
         """Write one chunk's rows atomically (temporary file, read back whole, then rename)."""
