@@ -468,3 +468,47 @@ def test_wait_takes_the_lock_once_it_is_released(box, capsys):
         holder.stdout.close()
     assert f"waiting for the lock {out / LOCK_FILE}" in capsys.readouterr().err
     assert _grasps(out) == [r["grasp"] for r in before]
+
+
+def _private_tmpfs_works(tmp_path) -> bool:
+    """Whether this machine lets a process mount a tmpfs in its own user and mount namespace."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        return False
+    probe = tmp_path / "probe"
+    probe.mkdir()
+    r = subprocess.run(["unshare", "-rm", "sh", "-c", f"mount -t tmpfs -o size=64k tmpfs {probe}"],
+                       capture_output=True, timeout=30)
+    return r.returncode == 0
+
+
+@pytest.mark.parametrize("fs", ["read-only", "full"])
+def test_read_only_and_full_file_systems(tmp_path, fs):
+    """--out on a small tmpfs, read-only or filling up, in a private mount namespace."""
+    if not _private_tmpfs_works(tmp_path):
+        pytest.skip("no private tmpfs mounts here (unshare -rm)")
+    h5 = write_box(tmp_path)
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    opts = "mount -o remount,ro {m} && " if fs == "read-only" else ""
+    script = (f"mount -t tmpfs -o size=80k tmpfs {mnt} && {opts.format(m=mnt)}"
+              f"{sys.executable} -m conegrasp batch {h5} --out {mnt}/o --mesh-root {tmp_path} "
+              f"--workers 0 --scores zeta0 --quiet --chunk-size 1; echo rc=$? >&2; "
+              f"{sys.executable} -c \"import conegrasp as cg, sys; "
+              f"ids = cg.read_results('{mnt}/o').column('grasp').to_pylist(); "
+              f"print(len(ids), len(set(ids)))\" 2>/dev/null; ls -a {mnt}/o 2>/dev/null")
+    run = subprocess.run(["unshare", "-rm", "sh", "-c", script], env=ENV, capture_output=True,
+                         text=True, timeout=300)
+    err = [ln for ln in run.stderr.splitlines() if ln.strip()]
+    assert err[-1] == "rc=2", run.stderr
+    line = _one_error_line("\n".join(err[:-1]))
+    if fs == "read-only":
+        assert line == f"conegrasp: error: out: cannot create {mnt}/o: Read-only file system"
+        return
+    assert line.startswith(f"conegrasp: error: out: cannot write a part file in {mnt}/o: ")
+    assert "No space left on device" in line and "rows written before are kept" in line
+    out_lines = run.stdout.split()
+    n, distinct = int(out_lines[0]), int(out_lines[1])
+    assert 1 <= n < 17 and n == distinct           # the finished rows survive, once each
+    assert LOCK_FILE not in out_lines and not any(x.endswith(".tmp") for x in out_lines)
