@@ -45,7 +45,6 @@ Mesh paths
 from __future__ import annotations
 
 import csv
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -429,7 +428,7 @@ def read_csv(path) -> Dataset:
 
 def read_jsonl(path) -> Dataset:
     """Read a JSONL list of grasp specs (see the module docstring)."""
-    from .io import _json_pairs, _parse_int
+    from .io import parse_text
 
     path = Path(path).resolve()
     try:
@@ -444,8 +443,7 @@ def read_jsonl(path) -> Dataset:
         where = f"{path.name} line {k + 1}"
         d, lab = None, None
         try:   # the grasp-file reader's rules: no key twice, huge integers kept finite-checked
-            d = json.loads(s, object_pairs_hook=_json_pairs, parse_int=_parse_int,
-                           parse_constant=float)
+            d = parse_text(s, ".json", where)
             if not isinstance(d, dict):
                 raise InputError("dataset", f"{where}: must be a JSON object (a grasp spec)")
             lab = d.pop("label", None)
@@ -453,15 +451,10 @@ def read_jsonl(path) -> Dataset:
                                     or not math.isfinite(lab)):
                 lab = None
                 raise InputError("label", f"{where}: must be a finite number")
-        except json.JSONDecodeError as exc:
-            row_errors[len(specs)] = f"dataset: {where}: malformed JSON: {exc.msg}"
-            d = None
-        except RecursionError:
-            row_errors[len(specs)] = f"dataset: {where}: nested too deeply"
-            d = None
-        except InputError as exc:
-            row_errors[len(specs)] = (str(exc) if exc.field in ("dataset", "label")
-                                      else f"{exc.field}: {where}: {exc.reason}")
+        except InputError as exc:   # malformed (field "spec"), a key twice, a bad label
+            row_errors[len(specs)] = (
+                f"dataset: {exc.reason}" if exc.field == "spec" else str(exc)
+                if exc.field in ("dataset", "label") else f"{exc.field}: {where}: {exc.reason}")
             d = None
         labels.append(math.nan if lab is None else float(lab))
         specs.append(d)
