@@ -559,7 +559,8 @@ def text_curve(d) -> str:
 def add_batch_arguments(sub) -> None:
     """The ``batch`` subcommand's options."""
     sp = sub.add_parser("batch", help="score a grasp dataset (ACRONYM .h5, .npz/.csv poses, "
-                        ".jsonl specs) into a Parquet directory, on a Dask cluster")
+                        ".jsonl specs) into a Parquet directory, on a Dask cluster",
+                        formatter_class=_HelpFormatter)
     sp.add_argument("dataset", help="ACRONYM .h5, .npz or .csv poses, or .jsonl grasp specs")
     sp.add_argument("--out", required=True, help="result directory (e.g. results.parquet); "
                     "a rerun skips grasps already there")
@@ -592,7 +593,8 @@ def add_batch_arguments(sub) -> None:
     sp.add_argument("--contact", default="SFCe", help="contact model of the pads: SFCe or PCwF")
     sp.add_argument("--mu", type=_float("mu"), default=None, help="friction (default: the dataset's)")
     sp.add_argument("--normals", choices=("faces", "smooth"), default="faces", help="mesh normals")
-    sp.add_argument("--chunk-size", type=int, default=None, help="grasps per task")
+    sp.add_argument("--chunk-size", type=int, default=None,
+                    help="grasps per task (default 4 with rho_s, 64 without)")
     sp.add_argument("--repair", action="store_true",
                     help="set damaged part files of an earlier run aside and rescore their grasps")
     sp.add_argument("--retry-errors", action="store_true",
@@ -686,7 +688,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             sp.add_argument("--kappa", type=_float("kappa"), default=1.0,
                             help="friction reduction rate kappa >= 1 (inf: frictionless)")
         sp.add_argument("--json", action="store_true",
-                        help="print JSON on stdout (one object per line with several SPECs)")
+                        help="print JSON on stdout (one object per line with several SPECs)"
+                        if many else "print JSON on stdout (the check object with 'out', the "
+                        "file written)")
         sp.add_argument("--seed", type=_int("seed", 0), default=0,
                         help="seed of the random starts (an integer >= 0)")
 

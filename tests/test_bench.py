@@ -81,3 +81,17 @@ def test_paper_slsqp_baseline_finds_the_worst_placement_and_is_reported():
              "paper_time_s": 1.0, "baseline": True}]
     text = render({"machine": "m", "load": "0", "algorithm1": rows})
     assert "decoupled is 120x faster than the baseline (target >= 100x)" in text
+
+
+def test_bench_reports_progress_per_case_on_stderr(capsys):
+    assert main(["--only", "oracle", "algorithm2", "--repeats", "1", "--qhull-repeats", "1",
+                 "--edges", "4", "--roots", "secant", "--json"]) == 0
+    cap = capsys.readouterr()
+    lines = [l for l in cap.err.splitlines() if l.startswith("[bench ")]
+    # 2 grasps x (verdict, zeta*, qhull) + one Algorithm-2 root
+    assert len(lines) == 7, cap.err
+    assert any("(c) Algorithm 2 (secant" in l for l in lines)
+    json.loads(cap.out)  # stdout stays the report alone
+    assert main(["--only", "oracle", "--repeats", "1", "--qhull-repeats", "1", "--edges", "4",
+                 "--quiet"]) == 0
+    assert "[bench " not in capsys.readouterr().err

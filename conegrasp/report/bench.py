@@ -59,6 +59,15 @@ PAPER_R_RHO4 = np.array(paper.WEDGE["r_star_rho4_corrected"]["value"])
 #: CPU seconds of this process per timed section (median), filled by :func:`_timed`
 _LAST_CPU: list = [math.nan]
 
+#: progress lines on stderr, one per case (``--quiet`` turns them off; set by :func:`run`)
+_PROGRESS: list = [False]
+
+
+def _say(msg: str) -> None:
+    """One progress line on stderr (the results go to stdout at the end)."""
+    if _PROGRESS[0]:
+        print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
 
 
 def blas_thread_counts() -> dict[str, int]:
@@ -94,12 +103,14 @@ def bench_oracle(repeats: int = 50, qhull_repeats: int = 5, edges: int = 16) -> 
     rows = []
     for name, g in grasps.items():
         for label, value in (("oracle verdict", False), ("oracle zeta*", True)):
+            _say(f"(a) {label}, {name}: {repeats} repeats")
             o = Oracle(value=value)
             r, med, best = _timed(lambda: o.test(g), repeats, warmup=5)
             rows.append({"grasp": name, "method": label, "median_ms": 1e3 * med,
                          "min_ms": 1e3 * best, "cpu_ms": 1e3 * _LAST_CPU[0], "force_closure": r.force_closure,
                          "zeta_star": r.zeta_star, "zeta_lower": r.zeta_lower,
                          "zeta_upper": r.zeta_upper, "verified": r.verify().ok})
+        _say(f"(a) qhull Ferrari-Canny ({edges}-edge cones), {name}: {qhull_repeats} repeats")
         b, med, best = _timed(lambda: ferrari_canny_bracket(g, 1.0, edges), qhull_repeats, warmup=1)
         rows.append({"grasp": name, "method": f"qhull FC {edges}-edge", "median_ms": 1e3 * med,
                      "min_ms": 1e3 * best, "cpu_ms": 1e3 * _LAST_CPU[0], "force_closure": b.force_closure,
@@ -145,6 +156,8 @@ def bench_algorithm1(methods=("decoupled", "nlp", "paper-slsqp"), repeats: int =
     rows = []
     for m in methods:
         if m == "paper-slsqp":
+            _say(f"(b) Algorithm 1 at rho = {rho:g}, baseline paper-slsqp "
+                 f"({PAPER_SLSQP_STARTS} SLSQP starts, finite differences; the slowest case)")
             (u, ps, z), med, best = _timed(lambda: paper_slsqp(problem, 1.0, rho), 1, warmup=0)
             rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best,
                          "cpu_s": _LAST_CPU[0], "repeats": 1,
@@ -153,6 +166,7 @@ def bench_algorithm1(methods=("decoupled", "nlp", "paper-slsqp"), repeats: int =
                          "paper_time_s": PAPER["alg1_time_rho4"], "baseline": True})
             continue
         reps = repeats if m != "nlp" else max(1, min(repeats, 1))
+        _say(f"(b) Algorithm 1 at rho = {rho:g}, method {m}: {reps} repeat(s)")
         r, med, best = _timed(lambda: solve_problem1(problem, 1.0, rho, method=m, rng=0),
                               reps, warmup=1 if m != "nlp" else 0)
         rows.append({"method": m, "rho": rho, "median_s": med, "min_s": best,
@@ -171,6 +185,7 @@ def bench_algorithm2(roots=("bisection", "secant"), repeats: int = 1,
     problem = wedge_problem()
     rows = []
     for root in roots:
+        _say(f"(c) Algorithm 2 ({root}, rho^U = 4, eps = 1e-4): {repeats} repeat(s)")
         r, med, best = _timed(lambda: solve_problem2(problem, 1.0, 4.0, 1e-4, method=method,
                                                      root=root, rng=0),
                               repeats, warmup=1 if repeats > 1 else 0)
@@ -257,6 +272,7 @@ def render(report: dict) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``conegrasp bench`` (shared by :func:`main` and the CLI)."""
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--repeats", type=int, default=50, help="oracle repeats (median)")
     p.add_argument("--qhull-repeats", type=int, default=5, help="qhull Ferrari-Canny repeats (median)")
     p.add_argument("--edges", type=int, default=16, help="edges of the linearized cones")
@@ -291,6 +307,7 @@ def _load() -> str:
 def run(args) -> dict:
     """Run the selected sections; return the report dict."""
     sections = set(args.only or ["oracle", "algorithm1", "algorithm2"])
+    _PROGRESS[0] = not getattr(args, "quiet", False)
     before = blas_thread_counts()
     with blas_threads(args.blas_threads if args.blas_threads > 0 else None):
         after = blas_thread_counts()

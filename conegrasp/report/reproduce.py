@@ -368,7 +368,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2 on 2+ cores)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     ap.add_argument("--render-only", action="store_true",
-                    help="redraw figures, tables and report from DIR/results.json")
+                    help="redraw the figures, tables and report from the results.json of a "
+                    "previous run in --out (no computation)")
 
 
 def run(args) -> int:

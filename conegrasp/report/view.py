@@ -372,7 +372,16 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
     scr = screw_of(u, center, L)
     vel = u[:3][None, :] + np.cross(u[3:][None, :], placed)
     verdict = result.verdict.upper()
-    cert = " (certified)" if getattr(result, "certified", False) else ""
+    # what the verdict rests on, in the words of `conegrasp check`'s text output
+    if getattr(result, "certified", False):
+        cert = " (certified)"
+    elif result.force_closure and float(result.rho) == 0.0 \
+            and getattr(getattr(result, "oracle", None), "forces", None) is not None:
+        cert = " (certified: fixed contacts at rho = 0)"
+    elif result.force_closure:
+        cert = " (no worse placement found; not a proof over the regions)"
+    else:
+        cert = ""
     t = title if title is not None else (f"{problem.name or 'grasp'}: {verdict}{cert}")
     def _len(x):  # a length, with round-off (below 1e-6 L) shown as 0
         return f"{0.0 if abs(x) < 1e-6 * L else x:.3g}"
