@@ -218,7 +218,7 @@ def test_a_second_writer_is_refused_naming_the_lock_and_its_pid(box, capsys):
 
 
 def test_two_concurrent_runs_never_duplicate_rows(tmp_path):
-    n = 40
+    n = 100   # the first run scores for several times the second's start-up
     poses = np.repeat(box_cases()[0][:2], n // 2, axis=0)
     h5 = write_box(tmp_path, poses=poses, labels=np.ones(n))
     out = tmp_path / "r"
