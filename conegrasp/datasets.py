@@ -36,8 +36,9 @@ Bad rows
     header, a missing array or a file that cannot be read refuses the dataset.
 
 Mesh paths
-    A dataset's own mesh path (``object/file``, the ``.npz``'s ``mesh``) must
-    stay inside the mesh root unless ``allow_outside`` is given; every path is
+    A dataset's own mesh path (``object/file``, the ``.npz``'s ``mesh``, a JSONL
+    spec's ``object.mesh``) must stay inside the mesh root (default: the dataset
+    file's directory) unless ``allow_outside`` is given; every path is
     made absolute here, so that workers started in other directories read the
     same files.
 """
@@ -140,7 +141,7 @@ def read_dataset(path, mesh_root=None, mesh=None, allow_outside: bool = False) -
     elif suffix == ".csv":
         ds = read_csv(p)
     elif suffix == ".jsonl":
-        return read_jsonl(p)
+        return read_jsonl(p, mesh_root, allow_outside)
     else:
         raise InputError("dataset", f"unknown dataset format {suffix!r} "
                          "(expected .h5/.hdf5 ACRONYM, .npz, .csv or .jsonl)")
@@ -426,11 +427,16 @@ def read_csv(path) -> Dataset:
                    row_errors)
 
 
-def read_jsonl(path) -> Dataset:
-    """Read a JSONL list of grasp specs (see the module docstring)."""
+def read_jsonl(path, mesh_root=None, allow_outside: bool = False) -> Dataset:
+    """Read a JSONL list of grasp specs (see the module docstring).
+
+    A spec's ``object.mesh`` (relative to the JSONL file) that leads outside ``mesh_root``
+    (default: the JSONL file's directory) makes its row an error unless ``allow_outside``.
+    """
     from .io import parse_text
 
     path = Path(path).resolve()
+    root = path.parent if mesh_root is None else Path(mesh_root).resolve()
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
@@ -451,6 +457,11 @@ def read_jsonl(path) -> Dataset:
                                     or not math.isfinite(lab)):
                 lab = None
                 raise InputError("label", f"{where}: must be a finite number")
+            obj = d.get("object")
+            if (not allow_outside and isinstance(obj, dict) and isinstance(obj.get("mesh"), str)
+                    and not (path.parent / obj["mesh"]).resolve().is_relative_to(root)):
+                raise InputError("object.mesh", f"{obj['mesh']!r} leads outside the mesh root "
+                                 f"{root} (give --allow-outside to follow it)")
         except InputError as exc:   # malformed (field "spec"), a key twice, a bad label
             row_errors[len(specs)] = (
                 f"dataset: {exc.reason}" if exc.field == "spec" else str(exc)

@@ -235,3 +235,14 @@ def test_mesh_that_is_a_directory_or_a_fifo(tmp_path):
 def test_select_refuses_a_negative_seed():
     with pytest.raises(InputError, match="seed: must be an integer >= 0"):
         select(10, sample=2, seed=-1)
+
+
+def test_jsonl_mesh_outside_the_root_is_an_error_row(tmp_path):
+    spec = {"contacts": [{"type": "PCwF", "position": [0, 0, 1], "normal": [0, 0, -1], "mu": 0.5}]}
+    lines = [dict(spec, object={"mesh": "meshes/box.obj"}), dict(spec, object={"mesh": "../x.obj"}),
+             dict(spec, object={"mesh": "/etc/passwd"})]
+    (tmp_path / "g.jsonl").write_text("".join(json.dumps(d) + "\n" for d in lines))
+    ds = read_dataset(tmp_path / "g.jsonl")
+    assert sorted(ds.row_errors) == [1, 2]
+    assert ds.row_errors[1].startswith("object.mesh: g.jsonl line 2: '../x.obj' leads outside")
+    assert not read_dataset(tmp_path / "g.jsonl", allow_outside=True).row_errors
