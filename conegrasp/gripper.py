@@ -285,7 +285,7 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
     tris = np.asarray(mesh.triangles, float)
     out_normals = np.asarray(mesh.face_normals, float)
     faces = np.asarray(mesh.faces, int)
-    tree = (np.asarray(mesh.vertices, float), faces[:, 0], faces[:, 1], faces[:, 2])
+    mesh_arrays = (np.asarray(mesh.vertices, float), faces[:, 0], faces[:, 1], faces[:, 2])
     a = float(gripper.pad_radius)
     delta = gripper.compliance * a
     out = []
@@ -294,7 +294,7 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
         pads, miss = [], None
         for j, side in enumerate(("+", "-")):
             pad = _close_pad(centres[k, j], dirs[k, j], e1, e2, 2.0 * h[k], grid, a, delta,
-                             tris, out_normals, tree)
+                             tris, out_normals, mesh_arrays)
             if isinstance(pad, str):
                 miss = f"finger {side} {pad}"
                 # a pad starting inside is the reason whichever finger it is
@@ -349,14 +349,14 @@ def _ray_hits(origins, d, tris):
     return np.where(hit, t, np.inf)
 
 
-def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach):
+def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach):
     if reach is not None:
         return "closes on nothing"
     far = span + float(np.linalg.norm(np.ptp(tris.reshape(-1, 3), axis=0)))
-    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, far)
+    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, far)
 
 
-def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach=None):
+def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach=None):
     """One pad's contact (position, inward normal, face, travel, fraction, edge, spread)
     or the reason it has none (``starts inside the object`` / ``closes on nothing``).
 
@@ -367,7 +367,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reac
     origins = c + grid[:, :1] * e1 + grid[:, 1:] * e2
     length = span if reach is None else reach
     # the triangles whose shadow on the pad plane meets the pad's square, within the travel
-    verts, f0, f1, f2 = tree
+    verts, f0, f1, f2 = mesh_arrays
     proj = (verts - c) @ np.column_stack([e1, e2, d])
     p0, p1, p2 = proj[f0], proj[f1], proj[f2]           # (F, 3) per corner of each face
     lo = np.minimum(np.minimum(p0, p1), p2)
@@ -376,7 +376,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reac
     cand = np.flatnonzero((lo[:, 0] <= r) & (hi[:, 0] >= -r) & (lo[:, 1] <= r)
                           & (hi[:, 1] >= -r) & (hi[:, 2] >= 0) & (lo[:, 2] <= length))
     if len(cand) == 0:
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach)
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach)
     t = _ray_hits(origins, d, tris[cand])
     front = (out_normals[cand] @ d) < 0             # the ray enters the object there
     t_front = np.where(front[None], t, np.inf)
@@ -387,7 +387,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reac
         return "starts inside the object"
     hit = first_front <= span
     if not hit.any():
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reach)
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach)
     face_of = cand[np.argmin(t_front, axis=1)]
     travel = np.where(hit, first_front, np.inf)
     j0 = int(np.argmin(travel))
@@ -399,9 +399,11 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, tree, reac
     tilt = float(np.linalg.norm(g))
     edge = False
     if tilt > PARALLEL_SIN and len(grid) > 1:
-        reach = grid @ np.array([g @ e1, g @ e2]) / tilt   # how far each ray sits along the tilt
+        along = grid @ np.array([g @ e1, g @ e2]) / tilt   # how far each ray sits along the tilt
         spacing = a / max(1.0, np.sqrt(len(grid) / np.pi))
-        edge = bool(reach[j0] < reach.max() - 0.5 * spacing)
+        # the face's plane is nearest at the pad's rim towards the tilt; a first touch short
+        # of that rim is where the face ends under the pad: a convex edge or vertex
+        edge = bool(along[j0] < along.max() - 0.5 * spacing)
     touched = hit & (travel <= tau + delta)
     if not edge:   # the face's plane under the pad: the pad conforms to the face it meets
         ltol = COPLANAR_TOL * max(a, 1e-300)
