@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from conegrasp.extras import EXTRAS
+from conegrasp.extras import EXTRAS, installed
 
 REPO = Path(__file__).resolve().parents[1]
 OPTIONAL = sorted({m for mods in EXTRAS.values() for m in mods})
@@ -66,6 +66,9 @@ def run_without(blocked, *args, cwd=REPO):
     (["matplotlib"], ["reproduce", "--out", "r"], "view", "reproduce"),
 ])
 def test_a_missing_extra_is_one_line_naming_it(blocked, args, extra, what, tmp_path):
+    others = [m for m in EXTRAS[extra] if m not in blocked and m not in ("h5py", "pandas")]
+    if what.startswith("batch on HDF5") and not all(installed(m) for m in others):
+        pytest.skip("the rest of [batch] is missing here: batch itself is named first")
     p = run_without(blocked, *args, cwd=tmp_path)
     assert p.returncode == 2, p.stderr
     assert p.stdout == ""

@@ -115,6 +115,7 @@ def test_read_only_install_caches_the_kernels_where_it_can_and_survives_a_damage
     """Package, home, NUMBA_CACHE_DIR and XDG_CACHE_HOME read-only: numba has no place
     (`cannot cache function ...: no locator available` before); the kernels are cached in the
     temporary directory, and a damaged cache there is rebuilt with a note."""
+    pytest.importorskip("numba")  # the [jit] extra
     home, tmp = tmp_path / "home", tmp_path / "tmp"
     tmp.mkdir()
     env = base_env(site, home, NUMBA_CACHE_DIR=tmp_path / "numba-ro",
@@ -140,6 +141,7 @@ def test_read_only_install_caches_the_kernels_where_it_can_and_survives_a_damage
 def test_nothing_writable_compiles_without_a_cache(site, tmp_path):
     """Home, package, NUMBA_CACHE_DIR, XDG_CACHE_HOME and the temporary directory read-only:
     the kernels compile per process (a note says so) and both grasps are answered."""
+    pytest.importorskip("numba")  # the [jit] extra
     home = tmp_path / "home"
     tmp = tmp_path / "tmp"
     env = base_env(site, home, NUMBA_CACHE_DIR=tmp_path / "nc", XDG_CACHE_HOME=home / ".cache",
