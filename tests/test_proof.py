@@ -100,10 +100,30 @@ def test_nguyen_applicability():
     assert not nguyen.applicable((T.SFCE,) * 3, (0.5,) * 3, (1.0,) * 3)
 
 
-def test_parametric_patches_unsupported_with_reason():
-    rp = prove_radius(cg.example("pipe"), 1.0, 1.8, time_limit=10)
+def test_pipe_patches_proven_below_the_witness():
+    # cylinders and a torus: cells of the parameters with rigorous chord and normal bounds
+    p = cg.example("pipe")
+    rp = prove_radius(p, 1.0, 1.88796, time_limit=25)
+    assert rp.verify()
+    assert 1.0 <= rp.rho_proven <= 1.888
+    assert no_witness_by_sampling(p, rp.rho_proven, n=200)
+
+
+def test_general_parametric_patch_unsupported_with_reason():
+    from conegrasp.surfaces.parametric.surface import ParametricSurface
+
+    def r(u, v):
+        return np.array([u, v, 0.01 * (u * u + v * v)])
+
+    S = ParametricSurface(r, lambda u, v: np.array([1.0, 0.0, 0.02 * u]),
+                          lambda u, v: np.array([0.0, 1.0, 0.02 * v]), ((-20, 20), (-20, 20)))
+    p0 = r(1.0, 2.0)
+    g = cg.Grasp((cg.Contact("SFCe", p0, S.closest(p0)[1], mu=0.5, mu_s=1.0),
+                  cg.Contact("SFCe", [0, 0, 40], [0, 0, -1], mu=0.5, mu_s=1.0)))
+    prob = cg.UncertainGrasp(g, (S, None))
+    rp = prove_radius(prob, 1.0, 1.5, time_limit=10)
     assert rp.rho_proven == 0.0
-    assert rp.status.startswith("unsupported") and "curved" in rp.status
+    assert rp.status.startswith("unsupported") and "curvature bound" in rp.status
 
 
 def test_rigid_motion_and_scale_keep_the_proven_radius():
@@ -147,7 +167,7 @@ def test_proven_radius_never_above_a_witness_on_faceted_cylinders(sections, offs
 def test_faceted_cone_rho_s_not_above_branching_witness():
     cone = trimesh.creation.cone(radius=30, height=60, sections=24)
     # two pads on opposite facets of the cone's side, a third of the way up
-    p = pinch(cone, [-20.0, 0.5, 20.0], [20.0, -0.5, 20.0])
+    p = pinch(cone, [-20.0, 0.5, 20.0], [20.0, -0.5, 20.0], mu=0.7)
     tol = cg.solve_problem2(p, rho_upper=min(8.0, p.rho_upper_regular()), eps_rho=0.02,
                             root="secant")
     certify_result(tol, p, time_limit=15)

@@ -49,7 +49,7 @@ from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from ..quality import normalization
 from . import affine, nguyen
-from .pieces import Piece, UnsupportedRegion, region_pieces, split
+from .pieces import PatchPiece, Piece, UnsupportedRegion, region_pieces, split
 
 log = logging.getLogger(__name__)
 
@@ -156,14 +156,29 @@ class RegionProof:
                 f"{self.products} products, {self.solves} SOCPs, time={self.time:.3g} s)")
 
 
-def _contact_data(problem, pieces, kappa, shift, L):
+def _contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):
+    """The affine program's view of a product of pieces, in the normalised frame."""
     mu, mu_s = problem.grasp.friction(kappa)
     out = []
     for p in pieces:
         c = problem.grasp.contacts[p.contact]
-        eta = 2.0 * math.sin(0.5 * p.normal_dev)
-        out.append(affine.ContactData(c.type, float(mu[p.contact]), float(mu_s[p.contact]) / L,
-                                      (p.center - shift) / L, p.normal, p.E, p.radius / L, eta))
+        m, ms = float(mu[p.contact]), float(mu_s[p.contact]) / L
+        ctr = (p.center - shift) / L
+        if isinstance(p, PatchPiece) and not turn_model:
+            # the normal's turn by the cone's shrink (first order, no linear model)
+            eta = 2.0 * math.sin(0.5 * p.normal_dev)
+            out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, p.qradius / L, eta,
+                                          M2=p.M2 * L, shrink=eta > 0))
+        elif isinstance(p, PatchPiece):
+            # scaled parameters q (length units): r = c + E q + e_r, R = I + [W q]× + Q
+            r = p.qradius / L
+            rho2 = 0.5 * p.normal_dev ** 2 + 0.5 * p.N2 * p.qradius ** 2
+            out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, r, 0.0,
+                                          W=p.W * L, rho2=rho2, M2=p.M2 * L))
+        else:
+            eta = 2.0 * math.sin(0.5 * p.normal_dev)
+            out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, p.radius / L, eta,
+                                          shrink=eta > 0))
     return out
 
 
@@ -222,8 +237,15 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         if use_nguyen and nguyen.proves(prod[0], prod[1], float(mu[0]), float(mu[1])):
             out.leaves.append(("nguyen", prod, (float(mu[0]), float(mu[1]))))
             continue
-        cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
+        curved = any(isinstance(p, PatchPiece) for p in prod)
+        cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L,
+                                                  turn_model=not curved))
         out.solves += len(cert.solutions)
+        if curved and not cert.proven:      # the other model of the normal's turn
+            cert2 = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
+            out.solves += len(cert2.solutions)
+            if cert2.proven or cert2.error < cert.error:
+                cert = cert2
         if cert.proven:
             out.leaves.append(("affine", cert))
             continue
@@ -231,7 +253,8 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         P = np.array([p.center for p in prod])
         N = np.array([p.normal for p in prod])
         res = oracle.test(g.placed(P, N, trusted=True), kappa)
-        if res.force_closure is False and res.verify().ok:
+        inside = all(getattr(p, "inside", True) for p in prod)
+        if res.force_closure is False and res.verify().ok and inside:
             disp = float(np.max(np.linalg.norm(P - r0, axis=1)))
             out.witness = Witness(P, N, res.twist, res, disp)
             out.status, out.reason = "not force-closure", "verified witness at a piece centre"

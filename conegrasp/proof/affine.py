@@ -21,11 +21,15 @@ with Ĝ_i = G_i(c_i) and F_i the force columns of B̄_i. So the resultant
                    + Σ_i [0; (E_i p_i) × F_i Σ_j K_ij p_j]                     (remainder)
 
 where ``[E_j]×`` takes each column e of E_j to the matrix f ↦ e × f. The first two lines
-are linear *equality* constraints on (x0, K); the remainder is bounded by
+are linear in (x0, K): the first is an equality, the second's residual (‖L_j‖_F s_j, zero when
+the policy cancels the first-order change exactly) joins the error bound; the remainder by
 Σ_i s_i Σ_j s_j ‖K^f_ij‖_F (K^f the force rows; F_i has orthonormal columns). A normal that
 turns on the piece (smooth mesh normals) rotates the cone's frame by R with
 ‖R − I‖ ≤ η_i = 2 sin(δ_i/2); the wrench then moves by at most η_i (2 + ‖r_i‖) ‖x_i(p)‖, which
-is added to the error bound (a first-order term: such pieces need smaller splits).
+is added to the error bound for a force along the normal (FPC, or no friction left) and for
+the torsion about it; a friction force is a free vector in space, its wrench does not depend
+on the normal, and the cone's turn is covered by shrinking the cone (below). On curved
+patches a piece's displacement is 3-D (E_i = I), the same expansion.
 
 The forces must lie in their cones for *every* p: with k^g_i = Σ_j s_j ‖K_ij[g, :]‖ the
 largest change of the rows of group g (normal, tangential, torsion), it suffices that
@@ -97,7 +101,15 @@ _SETTINGS = settings(1e-9, max_iter=100)
 
 @dataclass
 class ContactData:
-    """One contact of a product, in the normalised frame."""
+    """One contact of a product, in the normalised frame.
+
+    The contact's point is r(p) = c + E p + e_r with ‖p‖ ≤ ``radius`` and ‖e_r‖ ≤ ½ M2 ‖p‖²
+    (flat pieces: E orthonormal, M2 = 0); the minimal rotation R(p) taking the reference
+    normal to the normal at r(p) is I + [W p]× + Q with ‖Q‖ ≤ ``rho2`` (flat pieces: W = 0,
+    Q = 0). ``shrink``: the normal turns by up to ``delta`` without a linear model (smooth mesh
+    normals): the cone is shrunk by δ and a force along the normal or a torsion pays
+    η = 2 sin(δ/2) times its size.
+    """
 
     type: ContactType
     mu: float
@@ -106,7 +118,11 @@ class ContactData:
     normal: np.ndarray
     E: np.ndarray
     radius: float
-    eta: float
+    eta: float = 0.0
+    W: np.ndarray | None = None
+    rho2: float = 0.0
+    M2: float = 0.0
+    shrink: bool = False
 
     def layout(self):
         """Active components and the scaled-norm groups: (comps, Ĝ (6, q), F (3, q), groups).
@@ -118,14 +134,14 @@ class ContactData:
         o, t = tangent_frame(n)
         c = self.center
         mu, mus = self.mu, self.mu_s
-        if self.eta > 0 and mu > 0:          # shrink the cone by the normal's turn
+        if self.shrink and self.eta > 0 and mu > 0:     # shrink the cone by the normal's turn
             delta = 2.0 * math.asin(min(1.0, 0.5 * self.eta))
             ang = math.atan(mu) - delta
-            if ang <= 0:
-                mu_eff = 0.0
-            else:
-                mu_eff = math.tan(ang)
-            mus = mus * (mu_eff / mu)
+            mu_eff = math.tan(ang) if ang > 0 else 0.0
+            if self.type is ContactType.SFCL:      # ‖f_t‖/μ + |τ|/μ_s ≤ f_n in the turned frame
+                mus = mus * max(0.0, math.cos(delta) - math.sin(delta) / mu)
+            else:                                  # SFCe: the 4-D cone (f, τμ/μ_s) turns by δ
+                mus = mus * (mu_eff / mu)
             mu = mu_eff
         comps, cols, fcols = ["n"], [np.concatenate([n, np.cross(c, n)])], [n]
         groups = []
@@ -141,6 +157,44 @@ class ContactData:
             fcols.append(np.zeros(3))
             groups.append(([len(comps) - 1], 1.0 / mus))
         return comps, np.stack(cols, axis=1), np.stack(fcols, axis=1), groups
+
+    @property
+    def d(self) -> int:
+        return 0 if self.radius <= 0 else self.E.shape[1]
+
+    def linear_columns(self, F: np.ndarray, comps) -> list:
+        """The first-order change of this contact's wrench per unit p_k, as (6, q) matrices
+        acting on x0: the lever (E_k × f0) and, with a rotation model, the turn of the force
+        and of the torsion axis (W_k × ...)."""
+        out = []
+        c = self.center
+        tor = np.zeros((3, len(comps)))
+        for r, cn in enumerate(comps):
+            if cn == "s":
+                tor[:, r] = self.normal
+        for k in range(self.d):
+            M = np.zeros((6, len(comps)))
+            M[3:] = _cross_mat(self.E[:, k]) @ F
+            if self.W is not None:
+                Wk = _cross_mat(self.W[:, k])
+                M[:3] += Wk @ F
+                M[3:] += _cross_mat(c) @ Wk @ F + Wk @ tor
+            out.append(M)
+        return out
+
+    def bound_coefficients(self):
+        """Coefficients (A_kf, A_G, A_ks, A_T) of this contact's second-order error bound
+        e_i ≤ A_kf k^f + A_G G + A_ks k^s + A_T T, with k^f = Σ_j r_j ‖K^f_ij‖ (force change),
+        G = ‖x0^f‖ + k^f, k^s = Σ_j r_j |K^s_ij| and T = |x0^s| + k^s (see the module
+        docstring)."""
+        r = self.radius
+        cn = float(np.linalg.norm(self.center))
+        Eop = float(np.linalg.norm(self.E, 2)) if self.d else 0.0
+        Wop = float(np.linalg.norm(self.W, 2)) if (self.W is not None and self.d) else 0.0
+        q2 = self.rho2
+        A_kf = (1 + cn) * Wop * r + Eop * r
+        A_G = (1 + cn) * q2 + Eop * r * (Wop * r + q2) + 0.5 * self.M2 * r * r
+        return A_kf, A_G, Wop * r, q2
 
 
 class _Builder:
@@ -225,7 +279,7 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
     """Try to prove force-closure for every placement of one product of pieces."""
     lays = layout_all(contacts)
     k = len(contacts)
-    d = [0 if c.radius <= 0 else c.E.shape[1] for c in contacts]
+    d = [c.d for c in contacts]
     movable = [j for j in range(k) if d[j] > 0]
     B = _Builder()
     X = [B.var(len(lay[0])) for lay in lays]
@@ -237,34 +291,34 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
         cols = np.concatenate([X[i] for i in range(k)])
         coefs = np.concatenate([lays[i][1][r] for i in range(k)])
         eq_rows.append([cols, coefs, 0.0])
-    lin_rows = []
-    for j in movable:
-        Fj = lays[j][2]
-        for col in range(d[j]):
-            e = contacts[j].E[:, col]
-            cross_e = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
-            T = cross_e @ Fj                       # torque of (E_j p) × F_j x0_j, per unit p
-            for r in range(6):
-                cols = [np.concatenate([K[i][j][:, col] for i in range(k)])]
-                coefs = [np.concatenate([lays[i][1][r] for i in range(k)])]
-                if r >= 3:
-                    cols.append(X[j])
-                    coefs.append(T[r - 3])
-                lin_rows.append([np.concatenate(cols), np.concatenate(coefs), 0.0])
-    B.add("zero", eq_rows + lin_rows)
-    # norm auxiliaries and robust cone constraints
+    B.add("zero", eq_rows)
     objective = {}
 
     def obj(idx, w):
         objective[int(idx)] = objective.get(int(idx), 0.0) + w
+
+    # the first-order terms L_j = Σ_i Ĝ_i K_ij + (contact j's own change acting on x0_j);
+    # their residual r_j ‖L_j‖_F joins the error bound (L_j = 0 cancels them exactly)
+    for j in movable:
+        Ms = contacts[j].linear_columns(lays[j][2], lays[j][0])
+        lin_rows = []
+        for col in range(d[j]):
+            for r in range(6):
+                cols = [np.concatenate([K[i][j][:, col] for i in range(k)]), X[j]]
+                coefs = [np.concatenate([lays[i][1][r] for i in range(k)]), Ms[col][r]]
+                lin_rows.append([np.concatenate(cols), np.concatenate(coefs), 0.0])
+        ej = B.var()
+        B.add("soc", [[ej, [1.0], 0.0]] + lin_rows)
+        obj(ej[0], contacts[j].radius)
+    # norm auxiliaries and robust cone constraints
 
     for i in range(k):
         comps, Gh, Fi, groups = lays[i]
         ci = contacts[i]
         s = [contacts[j].radius for j in range(k)]
         kn_terms, kg_terms = [], {gi: [] for gi in range(len(groups))}
+        af_terms = []
         f_rows = [r for r, cname in enumerate(comps) if cname != "s"]
-        X_terms = []
         for j in movable:
             Kij = K[i][j]
             # a_n ≥ ‖K_ij[n]‖
@@ -277,21 +331,42 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
                 kg_terms[gi].append((g[0], s[j]))
             af = B.var()
             B.add("soc", [[af, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[f_rows].ravel()])
-            obj(af[0], ci.radius * s[j])
-            if ci.eta > 0:
-                X_terms.append((af[0], s[j]))
-                tor = [r for r, cname in enumerate(comps) if cname == "s"]
-                if tor:
-                    at = B.var()
-                    B.add("soc", [[at, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[tor].ravel()])
-                    X_terms.append((at[0], s[j]))
-        if ci.eta > 0:
-            bi = B.var()
-            B.add("soc", [[bi, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in X[i]])
-            Ci = ci.eta * (2.0 + float(np.linalg.norm(ci.center)) + ci.radius)
-            obj(bi[0], Ci)
-            for v, w in X_terms:
-                obj(v, Ci * w)
+            af_terms.append((af[0], s[j]))
+        A_kf, A_G, A_ks, A_T = ci.bound_coefficients()
+        for v, w in af_terms:
+            obj(v, (A_kf + A_G) * w)
+        if A_G > 0:
+            bf = B.var()
+            B.add("soc", [[bf, [1.0], 0.0]] + [[[X[i][r]], [1.0], 0.0] for r in f_rows])
+            obj(bf[0], A_G)
+        tor_g = [gi for gi, (idx, _) in enumerate(groups) if comps[idx[0]] == "s"]
+        if tor_g and (A_ks > 0 or A_T > 0):
+            gi = tor_g[0]
+            for v, w in kg_terms[gi]:
+                obj(v, (A_ks + A_T) * w)
+            if A_T > 0:
+                bt = B.var()
+                ti = groups[gi][0][0]
+                B.add("nn", [[[bt[0], X[i][ti]], [1.0, -1.0], 0.0],
+                             [[bt[0], X[i][ti]], [1.0, 1.0], 0.0]])
+                obj(bt[0], A_T)
+        if ci.shrink and ci.eta > 0:
+            # the normal turns: a force along the normal (no friction) and the torsion axis
+            # move with it; friction forces are covered by the cone's shrink
+            has_t = any(len(idx) == 2 for idx, _ in groups)
+            if not has_t:
+                Ci = ci.eta * (1.0 + float(np.linalg.norm(ci.center)) + ci.radius)
+                obj(X[i][0], Ci)
+                for v, w in kn_terms:
+                    obj(v, Ci * w)
+            for gi, (idx, _) in enumerate(groups):
+                if comps[idx[0]] == "s":
+                    bt = B.var()
+                    B.add("nn", [[[bt[0], X[i][idx[0]]], [1.0, -1.0], 0.0],
+                                 [[bt[0], X[i][idx[0]]], [1.0, 1.0], 0.0]])
+                    obj(bt[0], ci.eta)
+                    for v, w in kg_terms[gi]:
+                        obj(v, ci.eta * w)
         # robust cone constraint: head = x0n − Σ s_j a_n − Σ_g f_g Σ s_j a_g − buffer
         head_cols = [X[i][0]] + [v for v, _ in kn_terms]
         head_coefs = [1.0] + [-w for _, w in kn_terms]
@@ -346,6 +421,7 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
         z = np.asarray(sol.x)
         x0 = [z[X[i]] for i in range(k)]
         Ks = [[None if K[i][j] is None else z[K[i][j]] for j in range(k)] for i in range(k)]
+        repair(contacts, lays, x0, Ks)
         err, parts = check_solution(contacts, lays, w, x0, Ks)
         sols.append(TargetSolution(w, x0, Ks, err, err < 1.0))
         share = np.maximum(share, parts)
@@ -370,14 +446,45 @@ def _cross_mat(e):
     return np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
 
 
+def cone_margin(ci, lay, x0_i, K_i, s, d):
+    """The robust cone inequality of one contact, recomputed: (margin ≥ 0 needed, k^n, [k^g])."""
+    comps, Gh, Fi, groups = lay
+    k = len(d)
+    kn = sum(s[j] * float(np.linalg.norm(K_i[j][0])) for j in range(k) if d[j])
+    kg = [sum(s[j] * float(np.linalg.norm(K_i[j][idx])) for j in range(k) if d[j])
+          for idx, _ in groups]
+    head = float(x0_i[0]) - kn - sum(f * g for (idx, f), g in zip(groups, kg))
+    if not groups:
+        margin = head
+    elif ci.type is ContactType.SFCL and len(groups) == 2:
+        margin = head - sum(f * float(np.linalg.norm(x0_i[idx])) for idx, f in groups)
+    else:
+        v = np.concatenate([f * x0_i[idx] for idx, f in groups])
+        margin = head - float(np.linalg.norm(v))
+    return margin, kn, kg
+
+
+def repair(contacts, lays, x0, K) -> None:
+    """Raise each contact's nominal normal force by what a solver's round-off left its robust
+    cone inequality short (in place). The margin grows one for one with the normal force; the
+    change of the resultant is counted in the error bound by :func:`check_solution`."""
+    d = [c.d for c in contacts]
+    s = np.array([c.radius for c in contacts])
+    for i, ci in enumerate(contacts):
+        m = cone_margin(ci, lays[i], x0[i], K[i], s, d)[0]
+        if m < 0:
+            x0[i] = x0[i].copy()
+            x0[i][0] += -m * (1 + 1e-9) + 1e-15 * max(1.0, abs(float(x0[i][0])))
+
+
 def check_solution(contacts, lays, w, x0, K) -> tuple[float, np.ndarray]:
     """The error bound of one target's (x0, K), recomputed in numpy (inf if a cone fails).
 
-    Returns the total bound (remainder + normal turn + equality residuals) and each
-    contact's share of the remainder and turn terms (for choosing the piece to split).
+    Returns the total bound (second-order remainder, normal turn, residuals of the resultant
+    and of the first-order terms) and each contact's share (to choose the piece to split).
     """
     k = len(contacts)
-    d = [0 if c.radius <= 0 else c.E.shape[1] for c in contacts]
+    d = [c.d for c in contacts]
     s = np.array([c.radius for c in contacts])
     res = np.zeros(6)
     for i in range(k):
@@ -387,43 +494,40 @@ def check_solution(contacts, lays, w, x0, K) -> tuple[float, np.ndarray]:
     for j in range(k):
         if d[j] == 0:
             continue
+        Ms = contacts[j].linear_columns(lays[j][2], lays[j][0])
         L = np.zeros((6, d[j]))
         for i in range(k):
             L += lays[i][1] @ K[i][j]
-        Fj = lays[j][2]
         for col in range(d[j]):
-            L[3:, col] += _cross_mat(contacts[j].E[:, col]) @ Fj @ x0[j]
-        total += s[j] * float(np.linalg.norm(L))
+            L[:, col] += Ms[col] @ x0[j]
+        lin = s[j] * float(np.linalg.norm(L))
+        total += lin
+        parts[j] += lin
     for i in range(k):
         comps, Gh, Fi, groups = lays[i]
         ci = contacts[i]
         f_rows = [r for r, cn in enumerate(comps) if cn != "s"]
-        kn = sum(s[j] * float(np.linalg.norm(K[i][j][0])) for j in range(k) if d[j])
-        kg = [sum(s[j] * float(np.linalg.norm(K[i][j][idx])) for j in range(k) if d[j])
-              for idx, _ in groups]
-        head = float(x0[i][0]) - kn - sum(f * g for (idx, f), g in zip(groups, kg))
-        if not groups:
-            margin = head
-        elif ci.type is ContactType.SFCL and len(groups) == 2:
-            margin = head - sum(f * float(np.linalg.norm(x0[i][idx])) for idx, f in groups)
-        else:
-            v = np.concatenate([f * x0[i][idx] for idx, f in groups])
-            margin = head - float(np.linalg.norm(v))
+        margin, kn, kg = cone_margin(ci, lays[i], x0[i], K[i], s, d)
         if not margin >= 0:
             return math.inf, np.where(np.arange(k) == i, 1.0, 0.0)
-        rem = ci.radius * sum(s[j] * float(np.linalg.norm(K[i][j][f_rows]))
-                              for j in range(k) if d[j])
+        kf = sum(s[j] * float(np.linalg.norm(K[i][j][f_rows])) for j in range(k) if d[j])
+        G = float(np.linalg.norm(x0[i][f_rows])) + kf
+        tor = [gi for gi, (idx, _) in enumerate(groups) if comps[idx[0]] == "s"]
+        ks = kg[tor[0]] if tor else 0.0
+        T = (abs(float(x0[i][groups[tor[0]][0][0]])) + ks) if tor else 0.0
+        A_kf, A_G, A_ks, A_T = ci.bound_coefficients()
+        rem = A_kf * kf + A_G * G + A_ks * ks + A_T * T
         turn = 0.0
-        if ci.eta > 0:
-            xn = float(np.linalg.norm(x0[i])) + sum(s[j] * float(np.linalg.norm(K[i][j]))
-                                                   for j in range(k) if d[j])
-            turn = ci.eta * (2.0 + float(np.linalg.norm(ci.center)) + ci.radius) * xn
+        if ci.shrink and ci.eta > 0:
+            if not any(len(idx) == 2 for idx, _ in groups):     # force along the normal
+                turn += ci.eta * (1.0 + float(np.linalg.norm(ci.center)) + ci.radius) * \
+                    (abs(float(x0[i][0])) + kn)
+            if tor:                                            # torsion about the normal
+                turn += ci.eta * T
         parts[i] += rem + turn
         total += rem + turn
-    # blame: a contact's own share plus the remainder terms its displacement drives
-    for j in range(k):
-        if d[j]:
-            parts[j] += s[j] * sum(float(np.linalg.norm(K[i][j][[r for r, cn in
-                                   enumerate(lays[i][0]) if cn != 's']])) * s[i]
-                                   for i in range(k))
+        # the displacement of each contact drives the force changes at the others
+        for j in range(k):
+            if d[j]:
+                parts[j] += A_kf * s[j] * float(np.linalg.norm(K[i][j][f_rows]))
     return total, parts

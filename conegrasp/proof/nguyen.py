@@ -17,6 +17,8 @@ is a convex function, so its maximum over the Minkowski difference of two convex
 attained at a difference of vertices. The pieces' outer polygons (:mod:`.pieces`) contain the
 pieces, so checking all vertex pairs proves the condition for every placement of the product.
 A normal that turns by at most δ_i on its piece shrinks the half-angle to α_i = atan μ_i − δ_i.
+A curved piece (a patch cell) is known by its centre and radius: g is (1/cos α)-Lipschitz, so
+the slack at the centres' difference, less (s_1 + s_2)/cos α, bounds it over the cell pair.
 """
 
 from __future__ import annotations
@@ -48,6 +50,13 @@ def margin(p1, p2, mu1: float, mu2: float) -> float:
     segment inside the cone); −inf if a cone has no opening left after the normal's turn.
     """
     V1, V2 = p1.points(), p2.points()
+    slack = 0.0
+    if V1 is None or V2 is None:
+        # a curved piece: only its centre and radius are known; g is (1/cos α)-Lipschitz
+        V1 = (p1.center if V1 is None else V1).reshape(-1, 3)
+        V2 = (p2.center if V2 is None else V2).reshape(-1, 3)
+        slack = (p1.radius if p1.points() is None else 0.0) + \
+            (p2.radius if p2.points() is None else 0.0)
     X = V2[None, :, :] - V1[:, None, :]                      # (k1, k2, 3)
     out = math.inf
     for x, piece, mu in ((X, p1, mu1), (-X, p2, mu2)):
@@ -60,7 +69,8 @@ def margin(p1, p2, mu1: float, mu2: float) -> float:
         nx = np.linalg.norm(x, axis=-1)
         if np.any(nx <= 0):
             return -math.inf
-        out = min(out, float(np.min((math.tan(ang) * xn - perp) / nx)))
+        g = math.tan(ang) * xn - perp - slack / math.cos(ang)
+        out = min(out, float(np.min(g / (nx + slack))))
     return out
 
 

@@ -28,9 +28,11 @@ A :class:`Piece` lies in one plane (a plane region, or one triangle of a mesh re
 leaves of the splitting tree always cover the region. A half whose polygon misses the disc is
 dropped (it holds no point of the region).
 
-Parametric patches (cylinders, spheres, tori, general patches) are not flat: their pieces would
-need curvature bounds in the linear model; :func:`region_pieces` raises
-:class:`UnsupportedRegion` for them, with the reason, and the proof reports it.
+Patches of cylinders, spheres and tori are covered by :class:`PatchPiece` cells of their
+parameters, with rigorous bounds on the chord from the cell's centre and on the normal's turn
+(the parametrisations are orthogonal, by lines of curvature, with known speeds). A general
+parametric patch has no such bound: :func:`region_pieces` raises :class:`UnsupportedRegion`
+for it, with the reason, and the proof reports it.
 """
 
 from __future__ import annotations
@@ -240,12 +242,156 @@ def region_pieces(contact: int, region) -> list[Piece]:
         if not out:
             raise UnsupportedRegion("mesh region with no face inside the ball")
         return out
-    raise UnsupportedRegion(f"{kind} patch regions are curved; the flat-piece proof covers "
-                            "planes and meshes")
+    if kind in PATCH_BOUNDS:
+        lo = np.array([b[0] for b in region.bounds()], float)
+        hi = np.array([b[1] for b in region.bounds()], float)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise UnsupportedRegion(f"{kind} patch region with an unbounded parameter box")
+        p = patch_piece(contact, region, lo, hi, 0)
+        if p is None:
+            raise UnsupportedRegion(f"{kind} patch region: no cell meets the ball")
+        return [p]
+    raise UnsupportedRegion(f"{kind} patch regions have no curvature bound; the proof covers "
+                            "planes, meshes, cylinders, tori and spheres")
 
 
-def split(piece: Piece) -> list[Piece]:
-    """The two halves of a piece across its longest extent (the halves that meet the disc)."""
+def _patch_speeds(surface, lo, hi):
+    """Upper bounds (M1, M2) of ‖∂r/∂p_k‖ and (N1, N2) of ‖∂n/∂p_k‖ over a parameter cell
+    of an analytic patch (each parametrisation is orthogonal and by lines of curvature)."""
+    kind = surface.kind
+    if kind == "cylinder":                       # (φ, s): r_φ = R t, n_φ = ∓t
+        return np.array([surface.radius, 1.0]), np.array([1.0, 0.0])
+    if kind == "sphere":                         # (θ, φ): ‖r_φ‖ = R sin θ, ‖n_φ‖ = sin θ
+        st = 1.0 if lo[0] <= 0.5 * math.pi <= hi[0] else max(abs(math.sin(lo[0])),
+                                                            abs(math.sin(hi[0])))
+        return np.array([surface.radius, surface.radius * st]), np.array([1.0, st])
+    if kind == "torus":                          # (φ, ϕ): ‖r_ϕ‖ = R + a cos φ, ‖n_ϕ‖ = |cos φ|
+        R, a = surface.major_radius, surface.minor_radius
+        ph = np.linspace(lo[0], hi[0], 9)
+        # cos is 1-Lipschitz: the grid's max plus half a step bounds it on the cell
+        step = (hi[0] - lo[0]) / 8
+        cmax = min(1.0, float(np.max(np.cos(ph))) + 0.5 * step)
+        cabs = min(1.0, float(np.max(np.abs(np.cos(ph)))) + 0.5 * step)
+        return np.array([a, R + a * cmax]), np.array([1.0, cabs])
+    raise UnsupportedRegion(f"{kind} patch")
+
+
+PATCH_BOUNDS = ("cylinder", "sphere", "torus")
+"""Patch kinds whose pieces carry rigorous bounds (:func:`_patch_speeds`)."""
+
+
+def _patch_scales(surface):
+    """Per-parameter scales m_k (length per parameter unit, at least the point's speed) and
+    bounds of the second derivatives in the scaled parameters q_k = m_k p_k: M2 for the point
+    and N2 for the normal, each 2 × the largest ‖∂²/∂q_k∂q_l‖ (so that ‖Σ_kl x_kl q_k q_l‖ ≤
+    ½·M2‖q‖² ... with the factor ½ of Taylor's remainder taken by the caller)."""
+    kind = surface.kind
+    if kind == "cylinder":
+        R = surface.radius
+        return np.array([R, 1.0]), 2.0 / R, 2.0 / R ** 2
+    if kind == "sphere":
+        R = surface.radius
+        return np.array([R, R]), 2.0 / R, 2.0 / R ** 2
+    if kind == "torus":
+        R, a = surface.major_radius, surface.minor_radius
+        return np.array([a, R + a]), 2.0 / a, 2.0 / a ** 2
+    raise UnsupportedRegion(f"{kind} patch")
+
+
+@dataclass
+class PatchPiece:
+    """A cell [lo, hi] of an analytic patch's parameters, as a piece of a region.
+
+    Every point r(p) of the cell lies within ``radius`` of ``center`` (the chord is at most
+    the parameter segment's length, √((h1 M1)² + (h2 M2)²) with h the cell's half-widths from
+    the centre parameter and M the speed bounds), and its normal within ``normal_dev`` of
+    ``normal`` (the same with the normal's speeds N). Displacements are 3-D (``E`` = I).
+    ``inside``: the centre lies in the region (only then is it a witness placement).
+    """
+
+    contact: int
+    region: object = field(repr=False)
+    lo: np.ndarray = None
+    hi: np.ndarray = None
+    center: np.ndarray = None
+    normal: np.ndarray = None
+    radius: float = 0.0
+    normal_dev: float = 0.0
+    inside: bool = True
+    depth: int = 0
+    E: np.ndarray = None
+    W: np.ndarray = None
+    qradius: float = 0.0
+    M2: float = 0.0
+    N2: float = 0.0
+    poly: np.ndarray = None
+
+    @property
+    def movable(self) -> bool:
+        return self.radius > 0.0
+
+    def points(self):
+        return None
+
+
+def patch_piece(contact, region, lo, hi, depth):
+    """The :class:`PatchPiece` of a cell, None when the cell cannot meet the region's ball."""
+    surf = region.surface
+    M, N = _patch_speeds(surf, lo, hi)
+    pc = 0.5 * (lo + hi)
+    h = 0.5 * (hi - lo)
+    rc = surf.points(pc[None, :])[0]
+    s_c = float(math.hypot(h[0] * M[0], h[1] * M[1]))
+    if np.linalg.norm(rc - region.center) - s_c > region.rho * (1 + 1e-12):
+        return None
+    center, inside = rc, bool(np.linalg.norm(rc - region.center) <= region.rho)
+    extra = 0.0
+    if not inside:                                # a sampled point of the cell in the ball
+        g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 7), np.linspace(lo[1], hi[1], 7)),
+                     axis=-1).reshape(-1, 2)
+        pts = surf.points(g)
+        d = np.linalg.norm(pts - region.center, axis=1)
+        ok = np.flatnonzero(d <= region.rho)
+        if len(ok):
+            k = ok[int(np.argmin(np.linalg.norm(g[ok] - pc, axis=1)))]
+            center, inside = pts[k], True
+            extra = float(np.linalg.norm(pts[k] - rc))
+            pc_n = g[k]
+        else:
+            pc_n = pc
+    else:
+        pc_n = pc
+    _, normal, dr, dn = surf.frame(pc_n)
+    normal = normal / np.linalg.norm(normal)
+    m, M2q, N2q = _patch_scales(surf)
+    E = dr / m[None, :]                         # dr/dq (columns of norm ≤ 1)
+    W = np.cross(normal[:, None], dn / m[None, :], axis=0)   # the turn's axis per unit q
+    corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+    qrad = float(np.max(np.linalg.norm((corners - pc_n) * m, axis=1)))
+    # normal at the new centre: within the cell's normal spread of the cell centre's
+    dev = float(math.hypot(h[0] * N[0], h[1] * N[1]))
+    if extra > 0:
+        dev *= 2.0
+    if dev >= 0.5 * math.pi:
+        dev = 0.5 * math.pi
+    return PatchPiece(contact, region, lo.copy(), hi.copy(), center, normal, s_c + extra, dev,
+                      inside, depth, E, W, qrad, M2q, N2q)
+
+
+def split(piece) -> list:
+    """The two halves of a piece across its longest extent (the halves that meet the region)."""
+    if isinstance(piece, PatchPiece):
+        M, _ = _patch_speeds(piece.region.surface, piece.lo, piece.hi)
+        k = int(np.argmax((piece.hi - piece.lo) * M))
+        mid = 0.5 * (piece.lo[k] + piece.hi[k])
+        out = []
+        for lo_k, hi_k in ((piece.lo[k], mid), (mid, piece.hi[k])):
+            lo, hi = piece.lo.copy(), piece.hi.copy()
+            lo[k], hi[k] = lo_k, hi_k
+            q = patch_piece(piece.contact, piece.region, lo, hi, piece.depth + 1)
+            if q is not None:
+                out.append(q)
+        return out
     P = piece.poly
     D = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)
     a, b = np.unravel_index(int(np.argmax(D)), D.shape)
