@@ -1,0 +1,429 @@
+"""What the batch's scores predict: ROC AUC against physics labels from MuJoCo (issue 24, item 4).
+
+Objects (metres, trimesh primitives; all convex, as MuJoCo collides a mesh by its convex hull):
+a box, a cylinder, a cone of half-angle 30° (sitting on its base), a capsule, an ellipsoid, and
+the box ten times as dense ("heavy box"). Poses (Franka preset): half from :func:`conegrasp.gripper.antipodal_poses` (closing
+axis within ``--max-angle`` of the normal at a surface point), half from :func:`random_poses`
+(a random closing axis through a random point of the object's box: faces, edges, rims, slips);
+for the cone a third of them are replaced by pinches across its base rim (:func:`rim_poses`).
+
+Label (a physics engine, not the package's contact model)
+    MuJoCo (``pip install mujoco``; an experiments-only dependency). A Panda-like hand: a
+    kinematic (mocap) palm at the grasp pose with two fingers on slide joints along its x axis,
+    each ending in a disc pad (radius 8 mm, the ``franka`` preset's a) with friction μ = 0.5
+    and torsional friction (2/3)·μ·a (condim 4). The object floats (gravity off) while the
+    fingers close under 5 N with damping (about 0.1 m/s) and then squeeze with the grip force
+    (70 N, ramped); gravity (−z in the object's frame at the start) is switched on, the hand
+    lifts 10 cm and shakes (±2 cm, ±15° at 2 Hz about all axes). Success: the object's centre
+    of mass moved less than 1.5 cm in the hand frame from where it was when gravity came on.
+    Only the pads collide (no palm or finger bodies), so a pose whose hand would hit the
+    object is not penalised; the same holds for the scores.
+
+Scores (``conegrasp.batch``, workers=0, SFCe pads, μ = 0.5, the object's mass): ``rank_score``,
+``quality_normalized``, −``zeta0``, −``mu_min``, ``gravity`` (70 N), ``rho_s`` and
+``rho_s_rel`` (with ``--rho``, on the first ``--n-rho`` grasps of each object), and the
+antipodal cosine baseline (the smaller cosine between the closing axis and the two contact
+normals, the planner's own signal). AUC is over the scored grasps (misses: their success
+rate is listed apart), with 95 % bootstrap intervals (1,000 resamples, seeded).
+
+Outputs (``--out``, default experiments/out): ``score_vs_success.csv`` (one row per grasp),
+``score_vs_success.md`` (the AUC table per object and pooled), ``score_vs_success_roc.png``
+and ``score_vs_success_bins.png`` (success rate against each score in quintile bins).
+
+Usage: python experiments/score_vs_success.py [--n 120] [--rho] [--n-rho 30] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's conegrasp
+
+MU = 0.5
+GRIP_FORCE = 70.0
+PAD_RADIUS = 0.008
+PAD_HALF_THICK = 0.002
+DENSITY = 500.0
+SUCCESS_SHIFT = 0.015
+TIMESTEP = 0.001
+
+
+def objects():
+    """name -> (trimesh mesh in metres, density kg/m^3)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
+    cyl = trimesh.creation.cylinder(radius=0.025, height=0.08, sections=48)
+    r = 0.03
+    cone = trimesh.creation.cone(radius=r, height=r / math.tan(math.radians(30)), sections=64)
+    cap = trimesh.creation.capsule(height=0.05, radius=0.02, count=[24, 24])
+    ell = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    ell.apply_scale([0.03, 0.022, 0.04])
+    return {"box": (box, DENSITY), "cylinder": (cyl, DENSITY), "cone": (cone, DENSITY),
+            "capsule": (cap, DENSITY), "ellipsoid": (ell, DENSITY),
+            "heavy box": (box.copy(), 10 * DENSITY)}
+
+
+def random_poses(mesh, n, gripper, rng):
+    """Hand poses with a random closing axis through a random point of the object's box
+    (shrunk to 60 %) and a random approach axis: pinches of every kind, on faces, edges and
+    rims, including ones that slip (the antipodal sampler's are mostly good)."""
+    rng = np.random.default_rng(rng)
+    lo, hi = mesh.bounds
+    mid, half = 0.5 * (lo + hi), 0.3 * (hi - lo)
+    out = []
+    for _ in range(n):
+        x = rng.standard_normal(3)
+        x /= np.linalg.norm(x)
+        a = rng.standard_normal(3)
+        z = a - (a @ x) * x
+        z /= np.linalg.norm(z)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        T[:3, 3] = mid + rng.uniform(-1, 1, 3) * half - gripper.depth * z
+        out.append(T)
+    return np.array(out)
+
+
+def rim_poses(n, gripper, rng, z_range=(-0.004, 0.012), tilt_deg=12.0):
+    """Pinches across the cone's base rim (z = 0): a near-horizontal closing axis (random
+    yaw, tilt up to ``tilt_deg``) at a height in ``z_range``, random approach axis."""
+    rng = np.random.default_rng(rng)
+    out = []
+    for _ in range(n):
+        yaw, tilt = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(-tilt_deg, tilt_deg))
+        x = np.array([math.cos(yaw) * math.cos(tilt), math.sin(yaw) * math.cos(tilt), math.sin(tilt)])
+        a = rng.standard_normal(3)
+        z = a - (a @ x) * x
+        z /= np.linalg.norm(z)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        T[:3, 3] = np.array([0, 0, rng.uniform(*z_range)]) + rng.normal(0, 0.003, 3) * [1, 1, 0] \
+            - gripper.depth * z
+        out.append(T)
+    return np.array(out)
+
+
+# ---------------------------------------------------------------------------
+# the MuJoCo trial
+# ---------------------------------------------------------------------------
+
+def _mjcf(mesh, mass, h):
+    """An MJCF model: the object (free body, convex mesh) and the two-pad hand (mocap)."""
+    v = " ".join(f"{x:.9g}" for x in np.asarray(mesh.vertices).ravel())
+    f = " ".join(str(int(i)) for i in np.asarray(mesh.faces).ravel())
+    mu_s = 2.0 / 3.0 * MU * PAD_RADIUS
+    com = np.asarray(mesh.center_mass)
+    pad = (f'type="cylinder" size="{PAD_RADIUS} {PAD_HALF_THICK}" condim="4" solref="0.002 1" '
+           f'friction="{MU} {mu_s} 0" contype="1" conaffinity="2" euler="0 90 0"')
+    return f"""
+<mujoco>
+  <option timestep="{TIMESTEP}" gravity="0 0 0" cone="elliptic" impratio="10">
+    <flag multiccd="enable"/>
+  </option>
+  <asset><mesh name="obj" vertex="{v}" face="{f}"/></asset>
+  <worldbody>
+    <body name="object" pos="0 0 0">
+      <freejoint/>
+      <geom name="object" type="mesh" mesh="obj" contype="2" conaffinity="1" condim="4"
+            friction="{MU} {mu_s} 0" mass="{mass}"/>
+      <site name="com" pos="{com[0]:.9g} {com[1]:.9g} {com[2]:.9g}"/>
+    </body>
+    <body name="target" mocap="true"/>
+    <body name="hand">
+      <freejoint name="hand"/>
+      <inertial pos="0 0 0" mass="1" diaginertia="0.002 0.002 0.002"/>
+      <body name="fplus">
+        <joint name="jplus" type="slide" axis="-1 0 0" range="0 {h}" damping="50"/>
+        <geom {pad} pos="{h + PAD_HALF_THICK} 0 0" mass="0.05"/>
+      </body>
+      <body name="fminus">
+        <joint name="jminus" type="slide" axis="1 0 0" range="0 {h}" damping="50"/>
+        <geom {pad} pos="{-h - PAD_HALF_THICK} 0 0" mass="0.05"/>
+      </body>
+    </body>
+  </worldbody>
+  <equality><weld body1="hand" body2="target" solref="0.005 1"/></equality>
+  <actuator>
+    <motor joint="jplus" ctrlrange="0 {2 * GRIP_FORCE}"/>
+    <motor joint="jminus" ctrlrange="0 {2 * GRIP_FORCE}"/>
+  </actuator>
+</mujoco>"""
+
+
+def _quat(R):
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return np.array([w, x, y, z])
+
+
+def simulate(model_xml, pose, depth, rng) -> tuple[bool, float]:
+    """One trial: (success, the object's shift in the hand frame, metres)."""
+    import mujoco
+    from scipy.spatial.transform import Rotation
+
+    m = mujoco.MjModel.from_xml_string(model_xml)
+    d = mujoco.MjData(m)
+    # the hand frame of the grasp pose, with the pads' centre at the pose's depth
+    R0 = pose[:3, :3]
+    p0 = pose[:3, 3] + depth * R0[:, 2]          # the pads' midpoint: the hand body's origin
+    d.mocap_pos[0], d.mocap_quat[0] = p0, _quat(R0)
+    hand = m.joint("hand").qposadr[0]
+    d.qpos[hand:hand + 3], d.qpos[hand + 3:hand + 7] = p0, _quat(R0)
+    mujoco.mj_forward(m, d)
+    site = m.site("com").id
+    phase_close, phase_squeeze, phase_hold, phase_lift, phase_shake = 0.45, 0.6, 0.8, 1.2, 2.0
+    ref = None
+    freq, amp, ang = 2.0, 0.02, math.radians(15)
+    phases = rng.uniform(0, 2 * math.pi, 6)
+    t = 0.0
+    while t < phase_shake:
+        if t < phase_close:
+            force = 5.0
+        else:
+            force = 5.0 + (GRIP_FORCE - 5.0) * min(1.0, (t - phase_close) / (phase_squeeze - phase_close))
+        d.ctrl[:] = force
+        if t >= phase_squeeze and ref is None:
+            m.opt.gravity[:] = (0.0, 0.0, -9.81)
+        pos, R = p0.copy(), R0.copy()
+        if t >= phase_hold:
+            s = min(1.0, (t - phase_hold) / (phase_lift - phase_hold))
+            pos = pos + np.array([0, 0, 0.1 * (3 * s * s - 2 * s ** 3)])
+        if t >= phase_lift:
+            w = 2 * math.pi * freq * (t - phase_lift)
+            pos = pos + amp * np.sin(w + phases[:3])
+            R = Rotation.from_rotvec(ang * np.sin(w + phases[3:])).as_matrix() @ R
+        d.mocap_pos[0], d.mocap_quat[0] = pos, _quat(R)
+        mujoco.mj_step(m, d)
+        t += TIMESTEP
+        if ref is None and t >= phase_hold - 0.1:
+            ref = R.T @ (d.site_xpos[site] - pos)
+    rel = R.T @ (d.site_xpos[site] - pos)
+    shift = float(np.linalg.norm(rel - ref))
+    return bool(shift < SUCCESS_SHIFT and np.all(np.isfinite(rel))), shift
+
+
+# ---------------------------------------------------------------------------
+# scores and statistics
+# ---------------------------------------------------------------------------
+
+def auc(score, label):
+    """ROC AUC (ties count half); NaN with one class only."""
+    s, y = np.asarray(score, float), np.asarray(label, bool)
+    pos, neg = s[y], s[~y]
+    if len(pos) == 0 or len(neg) == 0:
+        return math.nan
+    from scipy.stats import rankdata
+
+    r = rankdata(np.concatenate([pos, neg]))
+    return float((r[:len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def auc_ci(score, label, rng, n_boot=1000):
+    s, y = np.asarray(score, float), np.asarray(label, bool)
+    keep = np.isfinite(s)
+    s, y = s[keep], y[keep]
+    a = auc(s, y)
+    if not math.isfinite(a):
+        return a, math.nan, math.nan, len(s)
+    boots = []
+    for _ in range(n_boot):
+        i = rng.integers(0, len(s), len(s))
+        b = auc(s[i], y[i])
+        if math.isfinite(b):
+            boots.append(b)
+    lo, hi = np.quantile(boots, [0.025, 0.975]) if boots else (math.nan, math.nan)
+    return a, float(lo), float(hi), len(s)
+
+
+SCORE_COLUMNS = ("rank_score", "quality_normalized", "zeta0", "mu_min", "gravity", "rho_s",
+                 "rho_s_rel", "antipodal_cos")
+"""The scores compared; each is oriented so that larger predicts success (see ``oriented``)."""
+
+
+def oriented(row, name):
+    v = row.get(name)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return math.nan
+    return -float(v) if name in ("quality_normalized", "zeta0", "mu_min") else float(v)
+
+
+def label_of(name):
+    return {"quality_normalized": "−quality_normalized", "zeta0": "−zeta0",
+            "mu_min": "−mu_min"}.get(name, name)
+
+
+def antipodal_cos(row):
+    """min over the pads of cos(closing axis, inward normal): the planner's alignment."""
+    if row.get("contact_normals") is None:
+        return math.nan
+    T = np.asarray(row["pose"], float).reshape(4, 4)
+    x = T[:3, 0]
+    n = np.asarray(row["contact_normals"], float)
+    return float(min(n[0] @ -x, n[1] @ x))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=120, help="poses per object")
+    ap.add_argument("--rho", action="store_true", help="also rho_s on the first --n-rho grasps")
+    ap.add_argument("--n-rho", type=int, default=30)
+    ap.add_argument("--max-angle", type=float, default=30.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--objects", default=None, help="comma list (default: all)")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "out"))
+    args = ap.parse_args(argv)
+
+    import h5py
+
+    import conegrasp as cg
+    from conegrasp.batch import read_results
+    from conegrasp.gripper import PRESETS, antipodal_poses
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    grip = PRESETS["franka"]
+    rng = np.random.default_rng(args.seed)
+    rows = []
+    objs = objects()
+    if args.objects:
+        objs = {k: objs[k] for k in args.objects.split(",")}
+    for oi, (name, (mesh, density)) in enumerate(objs.items()):
+        mass = density * float(mesh.volume)
+        n_rand = args.n // 2
+        poses = np.concatenate([
+            antipodal_poses(mesh, args.n - n_rand, grip, rng=args.seed + oi,
+                            max_angle_deg=args.max_angle),
+            random_poses(mesh, n_rand, grip, rng=1000 + args.seed + oi)])
+        if name == "cone":   # a third of its poses across the base rim (see rim_poses)
+            k = args.n // 3
+            poses[-k:] = rim_poses(k, grip, 2000 + args.seed)
+        tmp = Path(tempfile.mkdtemp())
+        try:
+            mesh.export(tmp / "object.obj", digits=12)
+            h5 = tmp / "object.h5"
+            with h5py.File(h5, "w") as f:
+                f["grasps/transforms"] = poses
+                f["object/file"] = "object.obj"
+                f["object/scale"] = 1.0
+                f["object/friction"] = MU
+                f["object/mass"] = mass
+            t0 = time.perf_counter()
+            cg.batch(h5, tmp / "fixed", mesh_root=tmp, workers=0, progress=False,
+                     scores="zeta0,mu_min,gravity", grip_force=GRIP_FORCE)
+            scored = {r["grasp"]: r for r in read_results(tmp / "fixed").to_pylist()}
+            t_fixed = time.perf_counter() - t0
+            if args.rho and args.n_rho > 0:
+                cg.batch(h5, tmp / "rho", mesh_root=tmp, workers=0, progress=False,
+                         scores="zeta0,rho_s", limit=args.n_rho)
+                for r in read_results(tmp / "rho").to_pylist():
+                    scored[r["grasp"]]["rho_s"] = r["rho_s"]
+                    scored[r["grasp"]]["rho_s_rel"] = r["rho_s_rel"]
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        xml = _mjcf(mesh, mass, grip.half_opening)
+        t0 = time.perf_counter()
+        for k, T in enumerate(poses):
+            ok, shift = simulate(xml, T, grip.depth, rng)
+            r = scored[k]
+            row = {"object": name, "grasp": k, "success": int(ok), "shift": shift,
+                   "status": r["status"], "mass": mass}
+            for c in SCORE_COLUMNS:
+                row[c] = antipodal_cos(r) if c == "antipodal_cos" else r.get(c)
+            row["pad_fraction_min"] = (min(r["pad_contact_fraction"])
+                                       if r.get("pad_contact_fraction") else None)
+            row["edge_contacts"] = sum(r["pad_edge_contact"]) if r.get("pad_edge_contact") else None
+            rows.append(row)
+        t_sim = time.perf_counter() - t0
+        got = [r for r in rows if r["object"] == name]
+        print(f"{name}: {len(got)} poses, success {np.mean([r['success'] for r in got]):.2f}, "
+              f"scores {t_fixed:.1f} s, simulation {t_sim:.1f} s", flush=True)
+
+    with open(out / "score_vs_success.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    report(rows, out, np.random.default_rng(args.seed + 1), args)
+
+
+def report(rows, out, rng, args):
+    names = list(dict.fromkeys(r["object"] for r in rows))
+    groups = [(n, [r for r in rows if r["object"] == n]) for n in names] + [("pooled", rows)]
+    lines = ["# Scores against MuJoCo lift-and-shake labels", "",
+             f"Objects: {len(names)}; poses: {len(rows)} ({args.n} per object: half antipodal "
+             f"within {args.max_angle:g}°, half random pinches); μ = {MU}, grip force {GRIP_FORCE:g} N. AUC over the "
+             "scored grasps, [95 % bootstrap interval]; n = grasps with the score.", ""]
+    header = "| object | grasps (scored) | success | misses (success) | " + " | ".join(
+        label_of(c) for c in SCORE_COLUMNS) + " |"
+    lines += [header, "|" + "---|" * (4 + len(SCORE_COLUMNS))]
+    for name, g in groups:
+        sc = [r for r in g if r["status"] == "scored"]
+        ms = [r for r in g if r["status"] == "miss"]
+        y = [r["success"] for r in sc]
+        cells = []
+        for c in SCORE_COLUMNS:
+            a, lo, hi, n = auc_ci([oriented(r, c) for r in sc], y, rng)
+            cells.append("–" if not math.isfinite(a) else f"{a:.2f} [{lo:.2f}, {hi:.2f}] n={n}")
+        succ_m = f"{np.mean([r['success'] for r in ms]):.2f}" if ms else "–"
+        lines.append(f"| {name} | {len(g)} ({len(sc)}) | {np.mean([r['success'] for r in g]):.2f} | "
+                     f"{len(ms)} ({succ_m}) | " + " | ".join(cells) + " |")
+    (out / "score_vs_success.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    try:
+        plots(rows, out)
+    except Exception as exc:   # plots are a convenience; the table is the result
+        print(f"plots skipped: {exc.__class__.__name__}: {exc}")
+
+
+def plots(rows, out):
+    from matplotlib.figure import Figure
+
+    sc = [r for r in rows if r["status"] == "scored"]
+    y = np.array([r["success"] for r in sc], bool)
+    fig = Figure(figsize=(6, 5))
+    ax = fig.add_subplot()
+    for c in SCORE_COLUMNS:
+        s = np.array([oriented(r, c) for r in sc])
+        keep = np.isfinite(s)
+        if keep.sum() < 2 or len(set(y[keep])) < 2:
+            continue
+        order = np.argsort(-s[keep])
+        yy = y[keep][order]
+        tpr = np.concatenate([[0], np.cumsum(yy) / yy.sum()])
+        fpr = np.concatenate([[0], np.cumsum(~yy) / (~yy).sum()])
+        ax.plot(fpr, tpr, label=f"{label_of(c)} ({auc(s[keep], y[keep]):.2f})")
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8)
+    ax.set_xlabel("false positive rate")
+    ax.set_ylabel("true positive rate")
+    ax.legend(fontsize=7)
+    ax.set_title("pooled ROC, MuJoCo labels")
+    fig.savefig(out / "score_vs_success_roc.png", dpi=120)
+    fig = Figure(figsize=(10, 6))
+    for i, c in enumerate(SCORE_COLUMNS):
+        ax = fig.add_subplot(2, 4, i + 1)
+        s = np.array([oriented(r, c) for r in sc])
+        keep = np.isfinite(s)
+        if keep.sum() >= 5:
+            edges = np.unique(np.quantile(s[keep], np.linspace(0, 1, 6)))
+            b = np.clip(np.searchsorted(edges, s[keep], side="right") - 1, 0, len(edges) - 2)
+            rate = [y[keep][b == j].mean() if np.any(b == j) else np.nan
+                    for j in range(len(edges) - 1)]
+            ax.plot(0.5 * (edges[1:] + edges[:-1]), rate, "o-")
+        ax.set_title(label_of(c), fontsize=8)
+        ax.set_ylim(-0.05, 1.05)
+    fig.suptitle("success rate against each score (quintile bins)")
+    fig.savefig(out / "score_vs_success_bins.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()
