@@ -178,3 +178,32 @@ def test_faceted_cone_rho_s_not_above_branching_witness():
     assert lo is not None and lo <= tol.rho_s_upper_certified
     if lo > 0:
         assert no_witness_by_sampling(p, lo, n=300, seed=3)
+
+
+def four_finger():
+    pts = [(-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5)]
+    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
+    from conegrasp.surfaces import Plane
+    cs = tuple(cg.Contact("PCwF", p, n, mu=0.5, name=f"C{i + 1}")
+               for i, (p, n) in enumerate(zip(pts, nrm)))
+    return cg.UncertainGrasp(cg.Grasp(cs), tuple(Plane(c.position, c.normal) for c in cs))
+
+
+def test_merging_pairs_never_proven_past_the_plateau():
+    # the pairs can merge into two antipodal points at rho = sqrt(125): no proof there
+    p = four_finger()
+    assert certify_regions(p, math.sqrt(125) * 1.01, time_limit=8).status != "proven"
+    pr = certify_regions(p, 4.0, time_limit=20)
+    assert pr.proven and pr.verify()
+
+
+def test_check_certify_cli_json():
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "conegrasp", "check", "wedge", "--rho", "1",
+                          "--certify", "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["certificate"]["status"] == "proven" and d["certificate"]["verified"]
+    assert d["force_closure"] is True and d["certified"] is True
