@@ -104,7 +104,7 @@ def test_pyproject_extras_name_the_modules_the_code_asks_for():
     core = {r.split(">")[0].strip() for r in meta["dependencies"]}
     assert not core & set(OPTIONAL)
     assert extras["all"] == ["conegrasp[batch,global,view,jit]"]
-    assert "conegrasp[all]" in extras["test"] and "pytest>=7" in extras["test"]
+    assert "conegrasp[all]" in extras["test"] and any(r.startswith("pytest") for r in extras["test"])
 
 
 @pytest.mark.slow

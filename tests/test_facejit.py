@@ -8,8 +8,11 @@ import pytest
 import trimesh
 
 from conegrasp.cones.models import ContactType, TYPE_CODES
-from conegrasp.surfaces import facejit, facemax
+from conegrasp.surfaces import facemax
 from conegrasp.surfaces.mesh import MeshSurface
+
+# the compiled kernels: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
+facejit = pytest.importorskip("conegrasp.surfaces.facejit", exc_type=ImportError)
 
 
 def _random_piece(rng):

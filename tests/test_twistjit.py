@@ -9,8 +9,11 @@ from conegrasp.cones.conic import layout_of, scaled_matrix
 from conegrasp.cones.models import Contact
 from conegrasp.grasp import Grasp
 from conegrasp.numerics import DEFAULT
-from conegrasp.oracle import ascend_twist, twistjit, zeta_scaled
+from conegrasp.oracle import ascend_twist, zeta_scaled
 from conegrasp.oracle.build import programs
+
+# the compiled kernels: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
+twistjit = pytest.importorskip("conegrasp.oracle.twistjit", exc_type=ImportError)
 
 
 def _grasp(rng, ctype, m):
