@@ -30,7 +30,8 @@ def objects(rng):
     out = {}
     for s in (12, 24, 40):
         out[f"cylinder{s}"] = trimesh.creation.cylinder(radius=20, height=80, sections=s)
-    out["cone24"] = trimesh.creation.cone(radius=30, height=60, sections=24)
+    out["cone24"] = trimesh.creation.cone(radius=20, height=80, sections=24)
+    out["cone16"] = trimesh.creation.cone(radius=25, height=60, sections=16)
     box = trimesh.creation.box(extents=(40, 50, 70))
     cut = []
     for v in box.vertices:               # chamfer: cut every corner by 6 mm along each edge
@@ -45,23 +46,23 @@ def objects(rng):
 
 
 def chords(mesh, n, rng):
-    """n antipodal-ish pad pairs: a random line through a point near the middle."""
-    c = mesh.bounds.mean(axis=0)
-    ext = float(np.min(mesh.extents))
+    """n antipodal pad pairs (Dex-Net's antipodal sampler): a surface point, and where the ray
+    along its inward normal leaves the object on the other side."""
     out = []
-    while len(out) < n:
-        d = rng.normal(size=3); d /= np.linalg.norm(d)
-        o = c + rng.normal(scale=0.1 * ext, size=3)
-        far = 2 * float(np.linalg.norm(mesh.extents))
-        hits = []
-        for sgn in (1, -1):
-            loc, _, _ = mesh.ray.intersects_location([o - sgn * far * d], [sgn * d])
-            if len(loc) == 0:
-                break
-            k = int(np.argmin(np.linalg.norm(loc - (o - sgn * far * d), axis=1)))
-            hits.append(loc[k])
-        if len(hits) == 2:
-            out.append(hits)
+    tries = 0
+    while len(out) < n and tries < 50 * n:
+        tries += 1
+        pts, faces = trimesh.sample.sample_surface(mesh, 1, seed=int(rng.integers(2 ** 31)))
+        p, nrm = pts[0], -mesh.face_normals[faces[0]]
+        loc, _, _ = mesh.ray.intersects_location([p + 1e-6 * nrm], [nrm])
+        if len(loc) == 0:
+            continue
+        d = np.linalg.norm(loc - p, axis=1)
+        ok = d > 1e-3
+        if not np.any(ok):
+            continue
+        q = loc[ok][int(np.argmin(d[ok]))]
+        out.append([p, q])
     return out
 
 
@@ -89,6 +90,8 @@ def main(argv=None):
     ap.add_argument("--time", type=float, default=5.0, help="seconds per proof")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--planes", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--global-time", type=float, default=120.0,
+                    help="time limit of --method global beside the proof on plane grasps (0: skip)")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     rows = []
@@ -114,7 +117,7 @@ def main(argv=None):
             rows.append(dict(obj=name, lo=tol.rho_s_lower_certified or 0.0,
                              up=tol.rho_s_upper_certified, local=rho_local, up0=up0,
                              t_search=t_search, t_cert=t_cert, lowered=lowered,
-                             status=c.status))
+                             status=c.status, after=tol.rho_s))
             r = rows[-1]
             print(f"{name:15s} rho_s {rho_local:8.4f}  proven {r['lo']:8.4f}  upper "
                   f"{r['up']:8.4f}  search {t_search:6.2f} s  proof {t_cert:6.2f} s  {c.status}"
@@ -132,8 +135,9 @@ def main(argv=None):
     print(f"proof time / search time: median {np.median(cost):.3f}, 90th percentile "
           f"{np.percentile(cost, 90):.3f}")
     print(f"grasps whose local rho_s was above a witness the branching found: "
-          f"{sum(r['lowered'] for r in rows)} (reported rho_s after the proof above a witness: "
-          f"{sum(r['local'] > r['up'] + 1e-12 and False for r in rows)})")
+          f"{sum(r['lowered'] for r in rows)} (reported rho_s after the proof above its witness: "
+          f"{sum(r['after'] > r['up'] + 1e-12 for r in rows)}; above the proven end's bracket: "
+          f"{sum(r['after'] < r['lo'] - 1e-12 for r in rows)})")
     if args.planes:
         print("\nplane grasps (proof time limit 30 s):")
         for prob, ru in ((cg.example("wedge"), 4.0), (four_finger(), 20.0)):
@@ -146,7 +150,16 @@ def main(argv=None):
             lo = tol.rho_s_lower_certified or 0.0
             print(f"{prob.name:16s} rho_s {tol.rho_s:.5f}  witness {tol.rho_s_upper_certified:.5f}"
                   f"  proven {lo:.5f} ({100 * lo / tol.rho_s_upper_certified:.1f} % of the "
-                  f"witness)  search {ts:.1f} s  proof {tc:.1f} s")
+                  f"witness)  search {ts:.1f} s  proof {tc:.1f} s", flush=True)
+            if args.global_time > 0:
+                from conegrasp.problem2 import solve_problem2_global
+                t = time.perf_counter()
+                gl = solve_problem2_global(prob, 1.0, ru, 1e-3, total_time_limit=args.global_time)
+                tg = time.perf_counter() - t
+                glo = gl.rho_s_lower if math.isfinite(gl.rho_s_lower) else 0.0
+                print(f"{'':16s} --method global: proven {glo:.5f} "
+                      f"({100 * glo / tol.rho_s_upper_certified:.1f} %) in {tg:.1f} s"
+                      f"{' (time limit)' if gl.time_limit_hit else ''}", flush=True)
 
 
 if __name__ == "__main__":

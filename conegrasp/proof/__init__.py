@@ -182,6 +182,16 @@ def _contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):
     return out
 
 
+def _witness_point(p):
+    w = getattr(p, "witness", None)
+    return p.center if w is None else w
+
+
+def _witness_normal(p):
+    w = getattr(p, "witness_normal", None)
+    return p.normal if w is None else w
+
+
 def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: float = 60.0,
                     max_products: int = MAX_PRODUCTS, oracle: Oracle | None = None,
                     nguyen_first: bool = True) -> RegionProof:
@@ -250,10 +260,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             out.leaves.append(("affine", cert))
             continue
         # the centre placement: a witness, a plateau, or a reason to split
-        P = np.array([p.center for p in prod])
-        N = np.array([p.normal for p in prod])
+        inside = all(p.inside for p in prod)
+        P = np.array([_witness_point(p) for p in prod])
+        N = np.array([_witness_normal(p) for p in prod])
         res = oracle.test(g.placed(P, N, trusted=True), kappa)
-        inside = all(getattr(p, "inside", True) for p in prod)
         if res.force_closure is False and res.verify().ok and inside:
             disp = float(np.max(np.linalg.norm(P - r0, axis=1)))
             out.witness = Witness(P, N, res.twist, res, disp)

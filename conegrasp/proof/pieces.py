@@ -24,8 +24,9 @@ A :class:`Piece` lies in one plane (a plane region, or one triangle of a mesh re
   the directions over the convex piece lie in the spherical hull of those at the polygon's
   vertices, and the largest angle to ``normal`` is attained at a vertex).
 
-:func:`split` halves the outer polygon across its longest extent; the two halves cover it, so
-leaves of the splitting tree always cover the region. A half whose polygon misses the disc is
+:func:`split` cuts the outer polygon in four about its enclosing circle's centre (across its
+longest extent and perpendicular to it); the quarters cover it, so leaves of the splitting tree
+always cover the region. A half whose polygon misses the disc is
 dropped (it holds no point of the region).
 
 Patches of cylinders, spheres and tori are covered by :class:`PatchPiece` cells of their
@@ -73,6 +74,14 @@ class Piece:
     face: int = -1
     depth: int = 0
     normal_fn: object = field(default=None, repr=False, compare=False)
+    witness: np.ndarray | None = None
+    witness_normal: np.ndarray | None = None
+
+    @property
+    def inside(self) -> bool:
+        """A point of the true piece is known (``witness``, the placement tested for a
+        not-force-closure witness; the expansion point ``center`` need not lie in the piece)."""
+        return self.witness is not None
 
     @property
     def movable(self) -> bool:
@@ -93,8 +102,9 @@ def fixed_piece(contact: int, point, normal) -> Piece:
     """A contact that cannot move: a piece of radius 0."""
     point = np.asarray(point, float)
     E = np.zeros((3, 2))
-    return Piece(contact, point, E, np.zeros((1, 2)), np.zeros(2), 0.0, point,
-                 np.asarray(normal, float), 0.0)
+    n = np.asarray(normal, float)
+    return Piece(contact, point, E, np.zeros((1, 2)), np.zeros(2), 0.0, point, n, 0.0,
+                 witness=point, witness_normal=n)
 
 
 def circumscribed(center2: np.ndarray, radius: float, sides: int = DISC_SIDES) -> np.ndarray:
@@ -182,26 +192,44 @@ def _center_of(poly: np.ndarray, dc: np.ndarray, dr: float) -> np.ndarray | None
     return c if np.linalg.norm(c - dc) <= dr * (1 + 1e-12) + 1e-300 else None
 
 
+def enclosing_center(P: np.ndarray, iters: int = 100) -> np.ndarray:
+    """A centre of a small circle about the points P (k, 2) (Bădoiu–Clarkson iterations;
+    the radius used is then the exact largest distance from it, so any centre is valid)."""
+    c = P.mean(axis=0)
+    for k in range(1, iters + 1):
+        far = P[int(np.argmax(np.linalg.norm(P - c, axis=1)))]
+        c = c + (far - c) / (k + 1)
+    return c
+
+
 def _finish(contact, origin, E, poly, dc, dr, normal_fn, face, depth, flat_normal):
-    """A :class:`Piece` from its outer polygon (None when it misses the disc)."""
+    """A :class:`Piece` from its outer polygon (None when it misses the disc).
+
+    The expansion point is the centre of a small circle about the polygon (the certificate's
+    error bounds grow with the radius about it); a point of the true piece (poly ∩ disc) is
+    kept as the placement to test for a witness.
+    """
     if len(poly) < 3:
         return None
-    c2 = _center_of(poly, dc, dr)
-    if c2 is None:
+    w2 = _center_of(poly, dc, dr)
+    if w2 is None:
         return None
+    c2 = enclosing_center(poly)
     center = origin + E @ c2
+    witness = origin + E @ w2
     radius = float(np.max(np.linalg.norm(poly - c2[None, :], axis=1)))
     if normal_fn is None:
-        normal, dev = flat_normal, 0.0
+        normal, dev, wn = flat_normal, 0.0, flat_normal
     else:
         normal = normal_fn(center[None, :])[0]
+        wn = normal_fn(witness[None, :])[0]
         vn = normal_fn(origin[None, :] + poly @ E.T)
         cosang = np.clip(vn @ normal, -1.0, 1.0)
         dev = float(np.max(np.arccos(cosang)))
         if dev >= 0.5 * math.pi:
             raise UnsupportedRegion("the smooth normal turns by 90 degrees or more on one face")
     return Piece(contact, origin, E, poly, dc, dr, center, normal, radius, dev, face, depth,
-                 normal_fn)
+                 normal_fn, witness, wn)
 
 
 def region_pieces(contact: int, region) -> list[Piece]:
@@ -392,18 +420,24 @@ def split(piece) -> list:
             if q is not None:
                 out.append(q)
         return out
+    # four quarters about the enclosing circle's centre, across the longest extent and
+    # perpendicular to it (a half of a disc keeps the disc's enclosing radius; a quarter has
+    # 1/√2 of it)
     P = piece.poly
     D = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)
     a, b = np.unravel_index(int(np.argmax(D)), D.shape)
     d = P[b] - P[a]
     d /= np.linalg.norm(d)
-    mid = 0.5 * float((P[a] + P[b]) @ d)
+    e = np.array([-d[1], d[0]])
+    c2 = piece.E.T @ (piece.center - piece.origin)
     out = []
-    for sgn in (1.0, -1.0):
-        half = clip(P, sgn * d, sgn * mid)
-        q = _finish(piece.contact, piece.origin, piece.E, half, piece.disc_center,
-                    piece.disc_radius, piece.normal_fn, piece.face, piece.depth + 1,
-                    piece.normal if piece.normal_fn is None else None)
-        if q is not None:
-            out.append(q)
+    for s1 in (1.0, -1.0):
+        half = clip(P, s1 * d, s1 * float(c2 @ d))
+        for s2 in (1.0, -1.0):
+            quarter = clip(half, s2 * e, s2 * float(c2 @ e))
+            q = _finish(piece.contact, piece.origin, piece.E, quarter, piece.disc_center,
+                        piece.disc_radius, piece.normal_fn, piece.face, piece.depth + 1,
+                        piece.normal if piece.normal_fn is None else None)
+            if q is not None:
+                out.append(q)
     return out
