@@ -201,3 +201,19 @@ def test_crossing_is_on_the_line_and_never_above_the_midpoint():
     assert br.crossing() == pytest.approx(1.01)
     br = _bracket([(0.0, -1.0), (1.0, -0.9), (1.1, 0.1)])
     assert br.crossing() == pytest.approx(1.05)      # the midpoint
+
+
+@pytest.mark.parametrize("alpha", [0.0, 15.0])
+def test_batch_rho_s_certified_is_the_closed_form_from_below(box, alpha):
+    # the proof over whole regions (Nguyen's condition on the two pads) proves the closed
+    # form's radius to within its tolerance and never more than the witness
+    from conegrasp.batch import ScoreOptions, _empty_row, score_problem
+
+    prob = _pinch(box.surface, math.radians(alpha))
+    exact = 0.01 - 0.02 * math.tan(math.radians(alpha))
+    row = score_problem(prob, ScoreOptions(scores=("rho_s",)), _empty_row(0),
+                        rho_cap=0.1 * box.diag, eps_rho=None)
+    lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
+    assert row["rho_s_certificate"] == "proven"
+    assert exact * 0.99 <= lo <= up and row["rho_s"] <= up
+    assert row["rho_s_bracket_ratio"] == pytest.approx(up / lo)
