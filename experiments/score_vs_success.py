@@ -1,8 +1,9 @@
 """What the batch's scores predict: ROC AUC against physics labels from MuJoCo (issue 24, item 4).
 
-Objects (metres, trimesh primitives; all convex, as MuJoCo collides a mesh by its convex hull):
-a box, a cylinder, a cone of half-angle 30° (sitting on its base), a capsule, an ellipsoid, and
-the box ten times as dense ("heavy box"). Poses (Franka preset): half from :func:`conegrasp.gripper.antipodal_poses` (closing
+Objects (metres, trimesh primitives; MuJoCo collides a mesh by its convex hull, so the one
+non-convex object is built of convex pieces): a box, a cylinder, a cone of half-angle 30°
+(sitting on its base), a capsule, an ellipsoid, the box ten times as dense ("heavy box") and a
+mug (wall of 24 sectors, bottom, a handle of three bars; :func:`mug_pieces`). Poses (Franka preset): half from :func:`conegrasp.gripper.antipodal_poses` (closing
 axis within ``--max-angle`` of the normal at a surface point), half from :func:`random_poses`
 (a random closing axis through a random point of the object's box: faces, edges, rims, slips);
 for the cone a third of them are replaced by pinches across its base rim (:func:`rim_poses`).
@@ -57,8 +58,30 @@ SUCCESS_SHIFT = 0.015
 TIMESTEP = 0.001
 
 
+def mug_pieces(R=0.04, r_in=0.035, H=0.09, n=24):
+    """Convex pieces of a mug (metres): a wall of n sectors, a bottom disc and a handle of
+    three bars; the object is their union (MuJoCo collides each piece as a convex hull)."""
+    import trimesh
+
+    pieces = []
+    for k in range(n):
+        a0, a1 = 2 * np.pi * k / n, 2 * np.pi * (k + 1) / n
+        pts = [[rr * np.cos(a), rr * np.sin(a), z] for a in (a0, a1) for rr in (r_in, R)
+               for z in (0.0, H)]
+        pieces.append(trimesh.convex.convex_hull(np.array(pts)))
+    pieces.append(trimesh.creation.cylinder(radius=r_in + 0.001, height=0.006, sections=n,
+                                            transform=trimesh.transformations.translation_matrix(
+                                                [0, 0, 0.003])))
+    for ext, c in (((0.03, 0.01, 0.008), (R + 0.012, 0, 0.075)),
+                   ((0.03, 0.01, 0.008), (R + 0.012, 0, 0.015)),
+                   ((0.008, 0.01, 0.068), (R + 0.023, 0, 0.045))):
+        pieces.append(trimesh.creation.box(extents=ext,
+                                           transform=trimesh.transformations.translation_matrix(c)))
+    return pieces
+
+
 def objects():
-    """name -> (trimesh mesh in metres, density kg/m^3)."""
+    """name -> (trimesh mesh in metres, density kg/m^3, convex pieces for MuJoCo or None)."""
     import trimesh
 
     box = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
@@ -68,9 +91,12 @@ def objects():
     cap = trimesh.creation.capsule(height=0.05, radius=0.02, count=[24, 24])
     ell = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     ell.apply_scale([0.03, 0.022, 0.04])
-    return {"box": (box, DENSITY), "cylinder": (cyl, DENSITY), "cone": (cone, DENSITY),
-            "capsule": (cap, DENSITY), "ellipsoid": (ell, DENSITY),
-            "heavy box": (box.copy(), 10 * DENSITY)}
+    pieces = mug_pieces()
+    mug = trimesh.boolean.union(pieces, engine="manifold")
+    out = {"box": (box, DENSITY), "cylinder": (cyl, DENSITY), "cone": (cone, DENSITY),
+           "capsule": (cap, DENSITY), "ellipsoid": (ell, DENSITY),
+           "heavy box": (box.copy(), 10 * DENSITY), "mug": (mug, DENSITY)}
+    return {k: (m, rho, pieces if k == "mug" else None) for k, (m, rho) in out.items()}
 
 
 def random_poses(mesh, n, gripper, rng):
@@ -117,11 +143,19 @@ def rim_poses(n, gripper, rng, z_range=(-0.004, 0.012), tilt_deg=12.0):
 # the MuJoCo trial
 # ---------------------------------------------------------------------------
 
-def _mjcf(mesh, mass, h):
-    """An MJCF model: the object (free body, convex mesh) and the two-pad hand (mocap)."""
-    v = " ".join(f"{x:.9g}" for x in np.asarray(mesh.vertices).ravel())
-    f = " ".join(str(int(i)) for i in np.asarray(mesh.faces).ravel())
+def _mjcf(mesh, mass, h, pieces=None):
+    """An MJCF model: the object (free body; one convex mesh geom per piece, the mass shared
+    by volume) and the two-pad hand (welded to a mocap target)."""
+    pieces = [mesh] if pieces is None else pieces
     mu_s = 2.0 / 3.0 * MU * PAD_RADIUS
+    vols = np.array([float(p.volume) for p in pieces])
+    assets, geoms = [], []
+    for i, (p, vol) in enumerate(zip(pieces, vols)):
+        v = " ".join(f"{x:.9g}" for x in np.asarray(p.vertices).ravel())
+        f = " ".join(str(int(j)) for j in np.asarray(p.faces).ravel())
+        assets.append(f'<mesh name="obj{i}" vertex="{v}" face="{f}"/>')
+        geoms.append(f'<geom type="mesh" mesh="obj{i}" contype="2" conaffinity="1" condim="4" '
+                     f'friction="{MU} {mu_s} 0" mass="{mass * vol / vols.sum():.9g}"/>')
     com = np.asarray(mesh.center_mass)
     pad = (f'type="cylinder" size="{PAD_RADIUS} {PAD_HALF_THICK}" condim="4" solref="0.002 1" '
            f'friction="{MU} {mu_s} 0" contype="1" conaffinity="2" euler="0 90 0"')
@@ -130,12 +164,11 @@ def _mjcf(mesh, mass, h):
   <option timestep="{TIMESTEP}" gravity="0 0 0" cone="elliptic" impratio="10">
     <flag multiccd="enable"/>
   </option>
-  <asset><mesh name="obj" vertex="{v}" face="{f}"/></asset>
+  <asset>{"".join(assets)}</asset>
   <worldbody>
     <body name="object" pos="0 0 0">
       <freejoint/>
-      <geom name="object" type="mesh" mesh="obj" contype="2" conaffinity="1" condim="4"
-            friction="{MU} {mu_s} 0" mass="{mass}"/>
+      {"".join(geoms)}
       <site name="com" pos="{com[0]:.9g} {com[1]:.9g} {com[2]:.9g}"/>
     </body>
     <body name="target" mocap="true"/>
@@ -288,7 +321,9 @@ def main(argv=None):
 
     import conegrasp as cg
     from conegrasp.batch import read_results
-    from conegrasp.gripper import PRESETS, antipodal_poses
+    from dataclasses import replace
+
+    from conegrasp.gripper import PRESETS, antipodal_poses, close_fingers
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -298,7 +333,7 @@ def main(argv=None):
     objs = objects()
     if args.objects:
         objs = {k: objs[k] for k in args.objects.split(",")}
-    for oi, (name, (mesh, density)) in enumerate(objs.items()):
+    for oi, (name, (mesh, density, pieces)) in enumerate(objs.items()):
         mass = density * float(mesh.volume)
         n_rand = args.n // 2
         poses = np.concatenate([
@@ -331,7 +366,9 @@ def main(argv=None):
                     scored[r["grasp"]]["rho_s_rel"] = r["rho_s_rel"]
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
-        xml = _mjcf(mesh, mass, grip.half_opening)
+        xml = _mjcf(mesh, mass, grip.half_opening, pieces)
+        # what the single centre ray of the previous gripper model saw at the same poses
+        centre = close_fingers(replace(grip, pad_rays=0), mesh, poses)
         t0 = time.perf_counter()
         for k, T in enumerate(poses):
             ok, shift = simulate(xml, T, grip.depth, rng)
@@ -343,6 +380,7 @@ def main(argv=None):
             row["pad_fraction_min"] = (min(r["pad_contact_fraction"])
                                        if r.get("pad_contact_fraction") else None)
             row["edge_contacts"] = sum(r["pad_edge_contact"]) if r.get("pad_edge_contact") else None
+            row["centre_ray_miss"] = centre[k].miss
             rows.append(row)
         t_sim = time.perf_counter() - t0
         got = [r for r in rows if r["object"] == name]
@@ -377,6 +415,10 @@ def report(rows, out, rng, args):
         succ_m = f"{np.mean([r['success'] for r in ms]):.2f}" if ms else "–"
         lines.append(f"| {name} | {len(g)} ({len(sc)}) | {np.mean([r['success'] for r in g]):.2f} | "
                      f"{len(ms)} ({succ_m}) | " + " | ".join(cells) + " |")
+    grazed = [r for r in rows if r["status"] == "scored" and r["centre_ray_miss"]]
+    lines += ["", f"Poses the centre ray alone misses but the pads touch: {len(grazed)} "
+              f"(success in MuJoCo {np.mean([r['success'] for r in grazed]) if grazed else math.nan:.2f}), "
+              + ", ".join(f"{n} {sum(r['object'] == n for r in grazed)}" for n in names) + "."]
     (out / "score_vs_success.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     try:
