@@ -45,24 +45,32 @@ def objects(rng):
     return out
 
 
-def chords(mesh, n, rng):
-    """n antipodal pad pairs (Dex-Net's antipodal sampler): a surface point, and where the ray
-    along its inward normal leaves the object on the other side."""
+def chords(mesh, n, rng, mu=0.5):
+    """n antipodal pad pairs, as Dex-Net's antipodal sampler: a surface point p, a direction d
+    inside its friction cone (tilted at most half the friction angle from the inward normal),
+    and the point q where the ray along d leaves the object; kept when −d lies inside q's
+    friction cone too."""
     out = []
     tries = 0
-    while len(out) < n and tries < 50 * n:
+    half = 0.5 * np.arctan(mu)
+    while len(out) < n and tries < 200 * n:
         tries += 1
         pts, faces = trimesh.sample.sample_surface(mesh, 1, seed=int(rng.integers(2 ** 31)))
         p, nrm = pts[0], -mesh.face_normals[faces[0]]
-        loc, _, _ = mesh.ray.intersects_location([p + 1e-6 * nrm], [nrm])
+        t = rng.normal(size=3); t -= (t @ nrm) * nrm; t /= np.linalg.norm(t)
+        a = rng.uniform(0, half)
+        d = np.cos(a) * nrm + np.sin(a) * t
+        loc, _, tri = mesh.ray.intersects_location([p + 1e-6 * d], [d])
         if len(loc) == 0:
             continue
-        d = np.linalg.norm(loc - p, axis=1)
-        ok = d > 1e-3
+        dist = np.linalg.norm(loc - p, axis=1)
+        ok = dist > 1e-3
         if not np.any(ok):
             continue
-        q = loc[ok][int(np.argmin(d[ok]))]
-        out.append([p, q])
+        k = np.flatnonzero(ok)[int(np.argmin(dist[ok]))]
+        nq = -mesh.face_normals[tri[k]]
+        if np.arccos(np.clip(-d @ nq, -1, 1)) < np.arctan(mu):
+            out.append([p, loc[k]])
     return out
 
 
