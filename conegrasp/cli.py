@@ -258,6 +258,8 @@ def _certify_check(problem, res, out: dict, args) -> None:
     placement and twist replace the search's). Undecided (time, a plateau): force-closure
     becomes undecided; a verified not-force-closure of the search stays.
     """
+    import numpy as np
+
     from .proof import certify_regions
 
     if getattr(args, "time_limit", None) is not None and args.method != "global":
@@ -265,16 +267,26 @@ def _certify_check(problem, res, out: dict, args) -> None:
     else:
         limit = args.certify_time
     pr = certify_regions(problem, res.rho, res.kappa, time_limit=limit)
+    from .verdict import Verdict
+
     out["certificate"] = pr.to_dict()
     if pr.status == "proven":
         out["force_closure"], out["certified"] = True, True
-    elif pr.status == "not force-closure":
+    elif pr.status == "not force-closure" and out.get("force_closure") is not False:
+        # the search missed it: the branching's witness (placement, twist) is the answer
         w = pr.witness
         out["force_closure"], out["certified"] = False, True
         out["twist"], out["contacts"] = w.twist, w.placement
         out["zeta_star"] = float(w.oracle.zeta_star)
+        g = problem.grasp
+        zi = g.placed(w.placement, w.normals, trusted=True).margins(
+            np.asarray(w.twist) / np.linalg.norm(w.twist), res.kappa)
+        for i, c in enumerate(out["per_contact"]):
+            c.update(placed=w.placement[i], zeta_i=float(zi[i]), in_region=True,
+                     displacement=float(np.linalg.norm(w.placement[i] - g.positions[i])))
     elif out.get("force_closure") is True:
         out["force_closure"], out["certified"] = None, False
+    out["verdict"] = Verdict.of(out["force_closure"])
 
 
 def cmd_tolerance(args, spec) -> dict:
@@ -447,10 +459,17 @@ def _certified_text(d) -> str:
     if d["force_closure"] and d["rho"] == 0 and o["evidence"] == "forces" and o["verified"]:
         # ρ = 0: the contacts are fixed, and the oracle's forces at them are the proof
         return " (certified: fixed contacts at rho = 0, verified forces)"
+    c = d.get("certificate")
+    if c is not None and c["status"] == "proven":
+        return " (proven for every placement of the regions)"
+    if c is not None and c["status"] == "not force-closure":
+        return " (certified: a verified witness of the proof's branching)"
     if d["certified"]:
         return " (certified)"
     if d["force_closure"]:
         return " (no worse placement found; not a proof over the regions)"
+    if c is not None and d["force_closure"] is None:
+        return f" (the proof over the regions stopped: {c['reason']})"
     return ""
 
 
@@ -476,6 +495,13 @@ def text_check(d) -> str:
         lines.append(f"    wrench residual {o['wrench_residual']:.2e}, cone violation {o['cone_violation']:.2e}")
     elif o["evidence"] == "twist":
         lines.append(f"    min_i zeta_i(u) = {o['twist_margin']:+.3e} (>= 0: consistent motion)")
+    c = d.get("certificate")
+    if c is not None:
+        line = (f"  proof over the regions: {c['status']} ({c['products']} products, "
+                f"{c['solves']} SOCPs, {c['time']:.2f} s; evidence verified = {c['verified']})")
+        if c.get("witness"):
+            line += f"; witness moved {c['witness']['displacement']:.6g}"
+        lines.append(line)
     if d.get("out"):
         lines.append(f"  view written to {d['out']}")
     return "\n".join(lines)
@@ -492,6 +518,11 @@ def text_tolerance(d) -> str:
              f"{d['evaluations']} runs of Algorithm 1, {d['time']:.2f} s)",
              f"  bracket [rho1, rho2] = [{d['rho1']:.6f}, {d['rho2']:.6f}]",
              f"  proven: {d['proven']}"]
+    c = d.get("certificate")
+    if c is not None:
+        lines.append(f"  proof over the regions: {c['status']}, {c['time']:.2f} s "
+                     f"({len(c['attempts'])} radii tried; evidence verified = {c['verified']})"
+                     + (f"; upper/lower = {c['ratio']:.4f}" if c.get("ratio") else ""))
     if d.get("margin"):
         lines.insert(1, f"  quality margin: every placement keeps zeta* <= -{d['margin']:g} "
                         f"(rho^S(delta), delta = {d['margin']:g})")

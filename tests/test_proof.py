@@ -207,3 +207,25 @@ def test_check_certify_cli_json():
     d = json.loads(out.stdout)
     assert d["certificate"]["status"] == "proven" and d["certificate"]["verified"]
     assert d["force_closure"] is True and d["certified"] is True
+
+
+def test_check_certify_finds_the_witness_a_short_search_misses(tmp_path):
+    # a 1-start check at a radius just above rho^S may miss the failing placement; the
+    # proof's branching then answers not force-closure with its own verified witness
+    import json
+    import subprocess
+    import sys
+    trimesh.creation.box(extents=(40, 60, 100)).export(tmp_path / "box.stl")
+    (tmp_path / "g.yaml").write_text(
+        "object: {mesh: box.stl}\ncontacts:\n"
+        "  - {type: SFCe, position: [-20, 0, 0], mu: 0.5, mu_s: 2.667}\n"
+        "  - {type: SFCe, position: [20, 5, 0], mu: 0.5, mu_s: 2.667}\n")
+    out = subprocess.run([sys.executable, "-m", "conegrasp", "check", str(tmp_path / "g.yaml"),
+                          "--rho", "7.6", "--certify", "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["force_closure"] is False and d["verdict"] == "not force-closure"
+    assert d["certificate"]["status"] == "not force-closure"
+    assert d["certificate"]["witness"]["verified"]
+    assert all(c["displacement"] <= 7.6 + 1e-9 for c in d["per_contact"])
