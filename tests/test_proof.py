@@ -229,3 +229,57 @@ def test_check_certify_finds_the_witness_a_short_search_misses(tmp_path):
     assert d["certificate"]["status"] == "not force-closure"
     assert d["certificate"]["witness"]["verified"]
     assert all(c["displacement"] <= 7.6 + 1e-9 for c in d["per_contact"])
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(shape=st.sampled_from(["cylinder", "cone", "capsule"]),
+       sections=st.integers(12, 40), mu=st.floats(0.3, 0.8), seed=st.integers(0, 10 ** 6))
+def test_law_proven_radius_below_every_witness_on_random_faceted_grasps(shape, sections, mu,
+                                                                       seed):
+    from _randgrasps import antipodal_pads
+    mesh = {"cylinder": lambda: trimesh.creation.cylinder(radius=20, height=70, sections=sections),
+            "cone": lambda: trimesh.creation.cone(radius=20, height=70, sections=sections),
+            "capsule": lambda: trimesh.creation.capsule(height=40, radius=15,
+                                                        count=[sections, sections])}[shape]()
+    pads = antipodal_pads(mesh, seed, mu)
+    if pads is None:
+        return
+    try:
+        p = pinch(mesh, pads[0], pads[1], mu=mu)
+        ru = min(p.rho_upper_regular(), 12.0)
+        tol = cg.solve_problem2(p, rho_upper=ru, eps_rho=0.02 * ru, root="secant")
+    except cg.InputError:                       # a pad on a sharp edge: no region to prove
+        return
+    if tol.rho_s <= 0:
+        return
+    certify_result(tol, p, time_limit=5)
+    lo, up = tol.rho_s_lower_certified, tol.rho_s_upper_certified
+    assert lo is not None and 0 <= lo <= up and lo <= tol.rho_s <= up
+    assert tol.certificate.verify()
+    if lo > 0:
+        assert no_witness_by_sampling(p, lo, n=150, seed=seed)
+        assert cg.solve_problem1(p, 1.0, lo).force_closure is not False
+
+
+@settings(max_examples=5, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10 ** 6))
+def test_law_random_plane_grasps_proven_below_their_witness(seed):
+    from _randgrasps import random_plane_problem
+    p = random_plane_problem(seed)
+    if Oracle().test(p.grasp).force_closure is not True:
+        return
+    L = p.grasp.scale()
+    tol = cg.solve_problem2(p, rho_upper=0.5 * L, eps_rho=0.01 * L, root="secant")
+    if tol.rho_s <= 0:
+        return
+    certify_result(tol, p, time_limit=4)
+    lo, up = tol.rho_s_lower_certified, tol.rho_s_upper_certified
+    assert lo is not None and lo <= up and tol.rho_s <= up
+    assert tol.certificate.verify()
+    if lo > 0:
+        assert no_witness_by_sampling(p, lo, n=150, seed=seed)
