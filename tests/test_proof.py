@@ -283,3 +283,21 @@ def test_law_random_plane_grasps_proven_below_their_witness(seed):
     assert tol.certificate.verify()
     if lo > 0:
         assert no_witness_by_sampling(p, lo, n=150, seed=seed)
+
+
+def test_regression_faceted_cone_local_rho_s_above_a_branching_witness():
+    # a 24-section cone where the local search's rho^S (0.5156) lies above a placement the
+    # branching certifies as not force-closure (0.5017): after the proof rho_s is below it
+    cone = trimesh.creation.cone(radius=20, height=80, sections=24)
+    p = pinch(cone, [-4.153071125472643, -5.844152392224819, 51.093874752722925],
+              [2.429020355738311, 7.146133132554249, 49.613188677583885])
+    ru = min(p.rho_upper_regular(), 0.15 * float(np.linalg.norm(cone.extents)))
+    tol = cg.solve_problem2(p, rho_upper=ru, eps_rho=0.01 * ru, root="secant")
+    local = tol.rho_s
+    certify_result(tol, p, time_limit=10)
+    w = tol.certificate.witness
+    assert w is not None and w.verify()
+    assert w.displacement < local                       # the local search was above it
+    assert tol.rho_s <= tol.rho_s_upper_certified <= w.displacement + 1e-12
+    assert tol.rho_s_lower_certified <= tol.rho_s_upper_certified
+    assert tol.rho_s_upper_certified / tol.rho_s_lower_certified < 1.01
