@@ -8,6 +8,7 @@
     conegrasp reproduce [--out DIR] [--quick]
     conegrasp bench [...]
     conegrasp batch DATASET --out DIR [...]
+    conegrasp plan OBJECT --out FILE [--gripper G | --fingers K] [--n N] [--time-limit S] [...]
 
 SPEC is a built-in example (``wedge``, ``pipe``), a grasp file, or ``-`` (a YAML
 or JSON grasp spec on standard input). Several SPECs give one result each (with
@@ -664,6 +665,73 @@ def cmd_batch(args) -> int:
 
 
 # ---------------------------------------------------------------------------
+# plan: the grasps of an object that tolerate the most (conegrasp.plan)
+# ---------------------------------------------------------------------------
+
+def add_plan_arguments(sub) -> None:
+    """The ``plan`` subcommand's options."""
+    sp = sub.add_parser("plan", help="find the grasps of an object with the largest proven "
+                        "rho^S (parallel jaw or k fingertips)", formatter_class=_HelpFormatter)
+    sp.add_argument("object", help="mesh file (closed; repaired as grasp files' meshes are) or "
+                    "a grasp file with an object: mesh")
+    sp.add_argument("--out", required=True, help="Parquet file of the ranked grasps")
+    sp.add_argument("--gripper", default="franka", help="parallel-jaw preset (franka, franka-mm) "
+                    "or H,DEPTH,PAD in the object's unit")
+    sp.add_argument("--fingers", type=int, default=None, metavar="K",
+                    help="plan K fingertip contacts (2..6) instead of the parallel jaw")
+    sp.add_argument("--contact", default="SFCe", help="contact model: SFCe or PCwF (fingertips "
+                    "also SFCl)")
+    sp.add_argument("--mu", type=_float("mu"), default=0.5, help="friction mu0")
+    sp.add_argument("--mu-s", type=_float("mu_s"), default=None,
+                    help="torsional friction of a full pad, length units (default (2/3) mu a)")
+    sp.add_argument("--n", type=int, default=10, help="grasps returned")
+    sp.add_argument("--candidates", type=int, default=300, help="candidates generated and screened")
+    sp.add_argument("--time-limit", type=_float("time_limit"), default=60.0,
+                    help="seconds for the whole run")
+    sp.add_argument("--certify-time", type=_float("certify_time"), default=2.0,
+                    help="seconds per grasp for the proof of rho_s_certified (0: no proof)")
+    sp.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    sp.add_argument("--workers", type=int, default=0,
+                    help="Dask LocalCluster worker processes for the scoring (0: no Dask)")
+    sp.add_argument("--emit-specs", default=None, metavar="DIR",
+                    help="write one grasp file per returned grasp into DIR")
+    sp.add_argument("--units", default=None, help="unit of a mesh file's lengths (default the "
+                    "gripper's: m for franka, mm for franka-mm)")
+    sp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def cmd_plan(args) -> int:
+    """Run :func:`conegrasp.plan.plan`; print the ranked grasps (one JSON object with --json)."""
+    from .plan import plan
+
+    res = plan(args.object, args.out, gripper=args.gripper, fingers=args.fingers,
+               contact=args.contact, mu=args.mu, mu_s=args.mu_s, n=args.n,
+               n_candidates=args.candidates, time_limit=args.time_limit, seed=args.seed,
+               workers=args.workers, emit_specs=args.emit_specs, progress=not args.quiet,
+               certify_time=args.certify_time, units=args.units)
+    d = res.to_dict()
+    if args.json:
+        print(json.dumps(jsonable(d)))
+        return 0
+    print(f"{d['out']}: {d['returned']} grasps from {d['candidates']} candidates "
+          f"({d['force_closure']} force-closure, {d['rho_scored']} with rho^S, "
+          f"{d['refined_steps']} refinement steps) in {d['time']:.1f} s"
+          + (" (time limit hit)" if d["time_limit_hit"] else ""))
+    for g in d["grasps"]:
+        print(f"  {g['rank']:>2}  plan_score {_plan_num(g['plan_score'])} "
+              f"({g['plan_score_source'] or 'screened only'})  rho_s {_plan_num(g['rho_s'])}  "
+              f"rho_s_upper_certified {_plan_num(g['rho_s_upper_certified'])}  "
+              f"zeta0 {_plan_num(g['zeta0'])}  mu_min {_plan_num(g['mu_min'])}"
+              + (f"  {g['spec']}" if g["spec"] else ""))
+    return 0
+
+
+def _plan_num(v) -> str:
+    return "-" if v is None else f"{v:.6g}"
+
+
+# ---------------------------------------------------------------------------
 # entry point
 # ---------------------------------------------------------------------------
 
@@ -826,6 +894,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     else:
         sub.add_parser("bench", help=bhelp)
     add_batch_arguments(sub)
+    add_plan_arguments(sub)
     for sp in set(sub.choices.values()):   # also after the subcommand: check FILE --debug
         sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show tracebacks of internal errors")
@@ -902,6 +971,8 @@ def main(argv=None) -> int:
             return int(bench_execute(args) or 0)
         if args.command == "batch":
             return cmd_batch(args)
+        if args.command == "plan":
+            return cmd_plan(args)
     except ConegraspError as exc:
         print(f"conegrasp: error: {(str(exc).splitlines() or [''])[0]}", file=sys.stderr)
         return EXIT_INPUT

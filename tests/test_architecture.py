@@ -70,6 +70,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.data": 8, "conegrasp.io": 8, "conegrasp.gripper": 8, "conegrasp.datasets": 8,
     # 9 -- the front: reports, the command line, the batch runner, the package itself
     "conegrasp.report": 9, "conegrasp.cli": 9, "conegrasp.batch": 9,
+    # (the planner: candidates scored by the batch's scorer, ranked by the proof's lower end)
+    "conegrasp.plan": 9,
     "conegrasp.__main__": 9, "conegrasp": 9,
 }
 

@@ -1,0 +1,1079 @@
+"""Plan grasps that tolerate the most: candidates, fast screening, ρ^S with its proof, refinement.
+
+:func:`plan` finds grasps of one object for a hand and ranks them by the
+contact-position error they are proven to tolerate:
+
+1. **Candidates.**
+   *Parallel jaw* (a :class:`~conegrasp.gripper.Gripper`): an antipodal sampler
+   (a surface point drawn by area, a closing direction drawn inside its
+   friction cone, the ray's exit point kept when the direction lies inside the
+   friction cone there too and the pair fits in the opening), spread
+   Poisson-disc-like (a pair within :attr:`PlanOptions.spread` of an accepted
+   pair, in the contact distance :func:`contact_distance`, is rejected). Each
+   pair becomes a hand pose: the closing axis through the pair, the approach
+   axis the first of ``APPROACHES`` directions perpendicular to it (random
+   phase) whose hand is collision-free (:func:`hand_collides`: the fingers'
+   swept boxes and a palm box must not penetrate the object). The hand is then
+   closed with the gripper's pad bundles (:func:`conegrasp.gripper.close_fingers`),
+   so the contacts scored are the pads' real contacts; a pad on a convex edge
+   (whose normal is the pad's, not the mesh's, and so cannot be written in a
+   grasp file) or a miss drops the candidate.
+   *k fingertips* (``fingers=K``): K surface points drawn by area, at least
+   ``FINGER_SEPARATION`` × the object's diagonal apart, with the same spread
+   rule; the force-closure sets are kept by the screening.
+2. **Screening**: ``zeta0`` and ``mu_min`` (:func:`conegrasp.batch.score_problem`),
+   ranked by the batch's ``rank_score`` (−``quality_normalized``); not
+   force-closure candidates are dropped.
+3. **ρ^S with its proof** for the best screened candidates, chosen diverse
+   (``rho_s``, ``rho_s_upper_certified``, ``rho_s_certified`` exactly as
+   :mod:`conegrasp.batch` computes them, with a per-grasp proof budget).
+4. **Refinement**: a seeded hill climb from the best few. A step perturbs the
+   hand pose (a rotation about the grasp centre and a shift, then the pads
+   re-closed and collision-checked) or the fingertip positions (moved on the
+   tangent plane and snapped to the mesh), scores ρ^S with its proof, and is
+   kept when its objective ``plan_score`` is larger.
+5. **Selection**: ``plan_score`` is the proven lower end ``rho_s_certified``
+   when the proof ran, else the local estimate ``rho_s`` (``plan_score_source``
+   says which). Rows are sorted by ``plan_score`` (largest first; rows with
+   only the screening after, by ``rank_score``) and chosen greedily so that no
+   two returned grasps are within :attr:`PlanOptions.diversity` in contact
+   distance.
+
+Candidate scoring runs on a Dask LocalCluster when ``workers > 0`` (as
+:func:`conegrasp.batch.batch` does), else in this process. ``time_limit``
+bounds the whole run: the phases get shares of it, and a phase stops starting
+new grasps past its share (a grasp already started finishes, so the run may
+overrun by one grasp's scoring).
+
+Lengths are in the object's unit: the mesh file's unit (taken to be the
+gripper's, e.g. metres for ``franka``, millimetres for ``franka-mm``), or the
+grasp file's ``units`` when OBJECT is a grasp file.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .batch import DEFAULT_RHO_CAP_REL
+from .errors import ConegraspError, InputError
+
+APPROACHES = 8
+"""Approach directions tried per antipodal pair (perpendicular to the closing axis)."""
+
+FINGER_SEPARATION = 0.15
+"""k fingertips: the smallest distance between two contacts of a set, × the object's diagonal."""
+
+SPREAD_REL = 0.02
+"""Default candidate spread (Poisson-disc radius in contact distance), × the object's diagonal."""
+
+DIVERSITY_REL = 0.08
+"""Default distance between two returned grasps (contact distance), × the object's diagonal."""
+
+FINGERTIP_RADIUS_REL = 0.02
+"""k fingertips: the fingertip radius for μ_s = (2/3)·μ·a, × the object's diagonal."""
+
+PHASES = (0.25, 0.45, 0.80)
+"""Shares of ``time_limit`` at which candidate generation, screening and ρ^S stop
+starting new work (the rest is the refinement's)."""
+
+RHO_FACTOR = 3
+"""Candidates scored for ρ^S: ``RHO_FACTOR × n`` (at least 4)."""
+
+REFINE_TOP = 3
+"""Grasps refined by the local search."""
+
+REFINE_STEPS = 6
+"""Local-search steps per refined grasp (each a perturbation scored with ρ^S and its proof)."""
+
+REFINE_ANGLE_DEG = 6.0
+"""Standard deviation of a refinement step's rotation of the hand, degrees."""
+
+REFINE_SHIFT_REL = 0.02
+"""Standard deviation of a refinement step's shift, × the object's diagonal."""
+
+CERTIFY_TIME = 2.0
+"""Default seconds per grasp for the proof of ``rho_s_certified``."""
+
+
+# ---------------------------------------------------------------------------
+# the hand body
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HandBody:
+    """Boxes of a parallel-jaw hand, in its hand frame (x closing, z approach), for collisions.
+
+    Each finger is a box of thickness ``finger_thickness`` (along x, behind its
+    pad face), width ``2 · finger_half_width`` (y), from ``depth − finger_length``
+    to ``depth + pad_radius`` (z); the palm a box spanning both open fingers,
+    ``palm_half_width`` in y, ``palm_depth`` thick in z below the fingers.
+    :func:`hand_body` derives them from a gripper (a Panda-like proportion).
+    """
+
+    finger_thickness: float
+    finger_half_width: float
+    finger_length: float
+    palm_half_width: float
+    palm_depth: float
+
+
+def hand_body(gripper) -> HandBody:
+    """Panda-like proportions: fingers half the pad depth long, the palm a fifth of it thick."""
+    h, d, a = gripper.half_opening, gripper.depth, gripper.pad_radius
+    a = a if a > 0 else 0.1 * h
+    return HandBody(finger_thickness=0.5 * a, finger_half_width=a, finger_length=0.5 * d,
+                    palm_half_width=max(2.0 * a, 0.25 * h), palm_depth=0.2 * d)
+
+
+def _hand_boxes(gripper, body: HandBody, closed_x=None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(lo, hi) corners of the hand's boxes in the hand frame; the fingers' boxes sweep from
+    their open position to ``closed_x`` (the ± pads' x at contact, a small gap kept)."""
+    h, d, a = gripper.half_opening, gripper.depth, max(gripper.pad_radius, 0.1 * gripper.half_opening)
+    t, w, L = body.finger_thickness, body.finger_half_width, body.finger_length
+    gap = max(gripper.compliance * a, 1e-3 * h)
+    xp, xm = (h, -h) if closed_x is None else (closed_x[0] + gap, closed_x[1] - gap)
+    z0, z1 = d - L, d + a
+    boxes = [(np.array([xp, -w, z0]), np.array([h + t, w, z1])),
+             (np.array([-h - t, -w, z0]), np.array([xm, w, z1])),
+             (np.array([-h - t, -body.palm_half_width, z0 - body.palm_depth]),
+              np.array([h + t, body.palm_half_width, z0]))]
+    return boxes
+
+
+def hand_collides(mesh, pose, gripper, body: HandBody | None = None, closed_x=None,
+                  grid: int = 4) -> bool:
+    """Whether the hand at ``pose`` penetrates the object (a sampled test).
+
+    A box penetrates when a mesh vertex lies strictly inside it or one of a
+    ``grid``³ lattice of points of the box lies inside the (closed) mesh
+    (``trimesh``'s ray-parity ``contains``). Thin features between lattice
+    points that carry no vertex inside the box can be missed.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Closed object mesh.
+    pose : (4, 4) float
+        Hand pose in the mesh frame.
+    closed_x : (2,) float, optional
+        x of the ± pads at contact (hand frame): the fingers' boxes sweep from open to there.
+    """
+    body = body or hand_body(gripper)
+    T = np.asarray(pose, float)
+    R, o = T[:3, :3], T[:3, 3]
+    v = (np.asarray(mesh.vertices, float) - o) @ R   # vertices in the hand frame
+    s = (np.arange(grid) + 0.5) / grid
+    pts = []
+    for lo, hi in _hand_boxes(gripper, body, closed_x):
+        if np.any(hi <= lo):
+            continue
+        if np.any(np.all((v > lo) & (v < hi), axis=1)):
+            return True
+        g = np.stack(np.meshgrid(s, s, s, indexing="ij"), -1).reshape(-1, 3)
+        pts.append(lo + g * (hi - lo))
+    if not pts:
+        return False
+    world = np.concatenate(pts) @ R.T + o
+    return bool(np.any(mesh.contains(world)))
+
+
+# ---------------------------------------------------------------------------
+# distances between grasps
+# ---------------------------------------------------------------------------
+
+def contact_distance(a, b) -> float:
+    """Distance of two contact sets: min over matchings π of max_i ‖a_i − b_π(i)‖.
+
+    Parameters
+    ----------
+    a, b : (k, 3) float
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape:
+        return math.inf
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    k = len(a)
+    return float(min(max(d[i, p[i]] for i in range(k))
+                     for p in itertools.permutations(range(k))))
+
+
+def trimesh_sample(mesh, m: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """``m`` points uniform by area on the mesh, and their faces: ((m, 3) float, (m,) int)."""
+    import trimesh
+
+    pts, faces = trimesh.sample.sample_surface(mesh, int(m), seed=rng)
+    return np.asarray(pts, float), np.asarray(faces, int)
+
+
+def cone_directions(axes, cos_max: float, rng) -> np.ndarray:
+    """(k, 3) unit vectors uniform (in solid angle) in the cones of half-angle acos(cos_max)
+    about the (k, 3) unit ``axes``."""
+    k = len(axes)
+    c = 1 - rng.random(k) * (1 - cos_max)
+    phi = 2 * np.pi * rng.random(k)
+    s = np.sqrt(np.maximum(0.0, 1 - c * c))
+    helper = np.where(np.abs(axes[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    e1 = np.cross(axes, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(axes, e1)
+    return c[:, None] * axes + s[:, None] * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+
+
+def _far_from_all(p, accepted, r: float) -> bool:
+    return all(contact_distance(p, q) >= r for q in accepted)
+
+
+# ---------------------------------------------------------------------------
+# options and results
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """The planner's settings, checked once by :func:`plan`.
+
+    Lengths (``spread``, ``diversity``, ``fingertip_radius``) are in the object's unit.
+    """
+
+    hand: str                  # "parallel-jaw" | "fingertips"
+    gripper: object            # Gripper (parallel jaw; its pad radius also sets μ_s)
+    fingers: int | None
+    contact: str
+    mu: float
+    mu_s: float | None
+    n: int
+    n_candidates: int
+    time_limit: float
+    seed: int
+    workers: int
+    spread: float
+    diversity: float
+    certify_time: float
+    refine_steps: int
+    normals: str = "faces"
+
+
+@dataclass
+class PlanResult:
+    """What :func:`plan` returns.
+
+    Attributes
+    ----------
+    out : Path or None
+        The Parquet file written.
+    rows : list of dict
+        The returned grasps, ranked (``rank`` 1 first), with the batch's columns.
+    candidates : int
+        Candidate grasps generated (collision-free, both pads touching).
+    screened, force_closure, rho_scored, refined_steps : int
+    specs : list of str
+        Grasp files written (``emit_specs``).
+    time : float
+        Wall-clock seconds.
+    time_limit_hit : bool
+    workers : int
+    tried : dict
+        What the candidate generation tried and rejected, by reason.
+    """
+
+    out: Path | None
+    rows: list
+    candidates: int
+    screened: int
+    force_closure: int
+    rho_scored: int
+    refined_steps: int
+    specs: list = field(default_factory=list)
+    time: float = 0.0
+    time_limit_hit: bool = False
+    workers: int = 0
+    tried: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The summary as the command line's JSON (rows without their long columns)."""
+        keep = ("rank", "grasp", "stage", "plan_score", "plan_score_source", "rho_s",
+                "rho_s_certified", "rho_s_upper_certified", "rho_s_rel", "zeta0", "mu_min",
+                "quality_normalized", "rank_score", "spec")
+        return {"out": None if self.out is None else str(self.out),
+                "returned": len(self.rows), "candidates": self.candidates,
+                "screened": self.screened, "force_closure": self.force_closure,
+                "rho_scored": self.rho_scored, "refined_steps": self.refined_steps,
+                "time": self.time, "time_limit_hit": self.time_limit_hit,
+                "workers": self.workers, "tried": dict(self.tried), "specs": list(self.specs),
+                "grasps": [{k: r.get(k) for k in keep} for r in self.rows]}
+
+
+# ---------------------------------------------------------------------------
+# the object
+# ---------------------------------------------------------------------------
+
+@dataclass
+class _PlanObject:
+    surface: object            # MeshSurface (repaired, validated, closed)
+    spec: dict                 # the grasp file's object entry (absolute mesh path)
+    units: str
+    diag: float
+
+    @property
+    def mesh(self):
+        return self.surface.mesh
+
+
+def load_plan_object(object_path, units: str | None = None, normals: str = "faces") -> _PlanObject:
+    """The object of ``plan``: a mesh file, or a grasp file's ``object:`` (loaded, repaired and
+    checked by :func:`conegrasp.surfaces.mesh.load_mesh_object`, as grasp files' meshes are).
+
+    A mesh file is read in its own unit, reported as ``units`` (default ``mm``).
+    """
+    from .surfaces.mesh import load_mesh_object
+
+    p = Path(str(object_path))
+    if not p.exists():
+        raise InputError("object", f"{p}: not found")
+    if p.is_dir():
+        raise InputError("object", f"{p}: is a directory, not a mesh or grasp file")
+    if p.suffix.lower() in (".yaml", ".yml", ".json"):
+        from .io import file_units, parse_text
+
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError("object", f"cannot read {p.name}: {exc.__class__.__name__}") from None
+        data = parse_text(text, p.suffix.lower(), label=p.name)
+        if not isinstance(data, dict) or not isinstance(data.get("object"), dict):
+            raise InputError("object", f"{p.name} has no 'object:' entry with a mesh to plan on")
+        funits = file_units(data)
+        spec = dict(data["object"])
+        if "mesh" not in spec or not isinstance(spec["mesh"], str):
+            raise InputError("object.mesh", "missing mesh file path")
+        mp = Path(spec["mesh"])
+        spec["mesh"] = str((mp if mp.is_absolute() else p.parent / mp).resolve())
+        surf = load_mesh_object({**spec, "grasp_units": funits}, ".", where="object")
+        units = funits
+    else:
+        spec = {"mesh": str(p.resolve())}
+        if normals != "faces":
+            spec["normals"] = normals
+        surf = load_mesh_object(spec, ".", where="object")
+        units = units or "mm"
+    for note in surf.repairs:
+        print(f"conegrasp: note: object.mesh: {note}", file=sys.stderr)
+    mesh = surf.mesh
+    if not mesh.is_watertight:
+        raise InputError("object", f"{p.name}: the mesh is not closed (the hand's collision "
+                         "test needs an inside)")
+    return _PlanObject(surf, spec, units, float(np.linalg.norm(mesh.extents)))
+
+
+# ---------------------------------------------------------------------------
+# candidates
+# ---------------------------------------------------------------------------
+
+def _pose_from_axis(x, centre, z, depth) -> np.ndarray:
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = centre - depth * z
+    return T
+
+
+def _perpendiculars(x, m: int, phase: float) -> np.ndarray:
+    helper = np.array([1.0, 0, 0]) if abs(x[0]) < 0.9 else np.array([0, 1.0, 0])
+    e1 = np.cross(x, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(x, e1)
+    ang = phase + 2 * np.pi * np.arange(m) / m
+    return np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+
+
+def _jaw_candidate(obj, gripper, body, T, tried) -> dict | None:
+    """Close the hand at pose T; the candidate (contacts, pose) or None (reason counted)."""
+    from .gripper import close_fingers
+
+    jc, = close_fingers(gripper, obj.mesh, T[None])
+    if jc.miss is not None:
+        tried["pad miss"] = tried.get("pad miss", 0) + 1
+        return None
+    if bool(np.any(jc.edge)):
+        tried["pad on an edge"] = tried.get("pad on an edge", 0) + 1
+        return None
+    R, o = T[:3, :3], T[:3, 3]
+    closed_x = (jc.positions - o) @ R[:, 0]
+    if hand_collides(obj.mesh, T, gripper, body, closed_x=closed_x):
+        tried["hand collides"] = tried.get("hand collides", 0) + 1
+        return None
+    return {"positions": jc.positions.tolist(), "normals": jc.normals.tolist(),
+            "faces": jc.faces.tolist(), "torsion_scale": jc.torsion_scale.tolist(),
+            "fraction": jc.fraction.tolist(), "pose": T.reshape(-1).tolist(),
+            "width": float(np.linalg.norm(jc.positions[0] - jc.positions[1]))}
+
+
+def antipodal_candidates(obj, opts: PlanOptions, rng, deadline: float, tried: dict) -> list[dict]:
+    """Parallel-jaw candidates (module docstring, step 1), at most ``opts.n_candidates``."""
+
+    mesh, grip = obj.mesh, opts.gripper
+    body = hand_body(grip)
+    cos_max = math.cos(math.atan(opts.mu))
+    fn = np.asarray(mesh.face_normals, float)
+    out, accepted = [], []
+    rounds = 0
+    while len(out) < opts.n_candidates and time.perf_counter() < deadline and rounds < 50:
+        rounds += 1
+        m = 4 * (opts.n_candidates - len(out)) + 16
+        pts, faces = trimesh_sample(mesh, m, rng)
+        axis = cone_directions(-fn[faces], cos_max, rng)
+        start = pts + 1e-6 * obj.diag * axis
+        tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
+                                               return_locations=True)
+        order = np.argsort(ray, kind="stable")
+        for r, f2, p2 in zip(np.asarray(ray)[order], np.asarray(tri)[order],
+                             np.asarray(loc, float).reshape(-1, 3)[order]):
+            if len(out) >= opts.n_candidates or time.perf_counter() >= deadline:
+                break
+            tried["pairs"] = tried.get("pairs", 0) + 1
+            w = float(np.linalg.norm(p2 - pts[r]))
+            if not (1e-3 * obj.diag < w < 2 * grip.half_opening):
+                tried["too wide for the opening"] = tried.get("too wide for the opening", 0) + 1
+                continue
+            if fn[f2] @ axis[r] < cos_max:   # the exit's cone must hold the squeeze as well
+                tried["exit outside its cone"] = tried.get("exit outside its cone", 0) + 1
+                continue
+            pair = np.array([pts[r], p2])
+            if not _far_from_all(pair, accepted, opts.spread):
+                tried["too close to another"] = tried.get("too close to another", 0) + 1
+                continue
+            x = (p2 - pts[r]) / w
+            centre = 0.5 * (pts[r] + p2)
+            cand = None
+            for z in _perpendiculars(x, APPROACHES, float(rng.uniform(0, 2 * np.pi))):
+                # +x pad on the exit point: the + pad closes along −x onto p2
+                cand = _jaw_candidate(obj, grip, body, _pose_from_axis(x, centre, z, grip.depth),
+                                      tried)
+                if cand is not None:
+                    break
+            if cand is None:
+                continue
+            accepted.append(pair)
+            out.append(cand)
+    return out
+
+
+def fingertip_candidates(obj, opts: PlanOptions, rng, deadline: float, tried: dict) -> list[dict]:
+    """k-fingertip candidates: k surface points by area, apart, spread (module docstring)."""
+
+    k, sep = opts.fingers, FINGER_SEPARATION * obj.diag
+    out, accepted = [], []
+    rounds = 0
+    while len(out) < opts.n_candidates and time.perf_counter() < deadline and rounds < 200:
+        rounds += 1
+        pts, faces = trimesh_sample(obj.mesh, k * 64, rng)
+        for s in range(64):
+            if len(out) >= opts.n_candidates:
+                break
+            p = pts[s * k:(s + 1) * k]
+            tried["sets"] = tried.get("sets", 0) + 1
+            d = np.linalg.norm(p[:, None] - p[None], axis=2)
+            np.fill_diagonal(d, np.inf)
+            if d.min() < sep:
+                tried["contacts too close"] = tried.get("contacts too close", 0) + 1
+                continue
+            if not _far_from_all(p, accepted, opts.spread):
+                tried["too close to another"] = tried.get("too close to another", 0) + 1
+                continue
+            snapped = [obj.surface.snap(q, where=f"contacts[{i}]") for i, q in enumerate(p)]
+            accepted.append(p)
+            out.append({"positions": [s_[0].tolist() for s_ in snapped],
+                        "normals": [s_[1].tolist() for s_ in snapped],
+                        "faces": faces[s * k:(s + 1) * k].tolist(),
+                        "torsion_scale": [1.0] * k, "fraction": None, "pose": None,
+                        "width": None})
+    return out
+
+
+# ---------------------------------------------------------------------------
+# scoring (runs in this process or on a Dask worker)
+# ---------------------------------------------------------------------------
+
+_SURFACES: dict = {}
+
+
+def _surface(task) -> object:
+    """The task's object surface, loaded once per process."""
+    from .surfaces.mesh import load_mesh_object
+
+    key = json.dumps([task["object"], task["units"]], sort_keys=True)
+    s = _SURFACES.get(key)
+    if s is None:
+        s = load_mesh_object({**task["object"], "grasp_units": task["units"]}, ".", where="object")
+        _SURFACES[key] = s
+    return s
+
+
+def candidate_problem(surface, cand: dict, contact: str, mu: float, mu_s: float, units: str,
+                      name: str):
+    """The :class:`UncertainGrasp` of a candidate, built as a grasp file with an ``object:``
+    mesh builds it (contacts snapped to the mesh, its inward normal, sliding on it)."""
+    from .cones.models import Contact, ContactType
+    from .grasp import Grasp
+    from .uncertain import UncertainGrasp
+
+    ctype = ContactType.parse(contact, "contact")
+    cs = []
+    for i, (p, ts) in enumerate(zip(cand["positions"], cand["torsion_scale"])):
+        pt, n = surface.snap(p, where=f"contacts[{i}]")
+        cs.append(Contact(ctype, pt, n, mu, _round_mu_s(mu_s * float(ts)) if ctype.is_soft else 0.0,
+                          name=f"C{i + 1}", where=f"contacts[{i}]"))
+    return UncertainGrasp(Grasp(tuple(cs), name), (surface,) * len(cs), name=name, units=units)
+
+
+def _round_mu_s(v: float) -> float:
+    """μ_s as a grasp file writes it (12 significant digits), so an emitted spec scores the same."""
+    return float(f"{v:.12g}")
+
+
+def score_candidates(task: dict) -> list[dict]:
+    """Score a chunk of candidates (``task["cands"]``) into rows with the batch's columns."""
+    from .batch import ScoreOptions, score_problem, two_contact_mu_hint
+    from .numerics import blas_threads
+
+    surf = _surface(task)
+    scores = tuple(task["scores"])
+    opts = ScoreOptions(scores, task["contact"], task["mu"], None, None, task["rho_cap"],
+                        certify_time=task["certify_time"])
+    rows = []
+    with blas_threads(1):
+        for cand in task["cands"]:
+            t0 = time.perf_counter()
+            row = dict.fromkeys(_PUBLIC)
+            row.update(grasp=cand["id"], status="scored")
+            try:
+                problem = candidate_problem(surf, cand, task["contact"], task["mu"], task["mu_s"],
+                                            task["units"], f"plan-{cand['id']}")
+                g = problem.grasp
+                hint = (two_contact_mu_hint(g.positions, g.normals)
+                        if g.m == 2 and task["mu_s"] > 0 and task["contact"] == "SFCe" else None)
+                score_problem(problem, opts, row, rho_cap=task["rho_cap"], eps_rho=None,
+                              mu_hint=hint, rho_start=task["rho_start"])
+                row["contact_faces"] = list(cand["faces"])
+                row["pad_contact_fraction"] = cand.get("fraction")
+                row["contact_mu_s"] = [float(c.mu_s) for c in g.contacts]
+            except Exception as exc:  # one bad candidate never stops the run
+                text = (str(exc).splitlines() or [""])[0]
+                row["status"], row["error"] = "error", f"{exc.__class__.__name__}: {text}"
+            row["pose"], row["width"] = cand.get("pose"), cand.get("width")
+            row["candidate"] = cand
+            row["time"] = time.perf_counter() - t0
+            rows.append(row)
+    return rows
+
+
+class _Runner:
+    """Scores chunks in this process (``workers = 0``) or on a Dask LocalCluster."""
+
+    def __init__(self, workers: int):
+        self.workers, self.client, self.cluster = workers, None, None
+
+    def start(self, warm_task: dict) -> None:
+        if self.workers <= 0:
+            return
+        from .extras import require
+        require("plan --workers", "batch", ("dask", "distributed"))
+        from dask.distributed import Client, LocalCluster
+
+        try:
+            self.cluster = LocalCluster(n_workers=int(self.workers), threads_per_worker=1,
+                                        processes=True, dashboard_address=None,
+                                        host="127.0.0.1", silence_logs=50)
+            self.client = Client(self.cluster)
+            self.client.run(_warm, warm_task)
+        except ConegraspError:
+            self.close()
+            raise
+        except Exception as exc:
+            self.close()
+            raise InputError("workers", f"the Dask cluster did not start: "
+                             f"{exc.__class__.__name__}") from None
+
+    def map(self, tasks: list, deadline: float, bar) -> tuple[list, bool]:
+        """Rows of every task started before ``deadline``; and whether the deadline cut it."""
+        rows, cut = [], False
+        if self.client is None:
+            for t in tasks:
+                if time.perf_counter() >= deadline:
+                    cut = True
+                    break
+                r = score_candidates(t)
+                rows.extend(r)
+                bar.update(len(r))
+            return rows, cut
+        from dask.distributed import as_completed
+
+        futures = [self.client.submit(score_candidates, t, pure=False) for t in tasks]
+        order = {f.key: k for k, f in enumerate(futures)}
+        got = {}
+        for fut in as_completed(futures):
+            got[order[fut.key]] = fut.result()
+            bar.update(len(got[order[fut.key]]))
+            if time.perf_counter() >= deadline:
+                cut = len(got) < len(futures)
+                for f in futures:
+                    f.cancel()
+                break
+        for k in sorted(got):   # task order, so a run's rows do not depend on finishing order
+            rows.extend(got[k])
+        return rows, cut
+
+    def close(self) -> None:
+        for thing in (self.client, self.cluster):
+            if thing is not None:
+                try:
+                    thing.close()
+                except Exception:  # a cluster already gone is not an error
+                    pass
+        self.client = self.cluster = None
+
+
+def _warm(task: dict) -> None:
+    from . import oracle, problem2  # noqa: F401
+    _surface(task)
+
+
+class _Progress:
+    """``plan: <phase> done/total (pct), rate/s, ETA`` on stderr, at most twice a second."""
+
+    def __init__(self, phase: str, total: int, enabled: bool):
+        self.phase, self.total, self.enabled = phase, total, enabled
+        self.t0, self.last, self.done, self.shown = time.perf_counter(), -math.inf, 0, -1
+
+    def update(self, n: int, force: bool = False) -> None:
+        self.done += n
+        now = time.perf_counter()
+        if (not self.enabled or (not force and now - self.last < 0.5)
+                or (force and self.done == self.shown)):
+            return
+        self.last, self.shown = now, self.done
+        dt = now - self.t0
+        rate = self.done / dt if dt > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        pct = 100.0 * self.done / self.total if self.total else 100.0
+        print(f"plan: {self.phase} {self.done}/{self.total} ({pct:.0f}%), {rate:.2f}/s, "
+              f"ETA {'?' if not math.isfinite(eta) else f'{eta:.0f} s'}",
+              file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------
+# the planner
+# ---------------------------------------------------------------------------
+
+def _objective(row) -> tuple[float | None, str | None]:
+    """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored)."""
+    if row.get("rho_s") is None:
+        return None, None
+    if row.get("rho_s_certified") is not None:
+        return float(row["rho_s_certified"]), "proven"
+    return float(row["rho_s"]), "estimate"
+
+
+def _sort_key(row):
+    ps = row.get("plan_score")
+    rs = row.get("rank_score")
+    return (0 if ps is not None else 1, -(ps if ps is not None else 0.0),
+            -(rs if rs is not None else -math.inf), row["grasp"])
+
+
+def _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candidates,
+                   time_limit, seed, workers, certify_time, refine_steps) -> dict:
+    from .cones.models import ContactType
+    from .gripper import get_gripper
+    from .validate import as_scalar
+
+    def count(v, name, lo):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise InputError(name, f"must be an integer >= {lo}")
+        return int(v)
+
+    if object_path is None or not str(object_path):
+        raise InputError("object", "give a mesh file or a grasp file with an 'object:' mesh")
+    ctype = ContactType.parse(contact, "contact")
+    if fingers is None:
+        if ctype not in (ContactType.SFCE, ContactType.PCWF):
+            raise InputError("contact", "a parallel jaw's pads are SFCe or PCwF")
+        grip = get_gripper(gripper)
+    else:
+        fingers = count(fingers, "fingers", 2)
+        if fingers > 6:
+            raise InputError("fingers", "must be at most 6")
+        if not ctype.has_friction:
+            raise InputError("contact", "fingertips need friction: SFCe, SFCl or PCwF")
+        grip = get_gripper(gripper) if gripper is not None else None
+    mu = as_scalar(mu, "mu", minimum=0.0)
+    if not mu > 0:
+        raise InputError("mu", "must be > 0 (the antipodal sampler draws inside the friction cone)")
+    if mu_s is not None:
+        mu_s = as_scalar(mu_s, "mu_s", minimum=0.0)
+    time_limit = as_scalar(time_limit, "time_limit", minimum=0.0)
+    if not time_limit > 0:
+        raise InputError("time_limit", "must be > 0 seconds")
+    certify_time = as_scalar(certify_time, "certify_time", minimum=0.0)
+    return dict(ctype=ctype.value, grip=grip, fingers=fingers, mu=mu, mu_s=mu_s,
+                n=count(n, "n", 1), n_candidates=count(n_candidates, "n_candidates", 1),
+                time_limit=time_limit, seed=count(seed, "seed", 0),
+                workers=count(workers, "workers", 0), certify_time=certify_time,
+                refine_steps=count(refine_steps, "refine_steps", 0))
+
+
+def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe", mu=0.5,
+         mu_s=None, n=10, n_candidates=300, time_limit=60.0, seed=0, workers=0,
+         emit_specs=None, progress=True, certify_time=CERTIFY_TIME, refine_steps=REFINE_STEPS,
+         spread=None, diversity=None, units=None) -> PlanResult:
+    """Plan the ``n`` grasps of an object that tolerate the most (module docstring).
+
+    Parameters
+    ----------
+    object_path : str or Path
+        A mesh file (any format trimesh reads; repaired and checked as a grasp file's
+        ``object:`` mesh is; it must be closed) or a grasp file with an ``object:``.
+    out : str or Path, optional
+        Parquet file of the ranked rows (None: nothing written).
+    gripper : str or Gripper
+        Parallel-jaw preset or ``"H,DEPTH,PAD"`` (:func:`conegrasp.gripper.get_gripper`).
+    fingers : int, optional
+        k fingertip contacts (2..6) instead of the parallel jaw.
+    contact : str
+        Contact model (SFCe or PCwF for the jaw's pads).
+    mu : float
+        Friction μ0 (> 0).
+    mu_s : float, optional
+        Torsional friction of a full pad / fingertip (length units); default (2/3)·μ·a with a
+        the gripper's pad radius (fingertips: :data:`FINGERTIP_RADIUS_REL` × the diagonal).
+    n : int
+        Grasps returned (fewer when fewer diverse force-closure grasps are found).
+    n_candidates : int
+        Candidates generated and screened.
+    time_limit : float
+        Seconds for the whole run (> 0).
+    seed : int
+        Seed of every random draw: a run is reproducible.
+    workers : int
+        Dask LocalCluster worker processes for the scoring (0: in this process).
+    emit_specs : str or Path, optional
+        Directory for one grasp file per returned grasp (``grasp_01.yaml``, ...).
+    progress : bool
+        Progress with rate and ETA on stderr.
+    certify_time : float
+        Seconds per grasp for the proof of ``rho_s_certified`` (0: no proof).
+    refine_steps : int
+        Local-search steps per refined grasp.
+    spread, diversity : float, optional
+        Candidate spread and returned-grasp distance (object units; defaults
+        :data:`SPREAD_REL` and :data:`DIVERSITY_REL` × the object's diagonal).
+    units : str, optional
+        Unit of a mesh file's lengths (default the gripper's, else ``mm``).
+
+    Returns
+    -------
+    PlanResult
+
+    Raises
+    ------
+    InputError
+        A bad option or object (one line naming the field), or ``no grasp found`` (naming
+        what was tried).
+    """
+    from .extras import require
+
+    t0 = time.perf_counter()
+    c = _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candidates,
+                       time_limit, seed, workers, certify_time, refine_steps)
+    if out is not None:
+        require("plan --out", "batch", ("pyarrow",))
+    grip = c["grip"]
+    if units is None and grip is not None and grip.units in ("m", "mm"):
+        units = grip.units
+    obj = load_plan_object(object_path, units=units)
+    deadline = t0 + c["time_limit"]
+    phase_end = [t0 + f * c["time_limit"] for f in PHASES]
+    from .gripper import torsional_friction
+    if c["mu_s"] is not None:
+        mu_s_full = c["mu_s"]
+    elif c["fingers"] is None:
+        mu_s_full = torsional_friction(c["mu"], grip.pad_radius)
+    else:
+        mu_s_full = torsional_friction(c["mu"], FINGERTIP_RADIUS_REL * obj.diag)
+    if c["ctype"] == "PCwF":
+        mu_s_full = 0.0
+    opts = PlanOptions("fingertips" if c["fingers"] else "parallel-jaw", grip, c["fingers"],
+                       c["ctype"], c["mu"], mu_s_full, c["n"], c["n_candidates"],
+                       c["time_limit"], c["seed"], c["workers"],
+                       spread if spread is not None else SPREAD_REL * obj.diag,
+                       diversity if diversity is not None else DIVERSITY_REL * obj.diag,
+                       c["certify_time"], c["refine_steps"])
+    rng = np.random.default_rng(opts.seed)
+    tried: dict = {}
+    gen = fingertip_candidates if opts.fingers else antipodal_candidates
+    cands = gen(obj, opts, rng, phase_end[0], tried)
+    for k, cand in enumerate(cands):
+        cand["id"] = k
+    cut = time.perf_counter() >= phase_end[0] and len(cands) < opts.n_candidates
+    what = _tried_text(opts, tried)
+    if not cands:
+        raise InputError("object", f"no grasp found: no candidate ({what})")
+    base = {"object": obj.spec, "units": obj.units, "contact": opts.contact, "mu": opts.mu,
+            "mu_s": opts.mu_s, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag, "rho_start": 0.01 * obj.diag}
+    runner = _Runner(opts.workers)
+    try:
+        runner.start({**base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
+        # screening: the fast fixed-contact scores
+        chunk = 16
+        tasks = [{**base, "cands": cands[i:i + chunk], "scores": ["zeta0", "mu_min"],
+                  "certify_time": 0.0} for i in range(0, len(cands), chunk)]
+        bar = _Progress("screening", len(cands), progress)
+        screened, cut2 = runner.map(tasks, phase_end[1], bar)
+        bar.update(0, force=True)
+        cut = cut or cut2
+        fc = [r for r in screened if r["status"] == "scored" and r["force_closure"] is True]
+        if not fc:
+            raise InputError("object", f"no grasp found: {len(cands)} candidates, "
+                             f"{len(screened)} screened, none force-closure ({what})")
+        fc.sort(key=_sort_key)
+        chosen = _diverse(fc, max(RHO_FACTOR * opts.n, 4), opts.diversity)
+        # ρ^S with its proof
+        rtasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min", "rho_s"],
+                   "certify_time": opts.certify_time} for r in chosen]
+        bar = _Progress("rho_s", len(rtasks), progress)
+        rho_rows, cut3 = runner.map(rtasks, phase_end[2], bar)
+        bar.update(0, force=True)
+        cut = cut or cut3
+        for r in rho_rows:
+            r["stage"] = "rho_s"
+        # refinement
+        refined, steps, cut4 = _refine(obj, opts, rho_rows, runner, base, rng, deadline,
+                                       progress, len(cands))
+        cut = cut or cut4
+    finally:
+        runner.close()
+    by_id = {r["grasp"]: r for r in fc}
+    for r in rho_rows + refined:
+        by_id[r["grasp"]] = r
+    pool = [r for r in by_id.values() if r["status"] == "scored" and r["force_closure"] is True]
+    for r in pool:
+        r.setdefault("stage", "screened")
+        r["plan_score"], r["plan_score_source"] = _objective(r)
+    pool.sort(key=_sort_key)
+    final = _diverse(pool, opts.n, opts.diversity)
+    for k, r in enumerate(final):
+        r["rank"] = k + 1
+        r["hand"] = opts.hand
+    specs = []
+    if emit_specs is not None:
+        specs = write_specs(final, obj, opts, emit_specs)
+    res = PlanResult(None, [], len(cands), len(screened), len(fc), len(rho_rows), steps,
+                     specs, 0.0, cut, runner.workers, tried)
+    res.rows = [_public_row(r) for r in final]
+    res.time = time.perf_counter() - t0
+    if out is not None:
+        res.out = write_plan(res.rows, out, {"object": obj.spec, "units": obj.units,
+                                             "options": _options_meta(opts)})
+    return res
+
+
+def _tried_text(opts, tried) -> str:
+    if not tried:
+        return "nothing sampled"
+    return ", ".join(f"{k} {v}" for k, v in tried.items())
+
+
+def _diverse(rows: list, n: int, dmin: float) -> list:
+    """Greedily the first ``n`` of ``rows`` (in order) no two within ``dmin`` in contact distance."""
+    out = []
+    for r in rows:
+        if len(out) >= n:
+            break
+        p = np.asarray(r["contact_positions"], float)
+        if all(contact_distance(p, np.asarray(q["contact_positions"], float)) >= dmin for q in out):
+            out.append(r)
+    return out
+
+
+def _perturb(obj, opts: PlanOptions, cand: dict, rng, tried: dict) -> dict | None:
+    """A local-search step from a candidate (module docstring, step 4); None if infeasible."""
+    sigma = REFINE_SHIFT_REL * obj.diag
+    if opts.fingers is None:
+        T = np.asarray(cand["pose"], float).reshape(4, 4)
+        p = np.asarray(cand["positions"], float)
+        centre = p.mean(axis=0)
+        w = rng.standard_normal(3) * math.radians(REFINE_ANGLE_DEG)
+        from scipy.spatial.transform import Rotation
+
+        R = Rotation.from_rotvec(w).as_matrix()
+        T2 = np.eye(4)
+        T2[:3, :3] = R @ T[:3, :3]
+        T2[:3, 3] = centre + R @ (T[:3, 3] - centre) + sigma * rng.standard_normal(3)
+        return _jaw_candidate(obj, opts.gripper, hand_body(opts.gripper), T2, tried)
+    out = []
+    for i, (p, nrm) in enumerate(zip(cand["positions"], cand["normals"])):
+        nrm = np.asarray(nrm, float)
+        d = sigma * rng.standard_normal(3)
+        d -= (d @ nrm) * nrm
+        try:
+            out.append(obj.surface.snap(np.asarray(p) + d, where=f"contacts[{i}]"))
+        except InputError:
+            return None
+    return {"positions": [q[0].tolist() for q in out], "normals": [q[1].tolist() for q in out],
+            "faces": list(cand["faces"]), "torsion_scale": list(cand["torsion_scale"]),
+            "fraction": None, "pose": None, "width": None}
+
+
+def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id):
+    """Hill climb from the best ρ^S rows: rounds of one perturbation per worker per grasp."""
+    tops = sorted([r for r in rho_rows if r["status"] == "scored" and r["force_closure"]],
+                  key=lambda r: -(_objective(r)[0] or 0.0))[:REFINE_TOP]
+    if not tops or opts.refine_steps == 0:
+        return [], 0, False
+    best = {k: r for k, r in enumerate(tops)}
+    per_round = max(1, runner.workers)
+    rounds = max(1, math.ceil(opts.refine_steps / per_round))
+    bar = _Progress("refine", rounds * per_round * len(best), progress)
+    steps, cut, tried = 0, False, {}
+    for _ in range(rounds):
+        if time.perf_counter() >= deadline:
+            cut = True
+            break
+        tasks, owner = [], []
+        for k, r in best.items():
+            for _ in range(per_round):
+                cand = _perturb(obj, opts, r["candidate"], rng, tried)
+                if cand is None:
+                    bar.update(1)
+                    continue
+                cand["id"] = next_id
+                next_id += 1
+                tasks.append({**base, "cands": [cand], "scores": ["zeta0", "mu_min", "rho_s"],
+                              "certify_time": opts.certify_time})
+                owner.append(k)
+        rows, c = runner.map(tasks, deadline, bar)
+        cut = cut or c
+        steps += len(rows)
+        for k, row in zip(owner, rows):
+            if row["status"] != "scored" or row["force_closure"] is not True:
+                continue
+            if (_objective(row)[0] or 0.0) > (_objective(best[k])[0] or 0.0):
+                row["stage"] = "refined"
+                best[k] = row
+    bar.update(0, force=True)
+    return [r for r in best.values() if r.get("stage") == "refined"], steps, cut
+
+
+# ---------------------------------------------------------------------------
+# output
+# ---------------------------------------------------------------------------
+
+_PUBLIC = ("rank", "grasp", "stage", "hand", "status", "plan_score", "plan_score_source",
+           "pose", "width", "contact_positions", "contact_normals", "contact_faces",
+           "contact_mu_s", "force_closure", "zeta0", "mu_min", "quality_normalized",
+           "quality_length", "rank_score", "rho_s", "rho_s_rel", "rho_s_certified",
+           "rho_s_upper_certified", "rho_s_bracket_ratio", "rho_s_certificate", "rho_s_status",
+           "rho_s_evaluations", "pad_contact_fraction", "time", "time_zeta0", "time_mu_min",
+           "time_rho_s", "time_certificate", "spec")
+
+
+def _public_row(r: dict) -> dict:
+    out = {k: r.get(k) for k in _PUBLIC}
+    for k in ("rho_s_upper_certified",):   # inf stays inf (no witness up to the cap)
+        if out[k] is not None:
+            out[k] = float(out[k])
+    return out
+
+
+def _options_meta(opts: PlanOptions) -> dict:
+    from dataclasses import asdict
+    d = asdict(opts)
+    d["gripper"] = None if opts.gripper is None else asdict(opts.gripper)
+    return d
+
+
+def _schema():
+    import pyarrow as pa
+
+    f64, i64, s, b = pa.float64(), pa.int64(), pa.string(), pa.bool_()
+    lf = pa.list_(f64)
+    llf = pa.list_(lf)
+    types = {"rank": i64, "grasp": i64, "stage": s, "hand": s, "status": s, "plan_score": f64,
+             "plan_score_source": s, "pose": lf, "width": f64, "contact_positions": llf,
+             "contact_normals": llf, "contact_faces": pa.list_(i64), "contact_mu_s": lf,
+             "force_closure": b, "zeta0": f64, "mu_min": f64, "quality_normalized": f64,
+             "quality_length": f64, "rank_score": f64, "rho_s": f64, "rho_s_rel": f64,
+             "rho_s_certified": f64, "rho_s_upper_certified": f64, "rho_s_bracket_ratio": f64,
+             "rho_s_certificate": s, "rho_s_status": s, "rho_s_evaluations": i64,
+             "pad_contact_fraction": lf, "time": f64, "time_zeta0": f64, "time_mu_min": f64,
+             "time_rho_s": f64, "time_certificate": f64, "spec": s}
+    return pa.schema([(k, types[k]) for k in _PUBLIC])
+
+
+def write_plan(rows: list, out, meta: dict) -> Path:
+    """Write the ranked rows to one Parquet file (``meta`` as JSON in its schema metadata)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    if out.exists() and out.is_dir():
+        raise InputError("out", f"{out} is a directory; give a file such as plan.parquet")
+    table = pa.Table.from_pylist(rows, schema=_schema())
+    table = table.replace_schema_metadata({b"conegrasp.plan": json.dumps(meta, default=str)})
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(table, tmp)
+        tmp.replace(out)
+    except OSError as exc:
+        raise InputError("out", f"cannot write {out}: {exc.strerror or exc.__class__.__name__}") from None
+    return out
+
+
+def grasp_spec(row: dict, obj: _PlanObject, opts: PlanOptions) -> dict:
+    """The grasp file of a returned grasp: the object mesh and its contacts, which ``check``,
+    ``tolerance`` and ``show`` load into the problem the planner scored."""
+    contacts = []
+    mus = row.get("contact_mu_s") or [0.0] * len(row["contact_positions"])
+    for i, (p, nrm, ms) in enumerate(zip(row["contact_positions"], row["contact_normals"], mus)):
+        c = {"type": opts.contact, "position": [float(x) for x in p],
+             "normal": [float(x) for x in nrm], "mu": float(opts.mu)}
+        if opts.contact in ("SFCe", "SFCl"):
+            c["mu_s"] = _round_mu_s(float(ms))
+        contacts.append(c)
+    spec = {"name": f"plan-{row['rank']:02d}",
+            "description": (f"conegrasp plan: rank {row['rank']}, {opts.hand}, "
+                            f"plan_score {row.get('plan_score')}"),
+            "units": obj.units, "rho_upper": float(f"{DEFAULT_RHO_CAP_REL * obj.diag:.12g}"),
+            "object": dict(obj.spec), "contacts": contacts}
+    return spec
+
+
+def write_specs(rows: list, obj: _PlanObject, opts: PlanOptions, directory) -> list[str]:
+    """One YAML grasp file per row in ``directory`` (``grasp_01.yaml``, ...); sets ``row["spec"]``."""
+    import yaml
+
+    d = Path(directory)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("emit_specs", f"cannot create {d}: {exc.strerror or exc}") from None
+    paths = []
+    for r in rows:
+        p = d / f"grasp_{r['rank']:02d}.yaml"
+        text = yaml.safe_dump(grasp_spec(r, obj, opts), sort_keys=False, default_flow_style=None,
+                              width=200)
+        try:
+            p.write_text(text)
+        except OSError as exc:
+            raise InputError("emit_specs", f"cannot write {p}: {exc.strerror or exc}") from None
+        r["spec"] = str(p)
+        paths.append(str(p))
+    return paths
