@@ -16,10 +16,6 @@ from __future__ import annotations
 
 import importlib
 
-from . import _aliases
-
-_aliases.install()  # old module paths (conegrasp.search, conegrasp.tolerance, ...) keep working
-
 # batch() must win over the submodule attribute that importing conegrasp.batch sets
 from .batch import batch, read_results  # noqa: E402  (numpy and errors only at load)
 

@@ -1,7 +1,7 @@
 """The ``conegrasp`` command: a thin layer over the Python API.
 
     conegrasp check SPEC... [--kappa K] [--rho R] [--method M] [--json] [--exit-code]
-    conegrasp tolerance SPEC... [--kappa K] [--rho-upper RU] [--tol T] [--method M] [--root R]
+    conegrasp tolerance SPEC... [--kappa K] [--rho-upper RU] [--eps-rho EPS] [--method M] [--root R]
                                 [--json] [--exit-code] [--plot FILE]
     conegrasp curve SPEC... --kappa K1 K2 ... [--json] [--exit-code] [--plot FILE]
     conegrasp show SPEC [--rho R] [--kappa K] [--method M] [--view ELEV AZIM] --out FILE
@@ -42,7 +42,7 @@ import os
 import sys
 
 from .errors import ConegraspError, InputError
-from .report.jsonable import jsonable, none_if_inf
+from .jsonable import jsonable
 
 EXIT_FORCE_CLOSURE = 0
 EXIT_NOT_FORCE_CLOSURE = 1
@@ -54,11 +54,6 @@ EXIT_UNDECIDED = 4
 #: building the parser imports no solver; a test checks that the two agree)
 METHODS = ("decoupled", "nlp", "sample", "global")
 
-#: κ_crit counts as resolved while the reduced friction μ0/κ_crit is at least this many times
-#: the oracle's decision tolerance (``Tolerances.decision``, relative to the grasp's size): past
-#: that, the friction left changes the closure margin by less than the solver can resolve and
-#: a bisection on κ stops at a numerical artefact, not at a property of the grasp
-KAPPA_RESOLUTION_FACTOR = 100.0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -113,115 +108,13 @@ def _starts(text):
     return _int("starts", 1, MAX_STARTS)(text)
 
 
-def _input_notes(problem) -> dict:
-    """Keys every problem's JSON carries: the length unit and the object-mesh repairs."""
-    return {"units": getattr(problem, "units", "mm"),
-            "mesh_repairs": list(getattr(problem, "mesh_repairs", ()))}
-
-
-# ---------------------------------------------------------------------------
-# result → dict
-# ---------------------------------------------------------------------------
-
-def problem1_dict(problem, res) -> dict:
-    """JSON-ready view of a :class:`~conegrasp.problem1.local.Problem1Result`."""
-    import numpy as np
-
-    ver = res.verify(problem)
-    cert = ver["certificate"]
-    g = problem.grasp
-    mu, mu_s = g.friction(res.kappa)
-    from .cones.margin import contact_margins
-    zi = contact_margins(res.twist, res.placement, res.normals, g.codes, mu, mu_s)
-    per = []
-    for i, c in enumerate(g.contacts):
-        per.append({"name": c.name, "type": c.type.value, "planned": c.position,
-                    "placed": res.placement[i], "normal": res.normals[i],
-                    "displacement": float(np.linalg.norm(res.placement[i] - c.position)),
-                    "zeta_i": float(zi[i]),
-                    "in_region": bool(ver["per_contact"][i])})
-    out = {
-        "spec": problem.name,
-        "force_closure": res.force_closure,
-        "verdict": res.verdict,
-        "certified": res.certified,
-        "zeta_star": res.zeta_star,
-        "zeta_star_lower": res.zeta_lower,
-        "zeta_star_upper": none_if_inf(res.zeta_upper),
-        "twist": res.twist,
-        "contacts": res.placement,
-        "normals": res.normals,
-        "kappa": res.kappa,
-        "rho": res.rho,
-        "method": res.method,
-        "time": res.time,
-        "starts": res.starts,
-        "per_contact": per,
-        "oracle": {
-            "verdict": res.oracle.verdict,
-            "zeta_star": res.oracle.zeta_star,
-            "zeta_lower": res.oracle.zeta_lower,
-            "zeta_upper": res.oracle.zeta_upper,
-            "closure_margin": res.oracle.closure_margin,
-            "status": res.oracle.status,
-            "evidence": cert.kind,
-            "verified": cert.ok,
-            "wrench_residual": cert.wrench_residual,
-            "cone_violation": cert.cone_violation,
-            "twist_margin": cert.twist_margin,
-            "forces": res.oracle.forces,
-        },
-        "placements_in_regions": ver["placements_in_regions"],
-        "zero_band": problem.grasp.scale() * res.oracle.tol.zero_margin,
-        "decision_band": problem.grasp.scale() * res.oracle.tol.margin_decision,
-    }
-    out.update(_input_notes(problem))
-    from .quality import normalized_quality
-    out.update(normalized_quality(problem, res.placement, res.normals, res.kappa))
-    out.update({k: v for k, v in res.extra.items() if k not in out})
-    return out
-
-
-def problem2_dict(problem, res) -> dict:
-    out = {
-        "spec": problem.name, "rho_s": res.rho_s, "rho1": res.rho1, "rho2": res.rho2,
-        "kappa": res.kappa, "rho_upper": res.rho_upper, "eps_rho": res.eps_rho,
-        "method": res.method,
-        "root": res.status,  # deprecated duplicate of "status", kept for old scripts
-        "status": res.status,
-        "zeta_star_at_0": res.zeta0, "zeta_star_at_rho_upper": res.zeta_upper,
-        "iterations": res.iterations, "evaluations": res.evaluations, "time": res.time,
-        "rho_s_upper_certified": none_if_inf(res.rho_s_upper_certified),
-        "rho_s_lower_certified": res.rho_s_lower_certified,
-        "proven": res.proven, "undecided_from": res.undecided_from,
-        "rechecks": res.rechecks, "recheck_iterations": res.recheck_iterations,
-        "zero_band": problem.grasp.scale() * _tolerances().zero_margin,
-        "decision_band": problem.grasp.scale() * _tolerances().margin_decision,
-        "margin": res.margin,
-    }
-    if getattr(res, "certificate", None) is not None:
-        c = res.certificate
-        out["certificate"] = c.to_dict()
-        out["rho_s_certified"] = c.rho_proven
-        out["bracket_ratio"] = (none_if_inf(res.rho_s_upper_certified / c.rho_proven)
-                                if c.rho_proven else None)
-    out.update(_input_notes(problem))
-    if res.witness is not None:
-        out["witness"] = {"rho": res.witness.rho, "zeta_star": res.witness.zeta_star,
-                          "twist": res.witness.twist, "contacts": res.witness.placement,
-                          "verified": res.witness.oracle.verify().ok}
-    return out
+# Each result writes its own JSON object (``to_dict``): Problem1Result (check, show),
+# Problem2Result (tolerance, both methods), CurveResult (curve).
 
 
 # ---------------------------------------------------------------------------
 # commands (one SPEC each; main() loops over the SPECs)
 # ---------------------------------------------------------------------------
-
-def _tolerances():
-    from .numerics import DEFAULT
-
-    return DEFAULT
-
 
 def _load(spec: str):
     """A grasp from SPEC: built-in example, file, or ``-`` (standard input)."""
@@ -246,7 +139,7 @@ def cmd_check(args, spec) -> dict:
                          n_starts=args.starts, progress=args.progress or (
                              args.method == "global" and not args.quiet),
                          time_limit=args.time_limit, zeta_bracket=True)
-    out = problem1_dict(problem, res)
+    out = res.to_dict(problem)
     if getattr(args, "certify", False):
         _certify_check(problem, res, out, args)
     return out
@@ -306,19 +199,15 @@ def cmd_tolerance(args, spec) -> dict:
             raise InputError("plot", "is not available with --method global (it has no "
                              "zeta*(rho) samples to draw); use a local method")
 
-        eps = 1e-3 if args.tol is None else args.tol
+        eps = 1e-3 if args.eps_rho is None else args.eps_rho
         kw = {} if args.time_limit is None else {"total_time_limit": args.time_limit}
         res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet,
                                     **kw)
-        return {"spec": problem.name, "kappa": kappa, "method": "global", "rho_s": res.rho_s,
-                "rho_s_lower": none_if_inf(res.rho_s_lower), "rho_s_upper": none_if_inf(res.rho_s_upper),
-                "rho_s_lower_certified": none_if_inf(res.rho_s_lower),
-                "rho_s_upper_certified": none_if_inf(res.rho_s_upper),
-                "width": none_if_inf(res.rho_s_upper - res.rho_s_lower), "rho_upper": res.rho_upper,
-                "eps_rho": res.eps_rho, "status": res.status, "time_limit_hit": res.time_limit_hit,
-                "proven": res.proven, "iterations": res.iterations, "time": res.time,
-                "rho_upper_source": _rho_upper_source(problem, args), **_input_notes(problem)}
-    res = solve_problem2(problem, kappa, args.rho_upper, 1e-4 if args.tol is None else args.tol,
+        out = res.to_dict(problem)
+        out["rho_upper_source"] = _rho_upper_source(problem, args)
+        return out
+    res = solve_problem2(problem, kappa, args.rho_upper,
+                         1e-4 if args.eps_rho is None else args.eps_rho,
                          method=args.method, root=args.root, rng=args.seed,
                          progress=not args.quiet, margin=args.margin)
     certify = args.certify if args.certify is not None else problem.m == 2
@@ -326,7 +215,7 @@ def cmd_tolerance(args, spec) -> dict:
         from .problem2 import certify_result
 
         certify_result(res, problem, time_limit=args.certify_time)
-    out = problem2_dict(problem, res)
+    out = res.to_dict(problem)
     out["rho_upper_source"] = _rho_upper_source(problem, args)
     if getattr(args, "plot", None):
         from .report.plots import plot_tolerance
@@ -344,24 +233,6 @@ def _rho_upper_source(problem, args) -> str:
     return "command line" if args.rho_upper is not None else problem.rho_upper_source()
 
 
-def kappa_resolution(problem) -> float:
-    """Largest κ_crit the certified oracle can resolve for this grasp.
-
-    κ_crit is where the reduced friction μ0/κ stops sufficing; the oracle
-    decides force-closure to ``Tolerances.decision`` relative to the grasp's
-    size, so once the largest reduced friction coefficient (μ0, and μs0
-    divided by the grasp's size) falls below :data:`KAPPA_RESOLUTION_FACTOR`
-    times that tolerance the bisection on κ measures the solver, not the
-    grasp. Returns inf for a frictionless grasp.
-    """
-    g = problem.grasp
-    mu, mu_s = g.friction(1.0)
-    f = max([0.0] + [float(x) for x in mu] + [float(x) / g.scale() for x in mu_s])
-    if f <= 0:
-        return math.inf
-    return f / (KAPPA_RESOLUTION_FACTOR * _tolerances().decision)
-
-
 def cmd_curve(args, spec) -> dict:
     import numpy as np
 
@@ -376,27 +247,19 @@ def cmd_curve(args, spec) -> dict:
         kappas += list(np.linspace(lo, hi, int(num)))
     if not kappas:
         kappas = [1.0, 1.5, 2.0, 3.0, 5.0, 10.0, math.inf]
-    res = solve_problem3(problem, kappas, args.rho_upper, 1e-4 if args.tol is None else args.tol,
-                         method=args.method,
+    res = solve_problem3(problem, kappas, args.rho_upper,
+                         1e-4 if args.eps_rho is None else args.eps_rho, method=args.method,
                          root=args.root, rng=args.seed, with_critical=True,
                          progress=not args.quiet, margin=args.margin)
-    kres = kappa_resolution(problem)
-    ck = res.critical_kappa
-    out = {"spec": problem.name, "kappa": res.kappa, "rho_s": res.rho_s,
-           "form_closure": res.form_closure, "critical_kappa": ck,
-           "critical_kappa_resolved": ck is None or math.isinf(ck) or ck <= kres,
-           "kappa_resolution": kres,
-           "method": args.method, "time": res.time, "margin": args.margin,
-           "per_kappa": [{"kappa": r.kappa, "rho_s": r.rho_s, "rho1": r.rho1, "rho2": r.rho2,
-                          "status": r.status, "evaluations": r.evaluations, "time": r.time}
-                         for r in res.per_kappa]}
+    out = res.to_dict(problem)
     if getattr(args, "plot", None):
         from .report.plots import plot_curve
 
+        resolved = out["critical_kappa_resolved"]
         out["plot"] = _plot_path(args, problem.name)
         plot_curve(out["plot"], res.kappa, res.rho_s,
-                   critical=ck if out["critical_kappa_resolved"] else None,
-                   critical_beyond=None if out["critical_kappa_resolved"] else kres,
+                   critical=res.critical_kappa if resolved else None,
+                   critical_beyond=None if resolved else out["kappa_resolution"],
                    title=problem.name)
     return out
 
@@ -418,7 +281,7 @@ def cmd_show(args, spec) -> dict:
     elev, azim = (None, None) if args.view is None else args.view
     path = render(build_view(problem, res), _plot_path(args, problem.name, attr="out"),
                   elev=elev, azim=azim, dpi=args.dpi)
-    out = problem1_dict(problem, res)
+    out = res.to_dict(problem)
     out["out"] = str(path)
     return out
 
@@ -510,7 +373,7 @@ def text_check(d) -> str:
 
 def text_tolerance(d) -> str:
     if d.get("method") == "global":
-        lo, hi = d["rho_s_lower"], d["rho_s_upper"]
+        lo, hi = d["rho_s_lower"], d["rho_s_upper_certified"]
         return (f"{d['spec']}: rho^S = {_fmt(d['rho_s'], '.6f')} (the proven lower end); "
                 f"bracket [{_fmt(lo, '.6f')}, {_fmt(hi, '.6f')}], status: {d['status']}, "
                 f"kappa = {_num(d['kappa'])}, time = {d['time']:.2f} s\n  proven: {d['proven']}")
@@ -568,6 +431,7 @@ def text_curve(d) -> str:
     fc = {True: "yes", False: "no", None: "unknown"}[d["form_closure"]]
     lines.append(f"  form-closure (rho^S > 0 as kappa -> inf): {fc}")
     ck = d["critical_kappa"]
+    ck = float(ck) if isinstance(ck, str) else ck   # JSON writes κ = ∞ as "inf"
     if ck is None:
         pass
     elif math.isinf(ck):
@@ -834,8 +698,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                             metavar=("START", "STOP", "NUM"), help="NUM evenly spaced rates")
         st.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                         help="rho^U (default: the example's, else the regular bound)")
-        st.add_argument("--tol", type=_float("tol"), default=None,
-                        help="eps_rho, the bracket width (default 1e-4; 1e-3 for --method global)")
+        st.add_argument("--eps-rho", type=_float("eps_rho"), default=None, metavar="EPS",
+                        help="eps_rho of Algorithm 2, the final bracket width, length units "
+                             "(default 1e-4; 1e-3 for --method global)")
+        st.add_argument("--tol", dest="eps_rho", type=_float("eps_rho"), default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS)   # the former name of --eps-rho
         method(st)
         st.add_argument("--root", choices=("bisection", "secant"), default="bisection",
                         help="bisection (the paper's Algorithm 2) or the faster secant search")
@@ -917,7 +784,7 @@ def verdict_code(command: str, d: dict) -> int:
         return EXIT_FORCE_CLOSURE if codes else EXIT_UNDECIDED
     if command == "tolerance":
         if d.get("method") == "global":
-            lo, hi = d.get("rho_s_lower") or 0.0, d.get("rho_s_upper")
+            lo, hi = d.get("rho_s_lower") or 0.0, d.get("rho_s_upper_certified")
             return (EXIT_FORCE_CLOSURE if lo > 0 else EXIT_NOT_FORCE_CLOSURE if hi == 0
                     else EXIT_UNDECIDED)
         if d["rho_s"] > 0:

@@ -126,6 +126,7 @@ class Problem2Result:
     time_limit_hit: bool = False
     margin: float = 0.0
     certificate: object = field(default=None, repr=False)
+    problem: UncertainGrasp | None = field(default=None, repr=False, compare=False)
 
     @property
     def rho_s_lower(self) -> float:
@@ -134,20 +135,15 @@ class Problem2Result:
         return -math.inf if lo is None else float(lo)
 
     @property
-    def rho_s_upper(self) -> float:
-        """The proven upper end (= ``rho_s_upper_certified``; inf when no witness)."""
-        return self.rho_s_upper_certified
-
-    @property
     def width(self) -> float:
-        """Width of the proven bracket [rho_s_lower, rho_s_upper]."""
-        return self.rho_s_upper - self.rho_s_lower
+        """Width of the proven bracket [rho_s_lower, rho_s_upper_certified]."""
+        return self.rho_s_upper_certified - self.rho_s_lower
 
     @property
     def proven(self) -> str:
         """Which side of ρ^S is proven, in words."""
         if self.method == "global":
-            lo, hi = self.rho_s_lower, self.rho_s_upper
+            lo, hi = self.rho_s_lower, self.rho_s_upper_certified
             lo_txt = (f"force-closure proven for every placement up to rho = {lo:.6g}"
                       if math.isfinite(lo) else "force-closure not proven even at rho = 0")
             hi_txt = (f"a verified not-force-closure placement within rho = {hi:.6g}"
@@ -183,6 +179,84 @@ class Problem2Result:
             wv = Problem1Verification(wv.placements_in_regions, wv.per_contact, wv.certificate,
                                       margin_zeta=z, margin=self.margin)
         return Problem2Verification(wv, below)
+
+    def to_dict(self, problem: UncertainGrasp | None = None) -> dict:
+        """The JSON object of ``conegrasp tolerance --json``, JSON-ready (lists, str, float,
+        bool, None; ±inf as ``"inf"``/``"-inf"``, an unknown end of a bracket as null).
+
+        Local methods: ``rho_s``, the final bracket ``rho1``, ``rho2``, ``iterations`` and
+        ``recheck_iterations`` (each row with ``in_band``: |ζ*| within ``decision_band``, where
+        a force-closure answer is undecided), ``status``, the proven ends
+        ``rho_s_upper_certified`` / ``rho_s_lower_certified`` and ``proven``, the tolerance
+        band, ``margin``, with a proof over the regions ``certificate``, ``rho_s_certified``
+        and ``bracket_ratio``, the input notes and the ``witness``. ``method="global"``: the
+        proven bracket (``rho_s_lower``, ``rho_s_lower_certified``, ``rho_s_upper_certified``,
+        ``width``), ``time_limit_hit`` and SCIP's decisions as ``iterations``. Needs the
+        problem (the result carries it; ``problem`` is accepted for results built by hand).
+        """
+        from .jsonable import jsonable, none_if_inf
+
+        problem = self.problem if problem is None else problem
+        if problem is None:
+            raise ValueError("this result does not carry its problem: pass it")
+        if self.method == "global":
+            lo = none_if_inf(self.rho_s_lower)
+            return jsonable({
+                "spec": problem.name, "kappa": self.kappa, "method": "global",
+                "rho_s": self.rho_s, "rho_s_lower": lo, "rho_s_lower_certified": lo,
+                "rho_s_upper_certified": none_if_inf(self.rho_s_upper_certified),
+                "width": none_if_inf(self.width), "rho_upper": self.rho_upper,
+                "eps_rho": self.eps_rho, "status": self.status,
+                "time_limit_hit": self.time_limit_hit, "proven": self.proven,
+                "iterations": self.iterations, "time": self.time, **problem.input_notes()})
+        scale = problem.grasp.scale()
+        zero_band, dband = scale * DEFAULT.zero_margin, scale * DEFAULT.margin_decision
+
+        def rows(its):
+            return [{**it, "in_band": bool(abs(it["zeta_star"]) <= dband)} for it in its]
+
+        out = {
+            "spec": problem.name, "rho_s": self.rho_s, "rho1": self.rho1, "rho2": self.rho2,
+            "kappa": self.kappa, "rho_upper": self.rho_upper, "eps_rho": self.eps_rho,
+            "method": self.method, "status": self.status,
+            "zeta_star_at_0": self.zeta0, "zeta_star_at_rho_upper": self.zeta_upper,
+            "iterations": rows(self.iterations), "evaluations": self.evaluations,
+            "time": self.time,
+            "rho_s_upper_certified": none_if_inf(self.rho_s_upper_certified),
+            "rho_s_lower_certified": self.rho_s_lower_certified,
+            "proven": self.proven, "undecided_from": self.undecided_from,
+            "rechecks": self.rechecks, "recheck_iterations": rows(self.recheck_iterations),
+            "zero_band": zero_band, "decision_band": dband, "margin": self.margin,
+        }
+        if self.certificate is not None:
+            c = self.certificate
+            out["certificate"] = c.to_dict()
+            out["rho_s_certified"] = c.rho_proven
+            out["bracket_ratio"] = (none_if_inf(self.rho_s_upper_certified / c.rho_proven)
+                                    if c.rho_proven else None)
+        out.update(problem.input_notes())
+        if self.witness is not None:
+            w = self.witness
+            out["witness"] = {"rho": w.rho, "zeta_star": w.zeta_star, "twist": w.twist,
+                              "contacts": w.placement, "verified": w.oracle.verify().ok}
+        return jsonable(out)
+
+    def to_json(self, problem: UncertainGrasp | None = None, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (``conegrasp tolerance --json`` prints it with
+        ``rho_upper_source`` added)."""
+        import json
+
+        return json.dumps(self.to_dict(problem), indent=indent)
+
+    def _repr_html_(self) -> str:
+        from .display import html_table
+
+        return html_table("Problem2Result", [
+            ("ρ^S", self.rho_s), ("status", self.status),
+            ("bracket [ρ1, ρ2]", [self.rho1, self.rho2]),
+            ("proven [lower, upper]", [self.rho_s_lower_certified, self.rho_s_upper_certified]),
+            ("ζ*(0)", self.zeta0), ("κ", self.kappa), ("ρ^U", self.rho_upper),
+            ("method", self.method), ("evaluations", self.evaluations), ("time (s)", self.time)])
 
     def __repr__(self) -> str:
         return (f"Problem2Result(rho_s={self.rho_s:.6g}, bracket=[{self.rho1:.6g}, {self.rho2:.6g}], "
@@ -565,7 +639,8 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                               time=time.perf_counter() - t0, evaluations=f.evaluations,
                               witness=br.witness, results=f.results, rho_s_upper_certified=upper,
                               rho_s_lower_certified=lower, undecided_from=br.undecided_from,
-                              rechecks=rechecks, recheck_iterations=recheck_rows, **common)
+                              rechecks=rechecks, recheck_iterations=recheck_rows,
+                              problem=problem, **common)
 
     if not br.is_safe(r0):
         status = ("not force-closure at rho = 0" if r0.verdict is Verdict.NOT_FORCE_CLOSURE
@@ -704,7 +779,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
                           time_limit: float = PROOF_TIME_LIMIT, screen_time: float = 2.0,
                           total_time_limit: float = 600.0, tol: Tolerances = DEFAULT,
                           rng=0) -> Problem2Result:
-    """Certified bracket [rho_s_lower, rho_s_upper] of ρ^S(κ).
+    """Certified bracket [rho_s_lower, rho_s_upper_certified] of ρ^S(κ).
 
     Regions are nested in ρ, so a proof of force-closure at ρ covers every
     smaller radius and a witness lying within radius ρ_w proves ρ^S ≤ ρ_w.
@@ -747,7 +822,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
     -------
     Problem2Result
         ``method="global"``; ``rho_s`` is the proven lower end, ``rho1``/``rho2`` the proven
-        bracket (``rho_s_lower``, ``rho_s_upper``). ``status`` is ``"bracketed"`` when the
+        bracket (``rho_s_lower``, ``rho_s_upper_certified``). ``status`` is ``"bracketed"`` when the
         width is ≤ ε_ρ, otherwise it says why not.
     """
     t0 = time.perf_counter()
@@ -844,7 +919,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
                           lo, hi, time.perf_counter() - t0, len(iterations), witness=st["wit"],
                           rho_s_upper_certified=hi,
                           rho_s_lower_certified=lo if math.isfinite(lo) else None,
-                          time_limit_hit=limit_hit)
+                          time_limit_hit=limit_hit, problem=problem)
 
 
 def _finite(x: float):
@@ -866,6 +941,10 @@ class CurveResult:
         :func:`critical_kappa` when it was computed.
     critical_kappa : float or None
         κ at which the nominal grasp stops being force-closure (if computed).
+    method : str
+        The Algorithm-1 method of every point.
+    margin : float
+        The quality margin δ of every point (0: the paper's ρ^S).
     """
 
     kappa: list
@@ -874,10 +953,50 @@ class CurveResult:
     time: float
     form_closure: bool | None = None
     critical_kappa: float | None = None
+    method: str = "decoupled"
+    margin: float = 0.0
+    problem: UncertainGrasp | None = field(default=None, repr=False, compare=False)
 
     def verify(self) -> list:
         """:meth:`Problem2Result.verify` of every point of the curve."""
         return [r.verify() for r in self.per_kappa]
+
+    def to_dict(self, problem: UncertainGrasp | None = None) -> dict:
+        """The JSON object of ``conegrasp curve --json``, JSON-ready (κ = ∞ as ``"inf"``):
+        ``kappa``, ``rho_s``, ``form_closure``, ``critical_kappa`` with
+        ``critical_kappa_resolved`` and ``kappa_resolution`` (:func:`kappa_resolution`),
+        ``method``, ``margin``, ``time`` and ``per_kappa`` (each point's bracket, status,
+        evaluations and time). Needs the problem (the result carries it)."""
+        from .jsonable import jsonable
+
+        problem = self.problem if problem is None else problem
+        if problem is None:
+            raise ValueError("this result does not carry its problem: pass it")
+        kres = kappa_resolution(problem)
+        ck = self.critical_kappa
+        return jsonable({
+            "spec": problem.name, "kappa": self.kappa, "rho_s": self.rho_s,
+            "form_closure": self.form_closure, "critical_kappa": ck,
+            "critical_kappa_resolved": ck is None or math.isinf(ck) or ck <= kres,
+            "kappa_resolution": kres, "method": self.method, "time": self.time,
+            "margin": self.margin,
+            "per_kappa": [{"kappa": r.kappa, "rho_s": r.rho_s, "rho1": r.rho1, "rho2": r.rho2,
+                           "status": r.status, "evaluations": r.evaluations, "time": r.time}
+                          for r in self.per_kappa]})
+
+    def to_json(self, problem: UncertainGrasp | None = None, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (what ``conegrasp curve --json`` prints)."""
+        import json
+
+        return json.dumps(self.to_dict(problem), indent=indent)
+
+    def _repr_html_(self) -> str:
+        from .display import html_table
+
+        rows = [(f"ρ^S(κ = {k:g})", r) for k, r in zip(self.kappa, self.rho_s)]
+        return html_table("CurveResult", rows + [
+            ("form-closure", self.form_closure), ("κ_crit", self.critical_kappa),
+            ("method", self.method), ("time (s)", self.time)])
 
     def __repr__(self) -> str:
         pts = ", ".join(f"{k:g}: {r:.4g}" for k, r in zip(self.kappa, self.rho_s))
@@ -918,7 +1037,33 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     if fc is None and crit is not None:
         # ρ^S(∞) > 0 exactly when the frictionless nominal grasp is force-closure (Remark 4)
         fc = math.isinf(crit)
-    return CurveResult(ks, [r.rho_s for r in out], out, time.perf_counter() - t0, fc, crit)
+    return CurveResult(ks, [r.rho_s for r in out], out, time.perf_counter() - t0, fc, crit,
+                       method=method, margin=margin, problem=problem)
+
+
+#: κ_crit counts as resolved while the reduced friction μ0/κ_crit is at least this many times
+#: the oracle's decision tolerance (``Tolerances.decision``, relative to the grasp's size): past
+#: that, the friction left changes the closure margin by less than the solver can resolve and
+#: a bisection on κ stops at a numerical artefact, not at a property of the grasp
+KAPPA_RESOLUTION_FACTOR = 100.0
+
+
+def kappa_resolution(problem: UncertainGrasp, tol: Tolerances = DEFAULT) -> float:
+    """Largest κ_crit the certified oracle can resolve for this grasp.
+
+    κ_crit is where the reduced friction μ0/κ stops sufficing; the oracle
+    decides force-closure to ``Tolerances.decision`` relative to the grasp's
+    size, so once the largest reduced friction coefficient (μ0, and μs0
+    divided by the grasp's size) falls below :data:`KAPPA_RESOLUTION_FACTOR`
+    times that tolerance the bisection on κ measures the solver, not the
+    grasp. Returns inf for a frictionless grasp.
+    """
+    g = problem.grasp
+    mu, mu_s = g.friction(1.0)
+    f = max([0.0] + [float(x) for x in mu] + [float(x) / g.scale() for x in mu_s])
+    if f <= 0:
+        return math.inf
+    return f / (KAPPA_RESOLUTION_FACTOR * tol.decision)
 
 
 def log_bisect(holds, lo: float, hi: float, rel_tol: float, at_lo: bool | None = None) -> float:

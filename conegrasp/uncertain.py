@@ -101,6 +101,11 @@ class UncertainGrasp:
             return "file"
         return "grasp size" if math.isinf(ru) else "surfaces"
 
+    def input_notes(self) -> dict:
+        """What every answer's JSON says about the input: ``units`` (the length unit) and
+        ``mesh_repairs`` (the object mesh's repairs, in words)."""
+        return {"units": self.units, "mesh_repairs": list(self.mesh_repairs)}
+
     def transformed(self, rotation, translation) -> "UncertainGrasp":
         """The whole scene (contacts and surfaces) after the rigid motion x → R x + p."""
         R, p = np.asarray(rotation, float), np.asarray(translation, float)

@@ -5,7 +5,7 @@ Run from anywhere; the file lands next to this script unless ``--out`` names ano
     python examples/make_mesh.py
     conegrasp check examples/mesh_ring.yaml --rho 2
 
-The mesh comes from :func:`conegrasp.meshes.ring_mesh` (a thin wrapper of
+The mesh comes from :func:`conegrasp.data.test_objects.ring_mesh` (a thin wrapper of
 ``trimesh.creation.torus``), so it is closed and outward-oriented as
 :class:`conegrasp.surfaces.mesh.MeshSurface` requires.
 """
@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from conegrasp.meshes import ring_mesh
+from conegrasp.data.test_objects import ring_mesh
 
 
 def main(argv=None) -> Path:

@@ -61,7 +61,7 @@ def bench_problem2(name, problem, eps, kappa=1.0):
         g = solve_problem2_global(problem, kappa, eps_rho=eps)
         tg = time.perf_counter() - t0
         n_proof = sum(r["decision"] == "force-closure" for r in g.iterations)
-        print(f"  global   : rho^S in [{g.rho_s_lower:.6f}, {g.rho_s_upper:.6f}] "
+        print(f"  global   : rho^S in [{g.rho_s_lower:.6f}, {g.rho_s_upper_certified:.6f}] "
               f"(width {g.width:.2e}, {g.status}), {len(g.iterations)} decisions "
               f"({n_proof} proofs), {tg:.2f} s")
     except InputError as exc:
@@ -76,7 +76,7 @@ def bench_problem2(name, problem, eps, kappa=1.0):
     r = solve_problem2(problem, kappa, eps_rho=eps, method="decoupled")
     tl = time.perf_counter() - t0
     inside = "" if g is None else (
-        "inside the certified bracket" if g.rho_s_lower - eps <= r.rho_s <= g.rho_s_upper + eps
+        "inside the certified bracket" if g.rho_s_lower - eps <= r.rho_s <= g.rho_s_upper_certified + eps
         else "OUTSIDE the certified bracket")
     print(f"  decoupled: rho^S = {r.rho_s:.6f} ({r.status}), {tl:.2f} s  {inside}")
 

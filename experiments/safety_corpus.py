@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import conegrasp as cg
-from conegrasp.report.jsonable import jsonable
+from conegrasp.jsonable import jsonable
 
 GRID = (0.05, 0.15, 0.35)   # radii as fractions of the grasp's size L
 

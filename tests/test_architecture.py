@@ -1,7 +1,6 @@
 """The package's shape: no import circle, no private name across modules, one-way layers.
 
-The imports are read with :mod:`ast` from every ``conegrasp/**/*.py`` (except
-``conegrasp/_aliases.py``, whose targets are strings), at module level *and*
+The imports are read with :mod:`ast` from every ``conegrasp/**/*.py``, at module level *and*
 inside functions and methods, relative and absolute, ``from . import x``
 included. An edge ``A → B`` means "running A can execute B's module body":
 
@@ -15,7 +14,8 @@ included. An edge ``A → B`` means "running A can execute B's module body":
   A package ``__init__`` that imports its submodules while a submodule imports
   the package (``from . import name``) is therefore a circle.
 
-An old module path kept by :mod:`conegrasp._aliases` resolves to its targets.
+An old module path, were a ``conegrasp/_aliases.py`` to map one (it was removed), would resolve
+to its targets.
 """
 
 from __future__ import annotations
@@ -48,6 +48,8 @@ LAYERS: dict[str, int] = {
     # 0 -- the base every layer may use (a solver backend knows nothing of grasps)
     "conegrasp.errors": 0, "conegrasp.numerics": 0, "conegrasp.verdict": 0,
     "conegrasp.validate": 0, "conegrasp.solvers": 0, "conegrasp.extras": 0,
+    # (how results write themselves: JSON-ready data, notebook tables)
+    "conegrasp.jsonable": 0, "conegrasp.display": 0,
     # 1 -- contact models, friction cones, ζ_i
     "conegrasp.cones": 1,
     # 2 -- where a contact may slide: planes, parametric patches, meshes; regions R_i

@@ -115,10 +115,10 @@ def test_wedge_problem1_bounds_contain_paper(wedge, rho):
 def test_wedge_rho_s_bracket(wedge):
     res = solve_problem2_global(wedge, 1.0, eps_rho=1e-3, time_limit=60)
     assert res.status == "bracketed"
-    assert res.rho_s_lower <= WEDGE_RHO_S <= res.rho_s_upper + 1e-9
+    assert res.rho_s_lower <= WEDGE_RHO_S <= res.rho_s_upper_certified + 1e-9
     assert res.width <= 1e-3
     assert res.witness is not None and res.witness.force_closure is False and res.witness.certified
-    assert res.witness.displacement() <= res.rho_s_upper + 1e-12
+    assert res.witness.displacement() <= res.rho_s_upper_certified + 1e-12
     for row in res.iterations:
         assert {"loop", "rho1", "rho2", "rho", "decision", "zeta_lower", "zeta_upper",
                 "time"} <= set(row)
@@ -276,7 +276,7 @@ def test_pipe_rho_s_bracket():
     assert res.status == "bracketed" and res.width <= 1e-3
     # the paper prints 1.8880: its value lies in [1.88795, 1.88805], which the proven
     # bracket must meet (its upper end is a verified witness radius: ρ^S is at most that)
-    assert res.rho_s_lower <= 1.88805 and 1.88795 <= res.rho_s_upper
+    assert res.rho_s_lower <= 1.88805 and 1.88795 <= res.rho_s_upper_certified
 
 
 @pytest.mark.parametrize("kappa", [2.0, math.inf])

@@ -36,7 +36,7 @@ def test_tolerance_json_contract(capsys):
 
 
 def test_tolerance_margin(capsys):
-    assert main(["tolerance", "wedge", "--tol", "1e-2", "--margin", "0.01", "--json",
+    assert main(["tolerance", "wedge", "--eps-rho", "1e-2", "--margin", "0.01", "--json",
                  "--quiet"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["margin"] == 0.01 and d["rho_s"] < 2.4
@@ -46,7 +46,7 @@ def test_tolerance_margin(capsys):
 
 
 def test_curve_json_contract(capsys):
-    assert main(["curve", "wedge", "--kappa", "1", "3", "inf", "--tol", "1e-3", "--root",
+    assert main(["curve", "wedge", "--kappa", "1", "3", "inf", "--eps-rho", "1e-3", "--root",
                  "secant", "--json", "--quiet"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["kappa"][:2] == [1.0, 3.0] and len(d["rho_s"]) == 3
@@ -59,7 +59,7 @@ def test_curve_json_contract(capsys):
     (["check", "wedge", "--kappa", "abc"], "kappa"),
     (["check", "no-such-file.yaml"], "spec"),
     (["check", "wedge", "--method", "magic"], "method"),
-    (["tolerance", "wedge", "--tol", "0"], "eps_rho"),
+    (["tolerance", "wedge", "--eps-rho", "0"], "eps_rho"),
 ])
 def test_bad_input_one_line(args, field, capsys):
     code = main(args)
@@ -222,9 +222,10 @@ def test_text_certified_at_rho0(capsys):
 def test_tolerance_text_and_json(capsys):
     from conegrasp.cli import text_tolerance
 
-    assert main(["tolerance", "wedge", "--root", "secant", "--tol", "1e-2", "--json", "--quiet"]) == 0
+    assert main(["tolerance", "wedge", "--root", "secant", "--eps-rho", "1e-2", "--json", "--quiet"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["root"] == d["status"] == "secant" and d["zero_band"] > 0
+    assert d["status"] == "secant" and "root" not in d and d["zero_band"] > 0
+    assert all(it["in_band"] is False for it in d["iterations"])  # none near zeta* = 0 here
     t = text_tolerance(d)
     assert "verdict at r*" in t and "sets rho1 = rho only on a force-closure answer" in t
     assert "proven:" in t and d["rho_s"] <= (d["rho_s_upper_certified"] or math.inf)
@@ -250,7 +251,7 @@ def test_curve_unresolved_kappa_crit(capsys):
 
 
 def test_kappa_resolution_threshold():
-    from conegrasp.cli import KAPPA_RESOLUTION_FACTOR, kappa_resolution
+    from conegrasp.problem2 import KAPPA_RESOLUTION_FACTOR, kappa_resolution
     from conegrasp.numerics import DEFAULT
 
     # the pipe: mu0 = 0.4, no torsion: 0.4 / (100 * 1e-7) = 4e4, far above its kappa_crit 11.3
@@ -278,7 +279,7 @@ def test_tolerance_plot(tmp_path, capsys):
     import matplotlib.image as mpimg
 
     p1 = tmp_path / "tol.png"
-    assert main(["tolerance", "wedge", "--root", "secant", "--tol", "1e-2", "--quiet",
+    assert main(["tolerance", "wedge", "--root", "secant", "--eps-rho", "1e-2", "--quiet",
                  "--plot", str(p1), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["plot"] == str(p1)
     img = mpimg.imread(p1)
@@ -297,7 +298,7 @@ def test_bench_through_the_cli(capsys):
 # ---------------------------------------------------------------------------
 
 def _curve(capsys, *args):
-    code = main(["curve", *args, "--tol", "1e-2", "--root", "secant", "--json", "--quiet",
+    code = main(["curve", *args, "--eps-rho", "1e-2", "--root", "secant", "--json", "--quiet",
                  "--exit-code"])
     return code, json.loads(capsys.readouterr().out)
 
@@ -352,3 +353,19 @@ def test_curve_exit_code_refuted_and_undecided(capsys):
     # with a refuted kappa beside it the curve is refuted
     code, _ = _curve(capsys, "pipe", "--kappa", repr(near[0]), "20")
     assert code == 1
+
+
+def test_eps_rho_is_one_name_with_tol_a_hidden_alias(capsys):
+    for cmd in ("tolerance", "curve", "batch"):
+        assert main([cmd, "--help"]) == 0
+        h = capsys.readouterr().out
+        assert "--eps-rho" in h and "--tol" not in h, cmd
+    base = ["tolerance", "wedge", "--root", "secant", "--json", "--quiet"]
+    assert main(base + ["--eps-rho", "0.05"]) == 0
+    new = json.loads(capsys.readouterr().out)
+    assert main(base + ["--tol", "0.05"]) == 0
+    old = json.loads(capsys.readouterr().out)
+    assert new["eps_rho"] == old["eps_rho"] == 0.05 and new["rho_s"] == old["rho_s"]
+    assert main(["curve", "wedge", "--kappa", "1", "--tol", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "eps_rho: not a number" in err and err.count("\n") == 1

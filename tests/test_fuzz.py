@@ -139,7 +139,7 @@ def argvs(draw, path):
         if draw(st.integers(0, 4)) == 4:
             argv += ["--starts", draw(int_texts)]
     else:
-        argv += ["--tol", draw(st.sampled_from(["0.3", "0.2", "0", "-1", "nan", "1e300"]))]
+        argv += ["--eps-rho", draw(st.sampled_from(["0.3", "0.2", "0", "-1", "nan", "1e300"]))]
         if draw(st.booleans()):
             argv += ["--rho-upper", draw(float_texts)]
     if draw(st.integers(0, 3)) == 3:

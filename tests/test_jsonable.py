@@ -1,4 +1,4 @@
-"""conegrasp.report.jsonable: the one numpy → JSON conversion."""
+"""conegrasp.jsonable: the one numpy → JSON conversion."""
 
 import dataclasses
 import json
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from conegrasp.report.jsonable import jsonable, none_if_inf
+from conegrasp.jsonable import jsonable, none_if_inf
 from conegrasp.verdict import Verdict
 
 

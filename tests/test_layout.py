@@ -1,5 +1,5 @@
-"""The package layout's promises: old module paths still import, one result type per problem
-with a verify() that needs nothing passed back, one verdict vocabulary."""
+"""The package layout's promises: one result type per problem with a verify() that needs
+nothing passed back, one verdict vocabulary; the old module paths are gone."""
 
 import importlib
 import math
@@ -8,37 +8,17 @@ import numpy as np
 import pytest
 
 import conegrasp as cg
-from conegrasp._aliases import ALIASES
 from conegrasp.verdict import Verdict
 
 
-@pytest.mark.parametrize("old", sorted(ALIASES))
-def test_old_module_paths_import(old):
-    mod = importlib.import_module(old)
-    targets = [importlib.import_module(t) for t in ALIASES[old]]
-    if len(targets) == 1:
-        # a one-to-one rename is the very module, with its own spec (not the alias's)
-        assert mod is targets[0] and mod.__spec__.name == ALIASES[old][0]
-    else:
-        for t in targets:
-            names = getattr(t, "__all__", None) or [n for n in vars(t) if not n.startswith("_")]
-            assert any(getattr(mod, n, None) is getattr(t, n) for n in names)
+@pytest.mark.parametrize("old", ["conegrasp.search", "conegrasp.tolerance", "conegrasp.bounds",
+                                 "conegrasp.contacts", "conegrasp.meshes", "conegrasp.view"])
+def test_old_module_paths_are_gone(old):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
 
 
-def test_names_users_import_from_old_paths():
-    from conegrasp.bounds import solve_problem1_global, solve_problem2_global
-    from conegrasp.contacts import Contact, margins
-    from conegrasp.search import Problem1Result, solve_problem1
-    from conegrasp.tolerance import Problem2Result, solve_problem2
-
-    assert solve_problem1 is cg.solve_problem1 and solve_problem2 is cg.solve_problem2
-    assert Problem1Result is cg.Problem1Result and Problem2Result is cg.Problem2Result
-    assert Contact is cg.Contact and callable(margins)
-    assert solve_problem2_global.__module__ == "conegrasp.problem2"
-    assert solve_problem1_global.__module__ == "conegrasp.problem1.global_"
-
-
-def test_unknown_module_is_still_an_import_error():
+def test_unknown_module_is_an_import_error():
     with pytest.raises(ModuleNotFoundError):
         importlib.import_module("conegrasp.no_such_module")
 

@@ -131,14 +131,14 @@ def test_without_a_path_a_plot_returns_its_figure_and_writes_nothing(tmp_path, n
 
 def test_the_package_never_touches_the_callers_backend_or_pyplot(tmp_path):
     """A notebook's backend (here svg, set before the import) stays; pyplot is never imported:
-    importing conegrasp.view and conegrasp.report.plots, drawing a view and every plot."""
+    importing conegrasp.report.view and conegrasp.report.plots, drawing a view and every plot."""
     import subprocess
     import sys
 
     code = f"""
 import sys, matplotlib
 matplotlib.use("svg")
-from conegrasp.view import show
+from conegrasp.report.view import show
 from conegrasp.report import plots
 from conegrasp.data.examples import example
 fig = show(example("wedge"), rho=4.0, n_starts=1)

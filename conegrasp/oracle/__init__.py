@@ -133,6 +133,35 @@ class OracleResult:
         return verify_certificate(self.grasp, self.kappa, self.force_closure, self.twist,
                                   self.forces, self.tol)
 
+    def to_dict(self, verification: Verification | None = None) -> dict:
+        """JSON-ready summary (the ``oracle`` object of ``conegrasp check --json``): the
+        verdict, ζ* with its bracket, s* (``closure_margin``), the solver status, the
+        evidence re-checked in numpy (``evidence`` = forces or twist, ``verified``, residuals)
+        and the forces. ``verification`` is :meth:`verify`'s answer when already at hand."""
+        from ..jsonable import jsonable
+
+        cert = self.verify() if verification is None else verification
+        return jsonable({
+            "verdict": self.verdict, "zeta_star": self.zeta_star, "zeta_lower": self.zeta_lower,
+            "zeta_upper": self.zeta_upper, "closure_margin": self.closure_margin,
+            "status": self.status, "evidence": cert.kind, "verified": cert.ok,
+            "wrench_residual": cert.wrench_residual, "cone_violation": cert.cone_violation,
+            "twist_margin": cert.twist_margin, "forces": self.forces})
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text."""
+        import json
+
+        return json.dumps(self.to_dict(), indent=indent)
+
+    def _repr_html_(self) -> str:
+        from ..display import html_table
+
+        return html_table("OracleResult", [
+            ("verdict", self.verdict), ("ζ*", self.zeta_star),
+            ("ζ* bracket", [self.zeta_lower, self.zeta_upper]), ("κ", self.kappa),
+            ("contacts", self.grasp.m), ("time (s)", self.solve_time)])
+
 
 def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
     """Last fallback: the closure program in cvxpy, solved by SCS (another conic solver).

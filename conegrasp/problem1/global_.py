@@ -14,7 +14,7 @@ or where the origin is, so sign decisions use a *balanced frame* (origin at
 the contacts' centroid, lengths in units of :meth:`Grasp.scale`), in which
 SCIP's proofs near ρ^S are much faster (``experiments/bench_global.py`` measures them). Nested regions make both answers monotone in ρ: a
 proof at ρ covers every smaller radius (``rho_s_lower``), a witness at ρ
-bounds ρ^S from above (``rho_s_upper``).
+bounds ρ^S from above (``rho_s_upper_certified``).
 """
 
 from __future__ import annotations

@@ -89,6 +89,69 @@ class Problem1Result:
                 f"kappa={self.kappa:g}, rho={self.rho:g}, method={self.method!r}, "
                 f"time={self.time:.3g} s)")
 
+    def to_dict(self, problem: UncertainGrasp | None = None) -> dict:
+        """The JSON object of ``conegrasp check --json``, JSON-ready (lists, str, float, bool,
+        None; ±inf as ``"inf"``/``"-inf"``, an unknown upper end of ζ* as null).
+
+        Keys: the verdict and its evidence (``force_closure``, ``verdict``, ``certified``,
+        ``zeta_star`` with its bracket, ``twist`` u*, ``contacts`` r*, ``normals``), the
+        inputs (``kappa``, ``rho``, ``method``), ``per_contact`` (ζ_i, displacement, region
+        check), ``oracle`` (:meth:`OracleResult.to_dict` at r*), the tolerance band
+        (``zero_band``, ``decision_band``, in ζ units), the input notes (``units``,
+        ``mesh_repairs``), ``quality_normalized`` (:mod:`conegrasp.quality`) and the method's
+        extra fields. Needs the problem (the result carries it; ``problem`` is accepted for
+        results built by hand).
+        """
+        from ..jsonable import jsonable, none_if_inf
+        from ..quality import normalized_quality
+
+        problem = self._problem(problem)
+        ver = self.verify(problem)
+        g = problem.grasp
+        mu, mu_s = g.friction(self.kappa)
+        zi = contact_margins(self.twist, self.placement, self.normals, g.codes, mu, mu_s)
+        per = [{"name": c.name, "type": c.type.value, "planned": c.position,
+                "placed": self.placement[i], "normal": self.normals[i],
+                "displacement": float(np.linalg.norm(self.placement[i] - c.position)),
+                "zeta_i": float(zi[i]), "in_region": bool(ver.per_contact[i])}
+               for i, c in enumerate(g.contacts)]
+        out = {
+            "spec": problem.name, "force_closure": self.force_closure, "verdict": self.verdict,
+            "certified": self.certified, "zeta_star": self.zeta_star,
+            "zeta_star_lower": self.zeta_lower, "zeta_star_upper": none_if_inf(self.zeta_upper),
+            "twist": self.twist, "contacts": self.placement, "normals": self.normals,
+            "kappa": self.kappa, "rho": self.rho, "method": self.method, "time": self.time,
+            "starts": self.starts, "per_contact": per,
+            "oracle": self.oracle.to_dict(ver.certificate),
+            "placements_in_regions": ver.placements_in_regions,
+            "zero_band": g.scale() * self.oracle.tol.zero_margin,
+            "decision_band": g.scale() * self.oracle.tol.margin_decision,
+        }
+        out.update(problem.input_notes())
+        out.update(normalized_quality(problem, self.placement, self.normals, self.kappa))
+        out.update({k: v for k, v in self.extra.items() if k not in out})
+        return jsonable(out)
+
+    def to_json(self, problem: UncertainGrasp | None = None, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (what ``conegrasp check --json`` prints)."""
+        import json
+
+        return json.dumps(self.to_dict(problem), indent=indent)
+
+    def _repr_html_(self) -> str:
+        from ..display import html_table
+
+        return html_table("Problem1Result", [
+            ("verdict", f"{self.verdict}" + (" (certified)" if self.certified else "")),
+            ("ζ*", self.zeta_star), ("ρ", self.rho), ("κ", self.kappa),
+            ("method", self.method), ("time (s)", self.time)])
+
+    def _problem(self, problem):
+        problem = self.problem if problem is None else problem
+        if problem is None:
+            raise ValueError("this result does not carry its problem: pass it")
+        return problem
+
     def displacement(self) -> float:
         """max_i ‖r*_i − r0_i‖: r* lies in the regions of this radius too (length units)."""
         if self.problem is None:

@@ -151,6 +151,17 @@ class RegionProof:
                               "displacement": w.displacement, "verified": w.verify()}
         return out
 
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (±inf as ``"inf"``/``"-inf"``, as the CLI writes it)."""
+        return _json(self.to_dict(), indent)
+
+    def _repr_html_(self) -> str:
+        from ..display import html_table
+
+        return html_table("RegionProof", [
+            ("status", self.status), ("reason", self.reason), ("ρ", self.rho), ("κ", self.kappa),
+            ("products", self.products), ("SOCPs", self.solves), ("time (s)", self.time)])
+
     def __repr__(self) -> str:
         return (f"RegionProof({self.status}, rho={self.rho:.6g}, kappa={self.kappa:g}, "
                 f"{self.products} products, {self.solves} SOCPs, time={self.time:.3g} s)")
@@ -335,11 +346,31 @@ class RadiusProof:
                     "verified": self.witness.verify()},
                 "verified": self.verify()}
 
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (±inf as ``"inf"``/``"-inf"``, as the CLI writes it)."""
+        return _json(self.to_dict(), indent)
+
+    def _repr_html_(self) -> str:
+        from ..display import html_table
+
+        return html_table("RadiusProof", [
+            ("status", self.status), ("ρ proven", self.rho_proven), ("upper", self.upper),
+            ("upper / proven", self.ratio), ("radii tried", len(self.attempts)),
+            ("time (s)", self.time)])
+
     def verify(self) -> bool:
         ok = self.proof is None or self.proof.verify()
         if self.witness is not None:
             ok = ok and self.witness.verify()
         return ok
+
+
+def _json(d: dict, indent) -> str:
+    import json
+
+    from ..jsonable import jsonable
+
+    return json.dumps(jsonable(d), indent=indent)
 
 
 def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,

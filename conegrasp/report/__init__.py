@@ -1,2 +1,3 @@
 """Reports: the paper's reproduction (reproduce, paper_report), figures (plots), 3D views
-(view), benchmarks (bench) and the one numpy-to-JSON conversion (jsonable)."""
+(view) and benchmarks (bench). (The numpy-to-JSON conversion the results write themselves
+through is :mod:`conegrasp.jsonable`.)"""

@@ -40,7 +40,7 @@ from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
 from ..numerics import blas_threads
 from ..oracle import Oracle
-from .jsonable import jsonable
+from ..jsonable import jsonable
 
 #: Example 1 of the paper (reference columns only; from :mod:`conegrasp.data.paper`)
 PAPER = {

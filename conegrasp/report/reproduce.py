@@ -48,7 +48,7 @@ from ..oracle import Oracle
 from ..problem1 import solve_problem1
 from ..numerics import single_blas_thread
 from ..problem2 import critical_kappa, solve_problem2
-from .jsonable import jsonable
+from ..jsonable import jsonable
 from .paper_report import write_report, write_tables
 
 #: Run configuration per example (full mode; ``quick`` coarsens it).
