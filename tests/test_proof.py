@@ -301,3 +301,17 @@ def test_regression_faceted_cone_local_rho_s_above_a_branching_witness():
     assert tol.rho_s <= tol.rho_s_upper_certified <= w.displacement + 1e-12
     assert tol.rho_s_lower_certified <= tol.rho_s_upper_certified
     assert tol.rho_s_upper_certified / tol.rho_s_lower_certified < 1.01
+
+
+def test_fine_mesh_regions_start_as_face_groups():
+    # a region of hundreds of faces is one piece at first (a product of single faces would be
+    # 10^5 products); the proof still closes near the local radius
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=30.0)
+    p = pinch(sphere, [-30, 0, 0], [30, 0, 0])
+    regs = p.regions(4.0)
+    assert len(regs[0].faces) > 100
+    from conegrasp.proof.pieces import FaceGroup, region_pieces
+    assert isinstance(region_pieces(0, regs[0])[0], FaceGroup)
+    rp = prove_radius(p, 1.0, 4.0, time_limit=20)
+    assert rp.rho_proven >= 0.99 * 4.0 * (1 - 2e-3) and rp.verify()
+    assert rp.time < 20

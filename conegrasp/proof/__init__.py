@@ -49,7 +49,7 @@ from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from ..quality import normalization
 from . import affine, nguyen
-from .pieces import PatchPiece, Piece, UnsupportedRegion, region_pieces, split
+from .pieces import FaceGroup, PatchPiece, Piece, UnsupportedRegion, region_pieces, split
 
 log = logging.getLogger(__name__)
 
@@ -186,7 +186,7 @@ def _contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):
             rho2 = 0.5 * p.normal_dev ** 2 + 0.5 * p.N2 * p.qradius ** 2
             out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, r, 0.0,
                                           W=p.W * L, rho2=rho2, M2=p.M2 * L))
-        else:
+        else:                  # flat pieces, and face groups (3-D displacements, E = I)
             eta = 2.0 * math.sin(0.5 * p.normal_dev)
             out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, p.radius / L, eta,
                                           shrink=eta > 0))
@@ -244,6 +244,13 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     use_nguyen = nguyen_first and nguyen.applicable(g.types, mu, mu_s)
     r0 = g.positions
     counter = itertools.count()
+    n_prod = math.prod(len(c) for c in cover)
+    if n_prod > max_products:
+        out.status = "undecided"
+        out.reason = (f"{n_prod} products of the regions' pieces exceed the product limit "
+                      f"{max_products}")
+        out.time = time.perf_counter() - t0
+        return out
     heap = [(-math.inf, next(counter), tuple(prod)) for prod in itertools.product(*cover)]
     heapq.heapify(heap)
     while heap:
@@ -284,7 +291,8 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         if res.force_closure is None:
             out.reason = "undecided placement (zeta* = 0 within the band: a plateau)"
             break
-        movable = [j for j, p in enumerate(prod) if p.radius > MIN_PIECE_REL * max(rho, 1e-300)]
+        movable = [j for j, p in enumerate(prod) if p.radius > MIN_PIECE_REL * max(rho, 1e-300)
+                   or isinstance(p, FaceGroup)]
         if not movable:
             out.reason = "pieces at the smallest size and still not proven"
             break

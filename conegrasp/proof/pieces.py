@@ -238,7 +238,7 @@ def region_pieces(contact: int, region) -> list[Piece]:
     Raises
     ------
     UnsupportedRegion
-        For a region that is not flat-faced (parametric patches).
+        For a general parametric patch (no curvature bound).
     """
     kind = getattr(region, "surface_kind", "surface")
     if region.dim == 0 or region.rho == 0:
@@ -250,26 +250,11 @@ def region_pieces(contact: int, region) -> list[Piece]:
         poly = circumscribed(np.zeros(2), region.rho)
         return [_finish(contact, origin, E, poly, np.zeros(2), region.rho, None, -1, 0, n)]
     if kind == "mesh":
-        out = []
-        for j in range(len(region.faces)):
-            origin = region.disc_center[j]
-            E = region.frames[j]
-            tri = region._tri2d[j]
-            dr = float(region.disc_radius[j])
-            if dr <= 0:
-                continue
-            poly = clip_convex(_orient_ccw(tri), circumscribed(np.zeros(2), dr))
-            fn = None
-            if region.smooth:
-                def fn(pts, j=j):
-                    return region._normals_on_face(j, pts)
-            p = _finish(contact, origin, E, poly, np.zeros(2), dr, fn, int(region.faces[j]), 0,
-                        region.normals[j])
-            if p is not None:
-                out.append(p)
-        if not out:
-            raise UnsupportedRegion("mesh region with no face inside the ball")
-        return out
+        if len(region.faces) > GROUP_FACES:
+            return [face_group(contact, region, np.arange(len(region.faces)), 0)]
+        return [p for j in range(len(region.faces))
+                for p in [_mesh_face_piece(contact, region, j, 0)] if p is not None] or \
+            _no_face(kind)
     if kind in PATCH_BOUNDS:
         lo = np.array([b[0] for b in region.bounds()], float)
         hi = np.array([b[1] for b in region.bounds()], float)
@@ -406,8 +391,127 @@ def patch_piece(contact, region, lo, hi, depth):
                       inside, depth, E, W, qrad, M2q, N2q)
 
 
+GROUP_FACES = 16
+"""A mesh region of more faces starts as one :class:`FaceGroup` (split by face sets until a
+group has at most this many faces' worth of pieces), so that a fine mesh does not multiply
+the products (9,000 faces per region on a 1.3M-face sphere: 81M products of single faces)."""
+
+
+def _no_face(kind):
+    raise UnsupportedRegion(f"{kind} region with no face inside the ball")
+
+
+def _mesh_face_piece(contact, region, j, depth):
+    """The flat piece of local face j of a mesh region (None if it misses the ball)."""
+    origin = region.disc_center[j]
+    E = region.frames[j]
+    tri = region._tri2d[j]
+    dr = float(region.disc_radius[j])
+    if dr <= 0:
+        return None
+    poly = clip_convex(_orient_ccw(tri), circumscribed(np.zeros(2), dr))
+    fn = None
+    if region.smooth:
+        def fn(pts, j=j):
+            return region._normals_on_face(j, pts)
+    return _finish(contact, origin, E, poly, np.zeros(2), dr, fn, int(region.faces[j]), depth,
+                   region.normals[j])
+
+
+@dataclass
+class FaceGroup:
+    """Several faces of a mesh region as one piece: every point of the group (its triangles)
+    lies within ``radius`` of ``center`` (displacements are 3-D, ``E`` = I), every normal on
+    it (face normals, or the smooth normals, which lie in the hull of each face's corner
+    normals) within ``normal_dev`` of ``normal``. ``witness``: a point of the region on one of
+    the faces (the placement tested for a not-force-closure witness)."""
+
+    contact: int
+    region: object = field(repr=False)
+    faces: np.ndarray = None
+    center: np.ndarray = None
+    normal: np.ndarray = None
+    radius: float = 0.0
+    normal_dev: float = 0.0
+    witness: np.ndarray = None
+    witness_normal: np.ndarray = None
+    depth: int = 0
+    E: np.ndarray = field(default_factory=lambda: np.eye(3))
+    poly: np.ndarray = None
+
+    @property
+    def inside(self) -> bool:
+        return self.witness is not None
+
+    @property
+    def movable(self) -> bool:
+        return self.radius > 0.0
+
+    def points(self):
+        return None
+
+
+def face_group(contact, region, faces, depth):
+    """The :class:`FaceGroup` of local faces ``faces`` of a mesh region (None if none meets
+    the ball)."""
+    faces = np.asarray(faces, int)
+    faces = faces[region.disc_radius[faces] > 0]
+    if len(faces) == 0:
+        return None
+    V = region.tris[faces].reshape(-1, 3)
+    # every point of a face in the ball lies in its triangle and within rho of the planned
+    # point: the group's cover is the triangles (conservative)
+    g = V.mean(axis=0)
+    c = g.copy()
+    for k in range(1, 60):                         # Bădoiu–Clarkson, as enclosing_center
+        far = V[int(np.argmax(np.linalg.norm(V - c, axis=1)))]
+        c = c + (far - c) / (k + 1)
+    radius = float(np.max(np.linalg.norm(V - c, axis=1)))
+    if region.smooth:
+        N = region.surface.corner_normals[region.faces[faces]].reshape(-1, 3)
+    else:
+        N = region.normals[faces]
+    ref = N.mean(axis=0)
+    ref /= np.linalg.norm(ref)
+    dev = float(np.max(np.arccos(np.clip(N @ ref, -1.0, 1.0))))
+    if dev >= 0.5 * math.pi:
+        raise UnsupportedRegion("mesh region whose normals turn by 90 degrees or more")
+    cent = region.tris[faces].mean(axis=1)
+    j = int(faces[int(np.argmin(np.linalg.norm(cent - g, axis=1)))])
+    wp = _mesh_face_piece(contact, region, j, depth)
+    w, wn = (None, None) if wp is None else (wp.witness, wp.witness_normal)
+    return FaceGroup(contact, region, faces, c, ref, radius, dev, w, wn, depth)
+
+
 def split(piece) -> list:
-    """The two halves of a piece across its longest extent (the halves that meet the region)."""
+    """The parts of a piece (each the piece of a part of its cell; parts that meet the region
+    only): four quarters of a flat polygon, two halves of a patch cell, two face sets of a
+    face group (single faces once a group is small)."""
+    if isinstance(piece, FaceGroup):
+        reg = piece.region
+        if len(piece.faces) <= 4:
+            return [p for j in piece.faces
+                    for p in [_mesh_face_piece(piece.contact, reg, int(j), piece.depth + 1)]
+                    if p is not None]
+        cent = reg.tris[piece.faces].mean(axis=1)
+        X = cent - cent.mean(axis=0)
+        axis = np.linalg.svd(X, full_matrices=False)[2][0]
+        t = X @ axis
+        cut = float(np.median(t))
+        parts = [piece.faces[t <= cut], piece.faces[t > cut]]
+        if min(len(parts[0]), len(parts[1])) == 0:
+            parts = [piece.faces[: len(piece.faces) // 2], piece.faces[len(piece.faces) // 2:]]
+        out = []
+        for f in parts:
+            if len(f) <= GROUP_FACES // 4:
+                out += [p for j in f for p in [_mesh_face_piece(piece.contact, reg, int(j),
+                                                                piece.depth + 1)]
+                        if p is not None]
+            else:
+                q = face_group(piece.contact, reg, f, piece.depth + 1)
+                if q is not None:
+                    out.append(q)
+        return out
     if isinstance(piece, PatchPiece):
         M, _ = _patch_speeds(piece.region.surface, piece.lo, piece.hi)
         k = int(np.argmax((piece.hi - piece.lo) * M))
