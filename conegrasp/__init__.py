@@ -30,6 +30,7 @@ _EXPORTS = {
     "Grasp": "grasp",
     "load_spec": "io", "load_spec_text": "io",
     "Oracle": "oracle", "OracleResult": "oracle", "check_fixed": "oracle",
+    "SearchOptions": "options", "Tolerances": "numerics",
     "UncertainGrasp": "uncertain",
     "Problem1Result": "problem1", "solve_problem1": "problem1",
     "CurveResult": "problem2", "Problem2Result": "problem2", "critical_kappa": "problem2",
@@ -40,7 +41,7 @@ __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "Oracl
            "check_fixed", "solve_problem1", "solve_problem2", "solve_problem3", "critical_kappa",
            "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "load_spec_text",
            "example", "wedge_problem", "ConegraspError", "InputError", "RegionError",
-           "SolverError", "batch", "read_results"]
+           "SolverError", "batch", "read_results", "SearchOptions", "Tolerances"]
 
 
 def __getattr__(name: str):

@@ -45,6 +45,7 @@ from .oracle import Oracle
 from .oracle.build import history_free
 from .uncertain import UncertainGrasp
 from .numerics import DEFAULT, Tolerances, single_blas_thread
+from .options import SearchOptions
 from .cones.margin import contact_margins
 from .problem1 import Problem1Result, Problem1Verification, Seed, nominal_oracle, solve_problem1
 from .problem1.global_ import DECISIONS, decide_sign
@@ -521,7 +522,8 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                    recheck_boost: int = 3, recheck_upper: bool = True,
                    tol: Tolerances = DEFAULT, progress: bool = False,
                    margin: float = 0.0, n_starts_probe: int | None = None,
-                   prior: list | None = None) -> Problem2Result:
+                   prior: list | None = None,
+                   options: SearchOptions | None = None) -> Problem2Result:
     """Algorithm 2: ρ^S for a given κ.
 
     Parameters
@@ -574,6 +576,9 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         them give warm twists and seed placements, and ρ = 0 is not evaluated
         again when among them. ``evaluations`` counts only the new runs;
         ``results`` holds the prior ones too.
+    options : SearchOptions, optional
+        ``rng``, ``n_starts``, ``n_starts_warm``, ``n_starts_probe``, ``recheck_boost``,
+        ``tol`` and ``progress`` as one value (then leave those keywords at their defaults).
 
     Returns
     -------
@@ -581,6 +586,12 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
         Undecided radii count as unsafe; ``rho_s`` is never above
         ``rho_s_upper_certified``.
     """
+    o = SearchOptions.resolve(options, rng=rng, n_starts=n_starts, n_starts_warm=n_starts_warm,
+                              n_starts_probe=n_starts_probe, recheck_boost=recheck_boost,
+                              tol=tol, progress=progress)
+    rng, n_starts, n_starts_warm, n_starts_probe = o.rng, o.n_starts, o.n_starts_warm, \
+        o.n_starts_probe
+    recheck_boost, tol, progress = o.recheck_boost, o.tol, o.progress
     margin = as_scalar(margin, "margin", minimum=0.0)
     if margin > 0 and (root == "certified" or method == "global"):
         raise InputError("margin", "a quality margin is not available with the certified "
@@ -604,9 +615,6 @@ def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float
                          f"{ru_regular:.6g} of the contact surfaces")
     if not math.isfinite(rho_upper):
         raise InputError("rho_upper", "must be finite")
-    if n_starts_probe is not None and (not isinstance(n_starts_probe, (int, np.integer))
-                                       or n_starts_probe < 1):
-        raise InputError("n_starts_probe", f"must be an integer >= 1, got {n_starts_probe!r}")
     prior = list(prior or [])
     for r in prior:
         if not isinstance(r, Problem1Result) or r.kappa != kappa or r.method != method or \

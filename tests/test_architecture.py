@@ -50,6 +50,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.validate": 0, "conegrasp.solvers": 0, "conegrasp.extras": 0,
     # (how results write themselves: JSON-ready data, notebook tables)
     "conegrasp.jsonable": 0, "conegrasp.display": 0,
+    # (settings as values: the searches' options)
+    "conegrasp.options": 0,
     # 1 -- contact models, friction cones, ζ_i
     "conegrasp.cones": 1,
     # 2 -- where a contact may slide: planes, parametric patches, meshes; regions R_i

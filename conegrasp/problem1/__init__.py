@@ -28,13 +28,12 @@ result type :class:`~conegrasp.problem1.result.Problem1Result`.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import InputError
 from ..grasp import check_kappa, check_rho
 from ..numerics import DEFAULT, Tolerances, single_blas_thread
 from ..oracle import OracleResult
 from ..oracle.build import history_free
+from ..options import SearchOptions
 from ..uncertain import UncertainGrasp
 from .global_ import DEFAULT_TIME_LIMIT, solve_problem1_global
 from .local import solve_local
@@ -76,7 +75,8 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
                    warm: list | None = None, seeds: list | None = None,
                    tol: Tolerances = DEFAULT, progress: bool = False,
                    time_limit: float | None = None, nominal: OracleResult | None = None,
-                   zeta_bracket: bool = False, polish: bool = True) -> Problem1Result:
+                   zeta_bracket: bool = False, polish: bool = True,
+                   options: SearchOptions | None = None) -> Problem1Result:
     """Algorithm 1: is the grasp force-closure for every placement within ρ?
 
     Parameters
@@ -116,6 +116,9 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         ``decoupled`` only: polish the best start by the joint NLP (default). False
         skips it, for a quick answer that only steers a search (the probes of
         Algorithm 2's secant search; a witness found is verified all the same).
+    options : SearchOptions, optional
+        ``n_starts``, ``rng``, ``tol``, ``progress``, ``time_limit`` and ``polish`` as one
+        value (then leave those keywords at their defaults).
 
     Returns
     -------
@@ -127,9 +130,9 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     rho = check_rho(rho)
     if method not in METHODS:
         raise InputError("method", f"unknown method {method!r} (expected one of {', '.join(METHODS)})")
-    if n_starts is not None and (not isinstance(n_starts, (int, np.integer)) or n_starts < 1):
-        raise InputError("starts", f"must be an integer >= 1, got {n_starts!r}")
+    o = SearchOptions.resolve(options, n_starts=n_starts, rng=rng, tol=tol, progress=progress,
+                              time_limit=time_limit, polish=polish)
     seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
-    return METHODS[method](problem, kappa, rho, n_starts=n_starts, rng=rng, warm=warm,
-                           seeds=seeds, tol=tol, progress=progress, time_limit=time_limit,
-                           nominal=nominal, zeta_bracket=zeta_bracket, polish=bool(polish))
+    return METHODS[method](problem, kappa, rho, n_starts=o.n_starts, rng=o.rng, warm=warm,
+                           seeds=seeds, tol=o.tol, progress=o.progress, time_limit=o.time_limit,
+                           nominal=nominal, zeta_bracket=zeta_bracket, polish=o.polish)
