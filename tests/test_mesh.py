@@ -749,7 +749,7 @@ def test_closest_by_tree_equals_full_scan():
 
 def test_read_mesh_stl_same_as_trimesh(tmp_path):
     # the STL fast path must give trimesh's processed mesh vertex for vertex: binary and ASCII
-    # STL, vertices that differ below trimesh's merge precision, and a face with a NaN vertex
+    # STL, vertices that differ below trimesh's merge precision; a face with a NaN vertex is refused
     from conegrasp.surfaces.mesh.load import read_mesh, unique_rows_first
     rng = np.random.default_rng(3)
     ico = trimesh.creation.icosphere(subdivisions=3, radius=20.0)
@@ -768,6 +768,13 @@ def test_read_mesh_stl_same_as_trimesh(tmp_path):
             path = tmp_path / f"{name}{int(ascii_)}.stl"
             path.write_bytes(trimesh.exchange.stl.export_stl_ascii(m).encode() if ascii_
                              else trimesh.exchange.stl.export_stl(m))
+            if name == "nan":
+                # trimesh drops the faces of a NaN vertex (holes that then read as an open
+                # surface); the package refuses the file and says why
+                from conegrasp.surfaces.mesh.load import NonFiniteMesh
+                with pytest.raises(NonFiniteMesh, match="non-finite"):
+                    read_mesh(path)
+                continue
             ref = trimesh.load(str(path), force="mesh", process=True)
             got = read_mesh(path)
             assert np.array_equal(got.vertices, ref.vertices), name

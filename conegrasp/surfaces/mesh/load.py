@@ -71,6 +71,19 @@ def unique_rows_first(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first[rank], renumber[inverse]
 
 
+class NonFiniteMesh(ValueError):
+    """A mesh file with NaN or infinite vertex coordinates (trimesh would drop the faces that
+    use them and leave holes, which then read as an open surface)."""
+
+
+def _check_finite(mesh) -> None:
+    V = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), float)
+    bad = int(np.count_nonzero(~np.all(np.isfinite(V), axis=1))) if V.size else 0
+    if bad:
+        raise NonFiniteMesh(f"{bad} vertex{'es' if bad > 1 else ''} with non-finite coordinates "
+                            "(NaN or inf); fix them in the mesh file")
+
+
 def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
     """Read a mesh file as ``trimesh.load(path, force="mesh", process=True)`` does.
 
@@ -80,23 +93,24 @@ def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
     step — non-finite values removed, vertices merged at trimesh's merge
     precision (``tol.merge``), ``update_vertices`` — with the grouping by
     :func:`unique_rows_first`: the same mesh, vertex for vertex (tested), in
-    about a third of the time. Other formats go through trimesh unchanged
+    about a third of the time. A vertex with NaN or infinite coordinates is refused
+    (:class:`NonFiniteMesh`) instead of dropped: its faces would leave holes. Other formats go through trimesh unchanged
     (they may carry texture coordinates or vertex normals, which its merge
     keeps apart), and so does an ASCII STL of several solids (trimesh merges
     the vertices of each solid apart from the others').
     """
     if path.suffix.lower() != ".stl":
+        raw = trimesh.load(str(path), force="mesh", process=False)
+        _check_finite(raw)
         return trimesh.load(str(path), force="mesh", process=True)
     mesh = trimesh.load(str(path), process=False)
     if not isinstance(mesh, trimesh.Trimesh):
         # several solids (ASCII STL): trimesh merges each on its own, then concatenates
+        _check_finite(trimesh.load(str(path), force="mesh", process=False))
         return trimesh.load(str(path), force="mesh", process=True)
     if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         return mesh
-    if not np.all(np.isfinite(mesh.vertices)):       # (it rebuilds the arrays even when not)
-        mesh.remove_infinite_values()
-    if len(mesh.faces) == 0:
-        return mesh
+    _check_finite(mesh)
     digits = trimesh.util.decimal_to_digits(trimesh.tol.merge)
     referenced = np.zeros(len(mesh.vertices), bool)
     referenced[mesh.faces] = True
@@ -164,6 +178,10 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
     path = pathlib.Path(obj_spec["mesh"])
     if not path.is_absolute():
         path = pathlib.Path(base_dir) / path
+    if path.is_dir():
+        raise InputError(f"{where}.mesh", f"{path} is a directory, not a mesh file")
+    if path.exists() and not path.is_file():
+        raise InputError(f"{where}.mesh", f"{path} is not a regular file")
     if not path.is_file():
         raise InputError(f"{where}.mesh", f"file not found: {path}")
     scale = obj_spec.get("scale", 1.0)
