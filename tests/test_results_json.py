@@ -153,6 +153,13 @@ def test_global_tolerance_json(capsys, monkeypatch):
     assert cli["rho_s_lower"] == cli["rho_s_lower_certified"] == cli["rho_s"]
     assert cli["rho_s_lower"] <= 2.5 <= cli["rho_s_upper_certified"] + 1e-9
     assert cli["width"] == pytest.approx(cli["rho_s_upper_certified"] - cli["rho_s_lower"])
+    # the text and the exit status read the proven upper end from rho_s_upper_certified
+    from conegrasp.cli import text_tolerance, verdict_code
+
+    hi = cli["rho_s_upper_certified"]
+    assert f", {hi:.6f}], status: {cli['status']}" in text_tolerance(cli)
+    assert verdict_code("tolerance", cli) == 0
+    assert verdict_code("tolerance", {**cli, "rho_s_lower": None, "rho_s_upper_certified": 0.0}) == 1
 
 
 def test_in_band_marks_rows_within_the_decision_band(wedge):
