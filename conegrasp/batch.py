@@ -666,37 +666,7 @@ def score_chunk(task: dict) -> list[dict]:
     return rows
 
 
-@contextlib.contextmanager
-def _stdout_to_stderr():
-    """Send everything written to stdout, by Python or by native solver code (MKL Pardiso's
-    "not positive definite", a solver's work-space failures), to stderr for the duration,
-    so that stdout carries only the results (``batch --json``)."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError, AttributeError):   # no usable stdout: nothing to protect
-        saved = None
-    try:
-        if saved is not None:
-            os.dup2(2, 1)
-        with contextlib.redirect_stdout(sys.stderr):
-            yield
-    finally:
-        if saved is not None:
-            _flush_c_stdio()
-            os.dup2(saved, 1)
-            os.close(saved)
-
-
-def _flush_c_stdio() -> None:
-    """Flush the C library's stdio buffers (a native printf still in the buffer would
-    otherwise reach fd 1 after it is restored)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):
-        pass
+from .numerics import stdout_to_stderr as _stdout_to_stderr  # noqa: E402  (kept name)
 
 
 # ---------------------------------------------------------------------------

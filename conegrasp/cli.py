@@ -550,6 +550,10 @@ def add_plan_arguments(sub) -> None:
                     help="torsional friction of a full pad, length units (default (2/3) mu a)")
     sp.add_argument("--n", type=int, default=10, help="grasps returned")
     sp.add_argument("--candidates", type=int, default=300, help="candidates generated and screened")
+    sp.add_argument("--rho-candidates", type=int, default=40,
+                    help="screened candidates scored for rho^S with its proof (at most)")
+    sp.add_argument("--refine-steps", type=int, default=6,
+                    help="local-search steps per refined grasp (the best 3; 0: no refinement)")
     sp.add_argument("--time-limit", type=_float("time_limit"), default=60.0,
                     help="seconds for the whole run")
     sp.add_argument("--certify-time", type=_float("certify_time"), default=2.0,
@@ -573,7 +577,8 @@ def cmd_plan(args) -> int:
                contact=args.contact, mu=args.mu, mu_s=args.mu_s, n=args.n,
                n_candidates=args.candidates, time_limit=args.time_limit, seed=args.seed,
                workers=args.workers, emit_specs=args.emit_specs, progress=not args.quiet,
-               certify_time=args.certify_time, units=args.units)
+               certify_time=args.certify_time, units=args.units,
+               rho_candidates=args.rho_candidates, refine_steps=args.refine_steps)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))
@@ -866,7 +871,10 @@ def main(argv=None) -> int:
     for k, spec in enumerate(specs):
         prefix = f"{spec}: " if len(specs) > 1 else ""
         try:
-            out = cmd(args, spec)
+            from .numerics import stdout_to_stderr
+
+            with stdout_to_stderr():    # solver chatter never reaches the results' stream
+                out = cmd(args, spec)
         except ConegraspError as exc:
             print(f"conegrasp: error: {prefix}{exc}", file=sys.stderr)
             codes.append(EXIT_INPUT)

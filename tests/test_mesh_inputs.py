@@ -49,3 +49,21 @@ def test_garbage_bytes_as_stl(tmp_path):
     (tmp_path / "g.stl").write_bytes(os.urandom(3000))
     rc, lines = _check(tmp_path, "g.stl")
     assert rc == 2 and len(lines) == 1 and lines[0].startswith("conegrasp: error: object.mesh")
+
+
+def test_native_stdout_of_a_computation_goes_to_stderr():
+    # text written to file descriptor 1 while a command computes (as native solver code does)
+    # reaches stderr, so that --json output parses
+    code = ("import os, sys\n"
+            "import conegrasp.cli as cli\n"
+            "orig = cli.cmd_check\n"
+            "def noisy(args, spec):\n"
+            "    os.write(1, b'Pardiso: not positive definite\\n')\n"
+            "    return orig(args, spec)\n"
+            "cli.cmd_check = noisy\n"
+            "sys.exit(cli.main(['check', 'wedge', '--json']))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    import json
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["force_closure"] is True
+    assert "Pardiso" in out.stderr
