@@ -9,7 +9,9 @@ A case is a small valid grasp file (four PCwF contacts, two on planes, two
 fixed) with one to three mutations drawn by hypothesis (a field replaced by a
 nasty value — huge or non-finite numbers, numeric strings, wrong shapes,
 nested lists, booleans, a bounded-plane polygon good or bad —, a key removed
-or added, a duplicated key, deep nesting, a ``units`` line, text damage),
+or added, a duplicated key, deep nesting, a ``units`` line, text damage, a YAML alias bomb
+under a known key, huge arrays or thousands of contacts, a hostile object mesh: garbage bytes,
+a NaN vertex, an open surface, an empty file, a directory, a text file),
 written as YAML or JSON, and a command line with fuzzed options. The default
 run draws 100 cases (about 40 s); ``-m slow`` runs tens of thousands.
 """
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import copy
 import io
 import json
 import pathlib
@@ -105,7 +108,8 @@ def grasp_texts(draw):
         text = json.dumps(d, default=str)
     else:
         text = yaml.safe_dump(d, default_flow_style=None)
-    damage = draw(st.sampled_from(["none"] * 8 + ["dup", "deep", "cut", "tab", "e-number"]))
+    damage = draw(st.sampled_from(["none"] * 8 + ["dup", "deep", "cut", "tab", "e-number",
+                                                  "alias", "huge", "mesh"]))
     if damage == "dup":
         text = text.replace("mu: 0.5", "mu: 0.5, mu: 0.3", 1) if fmt == "yaml" else \
             text.replace('"mu": 0.5', '"mu": 0.5, "mu": 0.3', 1)
@@ -119,7 +123,59 @@ def grasp_texts(draw):
         text = "\t" + text
     elif damage == "e-number" and fmt == "yaml":
         text = text.replace("mu: 0.5", "mu: 5e-1", 1)
+    elif damage == "alias" and fmt == "yaml":
+        # an alias bomb under a known key: levels of ten aliases each (10^levels values)
+        levels = draw(st.sampled_from([3, 6, 9]))
+        key = draw(st.sampled_from(["mu", "position", "normal", "name", "surface"]))
+        bomb = "[&a0 [" + ", ".join(["0.5"] * 10) + "]"
+        for k in range(1, levels):
+            bomb += f", &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]"
+        bomb += "]"
+        text = re.sub(rf"(\n\s*-?\s*{key}: )[^\n]*", lambda m: m.group(1) + bomb, text, count=1) \
+            if re.search(rf"\n\s*-?\s*{key}: ", text) else text + f"\nname: {bomb}\n"
+    elif damage == "huge":
+        what = draw(st.sampled_from(["array", "contacts"]))
+        if what == "array":
+            big = "[" + ", ".join(["1.0"] * draw(st.sampled_from([3000, 200_000]))) + "]"
+            text = re.sub(r'("?position"?: )\[[^\]]*\]', lambda m: m.group(1) + big, text,
+                          count=1)
+        else:
+            d2 = copy.deepcopy(d) if isinstance(d, dict) else {}
+            c0 = (d2.get("contacts") or [{}])[0] if isinstance(d2.get("contacts"), list) else {}
+            d2["contacts"] = [c0] * draw(st.sampled_from([1100, 5000]))
+            text = json.dumps(d2, default=str) if fmt == "json" else \
+                yaml.safe_dump(d2, default_flow_style=None)
+    elif damage == "mesh":
+        name = draw(st.sampled_from(sorted(HOSTILE_MESHES)))
+        d2 = copy.deepcopy(d) if isinstance(d, dict) else {}
+        d2["object"] = {"mesh": str(_DIR / name)}
+        text = json.dumps(d2, default=str) if fmt == "json" else \
+            yaml.safe_dump(d2, default_flow_style=None)
     return fmt, text
+
+
+def _hostile_meshes() -> dict:
+    """Mesh files a user might hand over by mistake: garbage bytes, a NaN vertex, an open
+    surface, an empty file, a directory, a text file."""
+    import os
+    out = {}
+    (_DIR / "garbage.stl").write_bytes(bytes(range(256)) * 12)
+    out["garbage.stl"] = "garbage"
+    (_DIR / "nan.obj").write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nv 0 0 1\n"
+                                  "f 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    out["nan.obj"] = "nan"
+    (_DIR / "open.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
+    out["open.obj"] = "open"
+    (_DIR / "empty.stl").write_bytes(b"")
+    out["empty.stl"] = "empty"
+    os.makedirs(_DIR / "dir.stl", exist_ok=True)
+    out["dir.stl"] = "directory"
+    (_DIR / "notes.ply").write_text("this is not a mesh\n")
+    out["notes.ply"] = "text"
+    return out
+
+
+HOSTILE_MESHES = _hostile_meshes()
 
 
 float_texts = st.one_of(st.sampled_from(["0", "0.01", "0.1", "1", "1e200", "-1", "nan", "inf", "-inf",
