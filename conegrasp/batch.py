@@ -1040,12 +1040,19 @@ class ResultStore:
         return final
 
 
-def read_results(out):
-    """All rows of a batch result directory as a :class:`pyarrow.Table`, sorted by ``grasp``.
+def read_results(out, *, as_pandas: bool = False):
+    """All rows of a batch result directory as a :class:`pyarrow.Table`, sorted by ``grasp``
+    (``as_pandas=True``: a :class:`pandas.DataFrame`, with the ``[batch]`` extra).
 
     Every part is checked whole (:func:`read_part`); a damaged one raises
     :class:`InputError` naming it.
     """
+    if as_pandas:
+        try:
+            import pandas  # noqa: F401
+        except ImportError:
+            raise InputError("as_pandas", 'needs pandas: pip install "conegrasp[batch]"') from None
+        return read_results(out).to_pandas()
     import pyarrow as pa
 
     p = Path(out)

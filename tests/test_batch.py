@@ -134,6 +134,13 @@ def test_rho_s_of_box_pinches_has_the_closed_form(tmp_path):
     for r, k in zip(rows, pick):
         r["grasp"], r["object_in_gripper"] = k, 1.0 if k < 8 else 0.0
     _check_box_rows(rows, with_rho=True)
+    # the proven lower end: the closed form from below, never above the witness
+    df = read_results(out, as_pandas=True)
+    assert list(df["grasp"]) == [0, 1, 2]
+    fc = df[df["rho_s"] > 0]
+    assert len(fc) == 2 and (fc["rho_s_certified"] > 0).all()
+    assert (fc["rho_s_certified"] <= fc["rho_s_upper_certified"]).all()
+    assert (fc["rho_s"] <= fc["rho_s_upper_certified"]).all()
 
 
 @pytest.mark.slow
