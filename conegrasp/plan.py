@@ -21,10 +21,15 @@ contact-position error they are proven to tolerate:
    *k fingertips* (``fingers=K``): K surface points drawn by area, at least
    ``FINGER_SEPARATION`` × the object's diagonal apart, with the same spread
    rule; the force-closure sets are kept by the screening.
-2. **Screening**: ``zeta0`` and ``mu_min`` (:func:`conegrasp.batch.score_problem`),
-   ranked by the batch's ``rank_score`` (−``quality_normalized``); not
-   force-closure candidates are dropped.
-3. **ρ^S with its proof** for the best screened candidates, chosen diverse
+2. **Screening**: ``zeta0`` (:func:`conegrasp.batch.score_problem`); not
+   force-closure candidates are dropped, the others ranked by ``screen_score``
+   = ``rank_score`` × ``quality_length`` (the batch's unit-free quality
+   −``quality_normalized`` back in lengths: for a two-pad pinch of width 2L at
+   an angle θ off the line it grows like L·(μ − tan θ), the shape of ρ^S's
+   closed form) capped by ``rho_upper_regular`` (the contacts' regular radius:
+   no region passes a sharp edge, so ρ^S is at most it).
+3. **ρ^S with its proof** (and ``mu_min``) for up to ``rho_candidates``
+   screened candidates in that order, the diverse ones first
    (``rho_s``, ``rho_s_upper_certified``, ``rho_s_certified`` exactly as
    :mod:`conegrasp.batch` computes them, with a per-grasp proof budget).
 4. **Refinement**: a seeded hill climb from the best few. A step perturbs the
@@ -35,7 +40,7 @@ contact-position error they are proven to tolerate:
 5. **Selection**: ``plan_score`` is the proven lower end ``rho_s_certified``
    when the proof ran, else the local estimate ``rho_s`` (``plan_score_source``
    says which). Rows are sorted by ``plan_score`` (largest first; rows with
-   only the screening after, by ``rank_score``) and chosen greedily so that no
+   only the screening after, by ``screen_score``) and chosen greedily so that no
    two returned grasps are within :attr:`PlanOptions.diversity` in contact
    distance.
 
@@ -80,12 +85,13 @@ DIVERSITY_REL = 0.08
 FINGERTIP_RADIUS_REL = 0.02
 """k fingertips: the fingertip radius for μ_s = (2/3)·μ·a, × the object's diagonal."""
 
-PHASES = (0.25, 0.45, 0.80)
+PHASES = (0.15, 0.35, 0.85)
 """Shares of ``time_limit`` at which candidate generation, screening and ρ^S stop
 starting new work (the rest is the refinement's)."""
 
-RHO_FACTOR = 3
-"""Candidates scored for ρ^S: ``RHO_FACTOR × n`` (at least 4)."""
+RHO_CANDIDATES = 40
+"""Default number of screened candidates scored for ρ^S with its proof (fewer when the
+ρ^S phase's share of ``time_limit`` runs out)."""
 
 REFINE_TOP = 3
 """Grasps refined by the local search."""
@@ -257,6 +263,7 @@ class PlanOptions:
     diversity: float
     certify_time: float
     refine_steps: int
+    rho_candidates: int = RHO_CANDIDATES
     normals: str = "faces"
 
 
@@ -298,7 +305,7 @@ class PlanResult:
 
     def to_dict(self) -> dict:
         """The summary as the command line's JSON (rows without their long columns)."""
-        keep = ("rank", "grasp", "stage", "plan_score", "plan_score_source", "rho_s",
+        keep = ("rank", "grasp", "stage", "plan_score", "plan_score_source", "screen_score", "rho_s",
                 "rho_s_certified", "rho_s_upper_certified", "rho_s_rel", "zeta0", "mu_min",
                 "quality_normalized", "rank_score", "spec")
         return {"out": None if self.out is None else str(self.out),
@@ -564,6 +571,11 @@ def score_candidates(task: dict) -> list[dict]:
                 row["contact_faces"] = list(cand["faces"])
                 row["pad_contact_fraction"] = cand.get("fraction")
                 row["contact_mu_s"] = [float(c.mu_s) for c in g.contacts]
+                ru = float(problem.rho_upper_regular())
+                row["rho_upper_regular"] = ru
+                if row.get("rank_score") is not None:
+                    q = float(row["rank_score"]) * float(row["quality_length"])
+                    row["screen_score"] = min(q, ru) if q > 0 else q
             except Exception as exc:  # one bad candidate never stops the run
                 text = (str(exc).splitlines() or [""])[0]
                 row["status"], row["error"] = "error", f"{exc.__class__.__name__}: {text}"
@@ -683,13 +695,14 @@ def _objective(row) -> tuple[float | None, str | None]:
 
 def _sort_key(row):
     ps = row.get("plan_score")
-    rs = row.get("rank_score")
+    rs = row.get("screen_score")
     return (0 if ps is not None else 1, -(ps if ps is not None else 0.0),
             -(rs if rs is not None else -math.inf), row["grasp"])
 
 
 def _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candidates,
-                   time_limit, seed, workers, certify_time, refine_steps) -> dict:
+                   time_limit, seed, workers, certify_time, refine_steps,
+                   rho_candidates=RHO_CANDIDATES) -> dict:
     from .cones.models import ContactType
     from .gripper import get_gripper
     from .validate import as_scalar
@@ -726,13 +739,15 @@ def _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candid
                 n=count(n, "n", 1), n_candidates=count(n_candidates, "n_candidates", 1),
                 time_limit=time_limit, seed=count(seed, "seed", 0),
                 workers=count(workers, "workers", 0), certify_time=certify_time,
-                refine_steps=count(refine_steps, "refine_steps", 0))
+                refine_steps=count(refine_steps, "refine_steps", 0),
+                rho_candidates=count(rho_candidates, "rho_candidates", 1))
 
 
 def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe", mu=0.5,
          mu_s=None, n=10, n_candidates=300, time_limit=60.0, seed=0, workers=0,
          emit_specs=None, progress=True, certify_time=CERTIFY_TIME, refine_steps=REFINE_STEPS,
-         spread=None, diversity=None, units=None) -> PlanResult:
+         spread=None, diversity=None, units=None,
+         rho_candidates=RHO_CANDIDATES) -> PlanResult:
     """Plan the ``n`` grasps of an object that tolerate the most (module docstring).
 
     Parameters
@@ -771,6 +786,9 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         Seconds per grasp for the proof of ``rho_s_certified`` (0: no proof).
     refine_steps : int
         Local-search steps per refined grasp.
+    rho_candidates : int
+        Screened candidates scored for ρ^S with its proof (at most; the phase's time share
+        may stop it earlier).
     spread, diversity : float, optional
         Candidate spread and returned-grasp distance (object units; defaults
         :data:`SPREAD_REL` and :data:`DIVERSITY_REL` × the object's diagonal).
@@ -791,7 +809,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
 
     t0 = time.perf_counter()
     c = _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candidates,
-                       time_limit, seed, workers, certify_time, refine_steps)
+                       time_limit, seed, workers, certify_time, refine_steps, rho_candidates)
     if out is not None:
         require("plan --out", "batch", ("pyarrow",))
     grip = c["grip"]
@@ -814,7 +832,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
                        c["time_limit"], c["seed"], c["workers"],
                        spread if spread is not None else SPREAD_REL * obj.diag,
                        diversity if diversity is not None else DIVERSITY_REL * obj.diag,
-                       c["certify_time"], c["refine_steps"])
+                       c["certify_time"], c["refine_steps"], c["rho_candidates"])
     rng = np.random.default_rng(opts.seed)
     tried: dict = {}
     gen = fingertip_candidates if opts.fingers else antipodal_candidates
@@ -832,7 +850,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         runner.start({**base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
         # screening: the fast fixed-contact scores
         chunk = 16
-        tasks = [{**base, "cands": cands[i:i + chunk], "scores": ["zeta0", "mu_min"],
+        tasks = [{**base, "cands": cands[i:i + chunk], "scores": ["zeta0"],
                   "certify_time": 0.0} for i in range(0, len(cands), chunk)]
         bar = _Progress("screening", len(cands), progress)
         screened, cut2 = runner.map(tasks, phase_end[1], bar)
@@ -843,7 +861,9 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
             raise InputError("object", f"no grasp found: {len(cands)} candidates, "
                              f"{len(screened)} screened, none force-closure ({what})")
         fc.sort(key=_sort_key)
-        chosen = _diverse(fc, max(RHO_FACTOR * opts.n, 4), opts.diversity)
+        first = _diverse(fc, len(fc), opts.diversity)
+        ids = {r["grasp"] for r in first}
+        chosen = (first + [r for r in fc if r["grasp"] not in ids])[:opts.rho_candidates]
         # ρ^S with its proof
         rtasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min", "rho_s"],
                    "certify_time": opts.certify_time} for r in chosen]
@@ -976,6 +996,7 @@ def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id)
 # ---------------------------------------------------------------------------
 
 _PUBLIC = ("rank", "grasp", "stage", "hand", "status", "plan_score", "plan_score_source",
+           "screen_score", "rho_upper_regular",
            "pose", "width", "contact_positions", "contact_normals", "contact_faces",
            "contact_mu_s", "force_closure", "zeta0", "mu_min", "quality_normalized",
            "quality_length", "rank_score", "rho_s", "rho_s_rel", "rho_s_certified",
@@ -1006,7 +1027,7 @@ def _schema():
     lf = pa.list_(f64)
     llf = pa.list_(lf)
     types = {"rank": i64, "grasp": i64, "stage": s, "hand": s, "status": s, "plan_score": f64,
-             "plan_score_source": s, "pose": lf, "width": f64, "contact_positions": llf,
+             "plan_score_source": s, "screen_score": f64, "rho_upper_regular": f64, "pose": lf, "width": f64, "contact_positions": llf,
              "contact_normals": llf, "contact_faces": pa.list_(i64), "contact_mu_s": lf,
              "force_closure": b, "zeta0": f64, "mu_min": f64, "quality_normalized": f64,
              "quality_length": f64, "rank_score": f64, "rho_s": f64, "rho_s_rel": f64,

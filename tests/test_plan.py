@@ -16,8 +16,8 @@ from conegrasp.plan import (_sort_key, contact_distance, hand_collides, load_pla
                             plan)
 
 GRIP = "franka-mm"   # the Panda hand in mm: opening 82 mm, 8 mm pads
-FAST = dict(gripper=GRIP, n=3, n_candidates=12, certify_time=0.5, refine_steps=1,
-            time_limit=120.0, progress=False)
+FAST = dict(gripper=GRIP, n=3, n_candidates=12, rho_candidates=4, certify_time=0.5,
+            refine_steps=1, time_limit=120.0, progress=False)
 TIMING = ("time", "time_zeta0", "time_mu_min", "time_rho_s", "time_certificate", "spec")
 
 
@@ -26,6 +26,7 @@ def meshes(tmp_path_factory):
     d = tmp_path_factory.mktemp("plan_meshes")
     trimesh.creation.box(extents=[40, 30, 60]).export(d / "box.stl")
     trimesh.creation.box(extents=[200, 200, 200]).export(d / "big.stl")
+    trimesh.creation.box(extents=[40, 90, 90]).export(d / "slab.stl")
     trimesh.creation.cylinder(radius=15, height=60, sections=24).export(d / "cyl.stl")
     open_box = trimesh.creation.box(extents=[40, 30, 60])
     open_box.update_faces(np.arange(len(open_box.faces)) > 1)   # one side left open
@@ -53,6 +54,9 @@ def test_returned_grasps_are_force_closure_ranked_and_diverse(box_plan, meshes):
         assert r["rho_s_certified"] <= r["rho_s"] * (1 + 1e-9) <= r["rho_s_upper_certified"] * (1 + 1e-9)
         assert r["plan_score"] == r["rho_s_certified"] and r["plan_score_source"] == "proven"
         assert r["hand"] == "parallel-jaw" and len(r["pose"]) == 16
+        # the screening's proxy is capped by the contacts' regular radius, as rho_s is
+        assert r["screen_score"] <= r["rho_upper_regular"] * (1 + 1e-12)
+        assert r["rho_s"] <= r["rho_upper_regular"] * (1 + 1e-9)
     assert rows == sorted(rows, key=_sort_key)
     assert [r["plan_score"] for r in rows] == sorted((r["plan_score"] for r in rows), reverse=True)
     diag = float(np.linalg.norm([40, 30, 60]))
@@ -138,7 +142,8 @@ def test_cylinder_and_grasp_file_object(meshes, tmp_path):
 
 def test_fingertips(meshes):
     res = plan(meshes / "box.stl", None, fingers=3, seed=1, gripper=None, n=2, n_candidates=20,
-               certify_time=0.5, refine_steps=0, time_limit=120.0, progress=False)
+               rho_candidates=3, certify_time=0.5, refine_steps=0, time_limit=120.0,
+               progress=False)
     assert res.rows and all(r["hand"] == "fingertips" for r in res.rows)
     box = trimesh.creation.box(extents=[40, 30, 60])
     for r in res.rows:
@@ -146,6 +151,24 @@ def test_fingertips(meshes):
         assert p.shape == (3, 3) and r["force_closure"] is True and r["pose"] is None
         _, dist, _ = trimesh.proximity.closest_point(box, p)
         assert np.all(dist < 1e-6)
+
+
+def test_box_pinch_near_its_closed_form(meshes):
+    """A 40 x 90 x 90 box fits the 82 mm hand only across x: two pads on the x faces, planned
+    δ apart sideways, tolerate ρ^S = (μ·40 − δ)/2 (μ = 0.5: at most 10 mm, the centred pinch;
+    the sharp edges 45 mm away and the cap 0.1 × diagonal = 13.3 mm do not bind there)."""
+    res = plan(meshes / "slab.stl", None, seed=0, gripper=GRIP, n=1, n_candidates=40,
+               rho_candidates=6, certify_time=1.0, refine_steps=4, time_limit=120.0,
+               progress=False)
+    r = res.rows[0]
+    p, nrm = np.asarray(r["contact_positions"]), np.asarray(r["contact_normals"])
+    assert np.allclose(np.abs(p[:, 0]), 20) and np.allclose(np.abs(nrm[:, 0]), 1)
+    delta = float(np.linalg.norm((p[0] - p[1])[1:]))
+    closed = (0.5 * 40 - delta) / 2
+    assert r["plan_score_source"] == "proven"
+    assert r["plan_score"] <= closed * (1 + 1e-6) + 1e-9      # a proof never passes the truth
+    assert r["plan_score"] >= 0.97 * closed                   # and is tight on a pinch
+    assert r["plan_score"] >= 8.0                             # the planner found a near-centred one
 
 
 def test_time_limit_is_respected(meshes):
@@ -184,6 +207,7 @@ def test_bad_objects_one_line(meshes, tmp_path, capsys):
 def test_cli_json(meshes, tmp_path, capsys):
     code = main(["plan", str(meshes / "box.stl"), "--out", str(tmp_path / "p.parquet"),
                  "--gripper", GRIP, "--n", "1", "--candidates", "8", "--certify-time", "0.3",
+                 "--rho-candidates", "2", "--refine-steps", "1",
                  "--quiet", "--json", "--seed", "2"])
     d = json.loads(capsys.readouterr().out)
     assert code == 0 and d["returned"] == 1 and d["grasps"][0]["rank"] == 1
