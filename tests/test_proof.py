@@ -103,7 +103,7 @@ def test_nguyen_applicability():
 def test_pipe_patches_proven_below_the_witness():
     # cylinders and a torus: cells of the parameters with rigorous chord and normal bounds
     p = cg.example("pipe")
-    rp = prove_radius(p, 1.0, 1.88796, time_limit=25)
+    rp = prove_radius(p, 1.0, 1.88796, time_limit=10)
     assert rp.verify()
     assert 1.0 <= rp.rho_proven <= 1.888
     assert no_witness_by_sampling(p, rp.rho_proven, n=200)
