@@ -129,6 +129,25 @@ def test_emitted_specs_load_check_and_rescore(box_plan, capsys):
     assert t["rho_s"] >= 0.9 * r["rho_s_certified"]
 
 
+def test_rows_rescore_through_batch(box_plan, tmp_path):
+    """The emitted grasp files, as a JSONL dataset, give the rows' fixed-contact scores in batch."""
+    from conegrasp.batch import batch, read_results
+    from conegrasp.io import parse_text
+
+    res, _ = box_plan
+    specs = [parse_text(open(r["spec"]).read(), ".yaml") for r in res.rows]
+    (tmp_path / "g.jsonl").write_text("".join(json.dumps(d) + "\n" for d in specs))
+    batch(tmp_path / "g.jsonl", tmp_path / "b.parquet", scores="zeta0,mu_min", workers=0,
+          progress=False, allow_outside=True, certify_time=0)
+    rows = sorted(read_results(tmp_path / "b.parquet").to_pylist(), key=lambda r: r["grasp"])
+    assert len(rows) == len(res.rows)
+    for r, b in zip(res.rows, rows):
+        assert b["status"] == "scored" and b["force_closure"] is True
+        assert b["zeta0"] == pytest.approx(r["zeta0"], rel=1e-9, abs=1e-12)
+        assert b["quality_normalized"] == pytest.approx(r["quality_normalized"], rel=1e-9)
+        assert b["mu_min"] == pytest.approx(r["mu_min"], rel=3e-4)   # both to 1e-4 relative
+
+
 def test_cylinder_and_grasp_file_object(meshes, tmp_path):
     spec = tmp_path / "g.yaml"
     spec.write_text(f"units: mm\nobject: {{mesh: {meshes / 'cyl.stl'}}}\ncontacts:\n"
