@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from conegrasp.plan import (CERTIFY_TIME, PlanOptions, antipodal_candidates, load_plan_object,
-                            plan, score_candidates)
+from conegrasp.plan import CERTIFY_TIME, PlanOptions, load_plan_object, plan, score_candidates
+from conegrasp.plan_candidates import antipodal_candidates
 from conegrasp.batch import DEFAULT_RHO_CAP_REL
 from conegrasp.gripper import get_gripper, torsional_friction
 

@@ -72,6 +72,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.problem2": 7,
     # 8 -- inputs: the paper's examples and numbers, test objects, files, grippers, datasets
     "conegrasp.data": 8, "conegrasp.io": 8, "conegrasp.gripper": 8, "conegrasp.datasets": 8,
+    # (where a planned grasp can be: candidate contacts and hand poses, the hand's collisions)
+    "conegrasp.plan_candidates": 8,
     # 9 -- the front: reports, the command line, the batch runner, the package itself
     "conegrasp.report": 9, "conegrasp.cli": 9, "conegrasp.batch": 9,
     # (the planner: candidates scored by the batch's scorer, ranked by the proof's lower end)
