@@ -111,7 +111,7 @@ def test_seeded_run_is_reproducible(box_plan, meshes, tmp_path):
     assert other.rows[0]["contact_positions"] != res.rows[0]["contact_positions"]
 
 
-def test_emitted_specs_load_check_and_rescore(box_plan, capsys):
+def test_emitted_specs_load_check_and_rescore(box_plan, capsys, tmp_path):
     res, out = box_plan
     assert len(res.specs) == len(res.rows)
     r = res.rows[0]
@@ -127,6 +127,9 @@ def test_emitted_specs_load_check_and_rescore(box_plan, capsys):
     up = t["rho_s_upper_certified"]
     assert up is None or up >= r["rho_s_certified"] * (1 - 1e-9)
     assert t["rho_s"] >= 0.9 * r["rho_s_certified"]
+    scene = tmp_path / "g.glb"   # a 3D scene: show without the [view] extra
+    assert main(["show", r["spec"], "--out", str(scene)]) == 0 and scene.stat().st_size > 0
+    capsys.readouterr()
 
 
 def test_rows_rescore_through_batch(box_plan, tmp_path):
