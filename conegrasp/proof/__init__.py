@@ -46,6 +46,7 @@ import numpy as np
 
 from ..errors import InputError, RegionError
 from ..grasp import check_kappa, check_rho
+from ..cones.models import ContactType
 from ..oracle import Oracle
 from ..quality import normalization
 from . import affine, nguyen
@@ -184,8 +185,15 @@ def _contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):
             # scaled parameters q (length units): r = c + E q + e_r, R = I + [W q]× + Q
             r = p.qradius / L
             rho2 = 0.5 * p.normal_dev ** 2 + 0.5 * p.N2 * p.qradius ** 2
-            out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, r, 0.0,
-                                          W=p.W * L, rho2=rho2, M2=p.M2 * L))
+            if c.type is not ContactType.FPC and m > 0:
+                # a friction force is a vector in space; only its cone turns (world model)
+                Nmat = np.cross(p.W, p.normal[:, None], axis=0) * L   # (n̄ × N) × n̄ = N (tangent)
+                out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, r, 0.0,
+                                              W=p.W * L, rho2=rho2, M2=p.M2 * L, world=True,
+                                              N=Nmat, N2=p.N2 * L * L))
+            else:
+                out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, r, 0.0,
+                                              W=p.W * L, rho2=rho2, M2=p.M2 * L))
         else:                  # flat pieces, and face groups (3-D displacements, E = I)
             eta = 2.0 * math.sin(0.5 * p.normal_dev)
             out.append(affine.ContactData(c.type, m, ms, ctr, p.normal, p.E, p.radius / L, eta,

@@ -123,6 +123,29 @@ class ContactData:
     rho2: float = 0.0
     M2: float = 0.0
     shrink: bool = False
+    world: bool = False
+    N: np.ndarray | None = None
+    N2: float = 0.0
+
+    def cone_shift(self, F: np.ndarray, comps) -> np.ndarray | None:
+        """World-frame model (``world``): the force is a fixed vector in space and the cone
+        turns with the normal, R(p) ≈ I + [W p]×; in the turned frame the force reads
+        y = Rᵀ f ≈ f − [W p]× f, so the cone sees K_ii + D(x0) with
+        D[r, k] = −F_rᵀ [W_k]× F x0. Returns D's coefficients on x0, shape (q, d, q)."""
+        if not self.world or self.W is None or self.d == 0:
+            return None
+        q = len(comps)
+        out = np.zeros((q, self.d, q))
+        for k in range(self.d):
+            Wk = _cross_mat(self.W[:, k])
+            for r, cn in enumerate(comps):
+                if cn != "s":
+                    out[r, k] = -(F[:, r] @ Wk @ F)
+        return out
+
+    def cone_extra_factor(self, groups) -> float:
+        """How much a perturbation of norm 1 of the turned force can eat of the cone margin."""
+        return 1.0 + sum(f for _, f in groups)
 
     def layout(self):
         """Active components and the scaled-norm groups: (comps, Ĝ (6, q), F (3, q), groups).
@@ -175,7 +198,10 @@ class ContactData:
         for k in range(self.d):
             M = np.zeros((6, len(comps)))
             M[3:] = _cross_mat(self.E[:, k]) @ F
-            if self.W is not None:
+            if self.world:
+                if self.N is not None:                 # the torsion axis turns with n
+                    M[3:] += np.outer(self.N[:, k], tor.any(axis=0).astype(float))
+            elif self.W is not None:
                 Wk = _cross_mat(self.W[:, k])
                 M[:3] += Wk @ F
                 M[3:] += _cross_mat(c) @ Wk @ F + Wk @ tor
@@ -190,6 +216,11 @@ class ContactData:
         r = self.radius
         cn = float(np.linalg.norm(self.center))
         Eop = float(np.linalg.norm(self.E, 2)) if self.d else 0.0
+        if self.world:
+            # wrench: the lever (E p) × (F K p), the point's remainder ½ M2 r² × force, the
+            # torsion axis' change N p (linear in L_j) times the torsion change, its remainder
+            Nop = float(np.linalg.norm(self.N, 2)) if (self.N is not None and self.d) else 0.0
+            return Eop * r, 0.5 * self.M2 * r * r, Nop * r, 0.5 * self.N2 * r * r
         Wop = float(np.linalg.norm(self.W, 2)) if (self.W is not None and self.d) else 0.0
         q2 = self.rho2
         A_kf = (1 + cn) * Wop * r + Eop * r
@@ -319,15 +350,23 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
         kn_terms, kg_terms = [], {gi: [] for gi in range(len(groups))}
         af_terms = []
         f_rows = [r for r, cname in enumerate(comps) if cname != "s"]
+        Dx = ci.cone_shift(Fi, comps)
         for j in movable:
             Kij = K[i][j]
+
+            def entry(r, col, j=j, Kij=Kij):
+                # the cone sees K_ij, and for j = i (world model) K_ii + D(x0_i)
+                if j == i and Dx is not None and np.any(Dx[r, col]):
+                    return [[Kij[r, col]] + list(X[i]), [1.0] + list(Dx[r, col]), 0.0]
+                return [[Kij[r, col]], [1.0], 0.0]
             # a_n ≥ ‖K_ij[n]‖
             a = B.var()
-            B.add("soc", [[a, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[0]])
+            B.add("soc", [[a, [1.0], 0.0]] + [entry(0, col) for col in range(d[j])])
             kn_terms.append((a[0], s[j]))
             for gi, (idx, _) in enumerate(groups):
                 g = B.var()
-                B.add("soc", [[g, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[idx].ravel()])
+                B.add("soc", [[g, [1.0], 0.0]] + [entry(r, col) for r in idx
+                                                   for col in range(d[j])])
                 kg_terms[gi].append((g[0], s[j]))
             af = B.var()
             B.add("soc", [[af, [1.0], 0.0]] + [[[v], [1.0], 0.0] for v in Kij[f_rows].ravel()])
@@ -335,10 +374,12 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
         A_kf, A_G, A_ks, A_T = ci.bound_coefficients()
         for v, w in af_terms:
             obj(v, (A_kf + A_G) * w)
-        if A_G > 0:
+        bf = None
+        if A_G > 0 or (Dx is not None and ci.rho2 > 0):
             bf = B.var()
             B.add("soc", [[bf, [1.0], 0.0]] + [[[X[i][r]], [1.0], 0.0] for r in f_rows])
-            obj(bf[0], A_G)
+            if A_G > 0:
+                obj(bf[0], A_G)
         tor_g = [gi for gi, (idx, _) in enumerate(groups) if comps[idx[0]] == "s"]
         if tor_g and (A_ks > 0 or A_T > 0):
             gi = tor_g[0]
@@ -370,6 +411,17 @@ def solve_product(contacts: list[ContactData], targets: np.ndarray = TARGETS) ->
         # robust cone constraint: head = x0n − Σ s_j a_n − Σ_g f_g Σ s_j a_g − buffer
         head_cols = [X[i][0]] + [v for v, _ in kn_terms]
         head_coefs = [1.0] + [-w for _, w in kn_terms]
+        if Dx is not None:
+            # the turned force's second-order rest: ‖W‖ r k^f + ρ2 (‖x0^f‖ + k^f), times what a
+            # unit perturbation can eat of the margin
+            fac = ci.cone_extra_factor(groups)
+            Wop = float(np.linalg.norm(ci.W, 2))
+            for v, w in af_terms:
+                head_cols.append(v)
+                head_coefs.append(-fac * (Wop * ci.radius + ci.rho2) * w)
+            if bf is not None and ci.rho2 > 0:
+                head_cols.append(bf[0])
+                head_coefs.append(-fac * ci.rho2)
         for gi, (idx, fac) in enumerate(groups):
             head_cols += [v for v, _ in kg_terms[gi]]
             head_coefs += [-fac * w for _, w in kg_terms[gi]]
@@ -446,14 +498,26 @@ def _cross_mat(e):
     return np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
 
 
-def cone_margin(ci, lay, x0_i, K_i, s, d):
-    """The robust cone inequality of one contact, recomputed: (margin ≥ 0 needed, k^n, [k^g])."""
+def cone_margin(ci, lay, x0_i, K_i, s, d, i=None):
+    """The robust cone inequality of one contact, recomputed: (margin ≥ 0 needed, k^n, [k^g]).
+
+    ``i``: the contact's own index (the world model's turned cone shifts K_ii)."""
     comps, Gh, Fi, groups = lay
     k = len(d)
-    kn = sum(s[j] * float(np.linalg.norm(K_i[j][0])) for j in range(k) if d[j])
-    kg = [sum(s[j] * float(np.linalg.norm(K_i[j][idx])) for j in range(k) if d[j])
+    Dx = ci.cone_shift(Fi, comps) if i is not None else None
+    Kc = list(K_i)
+    extra = 0.0
+    if Dx is not None:
+        Kc[i] = K_i[i] + np.einsum("rcq,q->rc", Dx, x0_i)
+        f_rows = [r for r, cn in enumerate(comps) if cn != "s"]
+        kf = sum(s[j] * float(np.linalg.norm(K_i[j][f_rows])) for j in range(k) if d[j])
+        G = float(np.linalg.norm(x0_i[f_rows])) + kf
+        extra = ci.cone_extra_factor(groups) * (float(np.linalg.norm(ci.W, 2)) * ci.radius * kf
+                                                + ci.rho2 * G)
+    kn = sum(s[j] * float(np.linalg.norm(Kc[j][0])) for j in range(k) if d[j])
+    kg = [sum(s[j] * float(np.linalg.norm(Kc[j][idx])) for j in range(k) if d[j])
           for idx, _ in groups]
-    head = float(x0_i[0]) - kn - sum(f * g for (idx, f), g in zip(groups, kg))
+    head = float(x0_i[0]) - kn - sum(f * g for (idx, f), g in zip(groups, kg)) - extra
     if not groups:
         margin = head
     elif ci.type is ContactType.SFCL and len(groups) == 2:
@@ -471,7 +535,7 @@ def repair(contacts, lays, x0, K) -> None:
     d = [c.d for c in contacts]
     s = np.array([c.radius for c in contacts])
     for i, ci in enumerate(contacts):
-        m = cone_margin(ci, lays[i], x0[i], K[i], s, d)[0]
+        m = cone_margin(ci, lays[i], x0[i], K[i], s, d, i)[0]
         if m < 0:
             x0[i] = x0[i].copy()
             x0[i][0] += -m * (1 + 1e-9) + 1e-15 * max(1.0, abs(float(x0[i][0])))
@@ -507,7 +571,7 @@ def check_solution(contacts, lays, w, x0, K) -> tuple[float, np.ndarray]:
         comps, Gh, Fi, groups = lays[i]
         ci = contacts[i]
         f_rows = [r for r, cn in enumerate(comps) if cn != "s"]
-        margin, kn, kg = cone_margin(ci, lays[i], x0[i], K[i], s, d)
+        margin, kn, kg = cone_margin(ci, lays[i], x0[i], K[i], s, d, i)
         if not margin >= 0:
             return math.inf, np.where(np.arange(k) == i, 1.0, 0.0)
         kf = sum(s[j] * float(np.linalg.norm(K[i][j][f_rows])) for j in range(k) if d[j])
