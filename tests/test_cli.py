@@ -42,7 +42,12 @@ def test_tolerance_margin(capsys):
     assert d["margin"] == 0.01 and d["rho_s"] < 2.4
     assert all("margin_met" in it for it in d["iterations"])
     assert main(["tolerance", "wedge", "--margin", "0.01", "--method", "global", "--quiet"]) == 2
-    assert "margin" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    try:
+        import pyscipopt  # noqa: F401
+        assert "margin" in err
+    except ImportError:          # a core install: the missing [global] extra is named first
+        assert "[global]" in err
 
 
 def test_curve_json_contract(capsys):
@@ -266,6 +271,7 @@ def example_problem(name):
 
 
 def test_show_command(tmp_path, capsys):
+    pytest.importorskip("matplotlib")          # the [view] extra
     out = tmp_path / "w.png"
     assert main(["show", "wedge", "--rho", "4", "--out", str(out), "--dpi", "60", "--exit-code",
                  "--view", "30", "-40"]) == 1
@@ -276,7 +282,7 @@ def test_show_command(tmp_path, capsys):
 
 
 def test_tolerance_plot(tmp_path, capsys):
-    import matplotlib.image as mpimg
+    mpimg = pytest.importorskip("matplotlib.image")   # the [view] extra
 
     p1 = tmp_path / "tol.png"
     assert main(["tolerance", "wedge", "--root", "secant", "--eps-rho", "1e-2", "--quiet",
