@@ -78,7 +78,7 @@ import re
 import sys
 import time
 import uuid
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -194,6 +194,9 @@ class BatchResult:
         Damaged part files set aside (``repair``); their grasps are scored again.
     retried : int
         Error rows of earlier runs removed to be scored again (``retry_errors``).
+    mesh_notes : list of str
+        The object mesh's repairs and self-crossing note (:func:`load_object`), also
+        printed once on stderr.
     """
 
     out: Path
@@ -209,6 +212,7 @@ class BatchResult:
     scoring: float = 0.0
     damaged: int = 0
     retried: int = 0
+    mesh_notes: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -226,6 +230,7 @@ class _Object:
     surface: object = None
     surface_error: str | None = None
     diag: float = 1.0
+    notes: list = field(default_factory=list)
 
 
 _OBJECTS: dict = {}
@@ -234,45 +239,26 @@ _OBJECTS: dict = {}
 def load_object(mesh_path, scale: float = 1.0, normals: str = "faces") -> _Object:
     """The object mesh (and its :class:`MeshSurface`), loaded once per process.
 
-    A mesh that trimesh reads but that fails the surface validation (not
-    closed, say) is kept for ray casting and the fixed-contact scores; ``rho_s``
-    then reports the validation error per grasp.
+    Through :func:`conegrasp.surfaces.mesh.load_object_mesh`, the grasp files' path:
+    the same repairs, the same body and self-crossing checks and the same notes
+    (``notes``; :func:`batch` prints them once and returns them in its summary). A
+    self-crossing mesh is accepted; a grasp whose region reaches a crossing is an
+    error row. A mesh that trimesh reads but that cannot be made an object (not
+    closed, say) is kept for ray casting and the fixed-contact scores; ``rho_s`` then
+    reports the reason per grasp.
     """
     key = (str(mesh_path), float(scale), normals)
     obj = _OBJECTS.get(key)
     if obj is not None:
         return obj
-    import trimesh
-
-    from .surfaces.mesh import MeshSurface
+    from .surfaces.mesh.load import load_object_mesh
     from .validate import MAX_LENGTH
 
-    p = Path(mesh_path)
-    if p.is_dir():
-        raise InputError("mesh", f"{p.name} is a directory, not a mesh file")
-    if not p.is_file():
-        raise InputError("mesh", f"{p.name}: {'not found' if not p.exists() else 'not a regular file'}")
-    try:  # unprocessed first, so that non-finite vertices are seen before trimesh drops them
-        mesh = trimesh.load(str(mesh_path), force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many kinds
-        raise InputError("mesh", f"cannot read {p.name} as a {p.suffix or 'mesh'} file "
-                         f"({_error_text(exc)})") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise InputError("mesh", f"{p.name} holds no triangle mesh (not a {p.suffix} mesh, "
-                         "or an empty one)")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise InputError("mesh", f"{p.name} has non-finite vertex coordinates (NaN or inf)")
-    mesh.process()
-    if scale != 1.0:
-        mesh.apply_scale(scale)
-    if float(np.max(np.abs(mesh.vertices))) > MAX_LENGTH:
-        raise InputError("mesh", f"{p.name}: coordinates beyond {MAX_LENGTH:g} (length units, "
-                         f"scale {scale:g} applied)")
-    obj = _Object(mesh, diag=float(np.linalg.norm(mesh.extents)))
-    try:
-        obj.surface = MeshSurface(mesh, name=Path(mesh_path).stem, where="mesh", normals=normals)
-    except InputError as exc:
-        obj.surface_error = str(exc)
+    got = load_object_mesh(Path(mesh_path), scale=float(scale), normals=normals, where="mesh",
+                           mesh_field="mesh", keep_invalid=True, max_length=MAX_LENGTH)
+    # rays are cast on the surface's own (repaired) mesh: the faces they hit are its faces
+    obj = _Object(got.mesh, surface=got.surface, surface_error=got.error,
+                  diag=float(np.linalg.norm(got.mesh.extents)), notes=list(got.notes))
     _OBJECTS[key] = obj
     return obj
 
@@ -1240,9 +1226,11 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         if mu_used is None:
             raise InputError("mu", f"{Path(dataset).name} carries no friction; give --mu")
         with _stdout_to_stderr():   # fail fast on an unreadable mesh
-            load_object(ds.mesh_path, ds.mesh_scale, normals)
+            mesh_notes = load_object(ds.mesh_path, ds.mesh_scale, normals).notes
+        for note in mesh_notes:     # once here; the workers' loads say nothing
+            print(f"batch: note: mesh: {note}", file=sys.stderr)
     else:
-        mu_used = None
+        mu_used, mesh_notes = None, []
     from .validate import as_scalar
     certify_time = as_scalar(certify_time, "certify_time", minimum=0.0)
     gravity = {}
@@ -1262,8 +1250,10 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
                  for k, v in gravity.items()})
     store = ResultStore(out, meta, _schema(ds.labels, ds.kind, ds.widths is not None), wait=wait)
     try:
-        return _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler,
-                           progress, repair, retry_errors, t_start)
+        res = _batch_into(store, ds, idx, opts, mu_used, chunk_size, workers, scheduler,
+                          progress, repair, retry_errors, t_start)
+        res.mesh_notes = list(mesh_notes)
+        return res
     finally:
         store.close()
 

@@ -6,7 +6,8 @@ One idea per module:
     Is the mesh an object? :func:`validate_mesh` (closed, manifold, oriented
     outward), :func:`repair_mesh` (seams, duplicate and zero-area faces,
     winding), :func:`one_body` (manifold3d union of overlapping bodies, one of
-    several disjoint ones), :func:`self_intersections`.
+    several disjoint ones), :func:`self_intersections`, :func:`crossing_segments`,
+    :func:`winding_number`.
 ``triangles``
     Point–triangle geometry: :func:`closest_on_triangles`.
 ``boundary``
@@ -20,7 +21,8 @@ One idea per module:
     chart for the paper's NLP, sampling, per-face bounds and the exact best
     placement for a fixed twist.
 ``load``
-    A grasp file's ``object: {mesh: PATH, ...}``: :func:`load_mesh_object`,
+    The one mesh path, :func:`load_object_mesh` (grasp files and ``batch``), and a grasp
+    file's ``object: {mesh: PATH, ...}``: :func:`load_mesh_object`,
     :func:`parse_mesh_surface`, :data:`LENGTH_UNITS`.
 
 Every public name of these modules is importable from here.
@@ -31,14 +33,15 @@ from __future__ import annotations
 from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
                      SELF_INTERSECTION_TOL, Topology, edge_use_counts, mesh_topology, one_body,
                      repair_mesh, repair_with_topology, self_intersections, star_certificate,
-                     validate_mesh)
+                     validate_mesh, crossing_segments, winding_number)
 from .boundary import BoundaryMax, boundary_max
 from .triangles import closest_on_triangles, point_segment_distance
 from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FTOL,
                      SMOOTH_POLISH_ITER, MeshRegion)
 from .surface import (CENTROID_TREE_MIN_FACES, NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL,
                       VERTEX_DEFECT_DEG, MeshSurface, corner_angles)
-from .load import LENGTH_UNITS, load_mesh_object, parse_mesh_surface, read_mesh, unique_rows_first
+from .load import (LENGTH_UNITS, LoadedMesh, crossing_note, load_mesh_object, load_object_mesh,
+                   parse_mesh_surface, read_mesh, unique_rows_first)
 
 __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface", "LENGTH_UNITS",
            "NORMAL_MODES", "SHARP_ANGLE_DEG", "VERTEX_DEFECT_DEG", "SNAP_TOLERANCE_REL",
@@ -47,4 +50,5 @@ __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface"
            "validate_mesh", "repair_mesh", "one_body", "self_intersections", "star_certificate", "edge_use_counts",
            "closest_on_triangles", "point_segment_distance", "boundary_max", "BoundaryMax",
            "SMOOTH_BOUND_SPLIT", "Topology", "mesh_topology", "repair_with_topology",
-           "CENTROID_TREE_MIN_FACES", "corner_angles", "read_mesh", "unique_rows_first"]
+           "CENTROID_TREE_MIN_FACES", "corner_angles", "read_mesh", "unique_rows_first",
+           "load_object_mesh", "LoadedMesh", "crossing_note", "crossing_segments", "winding_number"]

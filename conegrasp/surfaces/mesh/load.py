@@ -1,23 +1,26 @@
-"""A grasp file's mesh object: reading the file, units and scale, repair, the surface.
+"""An object mesh: reading the file, units and scale, repair, self-crossings, the surface.
 
-:func:`load_mesh_object` reads ``object: {mesh: PATH, ...}`` (and
-:func:`parse_mesh_surface` a contact's own ``surface: {type: mesh, ...}``):
-the file through trimesh, the length unit (:data:`LENGTH_UNITS`) and scale,
-then :func:`~conegrasp.surfaces.mesh.repair.repair_mesh` and
-:func:`~conegrasp.surfaces.mesh.repair.one_body`, and builds the
-:class:`~conegrasp.surfaces.mesh.surface.MeshSurface`.
+:func:`load_object_mesh` is the one way a mesh file becomes an object, for grasp
+files and ``batch`` alike: the file through trimesh, the scale and length unit
+(:data:`LENGTH_UNITS`), then :func:`~conegrasp.surfaces.mesh.repair.repair_with_topology`,
+:func:`~conegrasp.surfaces.mesh.repair.one_body` and the search for faces that cross
+each other, and it builds the :class:`~conegrasp.surfaces.mesh.surface.MeshSurface`
+with its notes. :func:`load_mesh_object` reads a grasp file's ``object: {mesh: PATH,
+...}`` through it (and :func:`parse_mesh_surface` a contact's own ``surface: {type:
+mesh, ...}``).
 """
 
 from __future__ import annotations
 
 import math
 import pathlib
+from typing import NamedTuple
 
 import numpy as np
 import trimesh
 
 from ...errors import InputError
-from .repair import one_body, repair_with_topology
+from .repair import one_body, repair_with_topology, self_intersections
 from .surface import NORMAL_MODES, MeshSurface
 
 LENGTH_UNITS = {"m": 1000.0, "cm": 10.0, "mm": 1.0, "um": 1e-3, "in": 25.4, "ft": 304.8}
@@ -122,9 +125,114 @@ def read_mesh(path: pathlib.Path) -> trimesh.Trimesh:
     return mesh
 
 
+CROSSING_NOTE_FACES = 5
+"""Crossing face pairs named in the note of a self-crossing mesh (the count gives the rest)."""
+
+
+class LoadedMesh(NamedTuple):
+    """What :func:`load_object_mesh` returns."""
+
+    surface: MeshSurface | None
+    """The object (None only with ``keep_invalid`` when the mesh is not one: see ``error``)."""
+    notes: list
+    """One sentence per repair, then the self-crossing note if any (``surface.repairs``)."""
+    crossing_faces: np.ndarray
+    """(k, 2) int: face pairs of the surface that cross each other (``surface.crossing_faces``)."""
+    mesh: object
+    """The surface's trimesh, or the mesh as read when it could not become a surface."""
+    error: str | None = None
+    """``keep_invalid``: why the mesh is not an object (repair or validation refused it)."""
+
+
+def crossing_note(pairs) -> str:
+    """The note of a mesh whose surface crosses itself, naming the first face pairs."""
+    pairs = np.asarray(pairs, int).reshape(-1, 2)
+    k = len(pairs)
+    named = ", ".join(f"{a}/{b}" for a, b in pairs[:CROSSING_NOTE_FACES])
+    return (f"the surface crosses itself: {k} pair{'s' if k != 1 else ''} of faces cross "
+            f"(faces {named}{', ...' if k > CROSSING_NOTE_FACES else ''}); accepted, and a "
+            "contact whose region reaches a crossing is refused")
+
+
+def load_object_mesh(path, *, scale: float = 1.0, units: str | None = None,
+                     grasp_units: str = "mm", normals: str = "faces", repair: bool = True,
+                     body=None, sharp_angle: float | None = None, snap_tol: float | None = None,
+                     name: str | None = None, where: str = "object",
+                     mesh_field: str | None = None, keep_invalid: bool = False,
+                     max_length: float | None = None) -> LoadedMesh:
+    """Read, repair and validate an object mesh: the one path of grasp files, ``check``,
+    ``tolerance``, ``show``, ``plan`` and ``batch``.
+
+    The file is read (:func:`read_mesh`), scaled (``scale`` × the unit factor
+    ``units`` → ``grasp_units``), repaired (:func:`repair_with_topology`), made one
+    body (:func:`one_body`: overlapping bodies united, ``body`` picks one of several
+    disjoint ones), searched for faces that cross each other
+    (:func:`~conegrasp.surfaces.mesh.repair.self_intersections`) and wrapped as a
+    :class:`MeshSurface`. A surface that crosses itself, as some dataset meshes do (a
+    handle or legs pushed into a body as one surface), is accepted with a note naming
+    the crossing faces; they stay on the surface (``crossing_faces``) and a contact
+    whose region reaches one of them is refused (:meth:`MeshSurface.region`).
+
+    ``where`` prefixes the fields of error messages (``<where>.body``, ...), and
+    ``mesh_field`` (default ``<where>.mesh``) names the file. ``keep_invalid``: a
+    mesh that reads but cannot be repaired into an object is returned as read, with
+    ``surface`` None and the reason in ``error`` (``batch`` still casts rays on it);
+    otherwise that is an :class:`InputError`. ``max_length`` refuses coordinates
+    beyond it (after scaling).
+    """
+    field = f"{where}.mesh" if mesh_field is None else mesh_field
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise InputError(field, f"{path} is a directory, not a mesh file")
+    if path.exists() and not path.is_file():
+        raise InputError(field, f"{path} is not a regular file")
+    if not path.is_file():
+        raise InputError(field, f"file not found: {path}")
+    if units is not None:
+        for key, u in (("units", units), ("grasp_units", grasp_units)):
+            if u not in LENGTH_UNITS:
+                raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
+        scale *= LENGTH_UNITS[units] / LENGTH_UNITS[grasp_units]
+    try:
+        loaded = read_mesh(path)
+    except Exception as exc:  # trimesh raises many kinds
+        raise InputError(field, f"cannot read {path.name}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(getattr(loaded, "faces", [])) == 0:
+        raise InputError(field, f"{path.name} holds no triangle mesh")
+    if scale != 1.0:
+        loaded.apply_scale(scale)
+    if max_length is not None and float(np.max(np.abs(loaded.vertices))) > max_length:
+        raise InputError(field, f"{path.name}: coordinates beyond {max_length:g} (length units, "
+                         f"scale {scale:g} applied)")
+    try:
+        repaired, repairs, topology = repair_with_topology(loaded, field)
+        fixed, more = one_body(repaired, body, where, topology=topology, refuse_crossings=False)
+        repairs += more
+        if repairs and not repair:
+            raise InputError(field, f"needs repairs ({'; '.join(repairs)}) and "
+                             f"{where}.repair is false; remove 'repair: false' to let them be made")
+        crossings = self_intersections(fixed, limit=None)
+        notes = list(repairs) + ([crossing_note(crossings)] if len(crossings) else [])
+        kw = {} if sharp_angle is None else {"sharp_angle": sharp_angle}
+        if snap_tol is not None:
+            kw["snap_tol"] = snap_tol
+        # the repair ends with validate_mesh's checks; a union or a chosen body is checked again
+        surf = MeshSurface(fixed, name=path.stem if name is None else str(name), where=field,
+                           normals=normals, validated=fixed is repaired,
+                           topology=topology if fixed is repaired else None, **kw)
+    except InputError as exc:
+        if not keep_invalid:
+            raise
+        return LoadedMesh(None, [], np.zeros((0, 2), int), loaded, str(exc))
+    surf.repairs = notes
+    surf.set_crossings(crossings)
+    surf.units = grasp_units if grasp_units in LENGTH_UNITS else ""
+    return LoadedMesh(surf, notes, surf.crossing_faces, fixed)
+
+
 def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
                      where: str = "object") -> MeshSurface:
-    """Load a grasp file's ``object: {mesh: PATH, ...}`` entry.
+    """Load a grasp file's ``object: {mesh: PATH, ...}`` entry (:func:`load_object_mesh`).
 
     Keys
     ----
@@ -157,6 +265,9 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         ones): which one is the object, by decreasing volume (0 = largest).
         Without it such a mesh is refused.
 
+    The surface's ``repairs`` lists every repair and, for a surface that crosses itself,
+    the note naming the crossing faces (kept in ``crossing_faces``).
+
     Raises
     ------
     InputError
@@ -178,12 +289,6 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
     path = pathlib.Path(obj_spec["mesh"])
     if not path.is_absolute():
         path = pathlib.Path(base_dir) / path
-    if path.is_dir():
-        raise InputError(f"{where}.mesh", f"{path} is a directory, not a mesh file")
-    if path.exists() and not path.is_file():
-        raise InputError(f"{where}.mesh", f"{path} is not a regular file")
-    if not path.is_file():
-        raise InputError(f"{where}.mesh", f"file not found: {path}")
     scale = obj_spec.get("scale", 1.0)
     try:
         scale = float(scale)
@@ -191,35 +296,20 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
         raise InputError(f"{where}.scale", "must be a number") from None
     if not (math.isfinite(scale) and scale > 0):
         raise InputError(f"{where}.scale", "must be a positive number")
+    units = None
+    gunits = str(obj_spec.get("grasp_units", "mm")).lower()
     if "units" in obj_spec:
         units = str(obj_spec["units"]).lower()
-        gunits = str(obj_spec.get("grasp_units", "mm")).lower()
         for key, u in (("units", units), ("grasp_units", gunits)):
             if u not in LENGTH_UNITS:
                 raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
-        scale *= LENGTH_UNITS[units] / LENGTH_UNITS[gunits]
     repair = obj_spec.get("repair", True)
     if not isinstance(repair, bool):
         raise InputError(f"{where}.repair", "must be true or false")
-    try:
-        loaded = read_mesh(path)
-    except Exception as exc:  # trimesh raises many kinds
-        raise InputError(f"{where}.mesh", f"cannot read {path.name}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-    if not isinstance(loaded, trimesh.Trimesh) or len(getattr(loaded, "faces", [])) == 0:
-        raise InputError(f"{where}.mesh", f"{path.name} holds no triangle mesh")
-    if scale != 1.0:
-        loaded.apply_scale(scale)
-    repaired, repairs, topology = repair_with_topology(loaded, f"{where}.mesh")
-    fixed, more = one_body(repaired, obj_spec.get("body"), where, topology=topology)
-    repairs += more
-    if repairs and not repair:
-        raise InputError(f"{where}.mesh", f"needs repairs ({'; '.join(repairs)}) and "
-                         f"{where}.repair is false; remove 'repair: false' to let them be made")
-    loaded = fixed
-    kw = {}
+    sharp_angle = snap_tol = None
     if "sharp_angle" in obj_spec:
         try:
-            kw["sharp_angle"] = float(obj_spec["sharp_angle"])
+            sharp_angle = float(obj_spec["sharp_angle"])
         except (TypeError, ValueError):
             raise InputError(f"{where}.sharp_angle", "must be a number of degrees") from None
     if "snap_tolerance" in obj_spec:
@@ -229,15 +319,10 @@ def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",
             st = -1.0
         if not (st >= 0):
             raise InputError(f"{where}.snap_tolerance", "must be a non-negative length")
-        kw["snap_tol"] = st
-    gunits = str(obj_spec.get("grasp_units", "mm")).lower()
-    # the repair ends with validate_mesh's checks; a union or a chosen body is checked again
-    surf = MeshSurface(loaded, name=str(obj_spec.get("name", path.stem)), where=f"{where}.mesh",
-                       normals=normals, validated=fixed is repaired,
-                       topology=topology if fixed is repaired else None, **kw)
-    surf.repairs = list(repairs)
-    surf.units = gunits if gunits in LENGTH_UNITS else ""
-    return surf
+        snap_tol = st
+    return load_object_mesh(path, scale=scale, units=units, grasp_units=gunits, normals=normals,
+                            repair=repair, body=obj_spec.get("body"), sharp_angle=sharp_angle,
+                            snap_tol=snap_tol, name=obj_spec.get("name"), where=where).surface
 
 
 def parse_mesh_surface(spec: dict, where: str, position, normal) -> MeshSurface:

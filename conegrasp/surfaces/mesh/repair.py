@@ -381,8 +381,10 @@ def _candidate_pairs(lo: np.ndarray, hi: np.ndarray,
     return a, b
 
 
-def self_intersections(mesh: trimesh.Trimesh, limit: int = 10, star: bool = True) -> np.ndarray:
-    """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``).
+def self_intersections(mesh: trimesh.Trimesh, limit: int | None = 10,
+                       star: bool = True) -> np.ndarray:
+    """(k, 2) int: pairs of faces of ``mesh`` whose interiors cross (at most ``limit``;
+    ``None``: all of them, sorted).
 
     Candidate pairs are faces with overlapping bounding boxes
     (:func:`_candidate_pairs`, a uniform-grid hash); pairs sharing a vertex
@@ -406,7 +408,53 @@ def self_intersections(mesh: trimesh.Trimesh, limit: int = 10, star: bool = True
             P0, P1 = T[A, k], T[A, (k + 1) % 3]
             hit |= _segment_hits_triangle(P0, P1, T[B])
     pairs = np.stack([a[hit], b[hit]], axis=1)
+    if limit is None:
+        return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
     return pairs[:limit]
+
+
+def crossing_segments(T: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(k, 2, 3): where each crossing face pair of :func:`self_intersections` meets.
+
+    Two triangles that cross meet along a segment whose ends are points where an edge of
+    one pierces the other; each end is one of those (up to six) piercing points, and the
+    segment is taken between the two of them farthest apart (a single point if only one
+    is found within the tolerances).
+    """
+    T = np.asarray(T, float)
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    out = np.zeros((len(pairs), 2, 3))
+    if len(pairs) == 0:
+        return out
+    pts, ok = [], []
+    for A, B in ((pairs[:, 0], pairs[:, 1]), (pairs[:, 1], pairs[:, 0])):
+        for k in range(3):
+            P0, P1 = T[A, k], T[A, (k + 1) % 3]
+            hit, t = _segment_hits_triangle(P0, P1, T[B], with_t=True)
+            pts.append(P0 + t[:, None] * (P1 - P0))
+            ok.append(hit)
+    P = np.stack(pts, axis=1)                                     # (k, 6, 3)
+    H = np.stack(ok, axis=1)                                      # (k, 6)
+    for j in range(len(pairs)):
+        Q = P[j, H[j]]
+        if len(Q) == 0:                       # tolerances: the face's centroid stands in
+            Q = T[pairs[j, 0]].mean(axis=0)[None]
+        D = np.linalg.norm(Q[:, None] - Q[None], axis=2)
+        a, b = np.unravel_index(int(np.argmax(D)), D.shape)
+        out[j, 0], out[j, 1] = Q[a], Q[b]
+    return out
+
+
+def winding_number(T: np.ndarray, point) -> float:
+    """Winding number of the closed triangle surface ``T`` (F, 3, 3) about ``point``:
+    the faces' solid angles seen from it (Van Oosterom–Strackee) over 4π. 0 outside the
+    object, 1 inside, 2 or more inside surface that a self-crossing mesh buries."""
+    a, b, c = (np.asarray(T[:, k], float) - np.asarray(point, float) for k in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+           + np.einsum("ij,ij->i", b, c) * la)
+    return float(np.sum(2.0 * np.arctan2(num, den))) / (4.0 * np.pi)
 
 
 def star_certificate(T: np.ndarray) -> bool:
@@ -459,8 +507,9 @@ def star_certificate(T: np.ndarray) -> bool:
     return bool(np.all(num > 0) and abs(float(omega.sum()) - 4.0 * np.pi) < 1.0)
 
 
-def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
-    """(k,) bool: segment P0[j]–P1[j] crosses the interior of triangle tri[j] (k, 3, 3)."""
+def _segment_hits_triangle(P0, P1, tri, with_t: bool = False):
+    """(k,) bool: segment P0[j]–P1[j] crosses the interior of triangle tri[j] (k, 3, 3)
+    (``with_t``: also the (k,) segment parameters of the crossing points)."""
     d = P1 - P0
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     h = np.cross(d, e2)
@@ -474,15 +523,18 @@ def _segment_hits_triangle(P0, P1, tri) -> np.ndarray:
     v = inv * np.einsum("ij,ij->i", d, q)
     t = inv * np.einsum("ij,ij->i", e2, q)
     eps = SELF_INTERSECTION_TOL
-    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+    hit = ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+    return (hit, t) if with_t else hit
 
 
 def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object",
-             topology: Topology | None = None):
+             topology: Topology | None = None, refuse_crossings: bool = True):
     """Make the object one rigid, closed surface with nothing buried inside.
 
     The mesh is split into connected bodies. A body whose surface crosses
-    itself is refused. Several bodies are united with manifold3d's exact
+    itself is refused (unless ``refuse_crossings`` is false: then the caller
+    looks for the crossings in the result, as
+    :func:`~conegrasp.surfaces.mesh.load.load_object_mesh` does). Several bodies are united with manifold3d's exact
     boolean (``trimesh.boolean.union(engine="manifold")``): overlapping or
     nested bodies become one solid whose surface holds no face inside the
     object (a contact can never snap onto a buried face). If the union still
@@ -505,7 +557,7 @@ def one_body(mesh: trimesh.Trimesh, body=None, where: str = "object",
     bodies = mesh.split(only_watertight=False) if labels.max(initial=0) > 0 else []
     if len(bodies) <= 1:
         bodies = [mesh]
-    for k, bd in enumerate(bodies):
+    for k, bd in enumerate(bodies if refuse_crossings else ()):
         hits = self_intersections(bd, limit=1)
         if len(hits):
             raise InputError(f"{where}.mesh", f"the surface of body {k} crosses itself (faces "

@@ -147,6 +147,9 @@ class MeshSurface(Surface):
                              f"must be one of {', '.join(NORMAL_MODES)} (got {normals!r})")
         self.normal_mode = normals
         self.repairs = []
+        self.crossing_faces = np.zeros((0, 2), int)     # set_crossings: faces that cross
+        self._crossing_seg = np.zeros((0, 2, 3))
+        self._buried_memo = {}
         sharp_angle = float(sharp_angle)
         if not 0.0 < sharp_angle < 180.0:
             raise InputError(f"{where}.sharp_angle", "must be in (0, 180) degrees")
@@ -255,6 +258,64 @@ class MeshSurface(Surface):
                                                        np.asarray(point, float)[None])[0]
         m = bary @ self.corner_normals[face]
         return m / np.linalg.norm(m)
+
+    def set_crossings(self, pairs) -> None:
+        """Record the face pairs (k, 2) that cross each other (a self-crossing mesh, as
+        :func:`~conegrasp.surfaces.mesh.load.load_object_mesh` accepts it) and where
+        they meet; :meth:`region` then refuses a region that reaches one, or a contact
+        on surface buried inside the object."""
+        from .repair import crossing_segments
+
+        pairs = np.asarray(pairs, int).reshape(-1, 2)
+        self.crossing_faces = pairs
+        self._crossing_seg = crossing_segments(self.triangles, pairs)
+        self._buried_memo = {}
+
+    def _check_crossings(self, pt, n, f: int, rho: float, reach, where: str) -> None:
+        """Refuse a region (centre ``pt`` on face ``f``, faces ``reach``) that meets a
+        crossing of the surface within ``rho``, or whose centre lies on surface buried
+        inside the object (no crossing in between, so the whole region is buried)."""
+        seg = self._crossing_seg
+        d = point_segment_distance(pt, seg[:, 0], seg[:, 1])
+        pairs = self.crossing_faces
+        member = np.zeros(len(self._F), bool)
+        member[list(reach)] = True
+        hit = np.flatnonzero((d <= rho * (1 + 1e-12)) & (member[pairs[:, 0]] | member[pairs[:, 1]]))
+        if hit.size:
+            k = int(hit[np.argmin(d[hit])])
+            a, b = (int(x) for x in pairs[k])
+            more = f" and {hit.size - 1} more pair{'s' if hit.size > 2 else ''}" if hit.size > 1 else ""
+            raise RegionError(f"{where}.rho", f"radius {rho:g}{self._u} reaches where the mesh "
+                              f"surface crosses itself (faces {a} and {b}{more}, {d[k]:.4g}{self._u} "
+                              "from the contact): there the surface bounds no solid; move the "
+                              f"contact farther than rho from the crossing, use a radius below "
+                              f"{d[k]:.4g}{self._u}, or fix the mesh (unite its overlapping parts)",
+                              float(d[k]))
+        key = (f, np.asarray(pt, float).tobytes())
+        buried = self._buried_memo.get(key)
+        if buried is None:
+            from .repair import winding_number
+
+            # a point just off the face on its outer side: outside the object (winding 0)
+            # unless this surface lies inside another part of it. Taken off the face's
+            # interior (a step towards its centroid), well within its inradius, so that it
+            # stays on this face's outer side even at a reflex edge
+            T = self.triangles[f]
+            c = self.face_centroids[f]
+            twice_area = float(np.linalg.norm(np.cross(T[1] - T[0], T[2] - T[0])))
+            inradius = twice_area / float(np.sum(np.linalg.norm(T - T[[1, 2, 0]], axis=1)))
+            q = np.asarray(pt, float) + 0.01 * (c - np.asarray(pt, float))
+            w = winding_number(self.triangles, q - 1e-5 * inradius * self.inward[f])
+            buried = abs(w) > 0.5
+            if len(self._buried_memo) > 4096:
+                self._buried_memo.clear()
+            self._buried_memo[key] = buried
+        if buried:
+            raise InputError(f"{where}.position", f"lies on face {f}, surface buried inside the "
+                             "object (the mesh crosses itself: faces "
+                             f"{', '.join(f'{a}/{b}' for a, b in self.crossing_faces[:3])}"
+                             f"{', ...' if len(self.crossing_faces) > 3 else ''}); a contact "
+                             "there touches nothing; place it on the outer surface")
 
     # -- geometry ----------------------------------------------------------
 
@@ -464,7 +525,10 @@ class MeshSurface(Surface):
             ``center`` farther than ``on_surface_tol`` (relative) from the mesh.
         RegionError
             ρ > ρ^U, unless ``allow_singular`` (then the region crosses sharp
-            edges, each face keeping its own normal).
+            edges, each face keeping its own normal); or, on a mesh whose surface
+            crosses itself (:meth:`set_crossings`), the region reaches a crossing
+            (naming the contact ``where`` and the faces). A contact on surface
+            buried by such a crossing is an :class:`InputError`.
         """
         center = np.asarray(center, float)
         pt, n, dist, f = self.closest_face(center)
@@ -484,6 +548,8 @@ class MeshSurface(Surface):
                               f"at rho^U = {ru:.6g}{self._u}; ways out: {angle}, allow_singular: "
                               "true (regions cross sharp edges), or object.normals: smooth with a "
                               "larger sharp_angle (for a coarse mesh of a smooth object)", ru)
+        if len(self.crossing_faces):
+            self._check_crossings(pt, n, f, rho, reach, where)
         return MeshRegion(self, pt, n, rho, sorted(reach), f)
 
     def _make_region(self, center, normal, rho):
