@@ -43,6 +43,15 @@ contact-position error they are proven to tolerate:
    only the screening after, by ``screen_score``) and chosen greedily so that no
    two returned grasps are within :attr:`PlanOptions.diversity` in contact
    distance.
+6. **Final proofs**: a returned grasp whose proof stopped at its time limit
+   (``rho_s_certificate`` "proven (time limit)") is proven again with
+   :data:`FINAL_PROOF_FACTOR` × ``certify_time``; the new row is kept when it
+   proves more, and the rows are sorted again.
+
+A proof stopped by its time limit proves what it reached in that time, so a
+seeded run is reproducible when ``time_limit_hit`` is false and no proof
+stops at its limit (``rho_s_certificate``); otherwise the proven lower ends,
+and with them the ranking, may differ with the machine's load.
 
 Candidate scoring runs on a Dask LocalCluster when ``workers > 0`` (as
 :func:`conegrasp.batch.batch` does), else in this process. ``time_limit``
@@ -81,9 +90,13 @@ DIVERSITY_REL = 0.08
 FINGERTIP_RADIUS_REL = 0.02
 """k fingertips: the fingertip radius for μ_s = (2/3)·μ·a, × the object's diagonal."""
 
-PHASES = (0.15, 0.35, 0.85)
-"""Shares of ``time_limit`` at which candidate generation, screening and ρ^S stop
-starting new work (the rest is the refinement's)."""
+PHASES = (0.15, 0.35, 0.70, 0.85)
+"""Shares of ``time_limit`` at which candidate generation, screening, ρ^S and the refinement
+stop starting new work (the rest is the final proofs')."""
+
+FINAL_PROOF_FACTOR = 5
+"""Final proofs: a returned grasp whose proof stopped at its time limit is proven again with
+this many times ``certify_time`` (kept when it proves more), while the time limit allows."""
 
 RHO_CANDIDATES = 40
 """Default number of screened candidates scored for ρ^S with its proof (fewer when the
@@ -617,20 +630,22 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         for r in rho_rows:
             r["stage"] = "rho_s"
         # refinement
-        refined, steps, cut4 = _refine(obj, opts, rho_rows, runner, base, rng, deadline,
+        refined, steps, cut4 = _refine(obj, opts, rho_rows, runner, base, rng, phase_end[3],
                                        progress, len(cands))
         cut = cut or cut4
+        by_id = {r["grasp"]: r for r in fc}
+        for r in rho_rows + refined:
+            by_id[r["grasp"]] = r
+        pool = [r for r in by_id.values() if r["status"] == "scored" and r["force_closure"] is True]
+        for r in pool:
+            r.setdefault("stage", "screened")
+            r["plan_score"], r["plan_score_source"] = _objective(r)
+        pool.sort(key=_sort_key)
+        final = _diverse(pool, opts.n, opts.diversity)
+        final, cut5 = _final_proofs(final, opts, runner, base, deadline, progress)
+        cut = cut or cut5
     finally:
         runner.close()
-    by_id = {r["grasp"]: r for r in fc}
-    for r in rho_rows + refined:
-        by_id[r["grasp"]] = r
-    pool = [r for r in by_id.values() if r["status"] == "scored" and r["force_closure"] is True]
-    for r in pool:
-        r.setdefault("stage", "screened")
-        r["plan_score"], r["plan_score_source"] = _objective(r)
-    pool.sort(key=_sort_key)
-    final = _diverse(pool, opts.n, opts.diversity)
     for k, r in enumerate(final):
         r["rank"] = k + 1
         r["hand"] = opts.hand
@@ -645,6 +660,30 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         res.out = write_plan(res.rows, out, {"object": obj.spec, "units": obj.units,
                                              "options": _options_meta(opts)})
     return res
+
+
+def _final_proofs(final: list, opts, runner, base: dict, deadline: float, progress) -> tuple:
+    """Prove again, with :data:`FINAL_PROOF_FACTOR` × the proof budget, the returned grasps
+    whose proof stopped at its time limit; keep a new row when it proves more. Re-sorted."""
+    redo = [r for r in final if "time limit" in str(r.get("rho_s_certificate") or "")]
+    if not redo or opts.certify_time <= 0 or time.perf_counter() >= deadline:
+        return final, False
+    tasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min", "rho_s"],
+              "certify_time": FINAL_PROOF_FACTOR * opts.certify_time} for r in redo]
+    bar = _Progress("final proofs", len(tasks), progress)
+    rows, cut = runner.map(tasks, deadline, bar)
+    bar.update(0, force=True)
+    new = {r["grasp"]: r for r in rows if r["status"] == "scored" and r["force_closure"] is True}
+    out = []
+    for r in final:
+        n = new.get(r["grasp"])
+        if n is not None and (_objective(n)[0] or 0.0) > (_objective(r)[0] or 0.0):
+            n["stage"] = r["stage"]
+            n["plan_score"], n["plan_score_source"] = _objective(n)
+            r = n
+        out.append(r)
+    out.sort(key=_sort_key)
+    return out, cut
 
 
 def _tried_text(opts, tried) -> str:
@@ -709,7 +748,7 @@ def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id)
         if time.perf_counter() >= deadline:
             cut = True
             break
-        tasks, owner = [], []
+        tasks, owner = [], {}
         for k, r in best.items():
             for _ in range(per_round):
                 cand = _perturb(obj, opts, r["candidate"], rng, tried)
@@ -720,11 +759,12 @@ def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id)
                 next_id += 1
                 tasks.append({**base, "cands": [cand], "scores": ["zeta0", "mu_min", "rho_s"],
                               "certify_time": opts.certify_time})
-                owner.append(k)
+                owner[cand["id"]] = k
         rows, c = runner.map(tasks, deadline, bar)
         cut = cut or c
         steps += len(rows)
-        for k, row in zip(owner, rows):
+        for row in rows:
+            k = owner[row["grasp"]]
             if row["status"] != "scored" or row["force_closure"] is not True:
                 continue
             if (_objective(row)[0] or 0.0) > (_objective(best[k])[0] or 0.0):

@@ -15,6 +15,7 @@ the refinement) against the same scorer on unselected samples; it is not the Dex
 robust-Ferrari–Canny baseline of issue 27 (not built yet).
 
     python experiments/plan_vs_sampling.py [--time 30] [--out experiments/out/plan_vs_sampling.json]
+    python experiments/plan_vs_sampling.py --correlation 20   # does the screening predict rho^S?
 """
 
 from __future__ import annotations
@@ -81,12 +82,50 @@ def random_antipodal(path: Path, T: float, seed: int) -> dict:
             "time": time.perf_counter() - t0}
 
 
+def screening_correlation(path: Path, k: int, seed: int) -> dict:
+    """Spearman correlation of ``screen_score`` with the proven ρ^S over k random force-closure
+    candidates (how well the screening predicts what the proof then finds)."""
+    from scipy.stats import spearmanr
+
+    grip = get_gripper("franka-mm")
+    obj = load_plan_object(path, units="mm")
+    mu = 0.5
+    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", mu, torsional_friction(mu, grip.pad_radius),
+                       1, 4 * k, 1e9, seed, 0, 0.02 * obj.diag, 0.0, CERTIFY_TIME, 0)
+    rng = np.random.default_rng(seed + 1)
+    cands = antipodal_candidates(obj, opts, rng, time.perf_counter() + 60, {})
+    base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
+            "mu_s": opts.mu_s, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+            "rho_start": 0.01 * obj.diag, "certify_time": CERTIFY_TIME}
+    xs, ys = [], []
+    for j in rng.permutation(len(cands)):
+        if len(xs) >= k:
+            break
+        cands[j]["id"] = int(j)
+        row, = score_candidates({**base, "cands": [cands[j]], "scores": ["zeta0", "rho_s"]})
+        if row["status"] == "scored" and row["force_closure"] and row["rho_s_certified"] is not None:
+            xs.append(row["screen_score"])
+            ys.append(row["rho_s_certified"])
+    rho = spearmanr(xs, ys).statistic if len(xs) > 2 else float("nan")
+    return {"n": len(xs), "spearman": float(rho)}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time", type=float, default=30.0, help="seconds per object and method")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="experiments/out/plan_vs_sampling.json")
+    ap.add_argument("--correlation", type=int, default=0, metavar="K",
+                    help="instead: the Spearman correlation of screen_score with the proven rho^S "
+                         "over K random force-closure candidates per object")
     args = ap.parse_args(argv)
+    if args.correlation:
+        with tempfile.TemporaryDirectory() as d:
+            print("| object | candidates | Spearman(screen_score, proven rho^S) |\n|---|---|---|")
+            for name, path in objects(Path(d)).items():
+                c = screening_correlation(path, args.correlation, args.seed)
+                print(f"| {name} | {c['n']} | {c['spearman']:.2f} |", flush=True)
+        return
     results = []
     with tempfile.TemporaryDirectory() as d:
         for name, path in objects(Path(d)).items():
