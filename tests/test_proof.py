@@ -77,8 +77,13 @@ def test_wedge_region_proof_and_tampered_evidence():
     assert not bad.verify()
     bad2 = copy.deepcopy(pr)
     leaf = next(l for l in bad2.leaves if l[0] == "affine")
-    leaf[1].contacts[0].radius *= 50.0     # a piece larger than the proof covered
+    pc = leaf[2][0]                        # a piece larger than the proof covered: its polygon
+    pc.poly = pc.poly * 50.0               # grown (the radius is recomputed from it)
     assert not bad2.verify()
+    bad3 = copy.deepcopy(pr)
+    leaf = next(l for l in bad3.leaves if l[0] == "affine")
+    leaf[1].contacts[0].radius *= 1e-3     # the certificate's own data is not trusted:
+    assert bad3.verify()                   # verify() re-derives it from the pieces
 
 
 def test_tampered_nguyen_leaf_fails():

@@ -50,7 +50,8 @@ from ..cones.models import ContactType
 from ..oracle import Oracle
 from ..quality import normalization
 from . import affine, nguyen
-from .pieces import FaceGroup, PatchPiece, Piece, UnsupportedRegion, region_pieces, split
+from .pieces import (FaceGroup, PatchPiece, Piece, UnsupportedRegion, rebuild, region_pieces,
+                     split)
 
 log = logging.getLogger(__name__)
 
@@ -92,7 +93,9 @@ class RegionProof:
     reason : str
         Why, in words.
     leaves : list
-        The proven products: ``("nguyen", pieces, margin)`` or ``("affine", certificate)``.
+        The proven products: ``("nguyen", pieces, friction)`` or ``("affine", certificate,
+        pieces, turn_model)``; :meth:`verify` rebuilds each affine leaf's program data from its
+        pieces' geometry (:func:`.pieces.rebuild`) before re-checking the forces.
     witness : Witness or None
     products, solves : int
         Products examined and SOCPs solved.
@@ -111,6 +114,7 @@ class RegionProof:
     time_limit_hit: bool = False
     shift: np.ndarray | None = field(default=None, repr=False)
     scale: float = 1.0
+    problem: object = field(default=None, repr=False)
 
     @property
     def proven(self) -> bool:
@@ -128,11 +132,21 @@ class RegionProof:
                 if not nguyen.margin(pcs[0], pcs[1], mus[0], mus[1]) > nguyen.STRICT:
                     return False
             else:
-                cert = leaf[1]
-                lays = affine.layout_all(cert.contacts)
+                cert, prod, model = leaf[1], leaf[2], leaf[3]
+                # the program's data re-derived from the pieces' geometry (not taken from the
+                # certificate): each piece rebuilt from what defines it, its bounds recomputed
+                try:
+                    pieces = tuple(rebuild(p) for p in prod)
+                except (ValueError, UnsupportedRegion):
+                    return False
+                if any(q is None for q in pieces):
+                    return False
+                contacts = _contact_data(self.problem, pieces, self.kappa, self.shift,
+                                         self.scale, turn_model=model)
+                lays = affine.layout_all(contacts)
                 if len(cert.solutions) != len(affine.TARGETS):
                     return False
-                errs = [affine.check_solution(cert.contacts, lays, sol.target, sol.x0, sol.K)[0]
+                errs = [affine.check_solution(contacts, lays, sol.target, sol.x0, sol.K)[0]
                         for sol in cert.solutions]
                 if not affine.target_budget([s.target for s in cert.solutions], errs) < \
                         affine.SAFETY:
@@ -237,7 +251,7 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     kappa = check_kappa(kappa)
     shift, L = normalization(problem.grasp)
     oracle = oracle or Oracle(value=False)
-    out = RegionProof(rho, kappa, "undecided", "", shift=shift, scale=L)
+    out = RegionProof(rho, kappa, "undecided", "", shift=shift, scale=L, problem=problem)
     try:
         regions = problem.regions(rho)
         cover = [region_pieces(i, reg) for i, reg in enumerate(regions)]
@@ -274,16 +288,17 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             out.leaves.append(("nguyen", prod, (float(mu[0]), float(mu[1]))))
             continue
         curved = any(isinstance(p, PatchPiece) for p in prod)
+        model = not curved
         cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L,
-                                                  turn_model=not curved))
+                                                  turn_model=model))
         out.solves += len(cert.solutions)
         if curved and not cert.proven:      # the other model of the normal's turn
             cert2 = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
             out.solves += len(cert2.solutions)
             if cert2.proven or cert2.error < cert.error:
-                cert = cert2
+                cert, model = cert2, True
         if cert.proven:
-            out.leaves.append(("affine", cert))
+            out.leaves.append(("affine", cert, prod, model))
             continue
         # the centre placement: a witness, a plateau, or a reason to split
         inside = all(p.inside for p in prod)

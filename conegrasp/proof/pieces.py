@@ -545,3 +545,19 @@ def split(piece) -> list:
             if q is not None:
                 out.append(q)
     return out
+
+
+def rebuild(piece):
+    """The piece recomputed from what defines it (its polygon and disc, its parameter cell, its
+    faces): the centre, the radius and the normal's spread come out of the geometry again, so
+    a certificate re-checked against the rebuilt piece cannot rest on altered bounds."""
+    if isinstance(piece, PatchPiece):
+        return patch_piece(piece.contact, piece.region, np.asarray(piece.lo, float),
+                           np.asarray(piece.hi, float), piece.depth)
+    if isinstance(piece, FaceGroup):
+        return face_group(piece.contact, piece.region, piece.faces, piece.depth)
+    if piece.radius == 0.0 and piece.disc_radius == 0.0:
+        return fixed_piece(piece.contact, piece.origin, piece.normal)
+    return _finish(piece.contact, piece.origin, piece.E, piece.poly, piece.disc_center,
+                   piece.disc_radius, piece.normal_fn, piece.face, piece.depth,
+                   piece.normal if piece.normal_fn is None else None)
