@@ -435,13 +435,14 @@ def crossing_segments(T: np.ndarray, pairs: np.ndarray) -> np.ndarray:
             ok.append(hit)
     P = np.stack(pts, axis=1)                                     # (k, 6, 3)
     H = np.stack(ok, axis=1)                                      # (k, 6)
-    for j in range(len(pairs)):
-        Q = P[j, H[j]]
-        if len(Q) == 0:                       # tolerances: the face's centroid stands in
-            Q = T[pairs[j, 0]].mean(axis=0)[None]
-        D = np.linalg.norm(Q[:, None] - Q[None], axis=2)
-        a, b = np.unravel_index(int(np.argmax(D)), D.shape)
-        out[j, 0], out[j, 1] = Q[a], Q[b]
+    none = ~H.any(axis=1)                     # tolerances: the face's centroid stands in
+    P[none, 0] = T[pairs[none, 0]].mean(axis=1)
+    H[none, 0] = True
+    D = np.linalg.norm(P[:, :, None] - P[:, None], axis=3)        # (k, 6, 6)
+    D[~(H[:, :, None] & H[:, None, :])] = -1.0
+    best = np.argmax(D.reshape(len(pairs), -1), axis=1)
+    rows = np.arange(len(pairs))
+    out[:, 0], out[:, 1] = P[rows, best // 6], P[rows, best % 6]
     return out
 
 
