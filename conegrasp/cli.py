@@ -586,7 +586,7 @@ def cmd_plan(args) -> int:
     print(f"{d['out']}: {d['returned']} grasps from {d['candidates']} candidates "
           f"({d['force_closure']} force-closure, {d['rho_scored']} with rho^S, "
           f"{d['refined_steps']} refinement steps) in {d['time']:.1f} s"
-          + (" (time limit hit)" if d["time_limit_hit"] else ""))
+          + (" (a phase ran out of its share of --time-limit)" if d["time_limit_hit"] else ""))
     for g in d["grasps"]:
         print(f"  {g['rank']:>2}  plan_score {_plan_num(g['plan_score'])} "
               f"({g['plan_score_source'] or 'screened only'})  rho_s {_plan_num(g['rho_s'])}  "
