@@ -34,14 +34,17 @@ _EXPORTS = {
     "UncertainGrasp": "uncertain",
     "Problem1Result": "problem1", "solve_problem1": "problem1",
     "CurveResult": "problem2", "Problem2Result": "problem2", "critical_kappa": "problem2",
-    "solve_problem2": "problem2", "solve_problem3": "problem2",
+    "solve_problem2": "problem2", "solve_problem3": "problem2", "certify_result": "problem2",
+    "certify_regions": "proof", "prove_radius": "proof", "RegionProof": "proof",
+    "RadiusProof": "proof",
 }
 
 __all__ = ["Contact", "ContactType", "Grasp", "UncertainGrasp", "Oracle", "OracleResult",
            "check_fixed", "solve_problem1", "solve_problem2", "solve_problem3", "critical_kappa",
            "Problem1Result", "Problem2Result", "CurveResult", "load_spec", "load_spec_text",
            "example", "wedge_problem", "ConegraspError", "InputError", "RegionError",
-           "SolverError", "batch", "read_results", "SearchOptions", "Tolerances"]
+           "SolverError", "batch", "read_results", "SearchOptions", "Tolerances",
+           "certify_regions", "prove_radius", "certify_result", "RegionProof", "RadiusProof"]
 
 
 def __getattr__(name: str):
