@@ -2,9 +2,10 @@
 
 import json
 
-import h5py
-import numpy as np
 import pytest
+
+h5py = pytest.importorskip("h5py")   # the [batch] extra
+import numpy as np
 from scipy.spatial.transform import Rotation
 
 from conegrasp.datasets import pose_problem, read_dataset, select

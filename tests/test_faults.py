@@ -12,9 +12,10 @@ import sys
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
+
+h5py = pytest.importorskip("h5py")   # the [batch] extra (the batch faults)
 
 import conegrasp as cg
 from conegrasp.batch import LOCK_FILE, read_part, read_results

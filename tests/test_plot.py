@@ -2,9 +2,10 @@
 
 import math
 
-import matplotlib.image as mpimg
-import numpy as np
 import pytest
+
+mpimg = pytest.importorskip("matplotlib.image")   # the [view] extra
+import numpy as np
 
 from conegrasp.report import plots as plot
 

@@ -6,8 +6,9 @@ The full run (paper settings) is marked slow.
 import csv
 import math
 
-import matplotlib.image as mpimg
 import pytest
+
+mpimg = pytest.importorskip("matplotlib.image")   # the [view] extra
 
 from conegrasp.data import paper
 from conegrasp.report.paper_report import write_report
