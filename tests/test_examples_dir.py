@@ -64,10 +64,10 @@ def test_example_commands_as_written(cmd, tmp_path):
 
 
 @pytest.mark.slow
-def test_readme_builds_a_grasp_in_code(tmp_path, monkeypatch, capsys):
-    """The README's "Building a grasp in code" block runs as printed."""
-    text = (ROOT / "README.md").read_text()
-    block = text.split("### Building a grasp in code", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+def test_docs_build_a_grasp_in_code(tmp_path, monkeypatch, capsys):
+    """docs/python.md's "Building a grasp in code" block runs as printed."""
+    text = (ROOT / "docs" / "python.md").read_text()
+    block = text.split("## Building a grasp in code", 1)[1].split("```python", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(tmp_path)
     exec(compile(block, "README.md", "exec"), {})
     out = capsys.readouterr().out
