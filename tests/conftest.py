@@ -37,3 +37,36 @@ def wedge_on_mesh():
 def wedge_planes_or_mesh(request):
     """Example 1 on planes, then on the wedge mesh (tests that must hold for both)."""
     return request.getfixturevalue("wedge" if request.param == "planes" else "wedge_on_mesh")
+
+
+# ---------------------------------------------------------------------------
+# tests that need an optional extra skip on an install without it (a core install runs the
+# rest): module or test-id prefix -> extra
+# ---------------------------------------------------------------------------
+
+NEEDS_EXTRA = {
+    "tests/test_batch.py": "batch",
+    "tests/test_quality_batch.py": "batch",
+    "tests/test_gravity.py::test_batch_gravity": "batch",
+    "tests/test_gravity.py::test_cli_gravity": "batch",
+    "tests/test_gripper.py::test_pad_that_grazes": "batch",
+    "tests/test_mesh_path.py::test_repairable_mesh_scores_in_batch": "batch",
+    "tests/test_mesh_path.py::test_batch_row": "batch",
+    "tests/test_mesh_path.py::test_check_far_from_the_crossing": "view",
+    "tests/test_proof.py::test_law_proven_radius_below_every_witness": "batch",   # ray casts
+    "tests/test_view.py": "view",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    from conegrasp.extras import EXTRAS, installed
+
+    missing = {name for name, mods in EXTRAS.items() if not all(installed(m) for m in mods)}
+    if not missing:
+        return
+    for item in items:
+        nodeid = item.nodeid.replace("\\", "/")
+        for prefix, extra in NEEDS_EXTRA.items():
+            if nodeid.startswith(prefix) and extra in missing:
+                item.add_marker(pytest.mark.skip(reason=f"needs the [{extra}] extra"))
+                break

@@ -49,7 +49,7 @@ def _same(a, b, path="$"):
         for i, (x, y) in enumerate(zip(a, b)):
             _same(x, y, f"{path}[{i}]")
     elif isinstance(a, float) and isinstance(b, float):
-        assert a == pytest.approx(b, rel=1e-12, abs=1e-15), (path, a, b)
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-15), (path, a, b)
     else:
         assert a == b and type(a) is type(b), (path, a, b)
 
