@@ -85,6 +85,7 @@ import numpy as np
 
 from .errors import ConegraspError, InputError
 from .numerics import blas_threads
+from .numerics import stdout_to_stderr as _stdout_to_stderr
 
 SCORES = ("zeta0", "mu_min", "rho_s")
 """Scores :func:`batch` computes by default."""
@@ -650,9 +651,6 @@ def score_chunk(task: dict) -> list[dict]:
             if task["widths"] is not None:
                 row["width"] = task["width_of"][row["grasp"]]
     return rows
-
-
-from .numerics import stdout_to_stderr as _stdout_to_stderr  # noqa: E402  (kept name)
 
 
 # ---------------------------------------------------------------------------

@@ -479,7 +479,7 @@ def antipodal_poses(mesh, n: int, gripper: Gripper, rng=0, max_angle_deg: float 
         m = 2 * need + 8
         pts, faces = _sample_surface(mesh, m, rng)
         inward = -np.asarray(mesh.face_normals, float)[faces]
-        axis = _cone_sample(inward, cos_max, rng)
+        axis = cone_sample(inward, cos_max, rng)
         # start a little inside so that the first hit is where the ray leaves the object
         start = pts + SAMPLER_OFFSET * diag * axis
         tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
@@ -516,7 +516,7 @@ def _sample_surface(mesh, m, rng):
     return pts, faces
 
 
-def _cone_sample(axes, cos_max, rng):
+def cone_sample(axes, cos_max, rng):
     """Unit vectors uniform in the cones of half-angle acos(cos_max) about each axis (k, 3)."""
     k = len(axes)
     c = 1 - rng.random(k) * (1 - cos_max)

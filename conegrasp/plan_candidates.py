@@ -141,20 +141,6 @@ def trimesh_sample(mesh, m: int, rng) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(pts, float), np.asarray(faces, int)
 
 
-def cone_directions(axes, cos_max: float, rng) -> np.ndarray:
-    """(k, 3) unit vectors uniform (in solid angle) in the cones of half-angle acos(cos_max)
-    about the (k, 3) unit ``axes``."""
-    k = len(axes)
-    c = 1 - rng.random(k) * (1 - cos_max)
-    phi = 2 * np.pi * rng.random(k)
-    s = np.sqrt(np.maximum(0.0, 1 - c * c))
-    helper = np.where(np.abs(axes[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    e1 = np.cross(axes, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(axes, e1)
-    return c[:, None] * axes + s[:, None] * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
-
-
 def _far_from_all(p, accepted, r: float) -> bool:
     return all(contact_distance(p, q) >= r for q in accepted)
 
@@ -204,6 +190,7 @@ def jaw_candidate(obj, gripper, body, T, tried) -> dict | None:
 
 def antipodal_candidates(obj, opts, rng, deadline: float, tried: dict) -> list[dict]:
     """Parallel-jaw candidates (module docstring, step 1), at most ``opts.n_candidates``."""
+    from .gripper import cone_sample
 
     mesh, grip = obj.mesh, opts.gripper
     body = hand_body(grip)
@@ -215,7 +202,7 @@ def antipodal_candidates(obj, opts, rng, deadline: float, tried: dict) -> list[d
         rounds += 1
         m = 4 * (opts.n_candidates - len(out)) + 16
         pts, faces = trimesh_sample(mesh, m, rng)
-        axis = cone_directions(-fn[faces], cos_max, rng)
+        axis = cone_sample(-fn[faces], cos_max, rng)
         start = pts + 1e-6 * obj.diag * axis
         tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
                                                return_locations=True)
@@ -282,3 +269,33 @@ def fingertip_candidates(obj, opts, rng, deadline: float, tried: dict) -> list[d
                         "torsion_scale": [1.0] * k, "fraction": None, "pose": None,
                         "width": None})
     return out
+
+
+def antipodal_pair(mesh, rng, mu: float = 0.5, tries: int = 400):
+    """Two surface points whose segment lies inside both friction cones (face normals), as
+    Dex-Net's antipodal sampler draws them: a point p, a direction inside its cone, and the
+    exit point q of that ray, kept when the reverse direction is inside q's cone. None if no
+    pair is found in ``tries`` draws."""
+    import trimesh
+
+    rng = np.random.default_rng(rng)
+    half = 0.5 * np.arctan(mu)
+    for _ in range(tries):
+        pts, faces = trimesh.sample.sample_surface(mesh, 1, seed=int(rng.integers(2 ** 31)))
+        p, n = pts[0], -mesh.face_normals[faces[0]]
+        t = rng.standard_normal(3)
+        t -= (t @ n) * n
+        t /= np.linalg.norm(t)
+        a = rng.uniform(0.0, half)
+        d = np.cos(a) * n + np.sin(a) * t
+        loc, _, tri = mesh.ray.intersects_location([p + 1e-6 * d], [d])
+        if len(loc) == 0:
+            continue
+        dist = np.linalg.norm(loc - p, axis=1)
+        ok = np.flatnonzero(dist > 1e-3)
+        if len(ok) == 0:
+            continue
+        k = ok[int(np.argmin(dist[ok]))]
+        if np.arccos(np.clip(-d @ -mesh.face_normals[tri[k]], -1, 1)) < np.arctan(mu):
+            return p, loc[k]
+    return None

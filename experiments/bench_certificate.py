@@ -22,6 +22,7 @@ import numpy as np
 import trimesh
 
 import conegrasp as cg
+from conegrasp.plan_candidates import antipodal_pair
 from conegrasp.problem2 import certify_result
 from conegrasp.surfaces import MeshSurface, Plane
 
@@ -46,31 +47,14 @@ def objects(rng):
 
 
 def chords(mesh, n, rng, mu=0.5):
-    """n antipodal pad pairs, as Dex-Net's antipodal sampler: a surface point p, a direction d
-    inside its friction cone (tilted at most half the friction angle from the inward normal),
-    and the point q where the ray along d leaves the object; kept when −d lies inside q's
-    friction cone too."""
+    """n antipodal pad pairs (:func:`conegrasp.plan_candidates.antipodal_pair`, Dex-Net's
+    antipodal sampler: a direction inside the first pad's cone, kept when inside the second's)."""
     out = []
-    tries = 0
-    half = 0.5 * np.arctan(mu)
-    while len(out) < n and tries < 200 * n:
-        tries += 1
-        pts, faces = trimesh.sample.sample_surface(mesh, 1, seed=int(rng.integers(2 ** 31)))
-        p, nrm = pts[0], -mesh.face_normals[faces[0]]
-        t = rng.normal(size=3); t -= (t @ nrm) * nrm; t /= np.linalg.norm(t)
-        a = rng.uniform(0, half)
-        d = np.cos(a) * nrm + np.sin(a) * t
-        loc, _, tri = mesh.ray.intersects_location([p + 1e-6 * d], [d])
-        if len(loc) == 0:
-            continue
-        dist = np.linalg.norm(loc - p, axis=1)
-        ok = dist > 1e-3
-        if not np.any(ok):
-            continue
-        k = np.flatnonzero(ok)[int(np.argmin(dist[ok]))]
-        nq = -mesh.face_normals[tri[k]]
-        if np.arccos(np.clip(-d @ nq, -1, 1)) < np.arctan(mu):
-            out.append([p, loc[k]])
+    for _ in range(n):
+        pair = antipodal_pair(mesh, rng, mu, tries=200)
+        if pair is None:
+            break
+        out.append([pair[0], pair[1]])
     return out
 
 

@@ -94,30 +94,7 @@ def merging_pairs_problem(gap_a=16.0, gap_b=12.0, width=40.0, mu=0.5, offset=3.0
 
 
 def antipodal_pads(mesh, rng, mu=0.5, tries=400):
-    """Two surface points whose segment lies inside both friction cones (face normals), as
-    Dex-Net's antipodal sampler draws them: a point p, a direction inside its cone, and the
-    exit point q of that ray, kept when the reverse direction is inside q's cone. None if no
-    pair is found in ``tries`` draws."""
-    import trimesh
+    """Two antipodal pad points on a mesh (:func:`conegrasp.plan_candidates.antipodal_pair`)."""
+    from conegrasp.plan_candidates import antipodal_pair
 
-    rng = np.random.default_rng(rng)
-    half = 0.5 * np.arctan(mu)
-    for _ in range(tries):
-        pts, faces = trimesh.sample.sample_surface(mesh, 1, seed=int(rng.integers(2 ** 31)))
-        p, n = pts[0], -mesh.face_normals[faces[0]]
-        t = rng.standard_normal(3)
-        t -= (t @ n) * n
-        t /= np.linalg.norm(t)
-        a = rng.uniform(0.0, half)
-        d = np.cos(a) * n + np.sin(a) * t
-        loc, _, tri = mesh.ray.intersects_location([p + 1e-6 * d], [d])
-        if len(loc) == 0:
-            continue
-        dist = np.linalg.norm(loc - p, axis=1)
-        ok = np.flatnonzero(dist > 1e-3)
-        if len(ok) == 0:
-            continue
-        k = ok[int(np.argmin(dist[ok]))]
-        if np.arccos(np.clip(-d @ -mesh.face_normals[tri[k]], -1, 1)) < np.arctan(mu):
-            return p, loc[k]
-    return None
+    return antipodal_pair(mesh, rng, mu, tries)

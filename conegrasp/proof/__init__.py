@@ -61,8 +61,6 @@ MIN_PIECE_REL = 1e-4
 MAX_PRODUCTS = 4000
 """Products examined by one :func:`certify_regions` call unless told otherwise."""
 
-STATUSES = ("proven", "not force-closure", "undecided", "unsupported")
-
 
 @dataclass
 class Witness:

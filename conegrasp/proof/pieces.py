@@ -39,7 +39,7 @@ for it, with the reason, and the proof reports it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -91,11 +91,6 @@ class Piece:
         """(k, 3) float: the outer polygon's vertices in space."""
         return self.origin[None, :] + self.poly @ self.E.T
 
-    def transformed(self, shift: np.ndarray, scale: float) -> "Piece":
-        """The piece in coordinates x → (x − shift) / scale (normals unchanged)."""
-        return replace(self, origin=(self.origin - shift) / scale, poly=self.poly / scale,
-                       disc_center=self.disc_center / scale, disc_radius=self.disc_radius / scale,
-                       center=(self.center - shift) / scale, radius=self.radius / scale)
 
 
 def fixed_piece(contact: int, point, normal) -> Piece:
@@ -462,10 +457,7 @@ def face_group(contact, region, faces, depth):
     # every point of a face in the ball lies in its triangle and within rho of the planned
     # point: the group's cover is the triangles (conservative)
     g = V.mean(axis=0)
-    c = g.copy()
-    for k in range(1, 60):                         # Bădoiu–Clarkson, as enclosing_center
-        far = V[int(np.argmax(np.linalg.norm(V - c, axis=1)))]
-        c = c + (far - c) / (k + 1)
+    c = enclosing_center(V, iters=59)
     radius = float(np.max(np.linalg.norm(V - c, axis=1)))
     if region.smooth:
         N = region.surface.corner_normals[region.faces[faces]].reshape(-1, 3)
