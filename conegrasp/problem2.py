@@ -51,7 +51,7 @@ from .problem1 import Problem1Result, Problem1Verification, Seed, nominal_oracle
 from .problem1.global_ import DECISIONS, decide_sign
 from .problem1.local import default_starts
 from .problem1.placement import cold_set, say
-from .solvers.scip_ import check_regions
+from .problem1.scip_model import check_regions
 from .validate import as_positive, as_scalar
 from .verdict import Verdict
 

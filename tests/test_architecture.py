@@ -60,13 +60,13 @@ LAYERS: dict[str, int] = {
     "conegrasp.grasp": 3,
     # 4 -- a grasp with its surfaces
     "conegrasp.uncertain": 4,
-    # 5 -- the certified fixed-contact oracle (and the quality built on it); the SCIP model
-    #      of (40), which is posed over the regions of an uncertain grasp
-    "conegrasp.oracle": 5, "conegrasp.quality": 5, "conegrasp.solvers.scip_": 5,
+    # 5 -- the certified fixed-contact oracle (and the quality built on it)
+    "conegrasp.oracle": 5, "conegrasp.quality": 5,
     # (the weight a grasp holds with a force limit: an SOCP on the same cones)
     "conegrasp.gravity": 5,
-    # 6 -- Algorithm 1; proofs of force-closure over whole regions (the fixed-contact oracle
-    #      at piece centres, the regions' pieces)
+    # 6 -- Algorithm 1 (with the SCIP model of (40) beside its global method: it is posed over
+    #      the regions of an uncertain grasp); proofs of force-closure over whole regions (the
+    #      fixed-contact oracle at piece centres, the regions' pieces)
     "conegrasp.problem1": 6, "conegrasp.proof": 6,
     # 7 -- Algorithms 2 and 3
     "conegrasp.problem2": 7,
@@ -87,6 +87,9 @@ MUST_NOT_REACH: dict[str, tuple[str, ...]] = {
     "conegrasp.oracle": ("conegrasp.surfaces", "conegrasp.uncertain"),
     "conegrasp.grasp": ("conegrasp.surfaces", "conegrasp.uncertain"),
     "conegrasp.cones": ("conegrasp.surfaces", "conegrasp.uncertain"),
+    # a solver backend knows nothing of grasps (the SCIP model of (40) is in problem1)
+    "conegrasp.solvers": ("conegrasp.cones", "conegrasp.grasp", "conegrasp.surfaces",
+                          "conegrasp.uncertain"),
 }
 
 

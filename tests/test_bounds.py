@@ -10,7 +10,7 @@ from scipy.spatial import ConvexHull
 
 from conegrasp.problem1.global_ import decide_sign, solve_problem1_global, verify_witness
 from conegrasp.problem2 import solve_problem2_global
-from conegrasp.solvers.scip_ import build_global_model
+from conegrasp.problem1.scip_model import build_global_model
 from conegrasp.cones.margin import contact_margins
 from conegrasp.cones.models import Contact, tangent_frame
 from conegrasp.errors import InputError
@@ -262,7 +262,7 @@ def test_bad_eps_rho(wedge):
 
 @pytest.mark.slow
 def test_direct_rho_s_model_brackets_paper(wedge):
-    from conegrasp.solvers.scip_ import run_scip
+    from conegrasp.problem1.scip_run import run_scip
     gm = build_global_model(wedge, 1.0, 0.0, rho_variable=True, rho_max=4.0)
     out = run_scip(gm, time_limit=60, gap=0.0, abs_gap=1e-2)
     assert out.dual_bound <= WEDGE_RHO_S + 1e-6

@@ -1,6 +1,6 @@
 """The ``global`` method of Problem 1: certified bounds on ζ* over whole regions (SCIP).
 
-The model and the solver run are in :mod:`conegrasp.solvers.scip_` (see there for what
+The model and the solver run are in :mod:`.scip_model` and :mod:`.scip_run` (see there for what
 each bound rests on). This module turns SCIP's answer into evidence: witnesses are
 re-verified in numpy and by the fixed-contact oracle (:func:`verify_witness`), and
 :func:`decide_sign` proves ζ*(κ, ρ) < 0 or exhibits a verified placement with ζ ≥ 0.
@@ -29,8 +29,9 @@ from ..errors import SolverError
 from ..grasp import check_kappa, check_rho
 from ..numerics import DEFAULT, Tolerances
 from ..oracle import Oracle
-from ..solvers.scip_ import (DEFAULT_TIME_LIMIT, SCIP_FEASTOL, SCIP_FEASTOL_CURVED_SIGN,
-                             build_global_model, curved_kind, run_scip, safety_margin)
+from .scip_model import (DEFAULT_TIME_LIMIT, SCIP_FEASTOL, SCIP_FEASTOL_CURVED_SIGN,
+                         build_global_model, curved_kind, safety_margin)
+from .scip_run import run_scip
 from ..uncertain import UncertainGrasp
 from .local import decoupled_local
 from .placement import Evaluator, say

@@ -53,24 +53,21 @@ raise :class:`~conegrasp.errors.InputError` on the field ``method`` (a mesh
 region would need a disjunction over triangles, one binary per triangle); so
 does the direct ρ^S model (``rho_variable``) for curved regions.
 
-The Problem-1 method that uses this model is :mod:`conegrasp.problem1.global_`;
+The model is solved by :func:`conegrasp.problem1.scip_run.run_scip`; the Problem-1 method
+that uses both is :mod:`conegrasp.problem1.global_`;
 the certified ρ^S bracket (sign decisions) is ``root="certified"`` of
 :func:`conegrasp.problem2.solve_problem2`. Measured times: ``experiments/bench_global.py``.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import sys
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..cones.models import ContactType, tangent_frame
-from ..errors import InputError, SolverError
+from ..errors import InputError
 from ..grasp import check_kappa, check_rho
 from ..surfaces import Cylinder, DiscRegion, FixedRegion, PatchRegion, Torus
 from ..uncertain import UncertainGrasp
@@ -302,11 +299,29 @@ def _t_bound(centers, mu, mu_s, rho_max: float) -> float:
     return B
 
 
+@dataclass
+class _Context:
+    """What every contact's constraints are written with: the model, the twist variables
+    (ε, φ), the epigraph variable t (None in the direct ρ^S model, whose radius variable is
+    ``rho_var``), the frame (origin, length L), the bound ``umax`` on ‖ũ‖ and B on |t|."""
+
+    m: object
+    pyscipopt: object
+    eps: list
+    phi: list
+    t: object
+    rho_var: object
+    origin: np.ndarray
+    L: float
+    umax: float
+    B: float
+    rmax: float
+
+
 def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
                        rho_variable: bool = False, rho_max: float | None = None,
-                       zeta_floor: float = 0.0, balanced: bool = False,
-                       world_norm: bool = False, feastol: float | None = None,
-                       verbose: bool = False) -> GlobalModel:
+                       balanced: bool = False, world_norm: bool = False,
+                       feastol: float | None = None) -> GlobalModel:
     """Build the SCIP model of Problem 1 (epigraph form of (40)) without solving it.
 
     Parameters
@@ -319,11 +334,9 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         used to build the regions' geometry (any radius > 0 will do).
     rho_variable : bool
         Build the direct ρ^S model instead: minimise ρ subject to
-        ζ_i(u, r_i) ≥ ``zeta_floor`` for all i, ‖u‖² = 1, ‖p_i‖ ≤ ρ ≤ ``rho_max``.
+        ζ_i(u, r_i) ≥ 0 for all i, ‖u‖² = 1, ‖p_i‖ ≤ ρ ≤ ``rho_max``.
     rho_max : float, optional
         Upper bound on the radius variable (default: ``rho``).
-    zeta_floor : float
-        Right-hand side of ζ_i ≥ zeta_floor in the direct model.
     balanced : bool
         Pose the model in the *balanced frame*: origin at the contacts'
         centroid c, lengths divided by L = :meth:`Grasp.scale`, twist
@@ -339,12 +352,11 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     feastol : float, optional
         SCIP ``numerics/feastol`` (default :data:`SCIP_FEASTOL`, or
         :data:`SCIP_FEASTOL_CURVED` with cylinder/torus regions).
-    verbose : bool
-        Let SCIP print its log.
 
     Returns
     -------
     GlobalModel
+        Its SCIP model is built quiet; ``gm.model.hideOutput(False)`` lets SCIP print its log.
 
     Raises
     ------
@@ -369,8 +381,7 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
         B = _t_bound([rg.center for rg in regions], mu, mu_s * L, rmax)
 
     m = pyscipopt.Model("conegrasp-global")
-    if not verbose:
-        m.hideOutput()
+    m.hideOutput()
     curved = any(curved_kind(rg) is not None and rg.rho > 0 for rg in regions)
     if feastol is None:
         feastol = SCIP_FEASTOL_CURVED if curved else SCIP_FEASTOL
@@ -379,10 +390,37 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     m.setParam("limits/absgap", SCIP_GAP)
 
     tmp = GlobalModel(None, [], None, [], None, regions, 0.0, kappa, rho, problem, origin, L)
-    M = tmp.twist_map()
-    umax = float(np.linalg.norm(M, 2)) if (world_norm and balanced) else 1.0  # bound on ‖ũ‖
-    if world_norm and balanced:
-        # ‖M⁻¹ũ‖² = 1: the world normalisation of (40) written in the balanced variables
+    u, umax = _twist_variables(m, pyscipopt, tmp.twist_map(), world_norm and balanced)
+    if rho_variable:
+        t = None
+        rho_var = m.addVar("rho", lb=0.0, ub=rmax / L)
+        m.setObjective(rho_var, sense="minimize")
+    else:
+        rho_var = None
+        t = m.addVar("t", lb=-B, ub=B)
+        m.setObjective(t, sense="maximize")
+    ctx = _Context(m, pyscipopt, u[:3], u[3:], t, rho_var, origin, L, umax, B, rmax)
+
+    ps, maps = [], []
+    for i, (c, rg) in enumerate(zip(grasp.contacts, regions)):
+        if curved_kind(rg) is not None and rg.rho > 0:
+            add = _add_curved_contact
+        else:
+            add = _add_flat_contact
+        z, to_params = add(ctx, i, c, rg, mu[i], mu_s[i])
+        ps.append(z)
+        maps.append(to_params)
+    for i, rg in enumerate(regions):  # a curved region at rho = 0 has parameters too
+        if not ps[i] and rg.dim:
+            maps[i] = (lambda p0: (lambda v: p0.copy()))(np.asarray(rg.initial(), float))
+    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem, origin, L, maps)
+
+
+def _twist_variables(m, pyscipopt, M: np.ndarray, world: bool):
+    """The twist variables ũ with ‖ũ‖² = 1, or, ``world``, ‖M⁻¹ũ‖² = 1 (the world
+    normalisation of (40) written in the balanced variables); and the bound on ‖ũ‖."""
+    umax = float(np.linalg.norm(M, 2)) if world else 1.0  # bound on ‖ũ‖
+    if world:
         Minv = np.linalg.inv(M)
         Q = Minv.T @ Minv
         box = np.linalg.norm(M, axis=1)
@@ -392,84 +430,73 @@ def build_global_model(problem: UncertainGrasp, kappa: float = 1.0, rho: float =
     else:
         u = [m.addVar(f"u{j}", lb=-1.0, ub=1.0) for j in range(6)]
         norm2 = pyscipopt.quicksum(x * x for x in u)
-    eps, phi = u[:3], u[3:]
     m.addCons(norm2 <= 1.0, name="unit_le")
     m.addCons(norm2 >= 1.0, name="unit_ge")
-    if rho_variable:
-        t = None
-        rho_var = m.addVar("rho", lb=0.0, ub=rmax / L)
-        m.setObjective(rho_var, sense="minimize")
-    else:
-        rho_var = None
-        t = m.addVar("t", lb=-B, ub=B)
-        m.setObjective(t, sense="maximize")
+    return u, umax
 
-    ps, maps = [], []
-    for i, (c, rg) in enumerate(zip(grasp.contacts, regions)):
-        if curved_kind(rg) is not None and rg.rho > 0:
-            z, to_params = _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L,
-                                               umax, B, mu[i], mu_s[i])
-            ps.append(z)
-            maps.append(to_params)
-            continue
-        maps.append(None if isinstance(rg, DiscRegion) else (lambda v: np.asarray(v, float)))
-        n = np.asarray(rg.center_normal, float)
-        r0 = (np.asarray(rg.center, float) - origin) / L
-        movable = isinstance(rg, DiscRegion) and (rho_variable or rg.rho > 0)
-        if movable:
-            lim = (rmax if rho_variable else rg.rho) / L
-            p = [m.addVar(f"p{i}_{j}", lb=-lim, ub=lim) for j in range(2)]
-            if rho_variable:
-                m.addCons(p[0] * p[0] + p[1] * p[1] <= rho_var * rho_var, name=f"ball{i}")
-            else:
-                m.addCons(p[0] * p[0] + p[1] * p[1] <= lim ** 2, name=f"ball{i}")
-            E = rg.E
+
+def _add_flat_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
+    """Constraints ζ_i(u, r_i) ≥ t (the direct model: ≥ 0) for a fixed contact or a planar
+    disc, with the movement (12) written through the disc's parameters p (‖p‖ ≤ ρ).
+
+    Returns the parameter variables and the map from their values to the region's
+    parameters (None: the values are the parameters)."""
+    m, pyscipopt, eps, phi, L = ctx.m, ctx.pyscipopt, ctx.eps, ctx.phi, ctx.L
+    rho_variable = ctx.t is None
+    to_params = None if isinstance(rg, DiscRegion) else (lambda v: np.asarray(v, float))
+    n = np.asarray(rg.center_normal, float)
+    r0 = (np.asarray(rg.center, float) - ctx.origin) / L
+    movable = isinstance(rg, DiscRegion) and (rho_variable or rg.rho > 0)
+    if movable:
+        lim = (ctx.rmax if rho_variable else rg.rho) / L
+        p = [m.addVar(f"p{i}_{j}", lb=-lim, ub=lim) for j in range(2)]
+        if rho_variable:
+            m.addCons(p[0] * p[0] + p[1] * p[1] <= ctx.rho_var * ctx.rho_var, name=f"ball{i}")
         else:
-            p, E = [], np.zeros((3, 0))
-        ps.append(p)
-        R = float(np.linalg.norm(r0)) + (rmax if movable else 0.0)
-        dbound = umax * math.sqrt(1.0 + R * R)
+            m.addCons(p[0] * p[0] + p[1] * p[1] <= lim ** 2, name=f"ball{i}")
+        E = rg.E
+    else:
+        p, E = [], np.zeros((3, 0))
+    R = float(np.linalg.norm(r0)) + (ctx.rmax if movable else 0.0)
+    dbound = ctx.umax * math.sqrt(1.0 + R * R)
 
-        def movement(v, name):
-            expr = pyscipopt.quicksum(float(v[a]) * eps[a] for a in range(3))
-            w = np.cross(r0, v)
-            expr += pyscipopt.quicksum(float(w[a]) * phi[a] for a in range(3))
-            for j, pj in enumerate(p):
-                cj = np.cross(E[:, j], v)
-                expr += pyscipopt.quicksum(float(cj[a]) * pj * phi[a] for a in range(3)
-                                           if cj[a] != 0.0)
-            d = m.addVar(name, lb=-dbound, ub=dbound)
-            m.addCons(d == expr, name=f"def_{name}")
-            return d
+    def movement(v, name):
+        expr = pyscipopt.quicksum(float(v[a]) * eps[a] for a in range(3))
+        w = np.cross(r0, v)
+        expr += pyscipopt.quicksum(float(w[a]) * phi[a] for a in range(3))
+        for j, pj in enumerate(p):
+            cj = np.cross(E[:, j], v)
+            expr += pyscipopt.quicksum(float(cj[a]) * pj * phi[a] for a in range(3)
+                                       if cj[a] != 0.0)
+        d = m.addVar(name, lb=-dbound, ub=dbound)
+        m.addCons(d == expr, name=f"def_{name}")
+        return d
 
-        dn = movement(n, f"dn{i}")
-        lhs = dn if t is None else dn - t
-        floor = zeta_floor if t is None else 0.0
-        if c.type is ContactType.FPC:
-            m.addCons(lhs >= floor, name=f"zeta{i}")
-            continue
-        o, tt = tangent_frame(n)
-        do = movement(o, f"do{i}")
-        dt = movement(tt, f"dt{i}")
-        s = m.addVar(f"s{i}", lb=0.0, ub=2 * B + dbound)
-        m.addCons(s == lhs - floor, name=f"slack{i}")
-        quad = mu[i] ** 2 * (do * do + dt * dt)
-        ds = pyscipopt.quicksum(float(n[a]) * phi[a] for a in range(3))
-        if c.type is ContactType.SFCE:
-            dsv = m.addVar(f"ds{i}", lb=-umax, ub=umax)
-            m.addCons(dsv == ds, name=f"def_ds{i}")
-            quad = quad + mu_s[i] ** 2 * dsv * dsv
-        m.addCons(pyscipopt.sqrt(quad) <= s, name=f"cone{i}")  # norm form, see module doc
-        if c.type is ContactType.SFCL:
-            m.addCons(mu_s[i] * ds <= s, name=f"tors{i}+")
-            m.addCons(-mu_s[i] * ds <= s, name=f"tors{i}-")
-    for i, rg in enumerate(regions):  # a curved region at rho = 0 has parameters too
-        if not ps[i] and rg.dim:
-            maps[i] = (lambda p0: (lambda v: p0.copy()))(np.asarray(rg.initial(), float))
-    return GlobalModel(m, u, t, ps, rho_var, regions, B, kappa, rho, problem, origin, L, maps)
+    dn = movement(n, f"dn{i}")
+    lhs = dn if rho_variable else dn - ctx.t
+    floor = 0.0
+    if c.type is ContactType.FPC:
+        m.addCons(lhs >= floor, name=f"zeta{i}")
+        return p, to_params
+    o, tt = tangent_frame(n)
+    do = movement(o, f"do{i}")
+    dt = movement(tt, f"dt{i}")
+    s = m.addVar(f"s{i}", lb=0.0, ub=2 * ctx.B + dbound)
+    m.addCons(s == lhs - floor, name=f"slack{i}")
+    quad = mu ** 2 * (do * do + dt * dt)
+    ds = pyscipopt.quicksum(float(n[a]) * phi[a] for a in range(3))
+    if c.type is ContactType.SFCE:
+        dsv = m.addVar(f"ds{i}", lb=-ctx.umax, ub=ctx.umax)
+        m.addCons(dsv == ds, name=f"def_ds{i}")
+        quad = quad + mu_s ** 2 * dsv * dsv
+    m.addCons(pyscipopt.sqrt(quad) <= s, name=f"cone{i}")  # norm form, see module doc
+    if c.type is ContactType.SFCL:
+        m.addCons(mu_s * ds <= s, name=f"tors{i}+")
+        m.addCons(-mu_s * ds <= s, name=f"tors{i}-")
+    return p, to_params
 
 
-def _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L, umax, B, mu, mu_s):
+def _add_curved_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
     """Constraints ζ_i(u, r(z)) ≥ t for a contact on a cylinder/torus patch.
 
     With r(z), n(z) from :func:`_curved_point` (world frame) and r̃ = (r − c)/L
@@ -478,6 +505,8 @@ def _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L, umax, B,
     the cones of :func:`build_global_model` on (d_n − t, δ_t, d_s); the region is
     ‖r(z) − r0‖² ≤ ρ².
     """
+    m, pyscipopt, eps, phi, t = ctx.m, ctx.pyscipopt, ctx.eps, ctx.phi, ctx.t
+    origin, L, umax, B = ctx.origin, ctx.L, ctx.umax, ctx.B
     z, r, n, to_params = _curved_point(m, pyscipopt, rg, i)
     r0 = rg.center
     m.addCons(pyscipopt.quicksum((r[k] - float(r0[k])) * (r[k] - float(r0[k])) for k in range(3))
@@ -522,114 +551,3 @@ def _add_curved_contact(m, pyscipopt, i, c, rg, eps, phi, t, origin, L, umax, B,
 def safety_margin(gm: GlobalModel) -> float:
     """Absolute padding added to SCIP's dual bound: :data:`SAFETY` × (1 + B)."""
     return SAFETY * (1.0 + gm.bound)
-
-
-# ---------------------------------------------------------------------------
-# solving and witnesses
-# ---------------------------------------------------------------------------
-
-@dataclass
-class ScipOutcome:
-    """What one SCIP run returned.
-
-    Attributes
-    ----------
-    status : str
-        SCIP status (``optimal``, ``gaplimit``, ``timelimit``, ``infeasible``, ``sollimit``...).
-    dual_bound : float
-        SCIP's dual bound (an upper bound on t, or a lower bound on ρ in the
-        direct model), not padded; ±inf when none.
-    primal : tuple (u, ps, value) or None
-        SCIP's best solution: twist (6,), region parameters, objective value.
-    nodes : int
-    time : float
-    gap : float
-    """
-
-    status: str
-    dual_bound: float
-    primal: tuple | None
-    nodes: int
-    time: float
-    gap: float
-
-
-@contextlib.contextmanager
-def _quiet_native_stderr():
-    """Silence what SCIP's LP solver writes straight to file descriptor 2.
-
-    SoPlex prints "Cannot set feasibility tolerance to small value ... without
-    GMP" when SCIP retries an LP with tightened tolerances; the message is
-    harmless (the tolerance used is reported in ``extra``) and would otherwise
-    break the command line's one-line-error promise on stderr.
-    """
-    try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stderr.flush()
-    saved = os.dup(fd)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, fd)
-        yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-        os.close(devnull)
-
-
-def run_scip(gm: GlobalModel, *, time_limit: float = DEFAULT_TIME_LIMIT, gap: float | None = None,
-             abs_gap: float | None = None, objlimit: float | None = None,
-             solution_limit: int | None = None) -> ScipOutcome:
-    """Solve (or continue solving) a :class:`GlobalModel` with SCIP.
-
-    Parameters
-    ----------
-    time_limit : float
-        Seconds.
-    gap, abs_gap : float, optional
-        Relative and absolute gap at which to stop (default :data:`SCIP_GAP`).
-    objlimit : float, optional
-        Only solutions better than this are of interest (a sign decision).
-    solution_limit : int, optional
-        Stop after this many improving solutions.
-    """
-    m = gm.model
-    m.setParam("limits/time", float(time_limit))
-    if gap is not None:
-        m.setParam("limits/gap", float(gap))
-    if abs_gap is not None:
-        m.setParam("limits/absgap", float(abs_gap))
-    if objlimit is not None:
-        m.setObjlimit(float(objlimit))
-    if solution_limit is not None:
-        m.setParam("limits/solutions", int(solution_limit))
-    t0 = time.perf_counter()
-    try:
-        with _quiet_native_stderr():
-            m.optimize()
-    except Exception as exc:  # SCIP raises plain Exceptions on internal errors
-        raise SolverError("scip", "error", str(exc)) from exc
-    elapsed = time.perf_counter() - t0
-    status = str(m.getStatus())
-    maximise = gm.t is not None
-    if status == "infeasible":
-        dual = -math.inf if maximise else math.inf
-    else:
-        dual = float(m.getDualbound())
-        if abs(dual) >= 1e19:
-            dual = math.inf if maximise else -math.inf
-    primal = None
-    if m.getNSols() > 0:
-        sol = m.getBestSol()
-        u = np.array([m.getSolVal(sol, x) for x in gm.u])
-        ps = [np.array([m.getSolVal(sol, x) for x in p]) for p in gm.p]
-        u, ps = gm.to_world(u, ps)
-        primal = (u, ps, float(m.getSolObjVal(sol)))
-    try:
-        g = float(m.getGap())
-    except Exception:
-        g = math.inf
-    return ScipOutcome(status, dual, primal, int(m.getNNodes()), elapsed, g)
