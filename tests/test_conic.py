@@ -175,3 +175,24 @@ def test_small_grasp_matrix_on_floats_matches_the_vectorised_one():
         mu, mu_s = rng.random(m), rng.random(m)
         np.testing.assert_allclose(scaled_small(lay, P, N, mu, mu_s),
                                    lay.matrices(P, N, mu, mu_s)[1], rtol=0, atol=1e-13)
+
+
+def test_tangent_frames_follow_the_paper_rule():
+    # the one frame rule (cones.models.frame), every form of it, against the rule written out
+    # in numpy: o = h × n / ‖h × n‖ (h = e_x, e_y where |n_x| ≥ 0.9), t = n × o
+    rng = np.random.default_rng(9)
+    N = rng.standard_normal((200, 3))
+    N[:20, 0] = 50.0 * np.sign(N[:20, 0])
+    N /= np.linalg.norm(N, axis=1)[:, None]
+    H = np.where((np.abs(N[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    O = np.cross(H, N)
+    O /= np.linalg.norm(O, axis=1)[:, None]
+    T = np.cross(N, O)
+    O2, T2 = tangent_frames(N)
+    np.testing.assert_allclose(O2, O, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(T2, T, rtol=0, atol=1e-15)
+    for n, o, t in zip(N[:30], O, T):
+        o1, t1 = tangent_frame(n)
+        np.testing.assert_allclose(o1, o, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(t1, t, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.cross(o1, t1), n, rtol=0, atol=1e-15)

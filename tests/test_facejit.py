@@ -1,5 +1,7 @@
-"""The compiled flat-face placement (conegrasp.surfaces.facejit) against the Python-float
-code it mirrors: the same answers, to round-off, face by face and region by region."""
+"""The flat-face placement kernels (conegrasp.surfaces.facemax.piece_max, conegrasp.surfaces.facejit):
+one source run compiled and on the interpreter gives the same answers, to round-off, face by
+face and region by region; and the face loop agrees with the region's numpy/SOCP reference
+(MeshRegion._best_by_bounds)."""
 
 import math
 
@@ -7,12 +9,14 @@ import numpy as np
 import pytest
 import trimesh
 
+from conegrasp.cones import kernels
 from conegrasp.cones.models import ContactType, TYPE_CODES
-from conegrasp.surfaces import facemax
+from conegrasp.surfaces import facejit, facemax
 from conegrasp.surfaces.mesh import MeshSurface
 
-# the compiled kernels: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
-facejit = pytest.importorskip("conegrasp.surfaces.facejit", exc_type=ImportError)
+# the compiled form: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
+needs_compiled = pytest.mark.skipif(not kernels.available(),
+                                    reason="the compiled kernels are off or numba is missing")
 
 
 def _random_piece(rng):
@@ -31,6 +35,7 @@ def _random_piece(rng):
     return a, float(g0), float(g1), lam, float(c0), float(c1), sig, rho, lin
 
 
+@needs_compiled
 @pytest.mark.parametrize("code", [0, 1, 2, 3])
 def test_face_max_compiled_equals_python(code):
     rng = np.random.default_rng(100 + code)
@@ -38,10 +43,10 @@ def test_face_max_compiled_equals_python(code):
     for _ in range(600):
         a, g0, g1, lam, c0, c1, sig, rho, lin = _random_piece(rng)
         W = (0.0, -lam, lam, 0.0)
-        ref = facemax.face_max(code, a, g0, g1, W, c0, c1, sig, rho, lin)
+        ok0, *ref = kernels.pure(facemax.piece_max)(code, a, g0, g1, *W, c0, c1, sig, rho, lin)
         arr = np.array(lin, float).reshape(-1, 3)
-        ok, x, y, v = facejit.face_max(code, a, g0, g1, *W, c0, c1, sig, rho, arr)
-        if ref is None:
+        ok, x, y, v = facemax.piece_max(code, a, g0, g1, *W, c0, c1, sig, rho, arr)
+        if not ok0:
             assert not ok
             continue
         answered += 1
@@ -75,6 +80,7 @@ def _regions():
     return out
 
 
+@needs_compiled
 @pytest.mark.parametrize("ctype", [ContactType.FPC, ContactType.PCWF, ContactType.SFCE])
 def test_best_flat_compiled_equals_python(ctype, monkeypatch):
     # the same region, twist and contact through both paths: the same face, point and value
@@ -103,11 +109,32 @@ def test_best_flat_compiled_equals_python(ctype, monkeypatch):
     assert n == 6 * len(regions)
 
 
+@pytest.mark.parametrize("ctype", [ContactType.FPC, ContactType.PCWF, ContactType.SFCE])
+def test_best_flat_equals_the_numpy_reference(ctype):
+    # the face loop (in the form that runs) against MeshRegion._best_by_bounds (numpy bounds,
+    # the per-face maximum by max_margin_affine): the same value, to the SOCP's accuracy
+    rng = np.random.default_rng(8)
+    n = 0
+    for rg in _regions():
+        for _ in range(4):
+            u = rng.standard_normal(6)
+            u[3:] *= rng.choice([1.0, 30.0])
+            u /= np.linalg.norm(u)
+            best0 = (np.zeros(3), rg.margin(u, ctype, 0.5, 0.004, np.zeros(3)))
+            nudge = 1e-9 * rg.rho
+            _, z1 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
+            _, z0 = rg._best_by_bounds(u, ctype, 0.5, 0.004, best0, nudge)
+            assert abs(z1 - z0) <= 1e-9 * 0.1
+            n += 1
+    assert n >= 80
+
+
 def test_compiled_path_can_be_switched_off(monkeypatch):
     monkeypatch.setenv("CONEGRASP_JIT", "0")
-    assert not facejit.enabled()
+    assert not kernels.compiled()
+    assert kernels.pick(facemax.piece_max) is kernels.pure(facemax.piece_max)
     monkeypatch.delenv("CONEGRASP_JIT")
-    assert facejit.enabled()
+    assert kernels.compiled() == kernels.available()
     assert TYPE_CODES[ContactType.SFCE] == 3
 
 

@@ -13,7 +13,8 @@ import pytest
 
 from conegrasp.cones.models import ContactType, tangent_frame
 from conegrasp.surfaces import facemax
-from conegrasp.surfaces.facemax import _kkt_ok, face_max
+from conegrasp.cones.kernels import pure
+from conegrasp.surfaces.facemax import face_max
 from conegrasp.surfaces.plane import max_margin_affine
 
 TYPES = [ContactType.FPC, ContactType.PCWF, ContactType.SFCE]
@@ -171,20 +172,19 @@ def test_declines_what_it_cannot_certify():
 def test_kkt_check_refuses_a_point_that_is_not_the_maximum():
     W, c0, c1, s = (0.0, -1.0, 1.0, 0.0), 0.1, 0.2, 0.3
     a, g = 0.0, (2.0, 0.5)
+    kkt = pure(facemax._kkt_ok)
 
     def value(x, y):
         w0, w1 = W[0] * x + W[1] * y + c0, W[2] * x + W[3] * y + c1
         return a + g[0] * x + g[1] * y - math.sqrt(w0 * w0 + w1 * w1 + s * s)
 
-    def grad(x, y):
-        w0, w1 = W[0] * x + W[1] * y + c0, W[2] * x + W[3] * y + c1
-        h = math.sqrt(w0 * w0 + w1 * w1 + s * s)
-        return g[0] - (W[0] * w0 + W[2] * w1) / h, g[1] - (W[1] * w0 + W[3] * w1) / h
+    def kkt_ok(x, y):
+        return kkt(x, y, 1.0, (), False, 1e-12, a, *g, *W, c0, c1, s)
 
     x, y, z = face_max(3, a, *g, W, c0, c1, s, 1.0)
-    assert _kkt_ok(value, grad, x, y, 1.0, (), 1e-12)
+    assert kkt_ok(x, y)
     # a point of the circle a little off the maximiser, and the centre, are refused
     t = math.atan2(y, x) + 1e-3
-    assert not _kkt_ok(value, grad, math.cos(t), math.sin(t), 1.0, (), 1e-12)
-    assert not _kkt_ok(value, grad, 0.0, 0.0, 1.0, (), 1e-12)
+    assert not kkt_ok(math.cos(t), math.sin(t))
+    assert not kkt_ok(0.0, 0.0)
     assert value(math.cos(t), math.sin(t)) < z

@@ -1,4 +1,6 @@
-"""The compiled twist step (conegrasp.oracle.twistjit) against Clarabel on the same SOCP."""
+"""The ζ* ascent's kernels (conegrasp.oracle.twistjit) against their reference: the twist
+step against Clarabel on the same SOCP, the compiled ascent against the same loop run with
+Clarabel's step and numpy's ζ; a failed compiled ascent is retried whole by the reference."""
 
 import math
 
@@ -9,11 +11,13 @@ from conegrasp.cones.conic import layout_of, scaled_matrix
 from conegrasp.cones.models import Contact
 from conegrasp.grasp import Grasp
 from conegrasp.numerics import DEFAULT
-from conegrasp.oracle import ascend_twist, zeta_scaled
+from conegrasp.cones import kernels
+from conegrasp.oracle import ascend_twist, twistjit, zeta_scaled
 from conegrasp.oracle.build import programs
 
-# the compiled kernels: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
-twistjit = pytest.importorskip("conegrasp.oracle.twistjit", exc_type=ImportError)
+# the compiled form: absent without the [jit] extra (numba) or with CONEGRASP_JIT=0
+needs_compiled = pytest.mark.skipif(not kernels.available(),
+                                    reason="the compiled kernels are off or numba is missing")
 
 
 def _grasp(rng, ctype, m):
@@ -25,8 +29,9 @@ def _grasp(rng, ctype, m):
     return Grasp(tuple(Contact(ctype, P[i], N[i], 0.5, mu_s) for i in range(m)))
 
 
+@needs_compiled
 @pytest.mark.parametrize("ctype", ["SFCe", "PCwF", "FPC"])
-def test_twist_step_matches_clarabel(ctype, monkeypatch):
+def test_twist_step_matches_clarabel(ctype):
     rng = np.random.default_rng({"SFCe": 1, "PCwF": 2, "FPC": 3}[ctype])
     solved = 0
     for trial in range(150):
@@ -37,9 +42,7 @@ def test_twist_step_matches_clarabel(ctype, monkeypatch):
         u = rng.standard_normal(6); u /= np.linalg.norm(u)
         start, size = prog.cone_blocks
         ok, v, t = twistjit.twist_step(Gh, start, size, u, 10.0)
-        monkeypatch.setenv("CONEGRASP_JIT", "0")
         vc, tc, status = prog.twist_step(Gh, u, DEFAULT)
-        monkeypatch.setenv("CONEGRASP_JIT", "1")
         if not ok:
             continue
         solved += 1
@@ -56,6 +59,7 @@ def test_twist_step_matches_clarabel(ctype, monkeypatch):
     assert solved >= 140
 
 
+@needs_compiled
 def test_ascent_with_compiled_step_reaches_the_same_zeta(monkeypatch):
     rng = np.random.default_rng(5)
     checked = 0
@@ -74,6 +78,7 @@ def test_ascent_with_compiled_step_reaches_the_same_zeta(monkeypatch):
     assert checked >= 25
 
 
+@needs_compiled
 def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
     rng = np.random.default_rng(9)
     g = _grasp(rng, "SFCe", 2)
@@ -92,6 +97,7 @@ def test_twist_step_declines_bad_input_and_sfcl_goes_to_clarabel():
     assert prog.twist_stats["clarabel"] == before + 1 and math.isfinite(t)
 
 
+@needs_compiled
 def test_ball_max_is_the_oracles_zeta_where_not_force_closure():
     # the not-force-closure twist of the searches' rounds: max ζ over the unit ball equals
     # the oracle's certified ζ* (the distance program), and is 0 on force-closure grasps
@@ -145,3 +151,57 @@ def test_rho_s_on_a_mesh_is_the_same_with_and_without_the_compiled_loops(monkeyp
         assert a.rho_s <= b.rho_s_upper_certified and b.rho_s <= a.rho_s_upper_certified
         checked += a.rho_s > 0
     assert checked >= 2
+
+
+@needs_compiled
+def test_a_failed_compiled_ascent_is_retried_whole_by_the_reference(monkeypatch):
+    # the compiled ascent reports a failed step: ascend_twist runs the whole ascent again by
+    # the reference (from u0, with the visited list as it was), not on from where it failed
+    rng = np.random.default_rng(21)
+    g = _grasp(rng, "SFCe", 3)
+    while ascend_twist(g, 1.0, np.eye(6)[0])[1] >= 0:
+        g = _grasp(rng, "SFCe", 3)
+    u0 = rng.standard_normal(6)
+    monkeypatch.setenv("CONEGRASP_JIT", "0")
+    ref_visited = [np.eye(6)[5]]
+    u_ref, z_ref, it_ref = ascend_twist(g, 1.0, u0, visited=ref_visited)
+    monkeypatch.setenv("CONEGRASP_JIT", "1")
+    calls = []
+
+    def failing(Gh, start, size, u, max_iter, step_tol, radius, V, nv, merge, use_visited):
+        calls.append(1)
+        V[nv] = np.eye(6)[1]         # an iterate the failed ascent wrote: discarded
+        return 1, u / np.linalg.norm(u), -1.0, 2, nv + 1
+
+    monkeypatch.setattr(twistjit, "ascend", failing)
+    visited = [np.eye(6)[5]]
+    u, z, it = ascend_twist(g, 1.0, u0, visited=visited)
+    assert calls == [1]
+    # (the same to the conic solver's round-off: its warm state differs between the runs)
+    assert z == pytest.approx(z_ref, rel=1e-10) and np.allclose(u, u_ref, rtol=0, atol=1e-8)
+    assert not any(np.array_equal(v, np.eye(6)[1]) for v in visited)
+    assert len(visited) == len(ref_visited) and np.array_equal(visited[0], np.eye(6)[5])
+
+
+def test_the_round_hands_failures_to_the_reference_whole(monkeypatch):
+    # the block-ascent round of Algorithm 1 answers (0, …) or (2, unit u0, …): the caller
+    # runs the reference round from u0 — never on from a step in the middle (status 1)
+    rng = np.random.default_rng(22)
+    for mode in ("1", "0"):
+        monkeypatch.setenv("CONEGRASP_JIT", mode)
+        for _ in range(30):
+            g = _grasp(rng, "SFCe", 2)
+            lay = layout_of(g)
+            start, size = programs(lay).cone_blocks
+            mu, mu_s = g.friction(1.0)
+            u0 = rng.standard_normal(6)
+            status, u, z, it, Gh, scale = twistjit.round_twist(
+                g.positions, g.normals, np.array([3, 3], np.int64), np.asarray(mu, float),
+                np.asarray(mu_s, float), start, size, u0, 3, 10.0)
+            assert status in (0, 2)
+            np.testing.assert_allclose(Gh, scaled_matrix(g, 1.0), rtol=0, atol=1e-15)
+            assert scale == pytest.approx(g.scale(), rel=1e-15)
+            if status == 2:
+                assert np.allclose(u, u0 / np.linalg.norm(u0), rtol=0, atol=1e-15)
+            if mode == "0":
+                assert status == 2

@@ -17,7 +17,6 @@ cones (36)-(39) are again standard cones. μ = 0 (the frictionless limit
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -25,7 +24,8 @@ import numpy as np
 
 from ..numerics import cross
 
-from .models import ContactType, grasp_block
+from .kernels import compiled, kernel, pure
+from .models import TYPE_CODES, ContactType, frame, grasp_block
 
 #: number of scaled variables per contact type
 NVARS = {ContactType.FPC: 1, ContactType.PCWF: 3, ContactType.SFCE: 4, ContactType.SFCL: 6}
@@ -231,15 +231,23 @@ cross_rows = cross
 
 
 def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised :func:`conegrasp.cones.models.tangent_frame`: (m, 3) normals → O, T (m, 3)."""
-    N = np.asarray(normals, dtype=float)
-    helper = np.zeros_like(N)
-    use_x = np.abs(N[:, 0]) < 0.9
-    helper[use_x, 0] = 1.0
-    helper[~use_x, 1] = 1.0
-    O = cross_rows(helper, N)
-    O /= np.sqrt(np.einsum("ij,ij->i", O, O))[:, None]
-    return O, cross_rows(N, O)
+    """:func:`conegrasp.cones.models.tangent_frame` row by row: (m, 3) normals → O, T (m, 3)."""
+    N = np.asarray(normals, dtype=float).reshape(-1, 3)
+    if compiled():
+        return frames_of(np.ascontiguousarray(N))
+    F = np.array([pure(frame)(nx, ny, nz) for nx, ny, nz in N.tolist()]).reshape(-1, 6)
+    return F[:, :3].copy(), F[:, 3:].copy()
+
+
+@kernel
+def frames_of(N):
+    """(O, T): :func:`~conegrasp.cones.models.frame` of each row of N (m, 3)."""
+    m = len(N)
+    O = np.empty((m, 3))
+    T = np.empty((m, 3))
+    for i in range(m):
+        O[i, 0], O[i, 1], O[i, 2], T[i, 0], T[i, 1], T[i, 2] = frame(N[i][0], N[i][1], N[i][2])
+    return O, T
 
 
 @dataclass(frozen=True)
@@ -336,31 +344,62 @@ def small_layout(layout: Layout) -> bool:
 
 
 def scaled_small(layout: Layout, P: np.ndarray, N: np.ndarray, mu, mu_s) -> np.ndarray:
-    """Ĝ of a few FPC/PCwF/SFCe contacts, column by column on Python floats: the same
-    columns as :meth:`Layout.matrices` (tangents by the formula of
-    :func:`conegrasp.cones.models.tangent_frame`), to round-off."""
-    cols = []
-    mu = np.broadcast_to(np.asarray(mu, float), (len(layout.types),)).tolist()
-    mu_s = np.broadcast_to(np.asarray(mu_s, float), (len(layout.types),)).tolist()
-    for t, (rx, ry, rz), (nx, ny, nz), m, ms in zip(layout.types, P.tolist(), N.tolist(), mu, mu_s):
-        cols.append((nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx))
-        if t is ContactType.FPC:
+    """Ĝ of a few FPC/PCwF/SFCe contacts (:func:`small_matrix`, compiled or on Python floats):
+    the same columns as :meth:`Layout.matrices`, to round-off."""
+    m = len(layout.types)
+    codes = _CODES.get(layout.types)
+    if codes is None:
+        codes = _CODES[layout.types] = np.array([TYPE_CODES[t] for t in layout.types], np.int64)
+    mu = np.broadcast_to(np.asarray(mu, float), (m,))
+    mu_s = np.broadcast_to(np.asarray(mu_s, float), (m,))
+    if compiled():
+        return small_matrix(np.ascontiguousarray(P, dtype=float),
+                            np.ascontiguousarray(N, dtype=float), codes,
+                            np.ascontiguousarray(mu), np.ascontiguousarray(mu_s))
+    return pure(small_matrix)(np.asarray(P, float).tolist(), np.asarray(N, float).tolist(),
+                              codes.tolist(), mu.tolist(), mu_s.tolist())
+
+
+_CODES: dict = {}
+
+
+@kernel
+def small_matrix(P, N, codes, mu, mu_s):
+    """Ĝ (6, n) of a few FPC/PCwF/SFCe contacts (type ``codes``: 0, 1, 3) at positions P and
+    unit normals N with friction mu, mu_s after κ, column by column: [n; r×n], μ[o; r×o],
+    μ[t; r×t] (tangents by :func:`~conegrasp.cones.models.frame`), μ_s[0; n]."""
+    m = len(P)
+    ncol = 0
+    for i in range(m):
+        ncol += 1 if codes[i] == 0 else (3 if codes[i] == 1 else 4)
+    G = np.empty((6, ncol))
+    c = 0
+    for i in range(m):
+        rx, ry, rz = P[i][0], P[i][1], P[i][2]
+        nx, ny, nz = N[i][0], N[i][1], N[i][2]
+        G[0, c], G[1, c], G[2, c] = nx, ny, nz
+        G[3, c], G[4, c], G[5, c] = ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx
+        c += 1
+        if codes[i] == 0:
             continue
-        # o = helper × n / ‖·‖, t = n × o (tangent_frame's helper rule)
-        if abs(nx) < 0.9:
-            ox, oy, oz = 0.0, -nz, ny
-        else:
-            ox, oy, oz = nz, 0.0, -nx
-        s = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
-        ox, oy, oz = ox * s, oy * s, oz * s
-        tx, ty, tz = ny * oz - nz * oy, nz * ox - nx * oz, nx * oy - ny * ox
-        cols.append((m * ox, m * oy, m * oz, m * (ry * oz - rz * oy), m * (rz * ox - rx * oz),
-                     m * (rx * oy - ry * ox)))
-        cols.append((m * tx, m * ty, m * tz, m * (ry * tz - rz * ty), m * (rz * tx - rx * tz),
-                     m * (rx * ty - ry * tx)))
-        if t is ContactType.SFCE:
-            cols.append((0.0, 0.0, 0.0, ms * nx, ms * ny, ms * nz))
-    return np.array(cols).T.copy()
+        ox, oy, oz, tx, ty, tz = frame(nx, ny, nz)
+        mm = mu[i]
+        G[0, c], G[1, c], G[2, c] = mm * ox, mm * oy, mm * oz
+        G[3, c] = mm * (ry * oz - rz * oy)
+        G[4, c] = mm * (rz * ox - rx * oz)
+        G[5, c] = mm * (rx * oy - ry * ox)
+        c += 1
+        G[0, c], G[1, c], G[2, c] = mm * tx, mm * ty, mm * tz
+        G[3, c] = mm * (ry * tz - rz * ty)
+        G[4, c] = mm * (rz * tx - rx * tz)
+        G[5, c] = mm * (rx * ty - ry * tx)
+        c += 1
+        if codes[i] == 3:
+            ms = mu_s[i]
+            G[0, c], G[1, c], G[2, c] = 0.0, 0.0, 0.0
+            G[3, c], G[4, c], G[5, c] = ms * nx, ms * ny, ms * nz
+            c += 1
+    return G
 
 
 def scaled_matrix(grasp, kappa: float, positions=None, normals=None) -> np.ndarray:

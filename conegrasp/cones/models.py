@@ -26,9 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numerics import cross as _cross
-
 from ..errors import InputError
+from .kernels import kernel, pure
 from ..validate import as_scalar, as_vector, unit_normal  # noqa: F401  (re-exported)
 
 
@@ -66,8 +65,23 @@ class ContactType(str, enum.Enum):
         raise InputError(field_name, f"unknown contact type {value!r} (expected FPC, PCwF, SFCl or SFCe)")
 
 
+@kernel
+def frame(nx, ny, nz):
+    """The tangent-frame rule, on floats: (o, t) as six numbers, o = h × n / ‖h × n‖ with
+    the helper h = e_x (e_y where |n_x| ≥ 0.9) and t = n × o, so that n = o × t (paper, after
+    eq. (5)). The one source of every frame in the package (:func:`tangent_frame`,
+    :func:`conegrasp.cones.conic.tangent_frames`, Ĝ of a few contacts)."""
+    if abs(nx) < 0.9:
+        ox, oy, oz = 0.0, -nz, ny
+    else:
+        ox, oy, oz = nz, 0.0, -nx
+    s = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+    ox, oy, oz = ox * s, oy * s, oz * s
+    return ox, oy, oz, ny * oz - nz * oy, nz * ox - nx * oz, nx * oy - ny * ox
+
+
 def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit tangents (o, t) with n = o × t (paper, after eq. (5)).
+    """Two unit tangents (o, t) with n = o × t (paper, after eq. (5)): :func:`frame`.
 
     Parameters
     ----------
@@ -78,12 +92,9 @@ def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     -------
     o, t : (3,) float
     """
-    n = np.asarray(n, dtype=float)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    o = _cross(helper, n)
-    o /= np.linalg.norm(o)
-    t = _cross(n, o)
-    return o, t
+    nx, ny, nz = np.asarray(n, dtype=float).tolist()
+    ox, oy, oz, tx, ty, tz = pure(frame)(nx, ny, nz)
+    return np.array([ox, oy, oz]), np.array([tx, ty, tz])
 
 
 @dataclass(frozen=True)

@@ -44,21 +44,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..cones.conic import SMALL_GRASP, Layout, layout_of
-from ..cones.models import ContactType
+from ..cones.conic import Layout, layout_of
+from ..cones.kernels import compiled
 from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
-from ..numerics import DEFAULT, Tolerances, jit_enabled
+from ..numerics import DEFAULT, Tolerances
 from ..solvers import clarabel_
 from ..verdict import Verdict
 from .build import SIMPLEX, SIMPLEX_INRADIUS, build_closure_problem, programs, regular_simplex
 from .certify import Verification, cone_violations, verify_certificate
+from . import twistjit
 from .inner import ZetaBracket, verify_inner, zeta_bracket
-
-try:  # the compiled ascent (numba); the loop of ascend_twist is its reference
-    from . import twistjit as _twjit
-except ImportError:  # pragma: no cover - numba is a dependency
-    _twjit = None
 
 __all__ = ["Oracle", "OracleResult", "Verification", "check_fixed", "ascend_twist",
            "verify_certificate", "cone_violations", "build_closure_problem", "regular_simplex",
@@ -197,17 +193,22 @@ def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
 # ---------------------------------------------------------------------------
 
 def zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
-    """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as :meth:`conegrasp.grasp.Grasp.margin` of the unit twist)."""
+    """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as
+    :meth:`conegrasp.grasp.Grasp.margin` of the unit twist): the compiled kernel
+    :func:`conegrasp.oracle.twistjit.zeta` where it runs, else numpy
+    (:meth:`~conegrasp.cones.conic.Layout.margins_scaled`)."""
+    if compiled():
+        blocks = programs(layout).cone_blocks
+        if blocks is not None:
+            return twistjit.zeta(np.ascontiguousarray(Gh, dtype=float), blocks[0], blocks[1],
+                                 np.ascontiguousarray(u, dtype=float))
+    return _zeta_numpy(layout, Gh, u)
+
+
+def _zeta_numpy(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     n = math.sqrt(float(u @ u))
     if not n > 0:
         return -math.inf
-    t = layout.uniform
-    if t is ContactType.SFCE and len(layout.types) <= SMALL_GRASP:
-        # a few elliptic soft contacts (the searches' two-finger grasps): the law on floats,
-        # d_n − ‖(μd_o, μd_t, μ_s d_s)‖ per block of four (as margins_scaled)
-        d = (u @ Gh).tolist()
-        return min(d[k] - math.sqrt(d[k + 1] * d[k + 1] + d[k + 2] * d[k + 2] + d[k + 3] * d[k + 3])
-                   for k in range(0, len(d), 4)) / n
     return float(np.min(layout.margins_scaled(Gh, u / n)))
 
 
@@ -246,50 +247,47 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     if Gh is None:
         from ..cones.conic import scaled_matrix
         Gh = scaled_matrix(grasp, kappa)
-    u = np.asarray(u0, dtype=float)
+    u0 = np.asarray(u0, dtype=float)
     step_tol = 1e-13 * (grasp.scale() if scale is None else scale)
-    first = 1
-    if prog.cone_blocks is not None and _twjit is not None and jit_enabled():
-        # the whole ascent compiled (the same steps and stopping rules); a failed step
-        # hands over to the loop below, which solves it with the conic solver
-        n0 = 0 if visited is None else len(visited)
-        V = np.empty((n0 + max_iter + 1, 6))
-        if n0:
-            V[:n0] = visited
-        status, u, z, it, nv = _twjit.ascend(np.ascontiguousarray(Gh, dtype=float),
-                                             prog.cone_blocks[0], prog.cone_blocks[1], u,
-                                             max_iter, step_tol, 10.0, V, n0, ASCENT_MERGE,
-                                             visited is not None)
-        if visited is not None:
-            visited.extend(V[n0:nv].copy())
+    n0 = 0 if visited is None else len(visited)
+    V = np.empty((n0 + max_iter + 1, 6))
+    if n0:
+        V[:n0] = visited
+    blocks = prog.cone_blocks
+    if blocks is not None and compiled():
+        # the whole ascent compiled; where a step fails, the whole ascent again by the
+        # reference below (from u0, with the visited list as it was)
+        status, u, z, it, nv = twistjit.ascend(np.ascontiguousarray(Gh, dtype=float),
+                                               blocks[0], blocks[1], u0, max_iter, step_tol,
+                                               10.0, V, n0, ASCENT_MERGE, visited is not None)
         if status == 0:
+            if visited is not None:
+                visited.extend(V[n0:nv].copy())
             return u, z, it
-        first = it
-    else:
-        u = u / np.linalg.norm(u)
-        z = zeta_scaled(layout, Gh, u)
-    for it in range(first, max_iter + 1):
-        if z >= 0:
-            return u, z, it - 1
+    _, u, z, it, nv = _reference_ascent(layout, prog, tol)(
+        Gh, None, None, u0, max_iter, step_tol, 10.0, V, n0, ASCENT_MERGE, visited is not None)
+    if visited is not None:
+        visited.extend(V[n0:nv].copy())
+    return u, z, it
+
+
+def _reference_ascent(layout: Layout, prog, tol: Tolerances):
+    """The ascent loop (:func:`conegrasp.oracle.twistjit.ascend`) with Clarabel's twist step
+    and numpy's ζ: the reference of the compiled ascent, and the ascent where the compiled
+    kernels are off or a contact is SFCl."""
+    def step(Gh, start, size, u, radius):
         try:
-            v, t, status = prog.twist_step(Gh, u, tol)
+            v, t, status = prog.twist_step(Gh, u, tol, radius)
         except SolverError:  # an ascent step that fails keeps the point reached
             prog.reset_twist_solver()
-            return u, z, it
-        if status not in clarabel_.SOLVED | clarabel_.ALMOST_SOLVED or not np.all(np.isfinite(v)):
-            return u, z, it
-        unew = v / np.linalg.norm(v)
-        znew = zeta_scaled(layout, Gh, unew)
-        if znew <= z + step_tol:
-            if znew > z:
-                u, z = unew, znew
-            return u, z, it
-        u, z = unew, znew
-        if visited is not None:
-            if visited and float(np.max(np.array(visited) @ u)) > 1.0 - ASCENT_MERGE:
-                return u, z, it
-            visited.append(u)
-    return u, z, max_iter
+            return False, u, 0.0
+        ok = status in clarabel_.SOLVED | clarabel_.ALMOST_SOLVED
+        return ok, v, t
+
+    def zeta_of(Gh, start, size, u):
+        return _zeta_numpy(layout, Gh, u)
+
+    return twistjit.reference_ascend(step, zeta_of)
 
 
 class Oracle:

@@ -19,15 +19,10 @@ import numpy as np
 from ..cones.conic import NVARS, Layout, layout_of
 from ..cones.models import ContactType
 from ..grasp import Grasp
-from ..numerics import Tolerances, jit_enabled
+from ..numerics import Tolerances
 from ..solvers import clarabel_
 from ..solvers.clarabel_ import CSC, zero_quadratic
 from ..solvers.clarabel_ import NonnegativeCone, SecondOrderCone, ZeroCone
-
-try:  # the compiled twist step (numba); Clarabel is its fallback
-    from . import twistjit as _twjit
-except ImportError:  # pragma: no cover - numba is a dependency
-    _twjit = None
 
 
 def regular_simplex(dim: int = 6) -> np.ndarray:
@@ -100,8 +95,8 @@ class Programs:
         else:
             self.cone_blocks = (np.array(layout.offsets, np.int64),
                                 np.array([NVARS[t] for t in layout.types], np.int64))
-        #: twist steps solved by the compiled barrier method and by Clarabel (plain counts)
-        self.twist_stats = {"compiled": 0, "clarabel": 0}
+        #: twist steps solved by Clarabel (a plain count)
+        self.twist_stats = {"clarabel": 0}
 
     def _closure_template(self):
         """CSC structure of the closure program's A, with slots for the Ĝ entries.
@@ -245,16 +240,9 @@ class Programs:
         Variables [v (6), t]; each cone row is (selection of Ĝᵀv) + coef·t, in
         Clarabel's s = b − A [v, t] form (A = −row).
 
-        Without SFCl contacts the step is first solved by the compiled barrier method
-        (:mod:`conegrasp.oracle.twistjit`), and by Clarabel only where that fails.
+        The reference of the compiled barrier method (:func:`conegrasp.oracle.twistjit.twist_step`),
+        which the compiled ascent uses instead.
         """
-        if self.cone_blocks is not None and _twjit is not None and jit_enabled():
-            ok, v, t = _twjit.twist_step(np.ascontiguousarray(Gh, dtype=float),
-                                         self.cone_blocks[0], self.cone_blocks[1],
-                                         np.ascontiguousarray(u0, dtype=float), float(radius))
-            if ok:
-                self.twist_stats["compiled"] += 1
-                return v, float(t), "Solved"
         self.twist_stats["clarabel"] += 1
         nv = 7
         memo = self._tw_memo

@@ -1,4 +1,13 @@
-"""The twist step of the ζ* ascent, compiled (numba): a barrier method for one small SOCP.
+"""The ζ* ascent's kernels: ζ of a twist, the twist step (a barrier method for one small
+SOCP) and the ascent loop, with the block-ascent round of Algorithm 1.
+
+These are kernels of :mod:`conegrasp.cones.kernels`: compiled by numba when it is installed
+and on. Their reference is the conic solver: :func:`ascend` is the one ascent loop, and the
+reference ascent (:func:`reference_ascend`) runs that same loop with Clarabel's step
+(:meth:`conegrasp.oracle.build.Programs.twist_step`) and numpy's ζ
+(:meth:`conegrasp.cones.conic.Layout.margins_scaled`) in place of the compiled ones. A
+compiled ascent whose step fails is retried whole by the reference, never handed over in
+the middle.
 
 The step (:meth:`conegrasp.oracle.build.Programs.twist_step`) is
 
@@ -22,10 +31,10 @@ Why not Clarabel here: the step runs a few times per round of every block ascent
 and on a 7-variable program the interior-point solver's fixed cost per call
 (~0.1–0.2 ms) was the largest single cost of the search. The answer is not
 trusted: the ascent evaluates ζ exactly at the normalised step and keeps it only
-if it gains (:func:`conegrasp.oracle.ascend_twist`). On any difficulty (a
-singular Newton system, no feasible start, the iteration limits) the kernel
-reports failure and the caller solves the step with Clarabel. SFCl contacts
-(a max law, not one cone) always go to Clarabel.
+if it gains (:func:`ascend`). On any difficulty (a singular Newton system, no
+feasible start, the iteration limits) the kernel reports failure, and the caller
+runs the whole ascent again by the reference. SFCl contacts (a max law, not one
+cone) always take the reference.
 """
 
 from __future__ import annotations
@@ -34,11 +43,8 @@ import math
 
 import numpy as np
 
-from ..numerics import kernel_compiler
-
-# numba's njit with the package's cache fallbacks; ImportError (the importer then runs
-# the Python reference) when CONEGRASP_JIT=0, without importing numba, or without numba
-njit = kernel_compiler()
+from ..cones.conic import small_matrix
+from ..cones.kernels import compiled, kernel, pure, with_globals
 
 #: τ is multiplied by this per centring
 MU = 200.0
@@ -53,7 +59,7 @@ NEWTON_MAX = 60
 OUTER_MAX = 40
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _barrier(x, p, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
     """Gradient and Hessian of the barrier objective at x = (w, t) (into grad, hess), the
     rows' values Y (y0 = d_0 − t, then d_1, …) and each block's slack S (y0, or
@@ -139,7 +145,7 @@ def _barrier(x, p, tau, C, Qg, start, size, nb, s_ball_const, grad, hess, Y, S):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb):
     """f(x + α dx) − f(x), from the rows' values Y, their rates D along dx and the slacks
     S at x, without the cancellation of subtracting two large values of f (−τ t
@@ -173,7 +179,7 @@ def _change(alpha, p, tau, x, dx, Y, D, S, start, size, nb):
     return df
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _solve_pd(H, b, out):
     """out = H⁻¹ b by Cholesky (H symmetric 6×6); False if a pivot is not positive."""
     n = H.shape[0]
@@ -203,7 +209,7 @@ def _solve_pd(H, b, out):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _centre_path(C, Qg, p, start, size, s_ball, t0, sizeof, gap_goal):
     """The barrier method on x = (w (p,), t) from w = 0, t = t0 (strictly feasible):
     (ok, x) with the duality gap below ``gap_goal``; τ starts at ν/sizeof."""
@@ -266,7 +272,7 @@ def _centre_path(C, Qg, p, start, size, s_ball, t0, sizeof, gap_goal):
     return False, x
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _margins_at(C, start, size):
     """min_i ζ_i of the rows' values C (d per column) and whether they are finite."""
     z0 = math.inf
@@ -284,7 +290,7 @@ def _margins_at(C, start, size):
     return z0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def twist_step(Gh, start, size, u0, radius):
     """(ok, v (6,), t): the twist step (module docstring) for the cone blocks given by
     ``start``/``size`` (columns of Gh; size 1 = FPC, 3 = PCwF, 4 = SFCe)."""
@@ -352,7 +358,7 @@ def twist_step(Gh, start, size, u0, radius):
     return True, v, x[5]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def ball_max(Gh, start, size):
     """(ok, u (6,), t): max t s.t. ζ_i(u) ≥ t, ‖u‖ ≤ 1 — a convex program (ζ_i concave),
     whose value is ζ* where the grasp is not force-closure (and 0, at u = 0, where it
@@ -378,51 +384,7 @@ def ball_max(Gh, start, size):
     return True, u, x[6]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def small_matrix(P, N, codes, mu, mu_s):
-    """Ĝ (6, n) of a few FPC/PCwF/SFCe contacts at positions P and unit normals N with
-    friction mu, mu_s after κ: :func:`conegrasp.cones.conic.scaled_small` compiled."""
-    m = P.shape[0]
-    ncol = 0
-    for i in range(m):
-        ncol += 1 if codes[i] == 0 else (3 if codes[i] == 1 else 4)
-    G = np.empty((6, ncol))
-    c = 0
-    for i in range(m):
-        rx, ry, rz = P[i, 0], P[i, 1], P[i, 2]
-        nx, ny, nz = N[i, 0], N[i, 1], N[i, 2]
-        G[0, c], G[1, c], G[2, c] = nx, ny, nz
-        G[3, c], G[4, c], G[5, c] = ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx
-        c += 1
-        if codes[i] == 0:
-            continue
-        if abs(nx) < 0.9:
-            ox, oy, oz = 0.0, -nz, ny
-        else:
-            ox, oy, oz = nz, 0.0, -nx
-        s = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
-        ox, oy, oz = ox * s, oy * s, oz * s
-        tx, ty, tz = ny * oz - nz * oy, nz * ox - nx * oz, nx * oy - ny * ox
-        mm = mu[i]
-        G[0, c], G[1, c], G[2, c] = mm * ox, mm * oy, mm * oz
-        G[3, c] = mm * (ry * oz - rz * oy)
-        G[4, c] = mm * (rz * ox - rx * oz)
-        G[5, c] = mm * (rx * oy - ry * ox)
-        c += 1
-        G[0, c], G[1, c], G[2, c] = mm * tx, mm * ty, mm * tz
-        G[3, c] = mm * (ry * tz - rz * ty)
-        G[4, c] = mm * (rz * tx - rx * tz)
-        G[5, c] = mm * (rx * ty - ry * tx)
-        c += 1
-        if codes[i] == 3:
-            ms = mu_s[i]
-            G[0, c], G[1, c], G[2, c] = 0.0, 0.0, 0.0
-            G[3, c], G[4, c], G[5, c] = ms * nx, ms * ny, ms * nz
-            c += 1
-    return G
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def zeta(Gh, start, size, u):
     """ζ(u/‖u‖) = min_i ζ_i from Ĝᵀu (:func:`conegrasp.oracle.zeta_scaled`)."""
     uu = 0.0
@@ -447,11 +409,10 @@ def zeta(Gh, start, size, u):
     return z / n
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
-    """The twist half of a block-ascent round at a placement (P, N):
-    :func:`conegrasp.problem1.local.best_twist` compiled, with its Ĝ and the
-    grasp's size.
+@kernel
+def _round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
+    """The twist half of a block-ascent round at a placement (P, N), compiled
+    (:func:`round_twist`), with its Ĝ and the grasp's size.
 
     Where ζ(u0) ≥ 0 (not force-closure), the answer is the maximiser of ζ over the unit
     ball (:func:`ball_max`) if it is no worse than u0, as best_twist takes the oracle's.
@@ -498,15 +459,15 @@ def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
     return status, u, z, it, Gh, scale
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_visited):
-    """:func:`conegrasp.oracle.ascend_twist` compiled: the ascent of ζ on the unit sphere by
-    twist steps from u0, stopping on a gain below ``step_tol``, at ζ ≥ 0, or (with
+    """The ascent of ζ on the unit sphere by twist steps from u0 (the one loop of
+    :func:`conegrasp.oracle.ascend_twist`, compiled and by the reference), stopping on a gain below ``step_tol``, at ζ ≥ 0, or (with
     ``use_visited``) on reaching within ``merge`` (1 − cos) of a row of V[:nv], the
     iterates of earlier ascents; the new iterates are appended to V.
 
     Returns (status, u, z, it, nv): status 1 when the step of iteration ``it`` failed
-    (the caller goes on from u with the conic solver), else 0.
+    (u is the point reached), else 0.
     """
     nu = 0.0
     for a in range(6):
@@ -549,6 +510,43 @@ def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_vi
     return 0, u, z, max_iter, nv
 
 
+#: the one source of the ascent loop (the plain function, for the reference's binding)
+_ASCEND_SOURCE = ascend.py_func
+
+
+def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
+    """The twist half of a block-ascent round at a placement (P, N) of a few FPC/PCwF/SFCe
+    contacts (:func:`conegrasp.problem1.local.best_twist` with its Ĝ built here).
+
+    Where ζ(u0) ≥ 0 (not force-closure), the answer is the maximiser of ζ over the unit
+    ball (:func:`ball_max`) if it is no worse than u0, as best_twist takes the oracle's.
+
+    Returns (status, u, z, it, Gh, scale): status 0, u is where the ascent ended; 2, the
+    caller runs best_twist (the reference: the oracle where ζ ≥ 0, else the ascent) from u,
+    the unit u0, whole — where :func:`ball_max` or a compiled step failed, or where the
+    compiled kernels are off. (Status 1, an ascent to go on from the step it failed at, is
+    no longer returned.)"""
+    if compiled():
+        status, u, z, it, Gh, scale = _round_twist(P, N, codes, mu, mu_s, start, size, u0,
+                                                   max_iter, radius)
+        if status == 0:
+            return status, u, z, it, Gh, scale
+    else:
+        Gh = pure(small_matrix)(P.tolist(), N.tolist(), codes.tolist(), mu.tolist(),
+                                mu_s.tolist())
+        c = P.mean(axis=0)
+        scale = 1.0 + float(np.max(np.linalg.norm(P - c, axis=1)))
+    u = u0 / np.linalg.norm(u0)
+    return 2, u, math.nan, 0, Gh, scale
+
+
+def reference_ascend(step, zeta_of):
+    """:func:`ascend` with the reference's step and ζ: ``step(Gh, start, size, u, radius)``
+    → (ok, v, t) (the conic solver) and ``zeta_of(Gh, start, size, u)`` → ζ(u/‖u‖) (numpy);
+    the same source, run on the interpreter."""
+    return with_globals(_ASCEND_SOURCE, twist_step=step, zeta=zeta_of)
+
+
 def warm() -> None:
     """Load (or, the first time on a machine, compile) this module's kernels now, on a tiny
     two-contact problem, instead of inside the first timed call (a Dask worker's start-up)."""
@@ -558,7 +556,7 @@ def warm() -> None:
     start, size = np.array([0, 4], np.int64), np.array([4, 4], np.int64)
     mu, mu_s = np.array([0.5, 0.5]), np.array([0.004, 0.004])
     u = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-    round_twist(P, N, codes, mu, mu_s, start, size, u, 3, 10.0)
+    _round_twist(P, N, codes, mu, mu_s, start, size, u, 3, 10.0)
     Gh = small_matrix(P, N, codes, mu, mu_s)
     ascend(Gh, start, size, u, 3, 1e-14, 10.0, np.zeros((4, 6)), 0, 1e-10, True)
     ball_max(Gh, start, size)

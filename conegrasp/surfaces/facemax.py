@@ -34,20 +34,25 @@ the kink of the cone at h = 0 on a constraint, SFCl's max law) the function
 returns None and the caller solves the SOCP instead
 (:func:`conegrasp.surfaces.plane.max_margin_affine`).
 
-Everything is written on Python floats: this runs once per face and twist in
-Algorithm 1's inner loop, where numpy's per-call overhead on 2-vectors would
-dominate.
+The formulas are one kernel (:func:`piece_max`, with the helpers below it, in the subset
+numba compiles; :mod:`conegrasp.cones.kernels` decides whether it runs compiled or on the
+interpreter): this runs once per face and twist in Algorithm 1's inner loop, where numpy's
+per-call overhead on 2-vectors would dominate. :func:`face_max` is its Python interface.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from ..cones.kernels import compiled, kernel, pure
+
 #: the accepted optimality gap, relative to f's size on the piece (|f| + ‖∇f‖ ρ); the
 #: SOCP it replaces is solved to a relative gap of 1e-11 (placement_solver_eps)
 KKT_REL = 1e-11
 
-#: samples of the circle for the maximiser over the disc (step 2)
+#: samples of the circle for the maximiser over the disc (step 3)
 CIRCLE_SAMPLES = 8
 
 #: a constraint counts as active within this distance, relative to ρ
@@ -56,6 +61,9 @@ ACTIVE_REL = 1e-12
 #: how many pieces were answered here and how many went to the SOCP (for tests and
 #: benchmarks; plain integers, not thread-safe counts)
 STATS = {"closed_form": 0, "socp": 0}
+
+_TWO_PI = 2.0 * math.pi
+_NO_LIN = np.zeros((0, 3))
 
 
 def face_max(code: int, a: float, g0: float, g1: float, W, c0: float, c1: float,
@@ -81,171 +89,145 @@ def face_max(code: int, a: float, g0: float, g1: float, W, c0: float, c1: float,
     -------
     (p0, p1, value) or None
     """
-    if code == 2 or not rho > 0:
-        return None
-    if code == 0:
-        W00 = W01 = W10 = W11 = 0.0
-        c0 = c1 = sigma = 0.0
+    W00, W01, W10, W11 = W
+    if compiled():
+        arr = _NO_LIN if lin is None or len(lin) == 0 else np.asarray(lin, float).reshape(-1, 3)
+        ok, x, y, v = piece_max(int(code), float(a), float(g0), float(g1), float(W00),
+                                float(W01), float(W10), float(W11), float(c0), float(c1),
+                                float(sigma), float(rho), arr)
     else:
-        W00, W01, W10, W11 = W
-        if code == 1:
-            sigma = 0.0
-    sigma = abs(sigma)
-    lin = () if lin is None else lin
-    r2 = rho * rho
-
-    def value(x, y):
-        w0 = W00 * x + W01 * y + c0
-        w1 = W10 * x + W11 * y + c1
-        return a + g0 * x + g1 * y - math.sqrt(w0 * w0 + w1 * w1 + sigma * sigma)
-
-    def grad(x, y):
-        """∇f at (x, y), or None at the kink h = 0."""
-        w0 = W00 * x + W01 * y + c0
-        w1 = W10 * x + W11 * y + c1
-        h = math.sqrt(w0 * w0 + w1 * w1 + sigma * sigma)
-        if h == 0.0:
-            return None if (W00 or W01 or W10 or W11) else (g0, g1)
-        return g0 - (W00 * w0 + W10 * w1) / h, g1 - (W01 * w0 + W11 * w1) / h
-
-    def in_half_planes(x, y, slack):
-        return all(a0 * x + a1 * y <= b + slack for a0, a1, b in lin)
-
-    slack = ACTIVE_REL * rho
-    # 1. the unconstrained maximiser: W^T w / h = g, w = W p + c
-    inside_disc = False
-    det = W00 * W11 - W01 * W10
-    wn = max(abs(W00), abs(W01), abs(W10), abs(W11))
-    if code == 0 or wn == 0.0:
-        if g0 == 0.0 and g1 == 0.0:      # f constant: the centre (if in K) is a maximiser
-            if in_half_planes(0.0, 0.0, 0.0):
-                STATS["closed_form"] += 1
-                return 0.0, 0.0, value(0.0, 0.0)
-            return None
-    elif abs(det) > 1e-12 * wn * wn:
-        # v = W^{-T} g; a maximiser exists iff ‖v‖ < 1 (‖v‖ ≤ 1 at the apex when σ = 0)
-        v0 = (W11 * g0 - W10 * g1) / det
-        v1 = (-W01 * g0 + W00 * g1) / det
-        nv2 = v0 * v0 + v1 * v1
-        if nv2 < 1.0 or (sigma == 0.0 and nv2 <= 1.0):
-            h = sigma / math.sqrt(1.0 - nv2) if sigma > 0 else 0.0
-            w0, w1 = h * v0 - c0, h * v1 - c1
-            x = (W11 * w0 - W01 * w1) / det
-            y = (-W10 * w0 + W00 * w1) / det
-            if x * x + y * y <= r2:
-                inside_disc = True
-                # a stationary point (checked: the gradient vanishes to round-off, where h
-                # is smooth; at the apex of PCwF's cone, ‖v‖ ≤ 1 is the optimality condition)
-                if in_half_planes(x, y, 0.0) and (sigma == 0.0 or _kkt_ok(value, grad, x, y, rho,
-                                                                          (), slack)):
-                    STATS["closed_form"] += 1
-                    return x, y, value(x, y)
-    # 2. on the half-planes' lines, inside K: kept if it passes the KKT check (the
-    # maximum is there whenever no maximiser over the disc lies in K)
-    if lin:
-        best, top = None, -math.inf
-        for k, (a0, a1, b) in enumerate(lin):
-            nn = a0 * a0 + a1 * a1
-            if nn == 0.0:
-                continue
-            # x = x0 + s d on the line a·x = b, d ⟂ a; inside the disc
-            # nn s² + ‖x0‖² ≤ ρ² (x0 ∥ a), and inside the other half-planes
-            x0, y0 = b * a0 / nn, b * a1 / nn
-            d0, d1 = -a1, a0
-            room = r2 - (x0 * x0 + y0 * y0)
-            if room < 0:
-                continue
-            half = math.sqrt(room / nn)
-            lo, hi = -half, half
-            for m, (e0, e1, bb) in enumerate(lin):
-                if m == k:
-                    continue
-                rate = e0 * d0 + e1 * d1
-                rest = bb - (e0 * x0 + e1 * y0)
-                if rate > 0:
-                    hi = min(hi, rest / rate)
-                elif rate < 0:
-                    lo = max(lo, rest / rate)
-                elif rest < 0:
-                    lo, hi = 1.0, 0.0
-            if lo > hi:
-                continue
-            s = _segment_max(value, g0, g1, W00, W01, W10, W11, c0, c1, sigma,
-                             x0, y0, d0, d1, lo, hi)
-            x, y = x0 + s * d0, y0 + s * d1
-            z = value(x, y)
-            if z > top:
-                top, best = z, (x, y)
-        # (no segment: no line crosses the disc inside K, and K is the disc or empty)
-        if best is not None and _kkt_ok(value, grad, best[0], best[1], rho, lin, slack):
-            STATS["closed_form"] += 1
-            return best[0], best[1], top
-    if inside_disc:
-        # the unconstrained maximiser is in the disc but not in K: the maximum is on a
-        # line, so the check above failed on round-off or a kink (or K is empty); the
-        # SOCP decides
-        return None
-    # 3. the maximiser over the disc, on the circle (K ⊆ disc: if it is in K, it is the
-    # maximum over K)
-    dm = _circle_max(value, grad, rho)
-    if dm is None:
-        return None
-    x, y = dm
-    if not in_half_planes(x, y, slack) or not _kkt_ok(value, grad, x, y, rho, lin, slack):
+        ok, x, y, v = pure(piece_max)(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho,
+                                      () if lin is None else lin)
+    if not ok:
         return None
     STATS["closed_form"] += 1
-    return x, y, value(x, y)
+    return x, y, v
 
 
-def _segment_max(value, g0, g1, W00, W01, W10, W11, c0, c1, sigma, x0, y0, d0, d1, lo, hi):
-    """argmax over s ∈ [lo, hi] of f(x0 + s d) = A + B s − √(α s² + 2β s + γ)."""
+@kernel
+def _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+    w0 = W00 * x + W01 * y + c0
+    w1 = W10 * x + W11 * y + c1
+    return a + g0 * x + g1 * y - math.sqrt(w0 * w0 + w1 * w1 + sg * sg)
+
+
+@kernel
+def _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+    """(ok, ∂f/∂x, ∂f/∂y); ok False at the kink h = 0 of a non-constant W."""
+    w0 = W00 * x + W01 * y + c0
+    w1 = W10 * x + W11 * y + c1
+    h = math.sqrt(w0 * w0 + w1 * w1 + sg * sg)
+    if h == 0.0:
+        if W00 != 0.0 or W01 != 0.0 or W10 != 0.0 or W11 != 0.0:
+            return False, 0.0, 0.0
+        return True, g0, g1
+    return True, g0 - (W00 * w0 + W10 * w1) / h, g1 - (W01 * w0 + W11 * w1) / h
+
+
+@kernel
+def _in_half_planes(x, y, lin, slack):
+    for k in range(len(lin)):
+        if not lin[k][0] * x + lin[k][1] * y <= lin[k][2] + slack:
+            return False
+    return True
+
+
+@kernel
+def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+    ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    if not ok:
+        return False
+    nl = len(lin) if use_lin else 0
+    rows = np.empty((nl + 1, 2))
+    nr = 0
+    for k in range(nl):
+        a0, a1, b = lin[k][0], lin[k][1], lin[k][2]
+        if a0 * x + a1 * y >= b - slack * math.hypot(a0, a1):
+            rows[nr, 0] = a0
+            rows[nr, 1] = a1
+            nr += 1
+    if math.hypot(x, y) >= rho - slack:
+        rows[nr, 0] = x
+        rows[nr, 1] = y
+        nr += 1
+    ng = math.hypot(G0, G1)
+    size = abs(_value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)) + ng * rho
+    tol = KKT_REL * size / (2.0 * rho)
+    if ng <= tol:
+        return True
+    best = math.inf
+    for i in range(nr):
+        n0, n1 = rows[i, 0], rows[i, 1]
+        nn = math.hypot(n0, n1)
+        nu = (G0 * n0 + G1 * n1) / (nn * nn)
+        if nu >= 0:
+            best = min(best, math.hypot(G0 - nu * n0, G1 - nu * n1))
+        for m in range(i + 1, nr):
+            m0, m1 = rows[m, 0], rows[m, 1]
+            det = n0 * m1 - n1 * m0
+            if abs(det) <= 1e-12 * nn * math.hypot(m0, m1):
+                continue
+            nu1 = (G0 * m1 - G1 * m0) / det
+            nu2 = (n0 * G1 - n1 * G0) / det
+            if nu1 >= 0 and nu2 >= 0:
+                return True
+    return best <= tol
+
+
+@kernel
+def _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, hi):
     B = g0 * d0 + g1 * d1
-    q0 = W00 * x0 + W01 * y0 + c0          # w at s = 0
+    q0 = W00 * x0 + W01 * y0 + c0
     q1 = W10 * x0 + W11 * y0 + c1
-    e0 = W00 * d0 + W01 * d1               # dw/ds
+    e0 = W00 * d0 + W01 * d1
     e1 = W10 * d0 + W11 * d1
     alpha = e0 * e0 + e1 * e1
     beta = q0 * e0 + q1 * e1
-    gamma = q0 * q0 + q1 * q1 + sigma * sigma
+    gamma = q0 * q0 + q1 * q1 + sg * sg
     if alpha > B * B and alpha > 0.0:
         D = max(alpha * gamma - beta * beta, 0.0)
         s = (B * math.sqrt(D / (alpha - B * B)) - beta) / alpha
         return min(max(s, lo), hi)
-    # f is monotone along the line (or linear): the better end
-    return hi if value(x0 + hi * d0, y0 + hi * d1) >= value(x0 + lo * d0, y0 + lo * d1) else lo
+    vh = _value(x0 + hi * d0, y0 + hi * d1, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    vl = _value(x0 + lo * d0, y0 + lo * d1, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    return hi if vh >= vl else lo
 
 
-def _circle_max(value, grad, rho):
-    """The maximiser of f on the circle ‖p‖ = ρ (that of the disc, when the unconstrained
-    maximiser is outside it): the best of CIRCLE_SAMPLES angles, refined by safeguarded
-    Newton on the tangential derivative between the neighbouring samples. None if the
-    derivative does not change sign around the best sample."""
+@kernel
+def _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+    x, y = rho * math.cos(t), rho * math.sin(t)
+    ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    return ok, (-y * G0 + x * G1)
+
+
+@kernel
+def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+    """(ok, x, y): the maximiser of f on the circle ‖p‖ = ρ (facemax._circle_max)."""
     n = CIRCLE_SAMPLES
-    step = 2.0 * math.pi / n
-    vals = [value(rho * math.cos(k * step), rho * math.sin(k * step)) for k in range(n)]
-    k = max(range(n), key=vals.__getitem__)
-
-    def dtheta(t):
-        x, y = rho * math.cos(t), rho * math.sin(t)
-        gr = grad(x, y)
-        return None if gr is None else (-y * gr[0] + x * gr[1])
-
+    step = _TWO_PI / n
+    k = 0
+    vk = -math.inf
+    for i in range(n):
+        v = _value(rho * math.cos(i * step), rho * math.sin(i * step), a, g0, g1,
+                   W00, W01, W10, W11, c0, c1, sg)
+        if v > vk or i == 0:
+            k, vk = i, v
     lo, hi = (k - 1) * step, (k + 1) * step
-    f_lo, f_hi = dtheta(lo), dtheta(hi)
-    if f_lo is None or f_hi is None or f_lo < 0.0 or f_hi > 0.0:
-        return None
-    # Illinois (modified regula falsi) on the derivative, f_lo ≥ 0 ≥ f_hi, until it is
-    # zero to round-off (relative to ρ‖∇f‖) or the bracket closes
+    ok1, f_lo = _dtheta(lo, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    ok2, f_hi = _dtheta(hi, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    if not ok1 or not ok2 or f_lo < 0.0 or f_hi > 0.0:
+        return False, 0.0, 0.0
     t = k * step
-    gk = grad(rho * math.cos(t), rho * math.sin(t))
-    if gk is None:
-        return None
-    small = 1e-15 * rho * math.hypot(gk[0], gk[1])
+    ok, Gk0, Gk1 = _grad(rho * math.cos(t), rho * math.sin(t), g0, g1,
+                         W00, W01, W10, W11, c0, c1, sg)
+    if not ok:
+        return False, 0.0, 0.0
+    small = 1e-15 * rho * math.hypot(Gk0, Gk1)
     side = 0
     for _ in range(100):
-        ft = dtheta(t)
-        if ft is None:
-            return None
+        ok, ft = _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+        if not ok:
+            return False, 0.0, 0.0
         if ft > 0.0:
             lo, f_lo = t, ft
             if side == 1:
@@ -263,36 +245,95 @@ def _circle_max(value, grad, rho):
         t = lo - f_lo * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
         if not lo < t < hi:
             t = 0.5 * (lo + hi)
-    return rho * math.cos(t), rho * math.sin(t)
+    return True, rho * math.cos(t), rho * math.sin(t)
 
 
-def _kkt_ok(value, grad, x, y, rho, lin, slack) -> bool:
-    """Do nonnegative multipliers of the constraints active at (x, y) reproduce ∇f, so
-    that no point of K gains more than KKT_REL of f's size?"""
-    gr = grad(x, y)
-    if gr is None:
-        return False
-    G0, G1 = gr
-    rows = [(a0, a1) for a0, a1, b in lin if a0 * x + a1 * y >= b - slack * math.hypot(a0, a1)]
-    if math.hypot(x, y) >= rho - slack:
-        rows.append((x, y))
-    ng = math.hypot(G0, G1)
-    size = abs(value(x, y)) + ng * rho
-    tol = KKT_REL * size / (2.0 * rho)       # allowed residual: gap = 2ρ ‖residual‖
-    if ng <= tol:
-        return True
-    best = math.inf
-    for i, (n0, n1) in enumerate(rows):
-        nn = math.hypot(n0, n1)
-        nu = (G0 * n0 + G1 * n1) / (nn * nn)
-        if nu >= 0:
-            best = min(best, math.hypot(G0 - nu * n0, G1 - nu * n1))
-        for m0, m1 in rows[i + 1:]:
-            det = n0 * m1 - n1 * m0
-            if abs(det) <= 1e-12 * nn * math.hypot(m0, m1):
+@kernel
+def piece_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
+    """(ok, x, y, value): the kernel of :func:`face_max` (ok False where that returns None).
+    ``lin`` holds L rows (a0, a1, b) of half-planes a0 x + a1 y ≤ b (L may be 0): an (L, 3)
+    array for the compiled form, any sequence of triples for the Python form."""
+    if code == 2 or not rho > 0:
+        return False, 0.0, 0.0, 0.0
+    if code == 0:
+        W00 = W01 = W10 = W11 = 0.0
+        c0 = c1 = sigma = 0.0
+    elif code == 1:
+        sigma = 0.0
+    sg = abs(sigma)
+    r2 = rho * rho
+    use_lin = len(lin) > 0
+    slack = ACTIVE_REL * rho
+    inside_disc = False
+    det = W00 * W11 - W01 * W10
+    wn = max(max(abs(W00), abs(W01)), max(abs(W10), abs(W11)))
+    if code == 0 or wn == 0.0:
+        if g0 == 0.0 and g1 == 0.0:
+            if _in_half_planes(0.0, 0.0, lin, 0.0):
+                return True, 0.0, 0.0, _value(0.0, 0.0, a, g0, g1, W00, W01, W10, W11,
+                                              c0, c1, sg)
+            return False, 0.0, 0.0, 0.0
+    elif abs(det) > 1e-12 * wn * wn:
+        v0 = (W11 * g0 - W10 * g1) / det
+        v1 = (-W01 * g0 + W00 * g1) / det
+        nv2 = v0 * v0 + v1 * v1
+        if nv2 < 1.0 or (sg == 0.0 and nv2 <= 1.0):
+            h = sg / math.sqrt(1.0 - nv2) if sg > 0 else 0.0
+            w0, w1 = h * v0 - c0, h * v1 - c1
+            x = (W11 * w0 - W01 * w1) / det
+            y = (-W10 * w0 + W00 * w1) / det
+            if x * x + y * y <= r2:
+                inside_disc = True
+                if _in_half_planes(x, y, lin, 0.0) and (
+                        sg == 0.0 or _kkt_ok(x, y, rho, lin, False, slack, a, g0, g1,
+                                             W00, W01, W10, W11, c0, c1, sg)):
+                    return True, x, y, _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    if use_lin:
+        found = False
+        bx, by = 0.0, 0.0
+        top = -math.inf
+        L = len(lin)
+        for k in range(L):
+            a0, a1, b = lin[k][0], lin[k][1], lin[k][2]
+            nn = a0 * a0 + a1 * a1
+            if nn == 0.0:
                 continue
-            nu1 = (G0 * m1 - G1 * m0) / det
-            nu2 = (n0 * G1 - n1 * G0) / det
-            if nu1 >= 0 and nu2 >= 0:
-                return True
-    return best <= tol
+            x0, y0 = b * a0 / nn, b * a1 / nn
+            d0, d1 = -a1, a0
+            room = r2 - (x0 * x0 + y0 * y0)
+            if room < 0:
+                continue
+            half = math.sqrt(room / nn)
+            lo, hi = -half, half
+            for m in range(L):
+                if m == k:
+                    continue
+                e0, e1, bb = lin[m][0], lin[m][1], lin[m][2]
+                rate = e0 * d0 + e1 * d1
+                rest = bb - (e0 * x0 + e1 * y0)
+                if rate > 0:
+                    hi = min(hi, rest / rate)
+                elif rate < 0:
+                    lo = max(lo, rest / rate)
+                elif rest < 0:
+                    lo, hi = 1.0, 0.0
+            if lo > hi:
+                continue
+            s = _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, hi)
+            x, y = x0 + s * d0, y0 + s * d1
+            z = _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+            if z > top:
+                top, bx, by = z, x, y
+                found = True
+        if found and _kkt_ok(bx, by, rho, lin, True, slack, a, g0, g1,
+                             W00, W01, W10, W11, c0, c1, sg):
+            return True, bx, by, top
+    if inside_disc:
+        return False, 0.0, 0.0, 0.0
+    ok, x, y = _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    if not ok:
+        return False, 0.0, 0.0, 0.0
+    if not _in_half_planes(x, y, lin, slack) or not _kkt_ok(x, y, rho, lin, True, slack, a, g0,
+                                                            g1, W00, W01, W10, W11, c0, c1, sg):
+        return False, 0.0, 0.0, 0.0
+    return True, x, y, _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)

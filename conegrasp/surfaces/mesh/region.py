@@ -56,15 +56,11 @@ from ...cones.margin import cone_law_partials, point_margin
 from ...cones.models import TYPE_CODES, ContactType, tangent_frame
 from ...numerics import cross
 from ..base import Region
+from ...cones.kernels import compiled, pure
+from .. import facejit
 from ..facemax import STATS as FACE_STATS
-from ..facemax import face_max
 from ..plane import max_margin_affine
 from .boundary import boundary_max, piece_corners
-
-try:  # the compiled face loop (numba); the Python-float path below is its reference
-    from .. import facejit as _jit
-except ImportError:  # pragma: no cover - numba is a dependency
-    _jit = None
 
 FACE_NUDGE = 1e-9
 """Relative distance (times the region radius) by which exact maximisers on a
@@ -249,8 +245,8 @@ class MeshRegion(Region):
         self._split = None
         self._face_floats = {}      # per local face, its geometry as floats (_zeta_face)
         self._bound_geo = None
-        self._flat = None           # per local face, the same as floats (_best_flat)
-        self._flat_np = None        # the same as arrays (the compiled face loop)
+        self._flat = None           # the same as nested lists (its Python form)
+        self._flat_np = None        # per local face, the data of the face loop (_best_flat)
         self._closest_np = None     # the arrays of _closest, for its compiled form
         self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin)
         self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
@@ -380,9 +376,9 @@ class MeshRegion(Region):
             dr = np.eye(3) - np.outer(nf, nf)
             _, dn = self._point_normal(self._j0, self.center, dr)
             return self.center.copy(), self.center_normal.copy(), dr, dn
-        if _jit is not None and _jit.enabled():
-            j, r = _jit.closest(q, *self._closest_arrays())
-            bary = _jit.barycentric(self.tris[j], r)
+        if compiled():   # the compiled chart; the numpy one below is its reference
+            j, r = facejit.closest(q, *self._closest_arrays())
+            bary = facejit.barycentric(self.tris[j], r)
         else:
             j, r = self._closest(q)
             bary = trimesh.triangles.points_to_barycentric(self.tris[j][None], r[None])[0]
@@ -643,28 +639,9 @@ class MeshRegion(Region):
         convex and holds the inner point (when the piece is wider than the slack), so the
         first such point on the segment is the largest of each constraint's entry point."""
         ix, iy = self._inner_point(j)
-        x, y = float(p2[0]), float(p2[1])
-        dx, dy = ix - x, iy - y
-        a = float(self.disc_radius[j])
-        t = 0.0
-        for (r0, r1), bb in zip(self.lin_A[j].tolist(), self.lin_b[j].tolist()):
-            gp = r0 * x + r1 * y - bb + slack          # > 0: the edge is violated at p2
-            if gp > 0:
-                rate = r0 * dx + r1 * dy               # < 0: moving towards the inner point
-                t = max(t, gp / -rate if rate < 0 else 1.0)
-        # the disc: ‖p2 + t d‖ ≤ a from the smaller root on
-        A2 = dx * dx + dy * dy
-        if x * x + y * y > a * a and A2 > 0:
-            B = x * dx + y * dy
-            C = x * x + y * y - a * a
-            disc = B * B - A2 * C
-            t_in = (-B - math.sqrt(disc)) / A2 if disc >= 0 else 1.0
-            t = max(t, t_in)
-        t = min(t, 1.0)
-        x, y = x + t * dx, y + t * dy
-        nr = math.hypot(x, y)
-        if nr > a:                  # the root's round-off
-            x, y = x * (a / nr), y * (a / nr)
+        x, y = pure(facejit.into_face)(float(p2[0]), float(p2[1]), ix, iy,
+                                       float(self.disc_radius[j]), self._flat_lists()[3][j],
+                                       slack)
         return np.array([x, y])
 
     def _zeta_face(self, u, ctype, mu, mu_s, j: int, p2):
@@ -767,155 +744,80 @@ class MeshRegion(Region):
             return best_p
         return x if -res.fun > best_z else best_p
 
-    def _flat_floats(self):
-        """Per local face, as Python floats (built on first use), for :meth:`_best_flat`:
-        the vectors whose products with the twist u = [ε; φ] give the margin's
-        coefficients at the disc centre c, the disc radius, the edge half-planes
-        [(a0, a1, b)], the centroid (in-face) and the corners relative to it.
+    def _flat_arrays(self):
+        """Per local face, the data of the face loop (:func:`conegrasp.surfaces.facejit.best_flat`),
+        as arrays (built on first use): the vectors whose products with the twist
+        u = [ε; φ] give the margin's coefficients at the disc centre c, the face's (n, o, t),
+        the disc radius, the edge half-planes (a0, a1, b), the centroid (in-face), the
+        corners relative to it, the inner point, the disc centre and the in-face frame; and
+        the region's centre with its normal.
 
         With (o, t, n) right-handed (n = o × t, as tangent_frame makes them): d_n =
         u·[n; c×n], o·δ = u·[o; c×o], t·δ = u·[t; c×t], d_s = φ·n, and in the in-face
         coordinates ∂d_n/∂p = (−φ·t, φ·o), ∂(o·δ, t·δ)/∂p = φ·n [[0, −1], [1, 0]]."""
-        if self._flat is None:
-            rows = []
+        if self._flat_np is None:
             _, rel, _ = self._bound_geometry()
-            cen = self._tri2d.mean(axis=1)
             c, n = self.disc_center, self.normals
             o, t = self.frames[:, :, 0], self.frames[:, :, 1]
-            cn, co, ct = cross(c, n), cross(c, o), cross(c, t)
-            for j in range(len(self.faces)):
-                rows.append((tuple(n[j].tolist() + cn[j].tolist()),
-                             tuple(o[j].tolist() + co[j].tolist()),
-                             tuple(t[j].tolist() + ct[j].tolist()),
-                             tuple(n[j].tolist()), tuple(o[j].tolist()), tuple(t[j].tolist()),
-                             float(self.disc_radius[j]),
-                             [(a[0], a[1], bb) for a, bb in zip(self._A[j].tolist(),
-                                                                self._b[j].tolist())],
-                             tuple(cen[j].tolist()), [tuple(v) for v in rel[j].tolist()]))
-            self._flat = rows
-        return self._flat
-
-    def _flat_arrays(self):
-        """:meth:`_flat_floats` as arrays for the compiled face loop
-        (:func:`conegrasp.surfaces.facejit.best_flat`), built on first use."""
-        if self._flat_np is None:
-            fl = self._flat_floats()
-            F = len(fl)
-            rows = np.array([[rn, ro, rt] for rn, ro, rt, *_ in fl], float).reshape(F, 3, 6)
-            frame = np.array([[n, o, t] for _, _, _, n, o, t, *_ in fl], float).reshape(F, 3, 3)
-            a_f = np.array([row[6] for row in fl], float)
-            lin = np.array([row[7] for row in fl], float).reshape(F, -1, 3)
-            pc = np.array([row[8] for row in fl], float).reshape(F, 2)
-            rel = np.array([row[9] for row in fl], float).reshape(F, 3, 2)
-            inner = np.array([self._inner_point(j) if a_f[j] > 0 else (0.0, 0.0)
+            rows = np.stack([np.concatenate([v, cross(c, v)], axis=1) for v in (n, o, t)], axis=1)
+            F = len(self.faces)
+            inner = np.array([self._inner_point(j) if self.disc_radius[j] > 0 else (0.0, 0.0)
                               for j in range(F)], float).reshape(F, 2)
-            self._flat_np = (rows, frame, a_f, lin, pc, rel, inner,
-                             np.ascontiguousarray(self.disc_center, float),
-                             np.ascontiguousarray(self.frames, float),
-                             np.concatenate([self.center, self.center_normal]).astype(float))
+            arrays = (rows, np.stack([n, o, t], axis=1), self.disc_radius,
+                      np.concatenate([self._A, self._b[:, :, None]], axis=2),
+                      self._tri2d.mean(axis=1), rel, inner, self.disc_center, self.frames,
+                      np.concatenate([self.center, self.center_normal]))
+            self._flat_np = tuple(np.ascontiguousarray(a, dtype=float) for a in arrays)
         return self._flat_np
 
+    def _flat_lists(self):
+        """:meth:`_flat_arrays` as nested lists of floats, for the face loop's Python form."""
+        if self._flat is None:
+            self._flat = tuple(a.tolist() for a in self._flat_arrays())
+        return self._flat
+
     def _best_flat(self, u, ctype: ContactType, mu: float, mu_s: float, best, nudge):
-        """:meth:`best_placement` with face normals and a point or elliptic soft contact,
-        on Python floats (regions are a handful of faces, where numpy's per-call cost on
-        (k, 3) arrays would dominate).
+        """:meth:`best_placement` with face normals and a point or elliptic soft contact:
+        the face loop :func:`conegrasp.surfaces.facejit.best_flat` (compiled, or on Python
+        floats: regions are a handful of faces, where numpy's per-call cost on (k, 3) arrays
+        would dominate).
 
         Per face: the coefficients of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²) in its in-face
-        coordinates (:meth:`_flat_floats`; W = μ φ·n times a quarter turn), the same two
+        coordinates (:meth:`_flat_arrays`; W = μ φ·n times a quarter turn), the same two
         supergradient bounds as :meth:`_face_bound_parts` (at the disc centre over the disc,
         at the centroid over the triangle; the smaller) to order and prune the faces, and
         the face maximum in closed form (:func:`~conegrasp.surfaces.facemax.face_max`,
-        certified by its KKT check) or, where that declines, by the SOCP. ``best`` is the
-        (p, ζ) to beat; None for the region's centre."""
+        certified by its KKT check). Where a face's closed form declines, the whole
+        placement is retried by the numpy/SOCP reference :meth:`_best_by_bounds`. ``best``
+        is the (p, ζ) to beat; None for the region's centre."""
         code = TYPE_CODES[ctype]
-        if _jit is not None and _jit.enabled():
-            status, j, z, rx, ry, rz, closed, zc = _jit.best_flat(
+        if compiled():
+            status, j, z, rx, ry, rz, closed, zc = facejit.best_flat(
                 code, u, float(mu), float(mu_s), math.nan if best is None else float(best[1]),
                 float(nudge), *self._flat_arrays())
-            FACE_STATS["closed_form"] += closed
-            if best is None:
-                best = (np.zeros(3), zc)
-            if status == 0:
-                if j < 0:
-                    return best
-                r = np.array([rx, ry, rz])
-                p = r - self.center
-                self._pin(p, r, j)
-                return p, z
-            # a face the closed form declined: the Python path below, with its SOCP
+        else:
+            status, j, z, rx, ry, rz, closed, zc = pure(facejit.best_flat)(
+                code, u.tolist(), float(mu), float(mu_s),
+                math.nan if best is None else float(best[1]), float(nudge), *self._flat_lists())
+        FACE_STATS["closed_form"] += closed
         if best is None:
-            best = (np.zeros(3), self.margin(u, ctype, mu, mu_s, np.zeros(3)))
-        e0, e1, e2, f0, f1, f2 = u.tolist()
-        cand = []
-        for j, (rn, ro, rt, n, o, t, a_f, lin, pc, rel) in enumerate(self._flat_floats()):
-            if a_f <= 0:
-                continue
-            a = (e0 * rn[0] + e1 * rn[1] + e2 * rn[2]
-                 + f0 * rn[3] + f1 * rn[4] + f2 * rn[5])
-            g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
-            g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
-            if code == 0:
-                lam = c0 = c1 = sig = 0.0
-            else:
-                fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
-                lam = mu * fn
-                c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2]
-                           + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
-                c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2]
-                           + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
-                sig = mu_s * fn if code == 3 else 0.0
-            # supergradient bounds (ζ concave on the face's plane); w = W p + c,
-            # ∇ζ = g − Wᵀw/h: at the disc centre over the disc
-            h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
-            if h > 0:
-                G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
-            else:
-                G0, G1 = g0, g1
-            bnd = a - h + math.sqrt(G0 * G0 + G1 * G1) * a_f
-            # and at the centroid over the triangle
-            px, py = pc
-            w0, w1 = c0 - lam * py, c1 + lam * px
-            h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
-            if h > 0:
-                G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
-            else:
-                G0, G1 = g0, g1
-            (v0x, v0y), (v1x, v1y), (v2x, v2y) = rel
-            tri = a + g0 * px + g1 * py - h + max(G0 * v0x + G1 * v0y, G0 * v1x + G1 * v1y,
-                                                  G0 * v2x + G1 * v2y)
-            cand.append((min(bnd, tri), j, a, g0, g1, lam, c0, c1, sig, a_f, lin))
-        cand.sort(key=lambda row: -row[0])
-        for bnd, j, a, g0, g1, lam, c0, c1, sig, a_f, lin in cand:
-            if bnd <= best[1]:
-                break
-            ans = face_max(code, a, g0, g1, (0.0, -lam, lam, 0.0), c0, c1, sig, a_f, lin)
-            if ans is None:
-                FACE_STATS["socp"] += 1
-                p2, _ = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
-                                          self.normals[j], a_f, self._A[j], self._b[j],
-                                          frame=(self.frames[j][:, 0], self.frames[j][:, 1]),
-                                          exact=False)
-            else:
-                p2 = np.array(ans[:2])
-                nr = math.hypot(ans[0], ans[1])
-                if nr > a_f:
-                    p2 *= a_f / nr
-            p2 = self._into_face(j, p2, nudge)
-            r = self.disc_center[j] + self.frames[j] @ p2
-            p = r - self.center
-            # pinned: evaluate(p) answers r with this face's normal, the point and normal
-            # the margin is taken at here
-            self._pin(p, r, j)
-            z = point_margin(ctype, mu, mu_s, u, r, self.normals[j])
-            if z > best[1]:
-                best = (p, z)
-        return best
+            best = (np.zeros(3), zc)
+        if status != 0:
+            return self._best_by_bounds(u, ctype, mu, mu_s, best, nudge)
+        if j < 0:
+            return best
+        r = np.array([rx, ry, rz])
+        p = r - self.center
+        # pinned: evaluate(p) answers r with this face's normal, the point and normal the
+        # margin is taken at here
+        self._pin(p, r, j)
+        return p, z
 
     def best_placement(self, u, ctype: ContactType, mu: float, mu_s: float, p_start=None):
         """max over r ∈ R of ζ_i(u, r): exact maximum per clipped triangle, best face.
 
-        With face normals and an FPC, PCwF or SFCe contact, :meth:`_best_flat` (Python
-        floats, closed form per face); otherwise :meth:`_best_by_bounds`. Both visit the
+        With face normals and an FPC, PCwF or SFCe contact, :meth:`_best_flat` (the face
+        loop kernel, closed form per face); otherwise :meth:`_best_by_bounds`. Both visit the
         faces best bound first and stop once no bound beats the best value found.
 
         Returns
