@@ -68,7 +68,7 @@ def test_witness_above_rho_s_is_verified_and_inside():
 
 def test_wedge_region_proof_and_tampered_evidence():
     p = cg.example("wedge")
-    pr = certify_regions(p, 1.0, time_limit=30)
+    pr = certify_regions(p, 1.0, time_limit=30, method="affine")
     assert pr.proven and pr.verify()
     bad = copy.deepcopy(pr)
     leaf = next(l for l in bad.leaves if l[0] == "affine")
@@ -84,6 +84,50 @@ def test_wedge_region_proof_and_tampered_evidence():
     leaf = next(l for l in bad3.leaves if l[0] == "affine")
     leaf[1].contacts[0].radius *= 1e-3     # the certificate's own data is not trusted:
     assert bad3.verify()                   # verify() re-derives it from the pieces
+
+
+def test_twist_leaf_evidence_and_tampering():
+    # the wedge (seven contacts of three models) at a radius near its rho^S = 2.5: one twist
+    # leaf whose cells tile the sphere of rotation axes, re-checked in numpy
+    from conegrasp.proof import twist
+
+    p = cg.example("wedge")
+    pr = certify_regions(p, 2.3, time_limit=60)
+    assert pr.proven and pr.verify()
+    kind, prod, parts = pr.leaves[0]
+    assert kind == "twist" and twist.covers_sphere([c.cell for part in parts for c in part.cells])
+    bad = copy.deepcopy(pr)
+    cp = bad.leaves[0][2][0].cells[0]
+    cp.xs[0][0] = cp.xs[0][0] * 0.5            # forces that no longer balance
+    assert not bad.verify()
+    bad2 = copy.deepcopy(pr)
+    del bad2.leaves[0][2][0].cells[3]          # a cell of rotation axes left uncovered
+    assert not bad2.verify()
+    bad3 = copy.deepcopy(pr)
+    pc = bad3.leaves[0][2][0].pieces[1]        # a larger disc than the proof covered
+    pc.disc_radius *= 1.5
+    assert not bad3.verify()
+    bad4 = copy.deepcopy(pr)
+    bad4.leaves[0][2][0].translation.xs[0][0][0] *= 3.0   # a translation target not realised
+    assert not bad4.verify()
+
+
+def test_twist_cells_tile_the_sphere():
+    from conegrasp.proof import twist
+
+    cells = twist.start_cells(1)
+    assert twist.covers_sphere(cells)
+    more = cells[1:] + cells[0].children()
+    assert twist.covers_sphere(more)
+    assert not twist.covers_sphere(cells[1:])                 # a gap
+    assert not twist.covers_sphere(cells + cells[0].children())  # an overlap
+    for c in more:
+        wc, t = c.geometry()
+        (a0, a1), (b0, b1) = c.bounds()
+        rng = np.random.default_rng(c.face)
+        for a, b in rng.uniform((a0, b0), (a1, b1), size=(20, 2)):
+            d = c._dir(a, b)
+            assert d @ wc > 0 and np.linalg.norm(d / (d @ wc) - wc) <= t
 
 
 def test_tampered_nguyen_leaf_fails():

@@ -49,7 +49,7 @@ from ..grasp import check_kappa, check_rho
 from ..cones.models import ContactType
 from ..oracle import Oracle
 from ..quality import normalization
-from . import affine, nguyen
+from . import affine, nguyen, twist
 from .pieces import (FaceGroup, PatchPiece, Piece, UnsupportedRegion, rebuild, region_pieces,
                      split)
 
@@ -77,6 +77,16 @@ class Witness:
 
 
 @dataclass
+class TwistPart:
+    """Cells of the twist branching proven on one product of pieces (a superset of the leaf's
+    product when the pieces were split later), with that product's translation certificate."""
+
+    pieces: tuple
+    cells: list
+    translation: object
+
+
+@dataclass
 class RegionProof:
     """The answer of :func:`certify_regions` at one radius.
 
@@ -91,9 +101,10 @@ class RegionProof:
     reason : str
         Why, in words.
     leaves : list
-        The proven products: ``("nguyen", pieces, friction)`` or ``("affine", certificate,
-        pieces, turn_model)``; :meth:`verify` rebuilds each affine leaf's program data from its
-        pieces' geometry (:func:`.pieces.rebuild`) before re-checking the forces.
+        The proven products: ``("nguyen", pieces, friction)``, ``("twist", pieces, parts)``
+        (:class:`TwistPart` s whose cells tile the sphere of rotation axes) or ``("affine",
+        certificate, pieces, turn_model)``; :meth:`verify` rebuilds each leaf's program data
+        from its pieces' geometry (:func:`.pieces.rebuild`) before re-checking the forces.
     witness : Witness or None
     products, solves : int
         Products examined and SOCPs solved.
@@ -125,6 +136,10 @@ class RegionProof:
         if self.status != "proven":
             return True        # nothing is claimed
         for leaf in self.leaves:
+            if leaf[0] == "twist":
+                if not _verify_twist(self, leaf[2]):
+                    return False
+                continue
             if leaf[0] == "nguyen":
                 _, pcs, mus = leaf
                 if not nguyen.margin(pcs[0], pcs[1], mus[0], mus[1]) > nguyen.STRICT:
@@ -180,6 +195,28 @@ class RegionProof:
                 f"{self.products} products, {self.solves} SOCPs, time={self.time:.3g} s)")
 
 
+def _verify_twist(proof, parts) -> bool:
+    """A twist leaf: each part's cells re-checked against its rebuilt pieces, and the cells of
+    all parts tiling the sphere of rotation axes."""
+    cells = []
+    for part in parts:
+        try:
+            pieces = tuple(rebuild(p) for p in part.pieces)
+        except (ValueError, UnsupportedRegion):
+            return False
+        if any(q is None for q in pieces):
+            return False
+        try:
+            tcs = twist.twist_contacts(proof.problem, pieces, proof.kappa, proof.shift,
+                                       proof.scale)
+        except twist.NotApplicable:
+            return False
+        if not twist.check_product(tcs, part.cells, part.translation):
+            return False
+        cells += [cp.cell for cp in part.cells]
+    return twist.covers_sphere(cells)
+
+
 def _contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):
     """The affine program's view of a product of pieces, in the normalised frame."""
     mu, mu_s = problem.grasp.friction(kappa)
@@ -225,7 +262,7 @@ def _witness_normal(p):
 
 def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: float = 60.0,
                     max_products: int = MAX_PRODUCTS, oracle: Oracle | None = None,
-                    nguyen_first: bool = True) -> RegionProof:
+                    nguyen_first: bool = True, method: str = "auto") -> RegionProof:
     """Prove force-closure for every placement of the regions of radius ρ (or refute it).
 
     Parameters
@@ -239,6 +276,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         Seconds of branching before the answer becomes undecided.
     max_products : int
         Products examined before the answer becomes undecided.
+    method : {"auto", "twist", "affine"}
+        The certificate of a product that Nguyen's condition does not prove: the twist
+        branching of :mod:`.twist` (``"auto"``: wherever it applies, else the affine policy),
+        or the affine force policy of :mod:`.affine` only.
 
     Returns
     -------
@@ -262,6 +303,7 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     g = problem.grasp
     mu, mu_s = g.friction(kappa)
     use_nguyen = nguyen_first and nguyen.applicable(g.types, mu, mu_s)
+    use_twist = method in ("auto", "twist")
     r0 = g.positions
     counter = itertools.count()
     n_prod = math.prod(len(c) for c in cover)
@@ -271,33 +313,85 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
                       f"{max_products}")
         out.time = time.perf_counter() - t0
         return out
-    heap = [(-math.inf, next(counter), tuple(prod)) for prod in itertools.product(*cover)]
+    heap = [(-math.inf, next(counter), tuple(prod), None)
+            for prod in itertools.product(*cover)]
     heapq.heapify(heap)
+    deadline = t0 + time_limit
+    plateau = ""
+
+    def test_witness(P, N):
+        """The certified oracle at a placement (world units): a verified witness stops."""
+        res = oracle.test(g.placed(P, N, trusted=True), kappa)
+        if res.force_closure is False and res.verify().ok:
+            disp = float(np.max(np.linalg.norm(P - r0, axis=1)))
+            out.witness = Witness(P, N, res.twist, res, disp)
+            return True
+        return False
+
     while heap:
-        if time.perf_counter() - t0 > time_limit:
+        if time.perf_counter() > deadline:
             out.reason, out.time_limit_hit = f"time limit {time_limit:g} s", True
             break
         if out.products >= max_products:
             out.reason = f"product limit {max_products}"
             break
-        _, _, prod = heapq.heappop(heap)
+        _, _, prod, tstate = heapq.heappop(heap)
         out.products += 1
         if use_nguyen and nguyen.proves(prod[0], prod[1], float(mu[0]), float(mu[1])):
             out.leaves.append(("nguyen", prod, (float(mu[0]), float(mu[1]))))
             continue
-        curved = any(isinstance(p, PatchPiece) for p in prod)
-        model = not curved
-        cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L,
-                                                  turn_model=model))
-        out.solves += len(cert.solutions)
-        if curved and not cert.proven:      # the other model of the normal's turn
-            cert2 = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
-            out.solves += len(cert2.solutions)
-            if cert2.proven or cert2.error < cert.error:
-                cert, model = cert2, True
-        if cert.proven:
-            out.leaves.append(("affine", cert, prod, model))
-            continue
+        blame, err = None, math.inf
+        tcs = None
+        if use_twist:
+            try:
+                tcs = twist.twist_contacts(problem, prod, kappa, shift, L)
+            except twist.NotApplicable:
+                tcs = None
+        if tcs is not None:
+            pending, parts = tstate if tstate is not None else (None, [])
+            normals = np.array([p.normal for p in prod])
+
+            def tw(Pn, u, normals=normals):
+                return test_witness(Pn * L + shift, normals)
+
+            res = twist.prove_product(tcs, pending, deadline=deadline, test_witness=tw)
+            out.solves += res.solves
+            if res.proven:
+                parts = parts + [TwistPart(prod, res.proven, res.translation)]
+            if res.status == "proven":
+                out.leaves.append(("twist", prod, parts))
+                continue
+            if res.status == "witness" and out.witness is not None:
+                out.status, out.reason = "not force-closure", \
+                    "verified witness at the twist branching's worst placement"
+                out.time = time.perf_counter() - t0
+                return out
+            if res.status == "time":
+                out.reason, out.time_limit_hit = f"time limit {time_limit:g} s", True
+                break
+            if res.status == "plateau":
+                # unsafe whatever the other products hold; they are still searched for a
+                # strict witness (which lowers the upper end)
+                plateau = ("undecided placement (a twist cell at the smallest size is "
+                           "neither proven nor separating: a plateau)")
+                continue
+            blame = res.blame if res.blame >= 0 else None
+            nstate = (res.pending if res.status == "split" else None, parts)
+        else:
+            curved = any(isinstance(p, PatchPiece) for p in prod)
+            model = not curved
+            cert = affine.solve_product(_contact_data(problem, prod, kappa, shift, L,
+                                                      turn_model=model))
+            out.solves += len(cert.solutions)
+            if curved and not cert.proven:      # the other model of the normal's turn
+                cert2 = affine.solve_product(_contact_data(problem, prod, kappa, shift, L))
+                out.solves += len(cert2.solutions)
+                if cert2.proven or cert2.error < cert.error:
+                    cert, model = cert2, True
+            if cert.proven:
+                out.leaves.append(("affine", cert, prod, model))
+                continue
+            blame, err, nstate = cert.blame, cert.error, None
         # the centre placement: a witness, a plateau, or a reason to split
         inside = all(p.inside for p in prod)
         P = np.array([_witness_point(p) for p in prod])
@@ -310,19 +404,22 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             out.time = time.perf_counter() - t0
             return out
         if res.force_closure is None:
-            out.reason = "undecided placement (zeta* = 0 within the band: a plateau)"
-            break
+            plateau = "undecided placement (zeta* = 0 within the band: a plateau)"
+            continue
         movable = [j for j, p in enumerate(prod) if p.radius > MIN_PIECE_REL * max(rho, 1e-300)
                    or isinstance(p, FaceGroup)]
         if not movable:
             out.reason = "pieces at the smallest size and still not proven"
             break
-        j = cert.blame if cert.blame in movable else max(movable, key=lambda j: prod[j].radius)
+        j = blame if blame in movable else max(movable, key=lambda j: prod[j].radius)
         for child in split(prod[j]):
             new = prod[:j] + (child,) + prod[j + 1:]
-            heapq.heappush(heap, (-cert.error, next(counter), new))
+            heapq.heappush(heap, (-err, next(counter), new, nstate))
     else:
-        out.status, out.reason = "proven", f"{len(out.leaves)} products proven"
+        if plateau:
+            out.reason = plateau
+        else:
+            out.status, out.reason = "proven", f"{len(out.leaves)} products proven"
     out.time = time.perf_counter() - t0
     return out
 
