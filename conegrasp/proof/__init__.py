@@ -58,6 +58,9 @@ log = logging.getLogger(__name__)
 MIN_PIECE_REL = 1e-4
 """A piece is not split below this fraction of ρ (the product is then undecided)."""
 
+FIRST_GAP = 0.02
+""":func:`prove_radius` first tries this fraction below the upper end, then bisects upwards."""
+
 MAX_PRODUCTS = 4000
 """Products examined by one :func:`certify_regions` call unless told otherwise."""
 
@@ -121,6 +124,7 @@ class RegionProof:
     solves: int = 0
     time: float = 0.0
     time_limit_hit: bool = False
+    twist_parts: list = field(default_factory=list, repr=False)
     shift: np.ndarray | None = field(default=None, repr=False)
     scale: float = 1.0
     problem: object = field(default=None, repr=False)
@@ -262,7 +266,8 @@ def _witness_normal(p):
 
 def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: float = 60.0,
                     max_products: int = MAX_PRODUCTS, oracle: Oracle | None = None,
-                    nguyen_first: bool = True, method: str = "auto") -> RegionProof:
+                    nguyen_first: bool = True, method: str = "auto",
+                    seed: list | None = None) -> RegionProof:
     """Prove force-closure for every placement of the regions of radius ρ (or refute it).
 
     Parameters
@@ -276,6 +281,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         Seconds of branching before the answer becomes undecided.
     max_products : int
         Products examined before the answer becomes undecided.
+    seed : list of TwistPart, optional
+        Cells already proven at a radius ≥ ρ (``RegionProof.twist_parts`` of an earlier
+        call; nested regions keep them valid): only the rest of the sphere is branched on.
+        Used when the regions are single flat pieces (plane discs).
     method : {"auto", "twist", "affine"}
         The certificate of a product that Nguyen's condition does not prove: the twist
         branching of :mod:`.twist` (``"auto"``: wherever it applies, else the affine policy),
@@ -313,7 +322,11 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
                       f"{max_products}")
         out.time = time.perf_counter() - t0
         return out
-    heap = [(-math.inf, next(counter), tuple(prod), None)
+    single = n_prod == 1 and all(isinstance(c[0], Piece) for c in cover)
+    start = None
+    if seed and single:
+        start = (twist.complement([cp.cell for part in seed for cp in part.cells]), list(seed))
+    heap = [(-math.inf, next(counter), tuple(prod), start)
             for prod in itertools.product(*cover)]
     heapq.heapify(heap)
     deadline = t0 + time_limit
@@ -358,6 +371,8 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             out.solves += res.solves
             if res.proven:
                 parts = parts + [TwistPart(prod, res.proven, res.translation)]
+            if single and out.products == 1:
+                out.twist_parts = parts           # valid at every smaller radius too
             if res.status == "proven":
                 out.leaves.append(("twist", prod, parts))
                 continue
@@ -504,7 +519,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  attempt_limit: float | None = None, tighten: bool = True) -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
-    Tries ``upper·(1 − rel_tol)`` first (the local search's ρ^S is usually close), steps
+    Tries ``upper·(1 − 0.02)`` first (the local search's ρ^S is usually close), steps
     down when a proof fails (to a witness radius when the branching finds one below), then
     bisects between the largest proven and the smallest failed radius until they are within
     ``rel_tol`` of each other or ``time_limit`` is spent. With ``tighten`` it then branches
@@ -524,6 +539,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     best, best_proof, witness = None, None, None
     hi = upper
     fail = upper
+    seeds = []
 
     def left():
         return time_limit - (time.perf_counter() - t0)
@@ -532,7 +548,12 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         nonlocal witness, hi, fail
         cap = attempt_limit if attempt_limit is not None else max(0.5, time_limit / 6)
         budget = max(0.05, min(left(), cap))
-        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle)
+        # cells proven at the smallest larger radius tried stay proven here
+        above = [(r, parts) for r, parts in seeds if r >= rho and parts]
+        seed = min(above, key=lambda x: x[0])[1] if above else None
+        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle, seed=seed)
+        if pr.twist_parts:
+            seeds.append((rho, pr.twist_parts))
         attempts.append((rho, pr.status))
         log.info("proof at rho = %.6g: %s (%s)", rho, pr.status, pr.reason)
         if pr.status == "not force-closure":
@@ -550,8 +571,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     best, best_proof = 0.0, pr0
     if upper <= 0:
         return RadiusProof(0.0, pr0, witness, upper, attempts, "proven", time.perf_counter() - t0)
-    rho = hi * (1 - rel_tol)
-    steps = (0.99, 0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
+    # first just below the upper end (a proof there costs more the closer it is: the twist
+    # branching's cells shrink with the gap), then bisect upwards
+    rho = hi * (1 - max(rel_tol, FIRST_GAP))
+    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
     k = 0
     while left() > 0:
         pr = attempt(rho)
@@ -562,7 +585,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
             best, best_proof = rho, pr
             break
         if pr.status == "not force-closure":
-            rho = hi * (1 - rel_tol)
+            rho = hi * (1 - max(rel_tol, FIRST_GAP))
             if rho <= best:
                 break
             continue
@@ -586,7 +609,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
             rho = best * f
             if rho >= hi * (1 - rel_tol) or left() <= 0:
                 break
-            if attempt(rho).status == "not force-closure":
+            pr = attempt(rho)
+            if pr.proven:                     # (cells kept from the attempts above it)
+                best, best_proof = rho, pr
+            elif pr.status == "not force-closure":
                 break
     status = "proven" if best and best > 0 else "only the nominal grasp proven"
     if left() <= 0:

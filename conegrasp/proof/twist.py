@@ -135,6 +135,29 @@ def start_cells(level: int = START_LEVEL) -> list[Cell]:
     return [Cell(f, level, i, j) for f in range(6) for i in range(n) for j in range(n)]
 
 
+def complement(cells) -> list[Cell]:
+    """The dyadic cells that, with ``cells`` (no two overlapping), tile the sphere."""
+    have = {(c.face, c.level, c.i, c.j) for c in cells}
+    anc = set()
+    for c in cells:
+        lv, i, j = c.level, c.i, c.j
+        while lv > 0:
+            lv, i, j = lv - 1, i // 2, j // 2
+            anc.add((c.face, lv, i, j))
+    out = []
+    todo = [Cell(f, 0, 0, 0) for f in range(6)]
+    while todo:
+        c = todo.pop()
+        key = (c.face, c.level, c.i, c.j)
+        if key in have:
+            continue
+        if key in anc:
+            todo += c.children()
+        else:
+            out.append(c)
+    return out
+
+
 def covers_sphere(cells) -> bool:
     """Do the dyadic cells tile all six cube faces (no overlaps, no gaps)?"""
     by_face = {}
