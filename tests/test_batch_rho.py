@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 import trimesh
 
-import conegrasp.problem2 as P2
+import conegrasp.problem2.zeta as Z
 from conegrasp.batch import PROBE_STARTS, growing_problem2, load_object
 from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
 from conegrasp.grasp import Grasp
 from conegrasp.gripper import torsional_friction
 from conegrasp.problem1 import solve_problem1
-from conegrasp.problem2 import _Bracket, _ZetaOfRho, solve_problem2
+from conegrasp.options import SearchOptions
+from conegrasp.problem2 import Bracket, ZetaOfRho, solve_problem2
 from conegrasp.uncertain import UncertainGrasp
 from conegrasp.verdict import Verdict
 
@@ -49,14 +50,14 @@ def capsule(tmp_path_factory):
 def _traced(monkeypatch):
     """Record (rho, n_starts, polish, warm) of every Algorithm-1 run of Algorithm 2."""
     calls = []
-    orig = P2.solve_problem1
+    orig = Z.solve_problem1
 
     def spy(problem, kappa, rho, **kw):
         res = orig(problem, kappa, rho, **kw)
         calls.append((rho, kw.get("n_starts"), kw.get("polish", True), kw.get("warm"), res))
         return res
 
-    monkeypatch.setattr(P2, "solve_problem1", spy)
+    monkeypatch.setattr(Z, "solve_problem1", spy)
     return calls
 
 
@@ -114,7 +115,7 @@ def test_recheck_runs_the_plain_starts_a_probe_left_out(box, monkeypatch):
     calls = _traced(monkeypatch)
     prob = _pinch(box.surface, math.radians(15))
     res, _ = _growing(prob, box.diag)
-    f = _ZetaOfRho(prob, 1.0, "decoupled", 0, P2.DEFAULT, None, 2, False)
+    f = ZetaOfRho(prob, 1.0, "decoupled", SearchOptions(rng=0))
     plain = f.cold_twists(f.plain_starts)
     rechecks = [c for c in calls if c[1] == 24]
     assert rechecks and all(c[2] for c in rechecks)          # polished
@@ -132,10 +133,10 @@ def test_recheck_runs_the_plain_starts_a_probe_left_out(box, monkeypatch):
 def test_cold_twists_are_the_starts_solve_local_draws(box):
     # the plain check's starts given again as warm twists add nothing: the same twists
     prob = _pinch(box.surface, math.radians(15))
-    f = _ZetaOfRho(prob, 1.0, "decoupled", 3, P2.DEFAULT, None, 2, False)
+    f = ZetaOfRho(prob, 1.0, "decoupled", SearchOptions(rng=3))
     res = solve_problem1(prob, 1.0, 1e-3, n_starts=8, rng=3, warm=f.cold_twists(8))
     assert res.starts == 8
-    other = _ZetaOfRho(prob, 1.0, "decoupled", 4, P2.DEFAULT, None, 2, False)
+    other = ZetaOfRho(prob, 1.0, "decoupled", SearchOptions(rng=4))
     res = solve_problem1(prob, 1.0, 1e-3, n_starts=8, rng=3, warm=other.cold_twists(8))
     assert res.starts == 8 + 7
 
@@ -161,7 +162,7 @@ def test_prior_results_join_the_bracket_and_are_not_evaluated_again(box, monkeyp
 # ---------------------------------------------------------------------------
 
 class _R:
-    """Just what _Bracket.add reads of a Problem1Result."""
+    """Just what Bracket.add reads of a Problem1Result."""
 
     def __init__(self, rho, zeta):
         self.rho, self.zeta_star = rho, zeta
@@ -172,7 +173,7 @@ class _R:
 
 
 def _bracket(points, rho_upper=10.0):
-    br = _Bracket(rho_upper)
+    br = Bracket(rho_upper)
     for r, z in points:
         br.add(_R(r, z))
     return br
