@@ -75,7 +75,7 @@ BUFFER = 1e-10
 START_LEVEL = 1
 """Cube-face squares are split this many times before the branching starts (24 cells)."""
 
-_SETTINGS = settings(1e-10, max_iter=100)
+_SETTINGS = settings(1e-8, max_iter=100, refine=False)
 
 
 class NotApplicable(Exception):
@@ -515,15 +515,15 @@ class _Rows:
 class CellProgram:
     """The cell SOCP of one product: minimise the bound B of :func:`cell_bound` over the
     forces (x0, x1, x2) of every contact, subject to the robust cone inequalities of
-    :func:`robust_margin`, Σ f_k = 0 (k = 0, 1, 2) and Σ x0_n = 1."""
+    :func:`robust_margin`, Σ f_k = 0 (k = 0, 1, 2) and Σ x0_n = 1.
+
+    The rows that do not depend on the cell (cones, balance, norm epigraphs) are built once;
+    the cone heads' t-dependent coefficients are set per cell, and only the support and
+    torque rows are built per cell.
+    """
 
     def __init__(self, tcs):
         self.tcs = tcs
-
-    def solve(self, cell) -> tuple[list | None, float]:
-        wc, t = cell.geometry()
-        b1, b2 = tangent_frame(wc)
-        Wc, W1, W2 = _cross(wc), _cross(b1), _cross(b2)
         idx = []
         n = 0
 
@@ -533,7 +533,7 @@ class CellProgram:
             n += k
             return out
 
-        for tc in self.tcs:
+        for tc in tcs:
             d = {"x": [new(tc.q) for _ in range(3)], "an": new(1)[0]}
             d["ag"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else new(1)
             d["w"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else []
@@ -543,104 +543,57 @@ class CellProgram:
             if tc.eta > 0 and tc.idx("s") is not None:
                 d["a"] = new(2)
             idx.append(d)
-        e1, e2 = new(1)[0], new(1)[0]
+        self.e1, self.e2 = new(1)[0], new(1)[0]
+        self.n, self.idx = n, idx
         P = _Rows(n)
-        c = np.zeros(n)
+        self.tslots = []                 # (row array, column, coefficient of t)
         T = [np.zeros((3, n)) for _ in range(3)]
         Fr = [np.zeros((3, n)) for _ in range(3)]
         norm = np.zeros(n)
-        for tc, d in zip(self.tcs, idx):
+        for tc, d in zip(tcs, idx):
             X = d["x"]
             for k in range(3):
                 T[k][:, X[k]] += tc.Gh[3:]
                 Fr[k][:, X[k]] += tc.F
             norm[X[0][0]] = 1.0
-            self._cone(P, tc, d, t)
-            fi = _fidx(tc)
+            self._cone(P, tc, d)
             if tc.kind != "fixed":
-                G0 = -Wc @ tc.F
-                # g0 = G0 x0; g_k = −[b_k]× F x0 + G0 x_k
-                Gk = [(-W1 @ tc.F, G0), (-W2 @ tc.F, G0)]
-                if tc.kind == "poly":
-                    V = tc.verts @ tc.E.T                   # (m, 3)
-                    h = d["h"][0]
-                    c[h] = 1.0
-                    for v in V:
-                        head = np.zeros(n)
-                        head[h] = 1.0
-                        head[X[0]] -= v @ G0
-                        rows = []
-                        for k, (A0, Ak) in enumerate(Gk):
-                            r_ = np.zeros(n)
-                            r_[X[0]] += t * (v @ A0)
-                            r_[X[k + 1]] += t * (v @ Ak)
-                            rows.append((r_, 0.0))
-                        P.block((head, 0.0), rows)
-                else:
-                    proj = [(tc.E.T, tc.rad if tc.kind != "ball" else 0.0),
-                            (np.eye(3), tc.s if tc.kind == "ball" else
-                             (tc.m2 if tc.kind == "patch" else 0.0))]
-                    for (M, w), (h0, h1) in zip(proj, ((d["h"][0], d["h"][1]),
-                                                       (d["h"][2], d["h"][3]))):
+                P.block(P.vec([(d["ff"], 1.0)]), [P.vec([(X[k][r], 1.0)]) for k in (1, 2)
+                                                  for r in _fidx(tc)])
+                if tc.kind != "poly":                 # unused support variables pinned
+                    for hv, w in zip(d["h"], self._support_weights(tc)):
                         if w == 0.0:
-                            P.nn.append(P.vec([(h0, 1.0)]))
-                            P.nn.append(P.vec([(h1, 1.0)]))
-                            continue
-                        c[h0] += w
-                        c[h1] += w * t
-                        rows = []
-                        for r in range(M.shape[0]):
-                            a = np.zeros(n)
-                            a[X[0]] = M[r] @ G0
-                            rows.append((a, 0.0))
-                        P.block(P.vec([(h0, 1.0)]), rows)
-                        rows = []
-                        for k, (A0, Ak) in enumerate(Gk):
-                            for r in range(M.shape[0]):
-                                a = np.zeros(n)
-                                a[X[0]] += M[r] @ A0
-                                a[X[k + 1]] += M[r] @ Ak
-                                rows.append((a, 0.0))
-                        P.block(P.vec([(h1, 1.0)]), rows)
-                ff = d["ff"]
-                c[ff] = tc.s * t * t
-                P.block(P.vec([(ff, 1.0)]), [P.vec([(X[k][r], 1.0)]) for k in (1, 2) for r in fi])
+                            P.nn.append(P.vec([(hv, 1.0)]))
             if "a" in d:
                 a0, a1 = d["a"]
-                s_ = tc.idx("s")
-                wgt = math.sqrt(1 + t * t) * tc.eta
-                c[a0] += wgt
-                c[a1] += wgt * t
-                P.nn.append(P.vec([(a0, 1.0), (X[0][s_], -1.0)]))
-                P.nn.append(P.vec([(a0, 1.0), (X[0][s_], 1.0)]))
-                P.block(P.vec([(a1, 1.0)]), [P.vec([(X[1][s_], 1.0)]), P.vec([(X[2][s_], 1.0)])])
+                s_ = X[0][tc.idx("s")]
+                P.nn.append(P.vec([(a0, 1.0), (s_, -1.0)]))
+                P.nn.append(P.vec([(a0, 1.0), (s_, 1.0)]))
+                P.block(P.vec([(a1, 1.0)]), [P.vec([(d["x"][1][tc.idx("s")], 1.0)]),
+                                             P.vec([(d["x"][2][tc.idx("s")], 1.0)])])
         for k in range(3):
             for r in range(3):
                 P.zero.append((Fr[k][r].copy(), 0.0))
         P.zero.append((norm, -1.0))
-        c[e1] = t
-        c[e2] = t * t
-        P.block(P.vec([(e1, 1.0)]), [(b1 @ T[0] + wc @ T[1], 0.0), (b2 @ T[0] + wc @ T[2], 0.0)])
-        P.block(P.vec([(e2, 1.0)]), [(b @ T[k], 0.0) for b in (b1, b2) for k in (1, 2)])
-        c += wc @ T[0]
-        try:
-            st, z = P.solve(c)
-        except SolverError:
-            return None, math.inf
-        if st not in ("Solved", "AlmostSolved"):
-            return None, math.inf
-        return [[z[xk] for xk in d["x"]] for d in idx], float(c @ z)
+        self.T = T
+        self.static = P
 
     @staticmethod
-    def _cone(P, tc, d, t):
-        """Robust cone rows of :func:`robust_margin`."""
+    def _support_weights(tc):
+        """Weights of (h0, h1, h2, h3): the tangent-disc part (rad) and the 3-D part (s or m2)."""
+        w_disc = tc.rad if tc.kind in ("disc", "patch") else 0.0
+        w_ball = tc.s if tc.kind == "ball" else (tc.m2 if tc.kind == "patch" else 0.0)
+        return (w_disc, w_disc, w_ball, w_ball)
+
+    def _cone(self, P, tc, d):
+        """Robust cone rows of :func:`robust_margin` (the t coefficients are slots)."""
         X0, X1, X2 = d["x"]
         n_ = P.n
         an = d["an"]
         P.block(P.vec([(an, 1.0)]), [P.vec([(X1[0], 1.0)]), P.vec([(X2[0], 1.0)])])
         head = np.zeros(n_)
         head[X0[0]] = 1.0
-        head[an] -= t
+        self.tslots.append((head, an, -1.0))
         if not tc.groups:
             P.nn.append((head, -BUFFER))
             return
@@ -648,15 +601,107 @@ class CellProgram:
             for (gidx, f), ag, w in zip(tc.groups, d["ag"], d["w"]):
                 P.block(P.vec([(ag, 1.0)]), [P.vec([(X[r], f)]) for X in (X1, X2) for r in gidx])
                 P.block(P.vec([(w, 1.0)]), [P.vec([(X0[r], f)]) for r in gidx])
-                head[ag] -= t
+                self.tslots.append((head, ag, -1.0))
                 head[w] -= 1.0
             P.nn.append((head, -BUFFER))
             return
         ag = d["ag"][0]
         P.block(P.vec([(ag, 1.0)]), [P.vec([(X[r], f)]) for X in (X1, X2)
                                       for gidx, f in tc.groups for r in gidx])
-        head[ag] -= t
+        self.tslots.append((head, ag, -1.0))
         P.block((head, -BUFFER), [P.vec([(X0[r], f)]) for gidx, f in tc.groups for r in gidx])
+
+    def solve(self, cell) -> tuple[list | None, float]:
+        import clarabel
+
+        wc, t = cell.geometry()
+        b1, b2 = tangent_frame(wc)
+        Wc, W1, W2 = _cross(wc), _cross(b1), _cross(b2)
+        n = self.n
+        for row, col, coef in self.tslots:
+            row[col] = coef * t
+        c = np.zeros(n)
+        dyn = []                                        # SOC blocks: (A rows, b)
+        for tc, d in zip(self.tcs, self.idx):
+            X = d["x"]
+            if "a" in d:
+                wgt = math.sqrt(1 + t * t) * tc.eta
+                c[d["a"][0]] += wgt
+                c[d["a"][1]] += wgt * t
+            if tc.kind == "fixed":
+                continue
+            c[d["ff"]] = tc.s * t * t
+            G0 = -Wc @ tc.F                             # x ↦ f × ω_c  (3, q)
+            A1, A2 = -W1 @ tc.F, -W2 @ tc.F             # g_k = A_k x0 + G0 x_k
+            if tc.kind == "poly":
+                V = tc.verts @ tc.E.T                   # (m, 3)
+                h = d["h"][0]
+                c[h] = 1.0
+                m = len(V)
+                VG0, VA1, VA2 = V @ G0, V @ A1, V @ A2
+                for v in range(m):
+                    A = np.zeros((3, n))
+                    A[0, h] = 1.0
+                    A[0, X[0]] = -VG0[v]
+                    A[1, X[0]] = t * VA1[v]
+                    A[1, X[1]] = t * VG0[v]
+                    A[2, X[0]] = t * VA2[v]
+                    A[2, X[2]] = t * VG0[v]
+                    dyn.append(A)
+                continue
+            w = self._support_weights(tc)
+            for (M, wt), (h0, h1) in zip(((tc.E.T, w[0]), (np.eye(3), w[2])),
+                                         ((d["h"][0], d["h"][1]), (d["h"][2], d["h"][3]))):
+                if wt == 0.0:
+                    continue
+                c[h0] += wt
+                c[h1] += wt * t
+                k = M.shape[0]
+                A = np.zeros((1 + k, n))
+                A[0, h0] = 1.0
+                A[1:, X[0]] = M @ G0
+                dyn.append(A)
+                A = np.zeros((1 + 2 * k, n))
+                A[0, h1] = 1.0
+                A[1:1 + k, X[0]] = M @ A1
+                A[1:1 + k, X[1]] = M @ G0
+                A[1 + k:, X[0]] = M @ A2
+                A[1 + k:, X[2]] = M @ G0
+                dyn.append(A)
+        T = self.T
+        c[self.e1] = t
+        c[self.e2] = t * t
+        A = np.zeros((3, n))
+        A[0, self.e1] = 1.0
+        A[1] = b1 @ T[0] + wc @ T[1]
+        A[2] = b2 @ T[0] + wc @ T[2]
+        dyn.append(A)
+        A = np.zeros((5, n))
+        A[0, self.e2] = 1.0
+        A[1:] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
+        dyn.append(A)
+        c += wc @ T[0]
+        P = self.static
+        rows = [r[0] for r in P.zero + P.nn] + [r[0] for blk in P.soc for r in blk]
+        consts = [r[1] for r in P.zero + P.nn] + [r[1] for blk in P.soc for r in blk]
+        Amat = -np.concatenate([np.array(rows)] + dyn)
+        bvec = np.concatenate([np.array(consts, float), np.zeros(sum(len(a) for a in dyn))])
+        cones = [ZeroCone(len(P.zero))]
+        if P.nn:
+            cones.append(NonnegativeCone(len(P.nn)))
+        cones += [SecondOrderCone(len(blk)) for blk in P.soc]
+        cones += [SecondOrderCone(len(a)) for a in dyn]
+        try:
+            solver = clarabel.DefaultSolver(sp.csc_matrix((n, n)), c, sp.csc_matrix(Amat), bvec,
+                                            cones, _SETTINGS)
+            sol = solver.solve()
+            st = status_of(sol)
+        except SolverError:
+            return None, math.inf
+        if st not in ("Solved", "AlmostSolved"):
+            return None, math.inf
+        z = np.asarray(sol.x)
+        return [[z[xk] for xk in d["x"]] for d in self.idx], float(c @ z)
 
 
 def solve_cell(tcs, cell) -> tuple[list | None, float]:
@@ -680,23 +725,29 @@ def _t_free(tcs, cell, xs) -> float:
 
 def repair(tcs, xs, t) -> list:
     """Raise normal forces whose robust cone inequality round-off left short, then cancel
-    the balance residual of x0 on the friction contact with the largest margin."""
+    the balance residuals on the friction contact with the largest margin."""
     xs = [[np.array(x, float) for x in X] for X in xs]
+    margins = []
     for tc, X in zip(tcs, xs):
         m = robust_margin(tc, X, t)
         if m < 0:
             X[0][0] += -m * (1 + 1e-9) + 1e-15 * max(1.0, abs(X[0][0]))
+            m = robust_margin(tc, X, t)
+        margins.append(m)
     cand = [i for i, tc in enumerate(tcs) if "o" in tc.comps]
+    if not cand:
+        return xs
+    j = max(cand, key=lambda i: margins[i])
+    fi = _fidx(tcs[j])
+    trial = [x.copy() for x in xs[j]]
+    changed = False
     for k in range(3):
         r = sum(tc.F @ X[k] for tc, X in zip(tcs, xs))
-        if not cand or not np.linalg.norm(r) > 0:
-            continue
-        j = max(cand, key=lambda i: robust_margin(tcs[i], xs[i], t))
-        fi = _fidx(tcs[j])
-        trial = [x.copy() for x in xs[j]]
-        trial[k][fi] -= tcs[j].F[:, fi].T @ r
-        if robust_margin(tcs[j], trial, t) >= 0:
-            xs[j] = trial
+        if np.linalg.norm(r) > 0:
+            trial[k][fi] -= tcs[j].F[:, fi].T @ r
+            changed = True
+    if changed and robust_margin(tcs[j], trial, t) >= 0:
+        xs[j] = trial
     return xs
 
 
