@@ -14,7 +14,9 @@ def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
     The proof starts just below the local ``rho_s`` (or ρ^U when the grasp held up to it).
     Its proven radius becomes ``rho_s_lower_certified``; a verified witness the branching
     meets below ``rho_s_upper_certified`` lowers it, and ``rho_s`` with it, so the result
-    never reports a ρ^S above a witness it found. Updates ``res`` in place and returns it.
+    never reports a ρ^S above a witness it found, nor above a radius where the branching met
+    a plateau (a placement with ζ* = 0 that is neither proven nor strictly separating: unsafe).
+    Updates ``res`` in place and returns it.
     """
     from ..proof import prove_radius
 
@@ -29,6 +31,9 @@ def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
     if w is not None and w.displacement < res.rho_s_upper_certified:
         res.rho_s_upper_certified = w.displacement
         res.rho_s = min(res.rho_s, w.displacement)
+    if proof.plateau < res.rho_s:
+        # a placement with ζ* = 0 (neither proven nor strictly separating) counts as unsafe
+        res.rho_s = proof.plateau
     if res.rho_s_lower_certified is not None and res.rho_s < res.rho_s_lower_certified:
         res.rho_s = res.rho_s_lower_certified
     return res

@@ -111,6 +111,9 @@ class RegionProof:
     witness : Witness or None
     products, solves : int
         Products examined and SOCPs solved.
+    plateau : bool
+        A product held a placement that is neither proven nor strictly separating (ζ* = 0):
+        the grasp is not safely force-closure at this radius.
     time : float
     """
 
@@ -125,6 +128,7 @@ class RegionProof:
     time: float = 0.0
     time_limit_hit: bool = False
     twist_parts: list = field(default_factory=list, repr=False)
+    plateau: bool = False
     shift: np.ndarray | None = field(default=None, repr=False)
     scale: float = 1.0
     problem: object = field(default=None, repr=False)
@@ -441,6 +445,7 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             out.reason = plateau
         else:
             out.status, out.reason = "proven", f"{len(out.leaves)} products proven"
+    out.plateau = bool(plateau)
     out.time = time.perf_counter() - t0
     return out
 
@@ -460,6 +465,9 @@ class RadiusProof:
         The smallest-displacement witness the branching met (it lowers the upper end).
     upper : float
         The upper end after the branching (the given one, or a witness radius below it).
+    plateau : float
+        The smallest radius tried where a placement was neither proven nor strictly
+        separating (ζ* = 0: unsafe), inf if none; ρ^S is reported below it.
     attempts : list of (rho, status)
     status : str
     time : float
@@ -472,6 +480,7 @@ class RadiusProof:
     attempts: list
     status: str
     time: float
+    plateau: float = math.inf
 
     @property
     def ratio(self) -> float:
@@ -483,6 +492,7 @@ class RadiusProof:
     def to_dict(self) -> dict:
         """JSON-ready summary (the CLI's ``certificate`` object of ``tolerance``)."""
         return {"status": self.status, "rho_proven": self.rho_proven,
+                "plateau": None if math.isinf(self.plateau) else self.plateau,
                 "upper": None if math.isinf(self.upper) else self.upper,
                 "ratio": None if math.isinf(self.ratio) else self.ratio,
                 "time": self.time, "attempts": [{"rho": r, "status": s} for r, s in self.attempts],
@@ -546,12 +556,13 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     hi = upper
     fail = upper
     seeds = []
+    plateau = math.inf
 
     def left():
         return time_limit - (time.perf_counter() - t0)
 
     def attempt(rho):
-        nonlocal witness, hi, fail
+        nonlocal witness, hi, fail, plateau
         cap = attempt_limit if attempt_limit is not None else max(0.5, time_limit / 6)
         budget = max(0.05, min(left(), cap))
         # cells proven at the smallest larger radius tried stay proven here
@@ -568,6 +579,8 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
             hi = min(hi, pr.witness.displacement)
         if not pr.proven:
             fail = min(fail, rho)
+        if pr.plateau:
+            plateau = min(plateau, rho)
         return pr
 
     pr0 = attempt(0.0)
@@ -623,4 +636,5 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     status = "proven" if best and best > 0 else "only the nominal grasp proven"
     if left() <= 0:
         status += " (time limit)"
-    return RadiusProof(best, best_proof, witness, hi, attempts, status, time.perf_counter() - t0)
+    return RadiusProof(best, best_proof, witness, hi, attempts, status, time.perf_counter() - t0,
+                       plateau)
