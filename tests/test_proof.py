@@ -364,3 +364,37 @@ def test_fine_mesh_regions_start_as_face_groups():
     rp = prove_radius(p, 1.0, 4.0, time_limit=20)
     assert rp.rho_proven >= 0.99 * 4.0 * (1 - 2e-3) and rp.verify()
     assert rp.time < 20
+
+
+def _four_finger(pts, mu):
+    from conegrasp.surfaces import Plane
+
+    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
+    cs = tuple(cg.Contact("PCwF", p, n, mu=mu, name=f"C{i + 1}") for i, (p, n) in
+               enumerate(zip(pts, nrm)))
+    return cg.UncertainGrasp(cg.Grasp(cs), tuple(Plane(c.position, c.normal) for c in cs))
+
+
+def test_many_contact_plane_grasps_proven_within_one_percent():
+    # the wedge (7 contacts, rho^S = 2.5) and the README's four-finger box grasp (rho^S =
+    # sqrt(125)): the twist branching proves 99 % of rho^S, and finds a witness above it
+    w = cg.example("wedge")
+    pr = certify_regions(w, 0.99 * 2.5, time_limit=120)
+    assert pr.proven and pr.verify() and pr.leaves[0][0] == "twist"
+    above = certify_regions(w, 2.55, time_limit=60)
+    assert above.status == "not force-closure" and above.verify()
+    assert above.witness.displacement <= 2.55 + 1e-9
+    ff = _four_finger([(-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5)], 0.5)
+    pr = certify_regions(ff, 0.99 * 125 ** 0.5, time_limit=120)
+    assert pr.proven and pr.verify()
+
+
+def test_plateau_where_pairs_merge_caps_the_proven_radius():
+    # pairs 19.86 apart merge at rho = 9.93 into two antipodal points (zeta* = 0 from there
+    # on): the proof must not go past it, and the plateau it meets above bounds rho^S
+    ff = _four_finger([(-30, 9.93, 0), (-30, -9.93, 0), (30, 9.93, 0), (30, -9.93, 0)], 0.4)
+    rp = prove_radius(ff, 1.0, 12.0, time_limit=15)
+    assert rp.rho_proven is not None and 0 < rp.rho_proven <= 9.93 + 1e-9
+    assert rp.plateau <= 12.0 and rp.verify()
+    pr = certify_regions(ff, 10.5, time_limit=20)
+    assert not pr.proven and (pr.plateau or pr.status == "not force-closure")
