@@ -563,7 +563,11 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
 
     def attempt(rho):
         nonlocal witness, hi, fail, plateau
-        cap = attempt_limit if attempt_limit is not None else max(0.5, time_limit / 6)
+        # the first radius below the upper end gets half the time: its proven cells seed
+        # every attempt below it, so a failure there is not wasted
+        first = len(attempts) == 1 and rho > 0
+        cap = attempt_limit if attempt_limit is not None else \
+            max(0.5, time_limit / (2 if first else 6))
         budget = max(0.05, min(left(), cap))
         # cells proven at the smallest larger radius tried stay proven here
         above = [(r, parts) for r, parts in seeds if r >= rho and parts]
