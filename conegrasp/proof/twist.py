@@ -51,6 +51,7 @@ close the gap). All of it is in the grasp's normalised frame (:func:`conegrasp.q
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -118,6 +119,9 @@ class Cell:
         """(ω_c, t): the centre direction and tan of the largest angle to a corner (every
         direction of the cell is within that angle: the cone of directions within an angle
         below 90° of ω_c is convex and holds the corners, so the whole square)."""
+        return _geometry(self)
+
+    def _geometry(self):
         (a0, a1), (b0, b1) = self.bounds()
         wc = self._dir(0.5 * (a0 + a1), 0.5 * (b0 + b1))
         cos = min(float(self._dir(a, b) @ wc) for a in (a0, a1) for b in (b0, b1))
@@ -128,6 +132,13 @@ class Cell:
     def children(self):
         return [Cell(self.face, self.level + 1, 2 * self.i + di, 2 * self.j + dj)
                 for di in (0, 1) for dj in (0, 1)]
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _geometry(cell: Cell):
+    wc, t = cell._geometry()
+    wc.setflags(write=False)
+    return wc, t
 
 
 def start_cells(level: int = START_LEVEL) -> list[Cell]:
@@ -311,6 +322,13 @@ class _Prog:
         return st, np.asarray(sol.x)
 
 
+def _nrm(v) -> float:
+    """The Euclidean norm of a vector (or the Frobenius norm of an array), without
+    ``np.linalg.norm``'s overhead on tiny arrays."""
+    v = np.ravel(v)
+    return math.sqrt(float(v @ v))
+
+
 def _cross(w):
     return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
 
@@ -392,12 +410,12 @@ def robust_margin(tc, X, t) -> float:
     if not tc.groups:
         return float(head)
     if tc.type is ContactType.SFCL and len(tc.groups) == 2:
-        return float(head - sum(f * (np.linalg.norm(x0[idx]) +
-                                     t * np.linalg.norm(np.concatenate([x1[idx], x2[idx]])))
+        return float(head - sum(f * (_nrm(x0[idx]) +
+                                     t * _nrm(np.concatenate([x1[idx], x2[idx]])))
                                 for idx, f in tc.groups))
     v0 = np.concatenate([f * x0[idx] for idx, f in tc.groups])
     v12 = np.concatenate([f * np.concatenate([x1[idx], x2[idx]]) for idx, f in tc.groups])
-    return float(head - np.linalg.norm(v0) - t * np.linalg.norm(v12))
+    return float(head - _nrm(v0) - t * _nrm(v12))
 
 
 def _support_bound(tc, g0, g1, g2, t) -> float:
@@ -408,13 +426,13 @@ def _support_bound(tc, g0, g1, g2, t) -> float:
     if tc.kind == "poly":
         V = tc.verts @ tc.E.T
         return float(np.max(V @ g0 + t * np.hypot(V @ g1, V @ g2)))
-    fro = lambda a, b: float(np.linalg.norm(np.concatenate([a, b])))   # noqa: E731
+    fro = lambda a, b: _nrm((np.concatenate([a, b])))   # noqa: E731
     if tc.kind == "ball":
-        return tc.s * (float(np.linalg.norm(g0)) + t * fro(g1, g2))
+        return tc.s * (_nrm((g0)) + t * fro(g1, g2))
     Et = tc.E.T
-    out = tc.rad * (float(np.linalg.norm(Et @ g0)) + t * fro(Et @ g1, Et @ g2))
+    out = tc.rad * (_nrm((Et @ g0)) + t * fro(Et @ g1, Et @ g2))
     if tc.kind == "patch":
-        out += tc.m2 * (float(np.linalg.norm(g0)) + t * fro(g1, g2))
+        out += tc.m2 * (_nrm((g0)) + t * fro(g1, g2))
     return out
 
 
@@ -450,14 +468,14 @@ def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
         g1 = -W1 @ f[0] - Wc @ f[1]
         g2 = -W2 @ f[0] - Wc @ f[2]
         B += _support_bound(tc, g0, g1, g2, t)
-        B += tc.s * t * t * float(np.linalg.norm(np.concatenate([f[1], f[2]])))
+        B += tc.s * t * t * _nrm((np.concatenate([f[1], f[2]])))
         if tc.eta > 0:
             B += math.sqrt(1 + t * t) * tc.eta * (abs(_tor(tc, X[0])) +
                                                  t * math.hypot(_tor(tc, X[1]), _tor(tc, X[2])))
     lin = np.array([b1 @ T[:, 0] + wc @ T[:, 1], b2 @ T[:, 0] + wc @ T[:, 2]])
     quad = np.array([[b1 @ T[:, 1], b1 @ T[:, 2]], [b2 @ T[:, 1], b2 @ T[:, 2]]])
-    B += float(wc @ T[:, 0]) + t * float(np.linalg.norm(lin)) + t * t * float(np.linalg.norm(quad))
-    rn = float(np.linalg.norm(R[:, 0])) + t * float(np.linalg.norm(R[:, 1:]))
+    B += float(wc @ T[:, 0]) + t * _nrm((lin)) + t * t * _nrm((quad))
+    rn = _nrm((R[:, 0])) + t * _nrm((R[:, 1:]))
     return B + rn * vbound, rn
 
 
@@ -577,6 +595,15 @@ class CellProgram:
         P.zero.append((norm, -1.0))
         self.T = T
         self.static = P
+        # the static rows stacked once; the t-dependent coefficients located in the stack
+        rows = [r for r in P.zero + P.nn] + [r for blk in P.soc for r in blk]
+        self.S = np.array([r[0] for r in rows])
+        self.Sb = np.array([r[1] for r in rows], float)
+        where = {id(r[0]): k for k, r in enumerate(rows)}
+        self.tslot_idx = [(where[id(row)], col, coef) for row, col, coef in self.tslots]
+        self.cones0 = [ZeroCone(len(P.zero))] + \
+            ([NonnegativeCone(len(P.nn))] if P.nn else []) + \
+            [SecondOrderCone(len(blk)) for blk in P.soc]
 
     @staticmethod
     def _support_weights(tc):
@@ -618,8 +645,9 @@ class CellProgram:
         b1, b2 = tangent_frame(wc)
         Wc, W1, W2 = _cross(wc), _cross(b1), _cross(b2)
         n = self.n
-        for row, col, coef in self.tslots:
-            row[col] = coef * t
+        S = self.S.copy()
+        for k, col, coef in self.tslot_idx:
+            S[k, col] = coef * t
         c = np.zeros(n)
         dyn = []                                        # SOC blocks: (A rows, b)
         for tc, d in zip(self.tcs, self.idx):
@@ -681,16 +709,9 @@ class CellProgram:
         A[1:] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
         dyn.append(A)
         c += wc @ T[0]
-        P = self.static
-        rows = [r[0] for r in P.zero + P.nn] + [r[0] for blk in P.soc for r in blk]
-        consts = [r[1] for r in P.zero + P.nn] + [r[1] for blk in P.soc for r in blk]
-        Amat = -np.concatenate([np.array(rows)] + dyn)
-        bvec = np.concatenate([np.array(consts, float), np.zeros(sum(len(a) for a in dyn))])
-        cones = [ZeroCone(len(P.zero))]
-        if P.nn:
-            cones.append(NonnegativeCone(len(P.nn)))
-        cones += [SecondOrderCone(len(blk)) for blk in P.soc]
-        cones += [SecondOrderCone(len(a)) for a in dyn]
+        Amat = -np.concatenate([S] + dyn)
+        bvec = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
+        cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
         try:
             solver = clarabel.DefaultSolver(sp.csc_matrix((n, n)), c, sp.csc_matrix(Amat), bvec,
                                             cones, _SETTINGS)
@@ -743,7 +764,7 @@ def repair(tcs, xs, t) -> list:
     changed = False
     for k in range(3):
         r = sum(tc.F @ X[k] for tc, X in zip(tcs, xs))
-        if np.linalg.norm(r) > 0:
+        if _nrm(r) > 0:
             trial[k][fi] -= tcs[j].F[:, fi].T @ r
             changed = True
     if changed and robust_margin(tcs[j], trial, t) >= 0:
@@ -811,11 +832,11 @@ def check_translation(tcs, xs_all) -> TranslationProof | None:
                 return None
             f = tc.F @ x
             tot += f
-            torque += (float(np.linalg.norm(tc.center)) + tc.s) * float(np.linalg.norm(f)) + \
+            torque += (_nrm((tc.center)) + tc.s) * _nrm((f)) + \
                 abs(_tor(tc, x))
         target = np.zeros(3)
         target[j] = sgn
-        res = max(res, float(np.linalg.norm(tot - target)))
+        res = max(res, _nrm((tot - target)))
         C = max(C, torque)
     if not math.sqrt(3) * res < 0.5:
         return None
