@@ -76,6 +76,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.plan_candidates": 8,
     # 9 -- the front: reports, the command line, the batch runner, the package itself
     "conegrasp.report": 9, "conegrasp.cli": 9, "conegrasp.batch": 9,
+    # (the batch's parts: the scores of one grasp on a worker, the store of its rows)
+    "conegrasp.batch_score": 9, "conegrasp.batch_store": 9,
     # (the planner: candidates scored by the batch's scorer, ranked by the proof's lower end)
     "conegrasp.plan": 9,
     "conegrasp.__main__": 9, "conegrasp": 9,

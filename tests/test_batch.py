@@ -14,7 +14,8 @@ import pytest
 import trimesh
 
 import conegrasp as cg
-from conegrasp.batch import minimum_friction, read_results, two_contact_mu_hint
+from conegrasp.batch import read_results
+from conegrasp.problem2 import minimum_friction, two_contact_mu_hint
 from conegrasp.cli import main
 from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError

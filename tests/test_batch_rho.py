@@ -8,14 +8,14 @@ import pytest
 import trimesh
 
 import conegrasp.problem2.zeta as Z
-from conegrasp.batch import PROBE_STARTS, growing_problem2, load_object
+from conegrasp.batch import load_object
 from conegrasp.cones.models import Contact
 from conegrasp.errors import InputError
 from conegrasp.grasp import Grasp
 from conegrasp.gripper import torsional_friction
 from conegrasp.problem1 import solve_problem1
 from conegrasp.options import SearchOptions
-from conegrasp.problem2 import Bracket, ZetaOfRho, solve_problem2
+from conegrasp.problem2 import PROBE_STARTS, Bracket, ZetaOfRho, growing_problem2, solve_problem2
 from conegrasp.uncertain import UncertainGrasp
 from conegrasp.verdict import Verdict
 
@@ -208,11 +208,12 @@ def test_crossing_is_on_the_line_and_never_above_the_midpoint():
 def test_batch_rho_s_certified_is_the_closed_form_from_below(box, alpha):
     # the proof over whole regions (Nguyen's condition on the two pads) proves the closed
     # form's radius to within its tolerance and never more than the witness
-    from conegrasp.batch import ScoreOptions, _empty_row, score_problem
+    from conegrasp.batch import ScoreOptions, score_problem
+    from conegrasp.batch_score import empty_row
 
     prob = _pinch(box.surface, math.radians(alpha))
     exact = 0.01 - 0.02 * math.tan(math.radians(alpha))
-    row = score_problem(prob, ScoreOptions(scores=("rho_s",)), _empty_row(0),
+    row = score_problem(prob, ScoreOptions(scores=("rho_s",)), empty_row(0),
                         rho_cap=0.1 * box.diag, eps_rho=None)
     lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
     assert row["rho_s_certificate"] == "proven"

@@ -25,6 +25,7 @@ from conegrasp.errors import InputError
 from _acronym import box_cases, write_box
 
 B = importlib.import_module("conegrasp.batch")   # the module (cg.batch is the function)
+S = importlib.import_module("conegrasp.batch_score")   # the scores of one grasp
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
 FAST = ["--workers", "0", "--scores", "zeta0,mu_min", "--quiet"]
@@ -305,7 +306,7 @@ def test_damaged_part_is_named_not_counted_and_repaired(box, capsys, how):
 def test_retry_errors_rescores_error_rows_only(tmp_path, monkeypatch):
     h5 = write_box(tmp_path)
     out = tmp_path / "o"
-    real = B.score_problem
+    real = S.score_problem
     flaky = {1, 4, 7}   # force-closure pinches, one in each of three parts
 
     def sometimes(problem, opts, row, **kw):   # a transient fault (a worker's broken cache)
@@ -314,10 +315,10 @@ def test_retry_errors_rescores_error_rows_only(tmp_path, monkeypatch):
         return real(problem, opts, row, **kw)
 
     kw = dict(mesh_root=tmp_path, workers=0, scores="zeta0,mu_min", chunk_size=3, progress=False)
-    monkeypatch.setattr(B, "score_problem", sometimes)
+    monkeypatch.setattr(S, "score_problem", sometimes)
     first = cg.batch(h5, out, **kw)
     assert first.errors == 3
-    monkeypatch.setattr(B, "score_problem", real)
+    monkeypatch.setattr(S, "score_problem", real)
     again = cg.batch(h5, out, **kw)               # errors are rows: not retried by default
     assert again.skipped == 17 and again.scored == 0
     rows = {r["grasp"]: r for r in read_results(out).to_pylist()}
@@ -389,14 +390,14 @@ def test_a_cluster_that_does_not_start_is_one_line(tmp_path):
 def test_solver_chatter_never_reaches_stdout(tmp_path, capfd, monkeypatch):
     import ctypes
 
-    real = B.score_problem
+    real = S.score_problem
 
     def chatty(problem, opts, row, **kw):
         ctypes.CDLL(None).printf(b"native solver: not positive definite\n")
         print("python solver: init_lin_sys_work failure")
         return real(problem, opts, row, **kw)
 
-    monkeypatch.setattr(B, "score_problem", chatty)
+    monkeypatch.setattr(S, "score_problem", chatty)
     h5 = write_box(tmp_path)
     assert main(_batch_argv(h5, tmp_path / "o", "--json", "--limit", "2")) == 0
     cap = capfd.readouterr()

@@ -13,7 +13,8 @@ import yaml
 
 import conegrasp as cg
 from conegrasp.batch import (DEFAULT_RHO_CAP_REL, DEFAULT_RHO_START_REL, ScoreOptions,
-                             _OBJECTS, load_object, read_results, score_problem)
+                             load_object, read_results, score_problem)
+from conegrasp.batch_score import OBJECTS
 from conegrasp.cli import main
 from conegrasp.errors import InputError, RegionError
 from conegrasp.io import problem_from_dict
@@ -62,9 +63,9 @@ def spiked_box(base=(0.0, 0.03, 0.0125), tip=(0.0205, 0.0, 0.0095)) -> trimesh.T
 
 @pytest.fixture(autouse=True)
 def _fresh_objects():
-    _OBJECTS.clear()
+    OBJECTS.clear()
     yield
-    _OBJECTS.clear()
+    OBJECTS.clear()
 
 
 def test_repairable_mesh_scores_in_batch_as_in_a_grasp_file(tmp_path, capsys):

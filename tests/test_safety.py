@@ -223,7 +223,7 @@ def test_faceted_cylinder_witnesses_lie_on_the_mesh():
     # nudged face maxima off their triangles here and kept an off-surface witness
     import trimesh
 
-    from conegrasp.batch import growing_problem2
+    from conegrasp.problem2 import growing_problem2
     from conegrasp.surfaces.mesh import MeshSurface
     from conegrasp.uncertain import UncertainGrasp
 
