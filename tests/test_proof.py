@@ -393,8 +393,28 @@ def test_plateau_where_pairs_merge_caps_the_proven_radius():
     # pairs 19.86 apart merge at rho = 9.93 into two antipodal points (zeta* = 0 from there
     # on): the proof must not go past it, and the plateau it meets above bounds rho^S
     ff = _four_finger([(-30, 9.93, 0), (-30, -9.93, 0), (30, 9.93, 0), (30, -9.93, 0)], 0.4)
-    rp = prove_radius(ff, 1.0, 12.0, time_limit=15)
+    rp = prove_radius(ff, 1.0, 12.0, time_limit=8)
     assert rp.rho_proven is not None and 0 < rp.rho_proven <= 9.93 + 1e-9
     assert rp.plateau <= 12.0 and rp.verify()
-    pr = certify_regions(ff, 10.5, time_limit=20)
+    pr = certify_regions(ff, 10.5, time_limit=8)
     assert not pr.proven and (pr.plateau or pr.status == "not force-closure")
+
+
+@pytest.mark.parametrize("seed,scale", [(1, 10.0), (2, 0.01)])
+def test_law_twist_proof_invariant_under_rigid_motion_and_scaling(seed, scale):
+    # rho^S = sqrt(125) of the four-finger grasp becomes scale * sqrt(125) after a rigid motion
+    # and a scaling: proven just below it, not force-closure just above (the proof works in
+    # the grasp's normalised frame; the cells are fixed in space, so the rotation changes them)
+    from _randgrasps import random_rotation
+
+    pts = np.array([(-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5)], float) * scale
+    ff = _four_finger(pts, 0.5)
+    R = random_rotation(seed)
+    moved = ff.transformed(R, np.array([3.0, -7.0, 11.0]) * scale)
+    r = 125 ** 0.5 * scale
+    pr = certify_regions(moved, 0.97 * r, time_limit=60)
+    assert pr.proven and pr.verify()
+    above = certify_regions(moved, 1.03 * r, time_limit=60)
+    assert not above.proven
+    if above.witness is not None:
+        assert above.verify() and above.witness.displacement <= 1.03 * r * (1 + 1e-9)

@@ -291,9 +291,9 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         Used when the regions are single flat pieces (plane discs).
     method : {"auto", "twist", "affine"}
         The certificate of a product that Nguyen's condition does not prove: the twist
-        branching of :mod:`.twist` (``"twist"``: wherever it applies; ``"auto"``: there too,
-        except for two contacts on curved or face-group pieces, where the affine policy is
-        tighter), or the affine force policy of :mod:`.affine` only (``"affine"``).
+        branching of :mod:`.twist` (``"twist"``: wherever it applies; ``"auto"``: for three
+        or more contacts, the affine policy for two, where it is as tight and meets witnesses
+        sooner), or the affine force policy of :mod:`.affine` only (``"affine"``).
 
     Returns
     -------
@@ -365,10 +365,9 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
                 tcs = twist.twist_contacts(problem, prod, kappa, shift, L)
             except twist.NotApplicable:
                 tcs = None
-            if tcs is not None and method == "auto" and len(prod) == 2 and \
-                    not all(tc.exact or tc.kind == "fixed" for tc in tcs):
-                # two contacts on curved or grouped pieces: the affine policy's turn models
-                # are the tighter there (experiments/bench_certificate.py)
+            if tcs is not None and method == "auto" and len(prod) == 2:
+                # two contacts: the affine policy (after Nguyen's condition) is as tight and
+                # meets witnesses sooner, splitting pieces (experiments/bench_certificate.py)
                 tcs = None
         if tcs is not None:
             pending, parts = tstate if tstate is not None else (None, [])
