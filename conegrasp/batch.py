@@ -100,7 +100,8 @@ __all__ = ["batch", "BatchResult", "read_results", "read_part", "ScoreOptions", 
 
 #: the dataset variants of Algorithms 2 and 3, in :mod:`conegrasp.problem2.dataset` (loaded on
 #: first use: importing this module loads numpy and the errors only)
-_PROBLEM2_NAMES = ("growing_problem2", "minimum_friction", "two_contact_mu_hint", "PROBE_STARTS")
+_PROBLEM2_NAMES = ("growing_problem2", "minimum_friction", "two_contact_mu_hint", "PROBE_STARTS",
+                   "MU_MIN_REL_TOL", "MU_MIN_MAX_SCALE")
 
 
 def __getattr__(name: str):
