@@ -59,7 +59,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..cones.models import ContactType, tangent_frame
-from ..solvers.clarabel_ import NonnegativeCone, SecondOrderCone, ZeroCone, settings, status_of
+from ..solvers.clarabel_ import (CSC, NonnegativeCone, SecondOrderCone, ZeroCone, settings,
+                                 status_of)
 from ..errors import SolverError
 from . import affine
 from .pieces import FaceGroup, PatchPiece
@@ -601,6 +602,9 @@ class CellProgram:
         self.Sb = np.array([r[1] for r in rows], float)
         where = {id(r[0]): k for k, r in enumerate(rows)}
         self.tslot_idx = [(where[id(row)], col, coef) for row, col, coef in self.tslots]
+        self.P0 = CSC.empty(n)
+        for d in idx:                       # index arrays (faster fancy indexing)
+            d["x"] = [np.asarray(xk) for xk in d["x"]]
         self.cones0 = [ZeroCone(len(P.zero))] + \
             ([NonnegativeCone(len(P.nn))] if P.nn else []) + \
             [SecondOrderCone(len(blk)) for blk in P.soc]
@@ -713,8 +717,8 @@ class CellProgram:
         bvec = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
         cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
         try:
-            solver = clarabel.DefaultSolver(sp.csc_matrix((n, n)), c, sp.csc_matrix(Amat), bvec,
-                                            cones, _SETTINGS)
+            solver = clarabel.DefaultSolver(self.P0, c, CSC.from_dense(Amat), bvec, cones,
+                                            _SETTINGS)
             sol = solver.solve()
             st = status_of(sol)
         except SolverError:
@@ -1000,11 +1004,11 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
             return out
         _, _, cell = heapq.heappop(heap)     # the cell whose parent came closest to separating
         wc, t = cell.geometry()
-        xs, _ = prog.solve(cell)
+        xs, Bsol = prog.solve(cell)
         out.solves += 1
         vb = vbound(tp, t)
         B = math.inf
-        if xs is not None:
+        if xs is not None and Bsol < 1e-7:     # (a clearly positive optimum proves nothing)
             xs = repair(tcs, xs, t)
             B, _ = cell_bound(tcs, cell, xs, vb)
             if B < -SAFE:
