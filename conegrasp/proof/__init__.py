@@ -292,8 +292,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     method : {"auto", "twist", "affine"}
         The certificate of a product that Nguyen's condition does not prove: the twist
         branching of :mod:`.twist` (``"twist"``: wherever it applies; ``"auto"``: for three
-        or more contacts, the affine policy for two, where it is as tight and meets witnesses
-        sooner), or the affine force policy of :mod:`.affine` only (``"affine"``).
+        or more contacts on flat pieces, the affine policy for two contacts, where it is as
+        tight and meets witnesses sooner, and on curved pieces, where its models of the
+        normal's turn are the tighter), or the affine force policy of :mod:`.affine` only
+        (``"affine"``).
 
     Returns
     -------
@@ -365,9 +367,11 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
                 tcs = twist.twist_contacts(problem, prod, kappa, shift, L)
             except twist.NotApplicable:
                 tcs = None
-            if tcs is not None and method == "auto" and len(prod) == 2:
+            if tcs is not None and method == "auto" and (
+                    len(prod) == 2 or not all(tc.exact or tc.kind == "fixed" for tc in tcs)):
                 # two contacts: the affine policy (after Nguyen's condition) is as tight and
-                # meets witnesses sooner, splitting pieces (experiments/bench_certificate.py)
+                # meets witnesses sooner, splitting pieces (experiments/bench_certificate.py);
+                # curved pieces: its models of the normal's turn are the tighter (the pipe)
                 tcs = None
         if tcs is not None:
             pending, parts = tstate if tstate is not None else (None, [])
@@ -531,7 +535,8 @@ def _json(d: dict, indent) -> str:
 
 def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  time_limit: float = 60.0, rel_tol: float = 2e-3,
-                 attempt_limit: float | None = None, tighten: bool = True) -> RadiusProof:
+                 attempt_limit: float | None = None, tighten: bool = True,
+                 method: str = "auto") -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
     Tries ``upper·(1 − 0.02)`` first (the local search's ρ^S is usually close), steps
@@ -545,6 +550,8 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     ----------
     upper : float
         An upper end of ρ^S (the local Algorithm 2's ρ^S or witness radius).
+    method : str
+        The certificate of the products (:func:`certify_regions`).
     """
     t0 = time.perf_counter()
     kappa = check_kappa(kappa)
@@ -556,6 +563,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     fail = upper
     seeds = []
     plateau = math.inf
+    # plane regions of three or more contacts: one product, proven by the twist branching,
+    # whose cells seed the attempts below
+    seedable = problem.m >= 3 and all(getattr(sf, "kind", None) == "plane" or sf is None
+                                      for sf in problem.surfaces)
 
     def left():
         return time_limit - (time.perf_counter() - t0)
@@ -564,14 +575,15 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         nonlocal witness, hi, fail, plateau
         # the first radius below the upper end gets half the time: its proven cells seed
         # every attempt below it, so a failure there is not wasted
-        first = len(attempts) == 1 and rho > 0
+        first = len(attempts) == 1 and rho > 0 and seedable
         cap = attempt_limit if attempt_limit is not None else \
             max(0.5, time_limit / (2 if first else 6))
         budget = max(0.05, min(left(), cap))
         # cells proven at the smallest larger radius tried stay proven here
         above = [(r, parts) for r, parts in seeds if r >= rho and parts]
         seed = min(above, key=lambda x: x[0])[1] if above else None
-        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle, seed=seed)
+        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle, seed=seed,
+                             method=method)
         if pr.twist_parts:
             seeds.append((rho, pr.twist_parts))
         attempts.append((rho, pr.status))
