@@ -15,6 +15,7 @@ it, and the global method's proven radius and time.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
@@ -53,7 +54,7 @@ def problems(n, seed):
         if Oracle(value=False).test(p.grasp).force_closure is not True:
             continue
         k += 1
-        p.name = f"random {len(p.grasp.contacts)}-contact #{k}"
+        p = dataclasses.replace(p, name=f"random {len(p.grasp.contacts)}-contact #{k}")
         yield p, 0.5 * p.grasp.scale()
 
 

@@ -179,7 +179,12 @@ class RegionProof:
         out = {"status": self.status, "reason": self.reason, "rho": self.rho,
                "kappa": self.kappa, "products": self.products, "solves": self.solves,
                "proven_products": len(self.leaves), "time": self.time,
-               "time_limit_hit": self.time_limit_hit, "verified": self.verify()}
+               "time_limit_hit": self.time_limit_hit, "plateau": self.plateau,
+               "certificates": {k: sum(1 for leaf in self.leaves if leaf[0] == k)
+                                for k in ("nguyen", "twist", "affine")},
+               "twist_cells": sum(len(part.cells) for leaf in self.leaves
+                                  if leaf[0] == "twist" for part in leaf[2]),
+               "verified": self.verify()}
         if self.witness is not None:
             w = self.witness
             out["witness"] = {"contacts": w.placement.tolist(), "normals": w.normals.tolist(),
