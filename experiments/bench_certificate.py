@@ -6,8 +6,8 @@ random chords through the object's middle; for each force-closure grasp: the loc
 (Algorithm 2, secant), then the proof (conegrasp.problem2.certify_result). Printed: the share
 of force-closure grasps with a proven lower end > 0, the bracket ratio upper/lower (median,
 90th percentile, where the upper end is finite), the proof's cost over the search's per grasp,
-and how many grasps had a local rho^S above a witness the branching found. Then the plane
-grasps (the wedge, the README's four-finger box grasp) with their proven lower ends.
+and how many grasps had a local rho^S above a witness the branching found. Plane grasps of many
+contacts are in experiments/bench_plane_proof.py.
 
     PYTHONPATH=. python experiments/bench_certificate.py [--n 6] [--time 5]
 """
@@ -15,7 +15,6 @@ grasps (the wedge, the README's four-finger box grasp) with their proven lower e
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -24,7 +23,7 @@ import trimesh
 import conegrasp as cg
 from conegrasp.plan_candidates import antipodal_pair
 from conegrasp.problem2 import certify_result
-from conegrasp.surfaces import MeshSurface, Plane
+from conegrasp.surfaces import MeshSurface
 
 
 def objects(rng):
@@ -67,23 +66,11 @@ def pinch(mesh, p1, p2, mu=0.5, pad=8.0):
     return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S))
 
 
-def four_finger():
-    pts = [(-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5)]
-    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
-    cs = tuple(cg.Contact("PCwF", p, n, mu=0.5, name=f"C{i + 1}") for i, (p, n) in
-               enumerate(zip(pts, nrm)))
-    return cg.UncertainGrasp(cg.Grasp(cs), tuple(Plane(c.position, c.normal) for c in cs),
-                             name="four-finger box")
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6, help="grasps per object")
     ap.add_argument("--time", type=float, default=5.0, help="seconds per proof")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--planes", action=argparse.BooleanOptionalAction, default=True)
-    ap.add_argument("--global-time", type=float, default=120.0,
-                    help="time limit of --method global beside the proof on plane grasps (0: skip)")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     rows = []
@@ -130,28 +117,6 @@ def main(argv=None):
           f"{sum(r['lowered'] for r in rows)} (reported rho_s after the proof above its witness: "
           f"{sum(r['after'] > r['up'] + 1e-12 for r in rows)}; above the proven end's bracket: "
           f"{sum(r['after'] < r['lo'] - 1e-12 for r in rows)})")
-    if args.planes:
-        print("\nplane grasps (proof time limit 30 s):")
-        for prob, ru in ((cg.example("wedge"), 4.0), (four_finger(), 20.0)):
-            t = time.perf_counter()
-            tol = cg.solve_problem2(prob, rho_upper=ru, eps_rho=1e-3, root="secant")
-            ts = time.perf_counter() - t
-            t = time.perf_counter()
-            certify_result(tol, prob, time_limit=30)
-            tc = time.perf_counter() - t
-            lo = tol.rho_s_lower_certified or 0.0
-            print(f"{prob.name:16s} rho_s {tol.rho_s:.5f}  witness {tol.rho_s_upper_certified:.5f}"
-                  f"  proven {lo:.5f} ({100 * lo / tol.rho_s_upper_certified:.1f} % of the "
-                  f"witness)  search {ts:.1f} s  proof {tc:.1f} s", flush=True)
-            if args.global_time > 0:
-                from conegrasp.problem2 import solve_problem2_global
-                t = time.perf_counter()
-                gl = solve_problem2_global(prob, 1.0, ru, 1e-3, total_time_limit=args.global_time)
-                tg = time.perf_counter() - t
-                glo = gl.rho_s_lower if math.isfinite(gl.rho_s_lower) else 0.0
-                print(f"{'':16s} --method global: proven {glo:.5f} "
-                      f"({100 * glo / tol.rho_s_upper_certified:.1f} %) in {tg:.1f} s"
-                      f"{' (time limit)' if gl.time_limit_hit else ''}", flush=True)
 
 
 if __name__ == "__main__":

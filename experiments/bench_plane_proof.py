@@ -26,19 +26,10 @@ import numpy as np
 import conegrasp as cg
 from conegrasp.oracle import Oracle
 from conegrasp.problem2 import certify_result
-from conegrasp.surfaces import Plane
+from conegrasp.data.examples import four_finger_problem as four_finger
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from _randgrasps import random_plane_problem  # noqa: E402
-
-
-def four_finger(pts=((-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5)), mu=0.5,
-                name="four-finger box"):
-    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
-    cs = tuple(cg.Contact("PCwF", p, n, mu=mu, name=f"C{i + 1}") for i, (p, n) in
-               enumerate(zip(pts, nrm)))
-    return cg.UncertainGrasp(cg.Grasp(cs), tuple(Plane(c.position, c.normal) for c in cs),
-                             name=name)
 
 
 def problems(n, seed):

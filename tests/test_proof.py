@@ -367,12 +367,9 @@ def test_fine_mesh_regions_start_as_face_groups():
 
 
 def _four_finger(pts, mu):
-    from conegrasp.surfaces import Plane
+    from conegrasp.data.examples import four_finger_problem
 
-    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
-    cs = tuple(cg.Contact("PCwF", p, n, mu=mu, name=f"C{i + 1}") for i, (p, n) in
-               enumerate(zip(pts, nrm)))
-    return cg.UncertainGrasp(cg.Grasp(cs), tuple(Plane(c.position, c.normal) for c in cs))
+    return four_finger_problem(pts, mu)
 
 
 def test_many_contact_plane_grasps_proven_within_one_percent():

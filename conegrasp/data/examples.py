@@ -110,6 +110,23 @@ def pipe_problem() -> UncertainGrasp:
                           name="pipe")
 
 
+FOUR_FINGER_POINTS = ((-30, 10, 0), (-30, -10, 0), (30, 10, 5), (30, -10, -5))
+
+
+def four_finger_problem(points=FOUR_FINGER_POINTS, mu: float = 0.5,
+                        name: str = "four-finger box") -> UncertainGrasp:
+    """Four PCwF fingers in the planes x = ∓30 (normals ±x), each sliding in its plane: the
+    grasp nobody tuned of docs/benchmarks.md. With the default points force-closure is lost
+    when both pairs can merge into two antipodal points, at ρ = √125."""
+    nrm = [(1, 0, 0), (1, 0, 0), (-1, 0, 0), (-1, 0, 0)]
+    if len(points) != 4:
+        raise InputError("points", f"four points expected, got {len(points)}")
+    cs = tuple(Contact("PCwF", p, n, mu, 0.0, name=f"C{i + 1}", where=f"contacts[{i}]")
+               for i, (p, n) in enumerate(zip(points, nrm)))
+    return UncertainGrasp(Grasp(cs, name), tuple(Plane(c.position, c.normal) for c in cs),
+                          name=name)
+
+
 EXAMPLES = {"wedge": wedge_problem, "pipe": pipe_problem}
 
 
