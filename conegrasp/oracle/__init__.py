@@ -497,12 +497,31 @@ def zeta_star_bracket(result: OracleResult, *, rel_tol: float = 1e-7, max_iter: 
     """A certified ζ* ∈ [lower, upper] for a force-closure oracle result, tight to
     ``rel_tol`` when the time allows (:func:`conegrasp.oracle.inner.zeta_bracket`: an inner
     polytope of K, re-checked in numpy). ``upper`` is NaN when not force-closure or when
-    the construction could not be verified (the result's own ``zeta_upper`` then stands)."""
+    the construction could not be verified (the result's own ``zeta_upper`` then stands).
+
+    The ascent's ζ* can be a local maximum (grasps with several); the bracket's lower end is
+    then raised by ascents from the inner polytope's nearest facets, and the result is
+    updated in place to the value the bracket closes on (``zeta_star``, ``zeta_lower`` and
+    ``twist``; its own ``zeta_upper``, the simplex bound, stays)."""
     if result.force_closure is not True or not result.zeta_lower < 0:
         return ZetaBracket(result.zeta_lower, math.nan, np.zeros((0, 6)), np.zeros((0, 0)),
-                           np.zeros((0, 6), int), np.zeros((0, 6)), 0, False, 0.0)
-    return zeta_bracket(result.grasp, result.kappa, result.twist, result.zeta_lower,
-                        rel_tol=rel_tol, max_iter=max_iter, time_limit=time_limit)
+                           np.zeros((0, 6), int), np.zeros((0, 6)), 0, False, 0.0,
+                           result.twist)
+    grasp, kappa, tol = result.grasp, result.kappa, result.tol
+    from ..cones.conic import scaled_matrix
+    Gh = scaled_matrix(grasp, kappa)
+    visited: list = []
+
+    def polish(u):
+        v, z, _ = ascend_twist(grasp, kappa, u, tol=tol, Gh=Gh, visited=visited)
+        return v, z
+
+    zb = zeta_bracket(grasp, kappa, result.twist, result.zeta_lower, rel_tol=rel_tol,
+                      max_iter=max_iter, time_limit=time_limit, polish=polish)
+    if zb.lower > result.zeta_lower:
+        result.zeta_star = result.zeta_lower = zb.lower
+        result.twist = zb.twist
+    return zb
 
 
 def check_fixed(grasp: Grasp, kappa: float = 1.0, **kwargs) -> OracleResult:

@@ -19,8 +19,14 @@ collision detection's penetration depth): start from the support points of K in
 take the facet of Q nearest the origin (outward normal n) and add K's support
 point in direction n, which lies beyond that facet unless the facet is already
 on ∂K. Support points are closed-form per contact model (the force attaining
-max f·d_i on the cone section). The loop stops when the facet distance r_Q is
-within ``rel_tol`` of the ascent's value, or at its iteration/time budget.
+max f·d_i on the cone section).
+
+The same support values raise the lower bound: ζ(−n) = −h_K(n) exactly, so every
+facet normal explored is a twist with a known value. The ascent can stop at a local
+maximum of ζ on the sphere (several exist on some grasps); the best facet twist, polished
+by the ascent (``polish``), then replaces it, and the point of ∂K nearest the origin in
+its direction joins Q. The loop stops when the bracket is closed to ``rel_tol``, or at its
+iteration/time budget; the bracket's ``lower`` and ``twist`` are the value it closes on.
 
 Evidence that plain numpy re-checks (:func:`verify_inner`): the forces of every
 point (in their cones, Σ f_n = 1, G f = the point), and Q's facets as vertex
@@ -55,6 +61,10 @@ PER_ROUND = 6
 #: in the numpy re-check (qhull's own precision is ~1e-13 here)
 FACET_SLACK = 1e-10
 
+#: the same for a hull qhull could build only from joggled input ('QJ': wrench sets with
+#: flat pieces, SFCl and FPC contacts, make qhull's merges fail); the bound subtracts it
+JOGGLE_SLACK = 1e-8
+
 
 @dataclass
 class ZetaBracket:
@@ -63,7 +73,7 @@ class ZetaBracket:
     Attributes
     ----------
     lower : float
-        ζ(u) of the oracle's twist (attained).
+        ζ(u) of ``twist`` (attained): the oracle's, or a better one found here.
     upper : float
         −(inradius of the inner polytope Q), certified by :func:`verify_inner`;
         the oracle's simplex bound when the construction could not be verified.
@@ -81,6 +91,8 @@ class ZetaBracket:
         The numpy re-check of Q passed (``upper`` is then Q's bound).
     time : float
         Seconds.
+    twist : (6,) float
+        The unit twist attaining ``lower``.
     """
 
     lower: float
@@ -92,6 +104,7 @@ class ZetaBracket:
     iterations: int
     verified: bool
     time: float
+    twist: np.ndarray = None
 
     @property
     def relative_gap(self) -> float:
@@ -171,13 +184,13 @@ def _facet_planes(P: np.ndarray, facets: np.ndarray, normals=None):
 
 
 def verify_inner(grasp, kappa: float, points, forces, facets,
-                 normals=None) -> tuple[bool, float, str]:
+                 normals=None, slack: float = FACET_SLACK) -> tuple[bool, float, str]:
     """Re-check an inner polytope Q ⊂ K in plain numpy; return (ok, inradius bound, message).
 
     Checks: each point is realised by its forces (G f = point, Σ f_n = 1, f in the
     friction cones to round-off); each facet's six vertices lie on its hyperplane (the
     given unit normal, or the null vector of its edges) and every point lies on the
-    origin's side of it, within :data:`FACET_SLACK`; no facet is listed twice and every
+    origin's side of it, within ``slack`` (:data:`FACET_SLACK`) of the points' size; no facet is listed twice and every
     ridge (5 of a facet's vertices) belongs to an even number of facets (two, or four
     where qhull triangulated coplanar pieces): the facets then form a closed cycle on the
     boundary of Q, which (a 5-sphere) they must cover whole. The bound is the smallest
@@ -192,7 +205,7 @@ def verify_inner(grasp, kappa: float, points, forces, facets,
     mu, mu_s = grasp.friction(kappa)
     lay = layout_of(grasp)
     size = float(np.max(np.linalg.norm(P, axis=1)))
-    eps = FACET_SLACK * max(size, 1e-300)
+    eps = slack * max(size, 1e-300)
     if np.max(np.abs(F @ G.T - P)) > eps:
         return False, 0.0, "a point is not realised by its forces"
     if np.max(np.abs(F[:, lay.index.qn].sum(axis=1) - 1.0)) > 1e-12:
@@ -221,9 +234,22 @@ def verify_inner(grasp, kappa: float, points, forces, facets,
     return True, r, f"ball of radius {r:.6g} inside the realised polytope"
 
 
+def _odd_facets(simplices: np.ndarray, equations: np.ndarray):
+    """qhull's facets without the simplices it lists twice: 'Qt' triangulates a merged facet
+    and may leave degenerate (zero-volume) simplices in pairs. A pair adds each of its ridges
+    twice, so the boundary stays closed without it; the numpy re-check decides."""
+    Ts = np.sort(simplices, axis=1)
+    _, first, inv, counts = np.unique(Ts, axis=0, return_index=True, return_inverse=True,
+                                      return_counts=True)
+    if np.all(counts == 1):
+        return simplices, equations
+    keep = np.sort(first[counts % 2 == 1])
+    return simplices[keep], equations[keep]
+
+
 def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: float = 1e-7,
-                 max_iter: int = 60, time_limit: float = 30.0) -> ZetaBracket:
-    """Certified ζ* ∈ [zeta_lower, upper] for a force-closure grasp (see the module docstring).
+                 max_iter: int = 60, time_limit: float = 30.0, polish=None) -> ZetaBracket:
+    """Certified ζ* ∈ [lower, upper] for a force-closure grasp (see the module docstring).
 
     Parameters
     ----------
@@ -235,23 +261,27 @@ def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: floa
         Budget of support points added (the result depends only on it and rel_tol).
     time_limit : float
         Seconds: a safety stop only (the answer would then depend on the machine).
+    polish : callable, optional
+        ``polish(u) -> (u', ζ(u'))``: a local ascent from a twist (the oracle's), run from
+        the best facet twist whenever that beats the lower bound.
     """
     from scipy.spatial import ConvexHull, QhullError
 
     t0 = time.perf_counter()
     G = grasp.grasp_matrix()
     blocks = [G[:, sl] for sl in grasp.block_slices()]
-    u = np.asarray(twist, float)
-    V = np.vstack([_START, -u[None, :] / np.linalg.norm(u)])
+    u_low = np.asarray(twist, float)
+    lower = float(zeta_lower)
+    V = np.vstack([_START, -u_low[None, :] / np.linalg.norm(u_low)])
     P, F, _ = support_points(grasp, kappa, V, blocks)
     scale = max(float(np.max(np.abs(P))), 1e-300)
     _, keep = np.unique(np.round(P / scale, 12), axis=0, return_index=True)
     P, F = P[np.sort(keep)], F[np.sort(keep)]
-    snaps = []  # every hull built: (P, F, facets, normals, it); verified from the last back
+    snaps = []  # every hull built: (P, F, facets, normals, it, joggled); verified from the last back
     it = 0
     while True:
         hull = None
-        for opts in ("Qt", "Qt Q12"):
+        for opts in ("Qt", "QJ1e-13", "Qt Q12"):
             try:
                 hull = ConvexHull(P, qhull_options=opts)
                 break
@@ -259,17 +289,33 @@ def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: floa
                 continue
         if hull is None:
             break
-        facets, normals = hull.simplices, hull.equations[:, :6]
-        snaps.append((P, F, facets, normals, it))
-        off = -hull.equations[:, -1]
+        facets, eq = _odd_facets(hull.simplices, hull.equations)
+        normals, off = eq[:, :6], -eq[:, -1]
+        snaps.append((P, F, facets, normals, it, opts.startswith("QJ")))
         r_best = float(np.min(off))
-        if -zeta_lower - r_best <= rel_tol * -zeta_lower or it >= max_iter \
+        if -lower - r_best <= rel_tol * -lower or it >= max_iter \
                 or time.perf_counter() - t0 > time_limit:
             break
         # support points beyond the nearest facets (a few per rebuild of the hull)
         near = np.argsort(off)[:PER_ROUND]
         S, FS, H = support_points(grasp, kappa, normals[near], blocks)
-        beyond = H > off[near] * (1 + 1e-12)
+        # their twists: ζ(−n) = −h_K(n), a lower bound attained; the best one polished
+        k = int(np.argmin(H))
+        if -H[k] > lower:
+            cand = -normals[near[k]] / np.linalg.norm(normals[near[k]])
+            zc = float(-H[k])
+            if polish is not None:
+                u2, z2 = polish(cand)
+                if z2 > zc:
+                    cand, zc = np.asarray(u2, float) / np.linalg.norm(u2), float(z2)
+            if zc > lower:
+                lower, u_low = zc, cand
+                # the point of ∂K nearest the origin in the new twist's direction
+                S1, F1, H1 = support_points(grasp, kappa, -u_low[None, :], blocks)
+                S, FS = np.vstack([S, S1]), np.vstack([FS, F1])
+                H = np.concatenate([H, [math.inf]])
+        beyond = H > np.concatenate([off[near], np.full(len(H) - len(near), -math.inf)]) \
+            * (1 + 1e-12)
         if not np.any(beyond):
             break  # the nearest facets are on ∂K already
         n_old = len(P)
@@ -280,13 +326,16 @@ def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: floa
             break  # nothing new
         it += len(keep) - n_old
         P, F = P[keep], F[keep]
-    for P, F, facets, normals, it in reversed(snaps):
-        ok, r, _ = verify_inner(grasp, kappa, P, F, facets, normals)
+    if lower > zeta_lower:   # the value attained, recomputed from d = Gᵀu (plain numpy)
+        lower = max(float(zeta_lower), grasp.margin(u_low, kappa))
+    for P, F, facets, normals, it, joggled in reversed(snaps):
+        ok, r, _ = verify_inner(grasp, kappa, P, F, facets, normals,
+                                JOGGLE_SLACK if joggled else FACET_SLACK)
         if ok:
             break
     else:
-        return ZetaBracket(float(zeta_lower), math.nan, P, F, np.zeros((0, 6), int),
-                           np.zeros((0, 6)), it, False, time.perf_counter() - t0)
-    upper = float(max(-r, zeta_lower))
-    return ZetaBracket(float(zeta_lower), upper, P, F, facets, normals, it, ok,
-                       time.perf_counter() - t0)
+        return ZetaBracket(lower, math.nan, P, F, np.zeros((0, 6), int),
+                           np.zeros((0, 6)), it, False, time.perf_counter() - t0, u_low)
+    upper = float(max(-r, lower))
+    return ZetaBracket(lower, upper, P, F, facets, normals, it, ok,
+                       time.perf_counter() - t0, u_low)
