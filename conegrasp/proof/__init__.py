@@ -59,7 +59,8 @@ MIN_PIECE_REL = 1e-4
 """A piece is not split below this fraction of ρ (the product is then undecided)."""
 
 FIRST_GAP = 0.02
-""":func:`prove_radius` first tries this fraction below the upper end, then bisects upwards."""
+""":func:`prove_radius` first tries this fraction below the upper end on plane grasps of three or
+more contacts (the twist branching), then bisects upwards."""
 
 MAX_PRODUCTS = 4000
 """Products examined by one :func:`certify_regions` call unless told otherwise."""
@@ -544,7 +545,9 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  method: str = "auto") -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
-    Tries ``upper·(1 − 0.02)`` first (the local search's ρ^S is usually close), steps
+    Tries ``upper·(1 − rel_tol)`` first (``upper·(1 − 0.02)`` on plane grasps of three or
+    more contacts, where a proof costs more the closer it is to ρ^S and the cells it proves
+    seed the attempts below), steps
     down when a proof fails (to a witness radius when the branching finds one below), then
     bisects between the largest proven and the smallest failed radius until they are within
     ``rel_tol`` of each other or ``time_limit`` is spent. With ``tighten`` it then branches
@@ -612,8 +615,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         return RadiusProof(0.0, pr0, witness, upper, attempts, "proven", time.perf_counter() - t0)
     # first just below the upper end (a proof there costs more the closer it is: the twist
     # branching's cells shrink with the gap), then bisect upwards
-    rho = hi * (1 - max(rel_tol, FIRST_GAP))
-    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
+    gap = max(rel_tol, FIRST_GAP) if seedable else rel_tol
+    rho = hi * (1 - gap)
+    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if seedable else \
+        (0.99, 0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
     k = 0
     while left() > 0:
         pr = attempt(rho)
@@ -624,7 +629,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
             best, best_proof = rho, pr
             break
         if pr.status == "not force-closure":
-            rho = hi * (1 - max(rel_tol, FIRST_GAP))
+            rho = hi * (1 - gap)
             if rho <= best:
                 break
             continue
