@@ -21,7 +21,12 @@ contact-position error they are proven to tolerate:
    *k fingertips* (``fingers=K``): K surface points drawn by area, at least
    ``FINGER_SEPARATION`` × the object's diagonal apart, with the same spread
    rule; the force-closure sets are kept by the screening.
-2. **Screening**: ``zeta0`` (:func:`conegrasp.batch.score_problem`); not
+2. **Screening**: ``zeta0``, ``quality_normalized`` and ``mu_min``; for two contacts
+   (the parallel jaw, SFCe or PCwF) by the fast screening :func:`screen_fast`
+   (:mod:`conegrasp.screen`: the same values from the two-contact structure, batched and
+   compiled; a search, not a certificate, so a returned grasp that only the screening scored
+   is scored again by the oracle, :func:`_rescore_fast`), else (``screen="oracle"``, k
+   fingertips) by :func:`conegrasp.batch.score_problem`; not
    force-closure candidates are dropped, the others ranked by ``screen_score``
    = ``rank_score`` × ``quality_length`` (the batch's unit-free quality
    −``quality_normalized`` back in lengths: for a two-pad pinch of width 2L at
@@ -146,6 +151,7 @@ class PlanOptions:
     refine_steps: int
     rho_candidates: int = RHO_CANDIDATES
     normals: str = "faces"
+    screen: str = "fast"       # "fast" (conegrasp.screen, two contacts) | "oracle"
 
 
 @dataclass
@@ -303,8 +309,12 @@ def _round_mu_s(v: float) -> float:
 
 def score_candidates(task: dict) -> list[dict]:
     """Score a chunk of candidates (``task["cands"]``) into rows with the batch's columns."""
-    from .batch import ScoreOptions, score_problem, two_contact_mu_hint
+    from .batch import ScoreOptions, score_problem
     from .numerics import blas_threads
+    try:  # the μ_min hint's home after problem2 became a package
+        from .problem2 import two_contact_mu_hint
+    except ImportError:
+        from .batch import two_contact_mu_hint
 
     surf = _surface(task)
     scores = tuple(task["scores"])
@@ -340,6 +350,59 @@ def score_candidates(task: dict) -> list[dict]:
             row["time"] = time.perf_counter() - t0
             rows.append(row)
     return rows
+
+
+def screen_fast(surface, cands: list, contact: str, mu: float, mu_s: float) -> list[dict]:
+    """Screening rows of two-contact candidates from :func:`conegrasp.screen.screen_two`
+    (``zeta0``, ``quality_normalized``, ``mu_min``, the verdict; batched, compiled), with the
+    columns :func:`score_candidates` gives a screening row. The contacts are the candidates'
+    points (on the mesh) with the surface's normal on the touched face
+    (:meth:`~conegrasp.surfaces.mesh.MeshSurface.normal_at`), μ_s the touched patch's as
+    :func:`candidate_problem` rounds it. ``rho_upper_regular`` is the surface's regular radius at the contacts.
+    ``stage_scores`` is "fast": these rows are rescored by the oracle before they are
+    returned (:func:`plan`)."""
+    from .cones.models import ContactType
+    from .quality import rank_score
+    from .screen import screen_two
+
+    t0 = time.perf_counter()
+    soft = ContactType.parse(contact, "contact").is_soft
+    P = np.array([c["positions"] for c in cands], float).reshape(-1, 2, 3)
+    # the surface's inward normal on the touched face, as a grasp file's contact gets it
+    # (the pads' own normals may differ a little)
+    N = np.array([[surface.normal_at(p, f) for p, f in zip(c["positions"], c["faces"])]
+                  for c in cands], float).reshape(-1, 2, 3)
+    MS = np.array([[_round_mu_s(mu_s * float(t)) if soft else 0.0 for t in c["torsion_scale"]]
+                   for c in cands], float).reshape(-1, 2)
+    got = screen_two(P, N, mu, MS)
+    dt = (time.perf_counter() - t0) / max(1, len(cands))
+    rows = []
+    for k, cand in enumerate(cands):
+        row = dict.fromkeys(_PUBLIC)
+        p = P[k]
+        L = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1))) or 1.0
+        qn = float(got["quality_normalized"][k])
+        row.update(grasp=cand["id"], status="scored", contact_positions=p.tolist(),
+                   contact_normals=N[k].tolist(), contact_faces=list(cand["faces"]),
+                   contact_mu_s=MS[k].tolist(), pad_contact_fraction=cand.get("fraction"),
+                   force_closure=bool(got["force_closure"][k]), zeta0=float(got["zeta0"][k]),
+                   mu_min=float(got["mu_min"][k]), quality_normalized=qn, quality_length=L,
+                   rank_score=rank_score(qn), pose=cand.get("pose"), width=cand.get("width"),
+                   candidate=cand, time=dt, time_zeta0=dt, stage_scores="fast")
+        if row["force_closure"]:
+            ru = min(float(surface.rho_upper(q)) for q in p)
+            row["rho_upper_regular"] = ru
+            q = float(row["rank_score"]) * L
+            row["screen_score"] = min(q, ru) if q > 0 else q
+        rows.append(row)
+    return rows
+
+
+def _fast_screening(opts) -> bool:
+    """Does the fast two-contact screening (:mod:`conegrasp.screen`) apply?"""
+    from .screen import MODELS
+
+    return opts.screen == "fast" and (opts.fingers in (None, 2)) and opts.contact in MODELS
 
 
 class _Runner:
@@ -503,7 +566,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
          mu_s=None, n=10, n_candidates=300, time_limit=60.0, seed=0, workers=0,
          emit_specs=None, progress=True, certify_time=CERTIFY_TIME, refine_steps=REFINE_STEPS,
          spread=None, diversity=None, units=None,
-         rho_candidates=RHO_CANDIDATES) -> PlanResult:
+         rho_candidates=RHO_CANDIDATES, screen="fast") -> PlanResult:
     """Plan the ``n`` grasps of an object that tolerate the most (module docstring).
 
     Parameters
@@ -545,6 +608,9 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     rho_candidates : int
         Screened candidates scored for ρ^S with its proof (at most; the phase's time share
         may stop it earlier).
+    screen : {"fast", "oracle"}
+        The screening's scorer: "fast" (:mod:`conegrasp.screen`, two contacts, SFCe or PCwF;
+        other hands fall back to the oracle) or "oracle" (:func:`score_candidates`).
     spread, diversity : float, optional
         Candidate spread and returned-grasp distance (object units; defaults
         :data:`SPREAD_REL` and :data:`DIVERSITY_REL` × the object's diagonal).
@@ -566,6 +632,9 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     t0 = time.perf_counter()
     c = _check_options(object_path, gripper, fingers, contact, mu, mu_s, n, n_candidates,
                        time_limit, seed, workers, certify_time, refine_steps, rho_candidates)
+    if screen not in ("fast", "oracle"):
+        raise InputError("screen", "must be 'fast' or 'oracle'")
+    c["screen"] = screen
     if out is not None:
         require("plan --out", "batch", ("pyarrow",))
     grip = c["grip"]
@@ -588,7 +657,8 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
                        c["time_limit"], c["seed"], c["workers"],
                        spread if spread is not None else SPREAD_REL * obj.diag,
                        diversity if diversity is not None else DIVERSITY_REL * obj.diag,
-                       c["certify_time"], c["refine_steps"], c["rho_candidates"])
+                       c["certify_time"], c["refine_steps"], c["rho_candidates"],
+                       screen=c["screen"])
     rng = np.random.default_rng(opts.seed)
     tried: dict = {}
     gen = fingertip_candidates if opts.fingers else antipodal_candidates
@@ -605,11 +675,23 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     try:
         runner.start({**base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
         # screening: the fast fixed-contact scores
-        chunk = 16
-        tasks = [{**base, "cands": cands[i:i + chunk], "scores": ["zeta0"],
-                  "certify_time": 0.0} for i in range(0, len(cands), chunk)]
         bar = _Progress("screening", len(cands), progress)
-        screened, cut2 = runner.map(tasks, phase_end[1], bar)
+        if _fast_screening(opts):
+            screened, cut2 = [], False
+            chunk = 256
+            for i in range(0, len(cands), chunk):
+                if time.perf_counter() >= phase_end[1]:
+                    cut2 = True
+                    break
+                rows = screen_fast(obj.surface, cands[i:i + chunk], opts.contact, opts.mu,
+                                   opts.mu_s)
+                screened.extend(rows)
+                bar.update(len(rows))
+        else:
+            chunk = 16
+            tasks = [{**base, "cands": cands[i:i + chunk], "scores": ["zeta0"],
+                      "certify_time": 0.0} for i in range(0, len(cands), chunk)]
+            screened, cut2 = runner.map(tasks, phase_end[1], bar)
         bar.update(0, force=True)
         cut = cut or cut2
         fc = [r for r in screened if r["status"] == "scored" and r["force_closure"] is True]
@@ -642,6 +724,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
             r["plan_score"], r["plan_score_source"] = _objective(r)
         pool.sort(key=_sort_key)
         final = _diverse(pool, opts.n, opts.diversity)
+        final = _rescore_fast(final, runner, base)
         final, cut5 = _final_proofs(final, opts, runner, base, deadline, progress)
         cut = cut or cut5
     finally:
@@ -684,6 +767,28 @@ def _final_proofs(final: list, opts, runner, base: dict, deadline: float, progre
         out.append(r)
     out.sort(key=_sort_key)
     return out, cut
+
+
+def _rescore_fast(final: list, runner, base: dict) -> list:
+    """Rows of the fast screening among the returned grasps, scored again by the oracle
+    (``zeta0``, ``mu_min``, ``quality_normalized`` as the batch computes them), so that every
+    returned row carries the batch's values; their plan keys are kept."""
+    redo = [r for r in final if r.get("stage_scores") == "fast"]
+    if not redo:
+        return final
+    tasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min"],
+              "certify_time": 0.0} for r in redo]
+    rows, _ = runner.map(tasks, math.inf, _Progress("rescore", len(tasks), False))
+    new = {r["grasp"]: r for r in rows}
+    out = []
+    for r in final:
+        n = new.get(r["grasp"])
+        if r.get("stage_scores") == "fast" and n is not None and n["status"] == "scored":
+            for k in ("stage", "plan_score", "plan_score_source"):
+                n[k] = r.get(k)
+            r = n
+        out.append(r)
+    return out
 
 
 def _tried_text(opts, tried) -> str:

@@ -62,6 +62,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.uncertain": 4,
     # 5 -- the certified fixed-contact oracle (and the quality built on it)
     "conegrasp.oracle": 5, "conegrasp.quality": 5,
+    # (the planner's fast two-contact screening: the same ζ*, quality and μ_min, batched)
+    "conegrasp.screen": 5,
     # (the weight a grasp holds with a force limit: an SOCP on the same cones)
     "conegrasp.gravity": 5,
     # 6 -- Algorithm 1 (with the SCIP model of (40) beside its global method: it is posed over

@@ -1,0 +1,117 @@
+"""Benchmark of the planner's screening (issue 27, item 5): today's oracle path against the fast
+two-contact screening (:mod:`conegrasp.screen`), side by side in one run, and their agreement.
+
+The grasps are the planner's own candidates on a capsule of ~2k faces (millimetres, the
+``franka-mm`` hand, SFCe pads, μ = 0.5: :func:`conegrasp.plan_candidates.antipodal_candidates`),
+so the pads' touched-patch μ_s (some contacts without torsion) are as the planner sees them.
+Both paths score ``zeta0`` + ``mu_min`` (and ``quality_normalized``, which the planner ranks by):
+
+* **oracle**: :func:`conegrasp.plan.score_candidates` with scores ``zeta0, mu_min`` (the batch's
+  :func:`score_problem`: the certified oracle twice, ``minimum_friction`` with the two-contact
+  hint), one core, in this process;
+* **fast**: :func:`conegrasp.screen.screen_two` on the same contacts (after a warm-up call, so
+  numba's compilation is not counted).
+
+Rates are grasps per second of this process's CPU time (``time.process_time``: per core, so
+other jobs on the machine count less) and of wall time. Then the agreement of the values.
+
+    python experiments/bench_plan.py [--n 200] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def candidates(n: int, seed: int, folder: Path):
+    import trimesh
+
+    from conegrasp.gripper import get_gripper, torsional_friction
+    from conegrasp.plan import PlanOptions, load_plan_object
+    from conegrasp.plan_candidates import antipodal_candidates
+
+    m = trimesh.creation.capsule(height=40, radius=12, count=[32, 32])
+    path = folder / "capsule.stl"
+    m.export(path)
+    grip = get_gripper("franka-mm")
+    obj = load_plan_object(path, units="mm")
+    mu = 0.5
+    mus = torsional_friction(mu, grip.pad_radius)
+    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", mu, mus, 1, n, 1e9, seed, 0,
+                       0.0, 0.0, 0.0, 0)
+    cands = antipodal_candidates(obj, opts, np.random.default_rng(seed),
+                                 time.perf_counter() + 600, {})
+    for k, c in enumerate(cands):
+        c["id"] = k
+    return obj, cands, mu, mus, len(m.faces)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=200, help="candidates scored by both paths")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    from conegrasp.plan import score_candidates, screen_fast
+    from conegrasp.batch import DEFAULT_RHO_CAP_REL
+
+    with tempfile.TemporaryDirectory(prefix="cg-bench-plan-") as d:
+        obj, cands, mu, mus, faces = candidates(args.n, args.seed, Path(d))
+        print(f"object: capsule, {faces} faces; {len(cands)} two-pad candidates "
+              "(franka-mm, SFCe, mu = 0.5)")
+        base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
+                "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+                "rho_start": 0.01 * obj.diag, "certify_time": 0.0,
+                "scores": ["zeta0", "mu_min"]}
+        score_candidates({**base, "cands": cands[:3]})       # warm-up (solvers, surface)
+        screen_fast(obj.surface, cands[:3], "SFCe", mu, mus)  # warm-up (numba)
+
+        c0, w0 = time.process_time(), time.perf_counter()
+        ref = score_candidates({**base, "cands": cands})
+        c_ref, w_ref = time.process_time() - c0, time.perf_counter() - w0
+        c0, w0 = time.process_time(), time.perf_counter()
+        fast = screen_fast(obj.surface, cands, "SFCe", mu, mus)
+        c_fast, w_fast = time.process_time() - c0, time.perf_counter() - w0
+        from conegrasp.screen import screen_two
+        P = np.array([r["contact_positions"] for r in fast])
+        N = np.array([r["contact_normals"] for r in fast])
+        MS = np.array([r["contact_mu_s"] for r in fast])
+        c0 = time.process_time()
+        screen_two(P, N, mu, MS)
+        c_kernel = time.process_time() - c0
+
+    n = len(cands)
+    print(f"oracle path (score_candidates: zeta0, quality_normalized, mu_min): "
+          f"{n / c_ref:.0f} grasps/s per core (CPU), {n / w_ref:.0f}/s wall")
+    print(f"fast screening (screen_fast, the planner's path: the same three and the regular "
+          f"radius): {n / c_fast:.0f} grasps/s per core (CPU), {n / w_fast:.0f}/s wall; "
+          f"the kernel alone (screen_two): {n / c_kernel:.0f}/s per core")
+    print(f"speed-up: {c_ref / c_fast:.1f}x (CPU), {w_ref / w_fast:.1f}x (wall)")
+
+    ok = [(a, b) for a, b in zip(ref, fast) if a["status"] == "scored"]
+    same_contacts = sum(np.allclose(a["contact_normals"], b["contact_normals"], atol=1e-12)
+                        and np.allclose(a["contact_positions"], b["contact_positions"], atol=1e-9)
+                        for a, b in ok)
+    print(f"contacts: {same_contacts}/{len(ok)} candidates screened at the contacts the oracle path snaps to")
+    verdict = sum(a["force_closure"] == b["force_closure"] for a, b in ok)
+    print(f"agreement on {len(ok)} grasps: verdict {verdict}/{len(ok)}")
+    for key, rel in (("zeta0", 1e-7), ("quality_normalized", 1e-7), ("mu_min", 2e-4)):
+        pairs = [(a[key], b[key]) for a, b in ok if a["force_closure"] and a[key] is not None]
+        if key == "mu_min":
+            pairs = [(x, y) for a, b in ok for x, y in [(a[key], b[key])] if x is not None]
+        same = [abs(y - x) <= rel * max(1.0 if key != "mu_min" else 0.0, abs(x))
+                or (np.isinf(x) and np.isinf(y)) for x, y in pairs]
+        d = [abs(y - x) / max(abs(x), 1e-300) for x, y in pairs if np.isfinite(x) and np.isfinite(y)]
+        higher = sum(y > x for (x, y), s in zip(pairs, same) if not s)
+        print(f"  {key}: {sum(same)}/{len(pairs)} equal to {rel:g} (relative); of the others "
+              f"{higher} higher (a better twist than the oracle's ascent); largest relative "
+              f"difference {max(d) if d else 0:.2e}" + (" (force-closure grasps)"
+                                                          if key != "mu_min" else ""))
+
+
+if __name__ == "__main__":
+    main()
