@@ -431,3 +431,15 @@ def test_twist_cells_proven_at_a_larger_radius_seed_a_smaller_one():
     bad = copy.deepcopy(seeded)
     bad.leaves[0][2][0].pieces[0].disc_radius *= 1.2   # a seed claimed for larger pieces
     assert not bad.verify()
+
+
+def test_twist_leaf_rejects_cells_proven_on_smaller_pieces():
+    # a certificate proven at a smaller radius does not cover the larger regions: verify()
+    # checks that every part's pieces hold the leaf's pieces
+    w = cg.example("wedge")
+    small = certify_regions(w, 1.0, time_limit=60)
+    big = certify_regions(w, 2.0, time_limit=60)
+    assert small.proven and big.proven and big.verify()
+    forged = copy.deepcopy(big)
+    forged.leaves[0] = (big.leaves[0][0], big.leaves[0][1], small.leaves[0][2])
+    assert not forged.verify()

@@ -146,7 +146,7 @@ class RegionProof:
             return True        # nothing is claimed
         for leaf in self.leaves:
             if leaf[0] == "twist":
-                if not _verify_twist(self, leaf[2]):
+                if not _verify_twist(self, leaf[2], leaf[1]):
                     return False
                 continue
             if leaf[0] == "nguyen":
@@ -209,11 +209,61 @@ class RegionProof:
                 f"{self.products} products, {self.solves} SOCPs, time={self.time:.3g} s)")
 
 
-def _verify_twist(proof, parts) -> bool:
-    """A twist leaf: each part's cells re-checked against its rebuilt pieces, and the cells of
-    all parts tiling the sphere of rotation axes."""
+def _contains(big, small) -> bool:
+    """Does piece ``big`` hold every point of piece ``small`` (same contact)? Flat pieces: the
+    same plane, the small polygon inside the big one and its disc inside the big disc; patch
+    cells: parameter boxes; face groups: face sets."""
+    if big.contact != small.contact:
+        return False
+    tol = 1e-9
+    if isinstance(big, Piece) and isinstance(small, Piece):
+        if big.radius == 0.0 and big.disc_radius == 0.0:
+            return small.radius == 0.0 and bool(np.allclose(big.origin, small.origin))
+        E = big.E
+        n = np.cross(E[:, 0], E[:, 1])
+        scale = max(1.0, float(np.max(np.abs(big.poly))))
+        if small.radius == 0.0 and small.disc_radius == 0.0:
+            pts3 = small.origin[None, :]
+        else:
+            pts3 = small.origin[None, :] + small.poly @ small.E.T
+        if np.any(np.abs((pts3 - big.origin) @ n) > tol * scale):
+            return False
+        q = (pts3 - big.origin) @ E
+        P = big.poly
+        area = float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+        P = P if area > 0 else P[::-1]
+        for a in range(len(P)):
+            e = P[(a + 1) % len(P)] - P[a]
+            cross = e[0] * (q[:, 1] - P[a, 1]) - e[1] * (q[:, 0] - P[a, 0])
+            if np.any(cross < -tol * scale * max(1.0, float(np.hypot(*e)))):
+                return False
+        if small.disc_radius > 0:
+            dc_s = (small.origin + small.E @ small.disc_center - big.origin) @ E
+            return float(np.linalg.norm(dc_s - big.disc_center)) + small.disc_radius <= \
+                big.disc_radius * (1 + tol) + tol
+        return True
+    if isinstance(big, PatchPiece) and isinstance(small, PatchPiece):
+        return big.region is small.region and bool(np.all(big.lo <= small.lo) and
+                                                     np.all(small.hi <= big.hi))
+    if isinstance(big, FaceGroup):
+        faces = set(int(f) for f in big.faces)
+        if isinstance(small, FaceGroup):
+            return big.region is small.region and set(int(f) for f in small.faces) <= faces
+        if isinstance(small, Piece):
+            local = {int(big.region.faces[f]) for f in faces}
+            return small.face in local
+    return False
+
+
+def _verify_twist(proof, parts, leaf_pieces=None) -> bool:
+    """A twist leaf: each part's cells re-checked against its rebuilt pieces (which must hold
+    the leaf's pieces: cells proven on larger pieces stay proven), and the cells of all parts
+    tiling the sphere of rotation axes."""
     cells = []
     for part in parts:
+        if leaf_pieces is not None and not all(
+                _contains(b, s_) for b, s_ in zip(part.pieces, leaf_pieces)):
+            return False
         try:
             pieces = tuple(rebuild(p) for p in part.pieces)
         except (ValueError, UnsupportedRegion):
