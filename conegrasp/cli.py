@@ -565,6 +565,10 @@ def add_plan_arguments(sub) -> None:
                     help="write one grasp file per returned grasp into DIR")
     sp.add_argument("--units", default=None, help="unit of a mesh file's lengths (default the "
                     "gripper's: m for franka, mm for franka-mm)")
+    sp.add_argument("--show", type=int, default=0, metavar="N",
+                    help="pictures of the top N grasps (PNG beside --out; needs the [view] extra)")
+    sp.add_argument("--screen", choices=("fast", "oracle"), default="fast",
+                    help="screening scorer: the fast two-contact screening or the oracle")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
@@ -578,7 +582,8 @@ def cmd_plan(args) -> int:
                n_candidates=args.candidates, time_limit=args.time_limit, seed=args.seed,
                workers=args.workers, emit_specs=args.emit_specs, progress=not args.quiet,
                certify_time=args.certify_time, units=args.units,
-               rho_candidates=args.rho_candidates, refine_steps=args.refine_steps)
+               rho_candidates=args.rho_candidates, refine_steps=args.refine_steps,
+               show=args.show, screen=args.screen)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))
@@ -593,6 +598,8 @@ def cmd_plan(args) -> int:
               f"rho_s_upper_certified {_plan_num(g['rho_s_upper_certified'])}  "
               f"zeta0 {_plan_num(g['zeta0'])}  mu_min {_plan_num(g['mu_min'])}"
               + (f"  {g['spec']}" if g["spec"] else ""))
+    for p in d["pictures"]:
+        print(f"  picture: {p}")
     return 0
 
 

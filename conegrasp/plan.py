@@ -175,6 +175,8 @@ class PlanResult:
     workers : int
     tried : dict
         What the candidate generation tried and rejected, by reason.
+    pictures : list of str
+        PNG files of the top grasps (``show``).
     """
 
     out: Path | None
@@ -189,6 +191,7 @@ class PlanResult:
     time_limit_hit: bool = False
     workers: int = 0
     tried: dict = field(default_factory=dict)
+    pictures: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """The summary as the command line's JSON (rows without their long columns)."""
@@ -201,6 +204,7 @@ class PlanResult:
                 "rho_scored": self.rho_scored, "refined_steps": self.refined_steps,
                 "time": self.time, "time_limit_hit": self.time_limit_hit,
                 "workers": self.workers, "tried": dict(self.tried), "specs": list(self.specs),
+                "pictures": list(self.pictures),
                 "grasps": [{k: r.get(k) for k in keep} for r in self.rows]}
 
 
@@ -566,7 +570,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
          mu_s=None, n=10, n_candidates=300, time_limit=60.0, seed=0, workers=0,
          emit_specs=None, progress=True, certify_time=CERTIFY_TIME, refine_steps=REFINE_STEPS,
          spread=None, diversity=None, units=None,
-         rho_candidates=RHO_CANDIDATES, screen="fast") -> PlanResult:
+         rho_candidates=RHO_CANDIDATES, screen="fast", show=0) -> PlanResult:
     """Plan the ``n`` grasps of an object that tolerate the most (module docstring).
 
     Parameters
@@ -608,6 +612,10 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     rho_candidates : int
         Screened candidates scored for ρ^S with its proof (at most; the phase's time share
         may stop it earlier).
+    show : int
+        Pictures of the top ``show`` grasps (PNG, :mod:`conegrasp.plan_show`; the ``[view]``
+        extra): ``<out stem>_grasp_01.png``, ... beside ``out`` (else in ``emit_specs``, else
+        ``plan_grasp_01.png``, ... in the working directory).
     screen : {"fast", "oracle"}
         The screening's scorer: "fast" (:mod:`conegrasp.screen`, two contacts, SFCe or PCwF;
         other hands fall back to the oracle) or "oracle" (:func:`score_candidates`).
@@ -635,6 +643,10 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     if screen not in ("fast", "oracle"):
         raise InputError("screen", "must be 'fast' or 'oracle'")
     c["screen"] = screen
+    if isinstance(show, bool) or not isinstance(show, (int, np.integer)) or show < 0:
+        raise InputError("show", "must be an integer >= 0")
+    if show:
+        require("plan --show", "view", ("matplotlib",))
     if out is not None:
         require("plan --out", "batch", ("pyarrow",))
     grip = c["grip"]
@@ -742,6 +754,14 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     if out is not None:
         res.out = write_plan(res.rows, out, {"object": obj.spec, "units": obj.units,
                                              "options": _options_meta(opts)})
+    if show:
+        from .plan_show import show_grasps
+
+        stem = (Path(out).with_suffix("") if out is not None else
+                Path(emit_specs) / "plan" if emit_specs is not None else Path("plan"))
+        res.pictures = show_grasps(res.rows, obj.mesh, stem, int(show),
+                                   gripper=opts.gripper if opts.fingers is None else None,
+                                   mu=opts.mu)
     return res
 
 

@@ -61,7 +61,7 @@ def hand_body(gripper) -> HandBody:
                     palm_half_width=max(2.0 * a, 0.25 * h), palm_depth=0.2 * d)
 
 
-def _hand_boxes(gripper, body: HandBody, closed_x=None) -> list[tuple[np.ndarray, np.ndarray]]:
+def hand_boxes(gripper, body: HandBody, closed_x=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """(lo, hi) corners of the hand's boxes in the hand frame; the fingers' boxes sweep from
     their open position to ``closed_x`` (the ± pads' x at contact, a small gap kept)."""
     h, d, a = gripper.half_opening, gripper.depth, max(gripper.pad_radius, 0.1 * gripper.half_opening)
@@ -100,7 +100,7 @@ def hand_collides(mesh, pose, gripper, body: HandBody | None = None, closed_x=No
     v = (np.asarray(mesh.vertices, float) - o) @ R   # vertices in the hand frame
     s = (np.arange(grid) + 0.5) / grid
     pts = []
-    for lo, hi in _hand_boxes(gripper, body, closed_x):
+    for lo, hi in hand_boxes(gripper, body, closed_x):
         if np.any(hi <= lo):
             continue
         if np.any(np.all((v > lo) & (v < hi), axis=1)):

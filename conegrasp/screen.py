@@ -11,34 +11,47 @@ The problem
     B_i the friction and torsion columns times μ, μ_s), ζ_i(u) = a_iᵀu − ‖B_iᵀu‖ and
     ζ* = max over ‖u‖ = 1 of min(ζ_1, ζ_2)(u) (DESIGN.md; the oracle's ``zeta_star``).
 
-ζ* for two contacts (:func:`zeta_two`)
-    At a maximiser both contacts are active when the grasp is force-closure: one cone's set
-    {ζ_i ≥ t} alone contains the lines of its 2-dimensional kernel, along which the norm
-    grows, so no point where only one is active is a local maximum of min(ζ_1, ζ_2) < 0.
-    The maximiser is then a root of the Karush–Kuhn–Tucker system in (u, λ, z)
+ζ* for two contacts (:func:`screen_two`, :func:`_solve_one`)
+    The maximiser has one of three shapes, each searched on its own and the best value kept
+    (a twist attains it, so it is a lower bound of ζ*, as the oracle's is):
 
-        λ∇ζ_1(u) + (1 − λ)∇ζ_2(u) = z u,   ζ_1(u) = ζ_2(u),   ‖u‖² = 1,   λ ∈ [0, 1]
+    * *an apex*: contact j sits at its cone's apex (B_jᵀu = 0: it only moves along its
+      normal, with no spin) — the pivots about a contact that are the weakest motions of most
+      pinches. The twists form ker B_jᵀ (3-dimensional; 4 for a contact without torsion),
+      where ζ_j is linear: the unit sphere of the kernel is searched on a grid
+      (:data:`APEX_GRID` points) and its best points polished by Newton
+      (:func:`_apex`); a contact without torsion also gives twists with both contacts at
+      their apexes (:func:`_both_apex`);
+    * *both contacts sliding*: a root of the Karush–Kuhn–Tucker system in (u, λ, z)
 
-    (eight equations, a symmetric Jacobian from the cones' Hessians
-    −B(I − ŷŷᵀ)Bᵀ/‖Bᵀu‖, ŷ = Bᵀu/‖Bᵀu‖), solved by damped Newton from :data:`N_STARTS`
-    starts: the unit translations and rotations about the contacts' centroid along the
-    contact line and two perpendicular axes, and their mixes. The value reported is
-    min_i ζ_i at the best normalised root, so it is attained by a twist (a lower bound of
-    ζ*, as the oracle's is). When one contact alone is active at the root found (λ leaves
-    [0, 1], possible only when not force-closure), ζ* is max ζ_i at that contact's own root.
+          λ∇ζ_1(u) + (1 − λ)∇ζ_2(u) = z u,   ζ_1(u) = ζ_2(u),   ‖u‖² = 1,   λ ∈ [0, 1]
 
-μ_min for two contacts (:func:`mu_min_two`)
+      (a symmetric Jacobian from the cones' Hessians −B(I − ŷŷᵀ)Bᵀ/‖Bᵀu‖), by damped Newton
+      from :data:`N_STARTS` twists about the contact line (:func:`starts_two`);
+    * *one contact alone active* (only when not force-closure; :func:`_single`).
+
+    When force-closure (ζ* < 0) one active contact alone is never a local maximum: its set
+    {ζ_i ≥ t} contains the lines of a 2-dimensional kernel, along which the norm grows.
+    The raw and the normalised grasp (``quality_normalized``) move their contacts alike
+    under a change of twist coordinates (:func:`_to_normalized`), so each search's best twist
+    starts a local search in the other.
+
+μ_min for two contacts (:func:`_mu_scale`)
     With the friction scale σ (μ, μ_s → σμ, σμ_s), ζ*(σ) falls with σ and μ_min = σ*·μ at
-    ζ*(σ*) = 0. By the envelope theorem dζ*/dσ = −(λ‖B_1ᵀu‖ + (1 − λ)‖B_2ᵀu‖)/σ at the
-    maximiser, so σ* is found by Newton's method on σ (safeguarded by a bracket), each
-    ζ*(σ) warm-started from the previous root.
+    ζ*(σ*) = 0: a bracket from the line-in-cone guess
+    (:func:`conegrasp.problem2.two_contact_mu_hint`), then a secant (Illinois) on ζ*(σ)
+    with ζ* tracked from the last twist, and the full search at the bracket's force-closure
+    end (a twist with ζ ≥ 0 there moves the bracket and the secant runs again).
 
 What is checked
     ``tests/test_screen.py`` compares the values with the oracle's (``Oracle.test`` for
-    ``zeta0`` and ``quality_normalized``, :func:`conegrasp.batch.minimum_friction` for
-    ``mu_min``) on random two-contact grasps, SFCe and PCwF, the contact models of a parallel
-    jaw's pads. These values rank candidates; they are not certified. The planner scores
-    the grasps it keeps with the oracle and the proofs (:func:`conegrasp.batch.score_problem`).
+    ``zeta0`` and ``quality_normalized``, ``minimum_friction`` for ``mu_min``) on random
+    two-contact grasps, SFCe and PCwF, the contact models of a parallel jaw's pads: the
+    verdicts agree on every grasp; the values on most, the others' ζ* within 10 % (the
+    misses seen: a contact without torsion whose maximiser lies on a narrow ridge of its
+    apex set; μ_min far above the line-in-cone guess). ``experiments/bench_plan.py`` measures
+    the agreement on the planner's own candidates. These values rank candidates; they are
+    not certified: the planner scores the grasps it keeps with the oracle and the proofs.
 """
 
 from __future__ import annotations

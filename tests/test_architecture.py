@@ -82,6 +82,8 @@ LAYERS: dict[str, int] = {
     "conegrasp.batch_score": 9, "conegrasp.batch_store": 9,
     # (the planner: candidates scored by the batch's scorer, ranked by the proof's lower end)
     "conegrasp.plan": 9,
+    # (pictures of planned grasps: the object, the hand, the contacts)
+    "conegrasp.plan_show": 9,
     "conegrasp.__main__": 9, "conegrasp": 9,
 }
 

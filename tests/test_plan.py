@@ -245,3 +245,49 @@ def test_local_cluster_gives_the_rows_of_the_in_process_run(meshes, tmp_path):
     assert dask.workers == 2
     strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING} for r in rows]  # noqa: E731
     assert strip(dask.rows) == strip(local.rows)
+
+
+def test_show_writes_pictures_of_the_top_grasps(meshes, tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    backend = matplotlib.get_backend()
+    code = main(["plan", str(meshes / "box.stl"), "--out", str(tmp_path / "p.parquet"),
+                 "--gripper", GRIP, "--n", "2", "--candidates", "8", "--certify-time", "0.3",
+                 "--rho-candidates", "2", "--refine-steps", "0", "--show", "2",
+                 "--quiet", "--json", "--seed", "2"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and len(d["pictures"]) == min(2, d["returned"]) >= 1
+    for p in d["pictures"]:
+        assert p.endswith(".png") and (tmp_path / p.split("/")[-1]).stat().st_size > 10_000
+    assert matplotlib.get_backend() == backend   # the package never switches the backend
+
+
+def test_fast_screening_ranks_as_the_oracle_screening(meshes):
+    """screen='fast' and screen='oracle' screen the same candidates to the same verdicts and
+    (force-closure) zeta0; the returned rows carry the oracle's values either way."""
+    from conegrasp.plan import score_candidates, screen_fast
+    from conegrasp.plan_candidates import antipodal_candidates
+    from conegrasp.plan import PlanOptions, DEFAULT_RHO_CAP_REL
+    from conegrasp.gripper import torsional_friction
+
+    grip = get_gripper(GRIP)
+    obj = load_plan_object(meshes / "cyl.stl", units="mm")
+    mus = torsional_friction(0.5, grip.pad_radius)
+    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", 0.5, mus, 1, 12, 60.0, 0, 0,
+                       0.0, 0.0, 0.0, 0)
+    cands = antipodal_candidates(obj, opts, np.random.default_rng(0), time.perf_counter() + 60, {})
+    for k, c in enumerate(cands):
+        c["id"] = k
+    fast = screen_fast(obj.surface, cands, "SFCe", 0.5, mus)
+    ref = score_candidates({"object": obj.spec, "units": "mm", "contact": "SFCe", "mu": 0.5,
+                            "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+                            "rho_start": 0.01 * obj.diag, "certify_time": 0.0,
+                            "scores": ["zeta0", "mu_min"], "cands": cands})
+    assert len(fast) == len(ref) >= 6
+    for a, b in zip(ref, fast):
+        assert a["force_closure"] == b["force_closure"]
+        assert np.allclose(a["contact_normals"], b["contact_normals"], atol=1e-12)
+        assert a["mu_min"] == pytest.approx(b["mu_min"], rel=2e-4)
+        if a["force_closure"]:
+            assert b["zeta0"] == pytest.approx(a["zeta0"], rel=1e-6) or b["zeta0"] > a["zeta0"]
