@@ -4,10 +4,10 @@ For the wedge (seven contacts of three models), the README's four-finger box gra
 sqrt(125)), a variant whose pairs can merge into two antipodal points (a plateau, zeta* = 0,
 from rho = 9.93 on), and random force-closure 3-6-contact plane grasps (tests/_randgrasps.py):
 the local rho^S (Algorithm 2, secant), then the proof (conegrasp.problem2.certify_result, the
-twist branching of conegrasp/proof/twist.py) and, with --global-time > 0, the SCIP-based
---method global on the same grasp. Printed per grasp: the proven radius as a share of the
-smallest verified witness radius (rho_s_upper_certified after the proof), the time to prove
-it, and the global method's proven radius and time.
+twist branching of conegrasp/proof/twist.py). Printed per grasp: the proven radius as a share
+of the smallest verified witness radius (rho_s_upper_certified after the proof) and the time
+to prove it; with --global-time > 0, at 98 % of that witness radius, the time of the proof
+over the regions beside the time SCIP's --method global (Problem 1) takes to prove the same.
 
     python experiments/bench_plane_proof.py [--n 5] [--time 20] [--global-time 60]
 """
@@ -26,6 +26,7 @@ import numpy as np
 import conegrasp as cg
 from conegrasp.oracle import Oracle
 from conegrasp.problem2 import certify_result
+from conegrasp.proof import certify_regions
 from conegrasp.data.examples import four_finger_problem as four_finger
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
@@ -53,8 +54,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5, help="random plane grasps")
     ap.add_argument("--time", type=float, default=20.0, help="seconds per proof")
-    ap.add_argument("--global-time", type=float, default=60.0,
-                    help="time limit of --method global per grasp (0: skip)")
+    ap.add_argument("--global-time", type=float, default=120.0,
+                    help="time limit of --method global (and of the proof) at 0.98 x the "
+                         "witness radius (0: skip)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     rows = []
@@ -68,32 +70,44 @@ def main(argv=None):
         tc = time.perf_counter() - t
         lo = tol.rho_s_lower_certified or 0.0
         up = tol.rho_s_upper_certified
-        share = lo / up if math.isfinite(up) and up > 0 else float("nan")
+        # a plateau the proof met (zeta* = 0 there: unsafe) bounds rho^S as a witness does
+        cap = min(up, tol.certificate.plateau)
+        share = lo / cap if math.isfinite(cap) and cap > 0 else float("nan")
         row = dict(name=prob.name, local=local, lo=lo, up=up, share=share, t_search=ts,
                    t_proof=tc, status=tol.certificate.status, g_lo=None, g_t=None)
-        print(f"{prob.name:24s} rho_s {local:9.5f}  proven {lo:9.5f}  witness {up:9.5f}  "
-              f"({100 * share:5.1f} %)  search {ts:5.1f} s  proof {tc:5.1f} s  "
+        print(f"{prob.name:24s} rho_s {local:9.5f}  proven {lo:9.5f}  witness {up:9.5f}"
+              + (f"  plateau {cap:9.5f}" if cap < up else "") +
+              f"  ({100 * share:5.1f} %)  search {ts:5.1f} s  proof {tc:5.1f} s  "
               f"[{tol.certificate.status}]", flush=True)
-        if args.global_time > 0:
-            from conegrasp.problem2 import solve_problem2_global
+        if args.global_time > 0 and math.isfinite(cap):
+            # the same question at one radius, 98 % of the smallest verified witness (or
+            # plateau): the proof over the regions against SCIP's --method global (Problem 1)
+            r98 = 0.98 * cap
             t = time.perf_counter()
-            gl = solve_problem2_global(prob, 1.0, ru, 1e-3, total_time_limit=args.global_time)
-            tg = time.perf_counter() - t
-            glo = gl.rho_s_lower if math.isfinite(gl.rho_s_lower) else 0.0
-            row.update(g_lo=glo, g_t=tg)
-            print(f"{'':24s} --method global: proven {glo:9.5f} ({100 * glo / up:5.1f} % of the "
-                  f"witness) in {tg:5.1f} s{' (time limit)' if gl.time_limit_hit else ''}",
-                  flush=True)
+            pr = certify_regions(prob, r98, time_limit=args.global_time)
+            t_proof98 = time.perf_counter() - t
+            t = time.perf_counter()
+            g = cg.solve_problem1(prob, 1.0, r98, method="global", time_limit=args.global_time)
+            t_glob98 = time.perf_counter() - t
+            g_ok = g.force_closure is True and bool(getattr(g, "certified", False))
+            row.update(t_proof98=t_proof98 if pr.proven else None,
+                       t_glob98=t_glob98 if g_ok else None)
+            print(f"{'':24s} at 0.98 x witness = {r98:.5f}: proof {pr.status} in "
+                  f"{t_proof98:5.1f} s; --method global "
+                  f"{'proven' if g_ok else 'not proven'} in {t_glob98:5.1f} s", flush=True)
         rows.append(row)
     ok = [r for r in rows if np.isfinite(r["share"])]
     within = sum(r["share"] >= 0.98 for r in ok)
-    print(f"\n{len(rows)} plane grasps; proven within 2 % of the smallest verified witness: "
+    print(f"\n{len(rows)} plane grasps; proven within 2 % of the smallest verified witness "
+          "(or plateau): "
           f"{within} of {len(ok)} with a finite witness; median share "
           f"{100 * np.median([r['share'] for r in ok]):.2f} %")
     if args.global_time > 0:
-        faster = [r for r in rows if r["g_lo"] is not None and r["g_t"] > 0]
-        print("proof time / global time: " + ", ".join(
-            f"{r['name']}: {r['t_proof'] / r['g_t']:.2f}" for r in faster))
+        both = [r for r in rows if r.get("t_proof98") is not None]
+        print("at 0.98 x witness, proof time / --method global time (global not proven within "
+              f"{args.global_time:g} s counts as {args.global_time:g} s): " + ", ".join(
+                  f"{r['name']}: {r['t_proof98'] / (r['t_glob98'] or args.global_time):.3f}"
+                  + ("" if r["t_glob98"] else " (global not proven)") for r in both))
 
 
 if __name__ == "__main__":
