@@ -293,9 +293,14 @@ def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: floa
         normals, off = eq[:, :6], -eq[:, -1]
         snaps.append((P, F, facets, normals, it, opts.startswith("QJ")))
         r_best = float(np.min(off))
-        if -lower - r_best <= rel_tol * -lower or it >= max_iter \
-                or time.perf_counter() - t0 > time_limit:
+        if it >= max_iter or time.perf_counter() - t0 > time_limit:
             break
+        if -lower - r_best <= rel_tol * -lower:
+            # closed, if this hull re-checks (a joggled one may not: then go on adding points)
+            if verify_inner(grasp, kappa, P, F, facets, normals,
+                            JOGGLE_SLACK if snaps[-1][-1] else FACET_SLACK)[0]:
+                break
+            snaps.pop()
         # support points beyond the nearest facets (a few per rebuild of the hull)
         near = np.argsort(off)[:PER_ROUND]
         S, FS, H = support_points(grasp, kappa, normals[near], blocks)

@@ -202,7 +202,9 @@ def _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg):
 
 @kernel
 def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
-    """(ok, x, y): the maximiser of f on the circle ‖p‖ = ρ (facemax._circle_max)."""
+    """(ok, x, y): the maximiser of f on the circle ‖p‖ = ρ: the best of CIRCLE_SAMPLES angles,
+    refined by the Illinois method on the tangential derivative between the neighbouring
+    samples; ok False if the derivative does not change sign around the best sample."""
     n = CIRCLE_SAMPLES
     step = _TWO_PI / n
     k = 0
