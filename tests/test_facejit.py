@@ -80,32 +80,37 @@ def _regions():
     return out
 
 
+def _region_cases(regions, ctype, seed, per_region):
+    """(region, unit twist, the centre's (p, ζ), nudge) cases: random twists, some with a
+    large rotation part."""
+    rng = np.random.default_rng(seed)
+    for rg in regions:
+        for _ in range(per_region):
+            u = rng.standard_normal(6)
+            u[3:] *= rng.choice([1.0, 30.0])
+            u /= np.linalg.norm(u)
+            yield rg, u, (np.zeros(3), rg.margin(u, ctype, 0.5, 0.004, np.zeros(3))), 1e-9 * rg.rho
+
+
 @needs_compiled
 @pytest.mark.parametrize("ctype", [ContactType.FPC, ContactType.PCWF, ContactType.SFCE])
 def test_best_flat_compiled_equals_python(ctype, monkeypatch):
     # the same region, twist and contact through both paths: the same face, point and value
-    rng = np.random.default_rng(7)
     regions = _regions()
     assert len(regions) >= 20
     n = 0
-    for rg in regions:
-        for _ in range(6):
-            u = rng.standard_normal(6)
-            u[3:] *= rng.choice([1.0, 30.0])
-            u /= np.linalg.norm(u)
-            best0 = (np.zeros(3), rg.margin(u, ctype, 0.5, 0.004, np.zeros(3)))
-            nudge = 1e-9 * rg.rho
-            monkeypatch.setenv("CONEGRASP_JIT", "1")
-            p1, z1 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
-            monkeypatch.setenv("CONEGRASP_JIT", "0")
-            p0, z0 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
-            scale = 0.1
-            assert abs(z1 - z0) <= 1e-13 * scale
-            assert np.linalg.norm(p1 - p0) <= 1e-10 * rg.rho
-            # the point the compiled path returns is pinned to its face, on the mesh
-            r, nrm, _, _ = rg.evaluate(p1)
-            assert np.linalg.norm(r - rg.center) <= rg.rho * (1 + 1e-9)
-            n += 1
+    for rg, u, best0, nudge in _region_cases(regions, ctype, 7, 6):
+        monkeypatch.setenv("CONEGRASP_JIT", "1")
+        p1, z1 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
+        monkeypatch.setenv("CONEGRASP_JIT", "0")
+        p0, z0 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
+        scale = 0.1
+        assert abs(z1 - z0) <= 1e-13 * scale
+        assert np.linalg.norm(p1 - p0) <= 1e-10 * rg.rho
+        # the point the compiled path returns is pinned to its face, on the mesh
+        r, nrm, _, _ = rg.evaluate(p1)
+        assert np.linalg.norm(r - rg.center) <= rg.rho * (1 + 1e-9)
+        n += 1
     assert n == 6 * len(regions)
 
 
@@ -113,19 +118,12 @@ def test_best_flat_compiled_equals_python(ctype, monkeypatch):
 def test_best_flat_equals_the_numpy_reference(ctype):
     # the face loop (in the form that runs) against MeshRegion._best_by_bounds (numpy bounds,
     # the per-face maximum by max_margin_affine): the same value, to the SOCP's accuracy
-    rng = np.random.default_rng(8)
     n = 0
-    for rg in _regions():
-        for _ in range(4):
-            u = rng.standard_normal(6)
-            u[3:] *= rng.choice([1.0, 30.0])
-            u /= np.linalg.norm(u)
-            best0 = (np.zeros(3), rg.margin(u, ctype, 0.5, 0.004, np.zeros(3)))
-            nudge = 1e-9 * rg.rho
-            _, z1 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
-            _, z0 = rg._best_by_bounds(u, ctype, 0.5, 0.004, best0, nudge)
-            assert abs(z1 - z0) <= 1e-9 * 0.1
-            n += 1
+    for rg, u, best0, nudge in _region_cases(_regions(), ctype, 8, 4):
+        _, z1 = rg._best_flat(u, ctype, 0.5, 0.004, best0, nudge)
+        _, z0 = rg._best_by_bounds(u, ctype, 0.5, 0.004, best0, nudge)
+        assert abs(z1 - z0) <= 1e-9 * 0.1
+        n += 1
     assert n >= 80
 
 

@@ -76,3 +76,18 @@ def test_a_local_maximum_of_the_ascent_is_raised_to_the_global_value():
     zb = zeta_star_bracket(res, rel_tol=1e-3, max_iter=400)
     assert zb.verified and zb.relative_gap <= 1e-3
     assert res.zeta_star == zb.lower >= best - 1e-3 * abs(best)
+
+
+def test_the_ascents_local_maximum_on_a_four_contact_grasp_is_raised():
+    # a random four-contact grasp on which the oracle's sphere ascent stops at a local
+    # maximum (−0.26115); the bracket closes on the global value above it
+    g = random_grasp(12, m=4)
+    res = Oracle().test(g, 1.0)
+    ascent = res.zeta_star
+    zb = zeta_star_bracket(res, rel_tol=1e-3, max_iter=400)
+    assert zb.verified and zb.relative_gap <= 1e-3
+    assert res.zeta_star == zb.lower
+    low, up, size = _qhull_estimate(g, 1.0)
+    assert low <= zb.lower + 1e-12 * size and zb.lower <= up + 1e-8 * size
+    if ascent < zb.upper - 1e-3 * abs(zb.upper):    # the ascent's end lay outside the bracket
+        assert zb.lower > ascent
