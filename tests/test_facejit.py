@@ -1,6 +1,6 @@
-"""The flat-face placement kernels (conegrasp.surfaces.facemax.piece_max, conegrasp.surfaces.facejit):
-one source run compiled and on the interpreter gives the same answers, to round-off, face by
-face and region by region; and the face loop agrees with the region's numpy/SOCP reference
+"""The flat-face placement kernels (surfaces.facemax.piece_max, surfaces.facejit): one source
+run compiled and on the interpreter gives the same answers, to round-off, face by face and
+region by region; and the face loop agrees with the region's numpy/SOCP reference
 (MeshRegion._best_by_bounds)."""
 
 import math

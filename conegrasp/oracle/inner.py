@@ -277,7 +277,7 @@ def zeta_bracket(grasp, kappa: float, twist, zeta_lower: float, *, rel_tol: floa
     scale = max(float(np.max(np.abs(P))), 1e-300)
     _, keep = np.unique(np.round(P / scale, 12), axis=0, return_index=True)
     P, F = P[np.sort(keep)], F[np.sort(keep)]
-    snaps = []  # every hull built: (P, F, facets, normals, it, joggled); verified from the last back
+    snaps = []  # every hull: (P, F, facets, normals, it, joggled); verified from the last back
     it = 0
     while True:
         hull = None

@@ -462,7 +462,8 @@ def _round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
 @kernel
 def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_visited):
     """The ascent of ζ on the unit sphere by twist steps from u0 (the one loop of
-    :func:`conegrasp.oracle.ascend_twist`, compiled and by the reference), stopping on a gain below ``step_tol``, at ζ ≥ 0, or (with
+    :func:`conegrasp.oracle.ascend_twist`, compiled and by the reference), stopping on a
+    gain below ``step_tol``, at ζ ≥ 0, or (with
     ``use_visited``) on reaching within ``merge`` (1 − cos) of a row of V[:nv], the
     iterates of earlier ascents; the new iterates are appended to V.
 

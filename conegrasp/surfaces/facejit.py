@@ -72,10 +72,10 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
               disc_center, frames, centre):
     """The face loop of MeshRegion._best_flat.
 
-    Per local face j (arrays for the compiled form, nested lists for the Python form): ``rows`` (F, 3, 6) = the vectors [n; c×n], [o; c×o],
-    [t; c×t]; ``frame`` (F, 3, 3) = n, o, t; ``a_f`` (F,) disc radii; ``lin`` (F, 3, 3)
-    edge half-planes; ``pc`` (F, 2) centroids and ``rel`` (F, 3, 2) corners relative to
-    them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3), ``frames`` (F, 3, 2);
+    Per local face j (arrays for the compiled form, nested lists for the Python form):
+    ``rows`` (F, 3, 6) = the vectors [n; c×n], [o; c×o], [t; c×t]; ``frame`` (F, 3, 3) =
+    n, o, t; ``a_f`` (F,) disc radii; ``lin`` (F, 3, 3) edge half-planes; ``pc`` (F, 2)
+    centroids and ``rel`` (F, 3, 2) corners relative to them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3), ``frames`` (F, 3, 2);
     ``centre`` (6,) the region's centre and its normal. A NaN ``best_z`` stands for the
     margin at the centre (computed here).
 
