@@ -569,6 +569,8 @@ def add_plan_arguments(sub) -> None:
                     help="pictures of the top N grasps (PNG beside --out; needs the [view] extra)")
     sp.add_argument("--screen", choices=("fast", "oracle"), default="fast",
                     help="screening scorer: the fast two-contact screening or the oracle")
+    sp.add_argument("--objective", choices=("absolute", "relative"), default="absolute",
+                    help="plan_score: the proven rho^S, or rho^S / L (L half the pads' distance)")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
@@ -583,7 +585,7 @@ def cmd_plan(args) -> int:
                workers=args.workers, emit_specs=args.emit_specs, progress=not args.quiet,
                certify_time=args.certify_time, units=args.units,
                rho_candidates=args.rho_candidates, refine_steps=args.refine_steps,
-               show=args.show, screen=args.screen)
+               show=args.show, screen=args.screen, objective=args.objective)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))

@@ -44,7 +44,8 @@ contact-position error they are proven to tolerate:
    kept when its objective ``plan_score`` is larger.
 5. **Selection**: ``plan_score`` is the proven lower end ``rho_s_certified``
    when the proof ran, else the local estimate ``rho_s`` (``plan_score_source``
-   says which). Rows are sorted by ``plan_score`` (largest first; rows with
+   says which); with ``objective="relative"`` either over the grasp's L
+   (``quality_length``), as the screening's ``screen_score`` then is. Rows are sorted by ``plan_score`` (largest first; rows with
    only the screening after, by ``screen_score``) and chosen greedily so that no
    two returned grasps are within :attr:`PlanOptions.diversity` in contact
    distance.
@@ -152,6 +153,7 @@ class PlanOptions:
     rho_candidates: int = RHO_CANDIDATES
     normals: str = "faces"
     screen: str = "fast"       # "fast" (conegrasp.screen, two contacts) | "oracle"
+    objective: str = "absolute"  # plan_score: ρ^S ("absolute") or ρ^S/L ("relative")
 
 
 @dataclass
@@ -507,13 +509,15 @@ class _Progress:
 # the planner
 # ---------------------------------------------------------------------------
 
-def _objective(row) -> tuple[float | None, str | None]:
-    """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored)."""
+def _objective(row, relative: bool = False) -> tuple[float | None, str | None]:
+    """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored);
+    over the grasp's L (``quality_length``) when ``relative``."""
     if row.get("rho_s") is None:
         return None, None
+    L = float(row["quality_length"]) if relative else 1.0
     if row.get("rho_s_certified") is not None:
-        return float(row["rho_s_certified"]), "proven"
-    return float(row["rho_s"]), "estimate"
+        return float(row["rho_s_certified"]) / L, "proven"
+    return float(row["rho_s"]) / L, "estimate"
 
 
 def _sort_key(row):
@@ -570,7 +574,8 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
          mu_s=None, n=10, n_candidates=300, time_limit=60.0, seed=0, workers=0,
          emit_specs=None, progress=True, certify_time=CERTIFY_TIME, refine_steps=REFINE_STEPS,
          spread=None, diversity=None, units=None,
-         rho_candidates=RHO_CANDIDATES, screen="fast", show=0) -> PlanResult:
+         rho_candidates=RHO_CANDIDATES, screen="fast", show=0,
+         objective="absolute") -> PlanResult:
     """Plan the ``n`` grasps of an object that tolerate the most (module docstring).
 
     Parameters
@@ -612,6 +617,10 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     rho_candidates : int
         Screened candidates scored for ρ^S with its proof (at most; the phase's time share
         may stop it earlier).
+    objective : {"absolute", "relative"}
+        What ``plan_score`` (and the ranking, the refinement and the screening order) is:
+        the proven ρ^S in lengths, or ρ^S/L (``quality_length``, L half the pads' distance;
+        ``screen_score`` then in units of L too).
     show : int
         Pictures of the top ``show`` grasps (PNG, :mod:`conegrasp.plan_show`; the ``[view]``
         extra): ``<out stem>_grasp_01.png``, ... beside ``out`` (else in ``emit_specs``, else
@@ -643,6 +652,8 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     if screen not in ("fast", "oracle"):
         raise InputError("screen", "must be 'fast' or 'oracle'")
     c["screen"] = screen
+    if objective not in ("absolute", "relative"):
+        raise InputError("objective", "must be 'absolute' or 'relative'")
     if isinstance(show, bool) or not isinstance(show, (int, np.integer)) or show < 0:
         raise InputError("show", "must be an integer >= 0")
     if show:
@@ -670,7 +681,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
                        spread if spread is not None else SPREAD_REL * obj.diag,
                        diversity if diversity is not None else DIVERSITY_REL * obj.diag,
                        c["certify_time"], c["refine_steps"], c["rho_candidates"],
-                       screen=c["screen"])
+                       screen=c["screen"], objective=objective)
     rng = np.random.default_rng(opts.seed)
     tried: dict = {}
     gen = fingertip_candidates if opts.fingers else antipodal_candidates
@@ -707,6 +718,11 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         bar.update(0, force=True)
         cut = cut or cut2
         fc = [r for r in screened if r["status"] == "scored" and r["force_closure"] is True]
+        rel = opts.objective == "relative"
+        if rel:   # the screening's score in units of the grasp's L, as the objective
+            for r in fc:
+                if r.get("screen_score") is not None:
+                    r["screen_score"] = float(r["screen_score"]) / float(r["quality_length"])
         if not fc:
             raise InputError("object", f"no grasp found: {len(cands)} candidates, "
                              f"{len(screened)} screened, none force-closure ({what})")
@@ -733,7 +749,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         pool = [r for r in by_id.values() if r["status"] == "scored" and r["force_closure"] is True]
         for r in pool:
             r.setdefault("stage", "screened")
-            r["plan_score"], r["plan_score_source"] = _objective(r)
+            r["plan_score"], r["plan_score_source"] = _objective(r, rel)
         pool.sort(key=_sort_key)
         final = _diverse(pool, opts.n, opts.diversity)
         final = _rescore_fast(final, runner, base)
@@ -768,6 +784,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
 def _final_proofs(final: list, opts, runner, base: dict, deadline: float, progress) -> tuple:
     """Prove again, with :data:`FINAL_PROOF_FACTOR` × the proof budget, the returned grasps
     whose proof stopped at its time limit; keep a new row when it proves more. Re-sorted."""
+    rel = opts.objective == "relative"
     redo = [r for r in final if "time limit" in str(r.get("rho_s_certificate") or "")]
     if not redo or opts.certify_time <= 0 or time.perf_counter() >= deadline:
         return final, False
@@ -780,9 +797,9 @@ def _final_proofs(final: list, opts, runner, base: dict, deadline: float, progre
     out = []
     for r in final:
         n = new.get(r["grasp"])
-        if n is not None and (_objective(n)[0] or 0.0) > (_objective(r)[0] or 0.0):
+        if n is not None and (_objective(n, rel)[0] or 0.0) > (_objective(r, rel)[0] or 0.0):
             n["stage"] = r["stage"]
-            n["plan_score"], n["plan_score_source"] = _objective(n)
+            n["plan_score"], n["plan_score_source"] = _objective(n, rel)
             r = n
         out.append(r)
     out.sort(key=_sort_key)
@@ -860,8 +877,9 @@ def _perturb(obj, opts: PlanOptions, cand: dict, rng, tried: dict) -> dict | Non
 
 def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id):
     """Hill climb from the best ρ^S rows: rounds of one perturbation per worker per grasp."""
+    rel = opts.objective == "relative"
     tops = sorted([r for r in rho_rows if r["status"] == "scored" and r["force_closure"]],
-                  key=lambda r: -(_objective(r)[0] or 0.0))[:REFINE_TOP]
+                  key=lambda r: -(_objective(r, rel)[0] or 0.0))[:REFINE_TOP]
     if not tops or opts.refine_steps == 0:
         return [], 0, False
     best = {k: r for k, r in enumerate(tops)}
@@ -892,7 +910,7 @@ def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id)
             k = owner[row["grasp"]]
             if row["status"] != "scored" or row["force_closure"] is not True:
                 continue
-            if (_objective(row)[0] or 0.0) > (_objective(best[k])[0] or 0.0):
+            if (_objective(row, rel)[0] or 0.0) > (_objective(best[k], rel)[0] or 0.0):
                 row["stage"] = "refined"
                 best[k] = row
     bar.update(0, force=True)
