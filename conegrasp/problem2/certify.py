@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 from ..uncertain import UncertainGrasp
 from .result import Problem2Result
 
@@ -23,7 +25,9 @@ def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
     if res.margin > 0 or res.method == "global":
         return res
     top = res.rho_s if res.rho_s > 0 else 0.0
-    proof = prove_radius(problem, res.kappa, top, time_limit=time_limit)
+    ceiling = res.rho_s_upper_certified
+    proof = prove_radius(problem, res.kappa, top, time_limit=time_limit,
+                         ceiling=ceiling if math.isfinite(ceiling) else None)
     res.certificate = proof
     if proof.rho_proven is not None:
         res.rho_s_lower_certified = max(res.rho_s_lower_certified or 0.0, proof.rho_proven)

@@ -592,7 +592,7 @@ def _json(d: dict, indent) -> str:
 def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  time_limit: float = 60.0, rel_tol: float = 2e-3,
                  attempt_limit: float | None = None, tighten: bool = True,
-                 method: str = "auto") -> RadiusProof:
+                 method: str = "auto", ceiling: float | None = None) -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
     Tries ``upper·(1 − rel_tol)`` first (``upper·(1 − 0.02)`` on plane grasps of three or
@@ -610,6 +610,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         An upper end of ρ^S (the local Algorithm 2's ρ^S or witness radius).
     method : str
         The certificate of the products (:func:`certify_regions`).
+    ceiling : float, optional
+        A verified witness radius above ``upper`` (``rho_s_upper_certified`` when ``upper``
+        is the local ρ^S): the tightening branches up to it, so a witness between the two
+        lowers the upper end.
     """
     t0 = time.perf_counter()
     kappa = check_kappa(kappa)
@@ -699,9 +703,12 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     # close the bracket from above: the branching just past the proven radius meets a
     # witness at a piece centre (its displacement lowers the upper end)
     if best and best > 0 and tighten:
+        top_t = hi
+        if ceiling is not None and ceiling > hi:      # up to the verified witness radius
+            top_t = min(ceiling, witness.displacement if witness is not None else math.inf)
         for f in (1.005, 1.02, 1.05):
             rho = best * f
-            if rho >= hi * (1 - rel_tol) or left() <= 0:
+            if rho >= top_t * (1 - rel_tol) or left() <= 0:
                 break
             pr = attempt(rho)
             if pr.proven:                     # (cells kept from the attempts above it)
