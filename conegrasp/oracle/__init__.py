@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..cones.conic import Layout, layout_of
-from ..cones.kernels import compiled
+from ..cones.kernels import compiled, pure
 from ..errors import SolverError
 from ..grasp import Grasp, check_kappa
 from ..numerics import DEFAULT, Tolerances
@@ -194,22 +194,24 @@ def cvxpy_closure(grasp: Grasp, kappa: float, tol: Tolerances) -> OracleResult:
 
 def zeta_scaled(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
     """ζ(u/‖u‖) = min_i ζ_i from the scaled movement Ĝᵀu (the same value as
-    :meth:`conegrasp.grasp.Grasp.margin` of the unit twist): the compiled kernel
-    :func:`conegrasp.oracle.twistjit.zeta` where it runs, else numpy
-    (:meth:`~conegrasp.cones.conic.Layout.margins_scaled`)."""
+    :meth:`conegrasp.grasp.Grasp.margin` of the unit twist): the kernel
+    :func:`conegrasp.oracle.twistjit.zeta` (compiled, or its block law on floats), numpy's
+    :meth:`~conegrasp.cones.conic.Layout.margins_scaled` with an SFCl contact."""
+    prog = programs(layout)
+    blocks = prog.cone_blocks
+    if blocks is None:            # an SFCl contact (a max law): numpy
+        n = math.sqrt(float(u @ u))
+        if not n > 0:
+            return -math.inf
+        return float(np.min(layout.margins_scaled(Gh, u / n)))
     if compiled():
-        blocks = programs(layout).cone_blocks
-        if blocks is not None:
-            return twistjit.zeta(np.ascontiguousarray(Gh, dtype=float), blocks[0], blocks[1],
-                                 np.ascontiguousarray(u, dtype=float))
-    return _zeta_numpy(layout, Gh, u)
-
-
-def _zeta_numpy(layout: Layout, Gh: np.ndarray, u: np.ndarray) -> float:
+        return twistjit.zeta(np.ascontiguousarray(Gh, dtype=float), blocks[0], blocks[1],
+                             np.ascontiguousarray(u, dtype=float))
+    # the block law on Python floats, from numpy's Ĝᵀu
     n = math.sqrt(float(u @ u))
     if not n > 0:
         return -math.inf
-    return float(np.min(layout.margins_scaled(Gh, u / n)))
+    return pure(twistjit.block_min)((u @ Gh).tolist(), *prog.cone_lists) / n
 
 
 #: an ascent whose iterate comes within this angle (1 − cos) of a point that an earlier
@@ -285,7 +287,7 @@ def _reference_ascent(layout: Layout, prog, tol: Tolerances):
         return ok, v, t
 
     def zeta_of(Gh, start, size, u):
-        return _zeta_numpy(layout, Gh, u)
+        return zeta_scaled(layout, Gh, u)
 
     return twistjit.reference_ascend(step, zeta_of)
 

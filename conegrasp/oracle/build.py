@@ -95,6 +95,9 @@ class Programs:
         else:
             self.cone_blocks = (np.array(layout.offsets, np.int64),
                                 np.array([NVARS[t] for t in layout.types], np.int64))
+        #: the same as lists, for the kernels' Python form
+        self.cone_lists = (None if self.cone_blocks is None else
+                           tuple(b.tolist() for b in self.cone_blocks))
         #: twist steps solved by Clarabel (a plain count)
         self.twist_stats = {"clarabel": 0}
 

@@ -387,26 +387,59 @@ def ball_max(Gh, start, size):
 @kernel
 def zeta(Gh, start, size, u):
     """ζ(u/‖u‖) = min_i ζ_i from Ĝᵀu (:func:`conegrasp.oracle.zeta_scaled`)."""
-    uu = 0.0
-    for a in range(6):
-        uu += u[a] * u[a]
-    n = math.sqrt(uu)
+    n = math.sqrt(_sumsq(u))
     if not n > 0:
         return -math.inf
-    z = math.inf
-    for i in range(start.shape[0]):
-        k = start[i]
-        d0 = 0.0
+    ncol = Gh.shape[1]
+    d = np.empty(ncol)
+    for j in range(ncol):
+        s = 0.0
         for a in range(6):
-            d0 += u[a] * Gh[a, k]
+            s += u[a] * Gh[a, j]
+        d[j] = s
+    return block_min(d, start, size) / n
+
+
+@kernel
+def block_min(d, start, size):
+    """min_i ζ_i of the scaled movement d = Ĝᵀu: d_0 − ‖(d_1, …)‖ on each contact's block
+    (FPC: d_0)."""
+    z = math.inf
+    for i in range(len(start)):
+        k = start[i]
         r = 0.0
         for m in range(1, size[i]):
-            d = 0.0
-            for a in range(6):
-                d += u[a] * Gh[a, k + m]
-            r += d * d
-        z = min(z, d0 - math.sqrt(r))
-    return z / n
+            r += d[k + m] * d[k + m]
+        z = min(z, d[k] - math.sqrt(r))
+    return z
+
+
+@kernel
+def _sumsq(x):
+    s = 0.0
+    for a in range(len(x)):
+        s += x[a] * x[a]
+    return s
+
+
+@kernel
+def _all_finite(x):
+    for a in range(len(x)):
+        if not math.isfinite(x[a]):
+            return False
+    return True
+
+
+@kernel
+def _max_dot(V, nv, u):
+    """max over the rows V[:nv] of V[r]·u (−inf for none)."""
+    top = -math.inf
+    for r in range(nv):
+        c = 0.0
+        for a in range(6):
+            c += V[r, a] * u[a]
+        top = max(top, c)
+    return top
 
 
 @kernel
@@ -470,25 +503,15 @@ def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_vi
     Returns (status, u, z, it, nv): status 1 when the step of iteration ``it`` failed
     (u is the point reached), else 0.
     """
-    nu = 0.0
-    for a in range(6):
-        nu += u0[a] * u0[a]
-    u = u0 / math.sqrt(nu)
+    u = u0 / math.sqrt(_sumsq(u0))
     z = zeta(Gh, start, size, u)
     for it in range(1, max_iter + 1):
         if z >= 0:
             return 0, u, z, it - 1, nv
         ok, v, t = twist_step(Gh, start, size, u, radius)
-        fin = ok
-        for a in range(6):
-            if not math.isfinite(v[a]):
-                fin = False
-        if not fin:
+        if not ok or not _all_finite(v):
             return 1, u, z, it, nv
-        vv = 0.0
-        for a in range(6):
-            vv += v[a] * v[a]
-        unew = v / math.sqrt(vv)
+        unew = v / math.sqrt(_sumsq(v))
         znew = zeta(Gh, start, size, unew)
         if znew <= z + step_tol:
             if znew > z:
@@ -496,17 +519,10 @@ def ascend(Gh, start, size, u0, max_iter, step_tol, radius, V, nv, merge, use_vi
             return 0, u, z, it, nv
         u, z = unew, znew
         if use_visited:
-            top = -math.inf
-            for r in range(nv):
-                c = 0.0
-                for a in range(6):
-                    c += V[r, a] * u[a]
-                top = max(top, c)
-            if nv > 0 and top > 1.0 - merge:
+            if nv > 0 and _max_dot(V, nv, u) > 1.0 - merge:
                 return 0, u, z, it, nv
             if nv < V.shape[0]:
-                for a in range(6):
-                    V[nv, a] = u[a]
+                V[nv, :] = u
                 nv += 1
     return 0, u, z, max_iter, nv
 
@@ -543,9 +559,22 @@ def round_twist(P, N, codes, mu, mu_s, start, size, u0, max_iter, radius):
 
 def reference_ascend(step, zeta_of):
     """:func:`ascend` with the reference's step and ζ: ``step(Gh, start, size, u, radius)``
-    → (ok, v, t) (the conic solver) and ``zeta_of(Gh, start, size, u)`` → ζ(u/‖u‖) (numpy);
-    the same source, run on the interpreter."""
-    return with_globals(_ASCEND_SOURCE, twist_step=step, zeta=zeta_of)
+    → (ok, v, t) (the conic solver) and ``zeta_of(Gh, start, size, u)`` → ζ(u/‖u‖); the same
+    source, run on the interpreter with numpy's vector operations."""
+    return with_globals(_ASCEND_SOURCE, twist_step=step, zeta=zeta_of, _sumsq=_np_sumsq,
+                        _all_finite=_np_all_finite, _max_dot=_np_max_dot)
+
+
+def _np_sumsq(x):
+    return float(x @ x)
+
+
+def _np_all_finite(x):
+    return bool(np.all(np.isfinite(x)))
+
+
+def _np_max_dot(V, nv, u):
+    return float(np.max(V[:nv] @ u)) if nv else -math.inf
 
 
 def warm() -> None:
