@@ -62,6 +62,9 @@ FIRST_GAP = 0.02
 """:func:`prove_radius` first tries this fraction below the upper end on plane grasps of three or
 more contacts (the twist branching), then bisects upwards."""
 
+TIGHTEN_SHARE = 0.3
+"""The tightening attempts above the proven radius get this share of a regular attempt's time."""
+
 MAX_PRODUCTS = 4000
 """Products examined by one :func:`certify_regions` call unless told otherwise."""
 
@@ -633,13 +636,14 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     def left():
         return time_limit - (time.perf_counter() - t0)
 
-    def attempt(rho):
+    def attempt(rho, cap_scale=1.0):
         nonlocal witness, hi, fail, plateau
         # the first radius below the upper end gets half the time: its proven cells seed
         # every attempt below it, so a failure there is not wasted
         first = len(attempts) == 1 and rho > 0 and seedable
         cap = attempt_limit if attempt_limit is not None else \
             max(0.5, time_limit / (2 if first else 6))
+        cap *= cap_scale
         budget = max(0.05, min(left(), cap))
         # cells proven at the smallest larger radius tried stay proven here
         above = [(r, parts) for r, parts in seeds if r >= rho and parts]
@@ -710,7 +714,9 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
             rho = best * f
             if rho >= top_t * (1 - rel_tol) or left() <= 0:
                 break
-            pr = attempt(rho)
+            # a short look: the witness, when there is one, sits at a piece centre or a cell
+            # centre the first splits reach
+            pr = attempt(rho, TIGHTEN_SHARE)
             if pr.proven:                     # (cells kept from the attempts above it)
                 best, best_proof = rho, pr
             elif pr.status == "not force-closure":
