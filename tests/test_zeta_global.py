@@ -51,9 +51,11 @@ def test_the_bracket_closes_on_the_global_value(seed, m, kinds):
     assert g.margin(zb.twist, 1.0) == pytest.approx(zb.lower, rel=1e-12, abs=1e-15)
     # and it agrees with the independent qhull estimate: no sampled twist does better, and
     # it is below minus the dense hull's inradius
+    # (to qhull's joggle, which grows on nearly degenerate input: 1e-6 of the points' size,
+    # far below a local maximum's distance)
     low, up, size = _qhull_estimate(g, 1.0)
     assert low <= zb.lower + 1e-12 * size
-    assert zb.lower <= up + 1e-8 * size
+    assert zb.lower <= up + 1e-6 * size
 
 
 def test_a_local_maximum_of_the_ascent_is_raised_to_the_global_value():
@@ -88,6 +90,6 @@ def test_the_ascents_local_maximum_on_a_four_contact_grasp_is_raised():
     assert zb.verified and zb.relative_gap <= 1e-3
     assert res.zeta_star == zb.lower
     low, up, size = _qhull_estimate(g, 1.0)
-    assert low <= zb.lower + 1e-12 * size and zb.lower <= up + 1e-8 * size
+    assert low <= zb.lower + 1e-12 * size and zb.lower <= up + 1e-6 * size
     if ascent < zb.upper - 1e-3 * abs(zb.upper):    # the ascent's end lay outside the bracket
         assert zb.lower > ascent
