@@ -351,10 +351,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     method : {"auto", "twist", "affine"}
         The certificate of a product that Nguyen's condition does not prove: the twist
         branching of :mod:`.twist` (``"twist"``: wherever it applies; ``"auto"``: for three
-        or more contacts on flat pieces, the affine policy for two contacts, where it is as
-        tight and meets witnesses sooner, and on curved pieces, where its models of the
-        normal's turn are the tighter), or the affine force policy of :mod:`.affine` only
-        (``"affine"``).
+        or more contacts on planes and meshes, the affine policy for two contacts, where it
+        is as tight and meets witnesses sooner, and on patch cells of cylinders, tori and
+        spheres, where its models of the normal's turn are the tighter), or the affine force
+        policy of :mod:`.affine` only (``"affine"``).
 
     Returns
     -------
@@ -427,10 +427,10 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
             except twist.NotApplicable:
                 tcs = None
             if tcs is not None and method == "auto" and (
-                    len(prod) == 2 or not all(tc.exact or tc.kind == "fixed" for tc in tcs)):
+                    len(prod) == 2 or any(isinstance(p, PatchPiece) for p in prod)):
                 # two contacts: the affine policy (after Nguyen's condition) is as tight and
                 # meets witnesses sooner, splitting pieces (experiments/bench_certificate.py);
-                # curved pieces: its models of the normal's turn are the tighter (the pipe)
+                # patch cells: its models of the normal's turn are the tighter (the pipe)
                 tcs = None
         if tcs is not None:
             pending, parts = tstate if tstate is not None else (None, [])
