@@ -365,6 +365,11 @@ def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, me
                                 "relative_gap": zb.relative_gap if zb.verified else None,
                                 "points": len(zb.points), "iterations": zb.iterations,
                                 "time": zb.time}
+        lower = getattr(zb, "lower", None)
+        if lower is not None and getattr(zb, "twist", None) is not None and lower > zc:
+            # the bracket's lower end rose above a local maximum of the ascent: its twist
+            # attains it exactly (ζ(−n) = −h_K(n) at a facet normal, re-checked)
+            uc, zc = np.asarray(zb.twist, float), float(lower)
         if zb.verified:
             upper = float(min(upper, max(zb.upper, zc)))
     return Problem1Result(verdict.force_closure, certified, float(zc), uc, Rc, Nc, pc, kappa, rho,
