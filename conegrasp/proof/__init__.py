@@ -675,8 +675,9 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     # branching's cells shrink with the gap), then bisect upwards
     gap = max(rel_tol, FIRST_GAP) if seedable else rel_tol
     rho = hi * (1 - gap)
-    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if seedable else \
-        (0.99, 0.95, 0.85, 0.6, 0.3, 0.1, 0.03)
+    # (failures that stop at their time limit cost a whole attempt each: step down fast, the
+    # bisection brings the proven radius back up)
+    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if seedable else (0.99, 0.9, 0.6, 0.3, 0.1, 0.03)
     k = 0
     while left() > 0:
         pr = attempt(rho)
