@@ -74,6 +74,12 @@ T_MIN = 1e-5
 BUFFER = 1e-10
 """Slack demanded of each cone inequality in the programs (normalised force units)."""
 
+SEPARATING = 1e-4
+"""The order of the open cells: by the exact margin at the centre where the primal was solved
+(closest to separating first, then deepest: a plateau, margins ≈ 0 over a region of axes, is
+reached rather than spread over); otherwise cells whose forces cannot prove their centre by this
+much (normalised units) first, the most separating first."""
+
 START_LEVEL = 1
 """Cube-face squares are split this many times before the branching starts (24 cells)."""
 
@@ -1016,8 +1022,10 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
                 continue
         # not proven: a witness at ω_c, a piece to split, a smaller cell, or a plateau
         B0 = math.inf if xs is None else _t_free(tcs, cell, xs)
+        margin = None
         if B0 > -SAFE:
             pw = primal_witness(tcs, wc)
+            margin = None if pw is None else pw[2]
             out.solves += pw is not None
             if pw is not None and pw[2] > 1e-9 and test_witness is not None and \
                     test_witness(pw[0], pw[1]):
@@ -1035,7 +1043,10 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
             out.status, out.reason = "plateau", "a cell at the smallest size is not proven"
             out.pending = rest(cell)
             return out
-        key = (-B0 if (math.isfinite(B0) and B0 > 1e-7) else 0.0, -(cell.level + 1))
+        if margin is not None:          # the exact margin at the centre: near 0 first, deepest
+            key = (max(0.0, -margin), -(cell.level + 1))
+        else:
+            key = (-B0 if (math.isfinite(B0) and B0 > SEPARATING) else 0.0, -(cell.level + 1))
         for ch in cell.children():
             heapq.heappush(heap, (key, next(cnt), ch))
     return out
