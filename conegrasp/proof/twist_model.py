@@ -1,0 +1,285 @@
+"""The twist certificate's model of a contact and its numpy checks (:mod:`.twist`).
+
+A :class:`TwistContact` is one contact of a product of pieces in the grasp's normalised frame:
+its cone (shrunk where the piece's normal turns), its displacement set and the support function
+of that set. :func:`cell_bound` recomputes a cell's bound B from its forces and
+:func:`check_translation` the rotation-free twists' certificate; the derivations are in the
+docstring of :mod:`.twist`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cones.models import ContactType, tangent_frame
+from . import affine
+from .cells import Cell
+from .pieces import FaceGroup, PatchPiece
+
+
+class NotApplicable(Exception):
+    """A product the twist certificate cannot treat (a frictionless contact whose normal turns)."""
+
+
+@dataclass
+class TwistContact:
+    """One contact of a product, in the normalised frame.
+
+    ``kind``: 'fixed', 'poly' (flat polygon: displacements ``E @ q`` with q in the hull of
+    ``verts``), 'disc' (flat disc of radius ``rad``), 'ball' (3-D ball of radius ``s``) or
+    'patch' (tangent disc ``E q``, ‖q‖ ≤ ``rad``, plus a remainder of norm ≤ ``m2``).
+    ``s`` bounds ‖d‖ over the displacement set, ``eta`` the turn of the torsion axis.
+    ``exact``: the placement set is flat with a constant normal (then the primal at a
+    fixed ω is exact, over ``origin + E @ q``, q ∈ ``poly`` ∩ disc(``dc``, ``dr``)).
+    """
+
+    type: ContactType
+    mu: float
+    mu_s: float
+    comps: list
+    Gh: np.ndarray
+    F: np.ndarray
+    groups: list
+    center: np.ndarray
+    normal: np.ndarray
+    kind: str
+    E: np.ndarray
+    verts: np.ndarray | None
+    rad: float
+    m2: float
+    s: float
+    eta: float
+    exact: bool = False
+    origin: np.ndarray | None = None
+    poly: np.ndarray | None = None
+    dc: np.ndarray | None = None
+    dr: float = 0.0
+    raw_mu: float = 0.0
+    raw_mu_s: float = 0.0
+
+    @property
+    def q(self) -> int:
+        return len(self.comps)
+
+    def idx(self, name):
+        return self.comps.index(name) if name in self.comps else None
+
+
+def twist_contacts(problem, pieces, kappa, shift, L) -> list[TwistContact]:
+    """The certificate's view of a product of pieces (raises :class:`NotApplicable`)."""
+    mu, mu_s = problem.grasp.friction(kappa)
+    out = []
+    for p in pieces:
+        c = problem.grasp.contacts[p.contact]
+        m, ms = float(mu[p.contact]), float(mu_s[p.contact]) / L
+        dev = float(getattr(p, "normal_dev", 0.0))
+        eta = 2.0 * math.sin(0.5 * dev)
+        ctr = (np.asarray(p.center, float) - shift) / L
+        normal = np.asarray(p.normal, float)
+        kw = dict(exact=False)
+        if isinstance(p, PatchPiece):
+            kind, E, verts, rad = "patch", np.asarray(p.E, float), None, p.qradius / L
+            m2 = 0.5 * p.M2 * L * rad * rad
+            s = p.radius / L
+        elif isinstance(p, FaceGroup):
+            kind, E, verts, rad, m2, s = "ball", np.eye(3), None, 0.0, 0.0, p.radius / L
+        elif p.radius == 0.0:
+            kind, E, verts, rad, m2, s = "fixed", np.zeros((3, 2)), None, 0.0, 0.0, 0.0
+            eta = 0.0
+        else:
+            E = np.asarray(p.E, float)
+            c2 = E.T @ (np.asarray(p.center, float) - p.origin)
+            if p.face == -1 and p.depth == 0 and p.normal_fn is None and p.disc_radius > 0:
+                kind, verts, rad = "disc", None, p.disc_radius / L
+                ctr = (p.origin + E @ p.disc_center - shift) / L
+                s = rad
+            else:
+                kind, verts, rad = "poly", (np.asarray(p.poly, float) - c2) / L, 0.0
+                s = float(np.max(np.linalg.norm(verts, axis=1)))
+            m2 = 0.0
+            kw = dict(exact=eta == 0.0, origin=(p.origin - shift) / L, poly=p.poly / L,
+                      dc=p.disc_center / L, dr=p.disc_radius / L)
+        cd = affine.ContactData(c.type, m, ms, ctr, normal, np.zeros((3, 0)), 0.0, eta,
+                                shrink=eta > 0)
+        comps, Gh, F, groups = cd.layout()
+        if eta > 0 and s > 0 and "o" not in comps:
+            raise NotApplicable(f"contact {p.contact}: no friction left on a piece whose "
+                                "normal turns")
+        eff_mu = 1.0 / next((f for idx, f in groups if len(idx) == 2), math.inf)
+        eff_mus = 1.0 / next((f for idx, f in groups if len(idx) == 1), math.inf)
+        out.append(TwistContact(c.type, eff_mu, eff_mus, comps, Gh, F, groups, ctr, normal,
+                                kind, E, verts, rad, m2, s, eta, raw_mu=m, raw_mu_s=ms, **kw))
+    return out
+
+
+def nrm(v) -> float:
+    """The Euclidean norm of a vector (or the Frobenius norm of an array), without
+    ``np.linalg.norm``'s overhead on tiny arrays."""
+    v = np.ravel(v)
+    return math.sqrt(float(v @ v))
+
+
+def cross_matrix(w):
+    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+
+
+def cone_margin(tc, x) -> float:
+    """x_n minus the cone's norm of the rest (≥ 0: x lies in the cone)."""
+    x = np.asarray(x, float)
+    if not tc.groups:
+        return float(x[0])
+    if tc.type is ContactType.SFCL and len(tc.groups) == 2:
+        return float(x[0] - sum(f * np.linalg.norm(x[idx]) for idx, f in tc.groups))
+    v = np.concatenate([f * x[idx] for idx, f in tc.groups])
+    return float(x[0] - np.linalg.norm(v))
+
+
+def force_rows(tc):
+    return [r for r, cn in enumerate(tc.comps) if cn != "s"]
+
+
+def support(tc, g) -> float:
+    """sup of d·g over the contact's displacement set."""
+    if tc.kind == "fixed":
+        return 0.0
+    if tc.kind == "poly":
+        return float(np.max(tc.verts @ (tc.E.T @ g)))
+    if tc.kind == "disc":
+        return tc.rad * float(np.linalg.norm(tc.E.T @ g))
+    if tc.kind == "ball":
+        return tc.s * float(np.linalg.norm(g))
+    return tc.rad * float(np.linalg.norm(tc.E.T @ g)) + tc.m2 * float(np.linalg.norm(g))
+
+
+@dataclass
+class CellProof:
+    """The forces of one cell: per contact (x0, x1, x2), the force x0 + δ1 x1 + δ2 x2 at the
+    rotation ω = ω_c + δ1 b1 + δ2 b2 ((b1, b2) = ``tangent_frame(ω_c)``)."""
+
+    cell: Cell
+    xs: list
+    bound: float
+
+
+def torsion(tc, x):
+    k = tc.idx("s")
+    return 0.0 if k is None else float(x[k])
+
+
+def robust_margin(tc, X, t) -> float:
+    """The cone inequality of x0 + δ1 x1 + δ2 x2 for every ‖δ‖ ≤ t, by the triangle
+    inequality: x0_n − t‖(x1_n, x2_n)‖ − (the cone's norm of x0's rest) − t·(its norm of
+    (x1, x2)'s rest, Frobenius) ≥ 0 suffices."""
+    x0, x1, x2 = (np.asarray(x, float) for x in X)
+    head = x0[0] - t * math.hypot(x1[0], x2[0])
+    if not tc.groups:
+        return float(head)
+    if tc.type is ContactType.SFCL and len(tc.groups) == 2:
+        return float(head - sum(f * (nrm(x0[idx]) +
+                                     t * nrm(np.concatenate([x1[idx], x2[idx]])))
+                                for idx, f in tc.groups))
+    v0 = np.concatenate([f * x0[idx] for idx, f in tc.groups])
+    v12 = np.concatenate([f * np.concatenate([x1[idx], x2[idx]]) for idx, f in tc.groups])
+    return float(head - nrm(v0) - t * nrm(v12))
+
+
+def support_bound(tc, g0, g1, g2, t) -> float:
+    """sup of d·(g0 + δ1 g1 + δ2 g2) over the displacement set and ‖δ‖ ≤ t (an upper bound;
+    exact for a polygon)."""
+    if tc.kind == "fixed":
+        return 0.0
+    if tc.kind == "poly":
+        V = tc.verts @ tc.E.T
+        return float(np.max(V @ g0 + t * np.hypot(V @ g1, V @ g2)))
+    fro = lambda a, b: nrm((np.concatenate([a, b])))   # noqa: E731
+    if tc.kind == "ball":
+        return tc.s * (nrm((g0)) + t * fro(g1, g2))
+    Et = tc.E.T
+    out = tc.rad * (nrm((Et @ g0)) + t * fro(Et @ g1, Et @ g2))
+    if tc.kind == "patch":
+        out += tc.m2 * (nrm((g0)) + t * fro(g1, g2))
+    return out
+
+
+def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
+    """(B + ‖r‖·vbound, ‖r‖) recomputed in numpy; inf when a force leaves its cone.
+
+    With f(δ) = f0 + δ1 f1 + δ2 f2 and ω = ω_c + δ (δ = δ1 b1 + δ2 b2, ‖δ‖ ≤ t):
+    ω·T(δ) = ω_c·T0 + δ·(P⊥T0) + Σ_k δ_k ω_c·T_k + Σ_jk δ_j δ_k b_j·T_k, so
+    B = ω_c·T0 + t‖(b_k·T0 + ω_c·T_k)_k‖ + t²‖(b_j·T_k)_jk‖_F
+        + Σ_i [sup_{d, δ} d·(f0 × ω_c + Σ_k δ_k (f0 × b_k + f_k × ω_c)) + s_i t² ‖(f1, f2)‖_F
+               + √(1+t²) η_i (|τ0| + t ‖(τ1, τ2)‖)]
+    (the displacement's term d·(f_δ × δ) is the s_i t² one), and the balance residual
+    r(δ) = r0 + δ1 r1 + δ2 r2 is bounded by ‖r0‖ + t‖(r1, r2)‖_F.
+    """
+    wc, t = cell.geometry()
+    b1, b2 = tangent_frame(wc)
+    Wc, W1, W2 = cross_matrix(wc), cross_matrix(b1), cross_matrix(b2)
+    T = np.zeros((3, 3))
+    R = np.zeros((3, 3))
+    B = 0.0
+    for tc, X in zip(tcs, xs):
+        if len(X) != 3:
+            return math.inf, math.inf
+        X = [np.asarray(x, float) for x in X]
+        if any(len(x) != tc.q or not np.all(np.isfinite(x)) for x in X) or \
+                not robust_margin(tc, X, t) >= 0:
+            return math.inf, math.inf
+        f = [tc.F @ x for x in X]
+        for k in range(3):
+            R[:, k] += f[k]
+            T[:, k] += tc.Gh[3:] @ X[k]
+        g0 = -Wc @ f[0]
+        g1 = -W1 @ f[0] - Wc @ f[1]
+        g2 = -W2 @ f[0] - Wc @ f[2]
+        B += support_bound(tc, g0, g1, g2, t)
+        B += tc.s * t * t * nrm((np.concatenate([f[1], f[2]])))
+        if tc.eta > 0:
+            B += math.sqrt(1 + t * t) * tc.eta * (abs(torsion(tc, X[0])) +
+                                                 t * math.hypot(torsion(tc, X[1]), torsion(tc, X[2])))
+    lin = np.array([b1 @ T[:, 0] + wc @ T[:, 1], b2 @ T[:, 0] + wc @ T[:, 2]])
+    quad = np.array([[b1 @ T[:, 1], b1 @ T[:, 2]], [b2 @ T[:, 1], b2 @ T[:, 2]]])
+    B += float(wc @ T[:, 0]) + t * nrm((lin)) + t * t * nrm((quad))
+    rn = nrm((R[:, 0])) + t * nrm((R[:, 1:]))
+    return B + rn * vbound, rn
+
+
+@dataclass
+class TranslationProof:
+    xs: list            # per target: per contact forces
+    C: float            # the largest torque of these forces at any placement
+    residual: float
+
+
+def check_translation(tcs, xs_all) -> TranslationProof | None:
+    """Recompute: every force in its cone, each resultant ±e_j within r_T, √3 r_T < 1."""
+    if len(xs_all) != 6:
+        return None
+    C, res = 0.0, 0.0
+    for k, xs in enumerate(xs_all):
+        j, sgn = k // 2, (1.0 if k % 2 == 0 else -1.0)
+        tot = np.zeros(3)
+        torque = 0.0
+        for tc, x in zip(tcs, xs):
+            x = np.asarray(x, float)
+            if len(x) != tc.q or not np.all(np.isfinite(x)) or not cone_margin(tc, x) >= 0:
+                return None
+            f = tc.F @ x
+            tot += f
+            torque += (nrm((tc.center)) + tc.s) * nrm((f)) + \
+                abs(torsion(tc, x))
+        target = np.zeros(3)
+        target[j] = sgn
+        res = max(res, nrm((tot - target)))
+        C = max(C, torque)
+    if not math.sqrt(3) * res < 0.5:
+        return None
+    return TranslationProof([[np.asarray(x, float) for x in xs] for xs in xs_all], C, res)
+
+
+def vbound(tp: TranslationProof, t: float) -> float:
+    """The bound on ‖v‖ of a separating twist with ω·ω_c = 1 in a cell of tan-radius t."""
+    return math.sqrt(3) * math.sqrt(1 + t * t) * tp.C / (1 - math.sqrt(3) * tp.residual)

@@ -1,0 +1,485 @@
+"""The second-order cone programs of the twist certificate (:mod:`.twist`), solved by Clarabel.
+
+:class:`CellProgram` minimises a cell's bound over the contact forces, :func:`translation_certificate`
+realises the six unit forces ±e_j, :func:`primal_witness` maximises the separating margin at a
+fixed rotation over the flat pieces. Their answers are never trusted: :mod:`.twist_model`
+recomputes them in numpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..cones.models import ContactType, tangent_frame
+from ..errors import SolverError
+from ..solvers.clarabel_ import (CSC, NonnegativeCone, SecondOrderCone, ZeroCone, settings,
+                                 status_of)
+from .twist_model import (TranslationProof, cross_matrix, force_rows, nrm, support_bound, torsion,
+                          check_translation, cone_margin, robust_margin)
+
+BUFFER = 1e-10
+"""Slack demanded of each cone inequality in the programs (normalised force units)."""
+
+_SETTINGS = settings(1e-8, max_iter=100, refine=False)
+
+
+def _cone_rows(prog, tc, X, aux):
+    """x ∈ K (the contact's cone, shrunk where the normal turns) with a small buffer."""
+    n = X[0]
+    if not tc.groups:
+        prog.nn.append(prog.row({n: 1.0}, -BUFFER))
+        return
+    if tc.type is ContactType.SFCL and len(tc.groups) == 2:
+        coefs = {n: 1.0}
+        for (idx, fac), a in zip(tc.groups, aux):
+            coefs[a] = coefs.get(a, 0.0) - fac
+            if len(idx) == 1:
+                prog.nn.append(prog.row({a: 1.0, X[idx[0]]: -1.0}))
+                prog.nn.append(prog.row({a: 1.0, X[idx[0]]: 1.0}))
+            else:
+                prog.soc.append([prog.row({a: 1.0})] + [prog.row({X[r]: 1.0}) for r in idx])
+        prog.nn.append(prog.row(coefs, -BUFFER))
+        return
+    blk = [prog.row({n: 1.0}, -BUFFER)]
+    for idx, fac in tc.groups:
+        blk += [prog.row({X[r]: fac}) for r in idx]
+    prog.soc.append(blk)
+
+
+def _layout_vars(tcs):
+    """Variable indices of the translation program: per contact x and SFCl auxiliaries."""
+    k = 0
+    lay = []
+    for tc in tcs:
+        d = {"x": list(range(k, k + tc.q))}
+        k += tc.q
+        if tc.type is ContactType.SFCL and len(tc.groups) == 2:
+            d["aux"] = [k, k + 1]
+            k += 2
+        else:
+            d["aux"] = []
+        lay.append(d)
+    return lay, k
+
+
+class _Rows:
+    """Dense rows of Clarabel's s = b − A z, by cone (zero, nonnegative, second-order): each
+    row is (coefficients, constant), meaning the cone's entry const + coefficients·z."""
+
+    def __init__(self, n):
+        self.n = n
+        self.zero, self.nn, self.soc = [], [], []
+
+    def row(self, coefs: dict, const: float = 0.0):
+        a = np.zeros(self.n)
+        for k, v in coefs.items():
+            a[k] += v
+        return a, const
+
+    def vec(self, pairs, const=0.0):
+        return self.row(dict_sum(pairs), const)
+
+    def dense_row(self, cols, vec, const=0.0):
+        a = np.zeros(self.n)
+        np.add.at(a, np.asarray(cols, int), np.asarray(vec, float))
+        return a, const
+
+    def block(self, head, rows):
+        """SOC: head ≥ ‖rows‖ (head and rows as (vector, const))."""
+        self.soc.append([head] + rows)
+
+    def solve(self, c):
+        import clarabel
+
+        rows = self.zero + self.nn + [r for blk in self.soc for r in blk]
+        A = -np.array([r[0] for r in rows])
+        b = np.array([r[1] for r in rows], float)
+        cones = []
+        if self.zero:
+            cones.append(ZeroCone(len(self.zero)))
+        if self.nn:
+            cones.append(NonnegativeCone(len(self.nn)))
+        cones += [SecondOrderCone(len(blk)) for blk in self.soc]
+        solver = clarabel.DefaultSolver(CSC.empty(self.n), np.asarray(c, float),
+                                        CSC.from_dense(A), b, cones, _SETTINGS)
+        sol = solver.solve()
+        return status_of(sol), np.asarray(sol.x)
+
+
+def dict_sum(pairs) -> dict:
+    out = {}
+    for k, v in pairs:
+        out[k] = out.get(k, 0.0) + v
+    return out
+
+
+class CellProgram:
+    """The cell SOCP of one product: minimise the bound B of :func:`cell_bound` over the
+    forces (x0, x1, x2) of every contact, subject to the robust cone inequalities of
+    :func:`robust_margin`, Σ f_k = 0 (k = 0, 1, 2) and Σ x0_n = 1.
+
+    The rows that do not depend on the cell (cones, balance, norm epigraphs) are built once;
+    the cone heads' t-dependent coefficients are set per cell, and only the support and
+    torque rows are built per cell.
+    """
+
+    def __init__(self, tcs):
+        self.tcs = tcs
+        idx = []
+        n = 0
+
+        def new(k):
+            nonlocal n
+            out = list(range(n, n + k))
+            n += k
+            return out
+
+        for tc in tcs:
+            d = {"x": [new(tc.q) for _ in range(3)], "an": new(1)[0]}
+            d["ag"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else new(1)
+            d["w"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else []
+            if tc.kind != "fixed":
+                d["h"] = new(1) if tc.kind == "poly" else new(4)
+                d["ff"] = new(1)[0]
+            if tc.eta > 0 and tc.idx("s") is not None:
+                d["a"] = new(2)
+            idx.append(d)
+        self.e1, self.e2 = new(1)[0], new(1)[0]
+        self.n, self.idx = n, idx
+        P = _Rows(n)
+        self.tslots = []                 # (row array, column, coefficient of t)
+        T = [np.zeros((3, n)) for _ in range(3)]
+        Fr = [np.zeros((3, n)) for _ in range(3)]
+        norm = np.zeros(n)
+        for tc, d in zip(tcs, idx):
+            X = d["x"]
+            for k in range(3):
+                T[k][:, X[k]] += tc.Gh[3:]
+                Fr[k][:, X[k]] += tc.F
+            norm[X[0][0]] = 1.0
+            self._cone(P, tc, d)
+            if tc.kind != "fixed":
+                P.block(P.vec([(d["ff"], 1.0)]), [P.vec([(X[k][r], 1.0)]) for k in (1, 2)
+                                                  for r in force_rows(tc)])
+                if tc.kind != "poly":                 # unused support variables pinned
+                    for hv, w in zip(d["h"], self._support_weights(tc)):
+                        if w == 0.0:
+                            P.nn.append(P.vec([(hv, 1.0)]))
+            if "a" in d:
+                a0, a1 = d["a"]
+                s_ = X[0][tc.idx("s")]
+                P.nn.append(P.vec([(a0, 1.0), (s_, -1.0)]))
+                P.nn.append(P.vec([(a0, 1.0), (s_, 1.0)]))
+                P.block(P.vec([(a1, 1.0)]), [P.vec([(d["x"][1][tc.idx("s")], 1.0)]),
+                                             P.vec([(d["x"][2][tc.idx("s")], 1.0)])])
+        for k in range(3):
+            for r in range(3):
+                P.zero.append((Fr[k][r].copy(), 0.0))
+        P.zero.append((norm, -1.0))
+        self.T = T
+        self.static = P
+        # the static rows stacked once; the t-dependent coefficients located in the stack
+        rows = [r for r in P.zero + P.nn] + [r for blk in P.soc for r in blk]
+        self.S = np.array([r[0] for r in rows])
+        self.Sb = np.array([r[1] for r in rows], float)
+        where = {id(r[0]): k for k, r in enumerate(rows)}
+        self.tslot_idx = [(where[id(row)], col, coef) for row, col, coef in self.tslots]
+        self.P0 = CSC.empty(n)
+        for d in idx:                       # index arrays (faster fancy indexing)
+            d["x"] = [np.asarray(xk) for xk in d["x"]]
+        self.cones0 = [ZeroCone(len(P.zero))] + \
+            ([NonnegativeCone(len(P.nn))] if P.nn else []) + \
+            [SecondOrderCone(len(blk)) for blk in P.soc]
+
+    @staticmethod
+    def _support_weights(tc):
+        """Weights of (h0, h1, h2, h3): the tangent-disc part (rad) and the 3-D part (s or m2)."""
+        w_disc = tc.rad if tc.kind in ("disc", "patch") else 0.0
+        w_ball = tc.s if tc.kind == "ball" else (tc.m2 if tc.kind == "patch" else 0.0)
+        return (w_disc, w_disc, w_ball, w_ball)
+
+    def _cone(self, P, tc, d):
+        """Robust cone rows of :func:`robust_margin` (the t coefficients are slots)."""
+        X0, X1, X2 = d["x"]
+        n_ = P.n
+        an = d["an"]
+        P.block(P.vec([(an, 1.0)]), [P.vec([(X1[0], 1.0)]), P.vec([(X2[0], 1.0)])])
+        head = np.zeros(n_)
+        head[X0[0]] = 1.0
+        self.tslots.append((head, an, -1.0))
+        if not tc.groups:
+            P.nn.append((head, -BUFFER))
+            return
+        if tc.type is ContactType.SFCL and len(tc.groups) == 2:
+            for (gidx, f), ag, w in zip(tc.groups, d["ag"], d["w"]):
+                P.block(P.vec([(ag, 1.0)]), [P.vec([(X[r], f)]) for X in (X1, X2) for r in gidx])
+                P.block(P.vec([(w, 1.0)]), [P.vec([(X0[r], f)]) for r in gidx])
+                self.tslots.append((head, ag, -1.0))
+                head[w] -= 1.0
+            P.nn.append((head, -BUFFER))
+            return
+        ag = d["ag"][0]
+        P.block(P.vec([(ag, 1.0)]), [P.vec([(X[r], f)]) for X in (X1, X2)
+                                      for gidx, f in tc.groups for r in gidx])
+        self.tslots.append((head, ag, -1.0))
+        P.block((head, -BUFFER), [P.vec([(X0[r], f)]) for gidx, f in tc.groups for r in gidx])
+
+    def solve(self, cell) -> tuple[list | None, float]:
+        import clarabel
+
+        wc, t = cell.geometry()
+        b1, b2 = tangent_frame(wc)
+        Wc, W1, W2 = cross_matrix(wc), cross_matrix(b1), cross_matrix(b2)
+        n = self.n
+        S = self.S.copy()
+        for k, col, coef in self.tslot_idx:
+            S[k, col] = coef * t
+        c = np.zeros(n)
+        dyn = []                                        # SOC blocks: (A rows, b)
+        for tc, d in zip(self.tcs, self.idx):
+            X = d["x"]
+            if "a" in d:
+                wgt = math.sqrt(1 + t * t) * tc.eta
+                c[d["a"][0]] += wgt
+                c[d["a"][1]] += wgt * t
+            if tc.kind == "fixed":
+                continue
+            c[d["ff"]] = tc.s * t * t
+            G0 = -Wc @ tc.F                             # x ↦ f × ω_c  (3, q)
+            A1, A2 = -W1 @ tc.F, -W2 @ tc.F             # g_k = A_k x0 + G0 x_k
+            if tc.kind == "poly":
+                V = tc.verts @ tc.E.T                   # (m, 3)
+                h = d["h"][0]
+                c[h] = 1.0
+                m = len(V)
+                VG0, VA1, VA2 = V @ G0, V @ A1, V @ A2
+                for v in range(m):
+                    A = np.zeros((3, n))
+                    A[0, h] = 1.0
+                    A[0, X[0]] = -VG0[v]
+                    A[1, X[0]] = t * VA1[v]
+                    A[1, X[1]] = t * VG0[v]
+                    A[2, X[0]] = t * VA2[v]
+                    A[2, X[2]] = t * VG0[v]
+                    dyn.append(A)
+                continue
+            w = self._support_weights(tc)
+            for (M, wt), (h0, h1) in zip(((tc.E.T, w[0]), (np.eye(3), w[2])),
+                                         ((d["h"][0], d["h"][1]), (d["h"][2], d["h"][3]))):
+                if wt == 0.0:
+                    continue
+                c[h0] += wt
+                c[h1] += wt * t
+                k = M.shape[0]
+                A = np.zeros((1 + k, n))
+                A[0, h0] = 1.0
+                A[1:, X[0]] = M @ G0
+                dyn.append(A)
+                A = np.zeros((1 + 2 * k, n))
+                A[0, h1] = 1.0
+                A[1:1 + k, X[0]] = M @ A1
+                A[1:1 + k, X[1]] = M @ G0
+                A[1 + k:, X[0]] = M @ A2
+                A[1 + k:, X[2]] = M @ G0
+                dyn.append(A)
+        T = self.T
+        c[self.e1] = t
+        c[self.e2] = t * t
+        A = np.zeros((3, n))
+        A[0, self.e1] = 1.0
+        A[1] = b1 @ T[0] + wc @ T[1]
+        A[2] = b2 @ T[0] + wc @ T[2]
+        dyn.append(A)
+        A = np.zeros((5, n))
+        A[0, self.e2] = 1.0
+        A[1:] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
+        dyn.append(A)
+        c += wc @ T[0]
+        Amat = -np.concatenate([S] + dyn)
+        bvec = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
+        cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
+        try:
+            solver = clarabel.DefaultSolver(self.P0, c, CSC.from_dense(Amat), bvec, cones,
+                                            _SETTINGS)
+            sol = solver.solve()
+            st = status_of(sol)
+        except SolverError:
+            return None, math.inf
+        if st not in ("Solved", "AlmostSolved"):
+            return None, math.inf
+        z = np.asarray(sol.x)
+        return [[z[xk] for xk in d["x"]] for d in self.idx], float(c @ z)
+
+
+def solve_cell(tcs, cell) -> tuple[list | None, float]:
+    """Minimise the cell's bound B over forces (see :class:`CellProgram`)."""
+    return CellProgram(tcs).solve(cell)
+
+
+def centre_bound(tcs, cell, xs) -> float:
+    """The part of the bound that stays at t = 0 (the forces' value at ω_c alone)."""
+    wc, _ = cell.geometry()
+    Wc = cross_matrix(wc)
+    B = 0.0
+    T0 = np.zeros(3)
+    for tc, X in zip(tcs, xs):
+        f = tc.F @ X[0]
+        T0 += tc.Gh[3:] @ X[0]
+        B += support_bound(tc, -Wc @ f, np.zeros(3), np.zeros(3), 0.0) + \
+            tc.eta * abs(torsion(tc, X[0]))
+    return B + float(wc @ T0)
+
+
+def repair(tcs, xs, t) -> list:
+    """Raise normal forces whose robust cone inequality round-off left short, then cancel
+    the balance residuals on the friction contact with the largest margin."""
+    xs = [[np.array(x, float) for x in X] for X in xs]
+    margins = []
+    for tc, X in zip(tcs, xs):
+        m = robust_margin(tc, X, t)
+        if m < 0:
+            X[0][0] += -m * (1 + 1e-9) + 1e-15 * max(1.0, abs(X[0][0]))
+            m = robust_margin(tc, X, t)
+        margins.append(m)
+    cand = [i for i, tc in enumerate(tcs) if "o" in tc.comps]
+    if not cand:
+        return xs
+    j = max(cand, key=lambda i: margins[i])
+    fi = force_rows(tcs[j])
+    trial = [x.copy() for x in xs[j]]
+    changed = False
+    for k in range(3):
+        r = sum(tc.F @ X[k] for tc, X in zip(tcs, xs))
+        if nrm(r) > 0:
+            trial[k][fi] -= tcs[j].F[:, fi].T @ r
+            changed = True
+    if changed and robust_margin(tcs[j], trial, t) >= 0:
+        xs[j] = trial
+    return xs
+
+
+def translation_certificate(tcs) -> TranslationProof | None:
+    """Forces realising ±e_j as resultants (None if some target is not realisable)."""
+    lay, nv = _layout_vars(tcs)
+    xs_all = []
+    for j in range(3):
+        for sgn in (1.0, -1.0):
+            prog = _Rows(nv)
+            c = np.zeros(nv)
+            for tc, d in zip(tcs, lay):
+                _cone_rows(prog, tc, d["x"], d["aux"])
+                c[d["x"][0]] = 1.0
+            Fr = np.zeros((3, nv))
+            for tc, d in zip(tcs, lay):
+                Fr[:, d["x"]] += tc.F
+            for r_ in range(3):
+                prog.zero.append((Fr[r_].copy(), -sgn * float(r_ == j)))
+            # unused auxiliaries of the layout are pinned to 0
+            used = {i for d in lay for i in d["x"] + d["aux"]}
+            for i in range(nv):
+                if i not in used:
+                    prog.zero.append(prog.row({i: 1.0}))
+            try:
+                st, z = prog.solve(c)
+            except SolverError:
+                return None
+            if st not in ("Solved", "AlmostSolved"):
+                return None
+            xs = [z[d["x"]].copy() for d in lay]
+            for tc, x in zip(tcs, xs):
+                m = cone_margin(tc, x)
+                if m < 0:
+                    x[0] += -m * (1 + 1e-9) + 1e-15 * max(1.0, abs(x[0]))
+            xs_all.append(xs)
+    return check_translation(tcs, xs_all)
+
+
+# --------------------------------------------------------------------- the witness
+
+def primal_witness(tcs, wc) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """At the fixed rotation ω_c, the placement of the flat pieces and the v that separate
+    with the largest margin m (exact when every piece is flat with a constant normal).
+    Returns (placement (k, 3) normalised, twist (6,), m) or None."""
+    if not all(tc.exact or tc.kind == "fixed" for tc in tcs):
+        return None
+    k = len(tcs)
+    # variables: v (3), q_i (2 per movable), m
+    qidx, nv = [], 3
+    for tc in tcs:
+        if tc.kind == "fixed":
+            qidx.append(None)
+        else:
+            qidx.append([nv, nv + 1])
+            nv += 2
+    mi = nv
+    nv += 1
+    prog = _Rows(nv)
+    Wc = cross_matrix(wc)
+    for tc, qi in zip(tcs, qidx):
+        n = tc.normal
+        o, t_ = tangent_frame(n)
+        # V = v + ω_c × r, r = origin + E q (or the fixed centre)
+        base = np.zeros((3, nv))
+        base[:, 0:3] = np.eye(3)
+        if qi is None:
+            const = Wc @ tc.center
+        else:
+            const = Wc @ tc.origin
+            base[:, qi] = Wc @ tc.E
+            # q in the polygon and in the disc
+            P = np.asarray(tc.poly, float) if tc.kind == "poly" else np.zeros((0, 2))
+            area = 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) -
+                                      np.roll(P[:, 0], -1) * P[:, 1]))
+            if area < 0:
+                P = P[::-1]
+            for a in range(len(P)):
+                p0, p1 = P[a], P[(a + 1) % len(P)]
+                ed = p1 - p0
+                nrm = np.array([ed[1], -ed[0]])          # outward for a ccw polygon
+                if np.linalg.norm(nrm) == 0:
+                    continue
+                # nrm·(q − p0) ≤ 0
+                prog.nn.append(prog.dense_row(qi, -nrm, float(nrm @ p0)))
+            prog.soc.append([(np.zeros(nv), tc.dr * (1 - 1e-7))] +
+                            [prog.dense_row([qi[r_]], [1.0], -float(tc.dc[r_])) for r_ in range(2)])
+        an = (n @ base, float(n @ const))
+        ao = (o @ base, float(o @ const))
+        at = (t_ @ base, float(t_ @ const))
+        a_s = float(wc @ n)
+        head = (an[0].copy(), an[1])
+        head[0][mi] -= 1.0
+        mu, mus = tc.raw_mu, tc.raw_mu_s
+        if tc.type is ContactType.FPC or mu <= 0:
+            prog.nn.append(head)
+        elif tc.type is ContactType.PCWF:
+            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1])])
+        elif tc.type is ContactType.SFCE:
+            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1]),
+                             (np.zeros(nv), mus * a_s)])
+        else:                                            # SFCl: max(μ‖a_t‖, μ_s|a_s|) ≤ a_n
+            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1])])
+            h2 = (head[0].copy(), head[1] - mus * abs(a_s))
+            prog.nn.append(h2)
+    prog.soc.append([(np.zeros(nv), 1e3)] + [prog.row({r_: 1.0}) for r_ in range(3)])
+    prog.nn.append(prog.row({mi: -1.0}, 1.0))            # m ≤ 1
+    c = np.zeros(nv)
+    c[mi] = -1.0
+    try:
+        st, z = prog.solve(c)
+    except SolverError:
+        return None
+    if st not in ("Solved", "AlmostSolved"):
+        return None
+    P = np.zeros((k, 3))
+    for i, (tc, qi) in enumerate(zip(tcs, qidx)):
+        if qi is None:
+            P[i] = tc.center
+            continue
+        q = z[qi]
+        off = float(np.linalg.norm(q - tc.dc))
+        if off > tc.dr:                   # the solver's tolerance: back into the disc
+            q = tc.dc + (q - tc.dc) * (tc.dr / off) * (1 - 1e-12)
+        P[i] = tc.origin + tc.E @ q
+    return P, np.concatenate([z[:3], wc]), float(z[mi])
