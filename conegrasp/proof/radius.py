@@ -47,112 +47,133 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
         is the local ρ^S): the tightening branches up to it, so a witness between the two
         lowers the upper end.
     """
-    t0 = time.perf_counter()
     kappa = check_kappa(kappa)
     upper = check_rho(upper, "upper")
-    oracle = Oracle(value=False)
-    attempts = []
-    best, best_proof, witness = None, None, None
-    hi = upper
-    fail = upper
-    seeds = []
-    plateau = math.inf
-    # plane regions of three or more contacts: one product, proven by the twist branching,
-    # whose cells seed the attempts below
-    seedable = problem.m >= 3 and all(getattr(sf, "kind", None) == "plane" or sf is None
-                                      for sf in problem.surfaces)
+    s = _Attempts(problem, kappa, upper, time_limit, attempt_limit, method)
+    pr0 = s.attempt(0.0)
+    if not pr0.proven:
+        return s.answer(None, None, 0.0 if s.witness else upper,
+                        f"nominal grasp not proven: {pr0.reason}")
+    s.best, s.best_proof = 0.0, pr0
+    if upper <= 0:
+        return s.answer(0.0, pr0, upper, "proven")
+    stopped = s.descend(rel_tol)
+    if stopped is not None:
+        return stopped
+    s.bisect(rel_tol)
+    if s.best and s.best > 0 and tighten:
+        s.tighten(rel_tol, ceiling)
+    status = "proven" if s.best and s.best > 0 else "only the nominal grasp proven"
+    if s.left() <= 0:
+        status += " (time limit)"
+    return s.answer(s.best, s.best_proof, s.hi, status)
 
-    def left():
-        return time_limit - (time.perf_counter() - t0)
 
-    def attempt(rho, cap_scale=1.0):
-        nonlocal witness, hi, fail, plateau
-        # the first radius below the upper end gets half the time: its proven cells seed
-        # every attempt below it, so a failure there is not wasted
-        first = len(attempts) == 1 and rho > 0 and seedable
-        cap = attempt_limit if attempt_limit is not None else \
-            max(0.5, time_limit / (2 if first else 6))
-        cap *= cap_scale
-        budget = max(0.05, min(left(), cap))
+class _Attempts:
+    """The radii :func:`prove_radius` tries, with what they taught: the largest proven, the
+    smallest failed, the witness (which lowers the upper end ``hi``), the smallest plateau,
+    and the twist cells each attempt proved (seeds for the attempts below it)."""
+
+    def __init__(self, problem, kappa, upper, time_limit, attempt_limit, method):
+        self.problem, self.kappa, self.method = problem, kappa, method
+        self.t0, self.time_limit, self.attempt_limit = time.perf_counter(), time_limit, \
+            attempt_limit
+        self.oracle = Oracle(value=False)
+        self.attempts, self.seeds = [], []
+        self.best, self.best_proof, self.witness = None, None, None
+        self.hi = self.fail = upper
+        self.plateau = math.inf
+        # plane regions of three or more contacts: one product, proven by the twist branching,
+        # whose cells seed the attempts below
+        self.seedable = problem.m >= 3 and all(getattr(sf, "kind", None) == "plane" or sf is None
+                                               for sf in problem.surfaces)
+
+    def left(self) -> float:
+        return self.time_limit - (time.perf_counter() - self.t0)
+
+    def answer(self, rho, proof, upper, status) -> RadiusProof:
+        return RadiusProof(rho, proof, self.witness, upper, self.attempts, status,
+                           time.perf_counter() - self.t0, self.plateau)
+
+    def attempt(self, rho, cap_scale=1.0):
+        # the first radius below the upper end gets half the time on seedable grasps: its
+        # proven cells seed every attempt below it, so a failure there is not wasted
+        first = len(self.attempts) == 1 and rho > 0 and self.seedable
+        cap = self.attempt_limit if self.attempt_limit is not None else \
+            max(0.5, self.time_limit / (2 if first else 6))
+        budget = max(0.05, min(self.left(), cap * cap_scale))
         # cells proven at the smallest larger radius tried stay proven here
-        above = [(r, parts) for r, parts in seeds if r >= rho and parts]
+        above = [(r, parts) for r, parts in self.seeds if r >= rho and parts]
         seed = min(above, key=lambda x: x[0])[1] if above else None
-        pr = certify_regions(problem, rho, kappa, time_limit=budget, oracle=oracle, seed=seed,
-                             method=method)
+        pr = certify_regions(self.problem, rho, self.kappa, time_limit=budget, oracle=self.oracle,
+                             seed=seed, method=self.method)
         if pr.twist_parts:
-            seeds.append((rho, pr.twist_parts))
-        attempts.append((rho, pr.status))
+            self.seeds.append((rho, pr.twist_parts))
+        self.attempts.append((rho, pr.status))
         log.info("proof at rho = %.6g: %s (%s)", rho, pr.status, pr.reason)
         if pr.status == "not force-closure":
-            if witness is None or pr.witness.displacement < witness.displacement:
-                witness = pr.witness
-            hi = min(hi, pr.witness.displacement)
+            if self.witness is None or pr.witness.displacement < self.witness.displacement:
+                self.witness = pr.witness
+            self.hi = min(self.hi, pr.witness.displacement)
         if not pr.proven:
-            fail = min(fail, rho)
+            self.fail = min(self.fail, rho)
         if pr.plateau:
-            plateau = min(plateau, rho)
+            self.plateau = min(self.plateau, rho)
         return pr
 
-    pr0 = attempt(0.0)
-    if not pr0.proven:
-        return RadiusProof(None, None, witness, 0.0 if witness else upper, attempts,
-                           f"nominal grasp not proven: {pr0.reason}", time.perf_counter() - t0)
-    best, best_proof = 0.0, pr0
-    if upper <= 0:
-        return RadiusProof(0.0, pr0, witness, upper, attempts, "proven", time.perf_counter() - t0)
-    # first just below the upper end (a proof there costs more the closer it is: the twist
-    # branching's cells shrink with the gap), then bisect upwards
-    gap = max(rel_tol, FIRST_GAP) if seedable else rel_tol
-    rho = hi * (1 - gap)
-    # (failures that stop at their time limit cost a whole attempt each: step down fast, the
-    # bisection brings the proven radius back up)
-    steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if seedable else (0.99, 0.9, 0.6, 0.3, 0.1, 0.03)
-    k = 0
-    while left() > 0:
-        pr = attempt(rho)
-        if pr.status == "unsupported":
-            return RadiusProof(0.0, pr0, witness, hi, attempts, f"unsupported: {pr.reason}",
-                               time.perf_counter() - t0)
-        if pr.proven:
-            best, best_proof = rho, pr
-            break
-        if pr.status == "not force-closure":
-            rho = hi * (1 - gap)
-            if rho <= best:
-                break
-            continue
-        if k >= len(steps):
-            break
-        rho = hi * steps[k]
-        k += 1
-    # bisect between the largest proven and the smallest failed radius
-    while left() > 0 and best is not None:
-        top = min(fail, hi)
-        if top - best <= 1.01 * rel_tol * top:
-            break
-        rho = 0.5 * (best + top)
-        pr = attempt(rho)
-        if pr.proven:
-            best, best_proof = rho, pr
-    # close the bracket from above: the branching just past the proven radius meets a
-    # witness at a piece centre (its displacement lowers the upper end)
-    if best and best > 0 and tighten:
-        top_t = hi
-        if ceiling is not None and ceiling > hi:      # up to the verified witness radius
-            top_t = min(ceiling, witness.displacement if witness is not None else math.inf)
+    def descend(self, rel_tol):
+        """Just below the upper end first (on seedable grasps 2 % below: a proof costs more the
+        closer it is, the twist cells shrink with the gap), stepping down on failures (fast:
+        a failure at its time limit costs a whole attempt; the bisection comes back up).
+        Returns the final answer when a region is unsupported."""
+        gap = max(rel_tol, FIRST_GAP) if self.seedable else rel_tol
+        rho = self.hi * (1 - gap)
+        steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if self.seedable else \
+            (0.99, 0.9, 0.6, 0.3, 0.1, 0.03)
+        k = 0
+        while self.left() > 0:
+            pr = self.attempt(rho)
+            if pr.status == "unsupported":
+                return self.answer(0.0, self.best_proof, self.hi, f"unsupported: {pr.reason}")
+            if pr.proven:
+                self.best, self.best_proof = rho, pr
+                return None
+            if pr.status == "not force-closure":
+                rho = self.hi * (1 - gap)
+                if rho <= self.best:
+                    return None
+                continue
+            if k >= len(steps):
+                return None
+            rho = self.hi * steps[k]
+            k += 1
+        return None
+
+    def bisect(self, rel_tol):
+        """Between the largest proven and the smallest failed radius."""
+        while self.left() > 0 and self.best is not None:
+            top = min(self.fail, self.hi)
+            if top - self.best <= 1.01 * rel_tol * top:
+                return
+            rho = 0.5 * (self.best + top)
+            pr = self.attempt(rho)
+            if pr.proven:
+                self.best, self.best_proof = rho, pr
+
+    def tighten(self, rel_tol, ceiling):
+        """Close the bracket from above: the branching just past the proven radius meets a
+        witness at a piece or cell centre (its displacement lowers the upper end), up to the
+        verified witness radius ``ceiling`` when one is known above ``hi``."""
+        top_t = self.hi
+        if ceiling is not None and ceiling > self.hi:
+            top_t = min(ceiling, self.witness.displacement if self.witness is not None
+                        else math.inf)
         for f in (1.005, 1.02, 1.05):
-            rho = best * f
-            if rho >= top_t * (1 - rel_tol) or left() <= 0:
-                break
-            # a short look: the witness, when there is one, sits at a piece centre or a cell
-            # centre the first splits reach
-            pr = attempt(rho, TIGHTEN_SHARE)
+            rho = self.best * f
+            if rho >= top_t * (1 - rel_tol) or self.left() <= 0:
+                return
+            pr = self.attempt(rho, TIGHTEN_SHARE)     # a short look
             if pr.proven:                     # (cells kept from the attempts above it)
-                best, best_proof = rho, pr
+                self.best, self.best_proof = rho, pr
             elif pr.status == "not force-closure":
-                break
-    status = "proven" if best and best > 0 else "only the nominal grasp proven"
-    if left() <= 0:
-        status += " (time limit)"
-    return RadiusProof(best, best_proof, witness, hi, attempts, status, time.perf_counter() - t0,
-                       plateau)
+                return
