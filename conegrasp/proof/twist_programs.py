@@ -107,6 +107,14 @@ class _Rows:
         sol = solver.solve()
         return status_of(sol), np.asarray(sol.x)
 
+    def solution(self, c):
+        """The minimiser of c·z, or None when Clarabel has no solution (or fails)."""
+        try:
+            st, z = self.solve(c)
+        except SolverError:
+            return None
+        return z if st in ("Solved", "AlmostSolved") else None
+
 
 def dict_sum(pairs) -> dict:
     out = {}
@@ -381,11 +389,8 @@ def translation_certificate(tcs) -> TranslationProof | None:
             for i in range(nv):
                 if i not in used:
                     prog.zero.append(prog.row({i: 1.0}))
-            try:
-                st, z = prog.solve(c)
-            except SolverError:
-                return None
-            if st not in ("Solved", "AlmostSolved"):
+            z = prog.solution(c)
+            if z is None:
                 return None
             xs = [z[d["x"]].copy() for d in lay]
             for tc, x in zip(tcs, xs):
@@ -466,11 +471,8 @@ def primal_witness(tcs, wc) -> tuple[np.ndarray, np.ndarray, float] | None:
     prog.nn.append(prog.row({mi: -1.0}, 1.0))            # m ≤ 1
     c = np.zeros(nv)
     c[mi] = -1.0
-    try:
-        st, z = prog.solve(c)
-    except SolverError:
-        return None
-    if st not in ("Solved", "AlmostSolved"):
+    z = prog.solution(c)
+    if z is None:
         return None
     P = np.zeros((k, 3))
     for i, (tc, qi) in enumerate(zip(tcs, qidx)):
