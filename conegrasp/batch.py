@@ -91,7 +91,8 @@ from .batch_score import (ALL_SCORES, DEFAULT_EPS_RHO_REL_BRACKET, DEFAULT_RHO_C
 from .batch_store import (LOCK_FILE, META_FILE, DamagedPart, OutputLock, ResultStore,
                           error_text, file_identity, read_part, read_results, schema)
 from .errors import ConegraspError, InputError
-from .numerics import stdout_to_stderr
+from .numerics import RateProgress, stdout_to_stderr
+from .options import same_value
 
 __all__ = ["batch", "BatchResult", "read_results", "read_part", "ScoreOptions", "score_problem",
            "score_chunk", "load_object", "ObjectMesh", "OutputLock", "DamagedPart",
@@ -169,35 +170,6 @@ class BatchResult:
 # progress
 # ---------------------------------------------------------------------------
 
-class _Progress:
-    """Progress on stderr: done/total, rate and ETA, at most twice a second."""
-
-    def __init__(self, total: int, enabled: bool, stream=None):
-        self.total, self.enabled = total, enabled
-        self.stream = stream or sys.stderr
-        self.t0 = time.perf_counter()
-        self.last = -math.inf
-        self.done = 0
-        self.shown = -1
-        self.tty = getattr(self.stream, "isatty", lambda: False)()
-
-    def update(self, n: int, force: bool = False):
-        self.done += n
-        now = time.perf_counter()
-        if not self.enabled or (not force and now - self.last < 0.5) or self.done == self.shown:
-            return
-        self.last, self.shown = now, self.done
-        dt = now - self.t0
-        rate = self.done / dt if dt > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else math.inf
-        pct = 100.0 * self.done / self.total if self.total else 100.0
-        eta_s = "?" if not math.isfinite(eta) else f"{eta:.0f} s"
-        msg = (f"batch: {self.done}/{self.total} grasps ({pct:.0f}%), {rate:.2f} grasps/s, "
-               f"ETA {eta_s}")
-        end = "\r" if self.tty and not force else "\n"
-        print(msg, file=self.stream, end=end, flush=True)
-
-
 # ---------------------------------------------------------------------------
 # driver
 # ---------------------------------------------------------------------------
@@ -264,7 +236,7 @@ def _score_keywords(options, given: dict) -> dict:
         return {**given, "kappa": 1.0}
     if not isinstance(options, ScoreOptions):
         raise InputError("options", f"must be a ScoreOptions, got {type(options).__name__}")
-    clash = sorted(k for k, v in given.items() if not _same(v, _SCORE_KEYWORDS[k]))
+    clash = sorted(k for k, v in given.items() if not same_value(v, _SCORE_KEYWORDS[k]))
     if clash:
         raise InputError("options", f"give {', '.join(clash)} in the options or as keywords, "
                          "not both")
@@ -272,13 +244,6 @@ def _score_keywords(options, given: dict) -> dict:
     if out["gripper"] is None:
         out["gripper"] = _SCORE_KEYWORDS["gripper"]
     return out
-
-
-def _same(a, b) -> bool:
-    try:
-        return a is b or bool(a == b)
-    except (TypeError, ValueError):
-        return False
 
 
 def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=None,
@@ -470,7 +435,7 @@ def _batch_into(store, ds, idx, opts, mu_used, run: Execution, t_start) -> Batch
                           retried=retried)
     tasks = [_task(ds, todo[k:k + chunk_size], opts, mu_used)
              for k in range(0, len(todo), chunk_size)]
-    bar = _Progress(len(todo), run.progress)
+    bar = RateProgress("batch:", len(todo), run.progress, unit=" grasps", overwrite=True)
 
     def finish(rows):
         store.write(rows)

@@ -354,3 +354,36 @@ def flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError):
         pass
+
+
+class RateProgress:
+    """``<label> done/total<unit> (pct), rate<unit>/s, ETA`` on a stream (stderr by default),
+    at most twice a second; ``force`` shows the count now, once per count. With ``overwrite``
+    a terminal gets the line rewritten in place (``\\r``) until the forced last one."""
+
+    def __init__(self, label: str, total: int, enabled: bool, *, unit: str = "",
+                 stream=None, overwrite: bool = False):
+        import time
+
+        self._clock = time.perf_counter
+        self.label, self.total, self.enabled, self.unit = label, total, enabled, unit
+        self.stream = stream or sys.stderr
+        self.t0, self.last, self.done, self.shown = self._clock(), -float("inf"), 0, -1
+        self.tty = overwrite and getattr(self.stream, "isatty", lambda: False)()
+
+    def update(self, n: int, force: bool = False) -> None:
+        import math
+
+        self.done += n
+        now = self._clock()
+        if not self.enabled or (not force and now - self.last < 0.5) or self.done == self.shown:
+            return
+        self.last, self.shown = now, self.done
+        dt = now - self.t0
+        rate = self.done / dt if dt > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        pct = 100.0 * self.done / self.total if self.total else 100.0
+        eta_s = "?" if not math.isfinite(eta) else f"{eta:.0f} s"
+        msg = (f"{self.label} {self.done}/{self.total}{self.unit} ({pct:.0f}%), "
+               f"{rate:.2f}{self.unit}/s, ETA {eta_s}")
+        print(msg, file=self.stream, end="\r" if self.tty and not force else "\n", flush=True)

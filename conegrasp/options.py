@@ -83,14 +83,15 @@ class SearchOptions:
         if not isinstance(options, cls):
             raise InputError("options", f"must be a SearchOptions, got {type(options).__name__}")
         defaults = {f.name: f.default for f in dataclasses.fields(cls)}
-        clash = sorted(k for k, v in given.items() if not _same(v, defaults[k]))
+        clash = sorted(k for k, v in given.items() if not same_value(v, defaults[k]))
         if clash:
             raise InputError("options", f"give {', '.join(clash)} in the options or as keywords, "
                              "not both")
         return options
 
 
-def _same(a, b) -> bool:
+def same_value(a, b) -> bool:
+    """a is b, or a == b where that comparison is a plain truth value."""
     try:
         return a is b or bool(a == b)
     except (TypeError, ValueError):

@@ -83,6 +83,7 @@ import numpy as np
 
 from .batch import DEFAULT_RHO_CAP_REL
 from .errors import ConegraspError, InputError
+from .numerics import RateProgress
 from .plan_candidates import (antipodal_candidates, contact_distance,  # noqa: F401
                               fingertip_candidates, hand_body, hand_collides,
                               jaw_candidate)
@@ -482,33 +483,6 @@ def _warm(task: dict) -> None:
     _surface(task)
 
 
-class _Progress:
-    """``plan: <phase> done/total (pct), rate/s, ETA`` on stderr, at most twice a second."""
-
-    def __init__(self, phase: str, total: int, enabled: bool):
-        self.phase, self.total, self.enabled = phase, total, enabled
-        self.t0, self.last, self.done, self.shown = time.perf_counter(), -math.inf, 0, -1
-
-    def update(self, n: int, force: bool = False) -> None:
-        self.done += n
-        now = time.perf_counter()
-        if (not self.enabled or (not force and now - self.last < 0.5)
-                or (force and self.done == self.shown)):
-            return
-        self.last, self.shown = now, self.done
-        dt = now - self.t0
-        rate = self.done / dt if dt > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else math.inf
-        pct = 100.0 * self.done / self.total if self.total else 100.0
-        print(f"plan: {self.phase} {self.done}/{self.total} ({pct:.0f}%), {rate:.2f}/s, "
-              f"ETA {'?' if not math.isfinite(eta) else f'{eta:.0f} s'}",
-              file=sys.stderr, flush=True)
-
-
-# ---------------------------------------------------------------------------
-# the planner
-# ---------------------------------------------------------------------------
-
 def _objective(row, relative: bool = False) -> tuple[float | None, str | None]:
     """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored);
     over the grasp's L (``quality_length``) when ``relative``."""
@@ -698,7 +672,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
     try:
         runner.start({**base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
         # screening: the fast fixed-contact scores
-        bar = _Progress("screening", len(cands), progress)
+        bar = RateProgress("plan: screening", len(cands), progress)
         if _fast_screening(opts):
             screened, cut2 = [], False
             chunk = 256
@@ -733,7 +707,7 @@ def plan(object_path, out=None, *, gripper="franka", fingers=None, contact="SFCe
         # ρ^S with its proof
         rtasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min", "rho_s"],
                    "certify_time": opts.certify_time} for r in chosen]
-        bar = _Progress("rho_s", len(rtasks), progress)
+        bar = RateProgress("plan: rho_s", len(rtasks), progress)
         rho_rows, cut3 = runner.map(rtasks, phase_end[2], bar)
         bar.update(0, force=True)
         cut = cut or cut3
@@ -790,7 +764,7 @@ def _final_proofs(final: list, opts, runner, base: dict, deadline: float, progre
         return final, False
     tasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min", "rho_s"],
               "certify_time": FINAL_PROOF_FACTOR * opts.certify_time} for r in redo]
-    bar = _Progress("final proofs", len(tasks), progress)
+    bar = RateProgress("plan: final proofs", len(tasks), progress)
     rows, cut = runner.map(tasks, deadline, bar)
     bar.update(0, force=True)
     new = {r["grasp"]: r for r in rows if r["status"] == "scored" and r["force_closure"] is True}
@@ -815,7 +789,7 @@ def _rescore_fast(final: list, runner, base: dict) -> list:
         return final
     tasks = [{**base, "cands": [r["candidate"]], "scores": ["zeta0", "mu_min"],
               "certify_time": 0.0} for r in redo]
-    rows, _ = runner.map(tasks, math.inf, _Progress("rescore", len(tasks), False))
+    rows, _ = runner.map(tasks, math.inf, RateProgress("plan: rescore", len(tasks), False))
     new = {r["grasp"]: r for r in rows}
     out = []
     for r in final:
@@ -885,7 +859,7 @@ def _refine(obj, opts, rho_rows, runner, base, rng, deadline, progress, next_id)
     best = {k: r for k, r in enumerate(tops)}
     per_round = max(1, runner.workers)
     rounds = max(1, math.ceil(opts.refine_steps / per_round))
-    bar = _Progress("refine", rounds * per_round * len(best), progress)
+    bar = RateProgress("plan: refine", rounds * per_round * len(best), progress)
     steps, cut, tried = 0, False, {}
     for _ in range(rounds):
         if time.perf_counter() >= deadline:
