@@ -493,6 +493,10 @@ def _failed_rows(k: int, tasks: list, exc: BaseException) -> list[dict]:
     return rows
 
 
+WORKER_WAIT = 15.0
+"""Seconds an existing scheduler is given to report its first worker."""
+
+
 def _run_dask(tasks, finish, workers, scheduler, summary):
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -511,6 +515,12 @@ def _run_dask(tasks, finish, workers, scheduler, summary):
             cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
                                    dashboard_address=None, host="127.0.0.1", silence_logs=50)
             client = Client(cluster)
+        if scheduler is not None:
+            # workers of an existing cluster may still be registering (started a moment ago)
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT)
+            except (TimeoutError, OSError):
+                pass
         summary.workers = len(client.scheduler_info().get("workers", {}))
         if summary.workers == 0:
             raise InputError(field, f"the Dask cluster has no workers ({scheduler or 'LocalCluster'})")
