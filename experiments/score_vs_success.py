@@ -185,7 +185,10 @@ def _mjcf(mesh, mass, h, pieces=None):
       </body>
     </body>
   </worldbody>
-  <equality><weld body1="hand" body2="target" solref="0.005 1"/></equality>
+  <equality>
+    <weld body1="hand" body2="target" solref="0.005 1"/>
+    <joint joint1="jplus" joint2="jminus" polycoef="0 1 0 0 0" solref="0.002 1"/>
+  </equality>
   <actuator>
     <motor joint="jplus" ctrlrange="0 {2 * GRIP_FORCE}"/>
     <motor joint="jminus" ctrlrange="0 {2 * GRIP_FORCE}"/>
@@ -198,6 +201,18 @@ def _quat(R):
 
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     return np.array([w, x, y, z])
+
+
+def _in_hand(d, body, site):
+    """The site's position in the hand body's frame (the hand itself, not its mocap target,
+    which it follows through a soft weld)."""
+    return d.xmat[body].reshape(3, 3).T @ (d.site_xpos[site] - d.xpos[body])
+
+
+def _fade_in(s):
+    """0 → 1 over s in [0, 1] with zero slope at both ends (smoothstep); 1 beyond."""
+    s = min(1.0, max(0.0, s))
+    return s * s * (3 - 2 * s)
 
 
 def simulate(model_xml, pose, depth, rng) -> tuple[bool, float]:
@@ -215,6 +230,7 @@ def simulate(model_xml, pose, depth, rng) -> tuple[bool, float]:
     d.qpos[hand:hand + 3], d.qpos[hand + 3:hand + 7] = p0, _quat(R0)
     mujoco.mj_forward(m, d)
     site = m.site("com").id
+    hand_body = m.body("hand").id
     phase_close, phase_squeeze, phase_hold, phase_lift, phase_shake = 0.45, 0.6, 0.8, 1.2, 2.0
     ref = None
     freq, amp, ang = 2.0, 0.02, math.radians(15)
@@ -233,15 +249,18 @@ def simulate(model_xml, pose, depth, rng) -> tuple[bool, float]:
             s = min(1.0, (t - phase_hold) / (phase_lift - phase_hold))
             pos = pos + np.array([0, 0, 0.1 * (3 * s * s - 2 * s ** 3)])
         if t >= phase_lift:
+            # the shake, faded in over its first period so that the hand's motion and velocity
+            # stay continuous (a sudden offset of up to 2 cm and 15 deg is a blow, not a shake)
             w = 2 * math.pi * freq * (t - phase_lift)
-            pos = pos + amp * np.sin(w + phases[:3])
-            R = Rotation.from_rotvec(ang * np.sin(w + phases[3:])).as_matrix() @ R
+            e = _fade_in(freq * (t - phase_lift))
+            pos = pos + amp * e * np.sin(w + phases[:3])
+            R = Rotation.from_rotvec(ang * e * np.sin(w + phases[3:])).as_matrix() @ R
         d.mocap_pos[0], d.mocap_quat[0] = pos, _quat(R)
         mujoco.mj_step(m, d)
         t += TIMESTEP
-        if ref is None and t >= phase_hold - 0.1:
-            ref = R.T @ (d.site_xpos[site] - pos)
-    rel = R.T @ (d.site_xpos[site] - pos)
+        if ref is None and t >= phase_squeeze:   # where the object is when gravity comes on
+            ref = _in_hand(d, hand_body, site)
+    rel = _in_hand(d, hand_body, site)
     shift = float(np.linalg.norm(rel - ref))
     return bool(shift < SUCCESS_SHIFT and np.all(np.isfinite(rel))), shift
 
