@@ -42,8 +42,7 @@ def candidates(n: int, seed: int, folder: Path):
     obj = load_plan_object(path, units="mm")
     mu = 0.5
     mus = torsional_friction(mu, grip.pad_radius)
-    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", mu, mus, 1, n, 1e9, seed, 0,
-                       0.0, 0.0, 0.0, 0)
+    opts = PlanOptions(gripper=grip, mu=mu, mu_s=mus, n=1, n_candidates=n, spread=0.0)
     cands = antipodal_candidates(obj, opts, np.random.default_rng(seed),
                                  time.perf_counter() + 600, {})
     for k, c in enumerate(cands):

@@ -152,14 +152,13 @@ def _stream(obj, opts, rng, t_end, batch=8):
 
 def sampling_baselines(path: Path, T: float, seed: int) -> dict:
     """The two sampling baselines, T seconds each (module docstring)."""
-    from conegrasp.plan import _round_mu_s
+    from conegrasp.plan import round_mu_s
 
     grip = get_gripper("franka-mm")
     obj = load_plan_object(path, units="mm")
     mu = 0.5
     mus = torsional_friction(mu, grip.pad_radius)
-    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", mu, mus, 1, 8, T, seed, 0,
-                       0.0, 0.0, CERTIFY_TIME, 0)
+    opts = PlanOptions(gripper=grip, mu=mu, mu_s=mus, n=1, n_candidates=8, spread=0.0)
     base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
             "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
             "rho_start": 0.01 * obj.diag, "scores": ["zeta0", "mu_min", "rho_s"],
@@ -179,7 +178,7 @@ def sampling_baselines(path: Path, T: float, seed: int) -> dict:
             break
         P = np.array(cand["positions"])
         N = np.array([obj.surface.normal_at(p, f) for p, f in zip(P, cand["faces"])])
-        ms = [_round_mu_s(mus * t) for t in cand["torsion_scale"]]
+        ms = [round_mu_s(mus * t) for t in cand["torsion_scale"]]
         q = robust_ferrari_canny(obj.surface, P, N, mu, ms, obj.diag, rng)
         n_fc += 1
         if q > best:
@@ -211,8 +210,8 @@ def screening_correlation(path: Path, k: int, seed: int) -> dict:
     grip = get_gripper("franka-mm")
     obj = load_plan_object(path, units="mm")
     mu = 0.5
-    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", mu, torsional_friction(mu, grip.pad_radius),
-                       1, 4 * k, 1e9, seed, 0, 0.02 * obj.diag, 0.0, CERTIFY_TIME, 0)
+    opts = PlanOptions(gripper=grip, mu=mu, mu_s=torsional_friction(mu, grip.pad_radius), n=1,
+                       n_candidates=4 * k, spread=0.02 * obj.diag)
     rng = np.random.default_rng(seed + 1)
     cands = antipodal_candidates(obj, opts, rng, time.perf_counter() + 60, {})
     base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,

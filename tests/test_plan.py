@@ -12,7 +12,7 @@ pq = pytest.importorskip("pyarrow.parquet")
 
 from conegrasp.cli import main  # noqa: E402
 from conegrasp.gripper import get_gripper  # noqa: E402
-from conegrasp.plan import (_sort_key, contact_distance, hand_collides, load_plan_object,  # noqa: E402
+from conegrasp.plan import (sort_key, contact_distance, hand_collides, load_plan_object,  # noqa: E402
                             plan)
 
 GRIP = "franka-mm"   # the Panda hand in mm: opening 82 mm, 8 mm pads
@@ -57,7 +57,7 @@ def test_returned_grasps_are_force_closure_ranked_and_diverse(box_plan, meshes):
         # the screening's proxy is capped by the contacts' regular radius, as rho_s is
         assert r["screen_score"] <= r["rho_upper_regular"] * (1 + 1e-12)
         assert r["rho_s"] <= r["rho_upper_regular"] * (1 + 1e-9)
-    assert rows == sorted(rows, key=_sort_key)
+    assert rows == sorted(rows, key=sort_key)
     assert [r["plan_score"] for r in rows] == sorted((r["plan_score"] for r in rows), reverse=True)
     diag = float(np.linalg.norm([40, 30, 60]))
     for i in range(len(rows)):
@@ -274,8 +274,7 @@ def test_fast_screening_ranks_as_the_oracle_screening(meshes):
     grip = get_gripper(GRIP)
     obj = load_plan_object(meshes / "cyl.stl", units="mm")
     mus = torsional_friction(0.5, grip.pad_radius)
-    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", 0.5, mus, 1, 12, 60.0, 0, 0,
-                       0.0, 0.0, 0.0, 0)
+    opts = PlanOptions(gripper=grip, mu=0.5, mu_s=mus, n=1, n_candidates=12, spread=0.0)
     cands = antipodal_candidates(obj, opts, np.random.default_rng(0), time.perf_counter() + 60, {})
     for k, c in enumerate(cands):
         c["id"] = k

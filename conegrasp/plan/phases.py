@@ -1,0 +1,294 @@
+"""The planner's phases (:mod:`conegrasp.plan`'s docstring, steps 1–6) as one run object."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import InputError
+from ..numerics import RateProgress
+from ..plan_candidates import (antipodal_candidates, contact_distance, fingertip_candidates,
+                               hand_body, jaw_candidate)
+from .options import (FINAL_PROOF_FACTOR, PHASES, REFINE_ANGLE_DEG, REFINE_SHIFT_REL,
+                      REFINE_TOP)
+from .scoring import Runner, fast_screening, screen_fast
+
+RHO_SCORES = ["zeta0", "mu_min", "rho_s"]
+"""The scores of a grasp whose ρ^S is proven (as the batch computes them)."""
+
+
+def objective_value(row, relative: bool = False) -> tuple[float | None, str | None]:
+    """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored);
+    over the grasp's L (``quality_length``) when ``relative``."""
+    if row.get("rho_s") is None:
+        return None, None
+    L = float(row["quality_length"]) if relative else 1.0
+    if row.get("rho_s_certified") is not None:
+        return float(row["rho_s_certified"]) / L, "proven"
+    return float(row["rho_s"]) / L, "estimate"
+
+
+def sort_key(row):
+    """Rows with a ``plan_score`` first, largest first; then by ``screen_score``; then id."""
+    ps = row.get("plan_score")
+    rs = row.get("screen_score")
+    return (0 if ps is not None else 1, -(ps if ps is not None else 0.0),
+            -(rs if rs is not None else -math.inf), row["grasp"])
+
+
+def diverse(rows: list, n: int, dmin: float) -> list:
+    """Greedily the first ``n`` of ``rows`` (in order) no two within ``dmin`` in contact distance."""
+    out = []
+    for r in rows:
+        if len(out) >= n:
+            break
+        p = np.asarray(r["contact_positions"], float)
+        if all(contact_distance(p, np.asarray(q["contact_positions"], float)) >= dmin for q in out):
+            out.append(r)
+    return out
+
+
+def _gain(row, best, relative: bool) -> bool:
+    """Does ``row`` score a larger objective than ``best``?"""
+    return (objective_value(row, relative)[0] or 0.0) > (objective_value(best, relative)[0] or 0.0)
+
+
+def _scored_fc(row) -> bool:
+    return row["status"] == "scored" and row["force_closure"] is True
+
+
+class PlanRun:
+    """One run of the planner on an object with checked, resolved options.
+
+    ``execute()`` returns the final rows (ranked, not yet numbered); the counts of each phase
+    are attributes (``cands``, ``screened``, ``fc``, ``rho_rows``, ``steps``, ``cut``,
+    ``tried``).
+    """
+
+    def __init__(self, obj, opts, t0: float, progress: bool):
+        self.obj, self.opts, self.progress = obj, opts, progress
+        self.deadline = t0 + opts.time_limit
+        self.phase_end = [t0 + f * opts.time_limit for f in PHASES]
+        self.rng = np.random.default_rng(opts.seed)
+        self.tried: dict = {}
+        self.cands, self.screened, self.fc, self.rho_rows = [], [], [], []
+        self.steps, self.cut = 0, False
+        self.runner = Runner(opts.workers)
+        self.base = {"object": obj.spec, "units": obj.units, "contact": opts.contact,
+                     "mu": opts.mu, "mu_s": opts.mu_s, "rho_cap": _rho_cap(obj.diag),
+                     "rho_start": 0.01 * obj.diag}
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _tasks(self, cands: list, scores, certify_time: float, chunk: int = 1) -> list:
+        return [{**self.base, "cands": cands[i:i + chunk], "scores": list(scores),
+                 "certify_time": certify_time} for i in range(0, len(cands), chunk)]
+
+    def _map(self, label: str, tasks: list, deadline: float) -> list:
+        bar = RateProgress(f"plan: {label}", len(tasks), self.progress)
+        rows, cut = self.runner.map(tasks, deadline, bar)
+        bar.update(0, force=True)
+        self.cut = self.cut or cut
+        return rows
+
+    def tried_text(self) -> str:
+        if not self.tried:
+            return "nothing sampled"
+        return ", ".join(f"{k} {v}" for k, v in self.tried.items())
+
+    # -- the phases ----------------------------------------------------------------------------
+    def execute(self) -> list:
+        self.candidates()
+        self.runner.start({**self.base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
+        try:
+            self.screening()
+            self.rho_rows = self._map("rho_s", self._tasks(self.choose(), RHO_SCORES,
+                                                           self.opts.certify_time),
+                                      self.phase_end[2])
+            for r in self.rho_rows:
+                r["stage"] = "rho_s"
+            refined = self.refine()
+            final = self.select(refined)
+            final = self.rescore_fast(final)
+            return self.final_proofs(final)
+        finally:
+            self.runner.close()
+
+    def candidates(self) -> None:
+        """Step 1: the candidates (at most ``n_candidates``, until the first phase's end)."""
+        gen = fingertip_candidates if self.opts.fingers else antipodal_candidates
+        self.cands = gen(self.obj, self.opts, self.rng, self.phase_end[0], self.tried)
+        for k, cand in enumerate(self.cands):
+            cand["id"] = k
+        self.cut = (time.perf_counter() >= self.phase_end[0]
+                    and len(self.cands) < self.opts.n_candidates)
+        if not self.cands:
+            raise InputError("object", f"no grasp found: no candidate ({self.tried_text()})")
+
+    def screening(self) -> None:
+        """Step 2: the fast fixed-contact scores; the force-closure candidates into ``fc``."""
+        opts, cands = self.opts, self.cands
+        bar = RateProgress("plan: screening", len(cands), self.progress)
+        if fast_screening(opts):
+            chunk = 256
+            for i in range(0, len(cands), chunk):
+                if time.perf_counter() >= self.phase_end[1]:
+                    self.cut = True
+                    break
+                rows = screen_fast(self.obj.surface, cands[i:i + chunk], opts.contact, opts.mu,
+                                   opts.mu_s)
+                self.screened.extend(rows)
+                bar.update(len(rows))
+        else:
+            rows, cut = self.runner.map(self._tasks(cands, ["zeta0"], 0.0, chunk=16),
+                                        self.phase_end[1], bar)
+            self.screened = rows
+            self.cut = self.cut or cut
+        bar.update(0, force=True)
+        self.fc = [r for r in self.screened if _scored_fc(r)]
+        if opts.relative:   # the screening's score in units of the grasp's L, as the objective
+            for r in self.fc:
+                if r.get("screen_score") is not None:
+                    r["screen_score"] = float(r["screen_score"]) / float(r["quality_length"])
+        if not self.fc:
+            raise InputError("object", f"no grasp found: {len(cands)} candidates, "
+                             f"{len(self.screened)} screened, none force-closure "
+                             f"({self.tried_text()})")
+
+    def choose(self) -> list:
+        """Step 3's candidates: by ``screen_score``, the mutually distant ones first."""
+        fc = self.fc
+        fc.sort(key=sort_key)
+        first = diverse(fc, len(fc), self.opts.diversity)
+        ids = {r["grasp"] for r in first}
+        chosen = (first + [r for r in fc if r["grasp"] not in ids])[:self.opts.rho_candidates]
+        return [r["candidate"] for r in chosen]
+
+    def refine(self) -> list:
+        """Step 4: hill climbs from the best ρ^S rows, rounds of one perturbation per worker
+        per grasp; the rows that improved on their start."""
+        opts, rel = self.opts, self.opts.relative
+        tops = sorted([r for r in self.rho_rows if r["status"] == "scored" and r["force_closure"]],
+                      key=lambda r: -(objective_value(r, rel)[0] or 0.0))[:REFINE_TOP]
+        if not tops or opts.refine_steps == 0:
+            return []
+        best = dict(enumerate(tops))
+        per_round = max(1, self.runner.workers)
+        rounds = max(1, math.ceil(opts.refine_steps / per_round))
+        bar = RateProgress("plan: refine", rounds * per_round * len(best), self.progress)
+        next_id, tried = len(self.cands), {}
+        for _ in range(rounds):
+            if time.perf_counter() >= self.phase_end[3]:
+                self.cut = True
+                break
+            tasks, owner = [], {}
+            for k, r in best.items():
+                for _ in range(per_round):
+                    cand = self.perturb(r["candidate"], tried)
+                    if cand is None:
+                        bar.update(1)
+                        continue
+                    cand["id"] = next_id
+                    next_id += 1
+                    tasks += self._tasks([cand], RHO_SCORES, opts.certify_time)
+                    owner[cand["id"]] = k
+            rows, c = self.runner.map(tasks, self.phase_end[3], bar)
+            self.cut = self.cut or c
+            self.steps += len(rows)
+            for row in rows:
+                k = owner[row["grasp"]]
+                if _scored_fc(row) and _gain(row, best[k], rel):
+                    row["stage"] = "refined"
+                    best[k] = row
+        bar.update(0, force=True)
+        return [r for r in best.values() if r.get("stage") == "refined"]
+
+    def perturb(self, cand: dict, tried: dict) -> dict | None:
+        """A local-search step from a candidate (step 4); None if infeasible."""
+        obj, opts, rng = self.obj, self.opts, self.rng
+        sigma = REFINE_SHIFT_REL * obj.diag
+        if opts.fingers is None:
+            from scipy.spatial.transform import Rotation
+
+            T = np.asarray(cand["pose"], float).reshape(4, 4)
+            centre = np.asarray(cand["positions"], float).mean(axis=0)
+            w = rng.standard_normal(3) * math.radians(REFINE_ANGLE_DEG)
+            R = Rotation.from_rotvec(w).as_matrix()
+            T2 = np.eye(4)
+            T2[:3, :3] = R @ T[:3, :3]
+            T2[:3, 3] = centre + R @ (T[:3, 3] - centre) + sigma * rng.standard_normal(3)
+            return jaw_candidate(obj, opts.gripper, hand_body(opts.gripper), T2, tried)
+        out = []
+        for i, (p, nrm) in enumerate(zip(cand["positions"], cand["normals"])):
+            nrm = np.asarray(nrm, float)
+            d = sigma * rng.standard_normal(3)
+            d -= (d @ nrm) * nrm
+            try:
+                out.append(obj.surface.snap(np.asarray(p) + d, where=f"contacts[{i}]"))
+            except InputError:
+                return None
+        return {"positions": [q[0].tolist() for q in out], "normals": [q[1].tolist() for q in out],
+                "faces": list(cand["faces"]), "torsion_scale": list(cand["torsion_scale"]),
+                "fraction": None, "pose": None, "width": None}
+
+    def select(self, refined: list) -> list:
+        """Step 5: every scored force-closure row by ``plan_score``, diverse, the best ``n``."""
+        by_id = {r["grasp"]: r for r in self.fc}
+        for r in self.rho_rows + refined:
+            by_id[r["grasp"]] = r
+        pool = [r for r in by_id.values() if _scored_fc(r)]
+        for r in pool:
+            r.setdefault("stage", "screened")
+            r["plan_score"], r["plan_score_source"] = objective_value(r, self.opts.relative)
+        pool.sort(key=sort_key)
+        return diverse(pool, self.opts.n, self.opts.diversity)
+
+    def rescore_fast(self, final: list) -> list:
+        """Rows of the fast screening among the returned grasps, scored again by the oracle
+        (``zeta0``, ``mu_min``, ``quality_normalized`` as the batch computes them), so that
+        every returned row carries the batch's values; their plan keys are kept."""
+        redo = [r for r in final if r.get("stage_scores") == "fast"]
+        if not redo:
+            return final
+        tasks = self._tasks([r["candidate"] for r in redo], ["zeta0", "mu_min"], 0.0)
+        rows, _ = self.runner.map(tasks, math.inf, RateProgress("plan: rescore", len(tasks), False))
+        new = {r["grasp"]: r for r in rows}
+        out = []
+        for r in final:
+            n = new.get(r["grasp"])
+            if r.get("stage_scores") == "fast" and n is not None and n["status"] == "scored":
+                for k in ("stage", "plan_score", "plan_score_source"):
+                    n[k] = r.get(k)
+                r = n
+            out.append(r)
+        return out
+
+    def final_proofs(self, final: list) -> list:
+        """Step 6: the returned grasps whose proof stopped at its time limit, proven again
+        with :data:`FINAL_PROOF_FACTOR` × the proof budget; a new row kept when it proves
+        more. Re-sorted."""
+        opts, rel = self.opts, self.opts.relative
+        redo = [r for r in final if "time limit" in str(r.get("rho_s_certificate") or "")]
+        if not redo or opts.certify_time <= 0 or time.perf_counter() >= self.deadline:
+            return final
+        rows = self._map("final proofs",
+                         self._tasks([r["candidate"] for r in redo], RHO_SCORES,
+                                     FINAL_PROOF_FACTOR * opts.certify_time), self.deadline)
+        new = {r["grasp"]: r for r in rows if _scored_fc(r)}
+        out = []
+        for r in final:
+            n = new.get(r["grasp"])
+            if n is not None and _gain(n, r, rel):
+                n["stage"] = r["stage"]
+                n["plan_score"], n["plan_score_source"] = objective_value(n, rel)
+                r = n
+            out.append(r)
+        out.sort(key=sort_key)
+        return out
+
+
+def _rho_cap(diag: float) -> float:
+    from ..batch import DEFAULT_RHO_CAP_REL
+
+    return DEFAULT_RHO_CAP_REL * diag
