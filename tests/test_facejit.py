@@ -43,9 +43,9 @@ def test_face_max_compiled_equals_python(code):
     for _ in range(600):
         a, g0, g1, lam, c0, c1, sig, rho, lin = _random_piece(rng)
         W = (0.0, -lam, lam, 0.0)
-        ok0, *ref = kernels.pure(facemax.piece_max)(code, a, g0, g1, *W, c0, c1, sig, rho, lin)
+        ok0, *ref = kernels.pure(facemax.piece_max)(code, (a, g0, g1, *W, c0, c1, sig), rho, lin)
         arr = np.array(lin, float).reshape(-1, 3)
-        ok, x, y, v = facemax.piece_max(code, a, g0, g1, *W, c0, c1, sig, rho, arr)
+        ok, x, y, v = facemax.piece_max(code, (a, g0, g1, *W, c0, c1, sig), rho, arr)
         if not ok0:
             assert not ok
             continue

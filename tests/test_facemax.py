@@ -15,7 +15,13 @@ from conegrasp.cones.models import ContactType, tangent_frame
 from conegrasp.surfaces import facemax
 from conegrasp.cones.kernels import pure
 from conegrasp.surfaces.facemax import face_max
-from conegrasp.surfaces.plane import max_margin_affine
+from conegrasp.surfaces.plane import AffinePiece
+from conegrasp.surfaces.plane import max_margin_affine as _max_margin_affine
+
+
+def max_margin_affine(u, ctype, mu, mu_s, r0, E, n, rho, lin_A=None, lin_b=None, exact=True):
+    """The placement maximum of a random piece (the test's cases are flat tuples)."""
+    return _max_margin_affine(u, ctype, mu, mu_s, AffinePiece(r0, E, n, rho, lin_A, lin_b), exact)
 
 TYPES = [ContactType.FPC, ContactType.PCWF, ContactType.SFCE]
 
@@ -139,13 +145,13 @@ def test_pure_translation_is_linear_and_exact():
     u = np.array([0.3, -0.4, 0.5, 0.0, 0.0, 0.0])
     # φ = 0: the movement is the same everywhere, ζ is constant over the disc
     a, g0, g1, W, c0, c1, s = _coeffs(u, ContactType.SFCE, 0.5, 0.1, np.zeros(3), E, n)
-    ans = face_max(3, a, g0, g1, W, c0, c1, s, 2.0)
+    ans = face_max(3, (a, g0, g1, *W, c0, c1, s), 2.0)
     assert ans is not None and ans[:2] == (0.0, 0.0)
     assert ans[2] == pytest.approx(0.5 - 0.5 * 0.5)
     # FPC: ζ = d_n is linear, the maximum is ρ ĝ on the circle
     u = np.array([0.1, 0.0, 0.2, 0.3, -0.2, 0.4])
     a, g0, g1, W, c0, c1, s = _coeffs(u, ContactType.FPC, 0.5, 0.0, np.zeros(3), E, n)
-    x, y, z = face_max(0, a, g0, g1, W, c0, c1, s, 2.0)
+    x, y, z = face_max(0, (a, g0, g1, *W, c0, c1, s), 2.0)
     gn = math.hypot(g0, g1)
     assert (x, y) == pytest.approx((2.0 * g0 / gn, 2.0 * g1 / gn), abs=1e-12)
     assert z == pytest.approx(a + 2.0 * gn, abs=1e-12)
@@ -155,7 +161,7 @@ def test_point_contact_apex_inside_the_piece():
     # PCwF with the sliding-free point (the cone's apex, W p + c = 0) inside the disc and
     # a gradient the cone can absorb: the apex is the maximum, where h has its kink
     W, c0, c1 = (0.0, -2.0, 2.0, 0.0), 0.2, -0.4                 # apex at (0.2, 0.1)
-    ans = face_max(1, 0.3, 0.5, -0.5, W, c0, c1, 0.0, 1.0)
+    ans = face_max(1, (0.3, 0.5, -0.5, *W, c0, c1, 0.0), 1.0)
     assert ans is not None
     assert ans[:2] == pytest.approx((0.2, 0.1), abs=1e-15)
     assert ans[2] == pytest.approx(0.3 + 0.5 * 0.2 - 0.5 * 0.1, abs=1e-15)
@@ -163,10 +169,10 @@ def test_point_contact_apex_inside_the_piece():
 
 def test_declines_what_it_cannot_certify():
     W = (0.0, -1.0, 1.0, 0.0)
-    assert face_max(2, 0.0, 1.0, 0.0, W, 0.1, 0.2, 0.3, 1.0) is None      # SFCl: the SOCP
-    assert face_max(3, 0.0, 1.0, 0.0, W, 0.1, 0.2, 0.3, 0.0) is None      # no piece
+    assert face_max(2, (0.0, 1.0, 0.0, *W, 0.1, 0.2, 0.3), 1.0) is None      # SFCl: the SOCP
+    assert face_max(3, (0.0, 1.0, 0.0, *W, 0.1, 0.2, 0.3), 0.0) is None      # no piece
     # an empty piece: the half-plane p0 ≤ -2 misses the unit disc
-    assert face_max(3, 0.0, 1.0, 0.0, W, 0.1, 0.2, 0.3, 1.0, [(1.0, 0.0, -2.0)]) is None
+    assert face_max(3, (0.0, 1.0, 0.0, *W, 0.1, 0.2, 0.3), 1.0, [(1.0, 0.0, -2.0)]) is None
 
 
 def test_kkt_check_refuses_a_point_that_is_not_the_maximum():
@@ -179,9 +185,9 @@ def test_kkt_check_refuses_a_point_that_is_not_the_maximum():
         return a + g[0] * x + g[1] * y - math.sqrt(w0 * w0 + w1 * w1 + s * s)
 
     def kkt_ok(x, y):
-        return kkt(x, y, 1.0, (), False, 1e-12, a, *g, *W, c0, c1, s)
+        return kkt(x, y, 1.0, (), False, 1e-12, (a, *g, *W, c0, c1, s))
 
-    x, y, z = face_max(3, a, *g, W, c0, c1, s, 1.0)
+    x, y, z = face_max(3, (a, *g, *W, c0, c1, s), 1.0)
     assert kkt_ok(x, y)
     # a point of the circle a little off the maximiser, and the centre, are refused
     t = math.atan2(y, x) + 1e-3

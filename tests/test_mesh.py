@@ -676,9 +676,7 @@ def test_smooth_polish_fast_path_never_below_slsqp(ctype, monkeypatch):
     for _ in range(5):
         u = rng.standard_normal(6); u /= np.linalg.norm(u)
         for j in np.flatnonzero(rg.disc_radius > 0):
-            p2, _ = max_margin_affine(u, ctype, 0.4, 0.3, rg.disc_center[j], rg.frames[j],
-                                      rg.normals[j], float(rg.disc_radius[j]), rg.lin_A[j],
-                                      rg.lin_b[j])
+            p2, _ = max_margin_affine(u, ctype, 0.4, 0.3, rg.face_piece(j))
             monkeypatch.setattr(region_mod, "boundary_max", fast_path)
             z_fast = rg._zeta_face(u, ctype, 0.4, 0.3, j, rg._polish_smooth(u, ctype, 0.4, 0.3, j, p2))[0]
             monkeypatch.setattr(region_mod, "boundary_max", lambda *a, **k: None)
@@ -826,9 +824,7 @@ def test_flat_fast_path_matches_numpy_path_and_every_face(ctype, radius):
             p, z = rg.best_placement(u, ctype, 0.4, 0.3)
             best0 = (np.zeros(3), rg.margin(u, ctype, 0.4, 0.3, np.zeros(3)))
             _, z_np = rg._best_by_bounds(u, ctype, 0.4, 0.3, best0, 1e-9 * rg.rho)
-            every = max(max_margin_affine(u, ctype, 0.4, 0.3, rg.disc_center[j], rg.frames[j],
-                                          rg.normals[j], float(rg.disc_radius[j]), rg.lin_A[j],
-                                          rg.lin_b[j], exact=False)[1]
+            every = max(max_margin_affine(u, ctype, 0.4, 0.3, rg.face_piece(j), exact=False)[1]
                         for j in np.flatnonzero(rg.disc_radius > 0))
             # the value is ζ at the placement it returns, on the region
             r, n, _, _ = rg.evaluate(p)

@@ -12,7 +12,7 @@ from _randgrasps import random_rotation
 
 from conegrasp.cones.models import ContactType, tangent_frame
 from conegrasp.errors import InputError, RegionError
-from conegrasp.surfaces.plane import DiscRegion, Plane, check_polygon, max_margin_affine
+from conegrasp.surfaces.plane import AffinePiece, DiscRegion, Plane, check_polygon, max_margin_affine
 
 POINT = np.array([1.0, 2.0, 3.0])
 NORMAL = np.array([0.0, 0.0, 1.0])
@@ -173,7 +173,7 @@ def _check_max_margin(seed, ctype, rho, cut):
         a /= np.linalg.norm(a)
         lin_A, lin_b = a[None, :], np.array([rho * rng.uniform(-0.5, 0.9)])
         P = P[P @ a <= lin_b[0]]
-    p, z = max_margin_affine(u, ctype, mu, mu_s, r0, E, n, rho, lin_A, lin_b)
+    p, z = max_margin_affine(u, ctype, mu, mu_s, AffinePiece(r0, E, n, rho, lin_A, lin_b))
     brute = zeta_on_disc(u, ctype, mu, mu_s, r0, E, n, P)
     scale = 1 + np.linalg.norm(r0) + rho
     # feasible, the value it reports is ζ at p, and no sampled point does better

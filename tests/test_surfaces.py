@@ -15,7 +15,7 @@ from conegrasp.data.examples import pipe_surfaces
 from conegrasp.numerics import DEFAULT
 from conegrasp.surfaces import FixedRegion, Plane
 from conegrasp.surfaces.parametric import Cylinder, Sphere
-from conegrasp.surfaces.plane import max_margin_affine
+from conegrasp.surfaces.plane import AffinePiece, max_margin_affine
 
 SURFACES = Path(__file__).resolve().parents[1] / "conegrasp" / "surfaces"
 TYPES = list(ContactType)
@@ -93,7 +93,7 @@ def test_max_margin_affine_beats_a_dense_grid(ctype):
         pl = Plane(rng.normal(size=3) * 5, n)
         E = np.stack([pl.e1, pl.e2], axis=1)
         rho, mu, mu_s = rng.uniform(0.5, 4.0), rng.uniform(0.1, 0.8), rng.uniform(0.1, 0.8)
-        p, z = max_margin_affine(u, ctype, mu, mu_s, pl.point, E, n, rho)
+        p, z = max_margin_affine(u, ctype, mu, mu_s, AffinePiece(pl.point, E, n, rho))
         assert np.linalg.norm(p) <= rho * (1 + 1e-12)
         ref = margin_from_movement(ctype, _movement(u, pl.point + E @ p, n), mu, mu_s)
         assert z == pytest.approx(ref, abs=1e-12)
@@ -114,7 +114,7 @@ def test_max_margin_affine_respects_half_planes():
         E = np.stack(tangent_frame(n), axis=1)
         A = np.array([[1.0, 0.0], [0.0, 1.0]])
         b = np.array([0.3, -0.2])          # a quarter of the disc, away from its centre
-        p, _ = max_margin_affine(u, ctype, 0.5, 0.4, np.zeros(3), E, n, 2.0, A, b)
+        p, _ = max_margin_affine(u, ctype, 0.5, 0.4, AffinePiece(np.zeros(3), E, n, 2.0, A, b))
         assert np.all(A @ p <= b + 1e-7)
 
 

@@ -49,7 +49,10 @@ def into_face(x, y, ix, iy, a, lin, slack):
 
 
 @kernel
-def _point_margin(code, mu, mu_s, u, rx, ry, rz, nx, ny, nz):
+def _point_margin(code, mu, mu_s, u, r, n):
+    """ζ_i of a contact of type ``code`` at the point r with inward normal n (3-tuples)."""
+    rx, ry, rz = r
+    nx, ny, nz = n
     e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
     dx, dy, dz = e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx)
     d_n = dx * nx + dy * ny + dz * nz
@@ -68,16 +71,61 @@ def _point_margin(code, mu, mu_s, u, rx, ry, rz, nx, ny, nz):
 
 
 @kernel
-def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, inner,
-              disc_center, frames, centre):
+def _face_coefficients(code, u, mu, mu_s, j, faces):
+    """The coefficients (a, g0, g1, λ, c0, c1, σ) of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²)
+    on local face j (W = λ times a quarter turn), and the smaller of its two supergradient
+    bounds (at the disc centre over the disc, at the centroid over the triangle)."""
+    rows, frame, a_f, _, pc, rel = faces[0], faces[1], faces[2], faces[3], faces[4], faces[5]
+    e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
+    af = a_f[j]
+    rn = rows[j][0]
+    ro = rows[j][1]
+    rt = rows[j][2]
+    n = frame[j][0]
+    o = frame[j][1]
+    t = frame[j][2]
+    a = e0 * rn[0] + e1 * rn[1] + e2 * rn[2] + f0 * rn[3] + f1 * rn[4] + f2 * rn[5]
+    g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
+    g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
+    if code == 0:
+        lam = c0 = c1 = sig = 0.0
+    else:
+        fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
+        lam = mu * fn
+        c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2] + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
+        c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2] + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
+        sig = mu_s * fn if code == 3 else 0.0
+    h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
+    if h > 0:
+        G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
+    else:
+        G0, G1 = g0, g1
+    b1 = a - h + math.sqrt(G0 * G0 + G1 * G1) * af
+    px, py = pc[j][0], pc[j][1]
+    w0, w1 = c0 - lam * py, c1 + lam * px
+    h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
+    if h > 0:
+        G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
+    else:
+        G0, G1 = g0, g1
+    m = G0 * rel[j][0][0] + G1 * rel[j][0][1]
+    m = max(m, G0 * rel[j][1][0] + G1 * rel[j][1][1])
+    m = max(m, G0 * rel[j][2][0] + G1 * rel[j][2][1])
+    tri = a + g0 * px + g1 * py - h + m
+    return (a, g0, g1, lam, c0, c1, sig), min(b1, tri)
+
+
+@kernel
+def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
     """The face loop of MeshRegion._best_flat.
 
-    Per local face j (arrays for the compiled form, nested lists for the Python form):
-    ``rows`` (F, 3, 6) = the vectors [n; c×n], [o; c×o], [t; c×t]; ``frame`` (F, 3, 3) =
-    n, o, t; ``a_f`` (F,) disc radii; ``lin`` (F, 3, 3) edge half-planes; ``pc`` (F, 2)
-    centroids and ``rel`` (F, 3, 2) corners relative to them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3), ``frames`` (F, 3, 2);
-    ``centre`` (6,) the region's centre and its normal. A NaN ``best_z`` stands for the
-    margin at the centre (computed here).
+    ``faces`` is the tuple of per-local-face data (arrays for the compiled form, nested
+    lists for the Python form; :meth:`MeshRegion._flat_arrays`): ``rows`` (F, 3, 6) = the
+    vectors [n; c×n], [o; c×o], [t; c×t]; ``frame`` (F, 3, 3) = n, o, t; ``a_f`` (F,) disc
+    radii; ``lin`` (F, 3, 3) edge half-planes; ``pc`` (F, 2) centroids and ``rel`` (F, 3, 2)
+    corners relative to them; ``inner`` (F, 2) the inner points; ``disc_center`` (F, 3),
+    ``frames`` (F, 3, 2); ``centre`` (6,) the region's centre and its normal. A NaN
+    ``best_z`` stands for the margin at the centre (computed here).
 
     Returns (status, j, z, rx, ry, rz, closed, z_centre): status 1 when a face's closed
     form declined (the caller then retries the whole placement with its numpy/SOCP
@@ -86,11 +134,13 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
     number of faces answered in closed form; z_centre the margin at the centre (NaN
     unless asked for).
     """
-    e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
+    frame, a_f, lin, inner, disc_center, frames = (faces[1], faces[2], faces[3], faces[6],
+                                                   faces[7], faces[8])
+    centre = faces[9]
     z_centre = math.nan
     if math.isnan(best_z):
-        z_centre = _point_margin(code, mu, mu_s, u, centre[0], centre[1], centre[2],
-                                 centre[3], centre[4], centre[5])
+        z_centre = _point_margin(code, mu, mu_s, u, (centre[0], centre[1], centre[2]),
+                                 (centre[3], centre[4], centre[5]))
         best_z = z_centre
     F = len(a_f)
     bnd = np.empty(F)
@@ -98,46 +148,12 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
     nvalid = 0
     valid = np.empty(F, np.int64)
     for j in range(F):
-        af = a_f[j]
-        if af <= 0:
+        if a_f[j] <= 0:
             continue
-        rn = rows[j][0]
-        ro = rows[j][1]
-        rt = rows[j][2]
-        n = frame[j][0]
-        o = frame[j][1]
-        t = frame[j][2]
-        a = e0 * rn[0] + e1 * rn[1] + e2 * rn[2] + f0 * rn[3] + f1 * rn[4] + f2 * rn[5]
-        g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
-        g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
-        if code == 0:
-            lam = c0 = c1 = sig = 0.0
-        else:
-            fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
-            lam = mu * fn
-            c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2] + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
-            c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2] + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
-            sig = mu_s * fn if code == 3 else 0.0
-        h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
-        if h > 0:
-            G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
-        else:
-            G0, G1 = g0, g1
-        b1 = a - h + math.sqrt(G0 * G0 + G1 * G1) * af
-        px, py = pc[j][0], pc[j][1]
-        w0, w1 = c0 - lam * py, c1 + lam * px
-        h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
-        if h > 0:
-            G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
-        else:
-            G0, G1 = g0, g1
-        m = G0 * rel[j][0][0] + G1 * rel[j][0][1]
-        m = max(m, G0 * rel[j][1][0] + G1 * rel[j][1][1])
-        m = max(m, G0 * rel[j][2][0] + G1 * rel[j][2][1])
-        tri = a + g0 * px + g1 * py - h + m
-        bnd[nvalid] = -min(b1, tri)
-        coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3] = a, g0, g1, lam
-        coef[j, 4], coef[j, 5], coef[j, 6] = c0, c1, sig
+        cj, bound = _face_coefficients(code, u, mu, mu_s, j, faces)
+        bnd[nvalid] = -bound
+        coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3] = cj[0], cj[1], cj[2], cj[3]
+        coef[j, 4], coef[j, 5], coef[j, 6] = cj[4], cj[5], cj[6]
         valid[nvalid] = j
         nvalid += 1
     order = np.argsort(bnd[:nvalid], kind="mergesort")
@@ -152,7 +168,7 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
         a, g0, g1, lam = coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3]
         c0, c1, sig = coef[j, 4], coef[j, 5], coef[j, 6]
         af = a_f[j]
-        ok, x, y, _ = piece_max(code, a, g0, g1, 0.0, -lam, lam, 0.0, c0, c1, sig, af, lin[j])
+        ok, x, y, _ = piece_max(code, (a, g0, g1, 0.0, -lam, lam, 0.0, c0, c1, sig), af, lin[j])
         if not ok:
             return 1, -1, bz, 0.0, 0.0, 0.0, closed, z_centre
         closed += 1
@@ -164,8 +180,8 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, rows, frame, a_f, lin, pc, rel, 
         rx = disc_center[j][0] + (frames[j][0][0] * x + frames[j][0][1] * y)
         ry = disc_center[j][1] + (frames[j][1][0] * x + frames[j][1][1] * y)
         rz = disc_center[j][2] + (frames[j][2][0] * x + frames[j][2][1] * y)
-        z = _point_margin(code, mu, mu_s, u, rx, ry, rz, frame[j][0][0], frame[j][0][1],
-                          frame[j][0][2])
+        z = _point_margin(code, mu, mu_s, u, (rx, ry, rz),
+                          (frame[j][0][0], frame[j][0][1], frame[j][0][2]))
         if z > bz:
             bj, bz, brx, bry, brz = j, z, rx, ry, rz
     return 0, bj, bz, brx, bry, brz, closed, z_centre
@@ -175,16 +191,16 @@ def warm() -> None:
     """Load (or, the first time on a machine, compile) the face kernels now, on one small
     face, instead of inside the first timed call (a Dask worker's start-up)."""
     lin = np.array([[0.0, -1.0, 0.5], [1.0, 1.0, 0.5], [-1.0, 1.0, 0.5]])
-    piece_max(3, 1.0, 0.1, 0.2, 0.0, -0.1, 0.1, 0.0, 0.1, 0.1, 0.1, 1.0, lin)
+    piece_max(3, (1.0, 0.1, 0.2, 0.0, -0.1, 0.1, 0.0, 0.1, 0.1, 0.1), 1.0, lin)
     F = 1
     rows = np.zeros((F, 3, 6)); rows[0, 0, 2] = 1.0
     frame = np.zeros((F, 3, 3)); frame[0, 0, 2] = 1.0; frame[0, 1, 0] = 1.0; frame[0, 2, 1] = 1.0
     frames = np.zeros((F, 3, 2)); frames[0, 0, 0] = 1.0; frames[0, 1, 1] = 1.0
     rel = np.array([[[0.0, -0.5], [0.5, 0.5], [-0.5, 0.5]]])
     u = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-    best_flat(3, u, 0.5, 0.004, math.nan, 1e-12, rows, frame, np.array([1.0]), lin[None],
-              np.zeros((F, 2)), rel, np.zeros((F, 2)), np.zeros((F, 3)), frames,
-              np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))
+    best_flat(3, u, 0.5, 0.004, math.nan, 1e-12,
+              (rows, frame, np.array([1.0]), lin[None], np.zeros((F, 2)), rel, np.zeros((F, 2)),
+               np.zeros((F, 3)), frames, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])))
 
 
 @kernel

@@ -66,20 +66,16 @@ _TWO_PI = 2.0 * math.pi
 _NO_LIN = np.zeros((0, 3))
 
 
-def face_max(code: int, a: float, g0: float, g1: float, W, c0: float, c1: float,
-             sigma: float, rho: float, lin=None):
+def face_max(code: int, coef, rho: float, lin=None):
     """max of f over K (module docstring), or None if the closed form cannot certify it.
 
     Parameters
     ----------
     code : int
         Contact type code (FPC 0, PCwF 1, SFCl 2, SFCe 3); SFCl returns None.
-    a, g0, g1 : float
-        d_n(p) = a + g·p.
-    W : 4-tuple of float
-        (W00, W01, W10, W11), row by row.
-    c0, c1, sigma : float
-        h(p) = √(‖W p + c‖² + σ²).
+    coef : 10-tuple of float
+        ``(a, g0, g1, W00, W01, W10, W11, c0, c1, sigma)``: d_n(p) = a + g·p and
+        h(p) = √(‖W p + c‖² + σ²), W row by row.
     rho : float
         Disc radius (> 0).
     lin : sequence of (a0, a1, b), optional
@@ -89,31 +85,32 @@ def face_max(code: int, a: float, g0: float, g1: float, W, c0: float, c1: float,
     -------
     (p0, p1, value) or None
     """
-    W00, W01, W10, W11 = W
     if compiled():
         arr = _NO_LIN if lin is None or len(lin) == 0 else np.asarray(lin, float).reshape(-1, 3)
-        ok, x, y, v = piece_max(int(code), float(a), float(g0), float(g1), float(W00),
-                                float(W01), float(W10), float(W11), float(c0), float(c1),
-                                float(sigma), float(rho), arr)
+        ok, x, y, v = piece_max(int(code), tuple(float(x) for x in coef), float(rho), arr)
     else:
-        ok, x, y, v = pure(piece_max)(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho,
-                                      () if lin is None else lin)
+        ok, x, y, v = pure(piece_max)(code, tuple(coef), rho, () if lin is None else lin)
     if not ok:
         return None
     STATS["closed_form"] += 1
     return x, y, v
 
 
+# The kernels below take the piece's function as one tuple
+# f = (a, g0, g1, W00, W01, W10, W11, c0, c1, σ) with σ ≥ 0 (module docstring).
+
 @kernel
-def _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+def _value(x, y, f):
+    a, g0, g1, W00, W01, W10, W11, c0, c1, sg = f
     w0 = W00 * x + W01 * y + c0
     w1 = W10 * x + W11 * y + c1
     return a + g0 * x + g1 * y - math.sqrt(w0 * w0 + w1 * w1 + sg * sg)
 
 
 @kernel
-def _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+def _grad(x, y, f):
     """(ok, ∂f/∂x, ∂f/∂y); ok False at the kink h = 0 of a non-constant W."""
+    _, g0, g1, W00, W01, W10, W11, c0, c1, sg = f
     w0 = W00 * x + W01 * y + c0
     w1 = W10 * x + W11 * y + c1
     h = math.sqrt(w0 * w0 + w1 * w1 + sg * sg)
@@ -133,8 +130,10 @@ def _in_half_planes(x, y, lin, slack):
 
 
 @kernel
-def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
-    ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+def _kkt_ok(x, y, rho, lin, use_lin, slack, f):
+    """Do nonnegative multipliers of the constraints active at (x, y) (the half-planes of
+    ``lin`` when ``use_lin``, the circle) reproduce ∇f, up to :data:`KKT_REL` of f's size?"""
+    ok, G0, G1 = _grad(x, y, f)
     if not ok:
         return False
     nl = len(lin) if use_lin else 0
@@ -151,7 +150,7 @@ def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c
         rows[nr, 1] = y
         nr += 1
     ng = math.hypot(G0, G1)
-    size = abs(_value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)) + ng * rho
+    size = abs(_value(x, y, f)) + ng * rho
     tol = KKT_REL * size / (2.0 * rho)
     if ng <= tol:
         return True
@@ -175,7 +174,9 @@ def _kkt_ok(x, y, rho, lin, use_lin, slack, a, g0, g1, W00, W01, W10, W11, c0, c
 
 
 @kernel
-def _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, hi):
+def _segment_max(f, x0, y0, d0, d1, lo, hi):
+    """The maximiser s ∈ [lo, hi] of f on the segment (x0, y0) + s (d0, d1)."""
+    _, g0, g1, W00, W01, W10, W11, c0, c1, sg = f
     B = g0 * d0 + g1 * d1
     q0 = W00 * x0 + W01 * y0 + c0
     q1 = W10 * x0 + W11 * y0 + c1
@@ -188,20 +189,20 @@ def _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, 
         D = max(alpha * gamma - beta * beta, 0.0)
         s = (B * math.sqrt(D / (alpha - B * B)) - beta) / alpha
         return min(max(s, lo), hi)
-    vh = _value(x0 + hi * d0, y0 + hi * d1, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
-    vl = _value(x0 + lo * d0, y0 + lo * d1, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    vh = _value(x0 + hi * d0, y0 + hi * d1, f)
+    vl = _value(x0 + lo * d0, y0 + lo * d1, f)
     return hi if vh >= vl else lo
 
 
 @kernel
-def _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+def _dtheta(t, rho, f):
     x, y = rho * math.cos(t), rho * math.sin(t)
-    ok, G0, G1 = _grad(x, y, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    ok, G0, G1 = _grad(x, y, f)
     return ok, (-y * G0 + x * G1)
 
 
 @kernel
-def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
+def _circle_max(rho, f):
     """(ok, x, y): the maximiser of f on the circle ‖p‖ = ρ: the best of CIRCLE_SAMPLES angles,
     refined by the Illinois method on the tangential derivative between the neighbouring
     samples; ok False if the derivative does not change sign around the best sample."""
@@ -210,24 +211,22 @@ def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
     k = 0
     vk = -math.inf
     for i in range(n):
-        v = _value(rho * math.cos(i * step), rho * math.sin(i * step), a, g0, g1,
-                   W00, W01, W10, W11, c0, c1, sg)
+        v = _value(rho * math.cos(i * step), rho * math.sin(i * step), f)
         if v > vk or i == 0:
             k, vk = i, v
     lo, hi = (k - 1) * step, (k + 1) * step
-    ok1, f_lo = _dtheta(lo, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
-    ok2, f_hi = _dtheta(hi, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    ok1, f_lo = _dtheta(lo, rho, f)
+    ok2, f_hi = _dtheta(hi, rho, f)
     if not ok1 or not ok2 or f_lo < 0.0 or f_hi > 0.0:
         return False, 0.0, 0.0
     t = k * step
-    ok, Gk0, Gk1 = _grad(rho * math.cos(t), rho * math.sin(t), g0, g1,
-                         W00, W01, W10, W11, c0, c1, sg)
+    ok, Gk0, Gk1 = _grad(rho * math.cos(t), rho * math.sin(t), f)
     if not ok:
         return False, 0.0, 0.0
     small = 1e-15 * rho * math.hypot(Gk0, Gk1)
     side = 0
     for _ in range(100):
-        ok, ft = _dtheta(t, rho, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+        ok, ft = _dtheta(t, rho, f)
         if not ok:
             return False, 0.0, 0.0
         if ft > 0.0:
@@ -251,10 +250,55 @@ def _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg):
 
 
 @kernel
-def piece_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
+def _lines_max(f, rho, lin):
+    """(found, x, y, value): the best point of the half-planes' lines inside K (step 2)."""
+    r2 = rho * rho
+    found = False
+    bx, by = 0.0, 0.0
+    top = -math.inf
+    L = len(lin)
+    for k in range(L):
+        a0, a1, b = lin[k][0], lin[k][1], lin[k][2]
+        nn = a0 * a0 + a1 * a1
+        if nn == 0.0:
+            continue
+        x0, y0 = b * a0 / nn, b * a1 / nn
+        d0, d1 = -a1, a0
+        room = r2 - (x0 * x0 + y0 * y0)
+        if room < 0:
+            continue
+        half = math.sqrt(room / nn)
+        lo, hi = -half, half
+        for m in range(L):
+            if m == k:
+                continue
+            e0, e1, bb = lin[m][0], lin[m][1], lin[m][2]
+            rate = e0 * d0 + e1 * d1
+            rest = bb - (e0 * x0 + e1 * y0)
+            if rate > 0:
+                hi = min(hi, rest / rate)
+            elif rate < 0:
+                lo = max(lo, rest / rate)
+            elif rest < 0:
+                lo, hi = 1.0, 0.0
+        if lo > hi:
+            continue
+        s = _segment_max(f, x0, y0, d0, d1, lo, hi)
+        x, y = x0 + s * d0, y0 + s * d1
+        z = _value(x, y, f)
+        if z > top:
+            top, bx, by = z, x, y
+            found = True
+    return found, bx, by, top
+
+
+@kernel
+def piece_max(code, coef, rho, lin):
     """(ok, x, y, value): the kernel of :func:`face_max` (ok False where that returns None).
-    ``lin`` holds L rows (a0, a1, b) of half-planes a0 x + a1 y ≤ b (L may be 0): an (L, 3)
-    array for the compiled form, any sequence of triples for the Python form."""
+    ``coef`` is :func:`face_max`'s 10-tuple of floats; ``lin`` holds L rows (a0, a1, b) of
+    half-planes a0 x + a1 y ≤ b (L may be 0): an (L, 3) array for the compiled form, any
+    sequence of triples for the Python form."""
+    a, g0, g1, W00, W01, W10, W11, c0, c1, sigma = coef
     if code == 2 or not rho > 0:
         return False, 0.0, 0.0, 0.0
     if code == 0:
@@ -263,6 +307,7 @@ def piece_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
     elif code == 1:
         sigma = 0.0
     sg = abs(sigma)
+    f = (a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
     r2 = rho * rho
     use_lin = len(lin) > 0
     slack = ACTIVE_REL * rho
@@ -272,8 +317,7 @@ def piece_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
     if code == 0 or wn == 0.0:
         if g0 == 0.0 and g1 == 0.0:
             if _in_half_planes(0.0, 0.0, lin, 0.0):
-                return True, 0.0, 0.0, _value(0.0, 0.0, a, g0, g1, W00, W01, W10, W11,
-                                              c0, c1, sg)
+                return True, 0.0, 0.0, _value(0.0, 0.0, f)
             return False, 0.0, 0.0, 0.0
     elif abs(det) > 1e-12 * wn * wn:
         v0 = (W11 * g0 - W10 * g1) / det
@@ -287,55 +331,17 @@ def piece_max(code, a, g0, g1, W00, W01, W10, W11, c0, c1, sigma, rho, lin):
             if x * x + y * y <= r2:
                 inside_disc = True
                 if _in_half_planes(x, y, lin, 0.0) and (
-                        sg == 0.0 or _kkt_ok(x, y, rho, lin, False, slack, a, g0, g1,
-                                             W00, W01, W10, W11, c0, c1, sg)):
-                    return True, x, y, _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+                        sg == 0.0 or _kkt_ok(x, y, rho, lin, False, slack, f)):
+                    return True, x, y, _value(x, y, f)
     if use_lin:
-        found = False
-        bx, by = 0.0, 0.0
-        top = -math.inf
-        L = len(lin)
-        for k in range(L):
-            a0, a1, b = lin[k][0], lin[k][1], lin[k][2]
-            nn = a0 * a0 + a1 * a1
-            if nn == 0.0:
-                continue
-            x0, y0 = b * a0 / nn, b * a1 / nn
-            d0, d1 = -a1, a0
-            room = r2 - (x0 * x0 + y0 * y0)
-            if room < 0:
-                continue
-            half = math.sqrt(room / nn)
-            lo, hi = -half, half
-            for m in range(L):
-                if m == k:
-                    continue
-                e0, e1, bb = lin[m][0], lin[m][1], lin[m][2]
-                rate = e0 * d0 + e1 * d1
-                rest = bb - (e0 * x0 + e1 * y0)
-                if rate > 0:
-                    hi = min(hi, rest / rate)
-                elif rate < 0:
-                    lo = max(lo, rest / rate)
-                elif rest < 0:
-                    lo, hi = 1.0, 0.0
-            if lo > hi:
-                continue
-            s = _segment_max(a, g0, g1, W00, W01, W10, W11, c0, c1, sg, x0, y0, d0, d1, lo, hi)
-            x, y = x0 + s * d0, y0 + s * d1
-            z = _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
-            if z > top:
-                top, bx, by = z, x, y
-                found = True
-        if found and _kkt_ok(bx, by, rho, lin, True, slack, a, g0, g1,
-                             W00, W01, W10, W11, c0, c1, sg):
+        found, bx, by, top = _lines_max(f, rho, lin)
+        if found and _kkt_ok(bx, by, rho, lin, True, slack, f):
             return True, bx, by, top
     if inside_disc:
         return False, 0.0, 0.0, 0.0
-    ok, x, y = _circle_max(rho, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    ok, x, y = _circle_max(rho, f)
     if not ok:
         return False, 0.0, 0.0, 0.0
-    if not _in_half_planes(x, y, lin, slack) or not _kkt_ok(x, y, rho, lin, True, slack, a, g0,
-                                                            g1, W00, W01, W10, W11, c0, c1, sg):
+    if not _in_half_planes(x, y, lin, slack) or not _kkt_ok(x, y, rho, lin, True, slack, f):
         return False, 0.0, 0.0, 0.0
-    return True, x, y, _value(x, y, a, g0, g1, W00, W01, W10, W11, c0, c1, sg)
+    return True, x, y, _value(x, y, f)

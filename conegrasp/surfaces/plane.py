@@ -12,6 +12,7 @@ SOCP where that declines.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -99,14 +100,13 @@ def _contains(q: np.ndarray, size: float) -> bool:
 _SETTINGS = settings(DEFAULT.placement_solver_eps)
 
 
-def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, rho: float,
-                      lin_A=None, lin_b=None, frame=None,
-                      exact: bool = True) -> tuple[np.ndarray, float]:
-    """max over p of ζ_i(u, r0 + E p) with ‖p‖ ≤ ρ (and lin_A p ≤ lin_b).
+@dataclass(frozen=True)
+class AffinePiece:
+    """A flat piece of a contact region: the points r = r0 + E p with ‖p‖ ≤ ρ (and
+    lin_A p ≤ lin_b), at which the inward normal is n.
 
-    Parameters
+    Attributes
     ----------
-    u : (6,) float
     r0 : (3,) float
     E : (3, k) float
         In-plane directions (orthonormal columns).
@@ -117,6 +117,25 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     lin_b : (l,) float, optional
     frame : pair of (3,) float, optional
         The tangents (o, t) of n (:func:`~conegrasp.cones.models.tangent_frame`), if at hand.
+    """
+
+    r0: np.ndarray
+    E: np.ndarray
+    n: np.ndarray
+    rho: float
+    lin_A: np.ndarray | None = None
+    lin_b: np.ndarray | None = None
+    frame: tuple | None = None
+
+
+def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, piece: AffinePiece,
+                      exact: bool = True) -> tuple[np.ndarray, float]:
+    """max over p of ζ_i(u, r0 + E p) with ‖p‖ ≤ ρ (and lin_A p ≤ lin_b) on ``piece``.
+
+    Parameters
+    ----------
+    u : (6,) float
+    piece : AffinePiece
     exact : bool
         On a plane (k = 2), first try the closed form of
         :func:`conegrasp.surfaces.facemax.face_max`, which certifies its maximiser
@@ -131,46 +150,34 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
 
     Notes
     -----
-    The SOCP (every k; for k = 2 only where the closed form declines) is solved by Clarabel (:mod:`conegrasp.solvers.clarabel_`) to the
-    tolerance :attr:`~conegrasp.numerics.Tolerances.placement_solver_eps`.
+    The SOCP (every k; for k = 2 only where the closed form declines) is solved by Clarabel
+    (:mod:`conegrasp.solvers.clarabel_`) to the tolerance
+    :attr:`~conegrasp.numerics.Tolerances.placement_solver_eps`.
     """
     u = np.asarray(u, float)
-    E = np.asarray(E, float)
+    E = np.asarray(piece.E, float)
     k = E.shape[1]
-    o, t = tangent_frame(n) if frame is None else frame
+    n, rho = piece.n, piece.rho
+    o, t = tangent_frame(n) if piece.frame is None else piece.frame
 
     def zeta_at(p):
-        return point_margin(ctype, mu, mu_s, u, np.asarray(r0, float) + E @ p, n)
+        return point_margin(ctype, mu, mu_s, u, np.asarray(piece.r0, float) + E @ p, n)
 
     if k == 2:
         # planes and mesh faces: the movement and its projections on Python floats (this
         # runs once per face and twist in the placements' inner loop)
-        e0, e1, e2, f0, f1, f2 = u.tolist()
-        rx, ry, rz = np.asarray(r0, float).tolist()
-        (a0, b0), (a1, b1), (a2, b2) = E.tolist()
-        nx, ny, nz = np.asarray(n, float).tolist()
-        ox, oy, oz = np.asarray(o, float).tolist()
-        tx, ty, tz = np.asarray(t, float).tolist()
-        d0 = (e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx))
-        Da = (f1 * a2 - f2 * a1, f2 * a0 - f0 * a2, f0 * a1 - f1 * a0)    # dδ/dp, columns
-        Db = (f1 * b2 - f2 * b1, f2 * b0 - f0 * b2, f0 * b1 - f1 * b0)
-
-        def dot(x, y):
-            return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
-        nv3, ov3, tv3 = (nx, ny, nz), (ox, oy, oz), (tx, ty, tz)
-        dn0, g0, g1 = dot(nv3, d0), dot(nv3, Da), dot(nv3, Db)
-        ds = nx * f0 + ny * f1 + nz * f2
-        so, st = dot(ov3, d0), dot(tv3, d0)
-        to0, to1, tt0, tt1 = dot(ov3, Da), dot(ov3, Db), dot(tv3, Da), dot(tv3, Db)
+        dn0, g0, g1, ds, so, st, to0, to1, tt0, tt1 = _plane_coefficients(u, piece.r0, E, n,
+                                                                           (o, t))
         if exact:
             # the closed form with its KKT check (conegrasp.surfaces.facemax); the SOCP
             # below only when that cannot certify its answer
-            lin = (() if lin_A is None else
-                   [(r[0], r[1], bb) for r, bb in zip(np.asarray(lin_A, float).reshape(-1, 2).tolist(),
-                                                      np.atleast_1d(np.asarray(lin_b, float)).tolist())])
-            ans = face_max(TYPE_CODES[ctype], dn0, g0, g1,
-                           (mu * to0, mu * to1, mu * tt0, mu * tt1), mu * so, mu * st,
-                           mu_s * ds, float(rho), lin)
+            lin = (() if piece.lin_A is None else
+                   [(r[0], r[1], bb) for r, bb in
+                    zip(np.asarray(piece.lin_A, float).reshape(-1, 2).tolist(),
+                        np.atleast_1d(np.asarray(piece.lin_b, float)).tolist())])
+            ans = face_max(TYPE_CODES[ctype], (dn0, g0, g1, mu * to0, mu * to1, mu * tt0,
+                                               mu * tt1, mu * so, mu * st, mu_s * ds),
+                           float(rho), lin)
             if ans is not None:
                 p = np.array(ans[:2])
                 nrm = math.hypot(ans[0], ans[1])
@@ -178,26 +185,56 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
                     p *= rho / nrm
                 return p, zeta_at(p)
             FACE_STATS["socp"] += 1
-        dn1 = np.array([g0, g1])
-        to, tt = np.array([to0, to1]), np.array([tt0, tt1])
+        coef = (dn0, np.array([g0, g1]), ds, so, st, np.array([to0, to1]), np.array([tt0, tt1]))
     else:
         eps, phi = u[:3], u[3:]
-        delta0 = eps + cross(phi, r0)
+        delta0 = eps + cross(phi, piece.r0)
         D = cross(phi, E.T).T  # dδ/dp, (3, k)
-        dn0, dn1 = float(n @ delta0), n @ D
-        ds = float(n @ phi)
-        so, st = float(o @ delta0), float(t @ delta0)
-        to, tt = o @ D, t @ D
-
-    if ctype is ContactType.FPC and lin_A is None:
-        g = dn1
+        coef = (float(n @ delta0), n @ D, float(n @ phi), float(o @ delta0), float(t @ delta0),
+                o @ D, t @ D)
+    if ctype is ContactType.FPC and piece.lin_A is None:
+        g = coef[1]
         ng = float(np.linalg.norm(g))
         p = rho * g / ng if ng > 0 else np.zeros(k)
         return p, zeta_at(p)
+    p = _placement_socp(ctype, mu, mu_s, coef, piece)
+    nrm = float(np.linalg.norm(p))
+    if nrm > rho:
+        p *= rho / nrm
+    return p, zeta_at(p)
+
+
+def _plane_coefficients(u, r0, E, n, frame):
+    """The movement's projections on a plane piece (k = 2), on Python floats:
+    (d_n(0), ∂d_n/∂p (2), d_s, o·δ(0), t·δ(0), ∂(o·δ)/∂p (2), ∂(t·δ)/∂p (2))."""
+    o, t = frame
+    e0, e1, e2, f0, f1, f2 = u.tolist()
+    rx, ry, rz = np.asarray(r0, float).tolist()
+    (a0, b0), (a1, b1), (a2, b2) = E.tolist()
+    nx, ny, nz = np.asarray(n, float).tolist()
+    ox, oy, oz = np.asarray(o, float).tolist()
+    tx, ty, tz = np.asarray(t, float).tolist()
+    d0 = (e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx))
+    Da = (f1 * a2 - f2 * a1, f2 * a0 - f0 * a2, f0 * a1 - f1 * a0)    # dδ/dp, columns
+    Db = (f1 * b2 - f2 * b1, f2 * b0 - f0 * b2, f0 * b1 - f1 * b0)
+
+    def dot(x, y):
+        return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+    nv3, ov3, tv3 = (nx, ny, nz), (ox, oy, oz), (tx, ty, tz)
+    ds = nx * f0 + ny * f1 + nz * f2
+    return (dot(nv3, d0), dot(nv3, Da), dot(nv3, Db), ds, dot(ov3, d0), dot(tv3, d0),
+            dot(ov3, Da), dot(ov3, Db), dot(tv3, Da), dot(tv3, Db))
+
+
+def _placement_socp(ctype: ContactType, mu: float, mu_s: float, coef, piece: AffinePiece):
+    """The maximiser p (k,) of ζ_i over the piece as a Clarabel SOCP, from the movement's
+    coefficients ``coef`` = (d_n(0), ∂d_n/∂p, d_s, o·δ(0), t·δ(0), ∂(o·δ)/∂p, ∂(t·δ)/∂p)."""
+    dn0, dn1, ds, so, st, to, tt = coef
+    k, rho = len(dn1), piece.rho
     # variables [p (k), t]; s = b - A x in cones: the nonnegative rows (the edges A p ≤ b;
     # the head of FPC; the two heads of SFCl), then the law's second-order cone, then the ball
     nv = k + 1
-    lin_A = None if lin_A is None else np.atleast_2d(np.asarray(lin_A, float))
+    lin_A = None if piece.lin_A is None else np.atleast_2d(np.asarray(piece.lin_A, float))
     n_lin = 0 if lin_A is None else len(lin_A)
     n_law = {ContactType.FPC: 0, ContactType.PCWF: 3, ContactType.SFCL: 3,
              ContactType.SFCE: 4}[ctype]
@@ -206,7 +243,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     b = np.zeros(len(A))
     if n_lin:
         A[:n_lin, :k] = lin_A
-        b[:n_lin] = np.atleast_1d(lin_b)
+        b[:n_lin] = np.atleast_1d(piece.lin_b)
     # d_n(p) - t = dn0 + dn1·p - t  (≥ 0 or head of SOC)
     head = np.concatenate([-dn1, [1.0]])
     if ctype is ContactType.FPC:
@@ -237,11 +274,7 @@ def max_margin_affine(u, ctype: ContactType, mu: float, mu_s: float, r0, E, n, r
     q = np.zeros(nv); q[-1] = -1.0
     solver = DefaultSolver(zero_quadratic(nv), q, dense_csc(A), b, cones, _SETTINGS)
     sol = solver.solve()
-    p = np.array(sol.x[:k])
-    nrm = float(np.linalg.norm(p))
-    if nrm > rho:
-        p *= rho / nrm
-    return p, zeta_at(p)
+    return np.array(sol.x[:k])
 
 
 #: the cone lists of the placement SOCP, by (contact type, nonnegative rows, k)
@@ -341,6 +374,8 @@ class DiscRegion(Region):
         self.E = np.stack([e1, e2], axis=1)
         self.rho = float(rho)
         self._frame = tangent_frame(self.center_normal)
+        self._piece = AffinePiece(self.center, self.E, self.center_normal, self.rho,
+                                  frame=self._frame)
 
     def initial(self):
         return np.zeros(2)
@@ -365,5 +400,4 @@ class DiscRegion(Region):
     def best_placement(self, u, ctype, mu, mu_s, p_start=None):
         if self.rho == 0:
             return np.zeros(2), self.margin(u, ctype, mu, mu_s, np.zeros(2))
-        return max_margin_affine(u, ctype, mu, mu_s, self.center, self.E, self.center_normal,
-                                 self.rho, frame=self._frame)
+        return max_margin_affine(u, ctype, mu, mu_s, self._piece)

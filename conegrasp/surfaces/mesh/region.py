@@ -59,7 +59,7 @@ from ..base import Region
 from ...cones.kernels import compiled, pure
 from .. import facejit
 from ..facemax import STATS as FACE_STATS
-from ..plane import max_margin_affine
+from ..plane import AffinePiece, max_margin_affine
 from .boundary import boundary_max, piece_corners
 
 FACE_NUDGE = 1e-9
@@ -250,6 +250,17 @@ class MeshRegion(Region):
         self._closest_np = None     # the arrays of _closest, for its compiled form
         self._pin_fixed = {}        # per local face, its normal and chart Jacobian (_pin)
         self._inner = {}            # per local face, a point inside triangle ∩ disc (_inner_point)
+        self._pieces = {}           # per local face, its AffinePiece (face_piece)
+
+    def face_piece(self, j: int) -> AffinePiece:
+        """Local face j ∩ the ball as a flat piece: its disc (centre, in-face frame, flat
+        normal, radius) cut by the triangle's edge half-planes (built once per face)."""
+        piece = self._pieces.get(j)
+        if piece is None:
+            piece = self._pieces[j] = AffinePiece(
+                self.disc_center[j], self.frames[j], self.normals[j], float(self.disc_radius[j]),
+                self.lin_A[j], self.lin_b[j], frame=(self.frames[j][:, 0], self.frames[j][:, 1]))
+        return piece
 
     # -- normals -------------------------------------------------------------
 
@@ -794,11 +805,11 @@ class MeshRegion(Region):
         if compiled():
             status, j, z, rx, ry, rz, closed, zc = facejit.best_flat(
                 code, u, float(mu), float(mu_s), math.nan if best is None else float(best[1]),
-                float(nudge), *self._flat_arrays())
+                float(nudge), self._flat_arrays())
         else:
             status, j, z, rx, ry, rz, closed, zc = pure(facejit.best_flat)(
                 code, u.tolist(), float(mu), float(mu_s),
-                math.nan if best is None else float(best[1]), float(nudge), *self._flat_lists())
+                math.nan if best is None else float(best[1]), float(nudge), self._flat_lists())
         FACE_STATS["closed_form"] += closed
         if best is None:
             best = (np.zeros(3), zc)
@@ -854,10 +865,7 @@ class MeshRegion(Region):
             if bound[j] <= best[1]:
                 break
             # (the face's frame columns are tangent_frame of its normal: passed, not rebuilt)
-            p2, z_flat = max_margin_affine(u, ctype, mu, mu_s, self.disc_center[j], self.frames[j],
-                                      self.normals[j], float(self.disc_radius[j]),
-                                      self.lin_A[j], self.lin_b[j],
-                                      frame=(self.frames[j][:, 0], self.frames[j][:, 1]))
+            p2, z_flat = max_margin_affine(u, ctype, mu, mu_s, self.face_piece(j))
             if self.smooth:
                 # polish only if the flat maximum plus the normal-change term can still win
                 if z_flat + slack[j] <= best[1]:
