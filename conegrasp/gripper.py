@@ -111,6 +111,17 @@ class Gripper:
     compliance : float
         Pad compliance δ as a fraction of a (the depth within which the pad
         touches beyond its first touch).
+    conform_faces : bool
+        True: a pad that meets a face conforms to that face's whole plane
+        under the pad, however far the face tilts from the pad (the patch and
+        contact of the single-ray model). False: the pad is as stiff as its
+        compliance says: the touched patch is the part within δ of the first
+        touch, so a pad meeting a face tilted from it touches with the strip
+        at its rim and the contact is there (see the module docstring).
+    settle : bool
+        Score a grasp where the squeeze leaves a free object (:func:`settle`)
+        instead of where the pads first touch it (the batch; :func:`close_fingers`
+        itself always gives the first touch).
     """
 
     name: str
@@ -120,6 +131,8 @@ class Gripper:
     units: str = "m"
     pad_rays: int = PAD_RAYS
     compliance: float = PAD_COMPLIANCE
+    conform_faces: bool = True
+    settle: bool = False
 
     def __post_init__(self):
         for key in ("half_opening", "depth", "pad_radius"):
@@ -294,7 +307,7 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
         pads, miss = [], None
         for j, side in enumerate(("+", "-")):
             pad = _close_pad(centres[k, j], dirs[k, j], e1, e2, 2.0 * h[k], grid, a, delta,
-                             tris, out_normals, mesh_arrays)
+                             tris, out_normals, mesh_arrays, conform=gripper.conform_faces)
             if isinstance(pad, str):
                 miss = f"finger {side} {pad}"
                 # a pad starting inside is the reason whichever finger it is
@@ -349,14 +362,17 @@ def _ray_hits(origins, d, tris):
     return np.where(hit, t, np.inf)
 
 
-def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach):
+def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach,
+                  conform):
     if reach is not None:
         return "closes on nothing"
     far = span + float(np.linalg.norm(np.ptp(tris.reshape(-1, 3), axis=0)))
-    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, far)
+    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, far,
+                      conform)
 
 
-def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach=None):
+def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach=None,
+               conform=True):
     """One pad's contact (position, inward normal, face, travel, fraction, edge, spread)
     or the reason it has none (``starts inside the object`` / ``closes on nothing``).
 
@@ -376,7 +392,8 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
     cand = np.flatnonzero((lo[:, 0] <= r) & (hi[:, 0] >= -r) & (lo[:, 1] <= r)
                           & (hi[:, 1] >= -r) & (hi[:, 2] >= 0) & (lo[:, 2] <= length))
     if len(cand) == 0:
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach)
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays,
+                             reach, conform)
     t = _ray_hits(origins, d, tris[cand])
     front = (out_normals[cand] @ d) < 0             # the ray enters the object there
     t_front = np.where(front[None], t, np.inf)
@@ -387,7 +404,8 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
         return "starts inside the object"
     hit = first_front <= span
     if not hit.any():
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach)
+        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays,
+                             reach, conform)
     face_of = cand[np.argmin(t_front, axis=1)]
     travel = np.where(hit, first_front, np.inf)
     j0 = int(np.argmin(travel))
@@ -405,7 +423,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
         # of that rim is where the face ends under the pad: a convex edge or vertex
         edge = bool(along[j0] < along.max() - 0.5 * spacing)
     touched = hit & (travel <= tau + delta)
-    if not edge:   # the face's plane under the pad: the pad conforms to the face it meets
+    if conform and not edge:   # the face's plane under the pad: the pad conforms to it
         ltol = COPLANAR_TOL * max(a, 1e-300)
         touched |= (hit & (nu @ nu0 >= 1.0 - COPLANAR_TOL)
                     & (np.abs((x - x[j0]) @ nu0) <= ltol))
@@ -430,6 +448,122 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
         if len(idx) == np.sum(nu[idx] @ nu0 >= 1.0 - COPLANAR_TOL):
             normal = nu0.copy()   # one plane: its normal exactly
     return (pos, normal, face, tau, len(idx) / len(grid), edge, _mean_spread(w))
+
+
+SETTLE_ROTATION = np.radians(8.0)
+"""First rotation step (radians) of :func:`settle`'s pattern search; halved down to
+:data:`SETTLE_MIN_ROTATION`."""
+
+SETTLE_MIN_ROTATION = np.radians(0.5)
+"""Smallest rotation step of :func:`settle`."""
+
+SETTLE_MAX_ROTATION = np.radians(45.0)
+"""The settled object turns at most this far from the pose's (a squeeze that would turn it
+further is not a small settling: it ends where it stands)."""
+
+
+def sticks(jc: JawContacts, mu: float) -> bool:
+    """Whether the squeeze holds the two pads' contacts as they are: the line between the
+    contacts lies within both friction cones (half-angle atan μ about the inward normals),
+    the condition for two frictional contacts to balance an internal squeeze."""
+    if jc.miss is not None:
+        return False
+    line = jc.positions[1] - jc.positions[0]
+    n = float(np.linalg.norm(line))
+    if n == 0:
+        return False
+    line /= n
+    c = 1.0 / np.sqrt(1.0 + float(mu) ** 2)            # cos(atan mu)
+    return bool(jc.normals[0] @ line >= c and -(jc.normals[1] @ line) >= c)
+
+
+def _separation(jc: JawContacts, h: float) -> float:
+    return 2.0 * h - float(np.sum(jc.travel)) if jc.miss is None else np.inf
+
+
+def _moved(pose, centre, rotvec, shift):
+    """The hand pose after the object turns by ``rotvec`` about ``centre`` and shifts by
+    ``shift`` (object-frame vectors), expressed in the object's frame: the inverse motion
+    applied to the hand."""
+    from scipy.spatial.transform import Rotation
+
+    Rm = Rotation.from_rotvec(-np.asarray(rotvec, float)).as_matrix()
+    T = np.array(pose, float)
+    T[:3, :3] = Rm @ T[:3, :3]
+    T[:3, 3] = Rm @ (T[:3, 3] - centre) + centre - Rm @ np.asarray(shift, float)
+    return T
+
+
+def settle(gripper: Gripper, mesh, pose, mu: float, half_opening=None,
+           max_evaluations: int = 400) -> tuple[np.ndarray, JawContacts]:
+    """Where a squeeze leaves a free object whose first-touch contacts do not stick.
+
+    A parallel jaw squeezing a free object does work on it until its contacts stick:
+    while the line between the contacts leaves a friction cone (:func:`sticks`), the
+    contacts slide and the object turns and shifts in the jaws, the pads closing further
+    as it does (the jaws' separation falls: Goldberg's squeeze, here in 3-D with the pad
+    bundles). This follows that motion quasi-statically as a pattern search on the
+    separation over small rigid motions of the object (turns about the pads' midpoint,
+    shifts across the closing axis), accepting only moves that let the pads close
+    further, until the contacts stick or no move within the steps closes the pads
+    further; the object turns at most :data:`SETTLE_MAX_ROTATION` in all.
+
+    Parameters
+    ----------
+    gripper : Gripper
+    mesh : trimesh.Trimesh
+    pose : (4, 4) float
+        The hand pose (object frame).
+    mu : float
+        The contacts' friction coefficient.
+    half_opening : float, optional
+    max_evaluations : int
+        Closings tried at most.
+
+    Returns
+    -------
+    pose : (4, 4) float
+        The hand pose relative to the object after the squeeze (the input pose when the
+        first touch sticks, misses or nothing closes the pads further).
+    contacts : JawContacts
+        The contacts there.
+    """
+    T = np.asarray(pose, float).reshape(4, 4)
+    hs = None if half_opening is None else [float(half_opening)]
+    h = gripper.half_opening if half_opening is None else float(half_opening)
+    jc, = close_fingers(gripper, mesh, T[None], hs)
+    if jc.miss is not None or sticks(jc, mu):
+        return T, jc
+    best, best_jc, best_sep = T, jc, _separation(jc, h)
+    rot_step = SETTLE_ROTATION
+    # shifts across the closing axis scale with the rotation step: an arc of the pad radius
+    size = max(gripper.pad_radius, 0.1 * h)
+    total = np.zeros(3)
+    evals = 1
+    while rot_step >= SETTLE_MIN_ROTATION and evals < max_evaluations:
+        # the hand's frame in the object's frame as it now sits: turns about the pads'
+        # midpoint, shifts along the hand's y and z
+        centre = best[:3, 3] + gripper.depth * best[:3, 2]
+        axes = [best[:3, 0], best[:3, 1], best[:3, 2]]
+        moves = [(s * rot_step * ax, np.zeros(3)) for ax in axes for s in (1, -1)]
+        moves += [(np.zeros(3), s * rot_step * size / SETTLE_ROTATION * ax)
+                  for ax in axes[1:] for s in (1, -1)]
+        moves = [(r, t) for r, t in moves
+                 if np.linalg.norm(total + r) <= SETTLE_MAX_ROTATION]
+        cands = np.array([_moved(best, centre, r, t) for r, t in moves]) if moves else None
+        got = close_fingers(gripper, mesh, cands, None if hs is None else hs * len(moves)) \
+            if moves else []
+        evals += len(moves)
+        seps = [_separation(c, h) for c in got]
+        k = int(np.argmin(seps)) if seps else -1
+        if k >= 0 and seps[k] < best_sep - 1e-9 * h:
+            total = total + moves[k][0]
+            best, best_jc, best_sep = cands[k], got[k], seps[k]
+            if sticks(best_jc, mu):
+                break
+        else:
+            rot_step *= 0.5
+    return best, best_jc
 
 
 SAMPLER_OFFSET = 1e-4
