@@ -593,11 +593,11 @@ def test_smooth_split_bounds_hold_on_every_face(ctype, smooth_pipe):
     # the finer bounds (sub-triangles, each with its own reference normal) prune polishes in
     # best_placement: they must stay above the smooth ζ_i on every face's piece of the region
     # (sampled densely, sub-triangle corners included), and be tighter than the face bounds
-    from conegrasp.surfaces.mesh.region import _SPLIT, SMOOTH_BOUND_SPLIT
+    from conegrasp.surfaces.mesh.bounds import SMOOTH_BOUND_SPLIT, SPLIT_WEIGHTS
     pt, _ = smooth_pipe.snap(PIPE_CONTACTS[1])
     rg = smooth_pipe.region(pt, 3.0)
     rng = np.random.default_rng(12)
-    grid = _SPLIT.reshape(-1, 3)
+    grid = SPLIT_WEIGHTS.reshape(-1, 3)
     tighter, total = 0, 0
     for _ in range(8):
         u = rng.standard_normal(6); u /= np.linalg.norm(u)
@@ -664,7 +664,7 @@ def test_smooth_polish_fast_path_never_below_slsqp(ctype, monkeypatch):
     # the per-face polish follows the piece's boundary (and looks at its corners) instead of
     # SLSQP; on a coarse ellipsoid, where the smooth ζ_i is far from concave on a face, its
     # face maxima must be at least SLSQP's (to 1e-7) on every face
-    import conegrasp.surfaces.mesh.region as region_mod
+    import conegrasp.surfaces.mesh.placement as region_mod
     from conegrasp.surfaces.plane import max_margin_affine
     m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
     m.apply_scale((40.0, 30.0, 20.0))

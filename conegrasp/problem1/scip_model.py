@@ -69,7 +69,6 @@ import numpy as np
 from ..cones.models import ContactType, tangent_frame
 from ..errors import InputError
 from ..grasp import check_kappa, check_rho
-from ..surfaces import Cylinder, DiscRegion, FixedRegion, PatchRegion, Torus
 from ..uncertain import UncertainGrasp
 
 SCIP_FEASTOL = 1e-9
@@ -186,28 +185,20 @@ class GlobalModel:
 
 
 def curved_kind(rg) -> str | None:
-    """``"cylinder"`` / ``"torus"`` for a patch region of those surfaces, else None."""
-    if not isinstance(rg, PatchRegion):
-        return None
-    if isinstance(rg.surface, Cylinder):
-        return "cylinder"
-    if isinstance(rg.surface, Torus):
-        return "torus"
-    return None
+    """The surface kind (``"cylinder"``, ``"torus"``) of a region the model writes with
+    polynomials (:meth:`~conegrasp.surfaces.base.Region.polynomial_point`), else None."""
+    return rg.surface_kind if rg.algebraic == "curved" else None
 
 
 def check_regions(regions, rho_variable: bool = False):
     for i, rg in enumerate(regions):
-        if isinstance(rg, (FixedRegion, DiscRegion)) or getattr(rg, "dim", None) == 0:
+        if rg.algebraic in ("fixed", "disc") or getattr(rg, "dim", None) == 0:
             continue
         if curved_kind(rg) is not None and not rho_variable:
             continue
-        where = type(rg).__name__
-        if isinstance(rg, PatchRegion):
-            where += f" of a {type(rg.surface).__name__}"
         raise InputError("method", "the global method supports fixed contacts, planar discs and "
                          "cylinder/torus patches (the direct rho^S model: planar discs only); "
-                         f"contact {i} lies on a {where}")
+                         f"contact {i} lies on a {rg.describe()}")
 
 
 def _angle_box(lo: float, hi: float) -> tuple[float, float, float, float]:
@@ -238,56 +229,21 @@ def _unit_circle(m, pyscipopt, name, lo, hi):
     return c, s
 
 
-def _wrap_near(angle: float, ref: float) -> float:
-    return ref + (angle - ref + math.pi) % (2 * math.pi) - math.pi
+@dataclass
+class _Algebra:
+    """The model's variables as a region asks for them (:meth:`Region.polynomial_point`)."""
 
+    m: object
+    pyscipopt: object
 
-def _curved_point(m, pyscipopt, rg, i):
-    """Aux variables z, point r(z) and normal n(z) (expressions) of a cylinder/torus patch.
+    def circle(self, name, lo, hi):
+        return _unit_circle(self.m, self.pyscipopt, name, lo, hi)
 
-    Cylinder: r = c + R (C x + S y) + s a, n = −σ (C x + S y), C² + S² = 1.
-    Torus: r = c + R (cv x + sv y) + a (w1 x + w2 y) + a sp·axis,
-    n = −σ (w1 x + w2 y + sp·axis), with w1 = cp·cv, w2 = cp·sv and two unit
-    circles (cp, sp), (cv, sv) for the tube and sweep angles. Angles are
-    limited to the region's parameter box (an enclosure of the ball).
+    def variable(self, name, lo, hi):
+        return self.m.addVar(name, lb=lo, ub=hi)
 
-    Returns
-    -------
-    z : list of Variable
-    r, n : list of 3 Expr
-    to_params : callable (values of z) -> (2,) region parameters
-    """
-    surf = rg.surface
-    (a0, a1), (b0, b1) = rg.bounds()
-    p0 = rg.p0
-    sg = surf.side_sign
-    x, y, ax, ctr = surf.x_dir, surf.y_dir, surf.axis, surf.center
-    if curved_kind(rg) == "cylinder":
-        C, S = _unit_circle(m, pyscipopt, f"cyl{i}", a0, a1)
-        sv_ = m.addVar(f"cyl{i}_len", lb=b0, ub=b1)
-        R = surf.radius
-        r = [float(ctr[k]) + R * float(x[k]) * C + R * float(y[k]) * S + float(ax[k]) * sv_
-             for k in range(3)]
-        n = [-sg * float(x[k]) * C - sg * float(y[k]) * S for k in range(3)]
-
-        def to_params(v):
-            return np.array([_wrap_near(math.atan2(v[1], v[0]), p0[0]), v[2]])
-        return [C, S, sv_], r, n, to_params
-    R, a = surf.major_radius, surf.minor_radius
-    cp, sp = _unit_circle(m, pyscipopt, f"tor{i}_tube", a0, a1)
-    cv, sv = _unit_circle(m, pyscipopt, f"tor{i}_sweep", b0, b1)
-    w1 = m.addVar(f"tor{i}_w1", lb=-1.0, ub=1.0)
-    w2 = m.addVar(f"tor{i}_w2", lb=-1.0, ub=1.0)
-    m.addCons(w1 == cp * cv, name=f"tor{i}_w1def")
-    m.addCons(w2 == cp * sv, name=f"tor{i}_w2def")
-    r = [float(ctr[k]) + R * float(x[k]) * cv + R * float(y[k]) * sv + a * float(x[k]) * w1
-         + a * float(y[k]) * w2 + a * float(ax[k]) * sp for k in range(3)]
-    n = [-sg * (float(x[k]) * w1 + float(y[k]) * w2 + float(ax[k]) * sp) for k in range(3)]
-
-    def to_params(v):
-        return np.array([_wrap_near(math.atan2(v[1], v[0]), p0[0]),
-                         _wrap_near(math.atan2(v[3], v[2]), p0[1])])
-    return [cp, sp, cv, sv, w1, w2], r, n, to_params
+    def define(self, name, var, expr):
+        self.m.addCons(var == expr, name=name)
 
 
 def _t_bound(centers, mu, mu_s, rho_max: float) -> float:
@@ -443,10 +399,11 @@ def _add_flat_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
     parameters (None: the values are the parameters)."""
     m, pyscipopt, eps, phi, L = ctx.m, ctx.pyscipopt, ctx.eps, ctx.phi, ctx.L
     rho_variable = ctx.t is None
-    to_params = None if isinstance(rg, DiscRegion) else (lambda v: np.asarray(v, float))
+    disc = rg.algebraic == "disc"
+    to_params = None if disc else (lambda v: np.asarray(v, float))
     n = np.asarray(rg.center_normal, float)
     r0 = (np.asarray(rg.center, float) - ctx.origin) / L
-    movable = isinstance(rg, DiscRegion) and (rho_variable or rg.rho > 0)
+    movable = disc and (rho_variable or rg.rho > 0)
     if movable:
         lim = (ctx.rmax if rho_variable else rg.rho) / L
         p = [m.addVar(f"p{i}_{j}", lb=-lim, ub=lim) for j in range(2)]
@@ -499,7 +456,7 @@ def _add_flat_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
 def _add_curved_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
     """Constraints ζ_i(u, r(z)) ≥ t for a contact on a cylinder/torus patch.
 
-    With r(z), n(z) from :func:`_curved_point` (world frame) and r̃ = (r − c)/L
+    With r(z), n(z) from the region's :meth:`~conegrasp.surfaces.base.Region.polynomial_point` (world frame) and r̃ = (r − c)/L
     in the model's frame: δ = ε + φ × r̃ (bilinear), d_n = n·δ, the tangential
     part δ_t = δ − d_n n (‖δ_t‖ = ‖(d_o, d_t)‖ since ‖n‖ = 1), d_s = n·φ, and
     the cones of :func:`build_global_model` on (d_n − t, δ_t, d_s); the region is
@@ -507,7 +464,7 @@ def _add_curved_contact(ctx: _Context, i: int, c, rg, mu: float, mu_s: float):
     """
     m, pyscipopt, eps, phi, t = ctx.m, ctx.pyscipopt, ctx.eps, ctx.phi, ctx.t
     origin, L, umax, B = ctx.origin, ctx.L, ctx.umax, ctx.B
-    z, r, n, to_params = _curved_point(m, pyscipopt, rg, i)
+    z, r, n, to_params = rg.polynomial_point(_Algebra(m, pyscipopt), i)
     r0 = rg.center
     m.addCons(pyscipopt.quicksum((r[k] - float(r0[k])) * (r[k] - float(r0[k])) for k in range(3))
               <= rg.rho ** 2, name=f"ball{i}")

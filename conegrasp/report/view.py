@@ -191,150 +191,21 @@ class GraspView:
 # geometry
 # ---------------------------------------------------------------------------
 
-def _grid_triangles(points: np.ndarray) -> np.ndarray:
-    """(a, b, 3) grid of points → (2(a−1)(b−1), 3, 3) triangles."""
-    A = points[:-1, :-1]; B = points[1:, :-1]; C = points[1:, 1:]; D = points[:-1, 1:]
-    t1 = np.stack([A, B, C], axis=2).reshape(-1, 3, 3)
-    t2 = np.stack([A, C, D], axis=2).reshape(-1, 3, 3)
-    return np.concatenate([t1, t2])
-
-
-def _subdivide(tris: np.ndarray, levels: int) -> np.ndarray:
-    """Split each triangle into 4^levels by edge midpoints."""
-    for _ in range(levels):
-        a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
-        ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
-        tris = np.concatenate([np.stack(s, axis=1) for s in
-                               ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
-    return tris
-
-
-def _fan(poly: np.ndarray) -> np.ndarray:
-    """Triangles of a convex polygon (k, 3)."""
-    return np.stack([np.repeat(poly[:1], len(poly) - 2, axis=0), poly[1:-1], poly[2:]], axis=1)
-
-
-def _disc(center, e1, e2, radius, k=64):
-    t = np.linspace(0.0, 2 * np.pi, k + 1)
-    ring = center + radius * (np.outer(np.cos(t), e1) + np.outer(np.sin(t), e2))
-    return ring
-
-
 def _object_parts(problem, around: float) -> list:
-    """Named triangle sets for the object surfaces (deduplicated)."""
-    from ..surfaces import ParametricSurface, Plane
-    from ..surfaces.base import Surface
-
+    """Named triangle sets for the object surfaces (each drawing once: a surface's
+    :meth:`~conegrasp.surfaces.base.Surface.drawing_key`)."""
     parts, seen = [], set()
     for c, s in zip(problem.grasp.contacts, problem.surfaces):
-        if s is None or not isinstance(s, Surface):
+        if s is None:
             continue
-        if s.kind == "mesh":
-            key = ("mesh", id(s.mesh))
-            if key not in seen:
-                seen.add(key)
-                parts.append(("object", np.asarray(s.triangles, float)))
+        key = s.drawing_key(c.position)
+        if key in seen:
             continue
-        if isinstance(s, Plane):
-            if s.polygon is not None:
-                key = ("plane", np.round(s.polygon, 9).tobytes())
-                tris = _fan(s.polygon)
-            else:
-                key = ("plane-at", np.round(c.position, 9).tobytes())
-                h = around
-                q = c.position + h * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) @ np.stack([s.e1, s.e2])
-                tris = _fan(q)
-            if key not in seen:
-                seen.add(key)
-                parts.append((f"face_{len(parts) + 1}", tris))
-            continue
-        if isinstance(s, ParametricSurface):
-            key = ("patch", id(s))
-            if key in seen:
-                continue
-            seen.add(key)
-            p0 = s.params_of(c.position)
-            lims = []
-            for k, (lo, hi) in enumerate(s.domain):
-                if not (math.isfinite(lo) and math.isfinite(hi)):
-                    # an unbounded parameter (a cylinder's length): draw around the contact
-                    lo, hi = p0[k] - around, p0[k] + around
-                lims.append((lo, hi))
-            a = np.linspace(*lims[0], 49)
-            b = np.linspace(*lims[1], 49)
-            A, B = np.meshgrid(a, b, indexing="ij")
-            P = s.points(np.stack([A.ravel(), B.ravel()], axis=1)).reshape(len(a), len(b), 3)
-            parts.append((f"{getattr(s, 'name', 'patch')}_{len(parts) + 1}", _grid_triangles(P)))
+        seen.add(key)
+        tris = s.triangulation(c.position, around)
+        if tris is not None:
+            parts.append((s.drawing_name(len(parts) + 1), tris))
     return parts
-
-
-def _clip_convex(poly: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Sutherland–Hodgman: the part of a 2D polygon (k, 2) inside a CCW convex polygon (e, 2)."""
-    out = poly
-    for a, b in zip(edges, np.roll(edges, -1, axis=0)):
-        if len(out) == 0:
-            break
-        ab = b - a
-        side = ab[0] * (out[:, 1] - a[1]) - ab[1] * (out[:, 0] - a[0])  # > 0: inside (left)
-        new = []
-        for i in range(len(out)):
-            j = (i + 1) % len(out)
-            if side[i] >= 0:
-                new.append(out[i])
-            if (side[i] >= 0) != (side[j] >= 0):
-                t = side[i] / (side[i] - side[j])
-                new.append(out[i] + t * (out[j] - out[i]))
-        out = np.array(new).reshape(-1, 2)
-    return out
-
-
-def _mesh_region_triangles(region, lift: float, k: int = 48) -> np.ndarray:
-    """A mesh region, exactly: on each face, the triangle cut by the disc ball ∩ face plane."""
-    t = np.linspace(0.0, 2 * np.pi, k, endpoint=False)
-    unit = np.stack([np.cos(t), np.sin(t)], axis=1)
-    tris = []
-    for j in range(len(region.faces)):
-        c, rad, F = region.disc_center[j], float(region.disc_radius[j]), region.frames[j]  # F: (3, 2)
-        if rad <= 0:
-            continue
-        V2 = (region.tris[j] - c) @ F
-        if (V2[1, 0] - V2[0, 0]) * (V2[2, 1] - V2[0, 1]) - (V2[1, 1] - V2[0, 1]) * (V2[2, 0] - V2[0, 0]) < 0:
-            V2 = V2[::-1]
-        poly = _clip_convex(rad * unit, V2)
-        if len(poly) < 3:
-            continue
-        P = c + poly @ F.T - lift * region.normals[j]
-        tris.append(_fan(P))
-    return np.concatenate(tris) if tris else np.zeros((0, 3, 3))
-
-
-def _region_geometry(region, lift: float):
-    """Triangles and boundary of one region, lifted ``lift`` outside the surface."""
-    kind = region.surface_kind
-    out = -np.asarray(region.center_normal, float)
-    if kind == "plane":
-        e1, e2 = region.E[:, 0], region.E[:, 1]
-        ring = _disc(region.center + lift * out, e1, e2, region.rho)
-        tris = np.stack([np.repeat(region.center[None] + lift * out, len(ring) - 1, axis=0),
-                         ring[:-1], ring[1:]], axis=1)
-        return tris, ring
-    if kind not in ("plane", "mesh", "fixed"):  # a parametric patch
-        s = region.surface
-        (l1, h1), (l2, h2) = region.bounds()
-        a, b = np.linspace(l1, h1, 61), np.linspace(l2, h2, 61)
-        A, B = np.meshgrid(a, b, indexing="ij")
-        PP = np.stack([A.ravel(), B.ravel()], axis=1)
-        P = s.points(PP).reshape(len(a), len(b), 3)
-        N = s.normals(PP).reshape(len(a), len(b), 3)
-        tris = _grid_triangles(P - lift * N)
-        inside = np.linalg.norm(tris.mean(axis=1) - region.center, axis=1) <= region.rho
-        ang = np.linspace(0.0, 2 * np.pi, 97)
-        bp = region.boundary_params(ang)
-        ring = s.points(bp) - lift * s.normals(bp)
-        return tris[inside], ring
-    if kind == "mesh":
-        return _mesh_region_triangles(region, lift), None
-    return np.zeros((0, 3, 3)), None
 
 
 def build_view(problem, result, *, title: str | None = None) -> GraspView:
@@ -361,8 +232,8 @@ def build_view(problem, result, *, title: str | None = None) -> GraspView:
         for c, rg in zip(g.contacts, problem.regions(result.rho)):
             if rg.dim == 0:
                 continue
-            tris, ring = _region_geometry(rg, REGION_LIFT * L)
-            regions.append((c.name, tris, ring))
+            lift = REGION_LIFT * L
+            regions.append((c.name, rg.triangulation(lift), rg.outline(lift)))
     mu, _ = g.friction(result.kappa)
     cones = []
     for c, r, n, m in zip(g.contacts, placed, normals, mu):

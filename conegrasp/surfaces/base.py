@@ -74,6 +74,48 @@ class Region(ABC):
     dim: int = 2
     surface_kind: str = "surface"
     polish_iterations: int = 300
+    #: how a global model of (40) (:mod:`conegrasp.problem1.scip_model`) writes the region:
+    #: ``"fixed"`` (no parameters), ``"disc"`` (r = r0 + E p with ‖p‖ ≤ ρ and a constant
+    #: normal, the attribute ``E`` (3, 2)), ``"curved"`` (polynomials in auxiliary
+    #: variables, :meth:`polynomial_point`) or None (no such model)
+    algebraic: str | None = None
+
+    def describe(self) -> str:
+        """What the region lies on, for messages (``"DiscRegion"``, ``"PatchRegion of a
+        Sphere"``)."""
+        return type(self).__name__
+
+    def triangulation(self, lift: float = 0.0) -> np.ndarray:
+        """(k, 3, 3) float: triangles covering the region (for views), moved ``lift`` (length
+        units) out of the surface, along −n (none for the base class)."""
+        return np.zeros((0, 3, 3))
+
+    def outline(self, lift: float = 0.0) -> np.ndarray | None:
+        """(p, 3) float: the region's boundary as a closed polyline (for views), ``lift``
+        outside the surface; None when the region draws none."""
+        return None
+
+    def polynomial_point(self, algebra, index: int):
+        """The region's point and normal as polynomials, for a global model (``algebraic ==
+        "curved"``).
+
+        Parameters
+        ----------
+        algebra : object
+            The model's variables: ``algebra.circle(name, lo, hi)`` → (c, s) with
+            c² + s² = 1 on the arc θ ∈ [lo, hi]; ``algebra.variable(name, lo, hi)``;
+            ``algebra.define(name, var, expr)`` (var = expr). Its values support + and *.
+        index : int
+            The contact's index (names the variables).
+
+        Returns
+        -------
+        z : list of variables
+        r, n : lists of 3 expressions
+        to_params : callable
+            The values of z → (dim,) region parameters.
+        """
+        raise NotImplementedError(f"{self.describe()} has no polynomial form")
 
     @abstractmethod
     def initial(self) -> np.ndarray:
@@ -273,6 +315,20 @@ class Surface(ABC):
         """`` mm`` (a space and the unit) for messages, or nothing if the unit is unknown."""
         return f" {self.units}" if self.units else ""
 
+    def drawing_key(self, near) -> tuple:
+        """What tells drawings of this surface apart (views draw each once): the same key
+        for the same drawing. ``near``: the contact point the drawing is made for."""
+        return (self.kind, id(self))
+
+    def drawing_name(self, index: int) -> str:
+        """The name of the drawing, the ``index``-th part of a view."""
+        return f"{self.kind}_{index}"
+
+    def triangulation(self, near, around: float):
+        """(k, 3, 3) float: triangles of the surface for a view, around the contact point
+        ``near`` (an unbounded surface is drawn ``around`` it, length units); None: not drawn."""
+        return None
+
     def to_spec(self) -> dict:
         """Grasp-file representation (see :mod:`conegrasp.io`)."""
         raise NotImplementedError
@@ -287,6 +343,7 @@ class FixedRegion(Region):
 
     dim = 0
     surface_kind = "fixed"
+    algebraic = "fixed"
 
     def __init__(self, center, normal):
         self.center = np.asarray(center, float)

@@ -23,6 +23,7 @@ from ..numerics import DEFAULT, cross
 from ..solvers.clarabel_ import (DefaultSolver, NonnegativeCone, SecondOrderCone, dense_csc,
                                  settings, zero_quadratic)
 from .base import RHO_UPPER_SLACK, Region, Surface
+from .drawing import fan, ring
 from .facemax import STATS as FACE_STATS
 from .facemax import face_max
 
@@ -351,6 +352,22 @@ class Plane(Surface):
     def _make_region(self, center, normal, rho):
         return DiscRegion(center, self.normal, self.e1, self.e2, rho)
 
+    def drawing_key(self, near) -> tuple:
+        if self.polygon is not None:
+            return ("plane", np.round(self.polygon, 9).tobytes())
+        return ("plane-at", np.round(near, 9).tobytes())
+
+    def drawing_name(self, index: int) -> str:
+        return f"face_{index}"
+
+    def triangulation(self, near, around: float) -> np.ndarray:
+        """The face polygon, or without one a square of half-side ``around`` about ``near``."""
+        if self.polygon is not None:
+            return fan(self.polygon)
+        q = near + around * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) @ np.stack([self.e1,
+                                                                                      self.e2])
+        return fan(q)
+
     def to_spec(self) -> dict:
         if self.polygon is not None:
             return {"type": "plane", "polygon": self.polygon.tolist()}
@@ -367,6 +384,7 @@ class DiscRegion(Region):
 
     dim = 2
     surface_kind = "plane"
+    algebraic = "disc"
 
     def __init__(self, center, normal, e1, e2, rho):
         self.center = np.asarray(center, float)
@@ -396,6 +414,18 @@ class DiscRegion(Region):
         inner = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
         bnd = self.rho * np.stack([np.cos(ang_b), np.sin(ang_b)], axis=1)
         return np.vstack([inner, bnd])
+
+    def outline(self, lift: float = 0.0) -> np.ndarray:
+        """The circle of radius ρ (65 points, closed)."""
+        out = -np.asarray(self.center_normal, float)
+        return ring(self.center + lift * out, self.E[:, 0], self.E[:, 1], self.rho)
+
+    def triangulation(self, lift: float = 0.0) -> np.ndarray:
+        """The disc as a fan about its centre (64 triangles)."""
+        out = -np.asarray(self.center_normal, float)
+        rim = self.outline(lift)
+        return np.stack([np.repeat(self.center[None] + lift * out, len(rim) - 1, axis=0),
+                         rim[:-1], rim[1:]], axis=1)
 
     def best_placement(self, u, ctype, mu, mu_s, p_start=None):
         if self.rho == 0:

@@ -555,5 +555,15 @@ class MeshSurface(Surface):
     def _make_region(self, center, normal, rho):
         return self.region(center, rho, allow_singular=True)
 
+    def drawing_key(self, near) -> tuple:
+        return ("mesh", id(self.mesh))
+
+    def drawing_name(self, index: int) -> str:
+        return "object"
+
+    def triangulation(self, near, around: float) -> np.ndarray:
+        """The whole mesh (its triangles)."""
+        return np.asarray(self.triangles, float)
+
     def to_spec(self) -> dict:
         return {"type": "mesh"} if self.normal_mode == "faces" else {"type": "mesh", "normals": "smooth"}

@@ -20,6 +20,7 @@ import numpy as np
 from ...cones.margin import contact_margins, margin_grad
 from ...cones.models import TYPE_CODES
 from ..base import Region
+from ..drawing import grid_triangles, parameter_grid
 
 #: Boundary / interior sample points of a region cached for best_placement.
 N_CACHED_SAMPLES = 48
@@ -71,6 +72,17 @@ class PatchRegion(Region):
     def surface_kind(self) -> str:
         """The patch's ``kind`` (``"cylinder"``, ``"torus"``, ``"sphere"``, ``"parametric"``)."""
         return self.surface.kind
+
+    @property
+    def algebraic(self) -> str | None:
+        """``"curved"`` on a patch that writes its points as polynomials (cylinder, torus)."""
+        return "curved" if hasattr(self.surface, "polynomial_point") else None
+
+    def polynomial_point(self, algebra, index: int):
+        return self.surface.polynomial_point(self, algebra, index)
+
+    def describe(self) -> str:
+        return f"{type(self).__name__} of a {type(self.surface).__name__}"
 
     def initial(self):
         return self.p0.copy()
@@ -135,6 +147,21 @@ class PatchRegion(Region):
             a = np.where(ins, mid, a); b = np.where(ins, b, mid)
         a = np.where(found, a, t_hi)
         return self._clip(self.p0 + a[:, None] * D)
+
+    def triangulation(self, lift: float = 0.0) -> np.ndarray:
+        """The triangles of a 61 × 61 grid of the parameter box whose centroids lie in the
+        ball, ``lift`` outside the surface."""
+        s = self.surface
+        P, PP = parameter_grid(s, self.bounds(), 61)
+        N = s.normals(PP).reshape(P.shape)
+        tris = grid_triangles(P - lift * N)
+        inside = np.linalg.norm(tris.mean(axis=1) - self.center, axis=1) <= self.rho
+        return tris[inside]
+
+    def outline(self, lift: float = 0.0) -> np.ndarray:
+        """The rim at 97 angles (:meth:`boundary_params`, closed), ``lift`` outside the surface."""
+        bp = self.boundary_params(np.linspace(0.0, 2 * np.pi, 97))
+        return self.surface.points(bp) - lift * self.surface.normals(bp)
 
     def sample(self, k, rng):
         rng = np.random.default_rng(rng)

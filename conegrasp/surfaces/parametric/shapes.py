@@ -62,6 +62,11 @@ def _side(value, where):
 
 
 
+def wrap_near(angle: float, ref: float) -> float:
+    """``angle`` shifted by a multiple of 2π into [ref − π, ref + π)."""
+    return ref + (angle - ref + math.pi) % (2 * math.pi) - math.pi
+
+
 class Cylinder(ParametricSurface):
     """Circular cylinder r(φ, s) = c + R (cos φ x + sin φ y) + s a (paper's S1, S3).
 
@@ -161,6 +166,25 @@ class Cylinder(ParametricSurface):
             box[0] = (max(box[0][0], self.angle_range[0]), min(box[0][1], self.angle_range[1]))
         box[1] = (max(box[1][0], self.length_range[0]), min(box[1][1], self.length_range[1]))
         return box
+
+    def polynomial_point(self, region, algebra, index: int):
+        """Point and normal of a region as polynomials (:meth:`Region.polynomial_point
+        <conegrasp.surfaces.base.Region.polynomial_point>`): r = c + R (C x + S y) + s a,
+        n = −σ (C x + S y) with C² + S² = 1, the angle within the region's parameter box."""
+        (a0, a1), (b0, b1) = region.bounds()
+        p0 = region.p0
+        sg = self.side_sign
+        x, y, ax, ctr = self.x_dir, self.y_dir, self.axis, self.center
+        C, S = algebra.circle(f"cyl{index}", a0, a1)
+        sv_ = algebra.variable(f"cyl{index}_len", b0, b1)
+        R = self.radius
+        r = [float(ctr[k]) + R * float(x[k]) * C + R * float(y[k]) * S + float(ax[k]) * sv_
+             for k in range(3)]
+        n = [-sg * float(x[k]) * C - sg * float(y[k]) * S for k in range(3)]
+
+        def to_params(v):
+            return np.array([wrap_near(math.atan2(v[1], v[0]), p0[0]), v[2]])
+        return [C, S, sv_], r, n, to_params
 
     def to_spec(self) -> dict:
         d = {"type": "cylinder", "center": self.center.tolist(), "axis": self.axis.tolist(),
@@ -301,6 +325,32 @@ class Torus(ParametricSurface):
             if rng_ is not None:
                 box[k] = (max(box[k][0], rng_[0]), min(box[k][1], rng_[1]))
         return box
+
+    def polynomial_point(self, region, algebra, index: int):
+        """Point and normal of a region as polynomials (:meth:`Region.polynomial_point
+        <conegrasp.surfaces.base.Region.polynomial_point>`): r = c + R (cv x + sv y) +
+        a (w1 x + w2 y) + a sp·axis, n = −σ (w1 x + w2 y + sp·axis), with w1 = cp·cv,
+        w2 = cp·sv and the unit circles (cp, sp), (cv, sv) of the tube and sweep angles,
+        within the region's parameter box."""
+        (a0, a1), (b0, b1) = region.bounds()
+        p0 = region.p0
+        sg = self.side_sign
+        x, y, ax, ctr = self.x_dir, self.y_dir, self.axis, self.center
+        R, a = self.major_radius, self.minor_radius
+        cp, sp = algebra.circle(f"tor{index}_tube", a0, a1)
+        cv, sv = algebra.circle(f"tor{index}_sweep", b0, b1)
+        w1 = algebra.variable(f"tor{index}_w1", -1.0, 1.0)
+        w2 = algebra.variable(f"tor{index}_w2", -1.0, 1.0)
+        algebra.define(f"tor{index}_w1def", w1, cp * cv)
+        algebra.define(f"tor{index}_w2def", w2, cp * sv)
+        r = [float(ctr[k]) + R * float(x[k]) * cv + R * float(y[k]) * sv + a * float(x[k]) * w1
+             + a * float(y[k]) * w2 + a * float(ax[k]) * sp for k in range(3)]
+        n = [-sg * (float(x[k]) * w1 + float(y[k]) * w2 + float(ax[k]) * sp) for k in range(3)]
+
+        def to_params(v):
+            return np.array([wrap_near(math.atan2(v[1], v[0]), p0[0]),
+                             wrap_near(math.atan2(v[3], v[2]), p0[1])])
+        return [cp, sp, cv, sv, w1, w2], r, n, to_params
 
     def to_spec(self) -> dict:
         d = {"type": "torus", "center": self.center.tolist(), "axis": self.axis.tolist(),

@@ -31,6 +31,7 @@ import numpy as np
 
 from ...errors import InputError
 from ..base import Surface
+from ..drawing import grid_triangles, parameter_grid
 from .region import PatchRegion
 
 TWO_PI = math.tau
@@ -136,6 +137,25 @@ class ParametricSurface(Surface):
         self._singular_extra = (np.zeros((0, 3)) if singular_points is None
                                 else np.asarray(singular_points, float).reshape(-1, 3))
         self._grid_cache = None
+
+    # ----- drawing -------------------------------------------------------------
+
+    def drawing_key(self, near) -> tuple:
+        return ("patch", id(self))
+
+    def drawing_name(self, index: int) -> str:
+        return f"{getattr(self, 'name', 'patch')}_{index}"
+
+    def triangulation(self, near, around: float) -> np.ndarray:
+        """A 49 × 49 grid of the patch; an unbounded parameter (a cylinder's length) spans
+        ``around`` either side of the contact point ``near``."""
+        p0 = self.params_of(near)
+        lims = []
+        for k, (lo, hi) in enumerate(self.domain):
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                lo, hi = p0[k] - around, p0[k] + around
+            lims.append((lo, hi))
+        return grid_triangles(parameter_grid(self, lims, 49)[0])
 
     # ----- geometry (override these in analytic subclasses) ------------------
 
