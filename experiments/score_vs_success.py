@@ -56,6 +56,12 @@ PAD_HALF_THICK = 0.002
 DENSITY = 500.0
 SUCCESS_SHIFT = 0.015
 TIMESTEP = 0.001
+CONTACT = 'solref="0.002 1" solimp="0.99 0.999 0.0005"'
+"""Both sides of every pad-object contact (MuJoCo averages the two geoms' parameters): the
+stiffest time constant the 1 ms step allows, and an impedance near 1, so that a pad sinks
+into the object a fraction of a millimetre under the grip force (MuJoCo's soft contacts
+are mass-scaled: with the object's default solref 0.02 and solimp 0.9-0.95, a 24 g cone
+squeezed with 16 N let the pads sink 3.3 mm, and at 70 N they passed through its rim)."""
 
 
 def mug_pieces(R=0.04, r_in=0.035, H=0.09, n=24):
@@ -154,10 +160,10 @@ def _mjcf(mesh, mass, h, pieces=None):
         v = " ".join(f"{x:.9g}" for x in np.asarray(p.vertices).ravel())
         f = " ".join(str(int(j)) for j in np.asarray(p.faces).ravel())
         assets.append(f'<mesh name="obj{i}" vertex="{v}" face="{f}"/>')
-        geoms.append(f'<geom type="mesh" mesh="obj{i}" contype="2" conaffinity="1" condim="4" '
+        geoms.append(f'<geom type="mesh" mesh="obj{i}" contype="2" conaffinity="1" condim="4" {CONTACT} '
                      f'friction="{MU} {mu_s} 0" mass="{mass * vol / vols.sum():.9g}"/>')
     com = np.asarray(mesh.center_mass)
-    pad = (f'type="cylinder" size="{PAD_RADIUS} {PAD_HALF_THICK}" condim="4" solref="0.002 1" '
+    pad = (f'type="cylinder" size="{PAD_RADIUS} {PAD_HALF_THICK}" condim="4" {CONTACT} '
            f'friction="{MU} {mu_s} 0" contype="1" conaffinity="2" euler="0 90 0"')
     return f"""
 <mujoco>
@@ -176,11 +182,11 @@ def _mjcf(mesh, mass, h, pieces=None):
       <freejoint name="hand"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.002 0.002 0.002"/>
       <body name="fplus">
-        <joint name="jplus" type="slide" axis="-1 0 0" range="0 {h}" damping="50"/>
+        <joint name="jplus" type="slide" axis="-1 0 0" limited="true" range="0 {h}" damping="50"/>
         <geom {pad} pos="{h + PAD_HALF_THICK} 0 0" mass="0.05"/>
       </body>
       <body name="fminus">
-        <joint name="jminus" type="slide" axis="1 0 0" range="0 {h}" damping="50"/>
+        <joint name="jminus" type="slide" axis="1 0 0" limited="true" range="0 {h}" damping="50"/>
         <geom {pad} pos="{-h - PAD_HALF_THICK} 0 0" mass="0.05"/>
       </body>
     </body>
