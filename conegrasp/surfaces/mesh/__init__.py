@@ -40,8 +40,8 @@ from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FT
                      SMOOTH_POLISH_ITER, MeshRegion)
 from .surface import (CENTROID_TREE_MIN_FACES, NORMAL_MODES, SHARP_ANGLE_DEG, SNAP_TOLERANCE_REL,
                       VERTEX_DEFECT_DEG, MeshSurface, corner_angles)
-from .load import (LENGTH_UNITS, LoadedMesh, crossing_note, load_mesh_object, load_object_mesh,
-                   parse_mesh_surface, read_mesh, unique_rows_first)
+from .load import (LENGTH_UNITS, LoadedMesh, MeshLoadOptions, crossing_note, load_mesh_object,
+                   load_object_mesh, parse_mesh_surface, read_mesh, unique_rows_first)
 
 __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface", "LENGTH_UNITS",
            "NORMAL_MODES", "SHARP_ANGLE_DEG", "VERTEX_DEFECT_DEG", "SNAP_TOLERANCE_REL",
@@ -51,4 +51,4 @@ __all__ = ["MeshSurface", "MeshRegion", "load_mesh_object", "parse_mesh_surface"
            "closest_on_triangles", "point_segment_distance", "boundary_max", "BoundaryMax",
            "SMOOTH_BOUND_SPLIT", "Topology", "mesh_topology", "repair_with_topology",
            "CENTROID_TREE_MIN_FACES", "corner_angles", "read_mesh", "unique_rows_first",
-           "load_object_mesh", "LoadedMesh", "crossing_note", "crossing_segments", "winding_number"]
+           "load_object_mesh", "LoadedMesh", "MeshLoadOptions", "crossing_note", "crossing_segments", "winding_number"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -154,12 +155,54 @@ def crossing_note(pairs) -> str:
             "contact whose region reaches a crossing is refused")
 
 
-def load_object_mesh(path, *, scale: float = 1.0, units: str | None = None,
-                     grasp_units: str = "mm", normals: str = "faces", repair: bool = True,
-                     body=None, sharp_angle: float | None = None, snap_tol: float | None = None,
-                     name: str | None = None, where: str = "object",
-                     mesh_field: str | None = None, keep_invalid: bool = False,
-                     max_length: float | None = None) -> LoadedMesh:
+@dataclass(frozen=True)
+class MeshLoadOptions:
+    """How :func:`load_object_mesh` reads, repairs and wraps an object mesh.
+
+    Attributes
+    ----------
+    scale : float
+        Factor applied to the file's coordinates (times the unit factor below).
+    units, grasp_units : str
+        The file's length unit and the grasp's (:data:`LENGTH_UNITS`); ``units`` None: no
+        conversion.
+    normals : str
+        ``"faces"`` or ``"smooth"`` (:data:`~conegrasp.surfaces.mesh.surface.NORMAL_MODES`).
+    repair : bool
+        Whether repairs may be made (False: a mesh that needs one is refused).
+    body : int, optional
+        Which of several disjoint bodies is the object.
+    sharp_angle, snap_tol : float, optional
+        :class:`MeshSurface`'s (its defaults when None).
+    name : str, optional
+        The surface's name (default: the file's stem).
+    where : str
+        Prefix of the fields of error messages (``<where>.body``, ...).
+    mesh_field : str, optional
+        The field naming the file (default ``<where>.mesh``).
+    keep_invalid : bool
+        A mesh that reads but cannot be repaired into an object is returned as read, with
+        ``surface`` None and the reason in ``error`` (otherwise an :class:`InputError`).
+    max_length : float, optional
+        Coordinates beyond it (after scaling) are refused.
+    """
+
+    scale: float = 1.0
+    units: str | None = None
+    grasp_units: str = "mm"
+    normals: str = "faces"
+    repair: bool = True
+    body: object = None
+    sharp_angle: float | None = None
+    snap_tol: float | None = None
+    name: str | None = None
+    where: str = "object"
+    mesh_field: str | None = None
+    keep_invalid: bool = False
+    max_length: float | None = None
+
+
+def load_object_mesh(path, options: MeshLoadOptions | None = None, **keywords) -> LoadedMesh:
     """Read, repair and validate an object mesh: the one path of grasp files, ``check``,
     ``tolerance``, ``show``, ``plan`` and ``batch``.
 
@@ -173,14 +216,54 @@ def load_object_mesh(path, *, scale: float = 1.0, units: str | None = None,
     the crossing faces; they stay on the surface (``crossing_faces``) and a contact
     whose region reaches one of them is refused (:meth:`MeshSurface.region`).
 
-    ``where`` prefixes the fields of error messages (``<where>.body``, ...), and
-    ``mesh_field`` (default ``<where>.mesh``) names the file. ``keep_invalid``: a
-    mesh that reads but cannot be repaired into an object is returned as read, with
-    ``surface`` None and the reason in ``error`` (``batch`` still casts rays on it);
-    otherwise that is an :class:`InputError`. ``max_length`` refuses coordinates
-    beyond it (after scaling).
+    Parameters
+    ----------
+    path : str or Path
+    options : MeshLoadOptions, optional
+        The settings as one value; ``keywords`` (its field names) replace some of them (or
+        give them all: ``load_object_mesh(path, scale=2.0, normals="smooth")``).
     """
-    field = f"{where}.mesh" if mesh_field is None else mesh_field
+    o = MeshLoadOptions() if options is None else options
+    if keywords:
+        o = replace(o, **keywords)
+    where = o.where
+    field = f"{where}.mesh" if o.mesh_field is None else o.mesh_field
+    path = _mesh_path(path, field)
+    scale = o.scale
+    if o.units is not None:
+        for key, u in (("units", o.units), ("grasp_units", o.grasp_units)):
+            if u not in LENGTH_UNITS:
+                raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
+        scale *= LENGTH_UNITS[o.units] / LENGTH_UNITS[o.grasp_units]
+    loaded = _read_scaled(path, field, scale, o.max_length)
+    try:
+        repaired, repairs, topology = repair_with_topology(loaded, field)
+        fixed, more = one_body(repaired, o.body, where, topology=topology, refuse_crossings=False)
+        repairs += more
+        if repairs and not o.repair:
+            raise InputError(field, f"needs repairs ({'; '.join(repairs)}) and "
+                             f"{where}.repair is false; remove 'repair: false' to let them be made")
+        crossings = self_intersections(fixed, limit=None)
+        notes = list(repairs) + ([crossing_note(crossings)] if len(crossings) else [])
+        kw = {} if o.sharp_angle is None else {"sharp_angle": o.sharp_angle}
+        if o.snap_tol is not None:
+            kw["snap_tol"] = o.snap_tol
+        # the repair ends with validate_mesh's checks; a union or a chosen body is checked again
+        surf = MeshSurface(fixed, name=path.stem if o.name is None else str(o.name), where=field,
+                           normals=o.normals, validated=fixed is repaired,
+                           topology=topology if fixed is repaired else None, **kw)
+    except InputError as exc:
+        if not o.keep_invalid:
+            raise
+        return LoadedMesh(None, [], np.zeros((0, 2), int), loaded, str(exc))
+    surf.repairs = notes
+    surf.set_crossings(crossings)
+    surf.units = o.grasp_units if o.grasp_units in LENGTH_UNITS else ""
+    return LoadedMesh(surf, notes, surf.crossing_faces, fixed)
+
+
+def _mesh_path(path, field: str) -> pathlib.Path:
+    """``path`` as a Path to a regular file (else an InputError on ``field``)."""
     path = pathlib.Path(path)
     if path.is_dir():
         raise InputError(field, f"{path} is a directory, not a mesh file")
@@ -188,11 +271,11 @@ def load_object_mesh(path, *, scale: float = 1.0, units: str | None = None,
         raise InputError(field, f"{path} is not a regular file")
     if not path.is_file():
         raise InputError(field, f"file not found: {path}")
-    if units is not None:
-        for key, u in (("units", units), ("grasp_units", grasp_units)):
-            if u not in LENGTH_UNITS:
-                raise InputError(f"{where}.{key}", f"unknown unit {u!r} (known: {', '.join(LENGTH_UNITS)})")
-        scale *= LENGTH_UNITS[units] / LENGTH_UNITS[grasp_units]
+    return path
+
+
+def _read_scaled(path: pathlib.Path, field: str, scale: float, max_length) -> trimesh.Trimesh:
+    """The triangle mesh of the file, scaled; coordinates beyond ``max_length`` refused."""
     try:
         loaded = read_mesh(path)
     except Exception as exc:  # trimesh raises many kinds
@@ -204,30 +287,7 @@ def load_object_mesh(path, *, scale: float = 1.0, units: str | None = None,
     if max_length is not None and float(np.max(np.abs(loaded.vertices))) > max_length:
         raise InputError(field, f"{path.name}: coordinates beyond {max_length:g} (length units, "
                          f"scale {scale:g} applied)")
-    try:
-        repaired, repairs, topology = repair_with_topology(loaded, field)
-        fixed, more = one_body(repaired, body, where, topology=topology, refuse_crossings=False)
-        repairs += more
-        if repairs and not repair:
-            raise InputError(field, f"needs repairs ({'; '.join(repairs)}) and "
-                             f"{where}.repair is false; remove 'repair: false' to let them be made")
-        crossings = self_intersections(fixed, limit=None)
-        notes = list(repairs) + ([crossing_note(crossings)] if len(crossings) else [])
-        kw = {} if sharp_angle is None else {"sharp_angle": sharp_angle}
-        if snap_tol is not None:
-            kw["snap_tol"] = snap_tol
-        # the repair ends with validate_mesh's checks; a union or a chosen body is checked again
-        surf = MeshSurface(fixed, name=path.stem if name is None else str(name), where=field,
-                           normals=normals, validated=fixed is repaired,
-                           topology=topology if fixed is repaired else None, **kw)
-    except InputError as exc:
-        if not keep_invalid:
-            raise
-        return LoadedMesh(None, [], np.zeros((0, 2), int), loaded, str(exc))
-    surf.repairs = notes
-    surf.set_crossings(crossings)
-    surf.units = grasp_units if grasp_units in LENGTH_UNITS else ""
-    return LoadedMesh(surf, notes, surf.crossing_faces, fixed)
+    return loaded
 
 
 def load_mesh_object(obj_spec: dict, base_dir: pathlib.Path | str = ".",

@@ -264,7 +264,7 @@ class MeshSurface(Surface):
         :func:`~conegrasp.surfaces.mesh.load.load_object_mesh` accepts it) and where
         they meet; :meth:`region` then refuses a region that reaches one, or a contact
         on surface buried inside the object."""
-        from .repair import crossing_segments
+        from .crossings import crossing_segments
 
         pairs = np.asarray(pairs, int).reshape(-1, 2)
         self.crossing_faces = pairs
@@ -294,7 +294,7 @@ class MeshSurface(Surface):
         key = (f, np.asarray(pt, float).tobytes())
         buried = self._buried_memo.get(key)
         if buried is None:
-            from .repair import winding_number
+            from .crossings import winding_number
 
             # a point just off the face on its outer side: outside the object (winding 0)
             # unless this surface lies inside another part of it. Taken off the face's
