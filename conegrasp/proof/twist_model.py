@@ -118,7 +118,7 @@ def twist_contacts(problem, pieces, kappa, shift, L) -> list[TwistContact]:
 def nrm(v) -> float:
     """The Euclidean norm of a vector (or the Frobenius norm of an array), without
     ``np.linalg.norm``'s overhead on tiny arrays."""
-    v = np.ravel(v)
+    v = v.ravel() if isinstance(v, np.ndarray) else np.ravel(v)
     return math.sqrt(float(v @ v))
 
 
@@ -174,16 +174,20 @@ def robust_margin(tc, X, t) -> float:
     inequality: x0_n − t‖(x1_n, x2_n)‖ − (the cone's norm of x0's rest) − t·(its norm of
     (x1, x2)'s rest, Frobenius) ≥ 0 suffices."""
     x0, x1, x2 = (np.asarray(x, float) for x in X)
-    head = x0[0] - t * math.hypot(x1[0], x2[0])
+    head = float(x0[0]) - t * math.hypot(x1[0], x2[0])
     if not tc.groups:
-        return float(head)
+        return head
     if tc.type is ContactType.SFCL and len(tc.groups) == 2:
         return float(head - sum(f * (nrm(x0[idx]) +
                                      t * nrm(np.concatenate([x1[idx], x2[idx]])))
                                 for idx, f in tc.groups))
-    v0 = np.concatenate([f * x0[idx] for idx, f in tc.groups])
-    v12 = np.concatenate([f * np.concatenate([x1[idx], x2[idx]]) for idx, f in tc.groups])
-    return float(head - nrm(v0) - t * nrm(v12))
+    s0 = s12 = 0.0
+    for idx, f in tc.groups:
+        a, b, c = x0[idx], x1[idx], x2[idx]
+        f2 = f * f
+        s0 += f2 * float(a @ a)
+        s12 += f2 * (float(b @ b) + float(c @ c))
+    return head - math.sqrt(s0) - t * math.sqrt(s12)
 
 
 def support_bound(tc, g0, g1, g2, t) -> float:
@@ -194,13 +198,13 @@ def support_bound(tc, g0, g1, g2, t) -> float:
     if tc.kind == "poly":
         V = tc.verts @ tc.E.T
         return float(np.max(V @ g0 + t * np.hypot(V @ g1, V @ g2)))
-    fro = lambda a, b: nrm((np.concatenate([a, b])))   # noqa: E731
+    G = np.stack([g0, g1, g2], axis=1)                 # (3, 3)
     if tc.kind == "ball":
-        return tc.s * (nrm((g0)) + t * fro(g1, g2))
-    Et = tc.E.T
-    out = tc.rad * (nrm((Et @ g0)) + t * fro(Et @ g1, Et @ g2))
+        return tc.s * (nrm(G[:, 0]) + t * nrm(G[:, 1:]))
+    H = tc.E.T @ G
+    out = tc.rad * (nrm(H[:, 0]) + t * nrm(H[:, 1:]))
     if tc.kind == "patch":
-        out += tc.m2 * (nrm((g0)) + t * fro(g1, g2))
+        out += tc.m2 * (nrm(G[:, 0]) + t * nrm(G[:, 1:]))
     return out
 
 
@@ -225,7 +229,8 @@ def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
         if len(X) != 3:
             return math.inf, math.inf
         X = [np.asarray(x, float) for x in X]
-        if any(len(x) != tc.q or not np.all(np.isfinite(x)) for x in X) or \
+        if any(x.shape != (tc.q,) for x in X) or \
+                not np.isfinite(X[0].sum() + X[1].sum() + X[2].sum()) or \
                 not robust_margin(tc, X, t) >= 0:
             return math.inf, math.inf
         f = [tc.F @ x for x in X]

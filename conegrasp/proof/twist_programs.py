@@ -200,6 +200,7 @@ class CellProgram:
         self.cones0 = [ZeroCone(len(P.zero))] + \
             ([NonnegativeCone(len(P.nn))] if P.nn else []) + \
             [SecondOrderCone(len(blk)) for blk in P.soc]
+        self._b = self._cones = self._pat = self._solver = None
 
     @staticmethod
     def _support_weights(tc):
@@ -234,9 +235,8 @@ class CellProgram:
         self.tslots.append((head, ag, -1.0))
         P.block((head, -BUFFER), [P.vec([(X0[r], f)]) for gidx, f in tc.groups for r in gidx])
 
-    def solve(self, cell) -> tuple[list | None, float]:
-        import clarabel
-
+    def matrices(self, cell):
+        """The cell's program in Clarabel's form: (c, A dense, b, cones)."""
         wc, t = cell.geometry()
         b1, b2 = tangent_frame(wc)
         Wc, W1, W2 = cross_matrix(wc), cross_matrix(b1), cross_matrix(b2)
@@ -306,19 +306,67 @@ class CellProgram:
         dyn.append(A)
         c += wc @ T[0]
         Amat = -np.concatenate([S] + dyn)
-        bvec = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
-        cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
+        if self._b is None:
+            self._b = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
+            self._cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
+        return c, Amat, self._b, self._cones
+
+    def _pattern(self):
+        """The union of the nonzero positions of A over generic cells (column-major), so that
+        one cached solver serves every cell of the product (values updated in place)."""
+        rng = np.random.default_rng(0)
+        mask = None
+        for _ in range(3):
+            w = rng.normal(size=3)
+            cell = _GenericCell(w / np.linalg.norm(w), 0.5)
+            m = self.matrices(cell)[1] != 0
+            mask = m if mask is None else mask | m
+        cols, rows = np.nonzero(mask.T)
+        indptr = np.searchsorted(cols, np.arange(self.n + 1))
+        return mask, rows, cols, indptr
+
+    def solve(self, cell) -> tuple[list | None, float]:
+        """Minimise the cell's bound: per contact (x0, x1, x2) and the optimal value (None and
+        inf when Clarabel gives no solution). The product's solver is built at the first
+        cell and updated in place for the others (the sparsity pattern is the same)."""
+        import clarabel
+
+        c, Amat, bvec, cones = self.matrices(cell)
+        if self._pat is None:
+            self._pat = self._pattern()
+        mask, rows, cols, indptr = self._pat
         try:
-            solver = clarabel.DefaultSolver(self.P0, c, CSC.from_dense(Amat), bvec, cones,
-                                            _SETTINGS)
+            if np.any(Amat[~mask]):            # a value outside the pattern: a fresh solver
+                self._solver = None
+                solver = clarabel.DefaultSolver(self.P0, c, CSC.from_dense(Amat), bvec, cones,
+                                                _SETTINGS)
+            elif self._solver is None:
+                self._solver = solver = clarabel.DefaultSolver(
+                    self.P0, c, CSC(Amat[rows, cols], rows, indptr, Amat.shape), bvec, cones,
+                    _SETTINGS)
+            else:
+                solver = self._solver
+                solver.update(q=c, A=np.ascontiguousarray(Amat[rows, cols]))
             sol = solver.solve()
             st = status_of(sol)
         except SolverError:
+            self._solver = None
             return None, math.inf
         if st not in ("Solved", "AlmostSolved"):
+            self._solver = None
             return None, math.inf
         z = np.asarray(sol.x)
         return [[z[xk] for xk in d["x"]] for d in self.idx], float(c @ z)
+
+
+class _GenericCell:
+    """A stand-in cell of a given centre and tan-radius (for the sparsity pattern)."""
+
+    def __init__(self, wc, t):
+        self._g = (wc, t)
+
+    def geometry(self):
+        return self._g
 
 
 def solve_cell(tcs, cell) -> tuple[list | None, float]:
