@@ -64,8 +64,8 @@ def flat_supergradient(ctype: ContactType, mu: float, mu_s: float, phi, delta, n
     return zeta, g, dn, dt
 
 
-def normal_change(ctype: ContactType, mu: float, mu_s: float, dn, dt, dnorm, reach,
-                   phi_norm: float, e):
+def normal_change(ctype: ContactType, mu: float, mu_s: float, movement, reach,
+                  phi_norm: float, e):
     """Upper bound of how much ζ_i changes on a piece when its normal moves from a
     reference n to any n' with ‖n' − n‖ ≤ e.
 
@@ -73,10 +73,11 @@ def normal_change(ctype: ContactType, mu: float, mu_s: float, dn, dt, dnorm, rea
     d_s), so the change is at most
     |Δd_n| + μ|Δd_t| + μ_s|Δd_s| ≤ (|d_n| e/2 + d_t) e + μ ‖δ‖ e + μ_s ‖φ‖ e
     (|δ·Δn| = |d_n (n·n' − 1) + t·n'|, 1 − n·n' = e²/2, |t·n'| ≤ d_t e; the two
-    tangent projectors differ by sin θ ≤ e in norm). ``dn``, ``dt`` and ``dnorm``
-    (‖δ‖) are taken at one point of the piece; ``reach`` = ‖φ‖ × the piece's
+    tangent projectors differ by sin θ ≤ e in norm). ``movement`` = (d_n, d_t, ‖δ‖) is
+    taken at one point of the piece; ``reach`` = ‖φ‖ × the piece's
     distance from it bounds how much each of them moves over the piece.
     """
+    dn, dt, dnorm = movement
     lip = (np.abs(dn) + reach) * 0.5 * e + (dt + reach)
     if ctype is not ContactType.FPC:
         lip = lip + mu * (dnorm + reach) + (mu_s * phi_norm if ctype.is_soft else 0.0)
@@ -124,9 +125,10 @@ class FaceBounds:
         # (normal_change), with d_n, d_t, ‖δ‖ taken where the bound was linearised
         d0 = np.where(use_tri[:, None], delta[1], delta[0])
         reach = np.linalg.norm(phi) * np.where(use_tri, R_tri, self.disc_radius)
-        return bound, normal_change(ctype, mu, mu_s, np.where(use_tri, dn[1], dn[0]),
-                                     np.where(use_tri, dt[1], dt[0]), np.linalg.norm(d0, axis=1),
-                                     reach, np.linalg.norm(phi), self.normal_dev)
+        at = (np.where(use_tri, dn[1], dn[0]), np.where(use_tri, dt[1], dt[0]),
+              np.linalg.norm(d0, axis=1))
+        return bound, normal_change(ctype, mu, mu_s, at, reach, np.linalg.norm(phi),
+                                    self.normal_dev)
 
     def _bound_geometry(self):
         """The linearisation points of :meth:`_face_bound_parts`, built on first use:
@@ -181,8 +183,8 @@ class FaceBounds:
         lin_tri = np.max(np.einsum("kmvx,kmx->kmv", rel, g), axis=2)
         lin_disc = (-np.einsum("kmx,kmx->km", g, s0)
                     + np.linalg.norm(g, axis=2) * self.disc_radius[:, None])
-        change = normal_change(ctype, mu, mu_s, dn, dt, np.linalg.norm(delta, axis=2),
-                                np.linalg.norm(phi) * R, np.linalg.norm(phi), e)
+        change = normal_change(ctype, mu, mu_s, (dn, dt, np.linalg.norm(delta, axis=2)),
+                               np.linalg.norm(phi) * R, np.linalg.norm(phi), e)
         return np.max(zeta + np.minimum(lin_tri, lin_disc) + change, axis=1)
 
     def _zeta_grad_at(self, u, ctype: ContactType, mu: float, mu_s: float, p2):

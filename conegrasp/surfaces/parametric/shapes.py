@@ -18,7 +18,8 @@ import numpy as np
 
 from ...cones.models import as_scalar, as_vector, unit_normal
 from ...errors import InputError
-from .surface import TWO_PI, ParametricSurface, check_range, min_distance_to_curve
+from .surface import (TWO_PI, ParametricSurface, check_range, min_distance_to_curve,
+                      shape_keywords)
 
 PARALLEL_TOL = 1e-9
 """An ``x_dir`` whose part normal to the axis (a ``y_dir`` whose part normal to
@@ -78,22 +79,31 @@ class Cylinder(ParametricSurface):
         Axis direction a (normalised).
     radius : float
         R > 0.
-    x_dir, y_dir : (3,) float, optional
-        Directions of φ = 0 and φ = π/2 (orthonormalised against a).
-    angle_range : (lo, hi), optional
-        Range of φ (radians); default: the full circle (periodic).
-    length_range : (lo, hi), optional
-        Range of s; default unbounded.
     side : {"outside", "inside"}
         ``outside``: the object fills the cylinder (normal towards the axis).
+    where : str
+        Prefix of the fields named in error messages.
+    **shape
+        Optional keywords of the shape (each None by default):
+
+        x_dir, y_dir : (3,) float
+            Directions of φ = 0 and φ = π/2 (orthonormalised against a).
+        angle_range : (lo, hi)
+            Range of φ (radians); default: the full circle (periodic).
+        length_range : (lo, hi)
+            Range of s; default unbounded.
     """
 
     kind = "cylinder"
 
-    def __init__(self, center, axis, radius, x_dir=None, y_dir=None, angle_range=None,
-                 length_range=None, side="outside", where: str = "surface"):
+    def __init__(self, center, axis, radius, *, side="outside", where: str = "surface",
+                 **shape):
+        shape = shape_keywords("Cylinder", shape, ("x_dir", "y_dir", "angle_range",
+                                                   "length_range"))
+        angle_range, length_range = shape["angle_range"], shape["length_range"]
         self.center = as_vector(center, 3, f"{where}.center")
-        self.axis, self.x_dir, self.y_dir = _frame_axes(axis, x_dir, y_dir, where)
+        self.axis, self.x_dir, self.y_dir = _frame_axes(axis, shape["x_dir"], shape["y_dir"],
+                                                        where)
         self.radius = as_scalar(radius, f"{where}.radius", minimum=0.0)
         if self.radius <= 0:
             raise InputError(f"{where}.radius", "must be positive")
@@ -212,20 +222,28 @@ class Torus(ParametricSurface):
         R, distance from the axis to the tube's centre line.
     minor_radius : float
         a, tube radius.
-    x_dir, y_dir : (3,) float, optional
-        Directions of ϕ = 0 and ϕ = π/2.
-    tube_range, sweep_range : (lo, hi), optional
-        Ranges of φ and ϕ (radians); default full (periodic).
     side : {"outside", "inside"}
         ``outside``: the object fills the tube (normal towards its centre line).
+    where : str
+        Prefix of the fields named in error messages.
+    **shape
+        Optional keywords of the shape (each None by default):
+
+        x_dir, y_dir : (3,) float
+            Directions of ϕ = 0 and ϕ = π/2.
+        tube_range, sweep_range : (lo, hi)
+            Ranges of φ and ϕ (radians); default full (periodic).
     """
 
     kind = "torus"
 
-    def __init__(self, center, axis, major_radius, minor_radius, x_dir=None, y_dir=None,
-                 tube_range=None, sweep_range=None, side="outside", where: str = "surface"):
+    def __init__(self, center, axis, major_radius, minor_radius, *, side="outside",
+                 where: str = "surface", **shape):
+        shape = shape_keywords("Torus", shape, ("x_dir", "y_dir", "tube_range", "sweep_range"))
+        tube_range, sweep_range = shape["tube_range"], shape["sweep_range"]
         self.center = as_vector(center, 3, f"{where}.center")
-        self.axis, self.x_dir, self.y_dir = _frame_axes(axis, x_dir, y_dir, where)
+        self.axis, self.x_dir, self.y_dir = _frame_axes(axis, shape["x_dir"], shape["y_dir"],
+                                                        where)
         self.major_radius = as_scalar(major_radius, f"{where}.major_radius", minimum=0.0)
         self.minor_radius = as_scalar(minor_radius, f"{where}.minor_radius", minimum=0.0)
         if self.minor_radius <= 0:

@@ -52,6 +52,15 @@ CURVE_XATOL = 1e-12
 CLOSEST_TOL = 1e-15
 
 
+def shape_keywords(cls_name: str, given: dict, allowed: tuple) -> dict:
+    """The optional shape keywords of a patch constructor (each None unless given); an
+    unknown one raises TypeError, as a misspelt keyword argument does."""
+    extra = sorted(set(given) - set(allowed))
+    if extra:
+        raise TypeError(f"{cls_name}() got an unexpected keyword argument {extra[0]!r}")
+    return {k: given.get(k) for k in allowed}
+
+
 def check_range(value, where, default):
     """``value`` as a (lo, hi) pair of floats with lo < hi (infinite ends allowed),
     or ``default`` if it is None.
@@ -110,14 +119,22 @@ class ParametricSurface(Surface):
     singular_points : (k, 3) float, optional
         Known singular points; singular points on a grid scan of D are added.
     name : str
+    where : str
+        Prefix of the fields named in error messages.
+
+    ``periodic``, ``second`` and ``singular_points`` are keyword-only (``**extras``).
     """
 
     kind = "parametric"
     _grid_cache = None
     _ru = _rv = None
 
-    def __init__(self, r, r_u, r_v, domain, orientation: int = 1, *, periodic=(False, False),
-                 second=None, singular_points=None, name: str = "patch", where: str = "surface"):
+    def __init__(self, r, r_u, r_v, domain, orientation: int = 1, *, name: str = "patch",
+                 where: str = "surface", **extras):
+        extras = shape_keywords(type(self).__name__, extras,
+                                ("periodic", "second", "singular_points"))
+        periodic = (False, False) if extras["periodic"] is None else extras["periodic"]
+        second, singular_points = extras["second"], extras["singular_points"]
         self._r, self._ru, self._rv = r, r_u, r_v
         dom = [check_range(d, f"{where}.domain[{k}]", None) for k, d in enumerate(domain)]
         if len(dom) != 2 or any(d is None for d in dom):
