@@ -25,8 +25,8 @@ ITS = [{"loop": 1, "rho1": 0.0, "rho2": 4.0, "rho": 2.0, "zeta_star": -0.01, "ve
 @pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
 def test_plot_tolerance_formats(tmp_path, suffix):
     out = tmp_path / f"t{suffix}"
-    plot.plot_tolerance(out, [0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05],
-                        ITS, rho1=2.5, rho2=3.0, rho_s=2.75, title="g", zero_band=1e-9)
+    plot.plot_tolerance(out, ([0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05]),
+                        ITS, bracket=(2.5, 3.0, 2.75), title="g", zero_band=1e-9)
     data = out.read_bytes()
     assert len(data) > 3000
     if suffix == ".png":
@@ -83,8 +83,8 @@ CASES = {
     "plot_rho_kappa": lambda path: plot.plot_rho_kappa(
         path, [1.0, 2.0, 5.0, 10.0], [2.5, 2.0, 1.6, 1.4], limit=1.3173, critical=None),
     "plot_tolerance": lambda path: plot.plot_tolerance(
-        path, [0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05], ITS, rho1=2.5, rho2=3.0,
-        rho_s=2.75),
+        path, ([0, 2, 2.5, 3, 4], [-0.06, -0.01, 0, 0.02, 0.05]), ITS,
+        bracket=(2.5, 3.0, 2.75)),
     "plot_curve": lambda path: plot.plot_curve(
         path, [1, 2, 5, math.inf], [2.5, 2.2, 1.8, 1.3], critical=None),
 }

@@ -222,27 +222,30 @@ def _kappa_axis(k_fin, k_all):
     return len(k_fin) > 1 and max(k_fin) / min(k_fin) > 10.0
 
 
-def plot_tolerance(path, rho, zeta, iterations, *, rho1, rho2, rho_s, length_unit="length units",
-                   title="", kappa=1.0, zero_band=0.0):
+def plot_tolerance(path, samples, iterations, *, bracket, kappa=1.0, zero_band=0.0,
+                   length_unit="length units", title=""):
     """ζ*(ρ) as Algorithm 2 saw it, with its loops and final bracket.
 
     Parameters
     ----------
     path : str or Path or None
         Output file (.png, .pdf or .svg).
-    rho, zeta : (k,) float
-        Every radius Algorithm 2 evaluated (ρ = 0 and ρ^U included) and ζ*
+    samples : ((k,) float, (k,) float)
+        (ρ, ζ*): every radius Algorithm 2 evaluated (ρ = 0 and ρ^U included) and ζ*
         there, sorted by ρ.
     iterations : list of dict
         The loops (``loop``, ``rho``, ``zeta_star``, ``verdict``), numbered on the plot.
-    rho1, rho2, rho_s : float
-        Final bracket (force-closure at ρ1, not at ρ2) and ρ^S.
+    bracket : (float, float, float)
+        (ρ1, ρ2, ρ^S): the final bracket (force-closure at ρ1, not at ρ2) and ρ^S.
+    kappa : float
+        The friction reduction rate of the search (in the title).
     zero_band : float
         A loop moved ρ1 when ζ* < −zero_band (Algorithm 2's test), else ρ2.
     """
     path = None if path is None else Path(path)
-    rho = np.asarray(rho, float)
-    zeta = np.asarray(zeta, float)
+    rho = np.asarray(samples[0], float)
+    zeta = np.asarray(samples[1], float)
+    rho1, rho2, rho_s = bracket
     with _style():
         fig, ax = new_figure((6.0, 4.0))
         ax.plot(rho, zeta, "-", color="0.6", lw=1.0, zorder=1,
