@@ -19,6 +19,8 @@ from ..solvers.clarabel_ import (CSC, NonnegativeCone, SecondOrderCone, ZeroCone
 from .twist_model import (TranslationProof, cross_matrix, force_rows, nrm, support_bound, torsion,
                           check_translation, cone_margin, robust_margin)
 
+_EYE3 = np.eye(3)
+
 BUFFER = 1e-10
 """Slack demanded of each cone inequality in the programs (normalised force units)."""
 
@@ -235,17 +237,34 @@ class CellProgram:
         self.tslots.append((head, ag, -1.0))
         P.block((head, -BUFFER), [P.vec([(X0[r], f)]) for gidx, f in tc.groups for r in gidx])
 
+    def _dyn_rows(self) -> int:
+        """Rows of the per-cell blocks (supports and torques), in :meth:`matrices`' order."""
+        rows = 8
+        for tc in self.tcs:
+            if tc.kind == "poly":
+                rows += 3 * len(tc.verts)
+            elif tc.kind != "fixed":
+                for wt, k in zip(self._support_weights(tc)[::2], (tc.E.shape[1], 3)):
+                    rows += (2 + 3 * k) if wt != 0.0 else 0
+        return rows
+
     def matrices(self, cell):
         """The cell's program in Clarabel's form: (c, A dense, b, cones)."""
         wc, t = cell.geometry()
         b1, b2 = tangent_frame(wc)
         Wc, W1, W2 = cross_matrix(wc), cross_matrix(b1), cross_matrix(b2)
         n = self.n
-        S = self.S.copy()
+        nS = len(self.S)
+        if self._b is None:
+            self._nd = self._dyn_rows()
+        Amat = np.zeros((nS + self._nd, n))
+        S = Amat[:nS]
+        S[:] = self.S
         for k, col, coef in self.tslot_idx:
             S[k, col] = coef * t
         c = np.zeros(n)
-        dyn = []                                        # SOC blocks: (A rows, b)
+        sizes = []                                      # SOC block sizes, in row order
+        r0 = nS
         for tc, d in zip(self.tcs, self.idx):
             X = d["x"]
             if "a" in d:
@@ -261,54 +280,50 @@ class CellProgram:
                 V = tc.verts @ tc.E.T                   # (m, 3)
                 h = d["h"][0]
                 c[h] = 1.0
-                m = len(V)
                 VG0, VA1, VA2 = V @ G0, V @ A1, V @ A2
-                for v in range(m):
-                    A = np.zeros((3, n))
-                    A[0, h] = 1.0
-                    A[0, X[0]] = -VG0[v]
-                    A[1, X[0]] = t * VA1[v]
-                    A[1, X[1]] = t * VG0[v]
-                    A[2, X[0]] = t * VA2[v]
-                    A[2, X[2]] = t * VG0[v]
-                    dyn.append(A)
+                for v in range(len(V)):
+                    Amat[r0, h] = 1.0
+                    Amat[r0, X[0]] = -VG0[v]
+                    Amat[r0 + 1, X[0]] = t * VA1[v]
+                    Amat[r0 + 1, X[1]] = t * VG0[v]
+                    Amat[r0 + 2, X[0]] = t * VA2[v]
+                    Amat[r0 + 2, X[2]] = t * VG0[v]
+                    r0 += 3
+                    sizes.append(3)
                 continue
             w = self._support_weights(tc)
-            for (M, wt), (h0, h1) in zip(((tc.E.T, w[0]), (np.eye(3), w[2])),
+            for (M, wt), (h0, h1) in zip(((tc.E.T, w[0]), (_EYE3, w[2])),
                                          ((d["h"][0], d["h"][1]), (d["h"][2], d["h"][3]))):
                 if wt == 0.0:
                     continue
                 c[h0] += wt
                 c[h1] += wt * t
                 k = M.shape[0]
-                A = np.zeros((1 + k, n))
-                A[0, h0] = 1.0
-                A[1:, X[0]] = M @ G0
-                dyn.append(A)
-                A = np.zeros((1 + 2 * k, n))
-                A[0, h1] = 1.0
-                A[1:1 + k, X[0]] = M @ A1
-                A[1:1 + k, X[1]] = M @ G0
-                A[1 + k:, X[0]] = M @ A2
-                A[1 + k:, X[2]] = M @ G0
-                dyn.append(A)
+                MG0 = M @ G0
+                Amat[r0, h0] = 1.0
+                Amat[r0 + 1:r0 + 1 + k, X[0]] = MG0
+                r0 += 1 + k
+                Amat[r0, h1] = 1.0
+                Amat[r0 + 1:r0 + 1 + k, X[0]] = M @ A1
+                Amat[r0 + 1:r0 + 1 + k, X[1]] = MG0
+                Amat[r0 + 1 + k:r0 + 1 + 2 * k, X[0]] = M @ A2
+                Amat[r0 + 1 + k:r0 + 1 + 2 * k, X[2]] = MG0
+                r0 += 1 + 2 * k
+                sizes += [1 + k, 1 + 2 * k]
         T = self.T
         c[self.e1] = t
         c[self.e2] = t * t
-        A = np.zeros((3, n))
-        A[0, self.e1] = 1.0
-        A[1] = b1 @ T[0] + wc @ T[1]
-        A[2] = b2 @ T[0] + wc @ T[2]
-        dyn.append(A)
-        A = np.zeros((5, n))
-        A[0, self.e2] = 1.0
-        A[1:] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
-        dyn.append(A)
+        Amat[r0, self.e1] = 1.0
+        Amat[r0 + 1] = b1 @ T[0] + wc @ T[1]
+        Amat[r0 + 2] = b2 @ T[0] + wc @ T[2]
+        Amat[r0 + 3, self.e2] = 1.0
+        Amat[r0 + 4:r0 + 8] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
+        sizes += [3, 5]
         c += wc @ T[0]
-        Amat = -np.concatenate([S] + dyn)
+        np.negative(Amat, out=Amat)
         if self._b is None:
-            self._b = np.concatenate([self.Sb, np.zeros(sum(len(a) for a in dyn))])
-            self._cones = self.cones0 + [SecondOrderCone(len(a)) for a in dyn]
+            self._b = np.concatenate([self.Sb, np.zeros(self._nd)])
+            self._cones = self.cones0 + [SecondOrderCone(k) for k in sizes]
         return c, Amat, self._b, self._cones
 
     def _pattern(self):
