@@ -75,9 +75,9 @@ grasp are :mod:`conegrasp.batch_score`'s, the dataset variants of Algorithms 2 a
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -93,6 +93,8 @@ from .batch_store import (LOCK_FILE, META_FILE, DamagedPart, OutputLock, ResultS
 from .errors import ConegraspError, InputError
 from .numerics import RateProgress, stdout_to_stderr
 from .options import same_value
+
+log = logging.getLogger(__name__)
 
 __all__ = ["batch", "BatchResult", "read_results", "read_part", "ScoreOptions", "score_problem",
            "score_chunk", "load_object", "ObjectMesh", "OutputLock", "DamagedPart",
@@ -142,7 +144,8 @@ class BatchResult:
         Error rows of earlier runs removed to be scored again (``retry_errors``).
     mesh_notes : list of str
         The object mesh's repairs and self-crossing note (:func:`load_object`), also
-        printed once on stderr.
+        logged once as warnings of this module's logger (``conegrasp`` prints them on
+        stderr).
     """
 
     out: Path
@@ -391,7 +394,7 @@ def _dataset_friction(ds, dataset, kw: dict) -> tuple:
     with stdout_to_stderr():   # fail fast on an unreadable mesh
         mesh_notes = load_object(ds.mesh_path, ds.mesh_scale, kw["normals"]).notes
     for note in mesh_notes:     # once here; the workers' loads say nothing
-        print(f"batch: note: mesh: {note}", file=sys.stderr)
+        log.warning("batch: note: mesh: %s", note)
     return mu_used, mesh_notes
 
 

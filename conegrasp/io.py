@@ -55,10 +55,10 @@ Reading rules (the same for YAML and JSON):
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,8 @@ from .data.examples import EXAMPLES, example
 from .grasp import Grasp
 from .uncertain import UncertainGrasp
 from .surfaces import parse_surface
+
+log = logging.getLogger(__name__)
 
 CONTACT_KEYS = {"type", "position", "normal", "mu", "mu_s", "surface", "name"}
 TOP_KEYS = {"name", "contacts", "rho_upper", "object", "allow_singular", "description", "units"}
@@ -481,7 +483,7 @@ def problem_from_dict(data, base_dir: Path | str = ".", default_name: str = "") 
                              "give the unit once, as the top-level 'units'")
         mesh = load_mesh_object({**obj, "grasp_units": units}, base_dir, where="object")
         for note in mesh.repairs:
-            print(f"conegrasp: note: object.mesh: {note}", file=sys.stderr)
+            log.warning("conegrasp: note: object.mesh: %s", note)
     allow_singular = data.get("allow_singular", False)
     if not isinstance(allow_singular, bool):
         raise InputError("allow_singular", "must be true or false")

@@ -356,6 +356,58 @@ def flush_c_stdio() -> None:
         pass
 
 
+#: ``extra`` of a progress line's log record (:func:`say`): the mark by which ``conegrasp``
+#: shows these INFO records on stderr (other INFO records, diagnostics, it does not)
+PROGRESS = {"progress": True}
+
+
+def say(log: logging.Logger, msg: str, enabled: bool = True) -> None:
+    """One progress line, when ``enabled``: an INFO record of ``log`` (the module's logger),
+    marked :data:`PROGRESS`; ``conegrasp`` shows it on stderr. Where logging is not set up
+    at all (no handler on the way to the root: a script's ``progress=True``), the line goes
+    to stderr, as logging's last resort does for a warning."""
+    if not enabled:
+        return
+    if log.hasHandlers():
+        log.info(msg, extra=PROGRESS)
+    else:
+        print(msg, file=sys.stderr, flush=True)
+
+
+class StderrLines(logging.Handler):
+    """Progress and notes of a command: the message of each warning and progress line
+    (:data:`PROGRESS`), one line on the stderr of the moment (``sys.stderr`` as it is when
+    the line is written, so a redirection holds)."""
+
+    def filter(self, record):
+        return record.levelno >= logging.WARNING or bool(getattr(record, "progress", False))
+
+    def emit(self, record):
+        try:
+            print(record.getMessage(), file=sys.stderr, flush=True)
+        except Exception:  # pragma: no cover - as logging's own handlers do
+            self.handleError(record)
+
+
+@contextlib.contextmanager
+def progress_to_stderr():
+    """While a command runs (``conegrasp``, ``python -m conegrasp.report.bench``): the
+    ``conegrasp`` loggers' warnings and progress lines to stderr (:class:`StderrLines`), not
+    passed on to the root logger; the logger as it was after."""
+    log = logging.getLogger("conegrasp")
+    handler = StderrLines(logging.INFO)
+    level, propagate = log.level, log.propagate
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    try:
+        yield
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+        log.propagate = propagate
+
+
 class RateProgress:
     """``<label> done/total<unit> (pct), rate<unit>/s, ETA`` on a stream (stderr by default),
     at most twice a second; ``force`` shows the count now, once per count. With ``overwrite``

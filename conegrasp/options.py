@@ -51,7 +51,8 @@ class SearchOptions:
     time_limit : float, optional
         Seconds for ``method="global"`` of Algorithm 1 (SCIP).
     progress : bool
-        One line per step on stderr.
+        One progress line per step (:func:`conegrasp.numerics.say`: a log record,
+        on stderr where logging is not set up).
     """
 
     n_starts: int | None = None

@@ -4,6 +4,7 @@ accepted away from the crossing and refused where a contact's region reaches it.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -68,7 +69,7 @@ def _fresh_objects():
     OBJECTS.clear()
 
 
-def test_repairable_mesh_scores_in_batch_as_in_a_grasp_file(tmp_path, capsys):
+def test_repairable_mesh_scores_in_batch_as_in_a_grasp_file(tmp_path, caplog):
     from conegrasp.gripper import close_fingers, get_gripper, torsional_friction
 
     mesh = damaged_box()
@@ -80,7 +81,8 @@ def test_repairable_mesh_scores_in_batch_as_in_a_grasp_file(tmp_path, capsys):
     out = tmp_path / "r.parquet"
     res = cg.batch(h5, out, mesh_root=tmp_path, workers=0, progress=False,
                    scores="zeta0,mu_min,rho_s", certify_time=0)
-    err = capsys.readouterr().err
+    # the mesh's notes: warnings of the batch's logger (conegrasp prints them on stderr)
+    err = "\n".join(r.getMessage() for r in caplog.records if r.name == "conegrasp.batch")
     rows = read_results(out).to_pylist()
     assert [r["status"] for r in rows] == ["scored", "scored"], [r["error"] for r in rows]
     assert any("duplicate face" in n for n in res.mesh_notes)
@@ -188,7 +190,7 @@ def test_contact_on_buried_surface_is_refused(tmp_path):
     assert len(surf.region(np.array([0.02, 0.0, -0.03]), 0.0).faces) >= 1
 
 
-def test_batch_row_at_the_crossing_is_an_error_row(tmp_path, capsys):
+def test_batch_row_at_the_crossing_is_an_error_row(tmp_path, caplog):
     poses = np.array([hand_pose(np.eye(3), (0.0, 0.0, -0.03)),   # far from the crossing
                       hand_pose(np.eye(3), (0.0, 0.0, 0.0))])    # 9.3 mm from it
     h5 = write_box(tmp_path, poses=poses, name="spike", mesh=spiked_box())
@@ -196,7 +198,8 @@ def test_batch_row_at_the_crossing_is_an_error_row(tmp_path, capsys):
     res = cg.batch(h5, out, mesh_root=tmp_path, workers=0, progress=False,
                    scores="zeta0,rho_s", certify_time=0)
     assert any("crosses itself" in n for n in res.mesh_notes)
-    assert "batch: note: mesh: the surface crosses itself" in capsys.readouterr().err
+    assert any(r.levelno == logging.WARNING and "batch: note: mesh: the surface crosses itself"
+               in r.getMessage() for r in caplog.records)
     rows = sorted(read_results(out).to_pylist(), key=lambda r: r["grasp"])
     assert rows[0]["status"] == "scored" and rows[0]["rho_s"] == pytest.approx(0.01, rel=0.02)
     assert rows[1]["status"] == "error"

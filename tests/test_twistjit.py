@@ -168,7 +168,8 @@ def test_a_failed_compiled_ascent_is_retried_whole_by_the_reference(monkeypatch)
     monkeypatch.setenv("CONEGRASP_JIT", "1")
     calls = []
 
-    def failing(Gh, start, size, u, max_iter, step_tol, radius, V, nv, merge, use_visited):
+    def failing(Gh, blocks, u, limits, memory):
+        V, nv = memory[:2]
         calls.append(1)
         V[nv] = np.eye(6)[1]         # an iterate the failed ascent wrote: discarded
         return 1, u / np.linalg.norm(u), -1.0, 2, nv + 1
@@ -196,8 +197,9 @@ def test_the_round_hands_failures_to_the_reference_whole(monkeypatch):
             mu, mu_s = g.friction(1.0)
             u0 = rng.standard_normal(6)
             status, u, z, it, Gh, scale = twistjit.round_twist(
-                g.positions, g.normals, np.array([3, 3], np.int64), np.asarray(mu, float),
-                np.asarray(mu_s, float), start, size, u0, 3, 10.0)
+                (g.positions, g.normals),
+                (np.array([3, 3], np.int64), np.asarray(mu, float), np.asarray(mu_s, float)),
+                (start, size), u0, (3, 10.0))
             assert status in (0, 2)
             np.testing.assert_allclose(Gh, scaled_matrix(g, 1.0), rtol=0, atol=1e-15)
             assert scale == pytest.approx(g.scale(), rel=1e-15)

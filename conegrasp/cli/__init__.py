@@ -36,19 +36,19 @@ The package's modules: :mod:`~conegrasp.cli.parser` (the options of each subcomm
 :mod:`~conegrasp.cli.commands` (each command's work on one SPEC: a result's JSON object),
 :mod:`~conegrasp.cli.text` (those objects as text), :mod:`~conegrasp.cli.status` (exit
 statuses); :func:`main` here runs a command line. Progress and notes are log records of the
-``conegrasp`` loggers; while :func:`main` runs they go to stderr, one line each, as written.
+``conegrasp`` loggers; while :func:`main` runs they go to stderr, one line each, as written
+(:func:`conegrasp.numerics.progress_to_stderr`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
-import logging
 import os
 import sys
 
 from ..errors import ConegraspError
 from ..jsonable import jsonable
+from ..numerics import progress_to_stderr
 from .commands import cmd_batch, cmd_check, cmd_curve, cmd_plan, cmd_show, cmd_tolerance
 from .parser import METHODS, build_parser, command_of
 from .status import (EXIT_FORCE_CLOSURE, EXIT_INPUT, EXIT_INTERNAL, EXIT_NOT_FORCE_CLOSURE,
@@ -59,39 +59,6 @@ __all__ = ["main", "build_parser", "verdict_code", "text_check", "text_tolerance
            "text_curve", "METHODS", "EXIT_FORCE_CLOSURE", "EXIT_NOT_FORCE_CLOSURE",
            "EXIT_INPUT", "EXIT_INTERNAL", "EXIT_UNDECIDED", "cmd_check", "cmd_tolerance",
            "cmd_curve", "cmd_show", "cmd_batch", "cmd_plan"]
-
-
-class _StderrLines(logging.Handler):
-    """The CLI's progress and notes: the message of each warning and progress line
-    (:data:`conegrasp.numerics.PROGRESS`), one line on the stderr of the moment
-    (``sys.stderr`` as it is when the line is written, so a redirection holds)."""
-
-    def filter(self, record):
-        return record.levelno >= logging.WARNING or bool(getattr(record, "progress", False))
-
-    def emit(self, record):
-        try:
-            print(record.getMessage(), file=sys.stderr, flush=True)
-        except Exception:  # pragma: no cover - as logging's own handlers do
-            self.handleError(record)
-
-
-@contextlib.contextmanager
-def _stderr_logging():
-    """While a command runs: the ``conegrasp`` loggers' warnings and progress lines to
-    stderr (:class:`_StderrLines`), not passed on to the root logger; restored after."""
-    log = logging.getLogger("conegrasp")
-    handler = _StderrLines(logging.INFO)
-    level, propagate = log.level, log.propagate
-    log.addHandler(handler)
-    log.setLevel(logging.INFO)
-    log.propagate = False
-    try:
-        yield
-    finally:
-        log.removeHandler(handler)
-        log.setLevel(level)
-        log.propagate = propagate
 
 
 def _emit(text: str) -> bool:
@@ -126,7 +93,7 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_INPUT
-    with _stderr_logging():
+    with progress_to_stderr():
         code = _run_once(args)
         return _run_specs(args) if code is None else code
 

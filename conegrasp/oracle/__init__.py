@@ -259,15 +259,16 @@ def ascend_twist(grasp: Grasp, kappa: float, u0: np.ndarray, *, max_iter: int = 
     if blocks is not None and compiled():
         # the whole ascent compiled; where a step fails, the whole ascent again by the
         # reference below (from u0, with the visited list as it was)
-        status, u, z, it, nv = twistjit.ascend(np.ascontiguousarray(Gh, dtype=float),
-                                               blocks[0], blocks[1], u0, max_iter, step_tol,
-                                               10.0, V, n0, ASCENT_MERGE, visited is not None)
+        status, u, z, it, nv = twistjit.ascend(np.ascontiguousarray(Gh, dtype=float), blocks,
+                                               u0, (max_iter, step_tol, 10.0),
+                                               (V, n0, ASCENT_MERGE, visited is not None))
         if status == 0:
             if visited is not None:
                 visited.extend(V[n0:nv].copy())
             return u, z, it
     _, u, z, it, nv = _reference_ascent(layout, prog, tol)(
-        Gh, None, None, u0, max_iter, step_tol, 10.0, V, n0, ASCENT_MERGE, visited is not None)
+        Gh, (None, None), u0, (max_iter, step_tol, 10.0),
+        (V, n0, ASCENT_MERGE, visited is not None))
     if visited is not None:
         visited.extend(V[n0:nv].copy())
     return u, z, it

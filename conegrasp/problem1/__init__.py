@@ -35,36 +35,34 @@ from ..oracle import OracleResult
 from ..oracle.build import history_free
 from ..options import SearchOptions
 from ..uncertain import UncertainGrasp
-from .global_ import DEFAULT_TIME_LIMIT, solve_problem1_global
+from .global_ import solve_problem1_global
 from .local import solve_local
 from .result import Problem1Result, Problem1Verification, Seed, confirm, nominal_oracle
-from .sample import solve_problem1_sample
+from .sample import sample_search
+from .task import Problem1Task
 
-__all__ = ["METHODS", "Problem1Result", "Problem1Verification", "Seed", "solve_problem1",
-           "nominal_oracle", "confirm"]
-
-
-def _decoupled(problem, kappa, rho, **kw):
-    return solve_local(problem, kappa, rho, method="decoupled", **kw)
+__all__ = ["METHODS", "Problem1Result", "Problem1Verification", "Problem1Task", "Seed",
+           "solve_problem1", "nominal_oracle", "confirm"]
 
 
-def _nlp(problem, kappa, rho, **kw):
-    return solve_local(problem, kappa, rho, method="nlp", **kw)
+def _decoupled(task: Problem1Task) -> Problem1Result:
+    return solve_local(task, "decoupled")
 
 
-def _sample(problem, kappa, rho, *, n_starts=None, time_limit=None, nominal=None, polish=True,
-            **kw):
-    return solve_problem1_sample(problem, kappa, rho, nominal=nominal, **kw)
+def _nlp(task: Problem1Task) -> Problem1Result:
+    return solve_local(task, "nlp")
 
 
-def _global(problem, kappa, rho, *, n_starts=None, warm=None, seeds=None, time_limit=None,
-            nominal=None, zeta_bracket=False, polish=True, **kw):
+def _sample(task: Problem1Task) -> Problem1Result:
+    return sample_search(task)
+
+
+def _global(task: Problem1Task) -> Problem1Result:
     # SCIP searches the whole regions: starts, warm twists and seeds have no role there
-    return solve_problem1_global(problem, kappa, rho, time_limit=DEFAULT_TIME_LIMIT
-                                 if time_limit is None else time_limit, **kw)
+    return solve_problem1_global(task.problem, task.kappa, task.rho, options=task.options)
 
 
-#: Algorithm-1 methods: name → function(problem, kappa, rho, **settings)
+#: Algorithm-1 methods: name → function(task) (a :class:`~.task.Problem1Task`)
 METHODS = {"decoupled": _decoupled, "nlp": _nlp, "sample": _sample, "global": _global}
 
 
@@ -102,7 +100,8 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
         kept; the oracle maximises over u at each of them).
     tol : Tolerances
     progress : bool
-        Print one line per start on stderr.
+        One progress line per start (:func:`conegrasp.numerics.say`: a log record of
+        the method's module; on stderr where logging is not set up).
     time_limit : float, optional
         Seconds for ``method="global"`` (SCIP; default
         :data:`~conegrasp.problem1.global_.DEFAULT_TIME_LIMIT`).
@@ -133,6 +132,5 @@ def solve_problem1(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0
     o = SearchOptions.resolve(options, n_starts=n_starts, rng=rng, tol=tol, progress=progress,
                               time_limit=time_limit, polish=polish)
     seeds = [s if isinstance(s, Seed) else Seed.of(s) for s in (seeds or [])]
-    return METHODS[method](problem, kappa, rho, n_starts=o.n_starts, rng=o.rng, warm=warm,
-                           seeds=seeds, tol=o.tol, progress=o.progress, time_limit=o.time_limit,
-                           nominal=nominal, zeta_bracket=zeta_bracket, polish=o.polish)
+    task = Problem1Task(problem, kappa, rho, o, warm, seeds, nominal, bool(zeta_bracket))
+    return METHODS[method](task)

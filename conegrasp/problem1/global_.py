@@ -19,6 +19,7 @@ bounds ρ^S from above (``rho_s_upper_certified``).
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -27,16 +28,20 @@ import numpy as np
 
 from ..errors import SolverError
 from ..grasp import check_kappa, check_rho
-from ..numerics import DEFAULT, Tolerances
+from ..numerics import DEFAULT, Tolerances, say
 from ..oracle import Oracle
+from ..options import SearchOptions
 from .scip_model import (DEFAULT_TIME_LIMIT, SCIP_FEASTOL, SCIP_FEASTOL_CURVED_SIGN,
                          build_global_model, curved_kind, safety_margin)
 from .scip_run import run_scip
 from ..uncertain import UncertainGrasp
 from .local import decoupled_local
-from .placement import Evaluator, say
+from .placement import Evaluator
 from ..verdict import Verdict
 from .result import Problem1Result
+
+log = logging.getLogger(__name__)
+
 
 @dataclass
 class Witness:
@@ -140,9 +145,9 @@ def verify_witness(problem: UncertainGrasp, kappa: float, rho: float, u, ps, *,
 # ---------------------------------------------------------------------------
 
 def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
-                          tol: Tolerances = DEFAULT, progress: bool = False,
-                          time_limit: float = DEFAULT_TIME_LIMIT, gap: float = 1e-3,
-                          abs_gap: float = 1e-6, balanced: bool = True, rng=0) -> Problem1Result:
+                          time_limit: float | None = None, gap: float = 1e-3,
+                          abs_gap: float = 1e-6, balanced: bool = True,
+                          options: SearchOptions | None = None) -> Problem1Result:
     """Proven bounds on ζ*(κ, ρ) over whole regions (Problem 1, eq. (40)).
 
     Parameters
@@ -152,15 +157,17 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         Friction reduction rate κ ≥ 1.
     rho : float
         Region radius ρ ≥ 0 (length units).
-    time_limit : float
-        Seconds for SCIP; on timeout the bounds reached so far are returned.
+    time_limit : float, optional
+        Seconds for SCIP (default :data:`~conegrasp.problem1.scip_model.DEFAULT_TIME_LIMIT`);
+        on timeout the bounds reached so far are returned.
     gap, abs_gap : float
         Relative / absolute gap between the bounds at which SCIP stops.
     balanced : bool
         Pose the model in the balanced frame with the world normalisation
         (see :func:`build_global_model`); the bounds are on ζ* either way.
-    progress : bool
-        One line on stderr when done.
+    options : SearchOptions, optional
+        ``rng`` (the oracle's and the witness polish's seed), ``tol``, ``progress`` (one progress
+        line when done) and ``time_limit``; the starts have no role here.
 
     Returns
     -------
@@ -175,6 +182,9 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     t_start = time.perf_counter()
     kappa = check_kappa(kappa)
     rho = check_rho(rho)
+    o = SearchOptions.resolve(options, time_limit=time_limit)
+    tol, rng = o.tol, o.rng
+    time_limit = DEFAULT_TIME_LIMIT if o.time_limit is None else o.time_limit
     gm = build_global_model(problem, kappa, rho, balanced=balanced, world_norm=True)
     pad = safety_margin(gm)
     out = run_scip(gm, time_limit=time_limit, gap=gap, abs_gap=abs_gap)
@@ -196,8 +206,8 @@ def solve_problem1_global(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         verdict, certified = None, False
     elapsed = time.perf_counter() - t_start
     hit = " - time limit reached, bounds not closed" if out.status == "timelimit" else ""
-    say(f"  [global] rho={rho:g}: zeta* in [{w.zeta:.6e}, {upper:.6e}] "
-              f"({out.status}, {out.nodes} nodes, {elapsed:.2f} s{hit})", progress)
+    say(log, f"  [global] rho={rho:g}: zeta* in [{w.zeta:.6e}, {upper:.6e}] "
+        f"({out.status}, {out.nodes} nodes, {elapsed:.2f} s{hit})", o.progress)
     extra = {"scip_status": out.status, "scip_nodes": out.nodes, "scip_time": out.time,
              "scip_dual_bound": out.dual_bound, "scip_gap": out.gap,
              "scip_primal": None if out.primal is None else out.primal[2],

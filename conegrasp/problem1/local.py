@@ -26,26 +26,31 @@ the oracle's twist at r*.
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
 from ..cones.conic import layout_of, scaled_matrix, scaled_small, small_layout
 from ..cones.margin import margin_grad
 from ..grasp import Grasp, positions_scale
-from ..numerics import DEFAULT, Tolerances, jit_enabled
-from ..oracle import Oracle, OracleResult, ascend_twist
+from ..numerics import jit_enabled, say
+from ..oracle import Oracle, ascend_twist
 from ..oracle import zeta_scaled
 from ..oracle.build import programs
-from ..uncertain import UncertainGrasp
-from .placement import Evaluator, cold_starts, say, unit
-from .result import confirm, nominal_oracle
+from .placement import Evaluator, cold_starts, unit
+from .result import Problem1Result, confirm, nominal_oracle
+from .task import Problem1Task
 
 try:  # the compiled twist round (numba)
     from ..oracle import twistjit as _twjit
 except ImportError:  # pragma: no cover - numba is a dependency
     _twjit = None
+
+log = logging.getLogger(__name__)
 
 #: block ascent stops when a round gains less than STALL × the grasp's size; the NLP polish
 #: of the best point then converges the rest (a KKT point of (40))
@@ -209,13 +214,23 @@ def best_twist(grasp: Grasp, kappa: float, u0, oracle: Oracle, ascent_iter: int 
     return u, z
 
 
-def _twist_round(ev: Evaluator, kappa: float, R, N, u, oracle: Oracle, blocks, mu, mu_s,
-                 ascent_iter: int = 3):
+class _CompiledRound(NamedTuple):
+    """What the compiled twist round of a block ascent needs beside the placement: the
+    contacts' friction after κ (``codes``, ``mu``, ``mu_s``) and their cone blocks."""
+
+    friction: tuple
+    blocks: tuple
+
+
+def _twist_round(ev: Evaluator, kappa: float, placement, u, oracle: Oracle,
+                 kern: _CompiledRound, ascent_iter: int = 3):
     """:func:`best_twist` at the placement (R, N) of a few FPC/PCwF/SFCe contacts, with Ĝ,
     ζ and the ascent's steps compiled (:func:`conegrasp.oracle.twistjit.round_twist`);
-    the oracle where ζ(u) ≥ 0 and the conic solver after a failed step, as there."""
+    the reference (the oracle where ζ(u) ≥ 0, else the conic solver's ascent), whole, from
+    the unit u where the compiled round declines."""
+    R, N = placement
     status, u2, z2, it, Gh, scale = _twjit.round_twist(
-        R, N, ev.codes, mu, mu_s, blocks[0], blocks[1], np.asarray(u, float), ascent_iter, 10.0)
+        (R, N), kern.friction, kern.blocks, np.asarray(u, float), (ascent_iter, 10.0))
     if status == 0:
         return u2
     g = ev.grasp.placed(R, N, trusted=True)
@@ -252,12 +267,12 @@ def decoupled_local(ev: Evaluator, kappa: float, u0, oracle: Oracle, max_iter: i
     small = small_layout(layout)
     compiled = small and _twjit is not None and jit_enabled()
     if compiled:
-        blocks = programs(layout).cone_blocks
-        mu_a, mus_a = np.asarray(ev.mu, float), np.asarray(ev.mu_s, float)
+        kern = _CompiledRound((ev.codes, np.asarray(ev.mu, float), np.asarray(ev.mu_s, float)),
+                              programs(layout).cone_blocks)
     for it in range(1, max_iter + 1):
         R, N = ev.placement(ps)
         if compiled:
-            u_new = _twist_round(ev, kappa, R, N, u, oracle, blocks, mu_a, mus_a)
+            u_new = _twist_round(ev, kappa, (R, N), u, oracle, kern)
         else:
             g = ev.grasp.placed(R, N, trusted=True)
             # Ĝ from the placement and the evaluator's friction after κ (scaled_matrix of g)
@@ -313,48 +328,39 @@ def default_starts(method: str) -> int:
     return 8 if method == "decoupled" else 24
 
 
-def solve_local(problem: UncertainGrasp, kappa: float, rho: float, *, method: str = "decoupled",
-                n_starts: int | None = None, rng=0, warm: list | None = None,
-                seeds: list | None = None, tol: Tolerances = DEFAULT, progress: bool = False,
-                nominal: OracleResult | None = None, zeta_bracket: bool = False,
-                polish: bool = True, **_ignored):
+def solve_local(task: Problem1Task, method: str = "decoupled") -> Problem1Result:
     """Algorithm 1 by a local method (``decoupled`` or ``nlp``), multistart, confirmed by
-    :func:`~conegrasp.problem1.result.confirm`. Arguments as
-    :func:`conegrasp.problem1.solve_problem1` (already validated there)."""
-    rng = np.random.default_rng(rng)
+    :func:`~conegrasp.problem1.result.confirm`. ``task`` as
+    :func:`conegrasp.problem1.solve_problem1` validated it."""
+    o = task.options
+    rng = np.random.default_rng(o.rng)
     t_start = time.perf_counter()
-    regions = problem.regions(rho)
-    ev = Evaluator(problem, kappa, regions)
-    oracle = Oracle(tol=tol, value=False, rng=rng)
-    if n_starts is None:
-        n_starts = default_starts(method)
-    if nominal is None:
-        nominal = nominal_oracle(problem, kappa, tol)
-    starts = cold_starts(ev, n_starts, rng, warm, nominal.twist)
+    regions = task.problem.regions(task.rho)
+    ev = Evaluator(task.problem, task.kappa, regions)
+    oracle = Oracle(tol=o.tol, value=False, rng=rng)
+    n_starts = default_starts(method) if o.n_starts is None else o.n_starts
+    if task.nominal is None:
+        task = dataclasses.replace(task, nominal=nominal_oracle(task.problem, task.kappa, o.tol))
+    starts = cold_starts(ev, n_starts, rng, task.warm, task.nominal.twist)
     best = (None, None, -math.inf)
     visited: list = []
     for k, u0 in enumerate(starts):
         if method == "decoupled":
-            u, ps, z, _ = decoupled_local(ev, kappa, u0, oracle, visited=visited)
+            u, ps, z, _ = decoupled_local(ev, task.kappa, u0, oracle, visited=visited)
         else:
             ps0 = [rg.initial() if k == 0 or rg.dim == 0 else rg.sample(1, rng)[0] for rg in regions]
             u, ps, z = nlp_local(ev, u0, ps0)
         if z > best[2]:
             best = (u, ps, z)
-        say(f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
-                  progress)
-    u, ps, z = best
+        say(log, f"  [{method}] start {k + 1}/{len(starts)}: zeta = {z:.6e} (best {best[2]:.6e})",
+            o.progress)
     movable = [rg for rg in regions if rg.dim and rg.rho > 0]
-    if method == "decoupled" and movable and polish:
+    if method == "decoupled" and movable and o.polish:
         # joint polish of the best point (a KKT point of (40)); kept only if it improves.
         # With every contact fixed (ρ = 0) there is nothing to place: the twist ascent of
         # the starts is the oracle's, converged to 1e-13 of the grasp's size
         budget = max(rg.polish_iterations for rg in movable)
-        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget)
-        if z2 > z:
-            u, ps, z = u2, ps2, z2
-    return confirm(problem, ev, kappa, rho, method, u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(starts), seeds=seeds, nominal=nominal,
-                   zeta_bracket=zeta_bracket)
-
-
+        polished = nlp_local(ev, best[0], best[1], maxiter=budget)
+        if polished[2] > best[2]:
+            best = polished
+    return confirm(task, ev, method, best, rng=rng, t_start=t_start, starts=len(starts))

@@ -3,7 +3,6 @@ unit twists, random and cold starts, progress lines."""
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 
@@ -45,12 +44,6 @@ def unit(v) -> np.ndarray:
     """v / ‖v‖ as a float array."""
     v = np.asarray(v, float)
     return v / np.linalg.norm(v)
-
-
-def say(msg: str, enabled: bool):
-    """Print a progress line on stderr when ``enabled``."""
-    if enabled:
-        print(msg, file=sys.stderr, flush=True)
 
 
 def cold_set(grasp: Grasp, n_starts: int, rng, nominal_twist) -> list:

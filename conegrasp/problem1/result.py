@@ -23,6 +23,7 @@ from ..surfaces import DiscRegion, FixedRegion
 from ..uncertain import UncertainGrasp
 from ..verdict import Verdict, decide_local
 from .placement import Evaluator, unit
+from .task import Problem1Task
 
 
 @dataclass
@@ -287,11 +288,15 @@ def nominal_oracle(problem: UncertainGrasp, kappa: float, tol: Tolerances = DEFA
     return Oracle(tol=tol, value=True, rng=0).test(problem.grasp, kappa)
 
 
-def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, method: str,
-            u, ps, z: float, *, tol: Tolerances = DEFAULT, rng=0, t_start: float | None = None,
-            starts: int = 0, extra: dict | None = None, seeds: list | None = None,
-            nominal=None, zeta_bracket: bool = False) -> Problem1Result:
+def confirm(task: Problem1Task, ev: Evaluator, method: str, best: tuple, *, rng=0,
+            t_start: float | None = None, starts: int = 0,
+            extra: dict | None = None) -> Problem1Result:
     """Finish a local search: confirm its answer with the oracle and state the verdict.
+
+    ``best`` is the search's best point (u, params, ζ); ``task`` the call
+    (:class:`~conegrasp.problem1.task.Problem1Task`: the problem at (κ, ρ), the tolerances,
+    the seeds, the nominal oracle if at hand, whether to tighten ζ*'s bracket at ρ = 0);
+    ``rng`` the search's generator (the oracle's extra starts draw from it).
 
     The candidates are the search's best point (u, r*), the nominal placement
     (with the nominal fixed-contact ζ* twist) and every seed that lies in the
@@ -303,18 +308,19 @@ def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, me
     oracle's certified verdict at the nominal placement is the answer, and a
     force-closure answer is then ``certified``.
     """
+    problem, kappa, rho, tol = task.problem, task.kappa, task.rho, task.tol
+    u, ps, z = best
     grasp = problem.grasp
     scale = grasp.scale()
     full = Oracle(tol=tol, value=True, rng=rng)
     quick = Oracle(tol=tol, value=False, rng=rng)
     R, N = ev.placement(ps)
     cands = [(float(z), np.asarray(u, float), list(ps), R, N, "search", None)]
-    if nominal is None:
-        nominal = nominal_oracle(problem, kappa, tol)
+    nominal = task.nominal if task.nominal is not None else nominal_oracle(problem, kappa, tol)
     p0 = [rg.initial() for rg in ev.regions]
     R0, N0 = ev.placement(p0)
     cands.append((float(nominal.zeta_lower), unit(nominal.twist), p0, R0, N0, "nominal", nominal))
-    for k, sd in enumerate(seeds or []):
+    for k, sd in enumerate(task.seeds or []):
         if seed_fits(sd, ev.regions, rho, grasp, tol):
             zs = float(np.min(contact_margins(unit(sd.twist), sd.placement, sd.normals, ev.codes,
                                        ev.mu, ev.mu_s)))
@@ -358,7 +364,7 @@ def confirm(problem: UncertainGrasp, ev: Evaluator, kappa: float, rho: float, me
     info.update(extra or {})
     # with every contact fixed, the oracle's certified bracket is a bracket of ζ* itself
     upper = float(max(conf.zeta_upper, zc)) if fixed and verdict is not Verdict.UNDECIDED else math.inf
-    if zeta_bracket and fixed and verdict is Verdict.FORCE_CLOSURE:
+    if task.zeta_bracket and fixed and verdict is Verdict.FORCE_CLOSURE:
         # the tight certified bracket: an inner polytope of the wrench set, re-checked in numpy
         zb = zeta_star_bracket(conf)
         info["zeta_bracket"] = {"verified": zb.verified, "upper": zb.upper,

@@ -1,6 +1,6 @@
 """Algorithm 1 by sampling and local search around the certified oracle.
 
-``method="sample"`` of :func:`conegrasp.problem1.local.solve_problem1`. Instead of
+``method="sample"`` of :func:`conegrasp.problem1.solve_problem1`. Instead of
 solving the non-convex program (40) directly, it looks for a placement of the
 contacts inside their regions at which the fixed-contact oracle
 (:class:`conegrasp.oracle.Oracle`, an SOCP solved by Clarabel, exact cones)
@@ -32,6 +32,8 @@ value), or when the :class:`SampleBudget` is spent. A force-closure answer is
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -44,9 +46,13 @@ from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from ..uncertain import UncertainGrasp
 from .local import decoupled_local, nlp_local
-from .placement import Evaluator, random_twist, say, unit
+from ..numerics import DEFAULT, Tolerances, say
+from ..options import SearchOptions
+from .placement import Evaluator, random_twist, unit
 from .result import Problem1Result, confirm, nominal_oracle
-from ..numerics import DEFAULT, Tolerances
+from .task import Problem1Task
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -125,28 +131,23 @@ def _score(ev: Evaluator, twists, R, N):
 
 
 def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: float = 0.0, *,
-                          rng=0, warm: list | None = None, seeds: list | None = None,
-                          tol: Tolerances = DEFAULT, progress: bool = False,
-                          budget=None, nominal=None, zeta_bracket: bool = False) -> Problem1Result:
-    """Problem 1 by sampling the regions, oracle checks and local search.
+                          rng=0, tol: Tolerances = DEFAULT, progress: bool = False,
+                          budget=None, options: SearchOptions | None = None) -> Problem1Result:
+    """Problem 1 by sampling the regions, oracle checks and local search
+    (``solve_problem1(..., method="sample")`` with a budget of its own).
 
     Parameters
     ----------
-    problem : UncertainGrasp
-    kappa : float
-        Friction reduction rate κ ≥ 1.
-    rho : float
-        Region radius ρ ≥ 0 (length units).
+    problem, kappa, rho
+        The grasp, κ ≥ 1 and ρ ≥ 0, as for :func:`conegrasp.problem1.solve_problem1`.
     rng : numpy.random.Generator or int
-    warm : list of (6,) float, optional
-        Twists to seed the pool (e.g. from a neighbouring ρ).
-    seeds : list of conegrasp.problem1.local.Seed, optional
-        Placements found earlier, evaluated as candidates by
-        :func:`conegrasp.problem1.local.confirm` when they lie in the regions.
     tol : Tolerances
     progress : bool
-        One line per round on stderr.
+        One progress line per round (:func:`conegrasp.numerics.say`).
     budget : SampleBudget or dict, optional
+    options : SearchOptions, optional
+        ``rng``, ``tol`` and ``progress`` as one value (then leave those keywords at their
+        defaults).
 
     Returns
     -------
@@ -158,43 +159,81 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
     """
     kappa = check_kappa(kappa)
     rho = check_rho(rho)
-    budget = _as_budget(budget)
-    rng = np.random.default_rng(rng)
-    t_start = time.perf_counter()
-    regions = problem.regions(rho)
-    ev = Evaluator(problem, kappa, regions)
-    m = problem.m
-    grasp = problem.grasp
-    fast = Oracle(tol=tol, value=False, rng=rng)
-    if nominal is None:
-        nominal = nominal_oracle(problem, kappa, tol)
-    twists = [unit(w) for w in (warm or [])] + [nominal.twist]
-    checked = []  # (zeta_lower, u, params list, force_closure)
-    n_checks, t_oracle, screened = 0, 0.0, 0
-    witness_round = None
-    rounds_done = 0
+    o = SearchOptions.resolve(options, rng=rng, tol=tol, progress=progress)
+    return sample_search(Problem1Task(problem, kappa, rho, o), budget)
 
-    def check(ps, R, N, z_screen, u_screen):
-        nonlocal n_checks, t_oracle
+
+def sample_search(task: Problem1Task, budget=None) -> Problem1Result:
+    """The sampler on a validated call (:class:`~conegrasp.problem1.task.Problem1Task`: its
+    warm twists seed the pool, its seeds are candidates of
+    :func:`~conegrasp.problem1.result.confirm`)."""
+    return _Sampler(task, _as_budget(budget)).run()
+
+
+class _Sampler:
+    """One run of the sampler: the twist pool, the checked placements and the counts."""
+
+    def __init__(self, task: Problem1Task, budget: SampleBudget):
+        self.task, self.budget = task, budget
+        self.rng = np.random.default_rng(task.options.rng)
+        self.t_start = time.perf_counter()
+        self.regions = task.problem.regions(task.rho)
+        self.ev = Evaluator(task.problem, task.kappa, self.regions)
+        self.fast = Oracle(tol=task.tol, value=False, rng=self.rng)
+        if task.nominal is None:
+            self.task = task = dataclasses.replace(
+                task, nominal=nominal_oracle(task.problem, task.kappa, task.tol))
+        self.twists = [unit(w) for w in (task.warm or [])] + [task.nominal.twist]
+        self.checked = []  # (zeta_lower, u, params list, force_closure)
+        self.n_checks, self.t_oracle, self.screened = 0, 0.0, 0
+        self.witness_round = None
+        self.rounds_done = 0
+
+    def run(self) -> Problem1Result:
+        for rnd in range(self.budget.rounds):
+            if rnd > 0 and time.perf_counter() - self.t_start > self.budget.time_limit:
+                break
+            self.rounds_done += 1
+            if self.round(rnd):
+                self.witness_round = rnd + 1
+                break
+        best, n_refined = self.refine()
+        u, ps, z = best
+        if self.budget.polish_iter and self.task.rho > 0:
+            u2, ps2, z2 = nlp_local(self.ev, u, ps, maxiter=self.budget.polish_iter)
+            if z2 > z:
+                u, ps, z = u2, ps2, z2
+        n, t = self.n_checks, self.t_oracle
+        extra = {"oracle_checks": n, "oracle_time": t,
+                 "placements_per_second": n / t if t > 0 else math.nan,
+                 "screened": self.screened, "rounds": self.rounds_done,
+                 "witness_round": self.witness_round, "refine_starts": n_refined,
+                 "budget": asdict(self.budget)}
+        return confirm(self.task, self.ev, "sample", (u, ps, z), rng=self.rng,
+                       t_start=self.t_start, starts=n_refined, extra=extra)
+
+    def check(self, ps, R, N, z_screen, u_screen):
+        """The oracle at one joint placement; a witness's twist joins the pool."""
         t0 = time.perf_counter()
-        res = fast.test(grasp.placed(R, N), kappa)
-        t_oracle += time.perf_counter() - t0
-        n_checks += 1
+        res = self.fast.test(self.task.problem.grasp.placed(R, N), self.task.kappa)
+        self.t_oracle += time.perf_counter() - t0
+        self.n_checks += 1
         z, u = float(res.zeta_lower), unit(res.twist)
         if z_screen > z:  # the pool's twist does better than the oracle's quick one
             z, u = z_screen, u_screen
-        checked.append((z, u, [np.array(p) for p in ps], res.force_closure))
+        self.checked.append((z, u, [np.array(p) for p in ps], res.force_closure))
         if res.force_closure is False:
-            twists.append(unit(res.twist))
+            self.twists.append(unit(res.twist))
         return res
 
-    for rnd in range(budget.rounds):
-        if rnd > 0 and time.perf_counter() - t_start > budget.time_limit:
-            break
-        rounds_done += 1
+    def round(self, rnd: int) -> bool:
+        """One sampling round (steps 1 and 2 of the module docstring): did it find a
+        witness?"""
+        ev, budget, regions, rng = self.ev, self.budget, self.regions, self.rng
+        m = self.task.problem.m
         # exact per-contact maximisers for the most recent twists
         cand = []
-        for u in twists[-budget.oracle_checks // 2 or None:] if rnd else twists:
+        for u in self.twists[-budget.oracle_checks // 2 or None:] if rnd else self.twists:
             ps = [rg.best_placement(u, ev.types[i], ev.mu[i], ev.mu_s[i])[0]
                   for i, rg in enumerate(regions)]
             R, N = ev.placement(ps)
@@ -204,54 +243,43 @@ def solve_problem1_sample(problem: UncertainGrasp, kappa: float = 1.0, rho: floa
         idx = rng.integers(0, budget.per_contact, size=(budget.samples, m))
         R = np.stack([per[i][1][idx[:, i]] for i in range(m)], axis=1)
         N = np.stack([per[i][2][idx[:, i]] for i in range(m)], axis=1)
-        score, which = _score(ev, twists, R, N)
-        screened += budget.samples
+        score, which = _score(ev, self.twists, R, N)
+        self.screened += budget.samples
         n_rand = max(budget.oracle_checks - len(cand), budget.oracle_checks // 2)
         top = np.argsort(-score)[:n_rand]
         for s in top:
             ps = [per[i][0][idx[s, i]] for i in range(m)]
-            cand.append((float(score[s]), twists[which[s]], ps, R[s], N[s]))
+            cand.append((float(score[s]), self.twists[which[s]], ps, R[s], N[s]))
         cand.sort(key=lambda c: -c[0])
         found = False
         for zc, uc, ps, Rc, Nc in cand[:budget.oracle_checks]:
-            res = check(ps, Rc, Nc, zc, uc)
+            res = self.check(ps, Rc, Nc, zc, uc)
             found |= res.force_closure is False
-        best_now = max(c[0] for c in checked)
-        say(f"  [sample] round {rnd + 1}: {n_checks} oracle checks, best zeta "
-                  f"{best_now:.6e}{' (witness)' if found else ''}", progress)
-        if found:
-            witness_round = rnd + 1
-            break
+        best_now = max(c[0] for c in self.checked)
+        say(log, f"  [sample] round {rnd + 1}: {self.n_checks} oracle checks, best zeta "
+            f"{best_now:.6e}{' (witness)' if found else ''}", self.task.options.progress)
+        return found
 
-    # refine the most dangerous placements by block ascent (exact inner problems)
-    checked.sort(key=lambda c: -c[0])
-    n_ref = budget.refine
-    best = (checked[0][1], checked[0][2], checked[0][0])
-    seen = []
-    starts = [(-math.inf, nominal.twist, None, None)] + checked
-    picked = []
-    for z0, u0, ps0, _ in starts:
-        if len(picked) >= n_ref:
-            break
-        if any(abs(float(u0 @ s)) > 1 - 1e-6 for _, s in picked):
-            continue
-        picked.append((z0, u0))
-    picked += [(-math.inf, random_twist(grasp, rng)) for _ in range(budget.random_starts)]
-    for z0, u0 in picked:
-        seen.append(u0)
-        u, ps, z, _ = decoupled_local(ev, kappa, u0, fast)
-        if z > best[2]:
-            best = (u, ps, z)
-        say(f"  [sample] refine {len(seen)}: zeta {z0:.6e} -> {z:.6e}", progress)
-    u, ps, z = best
-    if budget.polish_iter and rho > 0:
-        u2, ps2, z2 = nlp_local(ev, u, ps, maxiter=budget.polish_iter)
-        if z2 > z:
-            u, ps, z = u2, ps2, z2
-    extra = {"oracle_checks": n_checks, "oracle_time": t_oracle,
-             "placements_per_second": n_checks / t_oracle if t_oracle > 0 else math.nan,
-             "screened": screened, "rounds": rounds_done, "witness_round": witness_round,
-             "refine_starts": len(seen), "budget": asdict(budget)}
-    return confirm(problem, ev, kappa, rho, "sample", u, ps, z, tol=tol, rng=rng,
-                   t_start=t_start, starts=len(seen), extra=extra, seeds=seeds, nominal=nominal,
-                   zeta_bracket=zeta_bracket)
+    def refine(self):
+        """Step 3: block ascent from the most dangerous checked placements and a few
+        random twists. Returns the best point (u, ps, ζ) and the number of ascents."""
+        checked = self.checked
+        checked.sort(key=lambda c: -c[0])
+        best = (checked[0][1], checked[0][2], checked[0][0])
+        starts = [(-math.inf, self.task.nominal.twist, None, None)] + checked
+        picked = []
+        for z0, u0, ps0, _ in starts:
+            if len(picked) >= self.budget.refine:
+                break
+            if any(abs(float(u0 @ s)) > 1 - 1e-6 for _, s in picked):
+                continue
+            picked.append((z0, u0))
+        picked += [(-math.inf, random_twist(self.task.problem.grasp, self.rng))
+                   for _ in range(self.budget.random_starts)]
+        for k, (z0, u0) in enumerate(picked):
+            u, ps, z, _ = decoupled_local(self.ev, self.task.kappa, u0, self.fast)
+            if z > best[2]:
+                best = (u, ps, z)
+            say(log, f"  [sample] refine {k + 1}: zeta {z0:.6e} -> {z:.6e}",
+                self.task.options.progress)
+        return best, len(picked)

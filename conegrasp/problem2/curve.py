@@ -3,19 +3,21 @@ itself stops being force-closure (:func:`critical_kappa`, with the certified ora
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass, field
 
 from ..errors import InputError
 from ..grasp import check_kappa
-from ..numerics import DEFAULT, Tolerances, single_blas_thread
+from ..numerics import DEFAULT, Tolerances, say, single_blas_thread
 from ..oracle import Oracle
 from ..options import SearchOptions
 from ..oracle.build import history_free
-from ..problem1.placement import say
 from ..uncertain import UncertainGrasp
 from .front import solve_problem2
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -125,7 +127,7 @@ def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = No
     t0 = time.perf_counter()
     out = []
     for i, k in enumerate(ks):
-        say(f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", o.progress)
+        say(log, f"Algorithm 3: kappa {i + 1}/{len(ks)} = {k:g}", o.progress)
         out.append(solve_problem2(problem, k, rho_upper, eps_rho, method=method, root=root,
                                   margin=margin, options=o))
     fc = None

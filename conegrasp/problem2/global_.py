@@ -3,23 +3,25 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import NamedTuple
 
 from ..errors import InputError
 from ..grasp import check_kappa, check_rho
-from ..numerics import DEFAULT, Tolerances
+from ..numerics import DEFAULT, Tolerances, say
 from ..options import SearchOptions
 from ..oracle import Oracle
 from ..oracle.build import history_free
 from ..problem1.global_ import DECISIONS, decide_sign
-from ..problem1.placement import say
 from ..problem1.scip_model import check_regions
 from ..uncertain import UncertainGrasp
 from ..validate import as_positive
 from .local import LocalTask, bracket_search
 from .result import Problem2Result
+
+log = logging.getLogger(__name__)
 
 #: the local Algorithm 2 that finds the upper end runs to a bracket of this fraction of ρ^U
 #: (its witness radius, not its bracket, is what the global search uses)
@@ -75,7 +77,7 @@ def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper
     total_time_limit : float
         Seconds for the whole bracket.
     progress : bool
-        One line per decision on stderr.
+        One progress line per decision (:func:`conegrasp.numerics.say`).
     tol, rng
         Tolerances and the seed of the oracle and of the local search.
     options : SearchOptions, optional
@@ -150,7 +152,7 @@ class CertifiedSearch:
         self.iterations.append(row)
         if decision == "force-closure":
             self.lo = max(self.lo, rho)
-        say(f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
+        say(log, f"  [global rho^S] loop {row['loop']} ({phase}): rho = {rho:.6g} -> "
             f"{decision} (zeta in [{zl:.3e}, {zu:.3e}], {t:.2f} s); bracket "
             f"[{self.lo:.6g}, {self.hi:.6g}], {max(self.left(), 0):.0f} s left", self.progress)
 

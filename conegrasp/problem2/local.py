@@ -9,6 +9,7 @@ displacement of a verified not-force-closure placement, and ρ^S never exceeds i
 
 from __future__ import annotations
 
+import logging
 import dataclasses
 import math
 import time
@@ -16,17 +17,18 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 from ..grasp import check_kappa, check_rho
-from ..numerics import single_blas_thread
+from ..numerics import say, single_blas_thread
 from ..options import SearchOptions
 from ..oracle.build import history_free
 from ..problem1 import Problem1Result
-from ..problem1.placement import say
 from ..uncertain import UncertainGrasp
 from ..verdict import Verdict
 from .bracket import Bracket
 from .result import Problem2Result
 from .strategies import ROOTS, STRATEGIES
 from .zeta import ZetaOfRho
+
+log = logging.getLogger(__name__)
 
 #: how many times the cold re-check may refute the final ρ1 before Algorithm 2 gives up
 MAX_RECHECKS = 6
@@ -113,7 +115,7 @@ class LocalSearch:
         self.problem, self.task, self.recheck_boost = problem, task, options.recheck_boost
         self.t0 = time.perf_counter()
         self.f = ZetaOfRho(problem, task.kappa, task.method, options, task.prior)
-        say(f"Algorithm 2 ({task.root}, kappa = {task.kappa:g}, rho^U = {task.rho_upper:g}, "
+        say(log, f"Algorithm 2 ({task.root}, kappa = {task.kappa:g}, rho^U = {task.rho_upper:g}, "
             f"eps = {task.eps_rho:g})", options.progress)
         self.br = Bracket(task.rho_upper, task.margin)
         r0 = next((r for r in task.prior if r.rho == 0), None)

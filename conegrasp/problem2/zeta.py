@@ -3,14 +3,19 @@ the worst twists of the nearest radii added, every placement found before re-eva
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
+from ..numerics import say
 from ..options import SearchOptions
 from ..problem1 import Problem1Result, Seed, nominal_oracle, solve_problem1
 from ..problem1.local import default_starts
-from ..problem1.placement import cold_set, say
+from ..problem1.placement import cold_set
 from ..uncertain import UncertainGrasp
 from ..verdict import Verdict
+
+log = logging.getLogger(__name__)
 
 
 class ZetaOfRho:
@@ -95,7 +100,7 @@ class ZetaOfRho:
         if seed_offset == 0 and boost == 1:
             self.cold_run[rho] = max(self.cold_run.get(rho, 0), n or self.plain_starts)
         self.results.append(res)
-        say(f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
+        say(log, f"  rho = {rho:.6f}: zeta* = {res.zeta_star:+.6e} ({res.verdict}, {res.time:.2f} s)",
                   self.progress)
         return res
 

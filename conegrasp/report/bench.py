@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import platform
 import statistics
@@ -38,9 +39,11 @@ import numpy as np
 from ..data import paper
 from ..data.examples import wedge_problem
 from ..cones.linearized import ferrari_canny_bracket
-from ..numerics import blas_threads
+from ..numerics import blas_threads, progress_to_stderr, say
 from ..oracle import Oracle
 from ..jsonable import jsonable
+
+log = logging.getLogger(__name__)
 
 #: Example 1 of the paper (reference columns only; from :mod:`conegrasp.data.paper`)
 PAPER = {
@@ -64,9 +67,8 @@ _PROGRESS: list = [False]
 
 
 def _say(msg: str) -> None:
-    """One progress line on stderr (the results go to stdout at the end)."""
-    if _PROGRESS[0]:
-        print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+    """One progress line (:func:`conegrasp.numerics.say`; the results go to stdout at the end)."""
+    say(log, f"[bench {time.strftime('%H:%M:%S')}] {msg}", _PROGRESS[0])
 
 
 
@@ -352,7 +354,8 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
-    return execute(args)
+    with progress_to_stderr():
+        return execute(args)
 
 
 if __name__ == "__main__":
