@@ -15,7 +15,15 @@ Both paths score ``zeta0`` + ``mu_min`` (and ``quality_normalized``, which the p
 Rates are grasps per second of this process's CPU time (``time.process_time``: per core, so
 other jobs on the machine count less) and of wall time. Then the agreement of the values.
 
-    python experiments/bench_plan.py [--n 200] [--seed 0]
+Then (``--rho K``, default 30) issue 27's other speed figure: ρ^S with its proof (the
+planner's and the batch's ``score_problem``: ``rho_s``, ``rho_s_certified``,
+``rho_s_upper_certified`` with ``certify_time`` = :data:`conegrasp.plan.CERTIFY_TIME`) on the
+first K force-closure candidates, the median seconds per grasp (CPU and wall), and the
+candidate generation's rate (candidates per CPU second). With ``--baseline-tree DIR`` (an
+older checkout, e.g. ``git archive <commit> | tar -x -C DIR``) the candidate generation of that
+tree is timed in a subprocess in the same run, on the same capsule and seed.
+
+    python experiments/bench_plan.py [--n 200] [--seed 0] [--rho 30] [--baseline-tree DIR]
 """
 
 from __future__ import annotations
@@ -43,25 +51,91 @@ def candidates(n: int, seed: int, folder: Path):
     mu = 0.5
     mus = torsional_friction(mu, grip.pad_radius)
     opts = PlanOptions(gripper=grip, mu=mu, mu_s=mus, n=1, n_candidates=n, spread=0.0)
+    c0 = time.process_time()
     cands = antipodal_candidates(obj, opts, np.random.default_rng(seed),
                                  time.perf_counter() + 600, {})
+    rate = len(cands) / max(time.process_time() - c0, 1e-9)
     for k, c in enumerate(cands):
         c["id"] = k
-    return obj, cands, mu, mus, len(m.faces)
+    return obj, cands, mu, mus, len(m.faces), rate
+
+
+_OLD_RATE = """
+import sys, time, numpy as np
+from conegrasp.gripper import get_gripper, torsional_friction
+from conegrasp.plan import PlanOptions, load_plan_object
+from conegrasp.plan_candidates import antipodal_candidates
+grip = get_gripper("franka-mm"); obj = load_plan_object(sys.argv[1], units="mm")
+mus = torsional_friction(0.5, grip.pad_radius)
+try:
+    opts = PlanOptions(gripper=grip, mu=0.5, mu_s=mus, n=1, n_candidates=int(sys.argv[2]), spread=0.0)
+except TypeError:
+    opts = PlanOptions("parallel-jaw", grip, None, "SFCe", 0.5, mus, 1, int(sys.argv[2]), 1e9,
+                       0, 0, 0.0, 0.0, 0.0, 0)
+c0 = time.process_time()
+c = antipodal_candidates(obj, opts, np.random.default_rng(int(sys.argv[3])), time.perf_counter() + 600, {})
+print(len(c), len(c) / (time.process_time() - c0))
+"""
+
+
+def baseline_rate(tree: str, mesh: Path, n: int, seed: int) -> tuple[int, float]:
+    """Candidates and candidates per CPU second of the candidate generation of another
+    checkout (a subprocess with that tree first on the path)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(Path(tree).resolve())}
+    out = subprocess.run([sys.executable, "-c", _OLD_RATE, str(mesh), str(n), str(seed)],
+                         env=env, capture_output=True, text=True, check=True, cwd=tree)
+    k, rate = out.stdout.split()[-2:]
+    return int(k), float(rate)
+
+
+def rho_timing(base: dict, cands: list, k: int) -> dict:
+    """Seconds per force-closure grasp of ρ^S with its proof (median CPU and wall) on the
+    first ``k`` force-closure candidates."""
+    from conegrasp.plan import CERTIFY_TIME, score_candidates
+
+    cpu, wall, proven = [], [], 0
+    for cand in cands:
+        if len(cpu) >= k:
+            break
+        c0, w0 = time.process_time(), time.perf_counter()
+        row, = score_candidates({**base, "cands": [cand], "scores": ["zeta0", "mu_min", "rho_s"],
+                                 "certify_time": CERTIFY_TIME})
+        c, w = time.process_time() - c0, time.perf_counter() - w0
+        if row["status"] == "scored" and row["force_closure"]:
+            cpu.append(c)
+            wall.append(w)
+            proven += row["rho_s_certified"] is not None
+    return {"n": len(cpu), "proven": proven, "cpu": float(np.median(cpu)) if cpu else np.nan,
+            "wall": float(np.median(wall)) if wall else np.nan,
+            "cpu_p90": float(np.percentile(cpu, 90)) if cpu else np.nan}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=200, help="candidates scored by both paths")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rho", type=int, default=30, metavar="K",
+                    help="force-closure grasps timed for rho^S with its proof (0: none)")
+    ap.add_argument("--baseline-tree", default=None, metavar="DIR",
+                    help="an older checkout whose candidate generation is timed side by side")
     args = ap.parse_args(argv)
     from conegrasp.plan import score_candidates, screen_fast
     from conegrasp.batch import DEFAULT_RHO_CAP_REL
 
     with tempfile.TemporaryDirectory(prefix="cg-bench-plan-") as d:
-        obj, cands, mu, mus, faces = candidates(args.n, args.seed, Path(d))
+        obj, cands, mu, mus, faces, gen_rate = candidates(args.n, args.seed, Path(d))
         print(f"object: capsule, {faces} faces; {len(cands)} two-pad candidates "
               "(franka-mm, SFCe, mu = 0.5)")
+        print(f"candidate generation (antipodal_candidates): {gen_rate:.1f} candidates per CPU "
+              "second (this tree)")
+        if args.baseline_tree:
+            k, r = baseline_rate(args.baseline_tree, Path(d) / "capsule.stl", args.n, args.seed)
+            print(f"candidate generation of {args.baseline_tree}: {r:.1f} candidates per CPU "
+                  f"second ({k} candidates); this tree / that: {gen_rate / r:.1f}x")
         base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
                 "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
                 "rho_start": 0.01 * obj.diag, "certify_time": 0.0,
@@ -82,6 +156,7 @@ def main(argv=None):
         c0 = time.process_time()
         screen_two(P, N, mu, MS)
         c_kernel = time.process_time() - c0
+        rho = rho_timing({**base, "certify_time": 0.0}, cands, args.rho) if args.rho else None
 
     n = len(cands)
     print(f"oracle path (score_candidates: zeta0, quality_normalized, mu_min): "
@@ -110,6 +185,10 @@ def main(argv=None):
               f"{higher} higher (a better twist than the oracle's ascent); largest relative "
               f"difference {max(d) if d else 0:.2e}" + (" (force-closure grasps)"
                                                           if key != "mu_min" else ""))
+    if rho is not None:
+        print(f"rho^S with its proof (score_problem, certify_time 2 s) on {rho['n']} force-closure "
+              f"grasps ({rho['proven']} with a proven lower end): median {rho['cpu']:.3f} s CPU, "
+              f"{rho['wall']:.3f} s wall per grasp (90th percentile {rho['cpu_p90']:.3f} s CPU)")
 
 
 if __name__ == "__main__":

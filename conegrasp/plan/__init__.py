@@ -165,7 +165,7 @@ def plan(object_path, out=None, options: PlanOptions | None = None, *, emit_spec
     specs = write_specs(final, obj, opts, emit_specs) if emit_specs is not None else []
     res = PlanResult(None, [public_row(r) for r in final], len(run.cands), len(run.screened),
                      len(run.fc), len(run.rho_rows), run.steps, specs, 0.0, run.cut,
-                     run.runner.workers, run.tried)
+                     run.runner.workers, run.tried, phase_times=run.phase_times)
     res.time = time.perf_counter() - t0
     if out is not None:
         res.out = write_plan(res.rows, out, {"object": obj.spec, "units": obj.units,

@@ -23,9 +23,22 @@ DIVERSITY_REL = 0.08
 FINGERTIP_RADIUS_REL = 0.02
 """k fingertips: the fingertip radius for μ_s = (2/3)·μ·a, × the object's diagonal."""
 
-PHASES = (0.15, 0.35, 0.70, 0.85)
-"""Shares of ``time_limit`` at which candidate generation, screening, ρ^S and the refinement
-stop starting new work (the rest is the final proofs')."""
+PHASES = (0.15, 0.20 / 0.85, 0.35 / 0.65, 0.5)
+"""Shares of the time left at its start that candidate generation, screening, ρ^S and the
+refinement may take (the rest is the final proofs'): 15 %, 35 %, 70 % and 85 % of
+``time_limit`` when every phase takes its share; a phase that ends early leaves its time to
+the later ones in these proportions."""
+
+REFINE_TRIALS = 16
+"""Refinement of a two-pad grasp: perturbations drawn per step, screened by the fast
+screening; the one with the largest ``screen_score`` is the step proven."""
+
+REFINE_GROW, REFINE_SHRINK = 1.5, 0.7
+"""A refinement step's scale grows by the first factor after a step that improved, shrinks by
+the second after one that did not (within :data:`REFINE_SCALE`)."""
+
+REFINE_SCALE = (0.2, 2.0)
+"""Bounds of a refined grasp's step scale (× :data:`REFINE_ANGLE_DEG`, :data:`REFINE_SHIFT_REL`)."""
 
 FINAL_PROOF_FACTOR = 5
 """Final proofs: a returned grasp whose proof stopped at its time limit is proven again with
@@ -100,6 +113,9 @@ class PlanOptions:
         ``plan_score``: the proven ρ^S, or ρ^S over the grasp's L (``quality_length``).
     normals : str
         The mesh surface's normals (as a grasp file's ``object: normals``).
+    fill_time : bool
+        Spend the whole ``time_limit``: the refinement goes on past ``refine_steps`` (then a
+        minimum) until the time left is what the final proofs need.
     """
 
     gripper: object = "franka"
@@ -121,6 +137,7 @@ class PlanOptions:
     screen: str = "fast"
     objective: str = "absolute"
     normals: str = "faces"
+    fill_time: bool = False
 
     @property
     def hand(self) -> str:
@@ -186,6 +203,8 @@ class PlanOptions:
             raise InputError("screen", "must be 'fast' or 'oracle'")
         if self.objective not in OBJECTIVES:
             raise InputError("objective", "must be 'absolute' or 'relative'")
+        if not isinstance(self.fill_time, (bool, np.bool_)):
+            raise InputError("fill_time", "must be true or false")
         units = self.units
         if units is None and grip is not None and grip.units in ("m", "mm"):
             units = grip.units

@@ -42,6 +42,8 @@ class PlanResult:
         What the candidate generation tried and rejected, by reason.
     pictures : list of str
         PNG files of the top grasps (``show``).
+    phase_times : dict
+        Wall-clock seconds of each phase (candidates, screening, rho_s, refine, final).
     """
 
     out: Path | None
@@ -57,6 +59,7 @@ class PlanResult:
     workers: int = 0
     tried: dict = field(default_factory=dict)
     pictures: list = field(default_factory=list)
+    phase_times: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The summary as the command line's JSON (rows without their long columns)."""
@@ -69,7 +72,7 @@ class PlanResult:
                 "rho_scored": self.rho_scored, "refined_steps": self.refined_steps,
                 "time": self.time, "time_limit_hit": self.time_limit_hit,
                 "workers": self.workers, "tried": dict(self.tried), "specs": list(self.specs),
-                "pictures": list(self.pictures),
+                "pictures": list(self.pictures), "phase_times": dict(self.phase_times),
                 "grasps": [{k: r.get(k) for k in keep} for r in self.rows]}
 
 

@@ -11,8 +11,8 @@ from ..errors import InputError
 from ..numerics import RateProgress
 from ..plan_candidates import (antipodal_candidates, contact_distance, fingertip_candidates,
                                hand_body, jaw_candidate)
-from .options import (FINAL_PROOF_FACTOR, PHASES, REFINE_ANGLE_DEG, REFINE_SHIFT_REL,
-                      REFINE_TOP)
+from .options import (FINAL_PROOF_FACTOR, PHASES, REFINE_ANGLE_DEG, REFINE_GROW,
+                      REFINE_SCALE, REFINE_SHIFT_REL, REFINE_SHRINK, REFINE_TOP, REFINE_TRIALS)
 from .scoring import Runner, fast_screening, screen_fast
 
 RHO_SCORES = ["zeta0", "mu_min", "rho_s"]
@@ -55,6 +55,13 @@ def _gain(row, best, relative: bool) -> bool:
     return (objective_value(row, relative)[0] or 0.0) > (objective_value(best, relative)[0] or 0.0)
 
 
+def _estimate(row, relative: bool) -> float:
+    """ρ^S's estimate ``rho_s`` (over L when ``relative``; 0 when not scored)."""
+    if row.get("rho_s") is None:
+        return 0.0
+    return float(row["rho_s"]) / (float(row["quality_length"]) if relative else 1.0)
+
+
 def _scored_fc(row) -> bool:
     return row["status"] == "scored" and row["force_closure"] is True
 
@@ -70,11 +77,11 @@ class PlanRun:
     def __init__(self, obj, opts, t0: float, progress: bool):
         self.obj, self.opts, self.progress = obj, opts, progress
         self.deadline = t0 + opts.time_limit
-        self.phase_end = [t0 + f * opts.time_limit for f in PHASES]
         self.rng = np.random.default_rng(opts.seed)
         self.tried: dict = {}
         self.cands, self.screened, self.fc, self.rho_rows = [], [], [], []
-        self.steps, self.cut = 0, False
+        self.steps, self.cut, self.next_id = 0, False, 0
+        self.phase_times: dict = {}
         self.runner = Runner(opts.workers)
         self.base = {"object": obj.spec, "units": obj.units, "contact": opts.contact,
                      "mu": opts.mu, "mu_s": opts.mu_s, "rho_cap": _rho_cap(obj.diag),
@@ -92,6 +99,12 @@ class PlanRun:
         self.cut = self.cut or cut
         return rows
 
+    def phase_end(self, k: int) -> float:
+        """The end of phase k (0 candidates, 1 screening, 2 ρ^S, 3 refinement) starting now:
+        its share :data:`PHASES` of the time left."""
+        now = time.perf_counter()
+        return now + PHASES[k] * max(0.0, self.deadline - now)
+
     def tried_text(self) -> str:
         if not self.tried:
             return "nothing sampled"
@@ -99,29 +112,44 @@ class PlanRun:
 
     # -- the phases ----------------------------------------------------------------------------
     def execute(self) -> list:
+        t = time.perf_counter()
+
+        def lap(name):
+            nonlocal t
+            now = time.perf_counter()
+            self.phase_times[name] = now - t
+            t = now
+
         self.candidates()
+        lap("candidates")
         self.runner.start({**self.base, "cands": [], "scores": ["zeta0"], "certify_time": 0.0})
         try:
             self.screening()
+            lap("screening")
             self.rho_rows = self._map("rho_s", self._tasks(self.choose(), RHO_SCORES,
                                                            self.opts.certify_time),
-                                      self.phase_end[2])
+                                      self.phase_end(2))
             for r in self.rho_rows:
                 r["stage"] = "rho_s"
+            lap("rho_s")
             refined = self.refine()
-            final = self.select(refined)
-            final = self.rescore_fast(final)
-            return self.final_proofs(final)
+            lap("refine")
+            final = self.rescore_fast(self.select(refined))
+            final = self.final_proofs(final)
+            lap("final")
+            return final
         finally:
             self.runner.close()
 
     def candidates(self) -> None:
         """Step 1: the candidates (at most ``n_candidates``, until the first phase's end)."""
         gen = fingertip_candidates if self.opts.fingers else antipodal_candidates
-        self.cands = gen(self.obj, self.opts, self.rng, self.phase_end[0], self.tried)
+        end = self.phase_end(0)
+        self.cands = gen(self.obj, self.opts, self.rng, end, self.tried)
         for k, cand in enumerate(self.cands):
             cand["id"] = k
-        self.cut = (time.perf_counter() >= self.phase_end[0]
+        self.next_id = len(self.cands)
+        self.cut = (time.perf_counter() >= end
                     and len(self.cands) < self.opts.n_candidates)
         if not self.cands:
             raise InputError("object", f"no grasp found: no candidate ({self.tried_text()})")
@@ -130,10 +158,11 @@ class PlanRun:
         """Step 2: the fast fixed-contact scores; the force-closure candidates into ``fc``."""
         opts, cands = self.opts, self.cands
         bar = RateProgress("plan: screening", len(cands), self.progress)
+        end = self.phase_end(1)
         if fast_screening(opts):
             chunk = 256
             for i in range(0, len(cands), chunk):
-                if time.perf_counter() >= self.phase_end[1]:
+                if time.perf_counter() >= end:
                     self.cut = True
                     break
                 rows = screen_fast(self.obj.surface, cands[i:i + chunk], opts.contact, opts.mu,
@@ -141,8 +170,7 @@ class PlanRun:
                 self.screened.extend(rows)
                 bar.update(len(rows))
         else:
-            rows, cut = self.runner.map(self._tasks(cands, ["zeta0"], 0.0, chunk=16),
-                                        self.phase_end[1], bar)
+            rows, cut = self.runner.map(self._tasks(cands, ["zeta0"], 0.0, chunk=16), end, bar)
             self.screened = rows
             self.cut = self.cut or cut
         bar.update(0, force=True)
@@ -157,63 +185,136 @@ class PlanRun:
                              f"({self.tried_text()})")
 
     def choose(self) -> list:
-        """Step 3's candidates: by ``screen_score``, the mutually distant ones first."""
+        """Step 3's candidates: by ``screen_score``, the first ``n`` mutually distant ones
+        first (so that ``n`` diverse grasps are proven), then the others in order."""
         fc = self.fc
         fc.sort(key=sort_key)
-        first = diverse(fc, len(fc), self.opts.diversity)
+        first = diverse(fc, self.opts.n, self.opts.diversity)
         ids = {r["grasp"] for r in first}
         chosen = (first + [r for r in fc if r["grasp"] not in ids])[:self.opts.rho_candidates]
         return [r["candidate"] for r in chosen]
 
     def refine(self) -> list:
-        """Step 4: hill climbs from the best ρ^S rows, rounds of one perturbation per worker
-        per grasp; the rows that improved on their start."""
-        opts, rel = self.opts, self.opts.relative
-        tops = sorted([r for r in self.rho_rows if r["status"] == "scored" and r["force_closure"]],
+        """Step 4: hill climbs from the best ρ^S rows (:meth:`climb`, on ρ^S's estimate), then
+        the end of each climb proven; the proven rows that improved on their start."""
+        rel = self.opts.relative
+        tops = sorted([r for r in self.rho_rows if _scored_fc(r)],
                       key=lambda r: -(objective_value(r, rel)[0] or 0.0))[:REFINE_TOP]
-        if not tops or opts.refine_steps == 0:
+        if not tops or self.opts.refine_steps == 0:
             return []
-        best = dict(enumerate(tops))
+        ends = self.climb(tops)
+        redo = [(k, r) for k, r in ends.items() if r is not tops[k]]
+        if not redo:
+            return []
+        certify = self.opts.certify_time
+        tasks = self._tasks([r["candidate"] for _, r in redo], RHO_SCORES, certify)
+        if certify <= 0:   # no proof asked for: the climbs' rows are the answer
+            proven = [r for _, r in redo]
+        else:
+            proven = self._map("refine proofs", tasks, self.deadline)
+        by_id = {r["grasp"]: r for r in proven}
+        out = []
+        for k, r in redo:
+            row = by_id.get(r["grasp"])
+            if row is not None and _scored_fc(row) and _gain(row, tops[k], rel):
+                row["stage"] = "refined"
+                out.append(row)
+        return out
+
+    def climb(self, tops: list) -> dict:
+        """Hill climbs from ``tops``, rounds of one step per worker per grasp (:meth:`step`),
+        each step scored by ρ^S's estimate (no proof: several times cheaper) and kept when
+        the estimate (over L with the relative objective) is larger; each step's scale grows
+        after a gain and shrinks after none. ``refine_steps`` rounds (by the refinement's
+        share of the time), and with ``fill_time`` more, for the leading grasp alone, until
+        the time left is what proving the climbs' ends and the final proofs take
+        (:meth:`reserve`). The end of each climb, by index."""
+        opts, rel = self.opts, self.opts.relative
+        best, scale = dict(enumerate(tops)), dict.fromkeys(range(len(tops)), 1.0)
         per_round = max(1, self.runner.workers)
         rounds = max(1, math.ceil(opts.refine_steps / per_round))
         bar = RateProgress("plan: refine", rounds * per_round * len(best), self.progress)
-        next_id, tried = len(self.cands), {}
-        for _ in range(rounds):
-            if time.perf_counter() >= self.phase_end[3]:
-                self.cut = True
+        end, tried, done = self.phase_end(3), {}, 0
+        while done < rounds or opts.fill_time:
+            if opts.fill_time:
+                end = self.deadline - self.reserve(tops)
+            if time.perf_counter() >= end:
+                self.cut = self.cut or done < rounds
                 break
+            done += 1
             tasks, owner = [], {}
+            # past the steps asked for, the time left goes to the leading grasp alone
+            leader = max(best, key=lambda k: (_estimate(best[k], rel), -k))
             for k, r in best.items():
-                for _ in range(per_round):
-                    cand = self.perturb(r["candidate"], tried)
+                for _ in range(per_round if done <= rounds or k == leader else 0):
+                    cand = self.step(r, scale[k], tried)
                     if cand is None:
                         bar.update(1)
+                        scale[k] = max(REFINE_SCALE[0], scale[k] * REFINE_SHRINK)
                         continue
-                    cand["id"] = next_id
-                    next_id += 1
-                    tasks += self._tasks([cand], RHO_SCORES, opts.certify_time)
+                    tasks += self._tasks([cand], RHO_SCORES, 0.0)
                     owner[cand["id"]] = k
-            rows, c = self.runner.map(tasks, self.phase_end[3], bar)
-            self.cut = self.cut or c
+            rows, c = self.runner.map(tasks, end, bar)
+            self.cut = self.cut or (c and done <= rounds)
             self.steps += len(rows)
+            gained = set()
             for row in rows:
                 k = owner[row["grasp"]]
-                if _scored_fc(row) and _gain(row, best[k], rel):
-                    row["stage"] = "refined"
+                if _scored_fc(row) and _estimate(row, rel) > _estimate(best[k], rel):
                     best[k] = row
+                    gained.add(k)
+            for k in set(owner.values()):
+                scale[k] = (min(REFINE_SCALE[1], scale[k] * REFINE_GROW) if k in gained
+                            else max(REFINE_SCALE[0], scale[k] * REFINE_SHRINK))
         bar.update(0, force=True)
-        return [r for r in best.values() if r.get("stage") == "refined"]
+        return best
 
-    def perturb(self, cand: dict, tried: dict) -> dict | None:
-        """A local-search step from a candidate (step 4); None if infeasible."""
+    def reserve(self, tops: list) -> float:
+        """Seconds kept back from the climbs: a proof of each climb's end, and the final
+        proofs of those whose proof stopped at its time limit (their count estimated from
+        ``tops``), within the final phase's share of the time left."""
+        redo = sum("time limit" in str(r.get("rho_s_certificate") or "") for r in tops)
+        need = self.opts.certify_time * (len(tops) + FINAL_PROOF_FACTOR * redo)
+        return min(need, (1.0 - PHASES[3]) * max(0.0, self.deadline - time.perf_counter()))
+
+    def step(self, row: dict, scale: float, tried: dict) -> dict | None:
+        """A refinement step from a row: one perturbation (:meth:`perturb`), or for two pads
+        with the fast screening the best by ``screen_score`` of :data:`REFINE_TRIALS`
+        force-closure ones; None if none is feasible. Numbered as a new candidate."""
+        if not fast_screening(self.opts):
+            cands = [self.perturb(row["candidate"], tried, scale)]
+        else:
+            cands = [self.perturb(row["candidate"], tried, scale) for _ in range(REFINE_TRIALS)]
+        cands = [c for c in cands if c is not None]
+        if not cands:
+            return None
+        for c in cands:
+            c["id"] = -1
+        if len(cands) > 1:
+            opts = self.opts
+            rows = screen_fast(self.obj.surface, cands, opts.contact, opts.mu, opts.mu_s)
+            fc = [r for r in rows if r["force_closure"] and r["screen_score"] is not None]
+            if not fc:
+                return None
+            key = (lambda r: r["screen_score"] / r["quality_length"]) if opts.relative else \
+                (lambda r: r["screen_score"])
+            cands = [max(fc, key=key)["candidate"]]
+        cand = cands[0]
+        cand["id"] = self.next_id
+        self.next_id += 1
+        return cand
+
+    def perturb(self, cand: dict, tried: dict, scale: float = 1.0) -> dict | None:
+        """A local-search step from a candidate (step 4), its size ``scale`` × the defaults;
+        None if infeasible."""
         obj, opts, rng = self.obj, self.opts, self.rng
-        sigma = REFINE_SHIFT_REL * obj.diag
+        sigma = scale * REFINE_SHIFT_REL * obj.diag
         if opts.fingers is None:
             from scipy.spatial.transform import Rotation
 
             T = np.asarray(cand["pose"], float).reshape(4, 4)
             centre = np.asarray(cand["positions"], float).mean(axis=0)
-            w = rng.standard_normal(3) * math.radians(REFINE_ANGLE_DEG)
+            w = rng.standard_normal(3) * math.radians(scale * REFINE_ANGLE_DEG)
             R = Rotation.from_rotvec(w).as_matrix()
             T2 = np.eye(4)
             T2[:3, :3] = R @ T[:3, :3]
