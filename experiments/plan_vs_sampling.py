@@ -239,6 +239,9 @@ def main(argv=None):
     ap.add_argument("--objects", default=None, help="comma-separated subset of the objects")
     ap.add_argument("--objective", default="relative", choices=("absolute", "relative"),
                     help="the planner's objective (the comparison's measure is rho^S/L)")
+    ap.add_argument("--candidates", type=int, default=1000,
+                    help="the planner's n_candidates (at most; its phase's share of the time "
+                         "usually ends generation first)")
     ap.add_argument("--no-fill", action="store_true",
                     help="the planner stops when its phases are done (fill_time=False)")
     ap.add_argument("--correlation", type=int, default=0, metavar="K",
@@ -261,7 +264,7 @@ def main(argv=None):
             try:
                 res = plan(path, None, gripper="franka-mm", mu=0.5, n=5, time_limit=args.time,
                            seed=args.seed, progress=False, objective=args.objective,
-                           fill_time=not args.no_fill)
+                           fill_time=not args.no_fill, n_candidates=args.candidates)
             except InputError as exc:   # no grasp found
                 print(f"{name}: plan: {exc}")
                 p = {"best": 0.0, "best_rel": 0.0, "time": time.perf_counter() - t,

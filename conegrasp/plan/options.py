@@ -23,15 +23,20 @@ DIVERSITY_REL = 0.08
 FINGERTIP_RADIUS_REL = 0.02
 """k fingertips: the fingertip radius for μ_s = (2/3)·μ·a, × the object's diagonal."""
 
-PHASES = (0.15, 0.20 / 0.85, 0.35 / 0.65, 0.5)
+PHASES = (0.30, 0.05 / 0.70, 0.35 / 0.65, 0.5)
 """Shares of the time left at its start that candidate generation, screening, ρ^S and the
-refinement may take (the rest is the final proofs'): 15 %, 35 %, 70 % and 85 % of
-``time_limit`` when every phase takes its share; a phase that ends early leaves its time to
-the later ones in these proportions."""
+refinement may take (the rest is the final proofs'): they end at 30 %, 35 %, 70 % and 85 % of
+``time_limit`` when every phase takes its share (the fast screening takes milliseconds, and
+what it ranks predicts the proven ρ^S well, so generation has most of the first third); a
+phase that ends early leaves its time to the later ones in these proportions."""
 
-REFINE_TRIALS = 16
+REFINE_TRIALS = 8
 """Refinement of a two-pad grasp: perturbations drawn per step, screened by the fast
-screening; the one with the largest ``screen_score`` is the step proven."""
+screening; the one with the largest ``screen_score`` is the step."""
+
+SCREENED_STEPS = 8
+"""Refinement of a two-pad grasp: screened steps per ``refine_steps`` (a step costs its pad
+closings, not a ρ^S)."""
 
 REFINE_GROW, REFINE_SHRINK = 1.5, 0.7
 """A refinement step's scale grows by the first factor after a step that improved, shrinks by

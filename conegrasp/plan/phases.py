@@ -12,7 +12,8 @@ from ..numerics import RateProgress
 from ..plan_candidates import (antipodal_candidates, contact_distance, fingertip_candidates,
                                hand_body, jaw_candidate)
 from .options import (FINAL_PROOF_FACTOR, PHASES, REFINE_ANGLE_DEG, REFINE_GROW,
-                      REFINE_SCALE, REFINE_SHIFT_REL, REFINE_SHRINK, REFINE_TOP, REFINE_TRIALS)
+                      REFINE_SCALE, REFINE_SHIFT_REL, REFINE_SHRINK, REFINE_TOP, REFINE_TRIALS,
+                      SCREENED_STEPS)
 from .scoring import Runner, fast_screening, screen_fast
 
 RHO_SCORES = ["zeta0", "mu_min", "rho_s"]
@@ -60,6 +61,16 @@ def _estimate(row, relative: bool) -> float:
     if row.get("rho_s") is None:
         return 0.0
     return float(row["rho_s"]) / (float(row["quality_length"]) if relative else 1.0)
+
+
+def _proxy(row, cap: float, relative: bool) -> float:
+    """The screening's predictor of ρ^S: ``rank_score`` × ``quality_length`` capped by the
+    contacts' regular radius and ρ^U (over L when ``relative``; −inf when not scored)."""
+    if row.get("rank_score") is None or row.get("rho_upper_regular") is None:
+        return -math.inf
+    L = float(row["quality_length"])
+    q = min(float(row["rank_score"]) * L, float(row["rho_upper_regular"]), cap)
+    return q / L if relative else q
 
 
 def _scored_fc(row) -> bool:
@@ -175,10 +186,12 @@ class PlanRun:
             self.cut = self.cut or cut
         bar.update(0, force=True)
         self.fc = [r for r in self.screened if _scored_fc(r)]
-        if opts.relative:   # the screening's score in units of the grasp's L, as the objective
-            for r in self.fc:
-                if r.get("screen_score") is not None:
-                    r["screen_score"] = float(r["screen_score"]) / float(r["quality_length"])
+        for r in self.fc:
+            if r.get("screen_score") is not None:
+                # ρ^S is at most the cap ρ^U (as the batch computes it); in units of the
+                # grasp's L with the relative objective
+                q = min(float(r["screen_score"]), self.base["rho_cap"])
+                r["screen_score"] = q / float(r["quality_length"]) if opts.relative else q
         if not self.fc:
             raise InputError("object", f"no grasp found: {len(cands)} candidates, "
                              f"{len(self.screened)} screened, none force-closure "
@@ -195,31 +208,33 @@ class PlanRun:
         return [r["candidate"] for r in chosen]
 
     def refine(self) -> list:
-        """Step 4: hill climbs from the best ρ^S rows (:meth:`climb`, on ρ^S's estimate), then
-        the end of each climb proven; the proven rows that improved on their start."""
-        rel = self.opts.relative
-        tops = sorted([r for r in self.rho_rows if _scored_fc(r)],
-                      key=lambda r: -(objective_value(r, rel)[0] or 0.0))[:REFINE_TOP]
-        if not tops or self.opts.refine_steps == 0:
+        """Step 4: hill climbs from the best ρ^S rows (:meth:`climb`), then the end of each
+        climb scored with ρ^S and its proof; with ``fill_time`` climbs and proofs again from
+        the best proven rows while the time allows. The proven rows that improved on their
+        start."""
+        opts, rel = self.opts, self.opts.relative
+        cur = sorted([r for r in self.rho_rows if _scored_fc(r)],
+                     key=lambda r: -(objective_value(r, rel)[0] or 0.0))[:REFINE_TOP]
+        if not cur or opts.refine_steps == 0:
             return []
-        ends = self.climb(tops)
-        redo = [(k, r) for k, r in ends.items() if r is not tops[k]]
-        if not redo:
-            return []
-        certify = self.opts.certify_time
-        tasks = self._tasks([r["candidate"] for _, r in redo], RHO_SCORES, certify)
-        if certify <= 0:   # no proof asked for: the climbs' rows are the answer
-            proven = [r for _, r in redo]
-        else:
-            proven = self._map("refine proofs", tasks, self.deadline)
-        by_id = {r["grasp"]: r for r in proven}
-        out = []
-        for k, r in redo:
-            row = by_id.get(r["grasp"])
-            if row is not None and _scored_fc(row) and _gain(row, tops[k], rel):
-                row["stage"] = "refined"
-                out.append(row)
-        return out
+        out = {}
+        while True:
+            ends = self.climb(cur)
+            redo = [(k, r) for k, r in ends.items() if r is not cur[k]]
+            scored = [r for _, r in redo if r.get("rho_s") is not None and opts.certify_time <= 0]
+            todo = [r["candidate"] for _, r in redo if r not in scored]
+            if todo:
+                scored += self._map("refine proofs", self._tasks(todo, RHO_SCORES,
+                                                                 opts.certify_time), self.deadline)
+            by_id = {r["grasp"]: r for r in scored}
+            for k, r in redo:
+                row = by_id.get(r["grasp"])
+                if row is not None and _scored_fc(row) and _gain(row, cur[k], rel):
+                    row["stage"] = "refined"
+                    cur[k] = out[k] = row
+            if not opts.fill_time or time.perf_counter() >= self.deadline - self.reserve(cur):
+                break
+        return list(out.values())
 
     def climb(self, tops: list) -> dict:
         """Hill climbs from ``tops``, rounds of one step per worker per grasp (:meth:`step`),
@@ -230,6 +245,8 @@ class PlanRun:
         the time left is what proving the climbs' ends and the final proofs take
         (:meth:`reserve`). The end of each climb, by index."""
         opts, rel = self.opts, self.opts.relative
+        if fast_screening(opts):
+            return self.climb_screened(tops)
         best, scale = dict(enumerate(tops)), dict.fromkeys(range(len(tops)), 1.0)
         per_round = max(1, self.runner.workers)
         rounds = max(1, math.ceil(opts.refine_steps / per_round))
@@ -269,6 +286,38 @@ class PlanRun:
         bar.update(0, force=True)
         return best
 
+    def climb_screened(self, tops: list) -> dict:
+        """:meth:`climb` for two pads: each step (:meth:`step`, the best of
+        :data:`REFINE_TRIALS` perturbations by the fast screening) kept when its
+        ``screen_score`` (capped by ρ^U; over L with the relative objective) is larger;
+        :data:`SCREENED_STEPS` × ``refine_steps`` steps per grasp (the screening costs
+        milliseconds, a step's pad closings a few hundredths of a second) within the
+        refinement's share of the time. The end of each climb, by index."""
+        opts, rel = self.opts, self.opts.relative
+        best, scale = dict(enumerate(tops)), dict.fromkeys(range(len(tops)), 1.0)
+        end = self.phase_end(3)
+        if opts.fill_time:
+            end = min(end, self.deadline - self.reserve(tops))
+        tried = {}
+        bar = RateProgress("plan: refine", SCREENED_STEPS * opts.refine_steps * len(best),
+                           self.progress)
+        for _ in range(SCREENED_STEPS * opts.refine_steps):
+            for k in best:
+                if time.perf_counter() >= end:
+                    bar.update(0, force=True)
+                    return best
+                row = self.step(best[k], scale[k], tried, row_out=True)
+                bar.update(1)
+                self.steps += 1
+                if row is not None and _proxy(row, self.base["rho_cap"], rel) > \
+                        _proxy(best[k], self.base["rho_cap"], rel):
+                    best[k] = row
+                    scale[k] = min(REFINE_SCALE[1], scale[k] * REFINE_GROW)
+                else:
+                    scale[k] = max(REFINE_SCALE[0], scale[k] * REFINE_SHRINK)
+        bar.update(0, force=True)
+        return best
+
     def reserve(self, tops: list) -> float:
         """Seconds kept back from the climbs: a proof of each climb's end, and the final
         proofs of those whose proof stopped at its time limit (their count estimated from
@@ -277,31 +326,33 @@ class PlanRun:
         need = self.opts.certify_time * (len(tops) + FINAL_PROOF_FACTOR * redo)
         return min(need, (1.0 - PHASES[3]) * max(0.0, self.deadline - time.perf_counter()))
 
-    def step(self, row: dict, scale: float, tried: dict) -> dict | None:
-        """A refinement step from a row: one perturbation (:meth:`perturb`), or for two pads
-        with the fast screening the best by ``screen_score`` of :data:`REFINE_TRIALS`
-        force-closure ones; None if none is feasible. Numbered as a new candidate."""
-        if not fast_screening(self.opts):
-            cands = [self.perturb(row["candidate"], tried, scale)]
-        else:
-            cands = [self.perturb(row["candidate"], tried, scale) for _ in range(REFINE_TRIALS)]
+    def step(self, row: dict, scale: float, tried: dict, row_out: bool = False):
+        """A refinement step from a row, numbered as a new candidate: one perturbation
+        (:meth:`perturb`), or for two pads with the fast screening the best by the screening's
+        predictor of :data:`REFINE_TRIALS` (its screening row when ``row_out``); None if none
+        is feasible (or force-closure, screened)."""
+        opts = self.opts
+        trials = REFINE_TRIALS if fast_screening(opts) else 1
+        cands = [self.perturb(row["candidate"], tried, scale) for _ in range(trials)]
         cands = [c for c in cands if c is not None]
         if not cands:
             return None
-        for c in cands:
-            c["id"] = -1
-        if len(cands) > 1:
-            opts = self.opts
+        top = None
+        if fast_screening(opts):
+            for c in cands:
+                c["id"] = -1
             rows = screen_fast(self.obj.surface, cands, opts.contact, opts.mu, opts.mu_s)
             fc = [r for r in rows if r["force_closure"] and r["screen_score"] is not None]
             if not fc:
                 return None
-            key = (lambda r: r["screen_score"] / r["quality_length"]) if opts.relative else \
-                (lambda r: r["screen_score"])
-            cands = [max(fc, key=key)["candidate"]]
+            top = max(fc, key=lambda r: _proxy(r, self.base["rho_cap"], opts.relative))
+            cands = [top["candidate"]]
         cand = cands[0]
         cand["id"] = self.next_id
         self.next_id += 1
+        if row_out and top is not None:
+            top["grasp"] = cand["id"]
+            return top
         return cand
 
     def perturb(self, cand: dict, tried: dict, scale: float = 1.0) -> dict | None:
