@@ -506,7 +506,8 @@ def settle(gripper: Gripper, mesh, pose, mu: float, half_opening=None,
     separation over small rigid motions of the object (turns about the pads' midpoint,
     shifts across the closing axis), accepting only moves that let the pads close
     further, until the contacts stick or no move within the steps closes the pads
-    further; the object turns at most :data:`SETTLE_MAX_ROTATION` in all.
+    further; the object turns at most :data:`SETTLE_MAX_ROTATION` in all. A search that
+    ends without a hold reports the first touch (where the object ends then is no grasp).
 
     Parameters
     ----------
@@ -524,7 +525,7 @@ def settle(gripper: Gripper, mesh, pose, mu: float, half_opening=None,
     -------
     pose : (4, 4) float
         The hand pose relative to the object after the squeeze (the input pose when the
-        first touch sticks, misses or nothing closes the pads further).
+        first touch sticks or misses, or the squeeze ends without a hold).
     contacts : JawContacts
         The contacts there.
     """
@@ -563,6 +564,10 @@ def settle(gripper: Gripper, mesh, pose, mu: float, half_opening=None,
                 break
         else:
             rot_step *= 0.5
+    if not sticks(best_jc, mu):
+        # the squeeze found no hold within its reach: the object is not held where it ends
+        # (a pad on a rim, a pinch sliding out), and the first touch is the grasp to report
+        return T, jc
     return best, best_jc
 
 

@@ -74,21 +74,28 @@ def normalized_zeta(grasp: Grasp, kappa: float = 1.0, placement=None, normals=No
 def rank_score(quality: float | None, gravity: float | None = None) -> float | None:
     """The recommended ranking column (larger is better).
 
-    ``−quality_normalized``: the radius of the largest ball of wrenches
-    (forces, and torques in units of the grasp's size L) that the contacts
-    resist with unit total normal force; positive for force-closure,
-    negative (minus the distance to closure) for a grasp that is not. When
-    the ``gravity`` score is known (the largest multiple of the object's
-    weight the grasp holds in the worst direction with the gripper's
-    force), a force-closure grasp that cannot hold its weight (gravity < 1)
-    is scaled down by that fraction: it is a grasp that closes but would
-    drop the object. None when ``quality`` is None.
+    Without the ``gravity`` score: ``−quality_normalized``, the radius of the
+    largest ball of wrenches (forces, and torques in units of the grasp's
+    size L) that the contacts resist with unit total normal force; positive
+    for force-closure, negative (minus the distance to closure) for a grasp
+    that is not.
+
+    With it (the object's mass and the gripper's force known): a
+    force-closure grasp ranks by ``gravity``, the largest multiple of the
+    object's weight it holds in the worst direction with the gripper's
+    force. That is the margin against the load a lift puts on the grasp,
+    which −``quality_normalized`` (unit normal force, no weight, torques
+    weighted by 1/L) does not measure: two grasps of equal wrench ball hold
+    very different loads when one pinches far from the centre of mass or
+    with a small patch. A grasp that is not force-closure keeps its
+    negative −``quality_normalized``, below every force-closure grasp. Both
+    parts are unit-free. None when ``quality`` is None.
     """
     if quality is None or not math.isfinite(quality):
         return None
     r = -float(quality)
     if r > 0 and gravity is not None and math.isfinite(gravity):
-        r *= min(1.0, max(0.0, float(gravity)))
+        return max(0.0, float(gravity))
     return r
 
 

@@ -304,8 +304,8 @@ def auc_ci(score, label, rng, n_boot=1000):
     return a, float(lo), float(hi), len(s)
 
 
-SCORE_COLUMNS = ("rank_score", "quality_normalized", "zeta0", "mu_min", "gravity", "rho_s",
-                 "rho_s_rel", "antipodal_cos")
+SCORE_COLUMNS = ("rank_score", "rank_score_first_touch", "quality_normalized", "zeta0",
+                 "mu_min", "gravity", "rho_s", "rho_s_rel", "antipodal_cos")
 """The scores compared; each is oriented so that larger predicts success (see ``oriented``)."""
 
 
@@ -321,13 +321,13 @@ def label_of(name):
             "mu_min": "−mu_min"}.get(name, name)
 
 
-def antipodal_cos(row):
-    """min over the pads of cos(closing axis, inward normal): the planner's alignment."""
-    if row.get("contact_normals") is None:
+def antipodal_cos(pose, jc):
+    """min over the pads of cos(closing axis, inward normal) at the pads' first touch: the
+    planner's alignment signal (NaN on a miss)."""
+    if jc.miss is not None:
         return math.nan
-    T = np.asarray(row["pose"], float).reshape(4, 4)
-    x = T[:3, 0]
-    n = np.asarray(row["contact_normals"], float)
+    x = np.asarray(pose, float)[:3, 0]
+    n = np.asarray(jc.normals, float)
     return float(min(n[0] @ -x, n[1] @ x))
 
 
@@ -340,6 +340,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--objects", default=None, help="comma list (default: all)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "out"))
+    ap.add_argument("--name", default="score_vs_success", help="output file stem")
+    ap.add_argument("--no-settle", action="store_true",
+                    help="score the first-touch contacts only (the batch's default gripper)")
     args = ap.parse_args(argv)
 
     import h5py
@@ -352,7 +355,8 @@ def main(argv=None):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    grip = PRESETS["franka"]
+    first_touch = PRESETS["franka"]
+    grip = first_touch if args.no_settle else replace(first_touch, settle=True)
     rng = np.random.default_rng(args.seed)
     rows = []
     objs = objects()
@@ -379,13 +383,18 @@ def main(argv=None):
                 f["object/friction"] = MU
                 f["object/mass"] = mass
             t0 = time.perf_counter()
-            cg.batch(h5, tmp / "fixed", mesh_root=tmp, workers=0, progress=False,
+            cg.batch(h5, tmp / "fixed", mesh_root=tmp, workers=0, progress=False, gripper=grip,
                      scores="zeta0,mu_min,gravity", grip_force=GRIP_FORCE)
             scored = {r["grasp"]: r for r in read_results(tmp / "fixed").to_pylist()}
             t_fixed = time.perf_counter() - t0
+            if grip.settle:   # the same scores at the first-touch contacts, for comparison
+                cg.batch(h5, tmp / "first", mesh_root=tmp, workers=0, progress=False,
+                         gripper=first_touch, scores="zeta0,gravity", grip_force=GRIP_FORCE)
+                for r in read_results(tmp / "first").to_pylist():
+                    scored[r["grasp"]]["rank_score_first_touch"] = r["rank_score"]
             if args.rho and args.n_rho > 0:
                 cg.batch(h5, tmp / "rho", mesh_root=tmp, workers=0, progress=False,
-                         scores="zeta0,rho_s", limit=args.n_rho)
+                         gripper=grip, scores="zeta0,rho_s", limit=args.n_rho)
                 for r in read_results(tmp / "rho").to_pylist():
                     scored[r["grasp"]]["rho_s"] = r["rho_s"]
                     scored[r["grasp"]]["rho_s_rel"] = r["rho_s_rel"]
@@ -393,7 +402,9 @@ def main(argv=None):
             shutil.rmtree(tmp, ignore_errors=True)
         xml = _mjcf(mesh, mass, grip.half_opening, pieces)
         # what the single centre ray of the previous gripper model saw at the same poses
-        centre = close_fingers(replace(grip, pad_rays=0), mesh, poses)
+        centre = close_fingers(replace(first_touch, pad_rays=0), mesh, poses)
+        # the planner's alignment signal, at the pads' first touch (not the settled contacts)
+        touch = close_fingers(first_touch, mesh, poses)
         t0 = time.perf_counter()
         for k, T in enumerate(poses):
             ok, shift = simulate(xml, T, grip.depth, rng)
@@ -401,7 +412,7 @@ def main(argv=None):
             row = {"object": name, "grasp": k, "success": int(ok), "shift": shift,
                    "status": r["status"], "mass": mass}
             for c in SCORE_COLUMNS:
-                row[c] = antipodal_cos(r) if c == "antipodal_cos" else r.get(c)
+                row[c] = (antipodal_cos(T, touch[k]) if c == "antipodal_cos" else r.get(c))
             row["pad_fraction_min"] = (min(r["pad_contact_fraction"])
                                        if r.get("pad_contact_fraction") else None)
             row["edge_contacts"] = sum(r["pad_edge_contact"]) if r.get("pad_edge_contact") else None
@@ -412,7 +423,7 @@ def main(argv=None):
         print(f"{name}: {len(got)} poses, success {np.mean([r['success'] for r in got]):.2f}, "
               f"scores {t_fixed:.1f} s, simulation {t_sim:.1f} s", flush=True)
 
-    with open(out / "score_vs_success.csv", "w", newline="") as fh:
+    with open(out / f"{args.name}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
@@ -444,15 +455,15 @@ def report(rows, out, rng, args):
     lines += ["", f"Poses the centre ray alone misses but the pads touch: {len(grazed)} "
               f"(success in MuJoCo {np.mean([r['success'] for r in grazed]) if grazed else math.nan:.2f}), "
               + ", ".join(f"{n} {sum(r['object'] == n for r in grazed)}" for n in names) + "."]
-    (out / "score_vs_success.md").write_text("\n".join(lines) + "\n")
+    (out / f"{args.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     try:
-        plots(rows, out)
+        plots(rows, out, args.name)
     except Exception as exc:   # plots are a convenience; the table is the result
         print(f"plots skipped: {exc.__class__.__name__}: {exc}")
 
 
-def plots(rows, out):
+def plots(rows, out, name="score_vs_success"):
     from matplotlib.figure import Figure
 
     sc = [r for r in rows if r["status"] == "scored"]
@@ -474,10 +485,10 @@ def plots(rows, out):
     ax.set_ylabel("true positive rate")
     ax.legend(fontsize=7)
     ax.set_title("pooled ROC, MuJoCo labels")
-    fig.savefig(out / "score_vs_success_roc.png", dpi=120)
-    fig = Figure(figsize=(10, 6))
+    fig.savefig(out / f"{name}_roc.png", dpi=120)
+    fig = Figure(figsize=(10, 8))
     for i, c in enumerate(SCORE_COLUMNS):
-        ax = fig.add_subplot(2, 4, i + 1)
+        ax = fig.add_subplot(3, 4, i + 1)
         s = np.array([oriented(r, c) for r in sc])
         keep = np.isfinite(s)
         if keep.sum() >= 5:
@@ -489,7 +500,7 @@ def plots(rows, out):
         ax.set_title(label_of(c), fontsize=8)
         ax.set_ylim(-0.05, 1.05)
     fig.suptitle("success rate against each score (quintile bins)")
-    fig.savefig(out / "score_vs_success_bins.png", dpi=120)
+    fig.savefig(out / f"{name}_bins.png", dpi=120)
 
 
 if __name__ == "__main__":

@@ -111,14 +111,14 @@ def test_batch_gravity_of_a_cube_pinch_with_the_dataset_mass(tmp_path):
     assert row["status"] == "scored"
     assert row["gravity"] == pytest.approx(_closed_form(0.5, 2.0 * STANDARD_GRAVITY, 70.0), rel=1e-4)
     assert row["time_gravity"] > 0 and len(row["gravity_direction"]) == 3
-    # gravity > 1: the ranking column is the unit-free quality, not scaled
-    assert row["gravity"] > 1 and row["rank_score"] == -row["quality_normalized"]
-    # a weak gripper (5 N) holds 2 kg less than once: rank_score scaled by that fraction
+    # force-closure with the weight known: the ranking column is the load held, gravity
+    assert row["quality_normalized"] < 0 and row["rank_score"] == row["gravity"]
+    # a weak gripper (5 N) holds 2 kg less than once: it ranks lower by that ratio
     cg.batch(h5, tmp_path / "weak", mesh_root=tmp_path, workers=0, scores="zeta0,gravity",
              progress=False, grip_force=5.0)
     weak, = read_results(tmp_path / "weak").to_pylist()
     assert weak["gravity"] == pytest.approx(row["gravity"] * 5.0 / 70.0, rel=1e-4) and weak["gravity"] < 1
-    assert weak["rank_score"] == pytest.approx(-weak["quality_normalized"] * weak["gravity"])
+    assert weak["rank_score"] == weak["gravity"] < row["rank_score"]
     # the dataset's gravity direction (down the closing faces): 2 mu F / W
     cg.batch(h5, tmp_path / "down", mesh_root=tmp_path, workers=0, scores="gravity",
              progress=False, gravity_direction="0,0,-1")

@@ -222,3 +222,52 @@ def test_cone_rim_pinch_is_force_closure_with_pads_not_with_centre_rays():
         if g.pad_rays:
             assert jc.edge.all() and np.all(np.abs(jc.positions[:, 2]) < 0.003)
     assert verdicts == [True, False]
+
+
+# ---------------------------------------------------------------------------
+# where the squeeze leaves a free object (settle)
+# ---------------------------------------------------------------------------
+
+def test_sticks_is_the_two_contact_friction_cone_condition():
+    from conegrasp.gripper import sticks
+
+    mesh = trimesh.creation.box(extents=BOX)
+    flat, tilted = close_fingers(PRESETS["franka"], mesh,
+                                 np.array([hand_pose(rot_y(0.0), (0, 0, 0)),
+                                           hand_pose(rot_y(math.radians(35)), (0, 0, 0))]))
+    assert sticks(flat, 0.5) and sticks(flat, 0.01)
+    # the contact line is 35 degrees off the face normals: slips below tan 35 = 0.70
+    assert not sticks(tilted, 0.5) and sticks(tilted, 0.75)
+
+
+def test_settle_turns_a_slipping_pinch_flush_and_keeps_one_that_sticks():
+    from conegrasp.gripper import settle, sticks
+
+    mesh = trimesh.creation.box(extents=BOX)
+    g = PRESETS["franka"]
+    T0 = hand_pose(rot_y(0.0), (0.0, 0.005, -0.01))
+    T, jc = settle(g, mesh, T0, 0.5)
+    assert np.array_equal(T, T0) and sticks(jc, 0.5)
+    first, = close_fingers(g, mesh, hand_pose(rot_y(math.radians(35)), (0, 0, 0))[None])
+    T, jc = settle(g, mesh, hand_pose(rot_y(math.radians(35)), (0, 0, 0)), 0.5)
+    assert jc.miss is None and sticks(jc, 0.5)
+    # the pads closed further than at the first touch, on the same two faces
+    assert jc.travel.sum() > first.travel.sum()
+    assert np.allclose(jc.normals, first.normals)
+    # the object turned towards the pads: the closing axis is within the friction angle
+    assert abs(T[:3, 0] @ [1, 0, 0]) >= 1 / math.sqrt(1 + 0.25) - 1e-9
+
+
+def test_settle_is_unit_free():
+    from conegrasp.gripper import settle
+
+    mesh = trimesh.creation.box(extents=BOX)
+    T = hand_pose(rot_y(math.radians(35)), (0.0, 0.004, 0.0))
+    mm = mesh.copy()
+    mm.apply_scale(1000.0)
+    Tm = T.copy()
+    Tm[:3, 3] *= 1000.0
+    _, a = settle(PRESETS["franka"], mesh, T, 0.5)
+    _, b = settle(PRESETS["franka-mm"], mm, Tm, 0.5)
+    assert np.allclose(a.positions * 1000.0, b.positions, atol=1e-6)
+    assert np.allclose(a.normals, b.normals, atol=1e-9)

@@ -103,9 +103,12 @@ def test_rho_s_rel_ignores_units_and_origin_to_the_search_resolution(tmp_path):
 def test_quality_of_a_grasp_without_zeta_is_none_and_rank_score_rules():
     assert rank_score(None) is None
     assert rank_score(-0.2) == 0.2
-    assert rank_score(-0.2, gravity=0.5) == pytest.approx(0.1)    # holds half its weight
-    assert rank_score(-0.2, gravity=3.0) == 0.2                   # holds it: not scaled up
+    # with the weight known a force-closure grasp ranks by the load it holds
+    assert rank_score(-0.2, gravity=0.5) == 0.5
+    assert rank_score(-0.01, gravity=3.0) == 3.0
+    assert rank_score(-0.2, gravity=3.0) > rank_score(-0.3, gravity=2.0)
     assert rank_score(0.3, gravity=0.0) == -0.3                   # not force-closure: kept apart
+    assert rank_score(0.3, gravity=0.0) < rank_score(-0.2, gravity=0.0) == 0.0
 
 
 def test_normalization_of_two_contacts_is_half_their_distance():
