@@ -290,3 +290,19 @@ def test_fast_screening_ranks_as_the_oracle_screening(meshes):
         assert a["mu_min"] == pytest.approx(b["mu_min"], rel=2e-4)
         if a["force_closure"]:
             assert b["zeta0"] == pytest.approx(a["zeta0"], rel=1e-6) or b["zeta0"] > a["zeta0"]
+
+
+def test_fill_time_spends_the_limit_on_the_refinement(meshes):
+    """fill_time: the refinement goes on past refine_steps, so the run takes about its limit
+    (minus what the final proofs did not need), and its best grasp is proven."""
+    t = time.perf_counter()
+    res = plan(meshes / "box.stl", None, seed=1, gripper=GRIP, n=1, n_candidates=20,
+               rho_candidates=1, certify_time=0.3, refine_steps=1, time_limit=6.0,
+               progress=False, fill_time=True, objective="relative")
+    took = time.perf_counter() - t
+    assert 0.6 * 6.0 <= took < 6.0 + 5.0
+    assert set(res.phase_times) == {"candidates", "screening", "rho_s", "refine", "final"}
+    assert res.phase_times["refine"] > 0.3 * 6.0 and res.refined_steps >= 1
+    top = res.rows[0]
+    assert top["plan_score_source"] == "proven"
+    assert top["plan_score"] == pytest.approx(top["rho_s_certified"] / top["quality_length"])
