@@ -49,10 +49,10 @@ def into_face(x, y, ix, iy, a, lin, slack):
 
 
 @kernel
-def _point_margin(code, mu, mu_s, u, r, n):
-    """ζ_i of a contact of type ``code`` at the point r with inward normal n (3-tuples)."""
-    rx, ry, rz = r
-    nx, ny, nz = n
+def _point_margin(law, u, rx, ry, rz, nx, ny, nz):
+    """ζ_i of a contact with ``law`` = (type code, μ, μ_s) at the point (rx, ry, rz) with
+    inward normal (nx, ny, nz)."""
+    code, mu, mu_s = law
     e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
     dx, dy, dz = e0 + (f1 * rz - f2 * ry), e1 + (f2 * rx - f0 * rz), e2 + (f0 * ry - f1 * rx)
     d_n = dx * nx + dy * ny + dz * nz
@@ -71,51 +71,6 @@ def _point_margin(code, mu, mu_s, u, r, n):
 
 
 @kernel
-def _face_coefficients(code, u, mu, mu_s, j, faces):
-    """The coefficients (a, g0, g1, λ, c0, c1, σ) of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²)
-    on local face j (W = λ times a quarter turn), and the smaller of its two supergradient
-    bounds (at the disc centre over the disc, at the centroid over the triangle)."""
-    rows, frame, a_f, _, pc, rel = faces[0], faces[1], faces[2], faces[3], faces[4], faces[5]
-    e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
-    af = a_f[j]
-    rn = rows[j][0]
-    ro = rows[j][1]
-    rt = rows[j][2]
-    n = frame[j][0]
-    o = frame[j][1]
-    t = frame[j][2]
-    a = e0 * rn[0] + e1 * rn[1] + e2 * rn[2] + f0 * rn[3] + f1 * rn[4] + f2 * rn[5]
-    g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
-    g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
-    if code == 0:
-        lam = c0 = c1 = sig = 0.0
-    else:
-        fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
-        lam = mu * fn
-        c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2] + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
-        c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2] + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
-        sig = mu_s * fn if code == 3 else 0.0
-    h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
-    if h > 0:
-        G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
-    else:
-        G0, G1 = g0, g1
-    b1 = a - h + math.sqrt(G0 * G0 + G1 * G1) * af
-    px, py = pc[j][0], pc[j][1]
-    w0, w1 = c0 - lam * py, c1 + lam * px
-    h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
-    if h > 0:
-        G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
-    else:
-        G0, G1 = g0, g1
-    m = G0 * rel[j][0][0] + G1 * rel[j][0][1]
-    m = max(m, G0 * rel[j][1][0] + G1 * rel[j][1][1])
-    m = max(m, G0 * rel[j][2][0] + G1 * rel[j][2][1])
-    tri = a + g0 * px + g1 * py - h + m
-    return (a, g0, g1, lam, c0, c1, sig), min(b1, tri)
-
-
-@kernel
 def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
     """The face loop of MeshRegion._best_flat.
 
@@ -127,6 +82,11 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
     ``frames`` (F, 3, 2); ``centre`` (6,) the region's centre and its normal. A NaN
     ``best_z`` stands for the margin at the centre (computed here).
 
+    Per face, the coefficients of ζ_i(p) = a + g·p − √(‖Wp + c‖² + σ²) (W = λ times a
+    quarter turn) and the smaller of two supergradient bounds (at the disc centre over the
+    disc, at the centroid over the triangle) order the faces; :func:`_best_face` then
+    solves them best bound first.
+
     Returns (status, j, z, rx, ry, rz, closed, z_centre): status 1 when a face's closed
     form declined (the caller then retries the whole placement with its numpy/SOCP
     reference); j = −1 when no face beats
@@ -134,13 +94,12 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
     number of faces answered in closed form; z_centre the margin at the centre (NaN
     unless asked for).
     """
-    frame, a_f, lin, inner, disc_center, frames = (faces[1], faces[2], faces[3], faces[6],
-                                                   faces[7], faces[8])
-    centre = faces[9]
+    rows, frame, a_f, _, pc, rel, _, _, _, centre = faces
+    e0, e1, e2, f0, f1, f2 = u[0], u[1], u[2], u[3], u[4], u[5]
     z_centre = math.nan
     if math.isnan(best_z):
-        z_centre = _point_margin(code, mu, mu_s, u, (centre[0], centre[1], centre[2]),
-                                 (centre[3], centre[4], centre[5]))
+        z_centre = _point_margin((code, mu, mu_s), u, centre[0], centre[1], centre[2],
+                                 centre[3], centre[4], centre[5])
         best_z = z_centre
     F = len(a_f)
     bnd = np.empty(F)
@@ -148,20 +107,67 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
     nvalid = 0
     valid = np.empty(F, np.int64)
     for j in range(F):
-        if a_f[j] <= 0:
+        af = a_f[j]
+        if af <= 0:
             continue
-        cj, bound = _face_coefficients(code, u, mu, mu_s, j, faces)
-        bnd[nvalid] = -bound
-        coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3] = cj[0], cj[1], cj[2], cj[3]
-        coef[j, 4], coef[j, 5], coef[j, 6] = cj[4], cj[5], cj[6]
+        rn = rows[j][0]
+        ro = rows[j][1]
+        rt = rows[j][2]
+        n = frame[j][0]
+        o = frame[j][1]
+        t = frame[j][2]
+        a = e0 * rn[0] + e1 * rn[1] + e2 * rn[2] + f0 * rn[3] + f1 * rn[4] + f2 * rn[5]
+        g0 = -(f0 * t[0] + f1 * t[1] + f2 * t[2])
+        g1 = f0 * o[0] + f1 * o[1] + f2 * o[2]
+        if code == 0:
+            lam = c0 = c1 = sig = 0.0
+        else:
+            fn = f0 * n[0] + f1 * n[1] + f2 * n[2]
+            lam = mu * fn
+            c0 = mu * (e0 * ro[0] + e1 * ro[1] + e2 * ro[2] + f0 * ro[3] + f1 * ro[4] + f2 * ro[5])
+            c1 = mu * (e0 * rt[0] + e1 * rt[1] + e2 * rt[2] + f0 * rt[3] + f1 * rt[4] + f2 * rt[5])
+            sig = mu_s * fn if code == 3 else 0.0
+        h = math.sqrt(c0 * c0 + c1 * c1 + sig * sig)
+        if h > 0:
+            G0, G1 = g0 - lam * c1 / h, g1 + lam * c0 / h
+        else:
+            G0, G1 = g0, g1
+        b1 = a - h + math.sqrt(G0 * G0 + G1 * G1) * af
+        px, py = pc[j][0], pc[j][1]
+        w0, w1 = c0 - lam * py, c1 + lam * px
+        h = math.sqrt(w0 * w0 + w1 * w1 + sig * sig)
+        if h > 0:
+            G0, G1 = g0 - lam * w1 / h, g1 + lam * w0 / h
+        else:
+            G0, G1 = g0, g1
+        m = G0 * rel[j][0][0] + G1 * rel[j][0][1]
+        m = max(m, G0 * rel[j][1][0] + G1 * rel[j][1][1])
+        m = max(m, G0 * rel[j][2][0] + G1 * rel[j][2][1])
+        tri = a + g0 * px + g1 * py - h + m
+        bnd[nvalid] = -min(b1, tri)
+        coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3] = a, g0, g1, lam
+        coef[j, 4], coef[j, 5], coef[j, 6] = c0, c1, sig
         valid[nvalid] = j
         nvalid += 1
     order = np.argsort(bnd[:nvalid], kind="mergesort")
+    status, bj, bz, brx, bry, brz, closed = _best_face((code, mu, mu_s), u, nudge, best_z, coef,
+                                                       (bnd, order, valid), faces)
+    return status, bj, bz, brx, bry, brz, closed, z_centre
+
+
+@kernel
+def _best_face(law, u, nudge, best_z, coef, ranked, faces):
+    """The faces of :func:`best_flat` solved in closed form best bound first (``ranked`` =
+    (negated bounds, their order, the faces they belong to)), until no bound beats the
+    best margin: (status, j, z, rx, ry, rz, closed) as there."""
+    code, mu, mu_s = law
+    bnd, order, valid = ranked
+    _, frame, a_f, lin, _, _, inner, disc_center, frames, _ = faces
     bj = -1
     bz = best_z
     brx = bry = brz = 0.0
     closed = 0
-    for q in range(nvalid):
+    for q in range(len(order)):
         j = valid[order[q]]
         if -bnd[order[q]] <= bz:
             break
@@ -170,7 +176,7 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
         af = a_f[j]
         ok, x, y, _ = piece_max(code, (a, g0, g1, 0.0, -lam, lam, 0.0, c0, c1, sig), af, lin[j])
         if not ok:
-            return 1, -1, bz, 0.0, 0.0, 0.0, closed, z_centre
+            return 1, -1, bz, 0.0, 0.0, 0.0, closed
         closed += 1
         nr = math.hypot(x, y)
         if nr > af:
@@ -180,11 +186,10 @@ def best_flat(code, u, mu, mu_s, best_z, nudge, faces):
         rx = disc_center[j][0] + (frames[j][0][0] * x + frames[j][0][1] * y)
         ry = disc_center[j][1] + (frames[j][1][0] * x + frames[j][1][1] * y)
         rz = disc_center[j][2] + (frames[j][2][0] * x + frames[j][2][1] * y)
-        z = _point_margin(code, mu, mu_s, u, (rx, ry, rz),
-                          (frame[j][0][0], frame[j][0][1], frame[j][0][2]))
+        z = _point_margin(law, u, rx, ry, rz, frame[j][0][0], frame[j][0][1], frame[j][0][2])
         if z > bz:
             bj, bz, brx, bry, brz = j, z, rx, ry, rz
-    return 0, bj, bz, brx, bry, brz, closed, z_centre
+    return 0, bj, bz, brx, bry, brz, closed
 
 
 def warm() -> None:
