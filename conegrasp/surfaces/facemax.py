@@ -87,7 +87,10 @@ def face_max(code: int, coef, rho: float, lin=None):
     """
     if compiled():
         arr = _NO_LIN if lin is None or len(lin) == 0 else np.asarray(lin, float).reshape(-1, 3)
-        ok, x, y, v = piece_max(int(code), tuple(float(x) for x in coef), float(rho), arr)
+        a, g0, g1, W00, W01, W10, W11, c0, c1, sigma = coef
+        ok, x, y, v = piece_max(int(code), (float(a), float(g0), float(g1), float(W00),
+                                            float(W01), float(W10), float(W11), float(c0),
+                                            float(c1), float(sigma)), float(rho), arr)
     else:
         ok, x, y, v = pure(piece_max)(code, tuple(coef), rho, () if lin is None else lin)
     if not ok:
