@@ -79,6 +79,8 @@ class PatchRegion(Region):
         return "curved" if hasattr(self.surface, "polynomial_point") else None
 
     def polynomial_point(self, algebra, index: int):
+        if self.algebraic is None:
+            return super().polynomial_point(algebra, index)
         return self.surface.polynomial_point(self, algebra, index)
 
     def describe(self) -> str:
