@@ -75,16 +75,16 @@ SCIP_FEASTOL = 1e-9
 """SCIP ``numerics/feastol``: allowed violation of each constraint."""
 
 SCIP_FEASTOL_CURVED = 1e-6
-"""``numerics/feastol`` for bounds on ζ* with cylinder/torus regions: at 1e-9 SCIP's
-LPs hit "numerical troubles" there and the dual bound stalled (pipe, ρ = 1: no
-progress in 60 s); at 1e-6 the same model closes in 1-4 s. A looser feasibility
-tolerance only enlarges the relaxed feasible set, so the dual bound stays an
-upper bound; witnesses are re-verified in numpy either way."""
+"""``numerics/feastol`` for bounds on ζ* with cylinder/torus regions, looser than
+:data:`SCIP_FEASTOL`: at that tolerance SCIP's LPs on these models run into numerical
+trouble and the dual bound stalls. A looser feasibility tolerance only enlarges the relaxed
+feasible set, so the dual bound stays an upper bound; witnesses are re-verified in numpy
+either way (times: ``experiments/bench_global.py``)."""
 
 SCIP_FEASTOL_CURVED_SIGN = 1e-7
-"""``numerics/feastol`` for sign decisions with cylinder/torus regions: at 1e-6
-SCIP's points overstated ζ by ~1e-4 near ρ^S, so it kept returning
-non-witnesses; 1e-7 proves ρ = 1.5 on the pipe in 7 s."""
+"""``numerics/feastol`` for sign decisions with cylinder/torus regions, tighter than
+:data:`SCIP_FEASTOL_CURVED`: near ρ^S, SCIP's points at that tolerance overstate ζ (by
+about 1e-4 on the pipe) and are no witnesses."""
 
 SCIP_GAP = 1e-9
 """SCIP ``limits/gap`` and ``limits/absgap`` (relative / absolute)."""

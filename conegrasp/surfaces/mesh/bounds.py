@@ -17,11 +17,11 @@ from ...numerics import cross
 
 SMOOTH_BOUND_SPLIT = 4
 """Before a face is polished with interpolated normals, its bound is refined on the
-``SMOOTH_BOUND_SPLIT²`` sub-triangles of a regular split (:meth:`MeshRegion._split_bounds`):
+``SMOOTH_BOUND_SPLIT²`` sub-triangles of a regular split (:meth:`FaceBounds._split_bounds`):
 each sub-triangle's own reference normal makes the normal-change term about
-``SMOOTH_BOUND_SPLIT`` times smaller, so fewer faces need the polish (4: 2,533 -> 1,298
-polishes on the 81,920-face ellipsoid of experiments/bench_mesh_scaling.py; 6 and 8 gain
-another 8% and 13% for 2.3x and 4x the bound's work)."""
+``SMOOTH_BOUND_SPLIT`` times smaller, so fewer faces need the polish, for about
+``SMOOTH_BOUND_SPLIT²`` times the bound's work (measured by
+``experiments/bench_mesh_scaling.py``)."""
 
 
 def split_weights(n: int) -> np.ndarray:

@@ -33,7 +33,7 @@ SMOOTH_POLISH_ITER = 50
 
 SMOOTH_POLISH_FTOL = 1e-10
 """SLSQP ``ftol`` of that polish (an absolute tolerance on ζ_i, far below the decision
-bands; 1e-13 before, for the same ζ* to six digits on experiments/bench_mesh_scaling.py)."""
+bands)."""
 
 POLISH_FEAS_REL = 1e-9
 """A polished smooth-mode maximiser is kept only if it satisfies its face's edge

@@ -69,16 +69,13 @@ __all__ = ["MeshRegion", "FACE_NUDGE", "MESH_POLISH_ITERATIONS", "MESH_POLISH_IT
 
 MESH_POLISH_ITERATIONS = 60
 """SLSQP iterations of Algorithm 1's final polish on mesh regions with smooth normals
-(``polish_iterations``). On 10 two-finger problems on a 2,048-face capsule
-(experiments/polish_budget.py) every gain a 300-iteration polish made was made within 60 (to
-1e-11 of the grasp's size), while a polish that could gain nothing ran the 300 (piecewise-linear
-chart: SLSQP dithers at face edges). With smooth normals on the 81,920-face ellipsoid of
-experiments/bench_mesh_scaling.py 30 iterations keep only three quarters of the gain."""
+(``polish_iterations``): on a piecewise-linear chart SLSQP dithers at face edges, so a
+polish that can gain nothing would run the full 300 of smooth charts; the gains a longer
+polish makes are made within this budget (``experiments/polish_budget.py``)."""
 
 MESH_POLISH_ITERATIONS_FACES = 30
-"""The same budget with face normals: on those capsule problems (face normals) 30 iterations
-lose at most 1e-10 of the grasp's size against 300, in half the time of 60; on the ellipsoids
-of experiments/bench_mesh_scaling.py the polish gains nothing there at any budget."""
+"""The same budget with face normals, where the polish gains less
+(``experiments/polish_budget.py``)."""
 
 PIN_LIMIT = 100_000
 """Most exact maximisers a region remembers (see :meth:`MeshRegion._pin`)."""
