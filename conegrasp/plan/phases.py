@@ -19,6 +19,10 @@ from .scoring import Runner, fast_screening, screen_fast
 RHO_SCORES = ["zeta0", "mu_min", "rho_s"]
 """The scores of a grasp whose ρ^S is proven (as the batch computes them)."""
 
+RHO_START_MARGIN = 1.25
+"""ρ^S's growing ρ^U starts at this × the row's known or predicted ρ^S (one run of Algorithm 2
+instead of three or four from the default start when the prediction holds)."""
+
 
 def objective_value(row, relative: bool = False) -> tuple[float | None, str | None]:
     """``plan_score``: the proven lower end when the proof ran, else ρ^S (None: not scored);
@@ -103,6 +107,25 @@ class PlanRun:
         return [{**self.base, "cands": cands[i:i + chunk], "scores": list(scores),
                  "certify_time": certify_time} for i in range(0, len(cands), chunk)]
 
+    def _rho_tasks(self, rows: list, certify_time: float, like=None) -> list:
+        """Tasks of ρ^S (with its proof when ``certify_time`` > 0) for the rows' candidates
+        (or the candidates ``like`` gives, row by row), each starting its growing ρ^U
+        (:func:`conegrasp.problem2.growing_problem2`) at :data:`RHO_START_MARGIN` × what is
+        known of the row's ρ^S: its estimate, else the screening's predictor; within the
+        default start and the cap."""
+        out = []
+        for k, r in enumerate(rows):
+            cand = r["candidate"] if like is None else like[k]
+            task = self._tasks([cand], RHO_SCORES, certify_time)[0]
+            guess = r.get("rho_s")
+            if guess is None:
+                guess = _proxy(r, self.base["rho_cap"], False)
+            if guess is not None and math.isfinite(guess) and guess > 0:
+                task["rho_start"] = min(max(RHO_START_MARGIN * float(guess),
+                                            self.base["rho_start"]), self.base["rho_cap"])
+            out.append(task)
+        return out
+
     def _map(self, label: str, tasks: list, deadline: float) -> list:
         bar = RateProgress(f"plan: {label}", len(tasks), self.progress)
         rows, cut = self.runner.map(tasks, deadline, bar)
@@ -137,8 +160,8 @@ class PlanRun:
         try:
             self.screening()
             lap("screening")
-            self.rho_rows = self._map("rho_s", self._tasks(self.choose(), RHO_SCORES,
-                                                           self.opts.certify_time),
+            self.rho_rows = self._map("rho_s", self._rho_tasks(self.choose(),
+                                                               self.opts.certify_time),
                                       self.phase_end(2))
             for r in self.rho_rows:
                 r["stage"] = "rho_s"
@@ -204,8 +227,7 @@ class PlanRun:
         fc.sort(key=sort_key)
         first = diverse(fc, self.opts.n, self.opts.diversity)
         ids = {r["grasp"] for r in first}
-        chosen = (first + [r for r in fc if r["grasp"] not in ids])[:self.opts.rho_candidates]
-        return [r["candidate"] for r in chosen]
+        return (first + [r for r in fc if r["grasp"] not in ids])[:self.opts.rho_candidates]
 
     def refine(self) -> list:
         """Step 4: hill climbs from the best ρ^S rows (:meth:`climb`), then the end of each
@@ -222,10 +244,10 @@ class PlanRun:
             ends = self.climb(cur)
             redo = [(k, r) for k, r in ends.items() if r is not cur[k]]
             scored = [r for _, r in redo if r.get("rho_s") is not None and opts.certify_time <= 0]
-            todo = [r["candidate"] for _, r in redo if r not in scored]
+            todo = [r for _, r in redo if r not in scored]
             if todo:
-                scored += self._map("refine proofs", self._tasks(todo, RHO_SCORES,
-                                                                 opts.certify_time), self.deadline)
+                scored += self._map("refine proofs", self._rho_tasks(todo, opts.certify_time),
+                                    self.deadline)
             by_id = {r["grasp"]: r for r in scored}
             for k, r in redo:
                 row = by_id.get(r["grasp"])
@@ -269,7 +291,7 @@ class PlanRun:
                         bar.update(1)
                         scale[k] = max(REFINE_SCALE[0], scale[k] * REFINE_SHRINK)
                         continue
-                    tasks += self._tasks([cand], RHO_SCORES, 0.0)
+                    tasks += self._rho_tasks([r], 0.0, like=[cand])
                     owner[cand["id"]] = k
             rows, c = self.runner.map(tasks, end, bar)
             self.cut = self.cut or (c and done <= rounds)
@@ -425,8 +447,8 @@ class PlanRun:
         if not redo or opts.certify_time <= 0 or time.perf_counter() >= self.deadline:
             return final
         rows = self._map("final proofs",
-                         self._tasks([r["candidate"] for r in redo], RHO_SCORES,
-                                     FINAL_PROOF_FACTOR * opts.certify_time), self.deadline)
+                         self._rho_tasks(redo, FINAL_PROOF_FACTOR * opts.certify_time),
+                         self.deadline)
         new = {r["grasp"]: r for r in rows if _scored_fc(r)}
         out = []
         for r in final:
