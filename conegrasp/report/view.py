@@ -35,6 +35,13 @@ tested:
    ``velocity_C1``, ``screw_axis`` … — and ``.ply``, one coloured mesh).
 
 :func:`show` runs Algorithm 1 and returns the figure (or scene), written when given a path.
+
+Each surface and region draws itself (``triangulation``, ``outline``: :mod:`conegrasp.surfaces`),
+so nothing here asks what kind it is. The parts: :mod:`~conegrasp.report.view_model` (what a
+view holds: :class:`GraspView`, :class:`Screw`, sizes, colours, layers),
+:mod:`~conegrasp.report.visibility` (what the camera sees), :mod:`~conegrasp.report.view_mpl`
+and :mod:`~conegrasp.report.view_scene` (the two renderers); this module builds the view and
+picks the renderer, and every public name of the parts is importable from here.
 """
 
 from __future__ import annotations

@@ -6,8 +6,10 @@ One idea per module:
     Is the mesh an object? :func:`validate_mesh` (closed, manifold, oriented
     outward), :func:`repair_mesh` (seams, duplicate and zero-area faces,
     winding), :func:`one_body` (manifold3d union of overlapping bodies, one of
-    several disjoint ones), :func:`self_intersections`, :func:`crossing_segments`,
-    :func:`winding_number`.
+    several disjoint ones).
+``crossings``
+    Where the surface crosses itself: :func:`self_intersections`,
+    :func:`crossing_segments`, :func:`winding_number`, :func:`star_certificate`.
 ``triangles``
     Point–triangle geometry: :func:`closest_on_triangles`.
 ``boundary``
@@ -18,10 +20,16 @@ One idea per module:
     sharp edges and singular vertices, ρ^U, regions.
 ``region``
     :class:`MeshRegion`: the connected clipped region R_i (eq. (11)), its
-    chart for the paper's NLP, sampling, per-face bounds and the exact best
-    placement for a fixed twist.
+    chart for the paper's NLP and its drawing; its other concerns are parts of it:
+``sampling``
+    Points spread over the region (``RegionSampling``).
+``bounds``
+    Upper bounds of ζ_i per face, to order and prune the faces (``FaceBounds``).
+``placement``
+    The exact best placement for a fixed twist (``FacePlacement``).
 ``load``
-    The one mesh path, :func:`load_object_mesh` (grasp files and ``batch``), and a grasp
+    The one mesh path, :func:`load_object_mesh` (grasp files and ``batch``; its settings a
+    :class:`MeshLoadOptions`), and a grasp
     file's ``object: {mesh: PATH, ...}``: :func:`load_mesh_object`,
     :func:`parse_mesh_surface`, :data:`LENGTH_UNITS`.
 
@@ -30,10 +38,11 @@ Every public name of these modules is importable from here.
 
 from __future__ import annotations
 
-from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO,
-                     SELF_INTERSECTION_TOL, Topology, edge_use_counts, mesh_topology, one_body,
-                     repair_mesh, repair_with_topology, self_intersections, star_certificate,
-                     validate_mesh, crossing_segments, winding_number)
+from .crossings import (SELF_INTERSECTION_TOL, crossing_segments, self_intersections,
+                        star_certificate, winding_number)
+from .repair import (DEGENERATE_AREA_REL, MAX_SLIVER_REPAIRS, NEEDLE_RATIO, Topology,
+                     edge_use_counts, mesh_topology, one_body, repair_mesh, repair_with_topology,
+                     validate_mesh)
 from .boundary import BoundaryMax, boundary_max
 from .triangles import closest_on_triangles, point_segment_distance
 from .region import (FACE_NUDGE, PIN_LIMIT, SMOOTH_BOUND_SPLIT, SMOOTH_POLISH_FTOL,
