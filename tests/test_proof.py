@@ -170,7 +170,7 @@ def test_general_parametric_patch_unsupported_with_reason():
     g = cg.Grasp((cg.Contact("SFCe", p0, S.closest(p0)[1], mu=0.5, mu_s=1.0),
                   cg.Contact("SFCe", [0, 0, 40], [0, 0, -1], mu=0.5, mu_s=1.0)))
     prob = cg.UncertainGrasp(g, (S, None))
-    rp = prove_radius(prob, 1.0, 1.5, time_limit=10)
+    rp = prove_radius(prob, 1.0, 1.5, time_limit=30)     # (the nominal attempt gets 5 s)
     assert rp.rho_proven == 0.0
     assert rp.status.startswith("unsupported") and "curvature bound" in rp.status
 

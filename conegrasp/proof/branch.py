@@ -14,14 +14,13 @@ from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from ..quality import normalization
 from . import affine, nguyen, twist
+from .options import MAX_PRODUCTS, ProofOptions  # noqa: F401
 from .pieces import FaceGroup, PatchPiece, Piece, UnsupportedRegion, region_pieces, split
 from .results import RegionProof, TwistPart, Witness, contact_data
 
 MIN_PIECE_REL = 1e-4
 """A piece is not split below this fraction of ρ (the product is then undecided)."""
 
-MAX_PRODUCTS = 4000
-"""Products examined by one :func:`certify_regions` call unless told otherwise."""
 
 TWIST_PLATEAU = ("undecided placement (a twist cell at the smallest size is neither proven nor "
                  "separating: a plateau)")
@@ -40,10 +39,9 @@ def _witness_normal(p):
 
 
 
-def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: float = 60.0,
-                    max_products: int = MAX_PRODUCTS, oracle: Oracle | None = None,
-                    nguyen_first: bool = True, method: str = "auto",
-                    seed: list | None = None) -> RegionProof:
+def certify_regions(problem, rho: float, kappa: float = 1.0, *,
+                    options: ProofOptions | None = None, oracle: Oracle | None = None,
+                    seed: list | None = None, **settings) -> RegionProof:
     """Prove force-closure for every placement of the regions of radius ρ (or refute it).
 
     Parameters
@@ -53,15 +51,17 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
         Radius ρ ≥ 0 of the regions (eq. (11)).
     kappa : float
         Friction reduction rate κ ≥ 1.
-    time_limit : float
-        Seconds of branching before the answer becomes undecided.
-    max_products : int
-        Products examined before the answer becomes undecided.
+    options : ProofOptions, optional
+        ``time_limit`` (seconds of branching before the answer becomes undecided, 60),
+        ``max_products`` (products examined before it becomes undecided), ``nguyen_first``,
+        ``method`` (below); the same settings may be given as keywords.
+    oracle : Oracle, optional
+        The certified fixed-contact oracle that tests piece centres (a fresh one by default).
     seed : list of TwistPart, optional
         Cells already proven at a radius ≥ ρ (``RegionProof.twist_parts`` of an earlier
         call; nested regions keep them valid): only the rest of the sphere is branched on.
         Used when the regions are single flat pieces (plane discs).
-    method : {"auto", "twist", "affine"}
+    method (of ``options``) : {"auto", "twist", "affine"}
         The certificate of a product that Nguyen's condition does not prove: the twist
         branching of :mod:`.twist` (``"twist"``: wherever it applies; ``"auto"``: for three
         or more contacts on planes and meshes, the affine policy for two contacts, where it
@@ -74,6 +74,8 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
     RegionProof
     """
     t0 = time.perf_counter()
+    opts = ProofOptions.build(options, settings)
+    time_limit, max_products = opts.time_limit, opts.max_products
     rho = check_rho(rho)
     kappa = check_kappa(kappa)
     shift, L = normalization(problem.grasp)
@@ -89,8 +91,8 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *, time_limit: floa
                       f"{max_products}")
         out.time = time.perf_counter() - t0
         return out
-    b = _Branching(problem, kappa, out, oracle or Oracle(value=False), t0 + time_limit, method,
-                   nguyen_first, single=n_prod == 1 and all(isinstance(c[0], Piece)
+    b = _Branching(problem, kappa, out, oracle or Oracle(value=False), t0 + time_limit,
+                   opts.method, opts.nguyen_first, single=n_prod == 1 and all(isinstance(c[0], Piece)
                                                             for c in cover))
     start = None
     if seed and b.single:

@@ -197,13 +197,33 @@ def enclosing_center(P: np.ndarray, iters: int = 100) -> np.ndarray:
     return c
 
 
-def _finish(contact, origin, E, poly, dc, dr, normal_fn, face, depth, flat_normal):
+@dataclass(frozen=True)
+class _Flat:
+    """What the pieces of one plane share: the plane's frame (``origin``, in-plane basis
+    ``E``), the region's disc in it (``dc``, ``dr``), and the normal: ``flat_normal`` when it
+    is constant, else ``normal_fn`` (smooth mesh normals)."""
+
+    origin: np.ndarray
+    E: np.ndarray
+    dc: np.ndarray
+    dr: float
+    normal_fn: object = None
+    flat_normal: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, piece):
+        return cls(piece.origin, piece.E, piece.disc_center, piece.disc_radius, piece.normal_fn,
+                   piece.normal if piece.normal_fn is None else None)
+
+
+def _finish(contact, flat: _Flat, poly, face, depth):
     """A :class:`Piece` from its outer polygon (None when it misses the disc).
 
     The expansion point is the centre of a small circle about the polygon (the certificate's
     error bounds grow with the radius about it); a point of the true piece (poly ∩ disc) is
     kept as the placement to test for a witness.
     """
+    origin, E, dc, dr, normal_fn = flat.origin, flat.E, flat.dc, flat.dr, flat.normal_fn
     if len(poly) < 3:
         return None
     w2 = _center_of(poly, dc, dr)
@@ -214,7 +234,7 @@ def _finish(contact, origin, E, poly, dc, dr, normal_fn, face, depth, flat_norma
     witness = origin + E @ w2
     radius = float(np.max(np.linalg.norm(poly - c2[None, :], axis=1)))
     if normal_fn is None:
-        normal, dev, wn = flat_normal, 0.0, flat_normal
+        normal, dev, wn = flat.flat_normal, 0.0, flat.flat_normal
     else:
         normal = normal_fn(center[None, :])[0]
         wn = normal_fn(witness[None, :])[0]
@@ -243,7 +263,7 @@ def region_pieces(contact: int, region) -> list[Piece]:
         E = np.stack(tangent_frame(n), axis=1)
         origin = np.asarray(region.center, float)
         poly = circumscribed(np.zeros(2), region.rho)
-        return [_finish(contact, origin, E, poly, np.zeros(2), region.rho, None, -1, 0, n)]
+        return [_finish(contact, _Flat(origin, E, np.zeros(2), region.rho, None, n), poly, -1, 0)]
     if kind == "mesh":
         if len(region.faces) > GROUP_FACES:
             return [face_group(contact, region, np.arange(len(region.faces)), 0)]
@@ -409,8 +429,8 @@ def _mesh_face_piece(contact, region, j, depth):
     if region.smooth:
         def fn(pts, j=j):
             return region._normals_on_face(j, pts)
-    return _finish(contact, origin, E, poly, np.zeros(2), dr, fn, int(region.faces[j]), depth,
-                   region.normals[j])
+    return _finish(contact, _Flat(origin, E, np.zeros(2), dr, fn, region.normals[j]), poly,
+                   int(region.faces[j]), depth)
 
 
 @dataclass
@@ -531,9 +551,7 @@ def split(piece) -> list:
         half = clip(P, s1 * d, s1 * float(c2 @ d))
         for s2 in (1.0, -1.0):
             quarter = clip(half, s2 * e, s2 * float(c2 @ e))
-            q = _finish(piece.contact, piece.origin, piece.E, quarter, piece.disc_center,
-                        piece.disc_radius, piece.normal_fn, piece.face, piece.depth + 1,
-                        piece.normal if piece.normal_fn is None else None)
+            q = _finish(piece.contact, _Flat.of(piece), quarter, piece.face, piece.depth + 1)
             if q is not None:
                 out.append(q)
     return out
@@ -550,6 +568,4 @@ def rebuild(piece):
         return face_group(piece.contact, piece.region, piece.faces, piece.depth)
     if piece.radius == 0.0 and piece.disc_radius == 0.0:
         return fixed_piece(piece.contact, piece.origin, piece.normal)
-    return _finish(piece.contact, piece.origin, piece.E, piece.poly, piece.disc_center,
-                   piece.disc_radius, piece.normal_fn, piece.face, piece.depth,
-                   piece.normal if piece.normal_fn is None else None)
+    return _finish(piece.contact, _Flat.of(piece), piece.poly, piece.face, piece.depth)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -9,6 +10,7 @@ import time
 from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
 from .branch import certify_regions
+from .options import ProofOptions
 from .results import RadiusProof
 
 log = logging.getLogger(__name__)
@@ -22,9 +24,8 @@ TIGHTEN_SHARE = 0.3
 
 
 def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
-                 time_limit: float = 60.0, rel_tol: float = 2e-3,
-                 attempt_limit: float | None = None, tighten: bool = True,
-                 method: str = "auto", ceiling: float | None = None) -> RadiusProof:
+                 options: ProofOptions | None = None, ceiling: float | None = None,
+                 **settings) -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
     Tries ``upper·(1 − rel_tol)`` first (``upper·(1 − 0.02)`` on plane grasps of three or
@@ -40,16 +41,20 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     ----------
     upper : float
         An upper end of ρ^S (the local Algorithm 2's ρ^S or witness radius).
-    method : str
-        The certificate of the products (:func:`certify_regions`).
+    options : ProofOptions, optional
+        ``time_limit`` (of the whole search, 60 s), ``rel_tol`` (2e-3), ``attempt_limit``,
+        ``tighten``, and the branching's ``method``, ``max_products``, ``nguyen_first``; the
+        same settings may be given as keywords.
     ceiling : float, optional
         A verified witness radius above ``upper`` (``rho_s_upper_certified`` when ``upper``
         is the local ρ^S): the tightening branches up to it, so a witness between the two
         lowers the upper end.
     """
+    opts = ProofOptions.build(options, settings)
+    rel_tol = opts.rel_tol
     kappa = check_kappa(kappa)
     upper = check_rho(upper, "upper")
-    s = _Attempts(problem, kappa, upper, time_limit, attempt_limit, method)
+    s = _Attempts(problem, kappa, upper, opts)
     pr0 = s.attempt(0.0)
     if not pr0.proven:
         return s.answer(None, None, 0.0 if s.witness else upper,
@@ -61,7 +66,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     if stopped is not None:
         return stopped
     s.bisect(rel_tol)
-    if s.best and s.best > 0 and tighten:
+    if s.best and s.best > 0 and opts.tighten:
         s.tighten(rel_tol, ceiling)
     status = "proven" if s.best and s.best > 0 else "only the nominal grasp proven"
     if s.left() <= 0:
@@ -74,10 +79,10 @@ class _Attempts:
     smallest failed, the witness (which lowers the upper end ``hi``), the smallest plateau,
     and the twist cells each attempt proved (seeds for the attempts below it)."""
 
-    def __init__(self, problem, kappa, upper, time_limit, attempt_limit, method):
-        self.problem, self.kappa, self.method = problem, kappa, method
-        self.t0, self.time_limit, self.attempt_limit = time.perf_counter(), time_limit, \
-            attempt_limit
+    def __init__(self, problem, kappa, upper, opts: ProofOptions):
+        self.problem, self.kappa, self.opts = problem, kappa, opts
+        self.t0, self.time_limit, self.attempt_limit = time.perf_counter(), opts.time_limit, \
+            opts.attempt_limit
         self.oracle = Oracle(value=False)
         self.attempts, self.seeds = [], []
         self.best, self.best_proof, self.witness = None, None, None
@@ -105,8 +110,9 @@ class _Attempts:
         # cells proven at the smallest larger radius tried stay proven here
         above = [(r, parts) for r, parts in self.seeds if r >= rho and parts]
         seed = min(above, key=lambda x: x[0])[1] if above else None
-        pr = certify_regions(self.problem, rho, self.kappa, time_limit=budget, oracle=self.oracle,
-                             seed=seed, method=self.method)
+        pr = certify_regions(self.problem, rho, self.kappa,
+                             options=dataclasses.replace(self.opts, time_limit=budget),
+                             oracle=self.oracle, seed=seed)
         if pr.twist_parts:
             self.seeds.append((rho, pr.twist_parts))
         self.attempts.append((rho, pr.status))
