@@ -9,7 +9,7 @@ of force-closure grasps with a proven lower end > 0, the bracket ratio upper/low
 and how many grasps had a local rho^S above a witness the branching found. Plane grasps of many
 contacts are in experiments/bench_plane_proof.py.
 
-    PYTHONPATH=. python experiments/bench_certificate.py [--n 6] [--time 5]
+    PYTHONPATH=. python experiments/bench_certificate.py [--n 6] [--time 5] [--match-search]
 """
 
 from __future__ import annotations
@@ -70,6 +70,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6, help="grasps per object")
     ap.add_argument("--time", type=float, default=5.0, help="seconds per proof")
+    ap.add_argument("--match-search", action="store_true",
+                    help="give each proof the time its search took (at least --floor s, at "
+                         "most --time s): a proof never costs more than the search")
+    ap.add_argument("--floor", type=float, default=0.5)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
@@ -89,7 +93,9 @@ def main(argv=None):
                 continue
             rho_local, up0 = tol.rho_s, tol.rho_s_upper_certified
             t = time.perf_counter()
-            certify_result(tol, prob, time_limit=args.time)
+            limit = min(args.time, max(args.floor, t_search)) if args.match_search \
+                else args.time
+            certify_result(tol, prob, time_limit=limit)
             t_cert = time.perf_counter() - t
             c = tol.certificate
             lowered = c.witness is not None and c.witness.displacement < rho_local
