@@ -70,6 +70,17 @@ def test_region_kinds_for_the_global_model():
         REGIONS["sphere"].polynomial_point(None, 0)
 
 
+def test_holds_answers_for_fixed_contacts_and_discs():
+    disc, fixed = REGIONS["disc"], REGIONS["fixed"]
+    e1 = disc.E[:, 0]
+    assert disc.holds(disc.center + 2.0 * e1, 2.5, 1e-9)
+    assert not disc.holds(disc.center + 3.0 * e1, 2.5, 1e-9)          # outside the disc
+    assert disc.holds(disc.center + 3.0 * e1, 3.5, 1e-9)               # a larger radius
+    assert not disc.holds(disc.center + 1e-6 * disc.center_normal, 2.5, 1e-9)   # off the plane
+    assert fixed.holds(fixed.center, 0.0, 1e-9) and not fixed.holds(fixed.center + 1.0, 5.0, 1e-9)
+    assert REGIONS["mesh"].holds(REGIONS["mesh"].center, 3.0, 1e-9) is None
+
+
 class NumericAlgebra:
     """The model's variables as numbers at one parameter point: angles and values by name."""
 

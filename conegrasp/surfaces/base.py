@@ -85,6 +85,12 @@ class Region(ABC):
         Sphere"``)."""
         return type(self).__name__
 
+    def holds(self, point, rho: float, tol: float) -> bool | None:
+        """Does ``point`` lie in this region grown or shrunk to radius ``rho`` (on the surface
+        within ``tol``, length units)? None when the region cannot tell without a search
+        (curved patches, meshes); fixed contacts and discs answer directly."""
+        return None
+
     def triangulation(self, lift: float = 0.0) -> np.ndarray:
         """(k, 3, 3) float: triangles covering the region (for views), moved ``lift`` (length
         units) out of the surface, along −n (none for the base class)."""
@@ -358,6 +364,9 @@ class FixedRegion(Region):
 
     def sample(self, k, rng):
         return np.zeros((k, 0))
+
+    def holds(self, point, rho, tol):
+        return bool(np.linalg.norm(np.asarray(point) - self.center) <= tol)
 
     def best_placement(self, u, ctype, mu, mu_s, p_start=None):
         return np.zeros(0), self.margin(u, ctype, mu, mu_s, np.zeros(0))

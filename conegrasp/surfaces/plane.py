@@ -415,6 +415,10 @@ class DiscRegion(Region):
         bnd = self.rho * np.stack([np.cos(ang_b), np.sin(ang_b)], axis=1)
         return np.vstack([inner, bnd])
 
+    def holds(self, point, rho, tol):
+        d = np.asarray(point) - self.center
+        return bool(np.linalg.norm(d) <= rho and abs(d @ self.center_normal) <= tol)
+
     def outline(self, lift: float = 0.0) -> np.ndarray:
         """The circle of radius ρ (65 points, closed)."""
         out = -np.asarray(self.center_normal, float)
