@@ -1,4 +1,5 @@
-"""The conegrasp command: JSON contract of DESIGN.md and one-line errors."""
+"""The conegrasp command: the JSON contract (docs/cli.md, "Text and JSON output") and
+one-line errors."""
 
 import json
 import math
