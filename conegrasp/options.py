@@ -17,6 +17,14 @@ from .errors import InputError
 from .numerics import DEFAULT, Tolerances
 
 
+#: ε_ρ of Algorithms 2 and 3 when none is given: the final bracket width, length units (the
+#: library's functions and ``conegrasp tolerance``/``curve`` with a local method)
+EPS_RHO = 1e-4
+#: ε_ρ of ``conegrasp tolerance --method global`` when none is given (each proof near ρ^S is
+#: costly; the library's :func:`~conegrasp.problem2.solve_problem2_global` keeps :data:`EPS_RHO`)
+EPS_RHO_GLOBAL_CLI = 1e-3
+
+
 def _count(value, field_name: str, minimum: int, optional: bool) -> None:
     if optional and value is None:
         return

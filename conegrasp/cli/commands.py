@@ -14,6 +14,7 @@ import sys
 
 from ..errors import InputError
 from ..jsonable import jsonable
+from ..options import EPS_RHO, EPS_RHO_GLOBAL_CLI
 
 # Each result writes its own JSON object (``to_dict``): Problem1Result (check, show),
 # Problem2Result (tolerance, both methods), CurveResult (curve).
@@ -102,7 +103,7 @@ def cmd_tolerance(args, spec) -> dict:
             raise InputError("plot", "is not available with --method global (it has no "
                              "zeta*(rho) samples to draw); use a local method")
 
-        eps = 1e-3 if args.eps_rho is None else args.eps_rho
+        eps = EPS_RHO_GLOBAL_CLI if args.eps_rho is None else args.eps_rho
         kw = {} if args.time_limit is None else {"total_time_limit": args.time_limit}
         res = solve_problem2_global(problem, kappa, args.rho_upper, eps, progress=not args.quiet,
                                     **kw)
@@ -110,7 +111,7 @@ def cmd_tolerance(args, spec) -> dict:
         out["rho_upper_source"] = _rho_upper_source(problem, args)
         return out
     res = solve_problem2(problem, kappa, args.rho_upper,
-                         1e-4 if args.eps_rho is None else args.eps_rho,
+                         EPS_RHO if args.eps_rho is None else args.eps_rho,
                          method=args.method, root=args.root, rng=args.seed,
                          progress=not args.quiet, margin=args.margin)
     certify = args.certify if args.certify is not None else problem.m == 2
@@ -151,7 +152,7 @@ def cmd_curve(args, spec) -> dict:
     if not kappas:
         kappas = [1.0, 1.5, 2.0, 3.0, 5.0, 10.0, math.inf]
     res = solve_problem3(problem, kappas, args.rho_upper,
-                         1e-4 if args.eps_rho is None else args.eps_rho, method=args.method,
+                         EPS_RHO if args.eps_rho is None else args.eps_rho, method=args.method,
                          root=args.root, rng=args.seed, with_critical=True,
                          progress=not args.quiet, margin=args.margin)
     out = res.to_dict(problem)

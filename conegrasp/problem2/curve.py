@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..grasp import check_kappa
 from ..numerics import DEFAULT, Tolerances, say, single_blas_thread
 from ..oracle import Oracle
-from ..options import SearchOptions
+from ..options import EPS_RHO, SearchOptions
 from ..oracle.build import history_free
 from ..uncertain import UncertainGrasp
 from .front import solve_problem2
@@ -101,7 +101,7 @@ class CurveResult:
 @single_blas_thread
 @history_free
 def solve_problem3(problem: UncertainGrasp, kappas, rho_upper: float | None = None,
-                   eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
+                   eps_rho: float = EPS_RHO, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, with_critical: bool = True, tol: Tolerances = DEFAULT,
                    progress: bool = False, margin: float = 0.0,
                    options: SearchOptions | None = None) -> CurveResult:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from ..errors import InputError
 from ..numerics import DEFAULT, Tolerances, single_blas_thread
-from ..options import SearchOptions
+from ..options import EPS_RHO, SearchOptions
 from ..oracle.build import history_free
 from ..uncertain import UncertainGrasp
 from ..validate import as_scalar
@@ -21,7 +21,7 @@ __all__ = ["ROOTS", "solve_problem2"]
 @single_blas_thread
 @history_free
 def solve_problem2(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
-                   eps_rho: float = 1e-4, *, method: str = "decoupled", root: str = "bisection",
+                   eps_rho: float = EPS_RHO, *, method: str = "decoupled", root: str = "bisection",
                    rng=0, n_starts: int | None = None, n_starts_warm: int = 2,
                    recheck_boost: int = 3, recheck_upper: bool = True,
                    tol: Tolerances = DEFAULT, progress: bool = False,

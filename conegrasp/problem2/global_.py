@@ -11,7 +11,7 @@ from typing import NamedTuple
 from ..errors import InputError
 from ..grasp import check_kappa, check_rho
 from ..numerics import DEFAULT, Tolerances, say
-from ..options import SearchOptions
+from ..options import EPS_RHO, SearchOptions
 from ..oracle import Oracle
 from ..oracle.build import history_free
 from ..problem1.global_ import DECISIONS, decide_sign
@@ -36,7 +36,7 @@ MAX_DECISIONS = 200
 
 @history_free
 def solve_problem2_global(problem: UncertainGrasp, kappa: float = 1.0, rho_upper: float | None = None,
-                          eps_rho: float = 1e-4, *, progress: bool = False,
+                          eps_rho: float = EPS_RHO, *, progress: bool = False,
                           time_limit: float = PROOF_TIME_LIMIT, screen_time: float = 2.0,
                           total_time_limit: float = 600.0, tol: Tolerances = DEFAULT,
                           rng=0, options: SearchOptions | None = None) -> Problem2Result:
