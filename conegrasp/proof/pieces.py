@@ -308,21 +308,36 @@ PATCH_BOUNDS = ("cylinder", "sphere", "torus")
 """Patch kinds whose pieces carry rigorous bounds (:func:`_patch_speeds`)."""
 
 
+def _lam2(p, r, s) -> float:
+    """The largest eigenvalue of the symmetric 2 × 2 matrix [[p, r], [r, s]]."""
+    return 0.5 * (p + s) + math.hypot(0.5 * (p - s), r)
+
+
 def _patch_scales(surface):
     """Per-parameter scales m_k (length per parameter unit, at least the point's speed) and
-    bounds of the second derivatives in the scaled parameters q_k = m_k p_k: M2 for the point
-    and N2 for the normal, each 2 × the largest ‖∂²/∂q_k∂q_l‖ (so that ‖Σ_kl x_kl q_k q_l‖ ≤
-    ½·M2‖q‖² ... with the factor ½ of Taylor's remainder taken by the caller)."""
+    bounds M2, N2 with ‖D²r[q, q]‖ ≤ M2 ‖q‖² and ‖D²n[q, q]‖ ≤ N2 ‖q‖² in the scaled parameters
+    q_k = m_k p_k (the factor ½ of Taylor's remainder is taken by the caller).
+
+    With h_kl ≥ sup ‖∂²r/∂q_k∂q_l‖, ‖D²r[q, q]‖ ≤ Σ_kl h_kl |q_k| |q_l| ≤ λ_max(h) ‖q‖² (h is
+    symmetric with nonnegative entries); the same for the normal. Cylinder (q = (Rφ, s)): only
+    r_φφ/R² = 1/R and n_φφ/R² = 1/R² are nonzero. Sphere (q = (Rθ, Rφ)): every entry of h is
+    at most 1/R (and 1/R² for n = −(r − c)/R). Torus (q = (aφ, (R + a)ϕ), tube radius a):
+    r_φφ/a² = 1/a, |r_ϕϕ|/(R + a)² = (R + a cos φ)/(R + a)² ≤ 1/(R + a),
+    |r_φϕ|/(a(R + a)) = |sin φ|/(R + a) ≤ 1/(R + a); for the normal 1/a², 1/(R + a)²,
+    1/(a(R + a)).
+    """
     kind = surface.kind
     if kind == "cylinder":
         R = surface.radius
-        return np.array([R, 1.0]), 2.0 / R, 2.0 / R ** 2
+        return np.array([R, 1.0]), 1.0 / R, 1.0 / R ** 2
     if kind == "sphere":
         R = surface.radius
         return np.array([R, R]), 2.0 / R, 2.0 / R ** 2
     if kind == "torus":
         R, a = surface.major_radius, surface.minor_radius
-        return np.array([a, R + a]), 2.0 / a, 2.0 / a ** 2
+        Ra = R + a
+        return np.array([a, Ra]), _lam2(1.0 / a, 1.0 / Ra, 1.0 / Ra), \
+            _lam2(1.0 / a ** 2, 1.0 / (a * Ra), 1.0 / Ra ** 2)
     raise UnsupportedRegion(f"{kind} patch")
 
 
