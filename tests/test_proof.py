@@ -443,3 +443,18 @@ def test_twist_leaf_rejects_cells_proven_on_smaller_pieces():
     forged = copy.deepcopy(big)
     forged.leaves[0] = (big.leaves[0][0], big.leaves[0][1], small.leaves[0][2])
     assert not forged.verify()
+
+
+def test_proof_options_one_value_checked_once():
+    from conegrasp.proof import ProofOptions
+    p = cg.example("wedge")
+    opts = ProofOptions(time_limit=20, method="twist")
+    a = certify_regions(p, 1.0, options=opts)
+    b = certify_regions(p, 1.0, time_limit=20, method="twist")
+    assert a.status == b.status == "proven" and a.products == b.products
+    for bad, field in ((dict(time_limit=-1), "time_limit"), (dict(method="best"), "method"),
+                       (dict(max_products=0), "max_products"), (dict(rel_tol=1.5), "rel_tol")):
+        with pytest.raises(cg.InputError, match=field):
+            ProofOptions(**bad)
+    with pytest.raises(TypeError, match="time_limt"):
+        prove_radius(p, 1.0, 2.5, time_limt=5)
