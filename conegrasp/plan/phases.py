@@ -243,8 +243,10 @@ class PlanRun:
         while True:
             ends = self.climb(cur)
             redo = [(k, r) for k, r in ends.items() if r is not cur[k]]
-            scored = [r for _, r in redo if r.get("rho_s") is not None and opts.certify_time <= 0]
-            todo = [r for _, r in redo if r not in scored]
+            # a climb on ρ^S's estimate without a proof asked for has its answer already
+            done = opts.certify_time <= 0
+            scored = [r for _, r in redo if done and r.get("rho_s") is not None]
+            todo = [r for _, r in redo if not (done and r.get("rho_s") is not None)]
             if todo:
                 scored += self._map("refine proofs", self._rho_tasks(todo, opts.certify_time),
                                     self.deadline)
