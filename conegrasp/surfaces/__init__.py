@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .base import FixedRegion, Region, Surface
-from .plane import DiscRegion, Plane, max_margin_affine
+from .plane import AffinePiece, DiscRegion, Plane, max_margin_affine
 from .parametric import (Cylinder, ParametricSurface, PatchRegion, Sphere, Torus,
                          parse_cylinder, parse_sphere, parse_torus)
 
@@ -59,6 +59,6 @@ def parse_surface(spec, where: str, position, normal) -> Surface:
     return SURFACE_TYPES[kind](spec, where, position, normal)
 
 
-__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "max_margin_affine",
+__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "AffinePiece", "max_margin_affine",
            "SURFACE_TYPES", "parse_surface", "MeshSurface", "MeshRegion", "load_mesh_object",
            "ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere"]
