@@ -59,6 +59,7 @@ def parse_surface(spec, where: str, position, normal) -> Surface:
     return SURFACE_TYPES[kind](spec, where, position, normal)
 
 
-__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "AffinePiece", "max_margin_affine",
+__all__ = ["Surface", "Region", "FixedRegion", "Plane", "DiscRegion", "AffinePiece",
+           "max_margin_affine",
            "SURFACE_TYPES", "parse_surface", "MeshSurface", "MeshRegion", "load_mesh_object",
            "ParametricSurface", "PatchRegion", "Cylinder", "Torus", "Sphere"]
