@@ -187,12 +187,12 @@ class GlobalModel:
 def curved_kind(rg) -> str | None:
     """The surface kind (``"cylinder"``, ``"torus"``) of a region the model writes with
     polynomials (:meth:`~conegrasp.surfaces.base.Region.polynomial_point`), else None."""
-    return rg.surface_kind if rg.algebraic == "curved" else None
+    return rg.surface_kind if getattr(rg, "algebraic", None) == "curved" else None
 
 
 def check_regions(regions, rho_variable: bool = False):
     for i, rg in enumerate(regions):
-        if rg.algebraic in ("fixed", "disc") or getattr(rg, "dim", None) == 0:
+        if getattr(rg, "algebraic", None) in ("fixed", "disc") or getattr(rg, "dim", None) == 0:
             continue
         if curved_kind(rg) is not None and not rho_variable:
             continue
