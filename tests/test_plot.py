@@ -58,11 +58,11 @@ def test_rho_kappa_limit_visible_at_zero(tmp_path):
     plt.Figure.savefig = grab
     try:
         plot.plot_rho_kappa(tmp_path / "f13.png", [1, 5, 11.3], [1.9, 1.0, 0.0], limit=0.0,
-                            critical=11.3083, length_unit="length units", paper_critical=13.0)
+                            critical=11.3083, labels=("length units", ""), paper=(None, 13.0))
         assert captured["ylim"][0] < 0  # a line at 0 is above the axis
         assert any("13" in s and "paper" in s for s in captured["labels"])
         plot.plot_rho_kappa(tmp_path / "f10.png", [1, 10, 1e4], [2.5, 1.6, 1.3176], limit=1.31733,
-                            paper_limit=1.3175, log_x=True)
+                            paper=(1.3175, None), log_x=True)
         assert any("paper" in s for s in captured["labels"])
     finally:
         plt.Figure.savefig = real
@@ -75,8 +75,9 @@ RHO = np.linspace(0.0, 4.0, 9)
 ZETA = np.linspace(-0.06, 0.057, 9)
 CASES = {
     "plot_zeta_rho": lambda path: plot.plot_zeta_rho(
-        path, RHO, ZETA, bisection_rho=[2.0, 3.0, 2.5], bisection_zeta=[-0.012, 0.019, 0.0],
-        rho_s=2.5, zeta_scale=1e-2, title="wedge", paper_points=([0.0, 4.0], [-0.0617, 0.0566])),
+        path, RHO, ZETA, bisection=([2.0, 3.0, 2.5], [-0.012, 0.019, 0.0]),
+        rho_s=2.5, zeta_scale=1e-2, labels=("mm", "wedge"),
+        paper_points=([0.0, 4.0], [-0.0617, 0.0566])),
     "plot_trajectory": lambda path: plot.plot_trajectory(
         path, RHO, np.stack([np.full(9, -25.0), 25 + 0.5 * RHO, 15 - 0.8 * RHO], axis=1),
         np.array([-25.0, 25.0, 15.0]), rho_marks=[2.0, 4.0], title="C1"),

@@ -71,8 +71,8 @@ def _scale_label(scale: float) -> str:
     return f"$\\times 10^{{{e}}}$" if e else ""
 
 
-def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s=None,
-                  zeta_scale=1.0, length_unit="mm", title="", paper_points=None):
+def plot_zeta_rho(path, rho, zeta, *, bisection=((), ()), rho_s=None, zeta_scale=1.0,
+                  paper_points=None, labels=("mm", "")):
     """ζ*(ρ) with the bisection points marked (Figures 8, 12).
 
     Parameters
@@ -81,7 +81,7 @@ def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s
         The file to write (.png, .pdf, .svg); None writes nothing.
     rho, zeta : (k,) float
         The curve: radii (length units) and ζ* (for ‖u‖ = 1).
-    bisection_rho, bisection_zeta : (l,) float
+    bisection : ((l,) float, (l,) float)
         The radii evaluated by Algorithm 2 and their ζ* ("+" markers).
     rho_s : float, optional
         ρ^S, drawn as a dotted vertical line.
@@ -90,8 +90,12 @@ def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s
         wedge and 1e-1 for the pipe).
     paper_points : (rho, zeta) arrays, optional
         The paper's printed (ρ, ζ*) values, drawn as open circles.
+    labels : (str, str)
+        The length unit of the axes and the figure's title.
     """
     path = None if path is None else Path(path)
+    bisection_rho, bisection_zeta = bisection
+    length_unit, title = labels
     with _style():
         fig, ax = new_figure((6.0, 4.0))
         ax.plot(rho, np.asarray(zeta) / zeta_scale, "-", color="C0", lw=1.6,
@@ -115,8 +119,8 @@ def plot_zeta_rho(path, rho, zeta, *, bisection_rho=(), bisection_zeta=(), rho_s
     return fig
 
 
-def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"),
-                    length_unit="mm", title="", rho_marks=()):
+def plot_trajectory(path, rho, points, center, *, axes=((1, "y"), (2, "z")),
+                    rho_marks=(), length_unit="mm", title=""):
     """The trajectory of a contact's worst placement r_i*(ρ) (Figure 9).
 
     Parameters
@@ -127,9 +131,9 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
         r_i* at each radius.
     center : (3,) float
         Planned point r0_i.
-    coords : (int, int)
-        The two world coordinates spanning the contact's face (the wedge's
-        C1 lies in x = −25, so y and z).
+    axes : ((int, str), (int, str))
+        The two world coordinates spanning the contact's face, with their names (the
+        wedge's C1 lies in x = −25, so (1, "y") and (2, "z")).
     rho_marks : sequence of float
         Radii whose ball boundary is drawn as a dashed circle.
     """
@@ -137,7 +141,8 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
     rho = np.asarray(rho, float)
     P = np.asarray(points, float)
     c = np.asarray(center, float)
-    a, b = coords
+    (a, name_a), (b, name_b) = axes
+    names = (name_a, name_b)
     with _style():
         fig, (ax1, ax2) = new_figure((10.0, 4.2), 2)
         sc = ax1.scatter(P[:, a], P[:, b], c=rho, cmap="viridis", s=14, zorder=3)
@@ -168,27 +173,31 @@ def plot_trajectory(path, rho, points, center, *, coords=(1, 2), names=("y", "z"
     return fig
 
 
-def plot_rho_kappa(path, kappa, rho_s, *, limit=None, limit_label=None, critical=None,
-                   length_unit="mm", title="", log_x=False, paper_limit=None,
-                   paper_critical=None):
+def plot_rho_kappa(path, kappa, rho_s, *, limit=None, critical=None, log_x=False,
+                   paper=(None, None), labels=("mm", "")):
     """ρ^S versus κ (Algorithm 3; Figures 10, 13).
 
     Parameters
     ----------
     kappa, rho_s : (k,) float
         Finite reduction rates κ ≥ 1 and ρ^S(κ).
-    limit : float, optional
+    limit : float or (float, str), optional
         ρ^S(κ = ∞) (frictionless: the form-closure limit), drawn dashed above
-        everything else, and visible at ρ^S = 0 (the y-axis starts below 0).
+        everything else, and visible at ρ^S = 0 (the y-axis starts below 0); with its
+        legend label when given as a pair.
     critical : float, optional
         κ at which the nominal grasp stops being force-closure (ρ^S = 0).
-    paper_limit : float, optional
-        The paper's printed limit: a wide grey band under the computed line,
-        so that both show where they coincide.
-    paper_critical : float, optional
-        The paper's printed κ at which ρ^S reaches 0, marked beside ours.
+    paper : (float or None, float or None)
+        The paper's printed limit (a wide grey band under the computed line, so that both
+        show where they coincide) and its printed κ at which ρ^S reaches 0 (marked beside
+        ours).
+    labels : (str, str)
+        The length unit of the axes and the figure's title.
     """
     path = None if path is None else Path(path)
+    paper_limit, paper_critical = paper
+    length_unit, title = labels
+    limit, limit_label = limit if isinstance(limit, tuple) else (limit, None)
     k = np.asarray(kappa, float)
     r = np.asarray(rho_s, float)
     with _style():

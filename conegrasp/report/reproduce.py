@@ -259,10 +259,10 @@ def _figures(out: Path, res: dict) -> dict:
         z = [p["zeta_star"] for p in r["curve"]]
         its = r["alg2"]["iterations"]
         paper_pts = ([row[3] for row in paper_rows], [row[4] * pscale for row in paper_rows])
-        plot.plot_zeta_rho(out / fig, rho, z, bisection_rho=[i["rho"] for i in its],
-                           bisection_zeta=[i["zeta_star"] for i in its],
+        plot.plot_zeta_rho(out / fig, rho, z,
+                           bisection=([i["rho"] for i in its], [i["zeta_star"] for i in its]),
                            rho_s=r["alg2"]["rho_s"], zeta_scale=cfg["zeta_scale"],
-                           length_unit=cfg["unit"], title=title, paper_points=paper_pts)
+                           labels=(cfg["unit"], title), paper_points=paper_pts)
         figs[fig] = str(out / fig)
     w = res["wedge"]
     i = CONFIG["wedge"]["trajectory_contact"]
@@ -270,7 +270,7 @@ def _figures(out: Path, res: dict) -> dict:
     P = np.array([p["placement"][i] for p in w["curve"]])
     c = np.array(example("wedge").grasp.contacts[i].position)
     plot.plot_trajectory(
-        out / "fig09_wedge_r1_trajectory.png", rho, P, c, coords=(1, 2), names=("y", "z"),
+        out / "fig09_wedge_r1_trajectory.png", rho, P, c, axes=((1, "y"), (2, "z")),
         title="Example 1 (wedge): Figure 9, trajectory of $r_1^*$ (face $x = -25$)",
         rho_marks=[1.0, 2.0, 3.0, 4.0], length_unit=CONFIG["wedge"]["unit"])
     figs["fig09_wedge_r1_trajectory.png"] = str(out / "fig09_wedge_r1_trajectory.png")
@@ -284,13 +284,13 @@ def _figures(out: Path, res: dict) -> dict:
         figs[fig] = str(out / fig)
         plot.plot_rho_kappa(
             out / fig, [p["kappa"] for p in show], [p["rho_s"] for p in show],
-            limit=lim, limit_label=(None if lim is None else
-                                    f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f} "
-                                    f"{CONFIG[name]['unit']}"),
-            critical=r["critical_kappa"], length_unit=CONFIG[name]["unit"], title=title,
+            limit=(None if lim is None else
+                   (lim, f"$\\kappa = \\infty$ (frictionless): $\\rho^S$ = {lim:.4f} "
+                         f"{CONFIG[name]['unit']}")),
+            critical=r["critical_kappa"], labels=(CONFIG[name]["unit"], title),
             log_x=(name == "wedge"),
-            paper_limit=paper.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
-            paper_critical=paper.PIPE["kappa_zero"]["value"] if name == "pipe" else None)
+            paper=(paper.WEDGE["rho_s_limit"]["value"] if name == "wedge" else None,
+                   paper.PIPE["kappa_zero"]["value"] if name == "pipe" else None))
     return figs
 
 
