@@ -19,7 +19,6 @@ from ..cones.margin import contact_margins
 from ..grasp import Grasp
 from ..numerics import DEFAULT, Tolerances
 from ..oracle import Oracle, OracleResult, zeta_star_bracket
-from ..surfaces import DiscRegion, FixedRegion
 from ..uncertain import UncertainGrasp
 from ..verdict import Verdict, decide_local
 from .placement import Evaluator, unit
@@ -270,16 +269,8 @@ def seed_fits(seed: Seed, regions, rho: float, grasp: Grasp, tol: Tolerances) ->
     if seed.rho <= rho:
         return True
     eps = tol.on_surface * grasp.scale()
-    for rg, r in zip(regions, seed.placement):
-        if isinstance(rg, FixedRegion):
-            if np.linalg.norm(r - rg.center) > eps:
-                return False
-        elif isinstance(rg, DiscRegion):
-            if np.linalg.norm(r - rg.center) > rho or abs((r - rg.center) @ rg.center_normal) > eps:
-                return False
-        else:
-            return False
-    return True
+    # a region that cannot tell without a search (None) counts as not holding the placement
+    return all(rg.holds(r, rho, eps) is True for rg, r in zip(regions, seed.placement))
 
 
 def nominal_oracle(problem: UncertainGrasp, kappa: float, tol: Tolerances = DEFAULT) -> OracleResult:
