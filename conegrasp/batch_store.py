@@ -9,14 +9,15 @@ import contextlib
 import hashlib
 import json
 import os
+import logging
 import re
-import sys
 import uuid
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ConegraspError, InputError
+from .numerics import say
 
 META_FILE = "_batch.json"
 LOCK_FILE = "_batch.lock"
@@ -27,6 +28,8 @@ _PART_NAME = re.compile(r"^part-[0-9a-f]{8}-\d{6}(?:-([0-9a-f]{16}))?\.parquet$"
 #: schema metadata key of a part rewritten from another (``retry_errors``, ``repair``): the
 #: other part's name, removed once this one is in place (also on a rerun after a kill)
 _SUPERSEDES = b"conegrasp.supersedes"
+
+log = logging.getLogger(__name__)
 
 
 def error_text(exc: BaseException) -> str:
@@ -236,7 +239,7 @@ class ResultStore:
         except OSError as exc:
             raise InputError("out", f"cannot create {out}: {os_reason(exc)}") from None
         if wait and (self.dir / LOCK_FILE).exists():
-            print(f"batch: waiting for the lock {self.dir / LOCK_FILE}", file=sys.stderr)
+            say(log, f"batch: waiting for the lock {self.dir / LOCK_FILE}")
         self.lock = OutputLock(self.dir).acquire(wait=wait)
         try:
             self._open(out, meta)
@@ -305,9 +308,8 @@ class ResultStore:
                                  "not counted as done: rerun with --repair to rescore them")
             for d in damaged:
                 os.replace(d.path, d.path.with_name(f".damaged-{d.path.name}"))
-                print(f"batch: note: set aside the damaged part file {d.path.name} as "
-                      f".damaged-{d.path.name} ({d.reason}); its grasps are scored again",
-                      file=sys.stderr)
+                log.warning("batch: note: set aside the damaged part file %s as .damaged-%s (%s); "
+                            "its grasps are scored again", d.path.name, d.path.name, d.reason)
             seen: dict = {}
             for f, t in list(tables.items()):
                 dup = [g for g in t.column("grasp").to_pylist() if g in seen]

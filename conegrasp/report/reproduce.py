@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import os
 import sys
@@ -46,7 +47,7 @@ from ..data import paper
 from ..data.examples import example
 from ..oracle import Oracle
 from ..problem1 import solve_problem1
-from ..numerics import single_blas_thread
+from ..numerics import say, single_blas_thread
 from ..problem2 import critical_kappa, solve_problem2
 from ..jsonable import jsonable
 from .paper_report import write_report, write_tables
@@ -74,10 +75,11 @@ CONFIG = {
 QUICK = {"curve_points": 4, "eps_rho": 5e-2, "kappas": [1.0], "near": []}
 """Quick mode (smoke test): few radii, a coarse ε_ρ, κ = 1, one κ near the threshold, ∞."""
 
+log = logging.getLogger(__name__)
+
 
 def _say(msg: str, progress: bool):
-    if progress:
-        print(f"[reproduce {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+    say(log, f"[reproduce {time.strftime('%H:%M:%S')}] {msg}", progress)
 
 
 def _p1_record(problem, res) -> dict:
