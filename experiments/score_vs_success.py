@@ -436,7 +436,12 @@ def report(rows, out, rng, args):
     lines = ["# Scores against MuJoCo lift-and-shake labels", "",
              f"Objects: {len(names)}; poses: {len(rows)} ({args.n} per object: half antipodal "
              f"within {args.max_angle:g}°, half random pinches); μ = {MU}, grip force {GRIP_FORCE:g} N. AUC over the "
-             "scored grasps, [95 % bootstrap interval]; n = grasps with the score.", ""]
+             "scored grasps, [95 % bootstrap interval]; n = grasps with the score.",
+             f"Seed {args.seed} (poses and shake phases). Scores at "
+             + ("the pads' first touch" if args.no_settle else
+                "the contacts where the squeeze leaves the free object (Gripper.settle; "
+                "rank_score_first_touch: the same at the first touch)")
+             + "; antipodal_cos at the first touch.", ""]
     header = "| object | grasps (scored) | success | misses (success) | " + " | ".join(
         label_of(c) for c in SCORE_COLUMNS) + " |"
     lines += [header, "|" + "---|" * (4 + len(SCORE_COLUMNS))]
