@@ -45,16 +45,16 @@ def wedge_planes_or_mesh(request):
 # ---------------------------------------------------------------------------
 
 NEEDS_EXTRA = {
-    "tests/test_batch.py": "batch",
+    "tests/batch/test_batch.py": "batch",
     "tests/test_quality_batch.py": "batch",
     "tests/test_gravity.py::test_batch_gravity": "batch",
     "tests/test_gravity.py::test_cli_gravity": "batch",
     "tests/test_gripper.py::test_pad_that_grazes": "batch",
-    "tests/test_mesh_path.py::test_repairable_mesh_scores_in_batch": "batch",
-    "tests/test_mesh_path.py::test_batch_row": "batch",
-    "tests/test_mesh_path.py::test_check_far_from_the_crossing": "view",
-    "tests/test_proof.py::test_law_proven_radius_below_every_witness": "batch",   # ray casts
-    "tests/test_view.py": "view",
+    "tests/surfaces/test_mesh_path.py::test_repairable_mesh_scores_in_batch": "batch",
+    "tests/surfaces/test_mesh_path.py::test_batch_row": "batch",
+    "tests/surfaces/test_mesh_path.py::test_check_far_from_the_crossing": "view",
+    "tests/proof/test_proof.py::test_law_proven_radius_below_every_witness": "batch",   # ray casts
+    "tests/report/test_view.py": "view",
 }
 
 

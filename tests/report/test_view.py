@@ -175,7 +175,7 @@ def test_show_mesh_grasp(tmp_path):
 # depth order: contacts the camera does not see are drawn behind the object
 # ---------------------------------------------------------------------------
 
-EXAMPLES = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[2] / "examples"
 
 
 @pytest.fixture(scope="module")

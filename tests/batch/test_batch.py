@@ -25,7 +25,7 @@ from conegrasp.problem2 import critical_kappa
 
 from _acronym import box_cases, hand_pose, rot_y, write_box
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _rows(out):

@@ -17,7 +17,7 @@ from conegrasp.surfaces import FixedRegion, Plane
 from conegrasp.surfaces.parametric import Cylinder, Sphere
 from conegrasp.surfaces.plane import AffinePiece, max_margin_affine
 
-SURFACES = Path(__file__).resolve().parents[1] / "conegrasp" / "surfaces"
+SURFACES = Path(__file__).resolve().parents[2] / "conegrasp" / "surfaces"
 TYPES = list(ContactType)
 
 

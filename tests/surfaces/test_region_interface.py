@@ -14,7 +14,7 @@ from conegrasp.data.examples import pipe_surfaces
 from conegrasp.surfaces import FixedRegion, Plane, Sphere
 from conegrasp.surfaces.mesh import MeshSurface
 
-PKG = Path(__file__).resolve().parents[1] / "conegrasp"
+PKG = Path(__file__).resolve().parents[2] / "conegrasp"
 
 
 def _regions():
