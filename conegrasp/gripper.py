@@ -43,6 +43,27 @@ A pad is a disc, not a point (:func:`close_fingers`)
     contact. ``pad_radius = 0`` (or ``pad_rays = 0``) is the single ray from
     the pad centre.
 
+Stiff pads (``Gripper.conform_faces = False``)
+    By default a pad that meets a face conforms to that face's whole plane under it, however
+    far the face tilts (the single-ray model's contact, at the pad centre's projection). With
+    ``conform_faces=False`` the patch is only the part within the compliance δ: a face tilted
+    from the pad is touched by the strip at the pad's rim, the contact is there, and the line
+    between two such rim contacts is *further* off the normals than the tilt (the couple that
+    turns a tilted box flush in a vise). Against the MuJoCo labels of
+    ``experiments/score_vs_success.py`` (seed 0, first touch) it ranked worse than the
+    default (box 0.83 against 0.93, heavy box 0.86 against 0.91, mug 0.14 against 0.44): the
+    rim contact is real for a rigid pad, but the object does not stay there, it turns
+    (:func:`settle`). Kept as an option, not the default.
+
+Where the squeeze leaves the object (:func:`settle`, ``Gripper.settle``)
+    When the first-touch contacts do not stick (:func:`sticks`: the line between them leaves
+    a friction cone), a free object squeezed by the jaws turns and shifts until they do, the
+    pads closing further as it moves. :func:`settle` follows that quasi-statically (a pattern
+    search on the jaws' separation over small turns and shifts) and returns the settled
+    contacts, or the first touch when the search ends without a hold. The batch scores the
+    settled contacts when ``Gripper.settle`` is set (off by default: it costs up to
+    ~400 closings per slipping grasp).
+
 Presets (:data:`PRESETS`)
     ``franka``: the Franka Emika Panda hand as ACRONYM uses it (metres):
     fingers at ±0.041 along the hand's x axis, pads centred 0.1034 along z

@@ -3,7 +3,8 @@
 Objects (metres, trimesh primitives; MuJoCo collides a mesh by its convex hull, so the one
 non-convex object is built of convex pieces): a box, a cylinder, a cone of half-angle 30°
 (sitting on its base), a capsule, an ellipsoid, the box ten times as dense ("heavy box") and a
-mug (wall of 24 sectors, bottom, a handle of three bars; :func:`mug_pieces`). Poses (Franka preset): half from :func:`conegrasp.gripper.antipodal_poses` (closing
+mug (wall of 24 sectors, bottom, a handle of three bars; :func:`mug_pieces`). Poses (Franka
+preset): half from :func:`conegrasp.gripper.antipodal_poses` (closing
 axis within ``--max-angle`` of the normal at a surface point), half from :func:`random_poses`
 (a random closing axis through a random point of the object's box: faces, edges, rims, slips);
 for the cone a third of them are replaced by pinches across its base rim (:func:`rim_poses`).
@@ -11,27 +12,36 @@ for the cone a third of them are replaced by pinches across its base rim (:func:
 Label (a physics engine, not the package's contact model)
     MuJoCo (``pip install mujoco``; an experiments-only dependency). A Panda-like hand: a
     kinematic (mocap) palm at the grasp pose with two fingers on slide joints along its x axis,
+    coupled by a joint equality as the Franka hand's fingers are geared together (independent
+    fingers let a load along the closing axis carry the object and both fingers along it),
     each ending in a disc pad (radius 8 mm, the ``franka`` preset's a) with friction μ = 0.5
-    and torsional friction (2/3)·μ·a (condim 4). The object floats (gravity off) while the
-    fingers close under 5 N with damping (about 0.1 m/s) and then squeeze with the grip force
-    (70 N, ramped); gravity (−z in the object's frame at the start) is switched on, the hand
-    lifts 10 cm and shakes (±2 cm, ±15° at 2 Hz about all axes). Success: the object's centre
-    of mass moved less than 1.5 cm in the hand frame from where it was when gravity came on.
+    and torsional friction (2/3)·μ·a (condim 4), stiff contacts on both sides (:data:`CONTACT`).
+    The object floats (gravity off) while the fingers close under 5 N with damping (about
+    0.1 m/s) and then squeeze with the grip force (70 N, ramped); gravity (−z in the object's
+    frame at the start) is switched on, the hand lifts 10 cm and shakes (±2 cm, ±15° at 2 Hz
+    about all axes, faded in over its first period). Success: the object's centre of mass moved
+    less than 1.5 cm in the hand body's frame from where it was when gravity came on.
     Only the pads collide (no palm or finger bodies), so a pose whose hand would hit the
     object is not penalised; the same holds for the scores.
 
-Scores (``conegrasp.batch``, workers=0, SFCe pads, μ = 0.5, the object's mass): ``rank_score``,
-``quality_normalized``, −``zeta0``, −``mu_min``, ``gravity`` (70 N), ``rho_s`` and
+Scores (``conegrasp.batch``, workers=0, SFCe pads, μ = 0.5, the object's mass, the ``franka``
+gripper with ``settle=True``: the contacts where the squeeze leaves the free object, see
+:func:`conegrasp.gripper.settle`; ``--no-settle``: the first touch): ``rank_score``,
+``rank_score_first_touch`` (the same column at the first touch), ``quality_normalized``, −``zeta0``, −``mu_min``, ``gravity`` (70 N), ``rho_s`` and
 ``rho_s_rel`` (with ``--rho``, on the first ``--n-rho`` grasps of each object), and the
 antipodal cosine baseline (the smaller cosine between the closing axis and the two contact
-normals, the planner's own signal). AUC is over the scored grasps (misses: their success
+normals at the pads' first touch, the planner's own signal). AUC is over the scored grasps (misses: their success
 rate is listed apart), with 95 % bootstrap intervals (1,000 resamples, seeded).
 
-Outputs (``--out``, default experiments/out): ``score_vs_success.csv`` (one row per grasp),
-``score_vs_success.md`` (the AUC table per object and pooled), ``score_vs_success_roc.png``
-and ``score_vs_success_bins.png`` (success rate against each score in quintile bins).
+Outputs (``--out``, default experiments/out; file stem ``--name``, default
+``score_vs_success``): ``<name>.csv`` (one row per grasp), ``<name>.md`` (the AUC table per
+object and pooled), ``<name>_roc.png`` and ``<name>_bins.png`` (success rate against each
+score in quintile bins).
 
 Usage: python experiments/score_vs_success.py [--n 120] [--rho] [--n-rho 30] [--seed 0]
+       [--name NAME] [--no-settle]
+The recorded tables: ``--n 100 --rho --n-rho 20 --seed 0`` and ``--n 100 --seed 1 --name
+score_vs_success_seed1`` (held out), each ~40 min on the shared 2-core machine.
 """
 
 from __future__ import annotations
