@@ -242,7 +242,8 @@ def cmd_plan(args) -> int:
                workers=args.workers, emit_specs=args.emit_specs, progress=not args.quiet,
                certify_time=args.certify_time, units=args.units,
                rho_candidates=args.rho_candidates, refine_steps=args.refine_steps,
-               show=args.show, screen=args.screen, objective=args.objective)
+               show=args.show, screen=args.screen, objective=args.objective,
+               fill_time=args.fill_time)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))

@@ -164,6 +164,8 @@ def add_plan_arguments(sub) -> None:
                     help="screening scorer: the fast two-contact screening or the oracle")
     sp.add_argument("--objective", choices=("absolute", "relative"), default="absolute",
                     help="plan_score: the proven rho^S, or rho^S / L (L half the pads' distance)")
+    sp.add_argument("--fill-time", action="store_true",
+                    help="spend the whole --time-limit refining the best grasps")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")
     sp.add_argument("--quiet", action="store_true", help="no progress on stderr")
 

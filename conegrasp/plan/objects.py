@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-import sys
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -61,7 +63,7 @@ def load_plan_object(object_path, units: str | None = None, normals: str = "face
         surf = load_mesh_object(spec, ".", where="object")
         units = units or "mm"
     for note in surf.repairs:
-        print(f"conegrasp: note: object.mesh: {note}", file=sys.stderr)
+        log.warning("conegrasp: note: object.mesh: %s", note)
     mesh = surf.mesh
     if not mesh.is_watertight:
         raise InputError("object", f"{p.name}: the mesh is not closed (the hand's collision "

@@ -44,7 +44,7 @@ The problem
     end (a twist with ζ ≥ 0 there moves the bracket and the secant runs again).
 
 What is checked
-    ``tests/test_screen.py`` compares the values with the oracle's (``Oracle.test`` for
+    ``tests/plan/test_screen.py`` compares the values with the oracle's (``Oracle.test`` for
     ``zeta0`` and ``quality_normalized``, ``minimum_friction`` for ``mu_min``) on random
     two-contact grasps, SFCe and PCwF, the contact models of a parallel jaw's pads: the
     verdicts agree on every grasp; the values on most, the others' ζ* within 10 % (the
@@ -128,7 +128,7 @@ def starts_two(positions) -> np.ndarray:
     contacts' centroid c (a rotation φ about c is the twist (−φ × c, φ)): the rotations ±x
     about the contact line, and that rotation mixed with a translation along ±x. The
     maximisers where both contacts slide (not at an apex, :func:`_apex`) were reached from
-    these on the test grasps (``tests/test_screen.py``).
+    these on the test grasps (``tests/plan/test_screen.py``).
     """
     P = np.asarray(positions, float)
     g = P.shape[0]
