@@ -46,10 +46,10 @@ def wedge_planes_or_mesh(request):
 
 NEEDS_EXTRA = {
     "tests/batch/test_batch.py": "batch",
-    "tests/test_quality_batch.py": "batch",
-    "tests/test_gravity.py::test_batch_gravity": "batch",
-    "tests/test_gravity.py::test_cli_gravity": "batch",
-    "tests/test_gripper.py::test_pad_that_grazes": "batch",
+    "tests/batch/test_quality_batch.py": "batch",
+    "tests/batch/test_gravity.py::test_batch_gravity": "batch",
+    "tests/batch/test_gravity.py::test_cli_gravity": "batch",
+    "tests/batch/test_gripper.py::test_pad_that_grazes": "batch",
     "tests/surfaces/test_mesh_path.py::test_repairable_mesh_scores_in_batch": "batch",
     "tests/surfaces/test_mesh_path.py::test_batch_row": "batch",
     "tests/surfaces/test_mesh_path.py::test_check_far_from_the_crossing": "view",
