@@ -271,7 +271,7 @@ def _pose_task_rows(task: dict) -> list[dict]:
             raise ConegraspError(failed[k])
         jc = jaws[k]
         if gripper.settle and jc.miss is None:   # where the squeeze leaves the free object
-            from .gripper import settle
+            from .settle import settle
 
             _, jc = settle(gripper, obj.mesh, poses[k], mu, None if half is None else half[k])
         if jc.miss is not None:

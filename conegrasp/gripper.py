@@ -53,12 +53,12 @@ Stiff pads (``Gripper.conform_faces = False``)
     ``experiments/score_vs_success.py`` (seed 0, first touch) it ranked worse than the
     default (box 0.83 against 0.93, heavy box 0.86 against 0.91, mug 0.14 against 0.44): the
     rim contact is real for a rigid pad, but the object does not stay there, it turns
-    (:func:`settle`). Kept as an option, not the default.
+    (:func:`conegrasp.settle.settle`). Kept as an option, not the default.
 
-Where the squeeze leaves the object (:func:`settle`, ``Gripper.settle``)
-    When the first-touch contacts do not stick (:func:`sticks`: the line between them leaves
+Where the squeeze leaves the object (:func:`conegrasp.settle.settle`, ``Gripper.settle``)
+    When the first-touch contacts do not stick (:func:`conegrasp.settle.sticks`: the line between them leaves
     a friction cone), a free object squeezed by the jaws turns and shifts until they do, the
-    pads closing further as it moves. :func:`settle` follows that quasi-statically (a pattern
+    pads closing further as it moves. :func:`conegrasp.settle.settle` follows that quasi-statically (a pattern
     search on the jaws' separation over small turns and shifts) and returns the settled
     contacts, or the first touch when the search ends without a hold. The batch scores the
     settled contacts when ``Gripper.settle`` is set (off by default: it costs up to
@@ -86,6 +86,7 @@ Soft contacts
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -140,7 +141,7 @@ class Gripper:
         touch, so a pad meeting a face tilted from it touches with the strip
         at its rim and the contact is there (see the module docstring).
     settle : bool
-        Score a grasp where the squeeze leaves a free object (:func:`settle`)
+        Score a grasp where the squeeze leaves a free object (:func:`conegrasp.settle.settle`)
         instead of where the pads first touch it (the batch; :func:`close_fingers`
         itself always gives the first touch).
     """
@@ -321,14 +322,14 @@ def close_fingers(gripper: Gripper, mesh, poses, half_openings=None) -> list[Jaw
     faces = np.asarray(mesh.faces, int)
     mesh_arrays = (np.asarray(mesh.vertices, float), faces[:, 0], faces[:, 1], faces[:, 2])
     a = float(gripper.pad_radius)
-    delta = gripper.compliance * a
+    model = _PadModel(grid, a, gripper.compliance * a, gripper.conform_faces)
+    rays = _MeshRays(tris, out_normals, mesh_arrays)
     out = []
     for k in range(n):
         e1, e2 = T[k, :3, 1], T[k, :3, 2]
         pads, miss = [], None
         for j, side in enumerate(("+", "-")):
-            pad = _close_pad(centres[k, j], dirs[k, j], e1, e2, 2.0 * h[k], grid, a, delta,
-                             tris, out_normals, mesh_arrays, conform=gripper.conform_faces)
+            pad = _close_pad(_PadAt(centres[k, j], dirs[k, j], e1, e2, 2.0 * h[k]), model, rays)
             if isinstance(pad, str):
                 miss = f"finger {side} {pad}"
                 # a pad starting inside is the reason whichever finger it is
@@ -383,17 +384,43 @@ def _ray_hits(origins, d, tris):
     return np.where(hit, t, np.inf)
 
 
-def _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach,
-                  conform):
+class _PadAt(NamedTuple):
+    """One pad at one pose: its centre ``c``, closing direction ``d``, in-plane axes
+    ``e1``, ``e2`` and the travel ``span`` (the jaws' opening)."""
+
+    c: np.ndarray
+    d: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    span: float
+
+
+class _PadModel(NamedTuple):
+    """What every pad of a gripper shares: the ray ``grid`` over the pad, its radius ``a``,
+    the compliance ``delta`` and ``conform`` (``Gripper.conform_faces``)."""
+
+    grid: np.ndarray
+    a: float
+    delta: float
+    conform: bool
+
+
+class _MeshRays(NamedTuple):
+    """The object as the rays see it: triangles, outward normals, and (vertices, f0, f1, f2)."""
+
+    tris: np.ndarray
+    out_normals: np.ndarray
+    arrays: tuple
+
+
+def _look_further(pad: _PadAt, model: _PadModel, mesh: _MeshRays, reach):
     if reach is not None:
         return "closes on nothing"
-    far = span + float(np.linalg.norm(np.ptp(tris.reshape(-1, 3), axis=0)))
-    return _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, far,
-                      conform)
+    far = pad.span + float(np.linalg.norm(np.ptp(mesh.tris.reshape(-1, 3), axis=0)))
+    return _close_pad(pad, model, mesh, far)
 
 
-def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays, reach=None,
-               conform=True):
+def _close_pad(pad: _PadAt, model: _PadModel, mesh: _MeshRays, reach=None):
     """One pad's contact (position, inward normal, face, travel, fraction, edge, spread)
     or the reason it has none (``starts inside the object`` / ``closes on nothing``).
 
@@ -401,6 +428,9 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
     (default the span); a pad that meets nothing there is looked at again over the span
     plus the object's diagonal, to tell a pad inside a large object from one that misses.
     """
+    c, d, e1, e2, span = pad
+    grid, a, delta, conform = model
+    tris, out_normals, mesh_arrays = mesh
     origins = c + grid[:, :1] * e1 + grid[:, 1:] * e2
     length = span if reach is None else reach
     # the triangles whose shadow on the pad plane meets the pad's square, within the travel
@@ -413,8 +443,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
     cand = np.flatnonzero((lo[:, 0] <= r) & (hi[:, 0] >= -r) & (lo[:, 1] <= r)
                           & (hi[:, 1] >= -r) & (hi[:, 2] >= 0) & (lo[:, 2] <= length))
     if len(cand) == 0:
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays,
-                             reach, conform)
+        return _look_further(pad, model, mesh, reach)
     t = _ray_hits(origins, d, tris[cand])
     front = (out_normals[cand] @ d) < 0             # the ray enters the object there
     t_front = np.where(front[None], t, np.inf)
@@ -425,8 +454,7 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
         return "starts inside the object"
     hit = first_front <= span
     if not hit.any():
-        return _look_further(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_arrays,
-                             reach, conform)
+        return _look_further(pad, model, mesh, reach)
     face_of = cand[np.argmin(t_front, axis=1)]
     travel = np.where(hit, first_front, np.inf)
     j0 = int(np.argmin(travel))
@@ -469,127 +497,6 @@ def _close_pad(c, d, e1, e2, span, grid, a, delta, tris, out_normals, mesh_array
         if len(idx) == np.sum(nu[idx] @ nu0 >= 1.0 - COPLANAR_TOL):
             normal = nu0.copy()   # one plane: its normal exactly
     return (pos, normal, face, tau, len(idx) / len(grid), edge, _mean_spread(w))
-
-
-SETTLE_ROTATION = np.radians(8.0)
-"""First rotation step (radians) of :func:`settle`'s pattern search; halved down to
-:data:`SETTLE_MIN_ROTATION`."""
-
-SETTLE_MIN_ROTATION = np.radians(0.5)
-"""Smallest rotation step of :func:`settle`."""
-
-SETTLE_MAX_ROTATION = np.radians(45.0)
-"""The settled object turns at most this far from the pose's (a squeeze that would turn it
-further is not a small settling: it ends where it stands)."""
-
-
-def sticks(jc: JawContacts, mu: float) -> bool:
-    """Whether the squeeze holds the two pads' contacts as they are: the line between the
-    contacts lies within both friction cones (half-angle atan μ about the inward normals),
-    the condition for two frictional contacts to balance an internal squeeze."""
-    if jc.miss is not None:
-        return False
-    line = jc.positions[1] - jc.positions[0]
-    n = float(np.linalg.norm(line))
-    if n == 0:
-        return False
-    line /= n
-    c = 1.0 / np.sqrt(1.0 + float(mu) ** 2)            # cos(atan mu)
-    return bool(jc.normals[0] @ line >= c and -(jc.normals[1] @ line) >= c)
-
-
-def _separation(jc: JawContacts, h: float) -> float:
-    return 2.0 * h - float(np.sum(jc.travel)) if jc.miss is None else np.inf
-
-
-def _moved(pose, centre, rotvec, shift):
-    """The hand pose after the object turns by ``rotvec`` about ``centre`` and shifts by
-    ``shift`` (object-frame vectors), expressed in the object's frame: the inverse motion
-    applied to the hand."""
-    from scipy.spatial.transform import Rotation
-
-    Rm = Rotation.from_rotvec(-np.asarray(rotvec, float)).as_matrix()
-    T = np.array(pose, float)
-    T[:3, :3] = Rm @ T[:3, :3]
-    T[:3, 3] = Rm @ (T[:3, 3] - centre) + centre - Rm @ np.asarray(shift, float)
-    return T
-
-
-def settle(gripper: Gripper, mesh, pose, mu: float, half_opening=None,
-           max_evaluations: int = 400) -> tuple[np.ndarray, JawContacts]:
-    """Where a squeeze leaves a free object whose first-touch contacts do not stick.
-
-    A parallel jaw squeezing a free object does work on it until its contacts stick:
-    while the line between the contacts leaves a friction cone (:func:`sticks`), the
-    contacts slide and the object turns and shifts in the jaws, the pads closing further
-    as it does (the jaws' separation falls: Goldberg's squeeze, here in 3-D with the pad
-    bundles). This follows that motion quasi-statically as a pattern search on the
-    separation over small rigid motions of the object (turns about the pads' midpoint,
-    shifts across the closing axis), accepting only moves that let the pads close
-    further, until the contacts stick or no move within the steps closes the pads
-    further; the object turns at most :data:`SETTLE_MAX_ROTATION` in all. A search that
-    ends without a hold reports the first touch (where the object ends then is no grasp).
-
-    Parameters
-    ----------
-    gripper : Gripper
-    mesh : trimesh.Trimesh
-    pose : (4, 4) float
-        The hand pose (object frame).
-    mu : float
-        The contacts' friction coefficient.
-    half_opening : float, optional
-    max_evaluations : int
-        Closings tried at most.
-
-    Returns
-    -------
-    pose : (4, 4) float
-        The hand pose relative to the object after the squeeze (the input pose when the
-        first touch sticks or misses, or the squeeze ends without a hold).
-    contacts : JawContacts
-        The contacts there.
-    """
-    T = np.asarray(pose, float).reshape(4, 4)
-    hs = None if half_opening is None else [float(half_opening)]
-    h = gripper.half_opening if half_opening is None else float(half_opening)
-    jc, = close_fingers(gripper, mesh, T[None], hs)
-    if jc.miss is not None or sticks(jc, mu):
-        return T, jc
-    best, best_jc, best_sep = T, jc, _separation(jc, h)
-    rot_step = SETTLE_ROTATION
-    # shifts across the closing axis scale with the rotation step: an arc of the pad radius
-    size = max(gripper.pad_radius, 0.1 * h)
-    total = np.zeros(3)
-    evals = 1
-    while rot_step >= SETTLE_MIN_ROTATION and evals < max_evaluations:
-        # the hand's frame in the object's frame as it now sits: turns about the pads'
-        # midpoint, shifts along the hand's y and z
-        centre = best[:3, 3] + gripper.depth * best[:3, 2]
-        axes = [best[:3, 0], best[:3, 1], best[:3, 2]]
-        moves = [(s * rot_step * ax, np.zeros(3)) for ax in axes for s in (1, -1)]
-        moves += [(np.zeros(3), s * rot_step * size / SETTLE_ROTATION * ax)
-                  for ax in axes[1:] for s in (1, -1)]
-        moves = [(r, t) for r, t in moves
-                 if np.linalg.norm(total + r) <= SETTLE_MAX_ROTATION]
-        cands = np.array([_moved(best, centre, r, t) for r, t in moves]) if moves else None
-        got = close_fingers(gripper, mesh, cands, None if hs is None else hs * len(moves)) \
-            if moves else []
-        evals += len(moves)
-        seps = [_separation(c, h) for c in got]
-        k = int(np.argmin(seps)) if seps else -1
-        if k >= 0 and seps[k] < best_sep - 1e-9 * h:
-            total = total + moves[k][0]
-            best, best_jc, best_sep = cands[k], got[k], seps[k]
-            if sticks(best_jc, mu):
-                break
-        else:
-            rot_step *= 0.5
-    if not sticks(best_jc, mu):
-        # the squeeze found no hold within its reach: the object is not held where it ends
-        # (a pad on a rim, a pinch sliding out), and the first touch is the grasp to report
-        return T, jc
-    return best, best_jc
 
 
 SAMPLER_OFFSET = 1e-4

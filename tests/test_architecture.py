@@ -73,7 +73,8 @@ LAYERS: dict[str, int] = {
     # 7 -- Algorithms 2 and 3
     "conegrasp.problem2": 7,
     # 8 -- inputs: the paper's examples and numbers, test objects, files, grippers, datasets
-    "conegrasp.data": 8, "conegrasp.io": 8, "conegrasp.gripper": 8, "conegrasp.datasets": 8,
+    "conegrasp.data": 8, "conegrasp.io": 8, "conegrasp.gripper": 8, "conegrasp.settle": 8,
+    "conegrasp.datasets": 8,
     # (where a planned grasp can be: candidate contacts and hand poses, the hand's collisions)
     "conegrasp.plan_candidates": 8,
     # 9 -- the front: reports, the command line, the batch runner, the package itself

@@ -229,7 +229,7 @@ def test_cone_rim_pinch_is_force_closure_with_pads_not_with_centre_rays():
 # ---------------------------------------------------------------------------
 
 def test_sticks_is_the_two_contact_friction_cone_condition():
-    from conegrasp.gripper import sticks
+    from conegrasp.settle import sticks
 
     mesh = trimesh.creation.box(extents=BOX)
     flat, tilted = close_fingers(PRESETS["franka"], mesh,
@@ -241,7 +241,7 @@ def test_sticks_is_the_two_contact_friction_cone_condition():
 
 
 def test_settle_turns_a_slipping_pinch_flush_and_keeps_one_that_sticks():
-    from conegrasp.gripper import settle, sticks
+    from conegrasp.settle import settle, sticks
 
     mesh = trimesh.creation.box(extents=BOX)
     g = PRESETS["franka"]
@@ -259,7 +259,7 @@ def test_settle_turns_a_slipping_pinch_flush_and_keeps_one_that_sticks():
 
 
 def test_settle_is_unit_free():
-    from conegrasp.gripper import settle
+    from conegrasp.settle import settle
 
     mesh = trimesh.creation.box(extents=BOX)
     T = hand_pose(rot_y(math.radians(35)), (0.0, 0.004, 0.0))
