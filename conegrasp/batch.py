@@ -218,7 +218,12 @@ def _check_gripper(grip):
 #: the keywords of :func:`batch` that :class:`ScoreOptions` holds, with batch's defaults
 _SCORE_KEYWORDS = {"scores": SCORES, "contact": "SFCe", "mu": None, "gripper": "franka",
                    "eps_rho": None, "rho_upper": None, "normals": "faces", "certify_time": 2.0,
+                   "certify_budget": "search",
                    "grip_force": 70.0, "mass": None, "gravity_direction": None, "kappa": 1.0}
+
+
+_GRAVITY_KEYS = ("grip_force", "mass", "gravity_direction")
+"""Settings of the gravity score, passed to :class:`ScoreOptions` only when it is asked."""
 
 
 class Execution(NamedTuple):
@@ -253,7 +258,7 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
           rho_upper=None, limit=None, sample=None, seed=0, workers=None, scheduler=None,
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
           progress=True, repair=False, retry_errors=False, allow_outside=False, wait=False,
-          certify_time=2.0, grip_force=70.0, mass=None, density=None,
+          certify_time=2.0, certify_budget="search", grip_force=70.0, mass=None, density=None,
           gravity_direction=None, options: ScoreOptions | None = None) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
@@ -297,6 +302,9 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     wait : bool
         When another run holds ``out``'s lock, wait for it instead of refusing (the rows
         it wrote then count as done).
+    certify_time, certify_budget : float, {"search", "fixed"}
+        The proof of ``rho_s_certified``: at most ``certify_time`` s a grasp (0: none); with
+        ``"search"`` the time its ρ^S search took, at least 0.5 s (``ScoreOptions``).
     grip_force, mass, density, gravity_direction
         The ``gravity`` score (:mod:`conegrasp.gravity`): the gripper's force per pad
         (newtons, default the Franka hand's 70 N); the object's mass in kg (default the
@@ -304,7 +312,7 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         volume); one load direction in the object frame (default: the worst).
     options : ScoreOptions, optional
         The per-grasp settings as one value (``scores``, ``contact``, ``mu``, ``gripper``,
-        ``eps_rho``, ``rho_upper``, ``normals``, ``kappa``, ``certify_time``,
+        ``eps_rho``, ``rho_upper``, ``normals``, ``kappa``, ``certify_time``, ``certify_budget``,
         ``grip_force``, ``mass``, ``gravity_direction``); then leave those keywords at
         their defaults. Checked here like the keywords.
 
@@ -315,9 +323,8 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     Raises
     ------
     InputError
-        Bad options or dataset, an output that cannot be created, locked or written, a
-        damaged part (without ``repair``), a cluster that does not start. Rows already
-        written are kept.
+        Bad options or dataset, an output that cannot be created, locked or written, a damaged
+        part (without ``repair``), a cluster that does not start; rows written are kept.
     """
     from .datasets import read_dataset, select
     from .validate import as_scalar
@@ -325,20 +332,18 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     t_start = time.perf_counter()
     kw = _checked(_score_keywords(options, dict(
         scores=scores, contact=contact, mu=mu, gripper=gripper, eps_rho=eps_rho, mass=mass,
-        rho_upper=rho_upper, normals=normals, certify_time=certify_time, grip_force=grip_force,
+        rho_upper=rho_upper, normals=normals, certify_time=certify_time,
+        certify_budget=certify_budget, grip_force=grip_force,
         gravity_direction=gravity_direction)))
-    run = _execution(workers, scheduler, chunk_size, kw["scores"], progress, repair,
-                     retry_errors)
-    if out is None or not str(out):
-        raise InputError("out", "give a result directory")
+    run = _execution(workers, scheduler, chunk_size, kw["scores"], progress, repair, retry_errors)
+    _check_out(out)
     ds = read_dataset(dataset, mesh_root=mesh_root, mesh=mesh, allow_outside=allow_outside)
     mu_used, mesh_notes = _dataset_friction(ds, dataset, kw)
     kw["certify_time"] = as_scalar(kw["certify_time"], "certify_time", minimum=0.0)
     gravity = {} if "gravity" not in kw["scores"] else _gravity_options(
         ds, dataset, kw["grip_force"], kw["mass"], density, kw["gravity_direction"], kw["normals"])
-    opts = ScoreOptions(kw["scores"], kw["contact"], kw["mu"], kw["gripper"], kw["eps_rho"],
-                        kw["rho_upper"], kw["normals"], certify_time=kw["certify_time"],
-                        kappa=kw["kappa"], **gravity)
+    opts = ScoreOptions(**{k: kw[k] for k in _SCORE_KEYWORDS if k not in _GRAVITY_KEYS},
+                        **gravity)
     idx = select(ds.n, limit, sample, seed)
     store = ResultStore(out, _meta(ds, dataset, opts, mu_used, gravity),
                         schema(ds.labels, ds.kind, ds.widths is not None), wait=wait)
@@ -348,6 +353,11 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
         return res
     finally:
         store.close()
+
+
+def _check_out(out) -> None:
+    if out is None or not str(out):
+        raise InputError("out", "give a result directory")
 
 
 def _checked(kw: dict) -> dict:
@@ -368,6 +378,8 @@ def _checked(kw: dict) -> dict:
     kw["mu"] = check_friction(kw["mu"], "mu")
     if kw["normals"] not in ("faces", "smooth"):
         raise InputError("normals", "must be faces or smooth")
+    if kw["certify_budget"] not in ("search", "fixed"):
+        raise InputError("certify_budget", "must be search or fixed")
     return kw
 
 

@@ -34,6 +34,11 @@ DEFAULT_RHO_CAP_REL = 0.1
 each contact applies below it)."""
 
 
+CERTIFY_FLOOR = 0.5
+"""Seconds a grasp's proof gets at least with ``certify_budget="search"`` (a fast search
+still leaves the proof time to branch)."""
+
+
 @dataclass(frozen=True)
 class ScoreOptions:
     """What to compute for each grasp (sent to the workers with every chunk).
@@ -58,7 +63,11 @@ class ScoreOptions:
         Friction reduction rate for ``rho_s``.
     certify_time : float
         Seconds per grasp for the proof of ``rho_s_certified`` (:func:`conegrasp.proof.prove_radius`;
-        0 skips it).
+        0 skips it): the most it may take.
+    certify_budget : {"search", "fixed"}
+        ``"search"`` (default): the proof of a grasp gets the time its ρ^S search took (at
+        least :data:`CERTIFY_FLOOR` s, at most ``certify_time``), so a proof never costs more
+        than the search it brackets; ``"fixed"``: ``certify_time`` for every grasp.
     """
 
     scores: tuple = SCORES
@@ -70,6 +79,7 @@ class ScoreOptions:
     normals: str = "faces"
     kappa: float = 1.0
     certify_time: float = 2.0
+    certify_budget: str = "search"
     # the gravity score (conegrasp.gravity): newtons, kg, an object-frame direction or None
     grip_force: float = 70.0
     mass: float | None = None
@@ -206,7 +216,9 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
                                           eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
             if opts.certify_time > 0:
                 tc = time.perf_counter()
-                certify_result(res, problem, time_limit=opts.certify_time)
+                limit = opts.certify_time if opts.certify_budget == "fixed" else \
+                    min(opts.certify_time, max(CERTIFY_FLOOR, tc - t))
+                certify_result(res, problem, time_limit=limit)
                 c = res.certificate
                 row["rho_s_certified"] = c.rho_proven
                 row["rho_s_certificate"] = c.status

@@ -203,15 +203,26 @@ def _plot_path(args, name: str, attr: str = "plot") -> str:
 # batch and plan (one run each, not one per SPEC)
 # ---------------------------------------------------------------------------
 
+def _settled(gripper, settle: bool):
+    """The gripper argument, with ``settle`` set when ``--settle`` is given."""
+    if not settle:
+        return gripper
+    import dataclasses
+
+    from ..gripper import get_gripper
+    return dataclasses.replace(get_gripper(gripper), settle=True)
+
+
 def cmd_batch(args) -> int:
     """Run :func:`conegrasp.batch.batch`; print its summary (one JSON object with --json)."""
     from ..batch import batch
 
     res = batch(args.dataset, args.out, mesh_root=args.mesh_root, mesh=args.mesh,
                 scores=args.scores, eps_rho=args.eps_rho, rho_upper=args.rho_upper,
-                certify_time=args.certify_time,
+                certify_time=args.certify_time, certify_budget=args.certify_budget,
                 limit=args.limit, sample=args.sample, seed=args.seed, workers=args.workers,
-                scheduler=args.scheduler, gripper=args.gripper, contact=args.contact, mu=args.mu,
+                scheduler=args.scheduler, gripper=_settled(args.gripper, args.settle),
+                contact=args.contact, mu=args.mu,
                 normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet,
                 repair=args.repair, retry_errors=args.retry_errors,
                 allow_outside=args.allow_outside, wait=args.wait, grip_force=args.grip_force,

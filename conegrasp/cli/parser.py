@@ -99,7 +99,14 @@ def add_batch_arguments(sub) -> None:
     sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
                     help="cap on rho^U, length units (default 0.1 x object diagonal)")
     sp.add_argument("--certify-time", type=_float("certify_time"), default=2.0,
-                    help="seconds per grasp for the proof of rho_s_certified (0: no proof)")
+                    help="at most these seconds per grasp for the proof of rho_s_certified "
+                         "(0: no proof)")
+    sp.add_argument("--certify-budget", choices=("search", "fixed"), default="search",
+                    help="search: each proof gets the time its grasp's rho^S search took "
+                         "(at least 0.5 s, at most --certify-time); fixed: --certify-time")
+    sp.add_argument("--settle", action="store_true",
+                    help="score the contacts where the squeeze leaves the free object, not "
+                         "where the pads first touch (slower; conegrasp.settle)")
     g = sp.add_mutually_exclusive_group()
     g.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     g.add_argument("--sample", type=int, default=None, help="a random subset of N grasps (--seed)")

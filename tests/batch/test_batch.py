@@ -144,6 +144,34 @@ def test_rho_s_of_box_pinches_has_the_closed_form(tmp_path):
     assert (fc["rho_s"] <= fc["rho_s_upper_certified"]).all()
 
 
+@pytest.mark.parametrize("budget", ["search", "fixed"])
+def test_the_proof_gets_the_search_time_or_a_fixed_time(tmp_path, monkeypatch, budget):
+    # certify_budget="search": each grasp's proof gets the time its rho^S search took (at
+    # least CERTIFY_FLOOR, at most certify_time); "fixed": certify_time
+    import conegrasp.batch_score as bs
+    import conegrasp.problem2 as p2
+    limits, real = [], p2.certify_result
+
+    def spy(res, problem, time_limit):
+        limits.append(time_limit)
+        return real(res, problem, time_limit=time_limit)
+    monkeypatch.setattr(p2, "certify_result", spy)   # (batch_score imports it at the call)
+    poses, _, _ = box_cases()
+    h5 = write_box(tmp_path, poses=poses[[0, 4]])
+    cg.batch(h5, tmp_path / "o", mesh_root=tmp_path, workers=0, eps_rho=5e-4, progress=False,
+             certify_time=3.0, certify_budget=budget)
+    rows = _rows(tmp_path / "o")
+    assert len(limits) == 2
+    for lim, r in zip(limits, rows):
+        if budget == "fixed":
+            assert lim == 3.0
+        else:
+            search = r["time_rho_s"] - r["time_certificate"]
+            assert bs.CERTIFY_FLOOR <= lim <= 3.0 and lim <= max(bs.CERTIFY_FLOOR, search) + 1e-9
+    with pytest.raises(InputError, match="certify_budget"):
+        cg.batch(h5, tmp_path / "p", mesh_root=tmp_path, workers=0, certify_budget="all")
+
+
 @pytest.mark.slow
 def test_batch_box_all_scores_on_a_two_worker_local_cluster(tmp_path):
     h5 = write_box(tmp_path)
@@ -305,3 +333,9 @@ def test_cli_batch(tmp_path, capsys):
         assert rc == 2 and len(err) == 1 and err[0].startswith(f"conegrasp: error: {field}")
     rc = main(["batch", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "y")])
     assert rc == 2 and "dataset: file not found" in capsys.readouterr().err
+    # --settle scores where the squeeze leaves the object (a flat pinch: where it first touched)
+    rc = main(["batch", str(h5), "--out", str(tmp_path / "s"), "--mesh-root", str(tmp_path),
+               "--workers", "0", "--scores", "zeta0,mu_min", "--limit", "1", "--settle",
+               "--json"])
+    assert rc == 0 and json.loads(capsys.readouterr().out)["scored"] == 1
+    assert _rows(tmp_path / "s")[0]["zeta0"] == pytest.approx(_rows(out)[0]["zeta0"], abs=1e-9)
