@@ -8,10 +8,10 @@ they are checked once, here, when the value is built.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from ..errors import InputError
+from ..validate import as_scalar
 
 MAX_PRODUCTS = 4000
 """Products examined by one :func:`~conegrasp.proof.certify_regions` call unless told
@@ -55,9 +55,9 @@ class ProofOptions:
     tighten: bool = True
 
     def __post_init__(self):
-        _seconds(self.time_limit, "time_limit")
+        as_scalar(self.time_limit, "time_limit", minimum=0.0, allow_inf=True)
         if self.attempt_limit is not None:
-            _seconds(self.attempt_limit, "attempt_limit")
+            as_scalar(self.attempt_limit, "attempt_limit", minimum=0.0, allow_inf=True)
         if isinstance(self.max_products, bool) or not isinstance(self.max_products, int) \
                 or self.max_products < 1:
             raise InputError("max_products", f"must be an integer >= 1, got "
@@ -65,9 +65,8 @@ class ProofOptions:
         if self.method not in METHODS:
             raise InputError("method", f"must be one of {', '.join(METHODS)}, got "
                                        f"{self.method!r}")
-        r = self.rel_tol
-        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 0 < r < 1:
-            raise InputError("rel_tol", f"must be a number in (0, 1), got {r!r}")
+        if not 0 < as_scalar(self.rel_tol, "rel_tol") < 1:
+            raise InputError("rel_tol", f"must be in (0, 1), got {self.rel_tol!r}")
 
     @classmethod
     def build(cls, options: "ProofOptions | None", settings: dict) -> "ProofOptions":
@@ -80,8 +79,3 @@ class ProofOptions:
             raise TypeError(f"unexpected keyword argument(s): {', '.join(sorted(unknown))}")
         return dataclasses.replace(base, **settings) if settings else base
 
-
-def _seconds(value, field_name: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) \
-            or value < 0:
-        raise InputError(field_name, f"must be a number of seconds >= 0, got {value!r}")
