@@ -54,8 +54,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .cells import Cell, START_LEVEL, complement, covers_sphere, start_cells  # noqa: F401
 from .twist_model import (CellProof, NotApplicable, TranslationProof, TwistContact,  # noqa: F401
                           cell_bound, check_translation, cone_margin, robust_margin, support,
