@@ -32,12 +32,22 @@ tangent disc plus the curvature's remainder) and η_i = 2 sin(δ_i/2) the turn o
 axis. **B < 0 proves the cell**: a separating u would make every term u·G_i x_i ≥ 0. The
 program "minimise B subject to x_i ∈ K_i, Σ f_i = 0, Σ x_i,n = 1" is one small SOCP.
 
+**Leaning supports.** Bounding each support term's change with δ by itself (the t s_i ‖f_i‖
+above, and its refinement in :func:`cell_bound`) charges every contact its own first-order
+change, though δ is shared and the changes may cancel. For any y_i, sup_δ [δ·ℓ + Σ_i h_i(δ)]
+≤ t‖ℓ + Σ_i y_i‖ + Σ_i sup_δ [h_i(δ) − δ·y_i]: each support hands a tilt y_i to the pooled
+linear term. A polygon's tilt is a free variable of the program (its vertex terms stay
+exact); a disc's or a ball's is y_i = w Bᵀℓ for a direction ℓ taken from the parent cell's
+forces, which leaves a second-order remainder (:func:`.twist_model.support_bound`). On the
+wedge at 98 % of ρ^S this takes the branching from 438 SOCPs to 118.
+
 As the cell shrinks (t → 0) B tends to the dual of the exact, convex problem at ω_c, so the
 branching converges: a cell that cannot be proven at a small t is tested at ω_c by the
 *primal* — maximise the margin m of "v + ω_c × r_i in the dual cones" over v and placements
 of the flat pieces in their true cells — and a placement with m > 0 is handed to the
-certified oracle as a witness. A cell where neither happens down to ``T_MIN`` is a
-**plateau** (ζ* = 0 there: undecided, so unsafe).
+certified oracle as a witness. A cell where neither happens down to ``T_MIN`` is set
+aside while the other cells are searched for a strict witness; ``MAX_PLATEAUS`` such cells
+(or one left at the end) make the product a **plateau** (ζ* = 0 there: undecided, so unsafe).
 
 **Rotation-free twists** (ω = 0) are covered separately: forces realising the six targets
 ±e_j as resultants prove that no v ≠ 0 separates (:func:`translation_certificate`).
@@ -66,6 +76,11 @@ SAFE = 1e-9
 
 T_MIN = 1e-5
 """Cells are not split below this tan(angular radius); a cell still unproven there is a plateau."""
+
+MAX_PLATEAUS = 3
+"""Cells at the smallest size that are neither proven nor separating are set aside (the
+branching goes on looking for a strict witness elsewhere) until this many: then the product
+is a plateau."""
 
 SEPARATING = 1e-4
 """The order of the open cells: by the exact margin at the centre where the primal was solved
@@ -122,30 +137,34 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
     cnt = itertools.count()
     # the order: cells whose parent's bound was clearly positive (close to separating) first,
     # by that bound; the rest deepest first (a plateau is then reached, not spread over)
-    heap = [((-math.inf, 0), next(cnt), c) for c in (cells if cells is not None else start_cells())]
+    heap = [((-math.inf, 0), next(cnt), c, None)
+            for c in (cells if cells is not None else start_cells())]
     heapq.heapify(heap)
 
     def rest(*extra):
-        return [c for _, _, c in heap] + list(extra)
+        return [h[2] for h in heap] + plateaus + list(extra)
 
     loose = [i for i, tc in enumerate(tcs) if not tc.exact and tc.kind != "fixed"]
     prog = CellProgram(tcs)
+    plateaus = []
     while heap:
         if time.perf_counter() > deadline:
             out.status, out.reason = "time", "time limit"
             out.pending = rest()
             return out
-        _, _, cell = heapq.heappop(heap)     # the cell whose parent came closest to separating
+        _, _, cell, parent = heapq.heappop(heap)   # the cell whose parent came closest
         wc, t = cell.geometry()
-        xs, Bsol = prog.solve(cell)
+        # the round supports lean along the parent's directions (twist_model.support_bound)
+        ells = None if parent is None else prog.directions(cell, parent)
+        xs, Bsol, tilt = prog.solve(cell, ells)
         out.solves += 1
         vb = vbound(tp, t)
         B = math.inf
         if xs is not None and Bsol < 1e-7:     # (a clearly positive optimum proves nothing)
             xs = repair(tcs, xs, t)
-            B, _ = cell_bound(tcs, cell, xs, vb)
+            B, _ = cell_bound(tcs, cell, xs, vb, tilt)
             if B < -SAFE:
-                out.proven.append(CellProof(cell, xs, B))
+                out.proven.append(CellProof(cell, xs, B, tilt))
                 continue
         # not proven: a witness at ω_c, a piece to split, a smaller cell, or a plateau
         B0 = math.inf if xs is None else centre_bound(tcs, cell, xs)
@@ -166,16 +185,20 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
                 out.pending = rest(cell)
                 out.reason = f"piece of contact {j} larger than the cell"
                 return out
-        if t < T_MIN:
-            out.status, out.reason = "plateau", "a cell at the smallest size is not proven"
-            out.pending = rest(cell)
-            return out
+        if t < T_MIN:              # set aside: the other cells may still hold a strict witness
+            plateaus.append(cell)
+            if len(plateaus) < MAX_PLATEAUS:
+                continue
+            break
         if margin is not None:          # the exact margin at the centre: near 0 first, deepest
             key = (max(0.0, -margin), -(cell.level + 1))
         else:
             key = (-B0 if (math.isfinite(B0) and B0 > SEPARATING) else 0.0, -(cell.level + 1))
         for ch in cell.children():
-            heapq.heappush(heap, (key, next(cnt), ch))
+            heapq.heappush(heap, (key, next(cnt), ch, xs))
+    if plateaus:
+        out.status, out.reason = "plateau", "a cell at the smallest size is not proven"
+        out.pending = rest()
     return out
 
 
@@ -185,7 +208,7 @@ def check_product(tcs, proven, translation) -> bool:
     if tp is None:
         return False
     for cp in proven:
-        B, _ = cell_bound(tcs, cp.cell, cp.xs, vbound(tp, cp.cell.geometry()[1]))
+        B, _ = cell_bound(tcs, cp.cell, cp.xs, vbound(tp, cp.cell.geometry()[1]), cp.tilt)
         if not B < -SAFE:
             return False
     return True

@@ -162,6 +162,7 @@ class CellProof:
     cell: Cell
     xs: list
     bound: float
+    tilt: list | None = None      # per contact a ContactTilt (None: untilted)
 
 
 def torsion(tc, x):
@@ -190,25 +191,77 @@ def robust_margin(tc, X, t) -> float:
     return head - math.sqrt(s0) - t * math.sqrt(s12)
 
 
-def support_bound(tc, g0, g1, g2, t) -> float:
-    """sup of d·(g0 + δ1 g1 + δ2 g2) over the displacement set and ‖δ‖ ≤ t (an upper bound;
-    exact for a polygon)."""
+def round_parts(tc) -> list:
+    """The round parts of a contact's displacement set, as (slot, M, weight): the support of
+    the part in a direction g is weight·‖M g‖ — slot 0 the tangent disc (M = Eᵀ, radius
+    ``rad``), slot 1 the 3-D ball (M = I: a face group's ball of radius ``s``, or a patch
+    cell's curvature remainder ``m2``)."""
+    if tc.kind == "disc":
+        return [(0, tc.E.T, tc.rad)] if tc.rad > 0 else []
+    if tc.kind == "ball":
+        return [(1, _EYE3, tc.s)] if tc.s > 0 else []
+    if tc.kind == "patch":
+        return [(sl, M, w) for sl, M, w in ((0, tc.E.T, tc.rad), (1, _EYE3, tc.m2)) if w > 0]
+    return []
+
+
+_EYE3 = np.eye(3)
+
+
+@dataclass
+class ContactTilt:
+    """How one contact's support term leans with the rotation (see :func:`support_bound`):
+    ``y`` the tilt of a polygon's support (2,), or per round part (slot 0, 1) the direction
+    ``ells[slot]`` (‖ℓ‖ ≤ 1, or None: untilted) and its multiplier ``lams[slot]`` > 0."""
+
+    y: np.ndarray | None = None
+    ells: tuple = (None, None)
+    lams: tuple = (0.0, 0.0)
+
+
+def support_bound(tc, g0, g1, g2, t, tilt: ContactTilt | None = None) -> tuple[float, np.ndarray]:
+    """(U, y): U bounds sup of d·(g0 + δ1 g1 + δ2 g2) − δ·y over the displacement set and
+    ‖δ‖ ≤ t, for the tilt y (2,) that the bound hands to the cell's pooled linear term
+    (t‖lin + Σ_i y_i‖ in :func:`cell_bound`). Without a tilt, y = 0.
+
+    A polygon (exact for any y): U = max_v [V_v·g0 + t‖(V_v·g1, V_v·g2) − y‖].
+
+    A round part (support w‖M g‖, d = w Mᵀq with ‖q‖ ≤ 1): with a = M g0, B = [M g1, M g2]
+    and no tilt, U = w(‖a‖ + t‖B‖_F). With a direction ℓ (‖ℓ‖ ≤ 1) and y = w Bᵀℓ, the part's
+    term is w[q·a + δ·Bᵀ(q − ℓ)] ≤ w[q·a + t‖B‖_F ‖q − ℓ‖]; since ‖q − ℓ‖² ≤ 2 − 2 q·ℓ and
+    β‖q − ℓ‖ ≤ β²/(2λ) + λ‖q − ℓ‖²/2 for every λ > 0,
+
+        U = w (‖a − tλℓ‖ + tλ + t‖B‖_F²/(2λ)).
+
+    With ℓ = â (the direction of a) and λ = ‖a‖/t this is w(‖a‖ + t²‖B‖²_F/(2‖a‖)): the part's
+    first-order change with the rotation moves into the pooled term, where the contacts'
+    changes can cancel, and only a second-order term stays."""
+    y = np.zeros(2)
     if tc.kind == "fixed":
-        return 0.0
+        return 0.0, y
     if tc.kind == "poly":
         V = tc.verts @ tc.E.T
-        return float(np.max(V @ g0 + t * np.hypot(V @ g1, V @ g2)))
-    G = np.stack([g0, g1, g2], axis=1)                 # (3, 3)
-    if tc.kind == "ball":
-        return tc.s * (nrm(G[:, 0]) + t * nrm(G[:, 1:]))
-    H = tc.E.T @ G
-    out = tc.rad * (nrm(H[:, 0]) + t * nrm(H[:, 1:]))
-    if tc.kind == "patch":
-        out += tc.m2 * (nrm(G[:, 0]) + t * nrm(G[:, 1:]))
-    return out
+        if tilt is not None and tilt.y is not None:
+            y = np.asarray(tilt.y, float)
+        return float(np.max(V @ g0 + t * np.hypot(V @ g1 - y[0], V @ g2 - y[1]))), y
+    out = 0.0
+    for slot, M, w in round_parts(tc):
+        a, b1, b2 = M @ g0, M @ g1, M @ g2
+        beta = math.sqrt(float(b1 @ b1 + b2 @ b2))
+        ell = None if tilt is None else tilt.ells[slot]
+        lam = 0.0 if tilt is None else float(tilt.lams[slot])
+        if ell is None or not lam > 0:
+            out += w * (nrm(a) + t * beta)
+            continue
+        ell = np.asarray(ell, float)
+        if not (ell.shape == a.shape and float(ell @ ell) <= 1.0):
+            return math.inf, y
+        out += w * (nrm(a - t * lam * ell) + t * lam + t * beta * beta / (2.0 * lam))
+        y = y + w * np.array([ell @ b1, ell @ b2])
+    return out, y
 
 
-def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
+def cell_bound(tcs, cell, xs, vbound: float, tilt=None) -> tuple[float, float]:
     """(B + ‖r‖·vbound, ‖r‖) recomputed in numpy; inf when a force leaves its cone.
 
     With f(δ) = f0 + δ1 f1 + δ2 f2 and ω = ω_c + δ (δ = δ1 b1 + δ2 b2, ‖δ‖ ≤ t):
@@ -216,7 +269,9 @@ def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
     B = ω_c·T0 + t‖(b_k·T0 + ω_c·T_k)_k‖ + t²‖(b_j·T_k)_jk‖_F
         + Σ_i [sup_{d, δ} d·(f0 × ω_c + Σ_k δ_k (f0 × b_k + f_k × ω_c)) + s_i t² ‖(f1, f2)‖_F
                + √(1+t²) η_i (|τ0| + t ‖(τ1, τ2)‖)]
-    (the displacement's term d·(f_δ × δ) is the s_i t² one), and the balance residual
+    (the displacement's term d·(f_δ × δ) is the s_i t² one), with each contact's support
+    tilted by ``tilt[i]`` (:class:`ContactTilt`, :func:`support_bound`: its tilt y_i joins the
+    linear term, t‖(b_k·T0 + ω_c·T_k)_k + Σ_i y_i‖), and the balance residual
     r(δ) = r0 + δ1 r1 + δ2 r2 is bounded by ‖r0‖ + t‖(r1, r2)‖_F.
     """
     wc, t = cell.geometry()
@@ -225,7 +280,10 @@ def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
     T = np.zeros((3, 3))
     R = np.zeros((3, 3))
     B = 0.0
-    for tc, X in zip(tcs, xs):
+    pooled = np.zeros(2)
+    if tilt is not None and len(tilt) != len(tcs):
+        return math.inf, math.inf
+    for i, (tc, X) in enumerate(zip(tcs, xs)):
         if len(X) != 3:
             return math.inf, math.inf
         X = [np.asarray(x, float) for x in X]
@@ -240,12 +298,14 @@ def cell_bound(tcs, cell, xs, vbound: float) -> tuple[float, float]:
         g0 = -Wc @ f[0]
         g1 = -W1 @ f[0] - Wc @ f[1]
         g2 = -W2 @ f[0] - Wc @ f[2]
-        B += support_bound(tc, g0, g1, g2, t)
+        sb, yi = support_bound(tc, g0, g1, g2, t, None if tilt is None else tilt[i])
+        B += sb
+        pooled += yi
         B += tc.s * t * t * nrm((np.concatenate([f[1], f[2]])))
         if tc.eta > 0:
             B += math.sqrt(1 + t * t) * tc.eta * (abs(torsion(tc, X[0])) +
                                                  t * math.hypot(torsion(tc, X[1]), torsion(tc, X[2])))
-    lin = np.array([b1 @ T[:, 0] + wc @ T[:, 1], b2 @ T[:, 0] + wc @ T[:, 2]])
+    lin = np.array([b1 @ T[:, 0] + wc @ T[:, 1], b2 @ T[:, 0] + wc @ T[:, 2]]) + pooled
     quad = np.array([[b1 @ T[:, 1], b1 @ T[:, 2]], [b2 @ T[:, 1], b2 @ T[:, 2]]])
     B += float(wc @ T[:, 0]) + t * nrm((lin)) + t * t * nrm((quad))
     rn = nrm((R[:, 0])) + t * nrm((R[:, 1:]))

@@ -16,7 +16,8 @@ from ..cones.models import ContactType, tangent_frame
 from ..errors import SolverError
 from ..solvers.clarabel_ import (CSC, NonnegativeCone, SecondOrderCone, ZeroCone, settings,
                                  status_of)
-from .twist_model import (TranslationProof, cross_matrix, force_rows, nrm, support_bound, torsion,
+from .twist_model import (ContactTilt, TranslationProof, cross_matrix, force_rows, nrm, round_parts,
+                          support_bound, torsion,
                           check_translation, cone_margin, robust_margin)
 
 _EYE3 = np.eye(3)
@@ -130,9 +131,15 @@ class CellProgram:
     forces (x0, x1, x2) of every contact, subject to the robust cone inequalities of
     :func:`robust_margin`, Σ f_k = 0 (k = 0, 1, 2) and Σ x0_n = 1.
 
+    The supports lean with the rotation (:func:`.twist_model.support_bound`): a polygon's tilt
+    y_i is a free variable; a round part's is w Bᵀℓ for a direction ℓ given per cell (from the
+    parent cell's forces: ``solve(cell, ells)``), with its multiplier λ and the epigraph
+    w_t ≥ ‖B‖²_F/(2λ) (a rotated cone). Without ``ells`` the round parts are untilted (λ = 0).
+
     The rows that do not depend on the cell (cones, balance, norm epigraphs) are built once;
     the cone heads' t-dependent coefficients are set per cell, and only the support and
-    torque rows are built per cell.
+    torque rows are built per cell. One Clarabel solver per mode (tilted or not) is kept and
+    updated in place.
     """
 
     def __init__(self, tcs):
@@ -151,8 +158,12 @@ class CellProgram:
             d["ag"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else new(1)
             d["w"] = new(len(tc.groups)) if tc.type is ContactType.SFCL else []
             if tc.kind != "fixed":
-                d["h"] = new(1) if tc.kind == "poly" else new(4)
                 d["ff"] = new(1)[0]
+            if tc.kind == "poly":
+                d["h"], d["y"] = new(1), new(2)
+            elif tc.kind != "fixed":
+                d["parts"] = [(slot, M, wt, new(1)[0], new(1)[0], new(1)[0], new(1)[0])
+                              for slot, M, wt in round_parts(tc)]   # (…, h0, h1, λ, w_t)
             if tc.eta > 0 and tc.idx("s") is not None:
                 d["a"] = new(2)
             idx.append(d)
@@ -173,10 +184,6 @@ class CellProgram:
             if tc.kind != "fixed":
                 P.block(P.vec([(d["ff"], 1.0)]), [P.vec([(X[k][r], 1.0)]) for k in (1, 2)
                                                   for r in force_rows(tc)])
-                if tc.kind != "poly":                 # unused support variables pinned
-                    for hv, w in zip(d["h"], self._support_weights(tc)):
-                        if w == 0.0:
-                            P.nn.append(P.vec([(hv, 1.0)]))
             if "a" in d:
                 a0, a1 = d["a"]
                 s_ = X[0][tc.idx("s")]
@@ -202,14 +209,7 @@ class CellProgram:
         self.cones0 = [ZeroCone(len(P.zero))] + \
             ([NonnegativeCone(len(P.nn))] if P.nn else []) + \
             [SecondOrderCone(len(blk)) for blk in P.soc]
-        self._b = self._cones = self._pat = self._solver = None
-
-    @staticmethod
-    def _support_weights(tc):
-        """Weights of (h0, h1, h2, h3): the tangent-disc part (rad) and the 3-D part (s or m2)."""
-        w_disc = tc.rad if tc.kind in ("disc", "patch") else 0.0
-        w_ball = tc.s if tc.kind == "ball" else (tc.m2 if tc.kind == "patch" else 0.0)
-        return (w_disc, w_disc, w_ball, w_ball)
+        self._mode = {}                     # tilted? -> dict(nd, b, cones, pat, solver)
 
     def _cone(self, P, tc, d):
         """Robust cone rows of :func:`robust_margin` (the t coefficients are slots)."""
@@ -237,35 +237,39 @@ class CellProgram:
         self.tslots.append((head, ag, -1.0))
         P.block((head, -BUFFER), [P.vec([(X0[r], f)]) for gidx, f in tc.groups for r in gidx])
 
-    def _dyn_rows(self) -> int:
+    def _dyn_rows(self, tilted: bool) -> int:
         """Rows of the per-cell blocks (supports and torques), in :meth:`matrices`' order."""
         rows = 8
-        for tc in self.tcs:
+        for tc, d in zip(self.tcs, self.idx):
             if tc.kind == "poly":
                 rows += 3 * len(tc.verts)
-            elif tc.kind != "fixed":
-                for wt, k in zip(self._support_weights(tc)[::2], (tc.E.shape[1], 3)):
-                    rows += (2 + 3 * k) if wt != 0.0 else 0
+            for _, M, _, *_ in d.get("parts", ()):
+                k = M.shape[0]
+                rows += (2 + 3 * k) + (3 if tilted else 2)
         return rows
 
-    def matrices(self, cell):
-        """The cell's program in Clarabel's form: (c, A dense, b, cones)."""
+    def matrices(self, cell, ells=None):
+        """The cell's program in Clarabel's form: (c, A dense, b, cones); ``ells`` per contact
+        the directions ℓ of its round parts by slot (tilted mode), or None (untilted)."""
         wc, t = cell.geometry()
         b1, b2 = tangent_frame(wc)
         Wc, W1, W2 = cross_matrix(wc), cross_matrix(b1), cross_matrix(b2)
         n = self.n
         nS = len(self.S)
-        if self._b is None:
-            self._nd = self._dyn_rows()
-        Amat = np.zeros((nS + self._nd, n))
+        tilted = ells is not None
+        mode = self._mode.setdefault(tilted, {})
+        if "nd" not in mode:
+            mode["nd"] = self._dyn_rows(tilted)
+        Amat = np.zeros((nS + mode["nd"], n))
         S = Amat[:nS]
         S[:] = self.S
         for k, col, coef in self.tslot_idx:
             S[k, col] = coef * t
         c = np.zeros(n)
-        sizes = []                                      # SOC block sizes, in row order
+        pool1, pool2 = np.zeros(n), np.zeros(n)         # Σ_i y_i, by component
+        sizes = []                                      # per-cell cone blocks, in row order
         r0 = nS
-        for tc, d in zip(self.tcs, self.idx):
+        for i, (tc, d) in enumerate(zip(self.tcs, self.idx)):
             X = d["x"]
             if "a" in d:
                 wgt = math.sqrt(1 + t * t) * tc.eta
@@ -279,6 +283,7 @@ class CellProgram:
             if tc.kind == "poly":
                 V = tc.verts @ tc.E.T                   # (m, 3)
                 h = d["h"][0]
+                y1, y2 = d["y"]
                 c[h] = 1.0
                 VG0, VA1, VA2 = V @ G0, V @ A1, V @ A2
                 for v in range(len(V)):
@@ -286,22 +291,24 @@ class CellProgram:
                     Amat[r0, X[0]] = -VG0[v]
                     Amat[r0 + 1, X[0]] = t * VA1[v]
                     Amat[r0 + 1, X[1]] = t * VG0[v]
+                    Amat[r0 + 1, y1] = -t
                     Amat[r0 + 2, X[0]] = t * VA2[v]
                     Amat[r0 + 2, X[2]] = t * VG0[v]
+                    Amat[r0 + 2, y2] = -t
                     r0 += 3
-                    sizes.append(3)
+                    sizes.append(("q", 3))
+                pool1[y1] += 1.0
+                pool2[y2] += 1.0
                 continue
-            w = self._support_weights(tc)
-            for (M, wt), (h0, h1) in zip(((tc.E.T, w[0]), (_EYE3, w[2])),
-                                         ((d["h"][0], d["h"][1]), (d["h"][2], d["h"][3]))):
-                if wt == 0.0:
-                    continue
-                c[h0] += wt
-                c[h1] += wt * t
+            for slot, M, wt, h0, h1, lam, wq in d["parts"]:
                 k = M.shape[0]
                 MG0 = M @ G0
+                c[h0] += wt
                 Amat[r0, h0] = 1.0
                 Amat[r0 + 1:r0 + 1 + k, X[0]] = MG0
+                ell = None if not tilted else ells[i][slot]
+                if ell is not None:
+                    Amat[r0 + 1:r0 + 1 + k, lam] = -t * ell
                 r0 += 1 + k
                 Amat[r0, h1] = 1.0
                 Amat[r0 + 1:r0 + 1 + k, X[0]] = M @ A1
@@ -309,24 +316,45 @@ class CellProgram:
                 Amat[r0 + 1 + k:r0 + 1 + 2 * k, X[0]] = M @ A2
                 Amat[r0 + 1 + k:r0 + 1 + 2 * k, X[2]] = MG0
                 r0 += 1 + 2 * k
-                sizes += [1 + k, 1 + 2 * k]
+                sizes += [("q", 1 + k), ("q", 1 + 2 * k)]
+                if not tilted:                          # λ = w_t = 0
+                    c[h1] += wt * t
+                    Amat[r0, lam] = 1.0
+                    Amat[r0 + 1, wq] = 1.0
+                    r0 += 2
+                    sizes.append(("z", 2))
+                    continue
+                c[lam] += wt * t                        # w(‖a − tλℓ‖ + tλ + t w_t)
+                c[wq] += wt * t
+                Amat[r0, wq] = Amat[r0, lam] = 1.0      # w_t + λ ≥ ‖(√2 β, w_t − λ)‖
+                Amat[r0 + 1, h1] = math.sqrt(2.0)
+                Amat[r0 + 2, wq], Amat[r0 + 2, lam] = 1.0, -1.0
+                r0 += 3
+                sizes.append(("q", 3))
+                if ell is not None:                     # y = w (ℓ·M g1, ℓ·M g2)
+                    u = wt * (ell @ M)
+                    pool1[X[0]] += u @ A1
+                    pool1[X[1]] += u @ G0
+                    pool2[X[0]] += u @ A2
+                    pool2[X[2]] += u @ G0
         T = self.T
         c[self.e1] = t
         c[self.e2] = t * t
         Amat[r0, self.e1] = 1.0
-        Amat[r0 + 1] = b1 @ T[0] + wc @ T[1]
-        Amat[r0 + 2] = b2 @ T[0] + wc @ T[2]
+        Amat[r0 + 1] = b1 @ T[0] + wc @ T[1] + pool1
+        Amat[r0 + 2] = b2 @ T[0] + wc @ T[2] + pool2
         Amat[r0 + 3, self.e2] = 1.0
         Amat[r0 + 4:r0 + 8] = [b @ T[k] for b in (b1, b2) for k in (1, 2)]
-        sizes += [3, 5]
+        sizes += [("q", 3), ("q", 5)]
         c += wc @ T[0]
         np.negative(Amat, out=Amat)
-        if self._b is None:
-            self._b = np.concatenate([self.Sb, np.zeros(self._nd)])
-            self._cones = self.cones0 + [SecondOrderCone(k) for k in sizes]
-        return c, Amat, self._b, self._cones
+        if "b" not in mode:
+            mode["b"] = np.concatenate([self.Sb, np.zeros(mode["nd"])])
+            mode["cones"] = self.cones0 + [SecondOrderCone(k) if kind == "q" else ZeroCone(k)
+                                           for kind, k in sizes]
+        return c, Amat, mode["b"], mode["cones"]
 
-    def _pattern(self):
+    def _pattern(self, tilted: bool):
         """The union of the nonzero positions of A over generic cells (column-major), so that
         one cached solver serves every cell of the product (values updated in place)."""
         rng = np.random.default_rng(0)
@@ -334,44 +362,79 @@ class CellProgram:
         for _ in range(3):
             w = rng.normal(size=3)
             cell = _GenericCell(w / np.linalg.norm(w), 0.5)
-            m = self.matrices(cell)[1] != 0
+            ells = None
+            if tilted:
+                ells = [[None, None] for _ in self.tcs]
+                for e, d in zip(ells, self.idx):
+                    for slot, M, *_ in d.get("parts", ()):
+                        v = rng.normal(size=M.shape[0])
+                        e[slot] = 0.5 * v / np.linalg.norm(v)
+            m = self.matrices(cell, ells)[1] != 0
             mask = m if mask is None else mask | m
         cols, rows = np.nonzero(mask.T)
         indptr = np.searchsorted(cols, np.arange(self.n + 1))
         return mask, rows, cols, indptr
 
-    def solve(self, cell) -> tuple[list | None, float]:
-        """Minimise the cell's bound: per contact (x0, x1, x2) and the optimal value (None and
-        inf when Clarabel gives no solution). The product's solver is built at the first
-        cell and updated in place for the others (the sparsity pattern is the same)."""
+    def directions(self, cell, xs) -> list:
+        """The tilt directions ℓ for ``cell`` from forces ``xs`` (its parent's): per contact
+        and round part, the unit direction of a = M (f0 × ω_c) (zero when f0 × ω_c vanishes)."""
+        wc, _ = cell.geometry()
+        Wc = cross_matrix(wc)
+        out = []
+        for tc, d, X in zip(self.tcs, self.idx, xs):
+            e = [None, None]
+            for slot, M, *_ in d.get("parts", ()):
+                a = M @ (-Wc @ (tc.F @ np.asarray(X[0], float)))
+                na = nrm(a)
+                e[slot] = a * ((1.0 - 1e-12) / na) if na > 1e-300 else np.zeros(M.shape[0])
+            out.append(e)
+        return out
+
+    def solve(self, cell, ells=None) -> tuple[list | None, float, list | None]:
+        """Minimise the cell's bound: per contact (x0, x1, x2), the optimal value and the
+        tilts (:class:`ContactTilt` per contact); (None, inf, None) when Clarabel gives no
+        solution. Each mode's solver is built at its first cell and updated in place for the
+        others (the sparsity pattern is the same)."""
         import clarabel
 
-        c, Amat, bvec, cones = self.matrices(cell)
-        if self._pat is None:
-            self._pat = self._pattern()
-        mask, rows, cols, indptr = self._pat
+        c, Amat, bvec, cones = self.matrices(cell, ells)
+        mode = self._mode[ells is not None]
+        if mode.get("pat") is None:
+            mode["pat"] = self._pattern(ells is not None)
+        mask, rows, cols, indptr = mode["pat"]
         try:
             if np.any(Amat[~mask]):            # a value outside the pattern: a fresh solver
-                self._solver = None
+                mode["solver"] = None
                 solver = clarabel.DefaultSolver(self.P0, c, CSC.from_dense(Amat), bvec, cones,
                                                 _SETTINGS)
-            elif self._solver is None:
-                self._solver = solver = clarabel.DefaultSolver(
+            elif mode.get("solver") is None:
+                mode["solver"] = solver = clarabel.DefaultSolver(
                     self.P0, c, CSC(Amat[rows, cols], rows, indptr, Amat.shape), bvec, cones,
                     _SETTINGS)
             else:
-                solver = self._solver
+                solver = mode["solver"]
                 solver.update(q=c, A=np.ascontiguousarray(Amat[rows, cols]))
             sol = solver.solve()
             st = status_of(sol)
         except SolverError:
-            self._solver = None
-            return None, math.inf
+            mode["solver"] = None
+            return None, math.inf, None
         if st not in ("Solved", "AlmostSolved"):
-            self._solver = None
-            return None, math.inf
+            mode["solver"] = None
+            return None, math.inf, None
         z = np.asarray(sol.x)
-        return [[z[xk] for xk in d["x"]] for d in self.idx], float(c @ z)
+        tilts = []
+        for i, d in enumerate(self.idx):
+            tl = ContactTilt()
+            if "y" in d:
+                tl.y = z[d["y"]].copy()
+            if ells is not None and d.get("parts"):
+                e, lam = [None, None], [0.0, 0.0]
+                for slot, _, _, _, _, lv, _ in d["parts"]:
+                    e[slot], lam[slot] = ells[i][slot], max(float(z[lv]), 0.0)
+                tl.ells, tl.lams = tuple(e), tuple(lam)
+            tilts.append(tl)
+        return [[z[xk] for xk in d["x"]] for d in self.idx], float(c @ z), tilts
 
 
 class _GenericCell:
@@ -384,9 +447,9 @@ class _GenericCell:
         return self._g
 
 
-def solve_cell(tcs, cell) -> tuple[list | None, float]:
+def solve_cell(tcs, cell, ells=None) -> tuple[list | None, float, list | None]:
     """Minimise the cell's bound B over forces (see :class:`CellProgram`)."""
-    return CellProgram(tcs).solve(cell)
+    return CellProgram(tcs).solve(cell, ells)
 
 
 def centre_bound(tcs, cell, xs) -> float:
@@ -398,7 +461,7 @@ def centre_bound(tcs, cell, xs) -> float:
     for tc, X in zip(tcs, xs):
         f = tc.F @ X[0]
         T0 += tc.Gh[3:] @ X[0]
-        B += support_bound(tc, -Wc @ f, np.zeros(3), np.zeros(3), 0.0) + \
+        B += support_bound(tc, -Wc @ f, np.zeros(3), np.zeros(3), 0.0)[0] + \
             tc.eta * abs(torsion(tc, X[0]))
     return B + float(wc @ T0)
 
@@ -464,87 +527,4 @@ def translation_certificate(tcs) -> TranslationProof | None:
     return check_translation(tcs, xs_all)
 
 
-# --------------------------------------------------------------------- the witness
-
-def primal_witness(tcs, wc) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """At the fixed rotation ω_c, the placement of the flat pieces and the v that separate
-    with the largest margin m (exact when every piece is flat with a constant normal).
-    Returns (placement (k, 3) normalised, twist (6,), m) or None."""
-    if not all(tc.exact or tc.kind == "fixed" for tc in tcs):
-        return None
-    k = len(tcs)
-    # variables: v (3), q_i (2 per movable), m
-    qidx, nv = [], 3
-    for tc in tcs:
-        if tc.kind == "fixed":
-            qidx.append(None)
-        else:
-            qidx.append([nv, nv + 1])
-            nv += 2
-    mi = nv
-    nv += 1
-    prog = _Rows(nv)
-    Wc = cross_matrix(wc)
-    for tc, qi in zip(tcs, qidx):
-        n = tc.normal
-        o, t_ = tangent_frame(n)
-        # V = v + ω_c × r, r = origin + E q (or the fixed centre)
-        base = np.zeros((3, nv))
-        base[:, 0:3] = np.eye(3)
-        if qi is None:
-            const = Wc @ tc.center
-        else:
-            const = Wc @ tc.origin
-            base[:, qi] = Wc @ tc.E
-            # q in the polygon and in the disc
-            P = np.asarray(tc.poly, float) if tc.kind == "poly" else np.zeros((0, 2))
-            area = 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) -
-                                      np.roll(P[:, 0], -1) * P[:, 1]))
-            if area < 0:
-                P = P[::-1]
-            for a in range(len(P)):
-                p0, p1 = P[a], P[(a + 1) % len(P)]
-                ed = p1 - p0
-                nrm = np.array([ed[1], -ed[0]])          # outward for a ccw polygon
-                if np.linalg.norm(nrm) == 0:
-                    continue
-                # nrm·(q − p0) ≤ 0
-                prog.nn.append(prog.dense_row(qi, -nrm, float(nrm @ p0)))
-            prog.soc.append([(np.zeros(nv), tc.dr * (1 - 1e-7))] +
-                            [prog.dense_row([qi[r_]], [1.0], -float(tc.dc[r_])) for r_ in range(2)])
-        an = (n @ base, float(n @ const))
-        ao = (o @ base, float(o @ const))
-        at = (t_ @ base, float(t_ @ const))
-        a_s = float(wc @ n)
-        head = (an[0].copy(), an[1])
-        head[0][mi] -= 1.0
-        mu, mus = tc.raw_mu, tc.raw_mu_s
-        if tc.type is ContactType.FPC or mu <= 0:
-            prog.nn.append(head)
-        elif tc.type is ContactType.PCWF:
-            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1])])
-        elif tc.type is ContactType.SFCE:
-            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1]),
-                             (np.zeros(nv), mus * a_s)])
-        else:                                            # SFCl: max(μ‖a_t‖, μ_s|a_s|) ≤ a_n
-            prog.soc.append([head, (mu * ao[0], mu * ao[1]), (mu * at[0], mu * at[1])])
-            h2 = (head[0].copy(), head[1] - mus * abs(a_s))
-            prog.nn.append(h2)
-    prog.soc.append([(np.zeros(nv), 1e3)] + [prog.row({r_: 1.0}) for r_ in range(3)])
-    prog.nn.append(prog.row({mi: -1.0}, 1.0))            # m ≤ 1
-    c = np.zeros(nv)
-    c[mi] = -1.0
-    z = prog.solution(c)
-    if z is None:
-        return None
-    P = np.zeros((k, 3))
-    for i, (tc, qi) in enumerate(zip(tcs, qidx)):
-        if qi is None:
-            P[i] = tc.center
-            continue
-        q = z[qi]
-        off = float(np.linalg.norm(q - tc.dc))
-        if off > tc.dr:                   # the solver's tolerance: back into the disc
-            q = tc.dc + (q - tc.dc) * (tc.dr / off) * (1 - 1e-12)
-        P[i] = tc.origin + tc.E @ q
-    return P, np.concatenate([z[:3], wc]), float(z[mi])
+from .twist_primal import primal_witness  # noqa: E402,F401  (its old home)

@@ -418,11 +418,11 @@ def test_law_twist_proof_invariant_under_rigid_motion_and_scaling(seed, scale):
 
 
 def test_twist_cells_proven_at_a_larger_radius_seed_a_smaller_one():
-    # nested regions: cells proven at rho = 2.49 (stopped by its time limit) stay proven at
-    # 2.3; the seeded proof re-checks them against their own (larger) pieces and needs fewer
-    # SOCPs than a fresh one
+    # nested regions: cells proven at rho = 2.49999 (stopped by its time limit: it needs over
+    # 10^4 SOCPs) stay proven at 2.3; the seeded proof re-checks them against their own
+    # (larger) pieces and needs fewer SOCPs than a fresh one
     w = cg.example("wedge")
-    part = certify_regions(w, 2.49, time_limit=1.0)
+    part = certify_regions(w, 2.49999, time_limit=1.0)
     assert not part.proven and part.twist_parts
     fresh = certify_regions(w, 2.3, time_limit=60)
     seeded = certify_regions(w, 2.3, time_limit=60, seed=part.twist_parts)
