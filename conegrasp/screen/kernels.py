@@ -167,6 +167,49 @@ def _residual(A, x, F, J, want_j, G, H):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _lu_solve(J, F, W, dx):
+    """dx = −J⁻¹F by Gaussian elimination with partial pivoting (LAPACK's gesv, written out
+    on the work matrix W so the small systems of the Newton steps allocate nothing); False
+    when a pivot is zero (a singular J)."""
+    m = F.shape[0]
+    for a in range(m):
+        dx[a] = -F[a]
+        for b in range(m):
+            W[a, b] = J[a, b]
+    for c in range(m):
+        p = c
+        big = abs(W[c, c])
+        for a in range(c + 1, m):
+            v = abs(W[a, c])
+            if v > big:
+                big = v
+                p = a
+        if big == 0.0:
+            return False
+        if p != c:
+            for b in range(m):
+                t = W[c, b]
+                W[c, b] = W[p, b]
+                W[p, b] = t
+            t = dx[c]
+            dx[c] = dx[p]
+            dx[p] = t
+        inv = 1.0 / W[c, c]
+        for a in range(c + 1, m):
+            f = W[a, c] * inv
+            if f != 0.0:
+                for b in range(c + 1, m):
+                    W[a, b] -= f * W[c, b]
+                dx[a] -= f * dx[c]
+    for c in range(m - 1, -1, -1):
+        s = dx[c]
+        for b in range(c + 1, m):
+            s -= W[c, b] * dx[b]
+        dx[c] = s / W[c, c]
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _newton(A, x):
     """Damped Newton on the KKT system from x (in place); True when it converged."""
     n = A.shape[0]
@@ -177,6 +220,8 @@ def _newton(A, x):
     G = np.zeros((2, n))
     H = np.zeros((2, n, n))
     xt = x.copy()
+    W = np.empty((m, m))
+    dx = np.empty(m)
     tol = KKT_TOL * max(np.max(np.abs(A)), 1.0)
     r = _residual(A, x, F, J, True, G, H)
     for _ in range(NEWTON_MAX):
@@ -184,11 +229,7 @@ def _newton(A, x):
             return True
         if not np.all(np.isfinite(J)):
             return False
-        try:
-            dx = np.linalg.solve(J, -F)
-        except Exception:
-            return False
-        if not np.all(np.isfinite(dx)):
+        if not _lu_solve(J, F, W, dx) or not np.all(np.isfinite(dx)):
             return False
         t = 1.0
         ok = False
@@ -337,6 +378,8 @@ def _single(A, j, u0, u_out):
     H = np.zeros((n, n))
     F = np.zeros(n + 1)
     J = np.zeros((n + 1, n + 1))
+    W = np.empty((n + 1, n + 1))
+    dx = np.empty(n + 1)
     zk, _ = _cone(A, k, x[:n], g, H, False)
     x[n] = zk
     ok = False
@@ -356,11 +399,7 @@ def _single(A, j, u0, u_out):
             J[a, a] -= x[n]
             J[a, n] = -x[a]
             J[n, a] = x[a]
-        try:
-            dx = np.linalg.solve(J, -F)
-        except Exception:
-            return -np.inf
-        if not np.all(np.isfinite(dx)):
+        if not _lu_solve(J, F, W, dx) or not np.all(np.isfinite(dx)):
             return -np.inf
         x += dx
     if not ok:
