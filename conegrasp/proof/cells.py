@@ -8,8 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-START_LEVEL = 1
-"""Cube-face squares are split this many times before the branching starts (24 cells)."""
+START_LEVEL = 0
+"""Cube-face squares are split this many times before the branching starts (0: the six faces;
+their forces give the first tilt directions of the supports, and the wedge at 98 % of ρ^S
+needs 100 SOCPs from the faces against 118 from 24 cells)."""
 
 _FACES = [(a, s) for a in range(3) for s in (1.0, -1.0)]
 
