@@ -77,3 +77,35 @@ def margin(p1, p2, mu1: float, mu2: float) -> float:
 def proves(p1, p2, mu1: float, mu2: float) -> bool:
     """Nguyen's condition holds for every placement of the two pieces."""
     return margin(p1, p2, mu1, mu2) > STRICT
+
+
+def region_margin(problem, rho: float, kappa: float = 1.0, *, max_products: int = 4000) -> float:
+    """The worst :func:`margin` over the products of the initial pieces of the regions of
+    radius ρ (:func:`~conegrasp.proof.pieces.region_pieces`, as
+    :func:`~conegrasp.proof.certify_regions` starts them): > :data:`STRICT` when Nguyen's
+    condition holds for every placement, so that ``certify_regions`` at ρ proves every
+    product by it, with no conic program and no split. NaN when the certificate does not
+    apply, a region is not supported or the products exceed ``max_products`` (the
+    branching says why).
+
+    The margin does not grow with ρ (a region of a smaller radius lies in the larger one's
+    pieces), so the largest radius it proves is bracketed by a root search
+    (:func:`~conegrasp.proof.prove_radius`)."""
+    from ..errors import InputError, RegionError
+    from .pieces import UnsupportedRegion, region_pieces
+
+    g = problem.grasp
+    mu, mu_s = g.friction(kappa)
+    if not applicable(g.types, mu, mu_s):
+        return math.nan
+    try:
+        cover = [region_pieces(i, reg) for i, reg in enumerate(problem.regions(rho))]
+    except (UnsupportedRegion, RegionError, InputError):
+        return math.nan
+    if len(cover[0]) * len(cover[1]) > max_products:
+        return math.nan
+    out = math.inf
+    for a in cover[0]:
+        for b in cover[1]:
+            out = min(out, margin(a, b, float(mu[0]), float(mu[1])))
+    return out

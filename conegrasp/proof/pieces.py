@@ -43,7 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cones.kernels import compiled
 from ..cones.models import tangent_frame
+from .piecejit import clip_convex_k, enclosing_center_k
 
 DISC_SIDES = 64
 """Sides of the polygon circumscribed about a disc (its vertices lie 1/cos(π/64) = 1.0012
@@ -134,8 +136,12 @@ def _orient_ccw(poly: np.ndarray) -> np.ndarray:
 
 
 def clip_convex(poly: np.ndarray, window: np.ndarray) -> np.ndarray:
-    """``poly`` ∩ the convex polygon ``window`` (both (k, 2))."""
+    """``poly`` ∩ the convex polygon ``window`` (both (k, 2)); compiled
+    (:func:`.piecejit.clip_convex_k`, the same loop) when the kernels run."""
     window = _orient_ccw(window)
+    if compiled():
+        return clip_convex_k(np.ascontiguousarray(poly, dtype=float),
+                             np.ascontiguousarray(window, dtype=float))
     out = poly
     for i in range(len(window)):
         p, q = window[i], window[(i + 1) % len(window)]
@@ -189,8 +195,11 @@ def _center_of(poly: np.ndarray, dc: np.ndarray, dr: float) -> np.ndarray | None
 
 def enclosing_center(P: np.ndarray, iters: int = 100) -> np.ndarray:
     """A centre of a small circle about the points P (k, 2) (Bădoiu–Clarkson iterations;
-    the radius used is then the exact largest distance from it, so any centre is valid)."""
+    the radius used is then the exact largest distance from it, so any centre is valid);
+    compiled (:func:`.piecejit.enclosing_center_k`, the same steps) when the kernels run."""
     c = P.mean(axis=0)
+    if compiled():
+        return enclosing_center_k(np.ascontiguousarray(P, dtype=float), c, int(iters))
     for k in range(1, iters + 1):
         far = P[int(np.argmax(np.linalg.norm(P - c, axis=1)))]
         c = c + (far - c) / (k + 1)

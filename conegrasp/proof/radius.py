@@ -9,6 +9,7 @@ import time
 
 from ..grasp import check_kappa, check_rho
 from ..oracle import Oracle
+from . import nguyen
 from .branch import certify_regions
 from .options import ProofOptions
 from .results import RadiusProof
@@ -18,6 +19,10 @@ log = logging.getLogger(__name__)
 FIRST_GAP = 0.02
 """:func:`prove_radius` first tries this fraction below the upper end on plane grasps of three or
 more contacts (the twist branching), then bisects upwards."""
+
+LOOK_PRODUCTS = 8
+"""Two contacts: products the branching examines at the descent's first radius once Nguyen's
+radius below it is proven (:meth:`_Attempts.nguyen_radius`), a look for a witness."""
 
 TIGHTEN_SHARE = 0.3
 """The tightening attempts above the proven radius get this share of a regular attempt's time."""
@@ -36,6 +41,12 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     ``rel_tol`` of each other or ``time_limit`` is spent. With ``tighten`` it then branches
     at 1.005, 1.02 and 1.05 times the proven radius, where a witness at a piece centre
     lowers the upper end (``upper``) towards the proven one.
+
+    Two contacts that Nguyen's condition applies to, where it does not hold at the first
+    radius: the largest radius where it holds on the regions' pieces is found first, with no
+    conic program, and proven; then a short look at the first radius (a witness there, or a
+    proof, and the search above goes on as before; else it ends at Nguyen's radius:
+    :meth:`_Attempts.nguyen_radius`).
 
     Parameters
     ----------
@@ -62,7 +73,14 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     s.best, s.best_proof = 0.0, pr0
     if upper <= 0:
         return s.answer(0.0, pr0, upper, "proven")
-    stopped = s.descend(rel_tol)
+    if s.nguyen_two:
+        stopped = s.nguyen_radius(rel_tol)
+        if stopped is not None:
+            return stopped
+    if s.best and s.best >= s.hi * (1 - rel_tol):     # the look proved the first radius
+        stopped = None
+    else:
+        stopped = s.descend(rel_tol)
     if stopped is not None:
         return stopped
     s.bisect(rel_tol)
@@ -92,6 +110,10 @@ class _Attempts:
         # whose cells seed the attempts below
         self.seedable = problem.m >= 3 and all(getattr(sf, "kind", None) == "plane" or sf is None
                                                for sf in problem.surfaces)
+        # two contacts that Nguyen's condition applies to: its radius first (nguyen_radius)
+        mu, mu_s = problem.grasp.friction(kappa)
+        self.nguyen_two = opts.nguyen_first and problem.m == 2 and \
+            nguyen.applicable(problem.grasp.types, mu, mu_s)
 
     def left(self) -> float:
         return self.time_limit - (time.perf_counter() - self.t0)
@@ -100,7 +122,7 @@ class _Attempts:
         return RadiusProof(rho, proof, self.witness, upper, self.attempts, status,
                            time.perf_counter() - self.t0, self.plateau)
 
-    def attempt(self, rho, cap_scale=1.0):
+    def attempt(self, rho, cap_scale=1.0, max_products=None):
         # the first radius below the upper end gets half the time on seedable grasps: its
         # proven cells seed every attempt below it, so a failure there is not wasted
         first = len(self.attempts) == 1 and rho > 0 and self.seedable
@@ -110,9 +132,11 @@ class _Attempts:
         # cells proven at the smallest larger radius tried stay proven here
         above = [(r, parts) for r, parts in self.seeds if r >= rho and parts]
         seed = min(above, key=lambda x: x[0])[1] if above else None
-        pr = certify_regions(self.problem, rho, self.kappa,
-                             options=dataclasses.replace(self.opts, time_limit=budget),
-                             oracle=self.oracle, seed=seed)
+        opts = dataclasses.replace(self.opts, time_limit=budget)
+        if max_products is not None:
+            opts = dataclasses.replace(opts, max_products=min(opts.max_products, max_products))
+        pr = certify_regions(self.problem, rho, self.kappa, options=opts, oracle=self.oracle,
+                             seed=seed)
         if pr.twist_parts:
             self.seeds.append((rho, pr.twist_parts))
         self.attempts.append((rho, pr.status))
@@ -126,6 +150,77 @@ class _Attempts:
         if pr.plateau:
             self.plateau = min(self.plateau, rho)
         return pr
+
+    def nguyen_radius(self, rel_tol):
+        """Two contacts: the largest radius at which Nguyen's condition holds on the regions'
+        pieces (:func:`.nguyen.region_margin`: no conic program, no split), bracketed to
+        ``rel_tol`` by false position, then proven there by :func:`certify_regions` (every product a Nguyen leaf).
+
+        Then the branching looks at the descent's first radius for :data:`LOOK_PRODUCTS`
+        products: a witness found there lowers the upper end and the usual search goes on
+        below it; a proof there is kept. Otherwise the branching above Nguyen's radius (the
+        affine policy, splitting the pieces near ρ^S) is not pursued: on two pads it rarely
+        proves more there and runs to its time limit (``experiments/bench_plan.py``).
+
+        Returns None when the usual search is to run (the condition holds at the descent's
+        first radius, whose attempts the same leaves prove; it holds nowhere, where the
+        affine policy may prove what it does not; the look met a witness or proved the first
+        radius), else the answer."""
+        top = self.hi * (1 - rel_tol)
+        cap = self.opts.max_products
+
+        def slack(r):
+            return nguyen.region_margin(self.problem, r, self.kappa, max_products=cap) - \
+                nguyen.STRICT
+
+        fhi = slack(top) if top > 0 else math.inf
+        if not fhi <= 0:          # it holds at the first radius (or the branching decides)
+            return None
+        lo, hi, flo = 0.0, top, slack(0.0)
+        if not flo > 0:
+            return None
+        # the bracket [lo, hi] (holds at lo, not at hi) narrowed by false position with the
+        # Illinois weight, each probe at least half the tolerance inside the bracket
+        side = 0
+        for _ in range(40):
+            if self.left() <= 0 or hi - lo <= rel_tol * hi or hi <= rel_tol * top:
+                break
+            if math.isfinite(flo) and math.isfinite(fhi) and fhi < flo:
+                r = (lo * fhi - hi * flo) / (fhi - flo)
+            else:
+                r = 0.5 * (lo + hi)
+            w = 0.5 * rel_tol * hi
+            r = min(max(r, lo + w), hi - w)
+            f = slack(r)
+            if math.isnan(f):
+                return None
+            if f > 0:
+                lo, flo = r, f
+                if side == 1:
+                    fhi *= 0.5
+                side = 1
+            else:
+                hi, fhi = r, f
+                if side == -1:
+                    flo *= 0.5
+                side = -1
+        if lo <= 0 or self.left() <= 0:
+            return None
+        pr = self.attempt(lo)
+        if not pr.proven:
+            return None
+        self.best, self.best_proof = lo, pr
+        # a short look at the descent's first radius: the branching meets a witness at a
+        # piece centre within its first products when the local rho^S is above one (the
+        # usual search then goes on below that witness)
+        look = self.attempt(top, max_products=LOOK_PRODUCTS)
+        if look.proven:
+            self.best, self.best_proof = top, look
+            return None
+        if look.status == "not force-closure" or self.left() <= 0:
+            return None
+        return self.answer(lo, pr, self.hi, "proven (Nguyen's condition; the branching above "
+                           f"it stopped at {LOOK_PRODUCTS} products)")
 
     def descend(self, rel_tol):
         """Just below the upper end first (on seedable grasps 2 % below: a proof costs more the
