@@ -81,7 +81,12 @@ def certify_regions(problem, rho: float, kappa: float = 1.0, *,
     shift, L = normalization(problem.grasp)
     out = RegionProof(rho, kappa, "undecided", "", shift=shift, scale=L, problem=problem)
     try:
-        cover = [region_pieces(i, reg) for i, reg in enumerate(problem.regions(rho))]
+        # three or more contacts: every mesh region of several faces starts as one group
+        # (products of single faces multiply; the twist branching's hull of the group's
+        # clipped faces is exact for its support: examples/mesh_ring.yaml at rho = 1, one
+        # product of 12 SOCPs against 216 products)
+        group = 1 if len(problem.grasp.contacts) >= 3 else None
+        cover = [region_pieces(i, reg, group) for i, reg in enumerate(problem.regions(rho))]
     except (UnsupportedRegion, RegionError, InputError) as exc:
         out.status, out.reason = "unsupported", str(exc)
         return out
@@ -159,11 +164,11 @@ class _Branching:
                                        self.out.scale)
         except twist.NotApplicable:
             return None
-        if self.method == "auto" and (len(prod) == 2 or
-                                      any(isinstance(p, PatchPiece) for p in prod)):
+        if self.method == "auto" and len(prod) == 2:
             # two contacts: the affine policy (after Nguyen's condition) is as tight and
             # meets witnesses sooner, splitting pieces (experiments/bench_certificate.py);
-            # patch cells: its models of the normal's turn are the tighter (the pipe)
+            # three or more on patch cells too since the supports lean (the pipe at 95 % of
+            # rho^S: 105 s against 934 s)
             return None
         return tcs
 

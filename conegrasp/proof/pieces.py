@@ -256,8 +256,9 @@ def _finish(contact, flat: _Flat, poly, face, depth):
                  normal_fn, witness, wn)
 
 
-def region_pieces(contact: int, region) -> list[Piece]:
-    """The initial pieces covering one region (a list of :class:`Piece`).
+def region_pieces(contact: int, region, group_faces: int | None = None) -> list[Piece]:
+    """The initial pieces covering one region (a list of :class:`Piece`); a mesh region of
+    more than ``group_faces`` faces (default ``GROUP_FACES``) is one :class:`FaceGroup`.
 
     Raises
     ------
@@ -274,7 +275,7 @@ def region_pieces(contact: int, region) -> list[Piece]:
         poly = circumscribed(np.zeros(2), region.rho)
         return [_finish(contact, _Flat(origin, E, np.zeros(2), region.rho, None, n), poly, -1, 0)]
     if kind == "mesh":
-        if len(region.faces) > GROUP_FACES:
+        if len(region.faces) > (GROUP_FACES if group_faces is None else group_faces):
             return [face_group(contact, region, np.arange(len(region.faces)), 0)]
         return [p for j in range(len(region.faces))
                 for p in [_mesh_face_piece(contact, region, j, 0)] if p is not None] or \
@@ -459,8 +460,9 @@ def _mesh_face_piece(contact, region, j, depth):
 
 @dataclass
 class FaceGroup:
-    """Several faces of a mesh region as one piece: every point of the group (its triangles)
-    lies within ``radius`` of ``center`` (displacements are 3-D, ``E`` = I), every normal on
+    """Several faces of a mesh region as one piece: every point of the group (its faces'
+    polygons clipped to their discs, whose corners are ``hull``) lies within ``radius`` of
+    ``center`` (displacements are 3-D, ``E`` = I), every normal on
     it (face normals, or the smooth normals, which lie in the hull of each face's corner
     normals) within ``normal_dev`` of ``normal``. ``witness``: a point of the region on one of
     the faces (the placement tested for a not-force-closure witness)."""
@@ -477,6 +479,7 @@ class FaceGroup:
     depth: int = 0
     E: np.ndarray = field(default_factory=lambda: np.eye(3))
     poly: np.ndarray = None
+    hull: np.ndarray = field(default=None, repr=False)   # (k, 3) corners whose hull holds it
 
     @property
     def inside(self) -> bool:
@@ -497,16 +500,25 @@ def face_group(contact, region, faces, depth):
     faces = faces[region.disc_radius[faces] > 0]
     if len(faces) == 0:
         return None
-    V = region.tris[faces].reshape(-1, 3)
-    # every point of a face in the ball lies in its triangle and within rho of the planned
-    # point: the group's cover is the triangles (conservative)
+    # every point of a face in the ball lies in the face's polygon clipped to its disc (the
+    # flat piece of the face): the group's cover is the hull of those polygons' corners, and
+    # its normals (the face normals, or the smooth ones, affine on a face before they are
+    # normalised) lie in the cone of the normals at those corners
+    pts, nrm = [], []
+    for j in faces:
+        fp = _mesh_face_piece(contact, region, int(j), depth)
+        if fp is None:
+            continue
+        P3 = fp.origin[None, :] + fp.poly @ fp.E.T
+        pts.append(P3)
+        nrm.append(region._normals_on_face(int(j), P3))
+    if not pts:
+        return None
+    V = np.concatenate(pts)
+    N = np.concatenate(nrm)
     g = V.mean(axis=0)
     c = enclosing_center(V, iters=59)
     radius = float(np.max(np.linalg.norm(V - c, axis=1)))
-    if region.smooth:
-        N = region.surface.corner_normals[region.faces[faces]].reshape(-1, 3)
-    else:
-        N = region.normals[faces]
     ref = N.mean(axis=0)
     ref /= np.linalg.norm(ref)
     dev = float(np.max(np.arccos(np.clip(N @ ref, -1.0, 1.0))))
@@ -516,7 +528,7 @@ def face_group(contact, region, faces, depth):
     j = int(faces[int(np.argmin(np.linalg.norm(cent - g, axis=1)))])
     wp = _mesh_face_piece(contact, region, j, depth)
     w, wn = (None, None) if wp is None else (wp.witness, wp.witness_normal)
-    return FaceGroup(contact, region, faces, c, ref, radius, dev, w, wn, depth)
+    return FaceGroup(contact, region, faces, c, ref, radius, dev, w, wn, depth, hull=V)
 
 
 def split(piece) -> list:

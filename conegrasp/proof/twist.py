@@ -27,7 +27,8 @@ D_i (‖d_i‖ ≤ s_i). Then for every u with ω in C and every placement
                                                     + √(1+t²) η_i |τ_i| ] =: B,
 
 with T0 = Σ_i o_i × f_i + τ_i n̄_i, P⊥ the projection orthogonal to ω_c, h_D the support
-function of D (a polygon's vertices, a disc's or a ball's norm; for a curved patch cell the
+function of D (a polygon's vertices — a face group's are the corners of its clipped faces —
+or a disc's norm; for a curved patch cell the
 tangent disc plus the curvature's remainder) and η_i = 2 sin(δ_i/2) the turn of the torsion
 axis. **B < 0 proves the cell**: a separating u would make every term u·G_i x_i ≥ 0. The
 program "minimise B subject to x_i ∈ K_i, Σ f_i = 0, Σ x_i,n = 1" is one small SOCP.
@@ -37,7 +38,7 @@ above, and its refinement in :func:`cell_bound`) charges every contact its own f
 change, though δ is shared and the changes may cancel. For any y_i, sup_δ [δ·ℓ + Σ_i h_i(δ)]
 ≤ t‖ℓ + Σ_i y_i‖ + Σ_i sup_δ [h_i(δ) − δ·y_i]: each support hands a tilt y_i to the pooled
 linear term. A polygon's tilt is a free variable of the program (its vertex terms stay
-exact); a disc's or a ball's is y_i = w Bᵀℓ for a direction ℓ taken from the parent cell's
+exact); a disc's (and a patch's remainder ball's) is y_i = w Bᵀℓ for a direction ℓ taken from the parent cell's
 forces, which leaves a second-order remainder (:func:`.twist_model.support_bound`). On the
 wedge at 98 % of ρ^S this takes the branching from 438 SOCPs to 118.
 
@@ -90,6 +91,14 @@ much (normalised units) first, the most separating first."""
 
 
 # ------------------------------------------------------------------ one product
+
+def looseness(tc) -> float:
+    """What a smaller cell cannot remove from a contact's bound: the turn of its normal (the
+    cone shrunk by it) and a patch cell's curvature remainder. A polygon's and a disc's
+    supports lean with the rotation, so their extent costs only second order in the cell's
+    size."""
+    return tc.eta + (tc.m2 if tc.kind == "patch" else 0.0)
+
 
 @dataclass
 class ProductResult:
@@ -179,8 +188,8 @@ def prove_product(tcs, cells=None, *, deadline: float = math.inf, test_witness=N
                 out.pending = rest(cell)
                 return out
         if split_ok and loose:
-            j = max(loose, key=lambda i: tcs[i].s + tcs[i].eta)
-            if tcs[j].s + tcs[j].eta > t:
+            j = max(loose, key=lambda i: looseness(tcs[i]))
+            if looseness(tcs[j]) > t:
                 out.status, out.blame = "split", j
                 out.pending = rest(cell)
                 out.reason = f"piece of contact {j} larger than the cell"

@@ -29,7 +29,7 @@ class TwistContact:
     """One contact of a product, in the normalised frame.
 
     ``kind``: 'fixed', 'poly' (flat polygon: displacements ``E @ q`` with q in the hull of
-    ``verts``), 'disc' (flat disc of radius ``rad``), 'ball' (3-D ball of radius ``s``) or
+    ``verts``; a face group's with E = I and 3-D corners), 'disc' (flat disc of radius ``rad``) or
     'patch' (tangent disc ``E q``, ‖q‖ ≤ ``rad``, plus a remainder of norm ≤ ``m2``).
     ``s`` bounds ‖d‖ over the displacement set, ``eta`` the turn of the torsion axis.
     ``exact``: the placement set is flat with a constant normal (then the primal at a
@@ -85,7 +85,12 @@ def twist_contacts(problem, pieces, kappa, shift, L) -> list[TwistContact]:
             m2 = 0.5 * p.M2 * L * rad * rad
             s = p.radius / L
         elif isinstance(p, FaceGroup):
-            kind, E, verts, rad, m2, s = "ball", np.eye(3), None, 0.0, 0.0, p.radius / L
+            # the group's points lie in the hull of its triangles' corners: a 3-D polygon
+            # (E = I) whose support is exact for that hull, tighter than the enclosing ball
+            V = np.unique(np.asarray(p.hull, float), axis=0)
+            kind, E, rad, m2 = "poly", np.eye(3), 0.0, 0.0
+            verts = (V - np.asarray(p.center, float)) / L
+            s = float(np.max(np.linalg.norm(verts, axis=1)))
         elif p.radius == 0.0:
             kind, E, verts, rad, m2, s = "fixed", np.zeros((3, 2)), None, 0.0, 0.0, 0.0
             eta = 0.0
@@ -149,8 +154,6 @@ def support(tc, g) -> float:
         return float(np.max(tc.verts @ (tc.E.T @ g)))
     if tc.kind == "disc":
         return tc.rad * float(np.linalg.norm(tc.E.T @ g))
-    if tc.kind == "ball":
-        return tc.s * float(np.linalg.norm(g))
     return tc.rad * float(np.linalg.norm(tc.E.T @ g)) + tc.m2 * float(np.linalg.norm(g))
 
 
@@ -194,12 +197,10 @@ def robust_margin(tc, X, t) -> float:
 def round_parts(tc) -> list:
     """The round parts of a contact's displacement set, as (slot, M, weight): the support of
     the part in a direction g is weight·‖M g‖ — slot 0 the tangent disc (M = Eᵀ, radius
-    ``rad``), slot 1 the 3-D ball (M = I: a face group's ball of radius ``s``, or a patch
-    cell's curvature remainder ``m2``)."""
+    ``rad``), slot 1 the 3-D ball of a patch cell's curvature remainder (M = I, radius
+    ``m2``)."""
     if tc.kind == "disc":
         return [(0, tc.E.T, tc.rad)] if tc.rad > 0 else []
-    if tc.kind == "ball":
-        return [(1, _EYE3, tc.s)] if tc.s > 0 else []
     if tc.kind == "patch":
         return [(sl, M, w) for sl, M, w in ((0, tc.E.T, tc.rad), (1, _EYE3, tc.m2)) if w > 0]
     return []

@@ -17,7 +17,7 @@ from conegrasp.surfaces import MeshSurface
 
 
 def _contacts():
-    """Twist contacts of every kind: discs (the wedge's planes), a face group's ball, flat
+    """Twist contacts of every kind: discs (the wedge's planes), a face group's hull, flat
     polygons (single mesh faces after splitting), and cylinder patch cells (the pipe)."""
     out = []
     w = cg.example("wedge")
@@ -41,7 +41,8 @@ def _contacts():
         except Exception:          # a frictionless contact on a turning patch: not applicable
             pass
     kinds = {tc.kind for tc in out}
-    assert {"disc", "ball", "poly", "patch"} <= kinds, kinds
+    assert {"disc", "poly", "patch"} <= kinds, kinds
+    assert any(tc.kind == "poly" and tc.verts.shape[1] == 3 for tc in out)   # a face group
     return out
 
 
