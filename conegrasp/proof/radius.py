@@ -22,7 +22,9 @@ more contacts (the twist branching), then bisects upwards."""
 
 LOOK_PRODUCTS = 8
 """Two contacts: products the branching examines at the descent's first radius once Nguyen's
-radius below it is proven (:meth:`_Attempts.nguyen_radius`), a look for a witness."""
+radius below it is proven (:meth:`_Attempts.nguyen_radius`), a look for a witness (the faceted
+cone of ``tests/proof``: at the fourth; on the capsule of ``experiments/bench_plan.py`` some
+come only after 20 to 30 products, which cost about as much as the rest of the proof)."""
 
 TIGHTEN_SHARE = 0.3
 """The tightening attempts above the proven radius get this share of a regular attempt's time."""
@@ -45,7 +47,7 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     Two contacts that Nguyen's condition applies to, where it does not hold at the first
     radius: the largest radius where it holds on the regions' pieces is found first, with no
     conic program, and proven; then a short look at the first radius (a witness there, or a
-    proof, and the search above goes on as before; else it ends at Nguyen's radius:
+    proof, and the search goes on as before; else it ends at Nguyen's radius:
     :meth:`_Attempts.nguyen_radius`).
 
     Parameters
@@ -73,13 +75,10 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
     s.best, s.best_proof = 0.0, pr0
     if upper <= 0:
         return s.answer(0.0, pr0, upper, "proven")
-    if s.nguyen_two:
-        stopped = s.nguyen_radius(rel_tol)
-        if stopped is not None:
-            return stopped
-    if s.best and s.best >= s.hi * (1 - rel_tol):     # the look proved the first radius
+    stopped = s.nguyen_radius(rel_tol) if s.nguyen_two else False
+    if stopped is True:                 # the look proved the first radius: no descent
         stopped = None
-    else:
+    elif stopped is False:
         stopped = s.descend(rel_tol)
     if stopped is not None:
         return stopped
@@ -154,18 +153,20 @@ class _Attempts:
     def nguyen_radius(self, rel_tol):
         """Two contacts: the largest radius at which Nguyen's condition holds on the regions'
         pieces (:func:`.nguyen.region_margin`: no conic program, no split), bracketed to
-        ``rel_tol`` by false position, then proven there by :func:`certify_regions` (every product a Nguyen leaf).
+        ``rel_tol`` by false position, then proven there by :func:`certify_regions` (every
+        product a Nguyen leaf), and a look at the descent's first radius: the branching for
+        :data:`LOOK_PRODUCTS` products (a witness at a piece centre is met within its first
+        products when the local ρ^S lies above one).
 
-        Then the branching looks at the descent's first radius for :data:`LOOK_PRODUCTS`
-        products: a witness found there lowers the upper end and the usual search goes on
-        below it; a proof there is kept. Otherwise the branching above Nguyen's radius (the
-        affine policy, splitting the pieces near ρ^S) is not pursued: on two pads it rarely
-        proves more there and runs to its time limit (``experiments/bench_plan.py``).
-
-        Returns None when the usual search is to run (the condition holds at the descent's
-        first radius, whose attempts the same leaves prove; it holds nowhere, where the
-        affine policy may prove what it does not; the look met a witness or proved the first
-        radius), else the answer."""
+        Returns the answer (Nguyen's radius) when the look met neither a witness nor a
+        proof: the branching above Nguyen's radius (the affine policy, splitting the pieces
+        near ρ^S) is not pursued, as on two pads it seldom proves more there and a full
+        attempt ran to its time limit (``experiments/bench_plan.py``). True when the look
+        proved the first radius (the descent is skipped; the bisection and the tightening
+        run as usual); False when the usual search is to run: the condition holds at the
+        first radius (its attempts are proven by the same leaves), or nowhere (the affine
+        policy may prove what it does not), or the look met a witness (the descent goes on
+        below it, as after a first attempt that meets one)."""
         top = self.hi * (1 - rel_tol)
         cap = self.opts.max_products
 
@@ -175,10 +176,10 @@ class _Attempts:
 
         fhi = slack(top) if top > 0 else math.inf
         if not fhi <= 0:          # it holds at the first radius (or the branching decides)
-            return None
+            return False
         lo, hi, flo = 0.0, top, slack(0.0)
         if not flo > 0:
-            return None
+            return False
         # the bracket [lo, hi] (holds at lo, not at hi) narrowed by false position with the
         # Illinois weight, each probe at least half the tolerance inside the bracket
         side = 0
@@ -193,7 +194,7 @@ class _Attempts:
             r = min(max(r, lo + w), hi - w)
             f = slack(r)
             if math.isnan(f):
-                return None
+                return False
             if f > 0:
                 lo, flo = r, f
                 if side == 1:
@@ -205,22 +206,22 @@ class _Attempts:
                     flo *= 0.5
                 side = -1
         if lo <= 0 or self.left() <= 0:
-            return None
+            return False
         pr = self.attempt(lo)
         if not pr.proven:
-            return None
+            return False
         self.best, self.best_proof = lo, pr
         # a short look at the descent's first radius: the branching meets a witness at a
         # piece centre within its first products when the local rho^S is above one (the
-        # usual search then goes on below that witness)
+        # usual descent then goes on below that witness)
         look = self.attempt(top, max_products=LOOK_PRODUCTS)
+        if look.status == "not force-closure":
+            return False
         if look.proven:
             self.best, self.best_proof = top, look
-            return None
-        if look.status == "not force-closure" or self.left() <= 0:
-            return None
+            return True
         return self.answer(lo, pr, self.hi, "proven (Nguyen's condition; the branching above "
-                           f"it stopped at {LOOK_PRODUCTS} products)")
+                           f"it looked at {LOOK_PRODUCTS} products)")
 
     def descend(self, rel_tol):
         """Just below the upper end first (on seedable grasps 2 % below: a proof costs more the
