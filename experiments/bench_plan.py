@@ -20,10 +20,14 @@ planner's and the batch's ``score_problem``: ``rho_s``, ``rho_s_certified``,
 ``rho_s_upper_certified`` with ``certify_time`` = :data:`conegrasp.plan.CERTIFY_TIME`) on the
 first K force-closure candidates, the median seconds per grasp (CPU and wall), and the
 candidate generation's rate (candidates per CPU second). With ``--baseline-tree DIR`` (an
-older checkout, e.g. ``git archive <commit> | tar -x -C DIR``) the candidate generation of that
-tree is timed in a subprocess in the same run, on the same capsule and seed.
+older checkout, e.g. ``git worktree add DIR <commit>``) the same run also measures that tree,
+side by side: its candidate generation, and the two figures of issue 27 (the fast screening's
+rate, best of ``--reps`` passes over the candidates, and ρ^S with its proof, the median per
+grasp) on the same candidates, each tree in a fresh subprocess of its own (this tree's too),
+with the values of ρ^S of the two compared grasp by grasp.
 
-    python experiments/bench_plan.py [--n 200] [--seed 0] [--rho 30] [--baseline-tree DIR]
+    python experiments/bench_plan.py [--n 200] [--seed 0] [--rho 30] [--reps 3]
+                                     [--baseline-tree DIR]
 """
 
 from __future__ import annotations
@@ -92,12 +96,79 @@ def baseline_rate(tree: str, mesh: Path, n: int, seed: int) -> tuple[int, float]
     return int(k), float(rate)
 
 
+def figures(mesh: Path, cands: list, mu: float, mus: float, rho_k: int, reps: int) -> dict:
+    """Issue 27's two figures in this process (whichever tree ``conegrasp`` is imported
+    from): the fast screening's rate (``screen_fast`` and the kernel ``screen_two``, best of
+    ``reps`` passes, grasps per CPU second) and ρ^S with its proof (:func:`rho_timing`)."""
+    from conegrasp.batch import DEFAULT_RHO_CAP_REL
+    from conegrasp.plan import load_plan_object, screen_fast
+    from conegrasp.screen import screen_two
+
+    obj = load_plan_object(mesh, units="mm")
+    base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
+            "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+            "rho_start": 0.01 * obj.diag, "certify_time": 0.0, "scores": ["zeta0", "mu_min"]}
+    screen_fast(obj.surface, cands[:3], "SFCe", mu, mus)  # warm-up (numba)
+    fast = screen_fast(obj.surface, cands, "SFCe", mu, mus)
+    P = np.array([r["contact_positions"] for r in fast])
+    N = np.array([r["contact_normals"] for r in fast])
+    MS = np.array([r["contact_mu_s"] for r in fast])
+    c_fast, c_kernel = [], []
+    for _ in range(max(1, reps)):
+        c0 = time.process_time()
+        screen_fast(obj.surface, cands, "SFCe", mu, mus)
+        c_fast.append(time.process_time() - c0)
+        c0 = time.process_time()
+        screen_two(P, N, mu, MS)
+        c_kernel.append(time.process_time() - c0)
+    n = len(cands)
+    out = {"fast": n / min(c_fast), "kernel": n / min(c_kernel)}
+    if rho_k:
+        from conegrasp.plan import score_candidates
+
+        score_candidates({**base, "cands": cands[:1]})      # warm-up (solvers, surface)
+        out["rho"] = rho_timing(base, cands, rho_k)
+    return out
+
+
+def _figures_worker(job: str, out: str) -> None:
+    import json
+    import pickle
+
+    with open(job, "rb") as f:
+        a = pickle.load(f)
+    got = figures(Path(a["mesh"]), a["cands"], a["mu"], a["mus"], a["rho"], a["reps"])
+    with open(out, "w") as f:
+        json.dump(got, f)
+
+
+def figures_of(tree: str, mesh: Path, cands: list, mu, mus, rho_k: int, reps: int,
+               folder: Path) -> dict:
+    """:func:`figures` of the checkout ``tree`` (first on the path) in a fresh subprocess."""
+    import json
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    tree = str(Path(tree).resolve())
+    job, out = folder / f"job-{abs(hash(tree))}.pkl", folder / f"out-{abs(hash(tree))}.json"
+    with open(job, "wb") as f:
+        pickle.dump({"mesh": str(mesh), "cands": cands, "mu": mu, "mus": mus, "rho": rho_k,
+                     "reps": reps}, f)
+    env = {**os.environ, "PYTHONPATH": tree}
+    subprocess.run([sys.executable, str(Path(__file__).resolve()), "--figures-worker", str(job),
+                    str(out)], env=env, check=True, cwd=tree)
+    with open(out) as f:
+        return json.load(f)
+
+
 def rho_timing(base: dict, cands: list, k: int) -> dict:
     """Seconds per force-closure grasp of ρ^S with its proof (median CPU and wall) on the
     first ``k`` force-closure candidates."""
     from conegrasp.plan import CERTIFY_TIME, score_candidates
 
-    cpu, wall, proven = [], [], 0
+    cpu, wall, proven, rows = [], [], 0, []
     for cand in cands:
         if len(cpu) >= k:
             break
@@ -109,7 +180,11 @@ def rho_timing(base: dict, cands: list, k: int) -> dict:
             cpu.append(c)
             wall.append(w)
             proven += row["rho_s_certified"] is not None
-    return {"n": len(cpu), "proven": proven, "cpu": float(np.median(cpu)) if cpu else np.nan,
+            rows.append([cand["id"], row["rho_s"], row["rho_s_certified"],
+                         row["rho_s_upper_certified"], row["rho_s_certificate"]])
+    return {"n": len(cpu), "proven": proven, "rows": rows,
+            "positive": sum(bool(r[2]) for r in rows),
+            "cpu": float(np.median(cpu)) if cpu else np.nan,
             "wall": float(np.median(wall)) if wall else np.nan,
             "cpu_p90": float(np.percentile(cpu, 90)) if cpu else np.nan}
 
@@ -120,9 +195,15 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rho", type=int, default=30, metavar="K",
                     help="force-closure grasps timed for rho^S with its proof (0: none)")
+    ap.add_argument("--reps", type=int, default=3,
+                    help="passes of the fast screening over the candidates (the best is kept)")
     ap.add_argument("--baseline-tree", default=None, metavar="DIR",
-                    help="an older checkout whose candidate generation is timed side by side")
+                    help="an older checkout measured side by side (candidate generation, "
+                         "the screening's rate, rho^S with its proof)")
+    ap.add_argument("--figures-worker", nargs=2, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.figures_worker:
+        return _figures_worker(*args.figures_worker)
     from conegrasp.plan import score_candidates, screen_fast
     from conegrasp.batch import DEFAULT_RHO_CAP_REL
 
@@ -157,6 +238,13 @@ def main(argv=None):
         screen_two(P, N, mu, MS)
         c_kernel = time.process_time() - c0
         rho = rho_timing({**base, "certify_time": 0.0}, cands, args.rho) if args.rho else None
+        side = None
+        if args.baseline_tree:      # both trees in fresh subprocesses, on the same candidates
+            here = str(Path(__file__).resolve().parents[1])
+            side = {"this tree": figures_of(here, Path(d) / "capsule.stl", cands, mu, mus,
+                                            args.rho, args.reps, Path(d)),
+                    args.baseline_tree: figures_of(args.baseline_tree, Path(d) / "capsule.stl",
+                                                   cands, mu, mus, args.rho, args.reps, Path(d))}
 
     n = len(cands)
     print(f"oracle path (score_candidates: zeta0, quality_normalized, mu_min): "
@@ -189,6 +277,42 @@ def main(argv=None):
         print(f"rho^S with its proof (score_problem, certify_time 2 s) on {rho['n']} force-closure "
               f"grasps ({rho['proven']} with a proven lower end): median {rho['cpu']:.3f} s CPU, "
               f"{rho['wall']:.3f} s wall per grasp (90th percentile {rho['cpu_p90']:.3f} s CPU)")
+    if side is not None:
+        print("\nside by side, each tree in a fresh subprocess on the same candidates "
+              f"(the screening: best of {args.reps} passes; grasps per CPU second):")
+        for name, f in side.items():
+            line = (f"  {name}: screen_fast {f['fast']:.0f}/s, kernel (screen_two) "
+                    f"{f['kernel']:.0f}/s")
+            if "rho" in f:
+                r = f["rho"]
+                line += (f"; rho^S with its proof: median {r['cpu']:.3f} s CPU "
+                         f"(90th percentile {r['cpu_p90']:.3f} s) on {r['n']} force-closure "
+                         f"grasps, {r['positive']} with a proven radius > 0")
+            print(line)
+        a, b = side.values()
+        print(f"  this tree / that: screen_fast {a['fast'] / b['fast']:.2f}x, kernel "
+              f"{a['kernel'] / b['kernel']:.2f}x" + (
+                  f", rho^S with its proof {b['rho']['cpu'] / a['rho']['cpu']:.2f}x faster "
+                  "(median)" if "rho" in a else ""))
+        if "rho" in a:
+            ra = {r[0]: r for r in a["rho"]["rows"]}
+            rb = {r[0]: r for r in b["rho"]["rows"]}
+            both = sorted(set(ra) & set(rb))
+
+            def same(x, y):
+                return x == y or (x is not None and y is not None
+                                  and abs(x - y) <= 1e-9 * max(abs(x), abs(y), 1e-300))
+            for k, name in ((1, "rho_s"), (3, "rho_s_upper_certified"), (2, "rho_s_certified")):
+                eq = sum(same(ra[g][k], rb[g][k]) for g in both)
+                up = sum((ra[g][k] or 0) > (rb[g][k] or 0) and not same(ra[g][k], rb[g][k])
+                         for g in both)
+                print(f"  {name}: {eq}/{len(both)} grasps equal (1e-9 relative), {up} higher "
+                      "in this tree")
+            ratio = [ra[g][2] / ra[g][1] for g in both if ra[g][2] and ra[g][1]]
+            ratio_b = [rb[g][2] / rb[g][1] for g in both if rb[g][2] and rb[g][1]]
+            print(f"  proven radius / rho_s, median over the grasps with one: this tree "
+                  f"{np.median(ratio) if ratio else np.nan:.4f} ({len(ratio)}), that "
+                  f"{np.median(ratio_b) if ratio_b else np.nan:.4f} ({len(ratio_b)})")
 
 
 if __name__ == "__main__":
