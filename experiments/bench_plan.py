@@ -22,11 +22,12 @@ first K force-closure candidates, the median seconds per grasp (CPU and wall), a
 candidate generation's rate (candidates per CPU second). With ``--baseline-tree DIR`` (an
 older checkout, e.g. ``git worktree add DIR <commit>``) the same run also measures that tree,
 side by side: its candidate generation, and the two figures of issue 27 (the fast screening's
-rate, best of ``--reps`` passes over the candidates, and ρ^S with its proof, the median per
-grasp) on the same candidates, each tree in a fresh subprocess of its own (this tree's too),
-with the values of ρ^S of the two compared grasp by grasp.
+rate, the best of ``--rounds`` rounds alternating between the trees, each of ``--reps`` passes
+over the candidates; and ρ^S with its proof, the median per grasp) on the same candidates,
+each tree in fresh subprocesses of its own (this tree's too), with the values of ρ^S of the
+two compared grasp by grasp.
 
-    python experiments/bench_plan.py [--n 200] [--seed 0] [--rho 30] [--reps 3]
+    python experiments/bench_plan.py [--n 200] [--seed 0] [--rho 30] [--reps 3] [--rounds 3]
                                      [--baseline-tree DIR]
 """
 
@@ -197,6 +198,8 @@ def main(argv=None):
                     help="force-closure grasps timed for rho^S with its proof (0: none)")
     ap.add_argument("--reps", type=int, default=3,
                     help="passes of the fast screening over the candidates (the best is kept)")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="with --baseline-tree: alternating rounds of the two trees' screening")
     ap.add_argument("--baseline-tree", default=None, metavar="DIR",
                     help="an older checkout measured side by side (candidate generation, "
                          "the screening's rate, rho^S with its proof)")
@@ -239,12 +242,22 @@ def main(argv=None):
         c_kernel = time.process_time() - c0
         rho = rho_timing({**base, "certify_time": 0.0}, cands, args.rho) if args.rho else None
         side = None
-        if args.baseline_tree:      # both trees in fresh subprocesses, on the same candidates
+        if args.baseline_tree:      # both trees in fresh subprocesses, on the same candidates:
+            # the screening in alternating rounds (the best of each tree kept, so a burst of
+            # load on the shared machine does not decide), then rho^S once each
             here = str(Path(__file__).resolve().parents[1])
-            side = {"this tree": figures_of(here, Path(d) / "capsule.stl", cands, mu, mus,
-                                            args.rho, args.reps, Path(d)),
-                    args.baseline_tree: figures_of(args.baseline_tree, Path(d) / "capsule.stl",
-                                                   cands, mu, mus, args.rho, args.reps, Path(d))}
+            trees = {"this tree": here, args.baseline_tree: args.baseline_tree}
+            side = {name: {"fast": 0.0, "kernel": 0.0} for name in trees}
+            mesh = Path(d) / "capsule.stl"
+            for _ in range(max(1, args.rounds)):
+                for name, tree in trees.items():
+                    f = figures_of(tree, mesh, cands, mu, mus, 0, args.reps, Path(d))
+                    for key in ("fast", "kernel"):
+                        side[name][key] = max(side[name][key], f[key])
+            if args.rho:
+                for name, tree in trees.items():
+                    side[name]["rho"] = figures_of(tree, mesh, cands, mu, mus, args.rho, 1,
+                                                   Path(d))["rho"]
 
     n = len(cands)
     print(f"oracle path (score_candidates: zeta0, quality_normalized, mu_min): "
@@ -278,8 +291,9 @@ def main(argv=None):
               f"grasps ({rho['proven']} with a proven lower end): median {rho['cpu']:.3f} s CPU, "
               f"{rho['wall']:.3f} s wall per grasp (90th percentile {rho['cpu_p90']:.3f} s CPU)")
     if side is not None:
-        print("\nside by side, each tree in a fresh subprocess on the same candidates "
-              f"(the screening: best of {args.reps} passes; grasps per CPU second):")
+        print("\nside by side, each tree in fresh subprocesses on the same candidates (the "
+              f"screening: best of {args.rounds} alternating rounds of {args.reps} passes; "
+              "grasps per CPU second):")
         for name, f in side.items():
             line = (f"  {name}: screen_fast {f['fast']:.0f}/s, kernel (screen_two) "
                     f"{f['kernel']:.0f}/s")
