@@ -219,3 +219,34 @@ def test_batch_rho_s_certified_is_the_closed_form_from_below(box, alpha):
     assert row["rho_s_certificate"] == "proven"
     assert exact * 0.99 <= lo <= up and row["rho_s"] <= up
     assert row["rho_s_bracket_ratio"] == pytest.approx(up / lo)
+
+
+def test_two_pads_beyond_nguyens_radius_prove_it_in_a_fraction_of_the_budget(tmp_path):
+    # a pad pair of the planner's capsule (experiments/bench_plan.py, candidate 0): the local
+    # rho^S lies above the largest radius where Nguyen's condition holds on the pieces; the
+    # branching just below rho^S ran to its time limit and proved only the nominal grasp.
+    # Nguyen's radius is proven first now, with no conic program
+    from conegrasp.problem2 import certify_result
+    from conegrasp.proof import nguyen
+
+    path = tmp_path / "capsule.stl"
+    trimesh.creation.capsule(height=40, radius=12, count=[32, 32]).export(path)
+    obj = load_object(path)
+    S = obj.surface
+    pts = [[9.59380613807186, 7.134539959875936, -9.966445404693543],
+           [-10.887552857709345, -4.964507153795397, -0.9910150283190546]]
+    cs = []
+    for p in pts:
+        q, n = S.snap(np.array(p))
+        cs.append(Contact("SFCe", q, n, 0.5, 2.25235203693))
+    prob = UncertainGrasp(Grasp(tuple(cs)), (S, S))
+    res, _ = growing_problem2(prob, rho_cap=0.1 * obj.diag, rho_start=0.01 * obj.diag)
+    local = res.rho_s
+    assert not nguyen.region_margin(prob, 0.998 * local) > nguyen.STRICT
+    certify_result(res, prob, time_limit=2.0)
+    c = res.certificate
+    assert c.status.startswith("proven") and "time limit" not in c.status
+    assert c.proof.verify()
+    assert 0.95 * local <= c.rho_proven <= res.rho_s_upper_certified
+    assert nguyen.region_margin(prob, c.rho_proven) > nguyen.STRICT
+    assert c.time < 1.0          # (the old first attempt alone took its whole budget)
