@@ -69,7 +69,8 @@ from .cells import Cell, START_LEVEL, complement, covers_sphere, start_cells  # 
 from .twist_model import (CellProof, NotApplicable, TranslationProof, TwistContact,  # noqa: F401
                           cell_bound, check_translation, cone_margin, robust_margin, support,
                           twist_contacts, vbound)
-from .twist_programs import (BUFFER, CellProgram, centre_bound, primal_witness,  # noqa: F401
+from .twist_primal import primal_witness  # noqa: F401
+from .twist_programs import (BUFFER, CellProgram, centre_bound,  # noqa: F401
                              repair, solve_cell, translation_certificate)
 
 SAFE = 1e-9

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..cones.models import ContactType, tangent_frame
 from .twist_model import cross_matrix
-from .twist_programs import _Rows
+from .twist_programs import Rows
 
 
 def primal_witness(tcs, wc) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -28,7 +28,7 @@ def primal_witness(tcs, wc) -> tuple[np.ndarray, np.ndarray, float] | None:
             nv += 2
     mi = nv
     nv += 1
-    prog = _Rows(nv)
+    prog = Rows(nv)
     Wc = cross_matrix(wc)
     for tc, qi in zip(tcs, qidx):
         n = tc.normal

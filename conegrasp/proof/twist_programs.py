@@ -1,9 +1,9 @@
 """The second-order cone programs of the twist certificate (:mod:`.twist`), solved by Clarabel.
 
-:class:`CellProgram` minimises a cell's bound over the contact forces, :func:`translation_certificate`
-realises the six unit forces ±e_j, :func:`primal_witness` maximises the separating margin at a
-fixed rotation over the flat pieces. Their answers are never trusted: :mod:`.twist_model`
-recomputes them in numpy.
+:class:`CellProgram` minimises a cell's bound over the contact forces and
+:func:`translation_certificate` realises the six unit forces ±e_j (:func:`.twist_primal.
+primal_witness` maximises the separating margin at a fixed rotation over the flat pieces, with
+:class:`Rows`). Their answers are never trusted: :mod:`.twist_model` recomputes them in numpy.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def _layout_vars(tcs):
     return lay, k
 
 
-class _Rows:
+class Rows:
     """Dense rows of Clarabel's s = b − A z, by cone (zero, nonnegative, second-order): each
     row is (coefficients, constant), meaning the cone's entry const + coefficients·z."""
 
@@ -169,7 +169,7 @@ class CellProgram:
             idx.append(d)
         self.e1, self.e2 = new(1)[0], new(1)[0]
         self.n, self.idx = n, idx
-        P = _Rows(n)
+        P = Rows(n)
         self.tslots = []                 # (row array, column, coefficient of t)
         T = [np.zeros((3, n)) for _ in range(3)]
         Fr = [np.zeros((3, n)) for _ in range(3)]
@@ -500,7 +500,7 @@ def translation_certificate(tcs) -> TranslationProof | None:
     xs_all = []
     for j in range(3):
         for sgn in (1.0, -1.0):
-            prog = _Rows(nv)
+            prog = Rows(nv)
             c = np.zeros(nv)
             for tc, d in zip(tcs, lay):
                 _cone_rows(prog, tc, d["x"], d["aux"])
@@ -526,5 +526,3 @@ def translation_certificate(tcs) -> TranslationProof | None:
             xs_all.append(xs)
     return check_translation(tcs, xs_all)
 
-
-from .twist_primal import primal_witness  # noqa: E402,F401  (its old home)
