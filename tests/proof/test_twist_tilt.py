@@ -120,3 +120,44 @@ def test_tampered_tilt_fails_the_numpy_check():
     tl = next(tl for tl in cp.tilt if any(e is not None for e in tl.ells))
     tl.ells = tuple(None if e is None else 2.0 * e for e in tl.ells)   # |l| > 1: no bound
     assert not bad.verify()
+
+
+def _three_fingers(mesh, pts, mu=0.5):
+    S = MeshSurface(mesh)
+    cs = []
+    for i, p in enumerate(pts):
+        pt, n, _ = S.closest(np.asarray(p, float))
+        cs.append(cg.Contact("PCwF", pt, n, mu=mu, name=f"C{i + 1}"))
+    return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S, S))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_three_finger_mesh_proof_never_above_a_witness(seed):
+    # three fingers on a faceted cylinder's side (face groups, 3-D polygons in the twist
+    # branching): at the proven radius a dense sampler finds no verified not-force-closure
+    # placement, and the proven radius is below every witness the search verified
+    from conegrasp.oracle import Oracle
+    from conegrasp.proof import prove_radius
+
+    rng = np.random.default_rng(seed)
+    cyl = trimesh.creation.cylinder(radius=20, height=60, sections=16)
+    ang = np.deg2rad([0, 120, 240]) + rng.uniform(-0.2, 0.2, size=3)
+    z = rng.uniform(-8, 8, size=3)
+    p = _three_fingers(cyl, [[20 * np.cos(a), 20 * np.sin(a), zz] for a, zz in zip(ang, z)])
+    assert Oracle(value=False).test(p.grasp).force_closure is True
+    tol = cg.solve_problem2(p, rho_upper=min(8.0, p.rho_upper_regular()), eps_rho=0.05,
+                            root="secant")
+    rp = prove_radius(p, 1.0, tol.rho_s_upper_certified, time_limit=10)
+    assert rp.verify()
+    lo = rp.rho_proven
+    assert lo is not None and 0 < lo <= tol.rho_s_upper_certified
+    print(f"proven {lo:.4f} of witness {tol.rho_s_upper_certified:.4f}")
+    rng2 = np.random.default_rng(seed + 10)
+    regs = p.regions(lo)
+    samples = [r.sample_placements(300, rng2) for r in regs]
+    oracle = Oracle(value=False)
+    for k in range(300):
+        P = np.array([s[1][k] for s in samples])
+        N = np.array([s[2][k] for s in samples])
+        res = oracle.test(p.grasp.placed(P, N, trusted=True))
+        assert not (res.force_closure is False and res.verify().ok)
