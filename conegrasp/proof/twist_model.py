@@ -89,7 +89,7 @@ def twist_contacts(problem, pieces, kappa, shift, L) -> list[TwistContact]:
             # (E = I) whose support is exact for that hull, tighter than the enclosing ball
             V = np.unique(np.asarray(p.hull, float), axis=0)
             kind, E, rad, m2 = "poly", np.eye(3), 0.0, 0.0
-            verts = (V - np.asarray(p.center, float)) / L
+            verts = _few_corners(V - np.asarray(p.center, float)) / L
             s = float(np.max(np.linalg.norm(verts, axis=1)))
         elif p.radius == 0.0:
             kind, E, verts, rad, m2, s = "fixed", np.zeros((3, 2)), None, 0.0, 0.0, 0.0
@@ -118,6 +118,25 @@ def twist_contacts(problem, pieces, kappa, shift, L) -> list[TwistContact]:
         out.append(TwistContact(c.type, eff_mu, eff_mus, comps, Gh, F, groups, ctr, normal,
                                 kind, E, verts, rad, m2, s, eta, raw_mu=m, raw_mu_s=ms, **kw))
     return out
+
+
+MAX_CORNERS = 32
+"""A face group of more corners enters the cell programs as the 8 corners of its oriented
+bounding box (which holds them all: exact support for the box, thin along the normal)."""
+
+
+def _few_corners(V):
+    """V (k, 3), or the corners of an oriented box holding every point of V when k is large."""
+    if len(V) <= MAX_CORNERS:
+        return V
+    c = V.mean(axis=0)
+    axes = np.linalg.svd(V - c, full_matrices=False)[2]          # rows: the box's axes
+    Y = (V - c) @ axes.T
+    lo, hi = Y.min(axis=0), Y.max(axis=0)
+    pad = 1e-12 * (1.0 + float(np.max(np.abs(Y))))
+    corners = np.array([[(hi if b else lo)[k] + (pad if b else -pad) for k, b in enumerate(bits)]
+                        for bits in np.ndindex(2, 2, 2)])
+    return c + corners @ axes
 
 
 def nrm(v) -> float:
