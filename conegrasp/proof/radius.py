@@ -17,8 +17,8 @@ from .results import RadiusProof
 log = logging.getLogger(__name__)
 
 FIRST_GAP = 0.02
-""":func:`prove_radius` first tries this fraction below the upper end on plane grasps of three or
-more contacts (the twist branching), then bisects upwards."""
+""":func:`prove_radius` first tries this fraction below the upper end on grasps of three or
+more contacts (the twist branching, on any surface), then bisects upwards."""
 
 LOOK_PRODUCTS = 8
 """Two contacts: products the branching examines at the descent's first radius once Nguyen's
@@ -35,9 +35,9 @@ def prove_radius(problem, kappa: float = 1.0, upper: float | None = None, *,
                  **settings) -> RadiusProof:
     """The largest radius below ``upper`` at which :func:`certify_regions` proves force-closure.
 
-    Tries ``upper·(1 − rel_tol)`` first (``upper·(1 − 0.02)`` on plane grasps of three or
-    more contacts, where a proof costs more the closer it is to ρ^S and the cells it proves
-    seed the attempts below), steps
+    Tries ``upper·(1 − rel_tol)`` first (``upper·(1 − 0.02)`` on grasps of three or
+    more contacts, where a proof costs more the closer it is to ρ^S, and on planes the cells it
+    proves seed the attempts below), steps
     down when a proof fails (to a witness radius when the branching finds one below), then
     bisects between the largest proven and the smallest failed radius until they are within
     ``rel_tol`` of each other or ``time_limit`` is spent. With ``tighten`` it then branches
@@ -228,9 +228,10 @@ class _Attempts:
         closer it is, the twist cells shrink with the gap), stepping down on failures (fast:
         a failure at its time limit costs a whole attempt; the bisection comes back up).
         Returns the final answer when a region is unsupported."""
-        gap = max(rel_tol, FIRST_GAP) if self.seedable else rel_tol
+        many = self.problem.m >= 3        # the twist branching: cells shrink with the gap
+        gap = max(rel_tol, FIRST_GAP) if many else rel_tol
         rho = self.hi * (1 - gap)
-        steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if self.seedable else \
+        steps = (0.95, 0.85, 0.6, 0.3, 0.1, 0.03) if many else \
             (0.99, 0.9, 0.6, 0.3, 0.1, 0.03)
         k = 0
         while self.left() > 0:
