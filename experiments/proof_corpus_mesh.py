@@ -14,6 +14,8 @@ is out of order (proven end above the witness, or ``rho_s`` above the witness).
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
@@ -23,6 +25,9 @@ import conegrasp as cg
 from conegrasp.oracle import Oracle
 from conegrasp.problem2 import certify_result
 from conegrasp.surfaces import MeshSurface
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+from _randgrasps import refuted_by_sampling  # noqa: E402
 
 
 def objects():
@@ -42,19 +47,6 @@ def random_grasp(mesh, S, rng):
         cs.append(cg.Contact(str(ty), q, n, mu=0.6, mu_s=0.0 if ty == "PCwF" else 2.0,
                              name=f"C{i + 1}"))
     return cg.UncertainGrasp(cg.Grasp(tuple(cs)), tuple([S] * k))
-
-
-def refuted(prob, rho, n, rng) -> bool:
-    """Does one of n random placements at rho verify as not force-closure?"""
-    smp = [r.sample_placements(n, rng) for r in prob.regions(rho)]
-    oracle = Oracle(value=False)
-    for j in range(n):
-        P = np.array([s[1][j] for s in smp])
-        N = np.array([s[2][j] for s in smp])
-        res = oracle.test(prob.grasp.placed(P, N, trusted=True))
-        if res.force_closure is False and res.verify().ok:
-            return True
-    return False
 
 
 def main(argv=None):
@@ -81,7 +73,7 @@ def main(argv=None):
             lo, up = tol.rho_s_lower_certified, tol.rho_s_upper_certified
             ok = lo is not None and lo <= up + 1e-12 and tol.rho_s <= up + 1e-12
             if ok and lo > 0:
-                ok = not refuted(prob, lo, args.samples, rng)
+                ok = not refuted_by_sampling(prob, lo, args.samples, rng)
             done += 1
             n += 1
             bad += not ok

@@ -98,3 +98,20 @@ def antipodal_pads(mesh, rng, mu=0.5, tries=400):
     from conegrasp.plan_candidates import antipodal_pair
 
     return antipodal_pair(mesh, rng, mu, tries)
+
+
+def refuted_by_sampling(problem, rho, n=400, rng=0) -> bool:
+    """Does one of n random placements of the regions at rho verify as not force-closure? (A
+    plain sampler through the certified oracle, independent of the proof it checks.)"""
+    from conegrasp.oracle import Oracle
+
+    rng = np.random.default_rng(rng)
+    samples = [r.sample_placements(n, rng) for r in problem.regions(rho)]
+    oracle = Oracle(value=False)
+    for k in range(n):
+        P = np.array([s[1][k] for s in samples])
+        N = np.array([s[2][k] for s in samples])
+        res = oracle.test(problem.grasp.placed(P, N, trusted=True))
+        if res.force_closure is False and res.verify().ok:
+            return True
+    return False

@@ -16,6 +16,8 @@ from conegrasp.proof import nguyen
 from conegrasp.problem2 import certify_result
 from conegrasp.surfaces import MeshSurface
 
+from _randgrasps import refuted_by_sampling
+
 
 def pinch(mesh, p1, p2, mu=0.5, pad=8.0, contact="SFCe"):
     """Two pads snapped onto a mesh (face normals), both sliding on it."""
@@ -33,17 +35,7 @@ def box_pinch(offset=5.0):
 
 def no_witness_by_sampling(problem, rho, n=400, seed=0):
     """A dense sampler of placement pairs finds no verified not-force-closure placement."""
-    rng = np.random.default_rng(seed)
-    regs = problem.regions(rho)
-    samples = [r.sample_placements(n, rng) for r in regs]
-    oracle = Oracle(value=False)
-    for k in range(n):
-        P = np.array([s[1][k] for s in samples])
-        N = np.array([s[2][k] for s in samples])
-        res = oracle.test(problem.grasp.placed(P, N, trusted=True))
-        if res.force_closure is False and res.verify().ok:
-            return False
-    return True
+    return not refuted_by_sampling(problem, rho, n, seed)
 
 
 def test_box_pinch_proven_close_to_closed_form():

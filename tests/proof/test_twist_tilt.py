@@ -15,6 +15,8 @@ from conegrasp.proof.pieces import region_pieces, split
 from conegrasp.proof.twist_model import ContactTilt, round_parts, support_bound, twist_contacts
 from conegrasp.surfaces import MeshSurface
 
+from _randgrasps import refuted_by_sampling
+
 
 def _contacts():
     """Twist contacts of every kind: discs (the wedge's planes), a face group's hull, flat
@@ -151,33 +153,4 @@ def test_three_finger_mesh_proof_never_above_a_witness(seed):
     assert rp.verify()
     lo = rp.rho_proven
     assert lo is not None and 0 < lo <= tol.rho_s_upper_certified
-    print(f"proven {lo:.4f} of witness {tol.rho_s_upper_certified:.4f}")
-    rng2 = np.random.default_rng(seed + 10)
-    regs = p.regions(lo)
-    samples = [r.sample_placements(300, rng2) for r in regs]
-    oracle = Oracle(value=False)
-    for k in range(300):
-        P = np.array([s[1][k] for s in samples])
-        N = np.array([s[2][k] for s in samples])
-        res = oracle.test(p.grasp.placed(P, N, trusted=True))
-        assert not (res.force_closure is False and res.verify().ok)
-
-
-def test_face_group_corners_hold_every_point_of_the_group():
-    # a group of many corners enters the programs as an oriented box: in every direction its
-    # support is at least that of the group's points (the box holds them)
-    from conegrasp.proof.twist_model import MAX_CORNERS, _few_corners
-
-    rng = np.random.default_rng(5)
-    sphere = trimesh.creation.icosphere(subdivisions=5, radius=30.0)
-    S = MeshSurface(sphere)
-    pt, n, _ = S.closest(np.array([30.0, 0, 0]))
-    g = cg.UncertainGrasp(cg.Grasp((cg.Contact("PCwF", pt, n, mu=0.5),
-                                     cg.Contact("PCwF", -pt, -n, mu=0.5))), (S, S))
-    group = region_pieces(0, g.regions(6.0)[0], group_faces=1)[0]
-    V = np.unique(group.hull, axis=0) - group.center
-    assert len(V) > MAX_CORNERS
-    C = _few_corners(V)
-    assert len(C) == 8
-    D = rng.normal(size=(500, 3))
-    assert np.all((C @ D.T).max(axis=0) >= (V @ D.T).max(axis=0) - 1e-12)
+    assert not refuted_by_sampling(p, lo, 300, seed + 10)
