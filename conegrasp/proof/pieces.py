@@ -504,9 +504,9 @@ def face_group(contact, region, faces, depth):
     # flat piece of the face): the group's cover is the hull of those polygons' corners, and
     # its normals (the face normals, or the smooth ones, affine on a face before they are
     # normalised) lie in the cone of the normals at those corners
-    pts, nrm = [], []
+    pts, nrm, flat = [], [], {}
     for j in faces:
-        fp = _mesh_face_piece(contact, region, int(j), depth)
+        fp = flat[int(j)] = _mesh_face_piece(contact, region, int(j), depth)
         if fp is None:
             continue
         P3 = fp.origin[None, :] + fp.poly @ fp.E.T
@@ -526,7 +526,7 @@ def face_group(contact, region, faces, depth):
         raise UnsupportedRegion("mesh region whose normals turn by 90 degrees or more")
     cent = region.tris[faces].mean(axis=1)
     j = int(faces[int(np.argmin(np.linalg.norm(cent - g, axis=1)))])
-    wp = _mesh_face_piece(contact, region, j, depth)
+    wp = flat[j]
     w, wn = (None, None) if wp is None else (wp.witness, wp.witness_normal)
     return FaceGroup(contact, region, faces, c, ref, radius, dev, w, wn, depth, hull=V)
 

@@ -167,13 +167,8 @@ def force_rows(tc):
 
 def support(tc, g) -> float:
     """sup of d·g over the contact's displacement set."""
-    if tc.kind == "fixed":
-        return 0.0
-    if tc.kind == "poly":
-        return float(np.max(tc.verts @ (tc.E.T @ g)))
-    if tc.kind == "disc":
-        return tc.rad * float(np.linalg.norm(tc.E.T @ g))
-    return tc.rad * float(np.linalg.norm(tc.E.T @ g)) + tc.m2 * float(np.linalg.norm(g))
+    zero = np.zeros(3)
+    return support_bound(tc, np.asarray(g, float), zero, zero, 0.0)[0]
 
 
 @dataclass
