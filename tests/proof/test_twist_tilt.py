@@ -154,3 +154,23 @@ def test_three_finger_mesh_proof_never_above_a_witness(seed):
     lo = rp.rho_proven
     assert lo is not None and 0 < lo <= tol.rho_s_upper_certified
     assert not refuted_by_sampling(p, lo, 300, seed + 10)
+
+
+def test_face_group_corners_hold_every_point_of_the_group():
+    # a group of many corners enters the programs as an oriented box: in every direction its
+    # support is at least that of the group's points (the box holds them)
+    from conegrasp.proof.twist_model import MAX_CORNERS, _few_corners
+
+    rng = np.random.default_rng(5)
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=30.0)
+    S = MeshSurface(sphere)
+    pt, n, _ = S.closest(np.array([30.0, 0, 0]))
+    g = cg.UncertainGrasp(cg.Grasp((cg.Contact("PCwF", pt, n, mu=0.5),
+                                     cg.Contact("PCwF", -pt, -n, mu=0.5))), (S, S))
+    group = region_pieces(0, g.regions(6.0)[0], group_faces=1)[0]
+    V = np.unique(group.hull, axis=0) - group.center
+    assert len(V) > MAX_CORNERS
+    C = _few_corners(V)
+    assert len(C) == 8
+    D = rng.normal(size=(500, 3))
+    assert np.all((C @ D.T).max(axis=0) >= (V @ D.T).max(axis=0) - 1e-12)
