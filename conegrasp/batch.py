@@ -218,7 +218,7 @@ def _check_gripper(grip):
 #: the keywords of :func:`batch` that :class:`ScoreOptions` holds, with batch's defaults
 _SCORE_KEYWORDS = {"scores": SCORES, "contact": "SFCe", "mu": None, "gripper": "franka",
                    "eps_rho": None, "rho_upper": None, "normals": "faces", "certify_time": 2.0,
-                   "certify_budget": "search",
+                   "certify_budget": "search", "rho_method": "local",
                    "grip_force": 70.0, "mass": None, "gravity_direction": None, "kappa": 1.0}
 
 
@@ -258,8 +258,8 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
           rho_upper=None, limit=None, sample=None, seed=0, workers=None, scheduler=None,
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
           progress=True, repair=False, retry_errors=False, allow_outside=False, wait=False,
-          certify_time=2.0, certify_budget="search", grip_force=70.0, mass=None, density=None,
-          gravity_direction=None, options: ScoreOptions | None = None) -> BatchResult:
+          certify_time=2.0, certify_budget="search", rho_method="local", grip_force=70.0,
+          mass=None, density=None, gravity_direction=None, options: ScoreOptions | None = None) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
     Parameters
@@ -305,6 +305,9 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     certify_time, certify_budget : float, {"search", "fixed"}
         The proof of ``rho_s_certified``: at most ``certify_time`` s a grasp (0: none); with
         ``"search"`` the time its ρ^S search took, at least 0.5 s (``ScoreOptions``).
+    rho_method : {"local", "bracket"}
+        ``"bracket"``: two soft pads' ``rho_s`` by a proof at Nguyen's radius and a witness
+        just above it, no Algorithm 2 where that closes (``ScoreOptions.rho_method``).
     grip_force, mass, density, gravity_direction
         The ``gravity`` score (:mod:`conegrasp.gravity`): the gripper's force per pad
         (newtons, default the Franka hand's 70 N); the object's mass in kg (default the
@@ -313,8 +316,8 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     options : ScoreOptions, optional
         The per-grasp settings as one value (``scores``, ``contact``, ``mu``, ``gripper``,
         ``eps_rho``, ``rho_upper``, ``normals``, ``kappa``, ``certify_time``, ``certify_budget``,
-        ``grip_force``, ``mass``, ``gravity_direction``); then leave those keywords at
-        their defaults. Checked here like the keywords.
+        ``rho_method``, ``grip_force``, ``mass``, ``gravity_direction``); then leave those
+        keywords at their defaults. Checked here like the keywords.
 
     Returns
     -------
@@ -333,7 +336,7 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
     kw = _checked(_score_keywords(options, dict(
         scores=scores, contact=contact, mu=mu, gripper=gripper, eps_rho=eps_rho, mass=mass,
         rho_upper=rho_upper, normals=normals, certify_time=certify_time,
-        certify_budget=certify_budget, grip_force=grip_force,
+        certify_budget=certify_budget, rho_method=rho_method, grip_force=grip_force,
         gravity_direction=gravity_direction)))
     run = _execution(workers, scheduler, chunk_size, kw["scores"], progress, repair, retry_errors)
     _check_out(out)
@@ -380,6 +383,8 @@ def _checked(kw: dict) -> dict:
         raise InputError("normals", "must be faces or smooth")
     if kw["certify_budget"] not in ("search", "fixed"):
         raise InputError("certify_budget", "must be search or fixed")
+    if kw["rho_method"] not in ("local", "bracket"):
+        raise InputError("rho_method", "must be local or bracket")
     return kw
 
 

@@ -5,6 +5,7 @@ The columns are those of :mod:`conegrasp.batch`."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,6 +65,14 @@ class ScoreOptions:
     certify_time : float
         Seconds per grasp for the proof of ``rho_s_certified`` (:func:`conegrasp.proof.prove_radius`;
         0 skips it): the most it may take.
+    rho_method : {"local", "bracket"}
+        How ``rho_s`` is found. ``"local"`` (default): the growing Algorithm 2, then its proof
+        (``certify_time``). ``"bracket"``: on two soft contacts with friction, first
+        :func:`~conegrasp.problem2.bracket_two` (Nguyen's radius proven over the regions, one
+        Algorithm-1 search just above it for a verified witness): ``rho_s`` is then the proven
+        end of a bracket at most ``DEFAULT_EPS_RHO_REL_BRACKET`` wide, at a fraction of the
+        cost; where it does not close (torsion holds past Nguyen's radius, other contacts,
+        ``certify_time`` = 0) the ``"local"`` route runs.
     certify_budget : {"search", "fixed"}
         ``"search"`` (default): the proof of a grasp gets the time its ρ^S search took (at
         least :data:`CERTIFY_FLOOR` s, at most ``certify_time``), so a proof never costs more
@@ -80,6 +89,7 @@ class ScoreOptions:
     kappa: float = 1.0
     certify_time: float = 2.0
     certify_budget: str = "search"
+    rho_method: str = "local"
     # the gravity score (conegrasp.gravity): newtons, kg, an object-frame direction or None
     grip_force: float = 70.0
     mass: float | None = None
@@ -181,7 +191,8 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     """
     from .oracle import Oracle
     from .oracle.build import reset_programs
-    from .problem2 import certify_result, growing_problem2, minimum_friction
+    from .problem2 import (bracket_two, certify_result, growing_problem2, minimum_friction,
+                           rho_upper_cap)
 
     # fresh solvers for every grasp: a row does not depend on the grasps scored before it
     # in this worker (nor on the chunking), and equals the same scores in a fresh process
@@ -211,10 +222,24 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             row.update(rho_s=0.0, rho_s_upper_certified=0.0, rho_s_evaluations=0,
                        rho_s_status="not force-closure at rho = 0")
         else:
-            res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
-                                          rho_start=rho_start, eps_rho=eps_rho,
-                                          eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
-            if opts.certify_time > 0:
+            res = None
+            if opts.rho_method == "bracket" and opts.certify_time > 0:
+                res = bracket_two(problem, opts.kappa, top=rho_upper_cap(problem, rho_cap),
+                                  eps_rel=DEFAULT_EPS_RHO_REL_BRACKET,
+                                  time_limit=opts.certify_time)
+            if res is not None:     # proven and refuted: no Algorithm 2
+                evals = res.evaluations
+                c = res.certificate
+                row["rho_s_certified"] = c.rho_proven
+                row["rho_s_certificate"] = c.status
+                if math.isfinite(res.rho_s_upper_certified):
+                    row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
+                row["time_certificate"] = res.time
+            else:
+                res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
+                                              rho_start=rho_start, eps_rho=eps_rho,
+                                              eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
+            if opts.certify_time > 0 and res.method != "nguyen-bracket":
                 tc = time.perf_counter()
                 limit = opts.certify_time if opts.certify_budget == "fixed" else \
                     min(opts.certify_time, max(CERTIFY_FLOOR, tc - t))

@@ -127,8 +127,12 @@ def figures(mesh: Path, cands: list, mu: float, mus: float, rho_k: int, reps: in
     if rho_k:
         from conegrasp.plan import score_candidates
 
+        from conegrasp.batch import ScoreOptions
+
         score_candidates({**base, "cands": cands[:1]})      # warm-up (solvers, surface)
         out["rho"] = rho_timing(base, cands, rho_k)
+        if "rho_method" in getattr(ScoreOptions, "__dataclass_fields__", {}):
+            out["rho_bracket"] = rho_timing(base, cands, rho_k, "bracket")
     return out
 
 
@@ -164,22 +168,26 @@ def figures_of(tree: str, mesh: Path, cands: list, mu, mus, rho_k: int, reps: in
         return json.load(f)
 
 
-def rho_timing(base: dict, cands: list, k: int) -> dict:
+def rho_timing(base: dict, cands: list, k: int, rho_method: str = "local") -> dict:
     """Seconds per force-closure grasp of ρ^S with its proof (median CPU and wall) on the
-    first ``k`` force-closure candidates."""
+    first ``k`` force-closure candidates, by ``rho_method`` (``ScoreOptions.rho_method``)."""
     from conegrasp.plan import CERTIFY_TIME, score_candidates
 
-    cpu, wall, proven, rows = [], [], 0, []
+    cpu, wall, proven, rows, part = [], [], 0, [], []
     for cand in cands:
         if len(cpu) >= k:
             break
         c0, w0 = time.process_time(), time.perf_counter()
-        row, = score_candidates({**base, "cands": [cand], "scores": ["zeta0", "mu_min", "rho_s"],
-                                 "certify_time": CERTIFY_TIME})
+        task = {**base, "cands": [cand], "scores": ["zeta0", "mu_min", "rho_s"],
+                "certify_time": CERTIFY_TIME}
+        if rho_method != "local":      # (an older tree's tasks have no such key)
+            task["rho_method"] = rho_method
+        row, = score_candidates(task)
         c, w = time.process_time() - c0, time.perf_counter() - w0
         if row["status"] == "scored" and row["force_closure"]:
             cpu.append(c)
             wall.append(w)
+            part.append(row["time_rho_s"])
             proven += row["rho_s_certified"] is not None
             rows.append([cand["id"], row["rho_s"], row["rho_s_certified"],
                          row["rho_s_upper_certified"], row["rho_s_certificate"]])
@@ -187,7 +195,8 @@ def rho_timing(base: dict, cands: list, k: int) -> dict:
             "positive": sum(bool(r[2]) for r in rows),
             "cpu": float(np.median(cpu)) if cpu else np.nan,
             "wall": float(np.median(wall)) if wall else np.nan,
-            "cpu_p90": float(np.percentile(cpu, 90)) if cpu else np.nan}
+            "cpu_p90": float(np.percentile(cpu, 90)) if cpu else np.nan,
+            "rho_part": float(np.median(part)) if part else np.nan}
 
 
 def main(argv=None):
@@ -256,8 +265,8 @@ def main(argv=None):
                         side[name][key] = max(side[name][key], f[key])
             if args.rho:
                 for name, tree in trees.items():
-                    side[name]["rho"] = figures_of(tree, mesh, cands, mu, mus, args.rho, 1,
-                                                   Path(d))["rho"]
+                    got = figures_of(tree, mesh, cands, mu, mus, args.rho, 1, Path(d))
+                    side[name].update({k: got[k] for k in ("rho", "rho_bracket") if k in got})
 
     n = len(cands)
     print(f"oracle path (score_candidates: zeta0, quality_normalized, mu_min): "
@@ -297,12 +306,33 @@ def main(argv=None):
         for name, f in side.items():
             line = (f"  {name}: screen_fast {f['fast']:.0f}/s, kernel (screen_two) "
                     f"{f['kernel']:.0f}/s")
-            if "rho" in f:
-                r = f["rho"]
-                line += (f"; rho^S with its proof: median {r['cpu']:.3f} s CPU "
-                         f"(90th percentile {r['cpu_p90']:.3f} s) on {r['n']} force-closure "
-                         f"grasps, {r['positive']} with a proven radius > 0")
+            for key, what in (("rho", "rho^S with its proof"),
+                              ("rho_bracket", "the same, rho_method='bracket'")):
+                if key in f:
+                    r = f[key]
+                    line += (f";\n    {what}: median {r['cpu']:.3f} s CPU per grasp with zeta0 "
+                             f"and mu_min, {r.get('rho_part', np.nan):.3f} s wall of rho_s "
+                             f"and its proof alone (90th percentile {r['cpu_p90']:.3f} s CPU) on "
+                             f"{r['n']} force-closure grasps, {r['positive']} with a proven "
+                             "radius > 0")
             print(line)
+        for name, f in side.items():
+            if "rho_bracket" not in f:
+                continue
+            ra = {r[0]: r for r in f["rho_bracket"]["rows"]}
+            rl = {r[0]: r for r in f["rho"]["rows"]}
+            both = sorted(set(ra) & set(rl))
+            closed = [g for g in both if ra[g][3] and ra[g][2] and
+                      ra[g][3] / ra[g][2] <= 1.0100001]
+            above = sum((ra[g][2] or 0) > (rl[g][3] or np.inf) * (1 + 1e-9) for g in both)
+            rel = [ra[g][2] / rl[g][2] for g in both if ra[g][2] and rl[g][2]]
+            wid = [ra[g][3] / ra[g][2] for g in both if ra[g][2] and ra[g][3]]
+            print(f"  {name}, 'bracket' against 'local' on {len(both)} grasps: {len(closed)} "
+                  f"closed by the proof and the witness (upper / proven <= 1.01); its proven "
+                  f"radius / the local route's, median {np.median(rel) if rel else np.nan:.4f} "
+                  f"(min {min(rel) if rel else np.nan:.4f}); upper / proven median "
+                  f"{np.median(wid) if wid else np.nan:.4f}; proven radius above the local "
+                  f"route's verified witness: {above}")
         a, b = side.values()
         print(f"  this tree / that: screen_fast {a['fast'] / b['fast']:.2f}x, kernel "
               f"{a['kernel'] / b['kernel']:.2f}x" + (

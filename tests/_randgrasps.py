@@ -93,6 +93,19 @@ def merging_pairs_problem(gap_a=16.0, gap_b=12.0, width=40.0, mu=0.5, offset=3.0
     return UncertainGrasp(g, tuple(Plane(c.position, c.normal) for c in cs), name="merging-pairs")
 
 
+def mesh_pinch(mesh, p1, p2, mu=0.5, pad=8.0, contact="SFCe"):
+    """Two pads snapped onto a mesh (face normals), both sliding on it."""
+    import conegrasp as cg
+    from conegrasp.surfaces import MeshSurface
+
+    S = MeshSurface(mesh)
+    cs = []
+    for i, p in enumerate((p1, p2)):
+        pt, n, _ = S.closest(np.asarray(p, float))
+        cs.append(cg.Contact(contact, pt, n, mu=mu, mu_s=2 / 3 * mu * pad, name=f"C{i + 1}"))
+    return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S))
+
+
 def antipodal_pads(mesh, rng, mu=0.5, tries=400):
     """Two antipodal pad points on a mesh (:func:`conegrasp.plan_candidates.antipodal_pair`)."""
     from conegrasp.plan_candidates import antipodal_pair

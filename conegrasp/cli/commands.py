@@ -220,7 +220,8 @@ def cmd_batch(args) -> int:
     res = batch(args.dataset, args.out, mesh_root=args.mesh_root, mesh=args.mesh,
                 scores=args.scores, eps_rho=args.eps_rho, rho_upper=args.rho_upper,
                 certify_time=args.certify_time, certify_budget=args.certify_budget,
-                limit=args.limit, sample=args.sample, seed=args.seed, workers=args.workers,
+                rho_method=args.rho_method, limit=args.limit, sample=args.sample,
+                seed=args.seed, workers=args.workers,
                 scheduler=args.scheduler, gripper=_settled(args.gripper, args.settle),
                 contact=args.contact, mu=args.mu,
                 normals=args.normals, chunk_size=args.chunk_size, progress=not args.quiet,
@@ -254,7 +255,7 @@ def cmd_plan(args) -> int:
                certify_time=args.certify_time, units=args.units,
                rho_candidates=args.rho_candidates, refine_steps=args.refine_steps,
                show=args.show, screen=args.screen, objective=args.objective,
-               fill_time=args.fill_time)
+               fill_time=args.fill_time, rho_method=args.rho_method)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))

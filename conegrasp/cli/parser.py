@@ -104,6 +104,10 @@ def add_batch_arguments(sub) -> None:
     sp.add_argument("--certify-budget", choices=("search", "fixed"), default="search",
                     help="search: each proof gets the time its grasp's rho^S search took "
                          "(at least 0.5 s, at most --certify-time); fixed: --certify-time")
+    sp.add_argument("--rho-method", choices=("local", "bracket"), default="local",
+                    help="local: rho_s by Algorithm 2, then its proof; bracket: two soft pads' "
+                         "rho_s proven at Nguyen's radius with a witness within 1%% above it "
+                         "(no Algorithm 2 where that closes; faster)")
     sp.add_argument("--settle", action="store_true",
                     help="score the contacts where the squeeze leaves the free object, not "
                          "where the pads first touch (slower; conegrasp.settle)")
@@ -171,6 +175,10 @@ def add_plan_arguments(sub) -> None:
                     help="screening scorer: the fast two-contact screening or the oracle")
     sp.add_argument("--objective", choices=("absolute", "relative"), default="absolute",
                     help="plan_score: the proven rho^S, or rho^S / L (L half the pads' distance)")
+    sp.add_argument("--rho-method", choices=("bracket", "local"), default="bracket",
+                    help="bracket: two pads' rho^S proven at Nguyen's radius with a witness "
+                         "within 1%% above it (Algorithm 2 where that does not close); "
+                         "local: Algorithm 2, then its proof (as batch's default)")
     sp.add_argument("--fill-time", action="store_true",
                     help="spend the whole --time-limit refining the best grasps")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -70,6 +70,7 @@ CERTIFY_TIME = 2.0
 
 SCREENS = ("fast", "oracle")
 OBJECTIVES = ("absolute", "relative")
+RHO_METHODS = ("bracket", "local")
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,11 @@ class PlanOptions:
         ``plan_score``: the proven ρ^S, or ρ^S over the grasp's L (``quality_length``).
     normals : str
         The mesh surface's normals (as a grasp file's ``object: normals``).
+    rho_method : {"bracket", "local"}
+        How ρ^S and its proof are found (``ScoreOptions.rho_method`` of the batch):
+        ``"bracket"`` (default) proves two soft pads at Nguyen's radius and looks for a
+        witness within 1 % above it (Algorithm 2 only where that does not close);
+        ``"local"`` runs the batch's default, Algorithm 2 and then its proof.
     fill_time : bool
         Spend the whole ``time_limit``: the refinement goes on past ``refine_steps`` (then a
         minimum) until the time left is what the final proofs need.
@@ -143,6 +149,7 @@ class PlanOptions:
     objective: str = "absolute"
     normals: str = "faces"
     fill_time: bool = False
+    rho_method: str = "bracket"
 
     @property
     def hand(self) -> str:
@@ -208,6 +215,8 @@ class PlanOptions:
             raise InputError("screen", "must be 'fast' or 'oracle'")
         if self.objective not in OBJECTIVES:
             raise InputError("objective", "must be 'absolute' or 'relative'")
+        if self.rho_method not in RHO_METHODS:
+            raise InputError("rho_method", "must be 'bracket' or 'local'")
         if not isinstance(self.fill_time, (bool, np.bool_)):
             raise InputError("fill_time", "must be true or false")
         units = self.units

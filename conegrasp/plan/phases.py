@@ -100,7 +100,7 @@ class PlanRun:
         self.runner = Runner(opts.workers)
         self.base = {"object": obj.spec, "units": obj.units, "contact": opts.contact,
                      "mu": opts.mu, "mu_s": opts.mu_s, "rho_cap": _rho_cap(obj.diag),
-                     "rho_start": 0.01 * obj.diag}
+                     "rho_start": 0.01 * obj.diag, "rho_method": opts.rho_method}
 
     # -- helpers -------------------------------------------------------------------------------
     def _tasks(self, cands: list, scores, certify_time: float, chunk: int = 1) -> list:

@@ -50,7 +50,8 @@ def score_candidates(task: dict) -> list[dict]:
 
     surf = _surface(task)
     opts = ScoreOptions(tuple(task["scores"]), task["contact"], task["mu"], None, None,
-                        task["rho_cap"], certify_time=task["certify_time"])
+                        task["rho_cap"], certify_time=task["certify_time"],
+                        rho_method=task.get("rho_method", "local"))
     rows = []
     with blas_threads(1):
         for cand in task["cands"]:

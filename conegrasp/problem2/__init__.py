@@ -41,7 +41,8 @@ module              what it holds
 :mod:`.bracket`     the bracket [ρ1, ρ2] the answers imply, and the secant lines through them
 :mod:`.zeta`        ζ*(ρ) by Algorithm 1 with warm twists and seed placements
 :mod:`.global_`     ``root="certified"``: the proven bracket by SCIP sign decisions
-:mod:`.certify`     :func:`certify_result`: a proof of the lower end over whole regions
+:mod:`.certify`     :func:`certify_result`: a proof of the lower end over whole regions;
+                    :func:`bracket_two`: two soft contacts' ρ^S by a proof and a witness
 :mod:`.result`      :class:`Problem2Result`, :class:`Problem2Verification`
 :mod:`.curve`       Algorithm 3 (:func:`solve_problem3`), :func:`critical_kappa`
 :mod:`.dataset`     the dataset scores' variants: :func:`growing_problem2`,
@@ -51,11 +52,11 @@ module              what it holds
 from __future__ import annotations
 
 from .bracket import Bracket
-from .certify import certify_result
+from .certify import bracket_two, certify_result
 from .curve import (KAPPA_RESOLUTION_FACTOR, CurveResult, critical_kappa, kappa_resolution,
                     log_bisect, solve_problem3)
 from .dataset import (MU_MIN_MAX_SCALE, MU_MIN_REL_TOL, PROBE_STARTS, growing_problem2,
-                      minimum_friction, scaled_grasp, two_contact_mu_hint)
+                      minimum_friction, rho_upper_cap, scaled_grasp, two_contact_mu_hint)
 from .front import solve_problem2
 from .global_ import LOCAL_EPS, PROOF_TIME_LIMIT, solve_problem2_global
 from .local import MAX_RECHECKS, LocalTask, bracket_search
@@ -64,8 +65,8 @@ from .strategies import DEFER_UPPER, ROOTS, STRATEGIES, Bisection, Secant
 from .zeta import PROBE_NEAR, ZetaOfRho
 
 __all__ = [
-    "solve_problem2", "solve_problem2_global", "certify_result", "solve_problem3",
-    "critical_kappa", "kappa_resolution", "log_bisect", "growing_problem2", "minimum_friction",
+    "solve_problem2", "solve_problem2_global", "certify_result", "bracket_two", "solve_problem3",
+    "critical_kappa", "kappa_resolution", "log_bisect", "growing_problem2", "rho_upper_cap", "minimum_friction",
     "two_contact_mu_hint", "scaled_grasp", "Problem2Result", "Problem2Verification",
     "CurveResult", "Bracket", "ZetaOfRho", "LocalTask", "bracket_search", "Bisection", "Secant",
     "STRATEGIES", "ROOTS", "DEFER_UPPER", "MAX_RECHECKS", "PROBE_NEAR", "LOCAL_EPS",

@@ -41,3 +41,81 @@ def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
     if res.rho_s_lower_certified is not None and res.rho_s < res.rho_s_lower_certified:
         res.rho_s = res.rho_s_lower_certified
     return res
+
+
+BRACKET_STARTS = 8
+"""Cold starts of the one Algorithm-1 search of :func:`bracket_two` above Nguyen's radius
+(a plain ``check``'s)."""
+
+
+def bracket_two(problem: UncertainGrasp, kappa: float = 1.0, *, top: float,
+                eps_rel: float = 0.01, rel_tol: float = 2e-3, time_limit: float = 10.0,
+                guess: float | None = None, oracle=None) -> Problem2Result | None:
+    """ρ^S of two soft contacts bracketed by a proof and a witness, with no Algorithm 2.
+
+    1. The largest radius ρ_N ≤ ``top`` at which Nguyen's condition holds on the regions'
+       pieces (:func:`conegrasp.proof.nguyen.largest_radius`, to ``rel_tol``; no conic
+       program), proven over the regions there by :func:`conegrasp.proof.certify_regions`
+       (every product a Nguyen leaf).
+    2. One Algorithm-1 search (:func:`~conegrasp.problem1.solve_problem1`) at
+       ρ_N (1 + ``eps_rel``): a verified not-force-closure placement there closes the
+       bracket [ρ_N, its displacement].
+
+    Then ``rho_s`` = ``rho_s_lower_certified`` = ρ_N (ρ^S to ``eps_rel``, the proven end) and
+    ``rho_s_upper_certified`` the witness's displacement; status ``"bracket"``. When the
+    condition holds at ``top``, ρ^S ≥ ``top`` is proven (status ``"force-closure up to
+    rho^U"``, no witness). None when this route does not answer (the condition does not apply
+    or holds nowhere, the proof fails, or the search finds no witness: torsion holds the
+    grasp past Nguyen's radius); the caller then runs Algorithm 2 and its proof
+    (:func:`conegrasp.batch.score_problem`, ``rho_method="bracket"``).
+    """
+    import time
+
+    from ..grasp import check_kappa, check_rho
+    from ..oracle import Oracle
+    from ..problem1 import solve_problem1
+    from ..proof import nguyen
+    from ..proof.branch import certify_regions
+    from ..proof.results import RadiusProof
+
+    t0 = time.perf_counter()
+    kappa = check_kappa(kappa)
+    top = check_rho(top, "top")
+    g = problem.grasp
+    mu, mu_s = g.friction(kappa)
+    if g.m != 2 or not nguyen.applicable(g.types, mu, mu_s) or not top > 0:
+        return None
+    got = nguyen.largest_radius(problem, top, kappa, rel_tol=rel_tol,
+                                deadline=t0 + time_limit, guess=guess)
+    if got is None or not got[0] > 0:
+        return None
+    lo, _, at_top = got
+    oracle = oracle if oracle is not None else Oracle(value=False)
+    left = max(0.05, time_limit - (time.perf_counter() - t0))
+    pr = certify_regions(problem, lo, kappa, oracle=oracle, time_limit=left)
+    if not pr.proven:
+        return None
+    attempts = [(lo, pr.status)]
+    if at_top:
+        proof = RadiusProof(lo, pr, None, math.inf, attempts, "proven (Nguyen's condition "
+                            "holds at rho^U)", time.perf_counter() - t0)
+        res = Problem2Result(lo, [], top, 0.0, kappa, "nguyen-bracket", math.nan, math.nan,
+                             "force-closure up to rho^U", lo, math.inf,
+                             time.perf_counter() - t0, 0, rho_s_lower_certified=lo,
+                             certificate=proof, problem=problem)
+        return res
+    rw = lo * (1.0 + eps_rel)
+    w = solve_problem1(problem, kappa, rw, n_starts=BRACKET_STARTS)
+    if not (w.force_closure is False and w.certified):
+        return None
+    up = float(w.displacement())
+    if up < lo:       # a verified witness inside a proven radius: a bug, never hidden
+        raise RuntimeError(f"a verified witness at {up!r} lies below the proven radius {lo!r}")
+    proof = RadiusProof(lo, pr, None, up, attempts, "proven (Nguyen's condition)",
+                        time.perf_counter() - t0)
+    it = {"loop": 1, "rho1": lo, "rho2": rw, "rho": rw, "zeta_star": float(w.zeta_star),
+          "verdict": "not force-closure"}
+    return Problem2Result(lo, [it], rw, rw - lo, kappa, "nguyen-bracket", math.nan,
+                          float(w.zeta_star), "bracket", lo, rw, time.perf_counter() - t0, 1,
+                          witness=w, results=[w], rho_s_upper_certified=up,
+                          rho_s_lower_certified=lo, certificate=proof, problem=problem)

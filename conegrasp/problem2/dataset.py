@@ -29,6 +29,18 @@ MU_MIN_MAX_SCALE = 1e6
 """Friction scale-up beyond which a grasp counts as never force-closure (mu_min = inf)."""
 
 
+def rho_upper_cap(problem, rho_cap: float | None = None) -> float:
+    """The largest ρ^U a dataset's ρ^S search uses: the contacts' regular bound (unless the
+    problem allows singular regions), at most ``rho_cap``; the problem's default ρ^U when
+    neither is finite."""
+    ru_max = math.inf if problem.allow_singular else problem.rho_upper_regular()
+    if rho_cap is not None:
+        ru_max = min(ru_max, rho_cap)
+    if not math.isfinite(ru_max):
+        ru_max = problem.default_rho_upper()
+    return ru_max
+
+
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
                      rho_start: float | None = None, eps_rho: float | None = None,
                      eps_rel: float = 0.01, n_starts_probe: int | None = PROBE_STARTS):
@@ -56,11 +68,7 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
     (Problem2Result, int)
         The last run and the Algorithm-1 evaluations of all runs.
     """
-    ru_max = math.inf if problem.allow_singular else problem.rho_upper_regular()
-    if rho_cap is not None:
-        ru_max = min(ru_max, rho_cap)
-    if not math.isfinite(ru_max):
-        ru_max = problem.default_rho_upper()
+    ru_max = rho_upper_cap(problem, rho_cap)
     r = ru_max if rho_start is None else min(rho_start, ru_max)
     evals = 0
     prior: list = []

@@ -109,3 +109,79 @@ def region_margin(problem, rho: float, kappa: float = 1.0, *, max_products: int 
         for b in cover[1]:
             out = min(out, margin(a, b, float(mu[0]), float(mu[1])))
     return out
+
+
+def largest_radius(problem, top: float, kappa: float = 1.0, *, rel_tol: float = 2e-3,
+                   deadline: float = math.inf, max_products: int = 4000,
+                   guess: float | None = None):
+    """Bracket the largest radius in [0, ``top``] at which :func:`region_margin` proves
+    Nguyen's condition (no conic program).
+
+    Returns (lo, hi, at_top): the condition proven at ``lo`` (0.0 when not even at ρ = 0)
+    and failing at ``hi``, with hi − lo ≤ ``rel_tol``·hi unless the deadline passed;
+    (top, top, True) when it holds at ``top``; None when the certificate does not apply (a
+    NaN margin: not two soft contacts with friction, an unsupported region, too many
+    products).
+
+    The margin falls about linearly with ρ, so the probes follow the secant through the
+    last two answers (from ρ = 0 with the slope −2(1 + μ)/D, D the contacts' distance; at
+    most doubling the radius; the first probe at ``guess`` when one is given) until the root is bracketed, then false position with the Illinois
+    weight, each probe at least half the tolerance inside the bracket; ``top`` itself is
+    probed only when the secant reaches it (a large region costs the most to cut)."""
+    import time
+
+    def slack(r):
+        return region_margin(problem, r, kappa, max_products=max_products) - STRICT
+
+    f0 = slack(0.0)
+    if math.isnan(f0):
+        return None
+    if not f0 > 0:
+        return 0.0, top, False
+    # the first slope: each end moving by ρ turns the segment by up to 2ρ/D, which costs
+    # the normalised margin about (1 + μ) per radian
+    g = problem.grasp
+    D = float(np.linalg.norm(g.positions[1] - g.positions[0]))
+    slope0 = -2.0 * (1.0 + float(np.max(g.friction(kappa)[0]))) / max(D, 1e-300)
+    lo, flo = 0.0, f0
+    hi, fhi = top, None                 # fhi unknown until a probe fails (or top is probed)
+    last = (0.0, f0)
+    side = 0
+    for k in range(60):
+        if time.perf_counter() > deadline:
+            break
+        if fhi is not None and (hi - lo <= rel_tol * hi or hi <= rel_tol * top):
+            break
+        w = 0.5 * rel_tol * hi
+        if fhi is None:                 # not bracketed yet: extrapolate along the secant
+            if k == 0 and guess is not None and 0 < guess < top:
+                r = float(guess)
+            else:
+                r0, f0_ = last
+                slope = (flo - f0_) / (lo - r0) if lo > r0 else slope0
+                r = lo - flo / slope if slope < 0 else 2.0 * max(lo, 1e-3 * top)
+                r = min(r * (1 + rel_tol), 2.0 * lo if lo > 0 else r, top)
+            if r >= top * (1 - 0.5 * rel_tol):
+                r = top
+        elif math.isfinite(flo) and math.isfinite(fhi) and fhi < flo:
+            r = (lo * fhi - hi * flo) / (fhi - flo)
+            r = min(max(r, lo + w), hi - w)
+        else:
+            r = min(max(0.5 * (lo + hi), lo + w), hi - w)
+        f = slack(r)
+        if math.isnan(f):
+            return None
+        if f > 0:
+            if r >= top:
+                return top, top, True
+            last = (lo, flo)
+            lo, flo = r, f
+            if side == 1 and fhi is not None:
+                fhi *= 0.5
+            side = 1
+        else:
+            hi, fhi = r, f
+            if side == -1:
+                flo *= 0.5
+            side = -1
+    return lo, (hi if fhi is not None else top), False

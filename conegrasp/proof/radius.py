@@ -168,43 +168,16 @@ class _Attempts:
         policy may prove what it does not), or the look met a witness (the descent goes on
         below it, as after a first attempt that meets one)."""
         top = self.hi * (1 - rel_tol)
-        cap = self.opts.max_products
-
-        def slack(r):
-            return nguyen.region_margin(self.problem, r, self.kappa, max_products=cap) - \
-                nguyen.STRICT
-
-        fhi = slack(top) if top > 0 else math.inf
-        if not fhi <= 0:          # it holds at the first radius (or the branching decides)
+        if not top > 0:
             return False
-        lo, hi, flo = 0.0, top, slack(0.0)
-        if not flo > 0:
+        got = nguyen.largest_radius(self.problem, top, self.kappa, rel_tol=rel_tol,
+                                    deadline=self.t0 + self.time_limit,
+                                    max_products=self.opts.max_products)
+        # it holds at the first radius (its attempts are proven by the same leaves), or
+        # nowhere, or does not apply: the usual search
+        if got is None or got[2]:
             return False
-        # the bracket [lo, hi] (holds at lo, not at hi) narrowed by false position with the
-        # Illinois weight, each probe at least half the tolerance inside the bracket
-        side = 0
-        for _ in range(40):
-            if self.left() <= 0 or hi - lo <= rel_tol * hi or hi <= rel_tol * top:
-                break
-            if math.isfinite(flo) and math.isfinite(fhi) and fhi < flo:
-                r = (lo * fhi - hi * flo) / (fhi - flo)
-            else:
-                r = 0.5 * (lo + hi)
-            w = 0.5 * rel_tol * hi
-            r = min(max(r, lo + w), hi - w)
-            f = slack(r)
-            if math.isnan(f):
-                return False
-            if f > 0:
-                lo, flo = r, f
-                if side == 1:
-                    fhi *= 0.5
-                side = 1
-            else:
-                hi, fhi = r, f
-                if side == -1:
-                    flo *= 0.5
-                side = -1
+        lo = got[0]
         if lo <= 0 or self.left() <= 0:
             return False
         pr = self.attempt(lo)

@@ -170,6 +170,8 @@ def test_the_proof_gets_the_search_time_or_a_fixed_time(tmp_path, monkeypatch, b
             assert bs.CERTIFY_FLOOR <= lim <= 3.0 and lim <= max(bs.CERTIFY_FLOOR, search) + 1e-9
     with pytest.raises(InputError, match="certify_budget"):
         cg.batch(h5, tmp_path / "p", mesh_root=tmp_path, workers=0, certify_budget="all")
+    with pytest.raises(InputError, match="rho_method"):
+        cg.batch(h5, tmp_path / "p", mesh_root=tmp_path, workers=0, rho_method="global")
 
 
 @pytest.mark.slow

@@ -36,7 +36,7 @@ def test_checked_resolves_the_gripper_units_and_counts():
 @pytest.mark.parametrize("field, value", [
     ("time_limit", 0), ("fingers", 1), ("mu", -1.0), ("gripper", "nope"), ("contact", "FPC"),
     ("n", 0), ("workers", -1), ("seed", 1.5), ("screen", "slow"), ("objective", "best"),
-    ("fill_time", "yes"), ("certify_time", -1.0),
+    ("fill_time", "yes"), ("certify_time", -1.0), ("rho_method", "global"),
 ])
 def test_a_bad_value_names_its_field(field, value):
     with pytest.raises(InputError) as e:

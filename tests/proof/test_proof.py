@@ -14,19 +14,10 @@ from conegrasp.oracle import Oracle
 from conegrasp.proof import certify_regions, prove_radius
 from conegrasp.proof import nguyen
 from conegrasp.problem2 import certify_result
-from conegrasp.surfaces import MeshSurface
 
-from _randgrasps import refuted_by_sampling
+from _randgrasps import mesh_pinch as pinch, refuted_by_sampling
 
 
-def pinch(mesh, p1, p2, mu=0.5, pad=8.0, contact="SFCe"):
-    """Two pads snapped onto a mesh (face normals), both sliding on it."""
-    S = MeshSurface(mesh)
-    cs = []
-    for i, p in enumerate((p1, p2)):
-        pt, n, _ = S.closest(np.asarray(p, float))
-        cs.append(cg.Contact(contact, pt, n, mu=mu, mu_s=2 / 3 * mu * pad, name=f"C{i + 1}"))
-    return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S))
 
 
 def box_pinch(offset=5.0):

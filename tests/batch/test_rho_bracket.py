@@ -1,0 +1,145 @@
+"""rho_method="bracket": two soft pads' ρ^S proven at Nguyen's radius, refuted just above it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import conegrasp as cg
+from conegrasp.batch import ScoreOptions, score_problem
+from conegrasp.batch_score import empty_row
+from conegrasp.problem2 import bracket_two, certify_result
+from conegrasp.proof import nguyen
+
+from _randgrasps import antipodal_pads, mesh_pinch, random_plane_problem, refuted_by_sampling
+
+BOX = trimesh.creation.box(extents=(40, 60, 100))
+
+
+def box_pinch(offset=5.0):
+    """Two soft pads 40 apart, offset by 5 (μ = 0.5): Nguyen's condition holds on the box's
+    faces up to 2ρ = 0.5·40 − 5, ρ = 7.5."""
+    return mesh_pinch(BOX, [-20, 0, 0], [20, offset, 0])
+
+
+def test_largest_radius_brackets_nguyens_radius():
+    pb = box_pinch()
+    lo, hi, at_top = nguyen.largest_radius(pb, 12.0, rel_tol=2e-3)
+    # (the pieces' outer polygons circumscribe the discs: a little below 7.5, never above)
+    assert not at_top and 7.5 * 0.99 <= lo <= hi <= 7.5 * (1 + 1e-9) and hi - lo <= 2e-3 * hi
+    assert nguyen.region_margin(pb, lo) > nguyen.STRICT
+    assert not nguyen.region_margin(pb, hi) > nguyen.STRICT
+    # a guess next to the answer brackets it in fewer probes
+    calls = []
+    orig = nguyen.region_margin
+
+    def counted(*a, **k):
+        calls.append(a[1])
+        return orig(*a, **k)
+
+    nguyen.region_margin = counted
+    try:
+        nguyen.largest_radius(pb, 12.0, rel_tol=2e-3)
+        cold = len(calls)
+        calls.clear()
+        got = nguyen.largest_radius(pb, 12.0, rel_tol=2e-3, guess=7.49)
+    finally:
+        nguyen.region_margin = orig
+    assert 7.5 * 0.99 <= got[0] <= got[1] <= 7.5 * (1 + 1e-9) and len(calls) <= cold
+    assert nguyen.largest_radius(pb, 5.0) == (5.0, 5.0, True)
+
+
+def test_largest_radius_does_not_apply_beyond_two_soft_contacts():
+    assert nguyen.largest_radius(random_plane_problem(3, m=3), 5.0) is None
+    hard = mesh_pinch(BOX, [-20, 0, 0], [20, 5, 0], contact="PCwF")
+    assert nguyen.largest_radius(hard, 5.0) is None
+
+
+def test_bracket_of_the_box_pinch_holds_the_closed_form():
+    pb = box_pinch()
+    res = bracket_two(pb, top=12.0)
+    assert res is not None and res.status == "bracket" and res.method == "nguyen-bracket"
+    lo, up = res.rho_s_lower_certified, res.rho_s_upper_certified
+    assert res.rho_s == lo == res.certificate.rho_proven
+    assert 7.5 * 0.99 <= lo <= 7.5 * (1 + 1e-9) and lo <= up <= lo * 1.01 * (1 + 1e-12)
+    assert res.certificate.proof.verify()          # the proof, re-checked
+    assert res.witness.verify().ok                 # the witness, re-checked
+    assert res.verify().ok and res.evaluations == 1
+
+
+def test_bracket_rows_of_score_problem_and_the_local_route_agree():
+    pb = box_pinch()
+    rows = {}
+    for how in ("local", "bracket"):
+        rows[how] = score_problem(pb, ScoreOptions(scores=("rho_s",), rho_method=how),
+                                  empty_row(0), rho_cap=12.0, eps_rho=None)
+    b, loc = rows["bracket"], rows["local"]
+    assert b["rho_s_status"] == "bracket" and b["rho_s_evaluations"] == 1
+    assert b["rho_s"] == b["rho_s_certified"] and b["rho_s_certificate"].startswith("proven")
+    assert b["rho_s_bracket_ratio"] == pytest.approx(b["rho_s_upper_certified"] / b["rho_s"])
+    assert b["rho_s_bracket_ratio"] <= 1.01 * (1 + 1e-12)
+    # neither route's proven radius lies above the other's verified witness
+    assert b["rho_s_certified"] <= loc["rho_s_upper_certified"] * (1 + 1e-9)
+    assert loc["rho_s_certified"] <= b["rho_s_upper_certified"] * (1 + 1e-9)
+    assert loc["rho_s"] == pytest.approx(b["rho_s"], rel=0.02)
+
+
+def test_no_certify_time_means_the_local_route():
+    row = score_problem(box_pinch(), ScoreOptions(scores=("rho_s",), rho_method="bracket",
+                                                  certify_time=0.0),
+                        empty_row(0), rho_cap=12.0, eps_rho=None)
+    assert row["rho_s_status"] != "bracket" and row.get("rho_s_certified") is None
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(shape=st.sampled_from(["cylinder", "cone", "capsule", "box"]),
+       sections=st.integers(12, 40), mu=st.floats(0.3, 0.8), seed=st.integers(0, 10 ** 6))
+def test_law_bracket_proven_radius_below_every_witness(shape, sections, mu, seed):
+    """On random antipodal pads of faceted objects: what the bracket proves, a sampler, the
+    local search and the local route's witness do not refute; its witness verifies."""
+    mesh = {"cylinder": lambda: trimesh.creation.cylinder(radius=20, height=70, sections=sections),
+            "cone": lambda: trimesh.creation.cone(radius=20, height=70, sections=sections),
+            "capsule": lambda: trimesh.creation.capsule(height=40, radius=15,
+                                                        count=[sections, sections]),
+            "box": lambda: trimesh.creation.box(extents=(30, 40 + sections, 60))}[shape]()
+    pads = antipodal_pads(mesh, seed, mu)
+    if pads is None:
+        return
+    try:
+        p = mesh_pinch(mesh, pads[0], pads[1], mu=mu)
+        top = min(p.rho_upper_regular(), 12.0)
+        res = bracket_two(p, top=top, time_limit=5)
+    except cg.InputError:                       # a pad on a sharp edge: no region to prove
+        return
+    if res is None:
+        return
+    lo, up = res.rho_s_lower_certified, res.rho_s_upper_certified
+    assert res.certificate.proof.verify() and 0 < lo <= up
+    if res.witness is not None:
+        assert res.witness.verify().ok and up <= lo * 1.01 * (1 + 1e-12)
+    assert not refuted_by_sampling(p, lo, n=150, rng=seed)
+    assert cg.solve_problem1(p, 1.0, lo).force_closure is not False
+    tol = cg.solve_problem2(p, rho_upper=top, eps_rho=0.02 * top, root="secant")
+    certify_result(tol, p, time_limit=3)
+    assert lo <= tol.rho_s_upper_certified * (1 + 1e-9)
+    assert (tol.rho_s_lower_certified or 0.0) <= up * (1 + 1e-9)
+
+
+def test_bracket_is_unit_free():
+    """The bracket scales with the object (mm → m): the same radii over 1000, the same status."""
+    a = bracket_two(box_pinch(), top=12.0)
+    m = BOX.copy()
+    m.apply_scale(1e-3)
+    pm = mesh_pinch(m, [-0.02, 0, 0], [0.02, 0.005, 0], pad=8e-3)
+    b = bracket_two(pm, top=12e-3)
+    assert b is not None and b.status == a.status
+    assert b.rho_s_lower_certified == pytest.approx(a.rho_s_lower_certified * 1e-3, rel=3e-3)
+    assert math.isfinite(b.rho_s_upper_certified)
+    assert np.isfinite(b.rho_s) and b.rho_s <= b.rho_s_upper_certified
