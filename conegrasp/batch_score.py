@@ -30,6 +30,11 @@ fraction of the object's bounding-box diagonal."""
 DEFAULT_EPS_RHO_REL_BRACKET = 0.01
 """Default ε_ρ of each run of the growing Algorithm 2: this fraction of its ρ^U."""
 
+BRACKET_START_FACTOR = 1.25
+"""``rho_method="bracket"`` where the search just above Nguyen's radius ρ_N found no witness:
+Algorithm 2's ρ^U starts at this many times that search's radius (ρ^S lies above it), with
+that answer in its bracket (it grows ×4 from there when the grasp holds)."""
+
 DEFAULT_RHO_CAP_REL = 0.1
 """Default ρ^U cap: this fraction of the object's bounding-box diagonal (the regular bound of
 each contact applies below it)."""
@@ -222,11 +227,11 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
             row.update(rho_s=0.0, rho_s_upper_certified=0.0, rho_s_evaluations=0,
                        rho_s_status="not force-closure at rho = 0")
         else:
-            res = None
+            res, searched = None, []
             if opts.rho_method == "bracket" and opts.certify_time > 0:
                 res = bracket_two(problem, opts.kappa, top=rho_upper_cap(problem, rho_cap),
                                   eps_rel=DEFAULT_EPS_RHO_REL_BRACKET,
-                                  time_limit=opts.certify_time)
+                                  time_limit=opts.certify_time, searched=searched)
             if res is not None:     # proven and refuted: no Algorithm 2
                 evals = res.evaluations
                 c = res.certificate
@@ -236,9 +241,15 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
                     row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
                 row["time_certificate"] = res.time
             else:
+                if searched:     # force-closure as far as one search saw just above rho_N:
+                    # rho^U starts a little above it, that answer in the bracket
+                    rho_start = max(rho_start or 0.0,
+                                    BRACKET_START_FACTOR * float(searched[0].rho))
                 res, evals = growing_problem2(problem, opts.kappa, rho_cap=rho_cap,
                                               rho_start=rho_start, eps_rho=eps_rho,
-                                              eps_rel=DEFAULT_EPS_RHO_REL_BRACKET)
+                                              eps_rel=DEFAULT_EPS_RHO_REL_BRACKET,
+                                              prior=searched)
+                evals += len(searched)
             if opts.certify_time > 0 and res.method != "nguyen-bracket":
                 tc = time.perf_counter()
                 limit = opts.certify_time if opts.certify_budget == "fixed" else \

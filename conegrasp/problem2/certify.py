@@ -45,12 +45,14 @@ def certify_result(res: Problem2Result, problem: UncertainGrasp, *,
 
 BRACKET_STARTS = 8
 """Cold starts of the one Algorithm-1 search of :func:`bracket_two` above Nguyen's radius
-(a plain ``check``'s)."""
+(a plain ``check``'s; with no NLP polish: a witness is the oracle's to verify, and on the
+planner's capsule the polish found none the starts had not, at twice the cost)."""
 
 
 def bracket_two(problem: UncertainGrasp, kappa: float = 1.0, *, top: float,
                 eps_rel: float = 0.01, rel_tol: float = 2e-3, time_limit: float = 10.0,
-                guess: float | None = None, oracle=None) -> Problem2Result | None:
+                guess: float | None = None, oracle=None,
+                searched: list | None = None) -> Problem2Result | None:
     """ρ^S of two soft contacts bracketed by a proof and a witness, with no Algorithm 2.
 
     1. The largest radius ρ_N ≤ ``top`` at which Nguyen's condition holds on the regions'
@@ -67,7 +69,9 @@ def bracket_two(problem: UncertainGrasp, kappa: float = 1.0, *, top: float,
     rho^U"``, no witness). None when this route does not answer (the condition does not apply
     or holds nowhere, the proof fails, or the search finds no witness: torsion holds the
     grasp past Nguyen's radius); the caller then runs Algorithm 2 and its proof
-    (:func:`conegrasp.batch.score_problem`, ``rho_method="bracket"``).
+    (:func:`conegrasp.batch.score_problem`, ``rho_method="bracket"``), and when the search ran
+    and found no witness, its answer is appended to ``searched`` (a list) for Algorithm 2 to
+    start from (``growing_problem2(prior=...)``).
     """
     import time
 
@@ -105,8 +109,10 @@ def bracket_two(problem: UncertainGrasp, kappa: float = 1.0, *, top: float,
                              certificate=proof, problem=problem)
         return res
     rw = lo * (1.0 + eps_rel)
-    w = solve_problem1(problem, kappa, rw, n_starts=BRACKET_STARTS)
+    w = solve_problem1(problem, kappa, rw, n_starts=BRACKET_STARTS, polish=False)
     if not (w.force_closure is False and w.certified):
+        if searched is not None:      # for the caller's Algorithm 2: a lower end to start from
+            searched.append(w)
         return None
     up = float(w.displacement())
     if up < lo:       # a verified witness inside a proven radius: a bug, never hidden

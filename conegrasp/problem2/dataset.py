@@ -43,7 +43,8 @@ def rho_upper_cap(problem, rho_cap: float | None = None) -> float:
 
 def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = None,
                      rho_start: float | None = None, eps_rho: float | None = None,
-                     eps_rel: float = 0.01, n_starts_probe: int | None = PROBE_STARTS):
+                     eps_rel: float = 0.01, n_starts_probe: int | None = PROBE_STARTS,
+                     prior: list | None = None):
     """Algorithm 2 with a growing ρ^U: ρ^S below a small radius costs small regions.
 
     Runs :func:`~conegrasp.problem2.solve_problem2` (secant root) with ρ^U =
@@ -62,6 +63,9 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
     n_starts_probe : int, optional
         Cold starts of a secant probe next to an evaluated radius (default
         :data:`PROBE_STARTS`; None: the full cold set).
+    prior : list of Problem1Result, optional
+        Algorithm-1 answers already at hand (e.g. :func:`~conegrasp.problem2.bracket_two`'s
+        search above Nguyen's radius): they join the first run's bracket and warm starts.
 
     Returns
     -------
@@ -71,7 +75,7 @@ def growing_problem2(problem, kappa: float = 1.0, *, rho_cap: float | None = Non
     ru_max = rho_upper_cap(problem, rho_cap)
     r = ru_max if rho_start is None else min(rho_start, ru_max)
     evals = 0
-    prior: list = []
+    prior = list(prior or [])
     while True:
         eps = eps_rho if eps_rho is not None else max(eps_rel * r, 1e-12)
         # a force-closure answer at a ρ^U below the cap is not kept (ρ^U grows), so it is not

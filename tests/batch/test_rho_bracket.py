@@ -143,3 +143,36 @@ def test_bracket_is_unit_free():
     assert b.rho_s_lower_certified == pytest.approx(a.rho_s_lower_certified * 1e-3, rel=3e-3)
     assert math.isfinite(b.rho_s_upper_certified)
     assert np.isfinite(b.rho_s) and b.rho_s <= b.rho_s_upper_certified
+
+
+def test_past_nguyens_radius_the_local_route_starts_from_the_search(tmp_path):
+    """A pad pair of the planner's capsule whose ρ^S lies above Nguyen's radius (torsion holds
+    it): no witness just above ρ_N, so Algorithm 2 runs, started from that search's answer, and
+    gives the local route's ρ^S; the proof still brackets it."""
+    from conegrasp.batch import load_object
+    from conegrasp.grasp import Grasp
+    from conegrasp.uncertain import UncertainGrasp
+
+    path = tmp_path / "capsule.stl"
+    trimesh.creation.capsule(height=40, radius=12, count=[32, 32]).export(path)
+    obj = load_object(path)
+    S = obj.surface
+    pts = [[9.59380613807186, 7.134539959875936, -9.966445404693543],
+           [-10.887552857709345, -4.964507153795397, -0.9910150283190546]]
+    cs = []
+    for p in pts:
+        q, n = S.snap(np.array(p))
+        cs.append(cg.Contact("SFCe", q, n, 0.5, 2.25235203693))
+    prob = UncertainGrasp(Grasp(tuple(cs)), (S, S))
+    searched = []
+    assert bracket_two(prob, top=0.1 * obj.diag, searched=searched) is None
+    assert len(searched) == 1 and searched[0].force_closure is not False
+    rows = {how: score_problem(prob, ScoreOptions(scores=("rho_s",), rho_method=how),
+                               empty_row(0), rho_cap=0.1 * obj.diag, eps_rho=None,
+                               rho_start=0.01 * obj.diag)
+            for how in ("local", "bracket")}
+    b, loc = rows["bracket"], rows["local"]
+    assert b["rho_s_status"] != "bracket" and b["rho_s"] > searched[0].rho
+    assert b["rho_s"] == pytest.approx(loc["rho_s"], rel=0.02)
+    assert b["rho_s_certified"] <= b["rho_s"] <= b["rho_s_upper_certified"]
+    assert b["rho_s_certified"] <= loc["rho_s_upper_certified"] * (1 + 1e-9)
