@@ -162,7 +162,7 @@ def sampling_baselines(path: Path, T: float, seed: int) -> dict:
     base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
             "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
             "rho_start": 0.01 * obj.diag, "scores": ["zeta0", "mu_min", "rho_s"],
-            "certify_time": CERTIFY_TIME}
+            "certify_time": CERTIFY_TIME, "rho_method": PlanOptions().rho_method}
 
     def proven(cand):
         row, = score_candidates({**base, "cands": [cand]})
