@@ -106,6 +106,43 @@ def mesh_pinch(mesh, p1, p2, mu=0.5, pad=8.0, contact="SFCe"):
     return cg.UncertainGrasp(cg.Grasp(tuple(cs)), (S, S))
 
 
+def faceted_mesh(shape, sections):
+    """A faceted test object: 'cylinder', 'cone', 'capsule' (radius 15–20, 40–70 long) or
+    'box' (30 × (40 + sections) × 60)."""
+    import trimesh
+
+    return {"cylinder": lambda: trimesh.creation.cylinder(radius=20, height=70, sections=sections),
+            "cone": lambda: trimesh.creation.cone(radius=20, height=70, sections=sections),
+            "capsule": lambda: trimesh.creation.capsule(height=40, radius=15,
+                                                        count=[sections, sections]),
+            "box": lambda: trimesh.creation.box(extents=(30, 40 + sections, 60))}[shape]()
+
+
+CAPSULE_PADS = ([9.59380613807186, 7.134539959875936, -9.966445404693543],
+                [-10.887552857709345, -4.964507153795397, -0.9910150283190546])
+"""A pad pair of the planner's 32 × 32 capsule (``experiments/bench_plan.py``, candidate 0)
+whose ρ^S lies above the largest radius where Nguyen's condition holds on its pieces."""
+
+
+def capsule_pad_problem(folder):
+    """(UncertainGrasp of :data:`CAPSULE_PADS`, SFCe μ = 0.5, snapped onto the capsule saved in
+    ``folder`` and loaded as the batch loads a mesh; the loaded object)."""
+    import trimesh
+
+    from conegrasp.batch import load_object
+    from conegrasp.uncertain import UncertainGrasp
+
+    path = folder / "capsule.stl"
+    trimesh.creation.capsule(height=40, radius=12, count=[32, 32]).export(path)
+    obj = load_object(path)
+    S = obj.surface
+    cs = []
+    for p in CAPSULE_PADS:
+        q, n = S.snap(np.array(p))
+        cs.append(Contact("SFCe", q, n, 0.5, 2.25235203693))
+    return UncertainGrasp(Grasp(tuple(cs)), (S, S)), obj
+
+
 def antipodal_pads(mesh, rng, mu=0.5, tries=400):
     """Two antipodal pad points on a mesh (:func:`conegrasp.plan_candidates.antipodal_pair`)."""
     from conegrasp.plan_candidates import antipodal_pair

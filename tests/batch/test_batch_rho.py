@@ -229,17 +229,9 @@ def test_two_pads_beyond_nguyens_radius_prove_it_in_a_fraction_of_the_budget(tmp
     from conegrasp.problem2 import certify_result
     from conegrasp.proof import nguyen
 
-    path = tmp_path / "capsule.stl"
-    trimesh.creation.capsule(height=40, radius=12, count=[32, 32]).export(path)
-    obj = load_object(path)
-    S = obj.surface
-    pts = [[9.59380613807186, 7.134539959875936, -9.966445404693543],
-           [-10.887552857709345, -4.964507153795397, -0.9910150283190546]]
-    cs = []
-    for p in pts:
-        q, n = S.snap(np.array(p))
-        cs.append(Contact("SFCe", q, n, 0.5, 2.25235203693))
-    prob = UncertainGrasp(Grasp(tuple(cs)), (S, S))
+    from _randgrasps import capsule_pad_problem
+
+    prob, obj = capsule_pad_problem(tmp_path)
     res, _ = growing_problem2(prob, rho_cap=0.1 * obj.diag, rho_start=0.01 * obj.diag)
     local = res.rho_s
     assert not nguyen.region_margin(prob, 0.998 * local) > nguyen.STRICT

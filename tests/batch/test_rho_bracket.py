@@ -14,7 +14,8 @@ from conegrasp.batch_score import empty_row
 from conegrasp.problem2 import bracket_two, certify_result
 from conegrasp.proof import nguyen
 
-from _randgrasps import antipodal_pads, mesh_pinch, random_plane_problem, refuted_by_sampling
+from _randgrasps import (antipodal_pads, capsule_pad_problem, faceted_mesh, mesh_pinch,
+                         random_plane_problem, refuted_by_sampling)
 
 BOX = trimesh.creation.box(extents=(40, 60, 100))
 
@@ -104,11 +105,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 def test_law_bracket_proven_radius_below_every_witness(shape, sections, mu, seed):
     """On random antipodal pads of faceted objects: what the bracket proves, a sampler, the
     local search and the local route's witness do not refute; its witness verifies."""
-    mesh = {"cylinder": lambda: trimesh.creation.cylinder(radius=20, height=70, sections=sections),
-            "cone": lambda: trimesh.creation.cone(radius=20, height=70, sections=sections),
-            "capsule": lambda: trimesh.creation.capsule(height=40, radius=15,
-                                                        count=[sections, sections]),
-            "box": lambda: trimesh.creation.box(extents=(30, 40 + sections, 60))}[shape]()
+    mesh = faceted_mesh(shape, sections)
     pads = antipodal_pads(mesh, seed, mu)
     if pads is None:
         return
@@ -149,21 +146,7 @@ def test_past_nguyens_radius_the_local_route_starts_from_the_search(tmp_path):
     """A pad pair of the planner's capsule whose ρ^S lies above Nguyen's radius (torsion holds
     it): no witness just above ρ_N, so Algorithm 2 runs, started from that search's answer, and
     gives the local route's ρ^S; the proof still brackets it."""
-    from conegrasp.batch import load_object
-    from conegrasp.grasp import Grasp
-    from conegrasp.uncertain import UncertainGrasp
-
-    path = tmp_path / "capsule.stl"
-    trimesh.creation.capsule(height=40, radius=12, count=[32, 32]).export(path)
-    obj = load_object(path)
-    S = obj.surface
-    pts = [[9.59380613807186, 7.134539959875936, -9.966445404693543],
-           [-10.887552857709345, -4.964507153795397, -0.9910150283190546]]
-    cs = []
-    for p in pts:
-        q, n = S.snap(np.array(p))
-        cs.append(cg.Contact("SFCe", q, n, 0.5, 2.25235203693))
-    prob = UncertainGrasp(Grasp(tuple(cs)), (S, S))
+    prob, obj = capsule_pad_problem(tmp_path)
     searched = []
     assert bracket_two(prob, top=0.1 * obj.diag, searched=searched) is None
     assert len(searched) == 1 and searched[0].force_closure is not False

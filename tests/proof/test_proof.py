@@ -272,11 +272,8 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
        sections=st.integers(12, 40), mu=st.floats(0.3, 0.8), seed=st.integers(0, 10 ** 6))
 def test_law_proven_radius_below_every_witness_on_random_faceted_grasps(shape, sections, mu,
                                                                        seed):
-    from _randgrasps import antipodal_pads
-    mesh = {"cylinder": lambda: trimesh.creation.cylinder(radius=20, height=70, sections=sections),
-            "cone": lambda: trimesh.creation.cone(radius=20, height=70, sections=sections),
-            "capsule": lambda: trimesh.creation.capsule(height=40, radius=15,
-                                                        count=[sections, sections])}[shape]()
+    from _randgrasps import antipodal_pads, faceted_mesh
+    mesh = faceted_mesh(shape, sections)
     pads = antipodal_pads(mesh, seed, mu)
     if pads is None:
         return
