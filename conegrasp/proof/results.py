@@ -97,9 +97,10 @@ class RegionProof:
             return self.witness is not None and self.witness.verify()
         if self.status != "proven":
             return True        # nothing is claimed
+        checked = {}      # a part shared by several leaves (an ancestor's cells) checked once
         for leaf in self.leaves:
             if leaf[0] == "twist":
-                if not verify_twist_leaf(self, leaf[2], leaf[1]):
+                if not verify_twist_leaf(self, leaf[2], leaf[1], checked):
                     return False
                 continue
             if leaf[0] == "nguyen":
@@ -208,30 +209,44 @@ def contains(big, small) -> bool:
     return False
 
 
-def verify_twist_leaf(proof, parts, leaf_pieces=None) -> bool:
+def verify_twist_leaf(proof, parts, leaf_pieces=None, checked: dict | None = None) -> bool:
     """A twist leaf: each part's cells re-checked against its rebuilt pieces (which must hold
     the leaf's pieces: cells proven on larger pieces stay proven), and the cells of all parts
-    tiling the sphere of rotation axes."""
+    tiling the sphere of rotation axes. ``checked`` (by the part's identity) keeps the answer
+    for a part that several leaves share: a deep branching hands its ancestors' parts to every
+    leaf below them, and each is re-checked once, not once per leaf."""
     cells = []
     for part in parts:
         if leaf_pieces is not None and not all(
                 contains(b, s_) for b, s_ in zip(part.pieces, leaf_pieces)):
             return False
-        try:
-            pieces = tuple(rebuild(p) for p in part.pieces)
-        except (ValueError, UnsupportedRegion):
-            return False
-        if any(q is None for q in pieces):
-            return False
-        try:
-            tcs = twist.twist_contacts(proof.problem, pieces, proof.kappa, proof.shift,
-                                       proof.scale)
-        except twist.NotApplicable:
-            return False
-        if not twist.check_product(tcs, part.cells, part.translation):
+        if checked is not None and id(part) in checked:
+            if not checked[id(part)][1]:
+                return False
+            cells += [cp.cell for cp in part.cells]
+            continue
+        ok = _check_part(proof, part)
+        if checked is not None:
+            checked[id(part)] = (part, ok)      # (the part kept alive: its id stays unique)
+        if not ok:
             return False
         cells += [cp.cell for cp in part.cells]
     return twist.covers_sphere(cells)
+
+
+def _check_part(proof, part) -> bool:
+    """One part's cells and translations against its rebuilt pieces."""
+    try:
+        pieces = tuple(rebuild(p) for p in part.pieces)
+    except (ValueError, UnsupportedRegion):
+        return False
+    if any(q is None for q in pieces):
+        return False
+    try:
+        tcs = twist.twist_contacts(proof.problem, pieces, proof.kappa, proof.shift, proof.scale)
+    except twist.NotApplicable:
+        return False
+    return bool(twist.check_product(tcs, part.cells, part.translation))
 
 
 def contact_data(problem, pieces, kappa, shift, L, turn_model: bool = True):

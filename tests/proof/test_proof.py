@@ -141,6 +141,19 @@ def test_pipe_patches_proven_below_the_witness():
     assert no_witness_by_sampling(p, rp.rho_proven, n=200)
 
 
+@pytest.mark.slow
+def test_pipe_proven_within_one_percent():
+    # the L-pipe's three PCwF contacts on cylinder and torus patches: 99 % of its rho^S
+    # (1.888) proven over the whole regions, a witness at 1.9 above it. This is the slowest
+    # test: 58,546 products examined, 1.1 million cell programs, 23 min on the 2-core machine
+    # (each patch cell's cone shrunk by its normal's spread is what the branching pays for)
+    p = cg.example("pipe")
+    pr = certify_regions(p, 0.99 * 1.888, time_limit=3600, max_products=10 ** 6)
+    assert pr.proven and pr.verify()
+    w = cg.solve_problem1(p, 1.0, 1.9)
+    assert w.force_closure is False and w.verify().ok
+
+
 def test_general_parametric_patch_unsupported_with_reason():
     from conegrasp.surfaces.parametric.surface import ParametricSurface
 
