@@ -145,7 +145,8 @@ def test_pipe_patches_proven_below_the_witness():
 def test_pipe_proven_within_one_percent():
     # the L-pipe's three PCwF contacts on cylinder and torus patches: 99 % of its rho^S
     # (1.888) proven over the whole regions, a witness at 1.9 above it. This is the slowest
-    # test: 58,546 products examined, 1.1 million cell programs, 23 min on the 2-core machine
+    # test: 58,546 products examined, 1.1 million cell programs, 27 min on the 2-core machine
+    # with the numpy re-check
     # (each patch cell's cone shrunk by its normal's spread is what the branching pays for)
     p = cg.example("pipe")
     pr = certify_regions(p, 0.99 * 1.888, time_limit=3600, max_products=10 ** 6)
