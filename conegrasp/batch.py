@@ -259,7 +259,8 @@ def batch(dataset, out, *, mesh_root=None, mesh=None, scores=SCORES, eps_rho=Non
           gripper="franka", contact="SFCe", mu=None, normals="faces", chunk_size=None,
           progress=True, repair=False, retry_errors=False, allow_outside=False, wait=False,
           certify_time=2.0, certify_budget="search", rho_method="local", grip_force=70.0,
-          mass=None, density=None, gravity_direction=None, options: ScoreOptions | None = None) -> BatchResult:
+          mass=None, density=None, gravity_direction=None,
+          options: ScoreOptions | None = None) -> BatchResult:
     """Score every grasp of a dataset and append one Parquet row per grasp to ``out``.
 
     Parameters

@@ -5,7 +5,6 @@ The columns are those of :mod:`conegrasp.batch`."""
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -183,6 +182,16 @@ def empty_row(gid: int) -> dict:
 
 
 
+def _proof_columns(row: dict, res, seconds: float) -> None:
+    """The proof's columns of a row from a result with a ``certificate`` (a RadiusProof)."""
+    c = res.certificate
+    row["rho_s_certified"] = c.rho_proven
+    row["rho_s_certificate"] = c.status
+    if c.rho_proven:
+        row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
+    row["time_certificate"] = seconds
+
+
 def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | None,
                   eps_rho: float | None, mu_hint: float | None = None,
                   rho_start: float | None = None, obj: ObjectMesh | None = None) -> dict:
@@ -234,12 +243,7 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
                                   time_limit=opts.certify_time, searched=searched)
             if res is not None:     # proven and refuted: no Algorithm 2
                 evals = res.evaluations
-                c = res.certificate
-                row["rho_s_certified"] = c.rho_proven
-                row["rho_s_certificate"] = c.status
-                if math.isfinite(res.rho_s_upper_certified):
-                    row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
-                row["time_certificate"] = res.time
+                _proof_columns(row, res, res.time)
             else:
                 if searched:     # force-closure as far as one search saw just above rho_N:
                     # rho^U starts a little above it, that answer in the bracket
@@ -255,12 +259,7 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
                 limit = opts.certify_time if opts.certify_budget == "fixed" else \
                     min(opts.certify_time, max(CERTIFY_FLOOR, tc - t))
                 certify_result(res, problem, time_limit=limit)
-                c = res.certificate
-                row["rho_s_certified"] = c.rho_proven
-                row["rho_s_certificate"] = c.status
-                if c.rho_proven:
-                    row["rho_s_bracket_ratio"] = float(res.rho_s_upper_certified / c.rho_proven)
-                row["time_certificate"] = time.perf_counter() - tc
+                _proof_columns(row, res, time.perf_counter() - tc)
             up = float(res.rho_s_upper_certified)
             row.update(rho_s=float(min(res.rho_s, up)), rho_s_upper_certified=up,
                        rho_s_status=res.status, rho_s_evaluations=evals)

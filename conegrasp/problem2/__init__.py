@@ -66,7 +66,8 @@ from .zeta import PROBE_NEAR, ZetaOfRho
 
 __all__ = [
     "solve_problem2", "solve_problem2_global", "certify_result", "bracket_two", "solve_problem3",
-    "critical_kappa", "kappa_resolution", "log_bisect", "growing_problem2", "rho_upper_cap", "minimum_friction",
+    "critical_kappa", "kappa_resolution", "log_bisect", "growing_problem2", "rho_upper_cap",
+    "minimum_friction",
     "two_contact_mu_hint", "scaled_grasp", "Problem2Result", "Problem2Verification",
     "CurveResult", "Bracket", "ZetaOfRho", "LocalTask", "bracket_search", "Bisection", "Secant",
     "STRATEGIES", "ROOTS", "DEFER_UPPER", "MAX_RECHECKS", "PROBE_NEAR", "LOCAL_EPS",

@@ -103,11 +103,10 @@ def bracket_two(problem: UncertainGrasp, kappa: float = 1.0, *, top: float,
     if at_top:
         proof = RadiusProof(lo, pr, None, math.inf, attempts, "proven (Nguyen's condition "
                             "holds at rho^U)", time.perf_counter() - t0)
-        res = Problem2Result(lo, [], top, 0.0, kappa, "nguyen-bracket", math.nan, math.nan,
-                             "force-closure up to rho^U", lo, math.inf,
-                             time.perf_counter() - t0, 0, rho_s_lower_certified=lo,
-                             certificate=proof, problem=problem)
-        return res
+        return Problem2Result(lo, [], top, 0.0, kappa, "nguyen-bracket", math.nan, math.nan,
+                              "force-closure up to rho^U", lo, math.inf,
+                              time.perf_counter() - t0, 0, rho_s_lower_certified=lo,
+                              certificate=proof, problem=problem)
     rw = lo * (1.0 + eps_rel)
     w = solve_problem1(problem, kappa, rw, n_starts=BRACKET_STARTS, polish=False)
     if not (w.force_closure is False and w.certified):

@@ -125,9 +125,10 @@ def largest_radius(problem, top: float, kappa: float = 1.0, *, rel_tol: float = 
 
     The margin falls about linearly with ρ, so the probes follow the secant through the
     last two answers (from ρ = 0 with the slope −2(1 + μ)/D, D the contacts' distance; at
-    most doubling the radius; the first probe at ``guess`` when one is given) until the root is bracketed, then false position with the Illinois
-    weight, each probe at least half the tolerance inside the bracket; ``top`` itself is
-    probed only when the secant reaches it (a large region costs the most to cut)."""
+    most doubling the radius; the first probe at ``guess`` when one is given) until the root
+    is bracketed, then false position with the Illinois weight, each probe at least half the
+    tolerance inside the bracket; ``top`` itself is probed only when the secant reaches it (a
+    large region costs the most to cut)."""
     import time
 
     def slack(r):
