@@ -17,6 +17,9 @@ wall time T on one core:
 * **sampling + conegrasp ρ^S**: the same kind of samples, each scored by ρ^S with its proof
   (the planner's scorer) until T; the best proven ρ^S/L.
 
+Every method's ρ^S searches have the planner's ρ^U cap (none beyond each grasp's regular radius,
+``PlanOptions.rho_upper``; until 2026-12-21 all three used the batch's 0.1 × the diagonal).
+
 Printed: a table of the proven ρ^S/L and the ratios; plots of the best-so-far against time
 (``--plots DIR``; the plan run as one point at its end).
 
@@ -37,9 +40,11 @@ import trimesh
 
 from conegrasp.plan import CERTIFY_TIME, PlanOptions, load_plan_object, plan, score_candidates
 from conegrasp.plan_candidates import antipodal_candidates
-from conegrasp.batch import DEFAULT_RHO_CAP_REL
 from conegrasp.errors import InputError
 from conegrasp.gripper import get_gripper, torsional_friction
+
+PLAN_RHO_CAP = float("inf") if PlanOptions().rho_upper is None else PlanOptions().rho_upper
+"""The ρ^U cap of every method's ρ^S: the planner's default."""
 
 
 PERTURBATIONS = 10
@@ -160,7 +165,7 @@ def sampling_baselines(path: Path, T: float, seed: int) -> dict:
     mus = torsional_friction(mu, grip.pad_radius)
     opts = PlanOptions(gripper=grip, mu=mu, mu_s=mus, n=1, n_candidates=8, spread=0.0)
     base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
-            "mu_s": mus, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+            "mu_s": mus, "rho_cap": PLAN_RHO_CAP,
             "rho_start": 0.01 * obj.diag, "scores": ["zeta0", "mu_min", "rho_s"],
             "certify_time": CERTIFY_TIME, "rho_method": PlanOptions().rho_method}
 
@@ -215,7 +220,7 @@ def screening_correlation(path: Path, k: int, seed: int) -> dict:
     rng = np.random.default_rng(seed + 1)
     cands = antipodal_candidates(obj, opts, rng, time.perf_counter() + 60, {})
     base = {"object": obj.spec, "units": obj.units, "contact": "SFCe", "mu": mu,
-            "mu_s": opts.mu_s, "rho_cap": DEFAULT_RHO_CAP_REL * obj.diag,
+            "mu_s": opts.mu_s, "rho_cap": PLAN_RHO_CAP,
             "rho_start": 0.01 * obj.diag, "certify_time": CERTIFY_TIME}
     xs, ys = [], []
     for j in rng.permutation(len(cands)):

@@ -255,7 +255,8 @@ def cmd_plan(args) -> int:
                certify_time=args.certify_time, units=args.units,
                rho_candidates=args.rho_candidates, refine_steps=args.refine_steps,
                show=args.show, screen=args.screen, objective=args.objective,
-               fill_time=args.fill_time, rho_method=args.rho_method)
+               fill_time=args.fill_time, rho_method=args.rho_method,
+               rho_upper=args.rho_upper)
     d = res.to_dict()
     if args.json:
         print(json.dumps(jsonable(d)))

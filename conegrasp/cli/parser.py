@@ -179,6 +179,9 @@ def add_plan_arguments(sub) -> None:
                     help="bracket: two pads' rho^S proven at Nguyen's radius with a witness "
                          "within 1%% above it (Algorithm 2 where that does not close); "
                          "local: Algorithm 2, then its proof (as batch's default)")
+    sp.add_argument("--rho-upper", type=_float("rho_upper"), default=None,
+                    help="largest rho^U of the rho^S searches, object units (default: each "
+                         "grasp's regular radius, no cap)")
     sp.add_argument("--fill-time", action="store_true",
                     help="spend the whole --time-limit refining the best grasps")
     sp.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -8,6 +8,7 @@ the object (μ_s of a full pad, the spread and diversity in the object's unit).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -124,6 +125,12 @@ class PlanOptions:
         ``"bracket"`` (default) proves two soft pads at Nguyen's radius and looks for a
         witness within 1 % above it (Algorithm 2 only where that does not close);
         ``"local"`` runs the batch's default, Algorithm 2 and then its proof.
+    rho_upper : float, optional
+        The largest ρ^U of the ρ^S searches (object units). Default none beyond the contacts'
+        regular radius (no region passes a sharp edge, so ρ^S is at most it; on a smooth
+        closed surface the grasp's scale): the planner looks for the largest ρ^S, and a cap
+        would rank every grasp that reaches it equal (the batch caps at 0.1 × the diagonal,
+        which hides, for one, a 32-gon cylinder's end-to-end pinch at 0.20 × its diagonal).
     fill_time : bool
         Spend the whole ``time_limit``: the refinement goes on past ``refine_steps`` (then a
         minimum) until the time left is what the final proofs need.
@@ -150,6 +157,7 @@ class PlanOptions:
     normals: str = "faces"
     fill_time: bool = False
     rho_method: str = "bracket"
+    rho_upper: float | None = None
 
     @property
     def hand(self) -> str:
@@ -208,6 +216,10 @@ class PlanOptions:
         if not time_limit > 0:
             raise InputError("time_limit", "must be > 0 seconds")
         certify_time = as_scalar(self.certify_time, "certify_time", minimum=0.0)
+        rho_upper = None if self.rho_upper is None else as_scalar(self.rho_upper, "rho_upper",
+                                                                  minimum=0.0)
+        if rho_upper is not None and not (rho_upper > 0 and math.isfinite(rho_upper)):
+            raise InputError("rho_upper", "must be a finite length > 0 (or none: no cap)")
         counts = {k: _count(getattr(self, k), k, lo) for k, lo in
                   (("n", 1), ("n_candidates", 1), ("seed", 0), ("workers", 0),
                    ("refine_steps", 0), ("rho_candidates", 1))}
@@ -224,7 +236,7 @@ class PlanOptions:
             units = grip.units
         return replace(self, gripper=grip, fingers=fingers, contact=ctype.value, mu=mu,
                        mu_s=mu_s, time_limit=time_limit, certify_time=certify_time,
-                       units=units, **counts)
+                       rho_upper=rho_upper, units=units, **counts)
 
     def resolved(self, diag: float) -> "PlanOptions":
         """A checked copy's values that depend on the object (its diagonal ``diag``): μ_s of a

@@ -132,8 +132,6 @@ def write_plan(rows: list, out, meta: dict) -> Path:
 def grasp_spec(row: dict, obj, opts) -> dict:
     """The grasp file of a returned grasp: the object mesh and its contacts, which ``check``,
     ``tolerance`` and ``show`` load into the problem the planner scored."""
-    from ..batch import DEFAULT_RHO_CAP_REL
-
     contacts = []
     mus = row.get("contact_mu_s") or [0.0] * len(row["contact_positions"])
     for p, nrm, ms in zip(row["contact_positions"], row["contact_normals"], mus):
@@ -145,8 +143,9 @@ def grasp_spec(row: dict, obj, opts) -> dict:
     spec = {"name": f"plan-{row['rank']:02d}",
             "description": (f"conegrasp plan: rank {row['rank']}, {opts.hand}, "
                             f"plan_score {row.get('plan_score')}"),
-            "units": obj.units, "rho_upper": float(f"{DEFAULT_RHO_CAP_REL * obj.diag:.12g}"),
-            "object": dict(obj.spec), "contacts": contacts}
+            "units": obj.units, "object": dict(obj.spec), "contacts": contacts}
+    if opts.rho_upper is not None:     # the planner's cap; none: the regular radius, as loaded
+        spec["rho_upper"] = float(f"{opts.rho_upper:.12g}")
     return spec
 
 

@@ -99,7 +99,7 @@ class PlanRun:
         self.phase_times: dict = {}
         self.runner = Runner(opts.workers)
         self.base = {"object": obj.spec, "units": obj.units, "contact": opts.contact,
-                     "mu": opts.mu, "mu_s": opts.mu_s, "rho_cap": _rho_cap(obj.diag),
+                     "mu": opts.mu, "mu_s": opts.mu_s, "rho_cap": _rho_cap(opts),
                      "rho_start": 0.01 * obj.diag, "rho_method": opts.rho_method}
 
     # -- helpers -------------------------------------------------------------------------------
@@ -464,7 +464,7 @@ class PlanRun:
         return out
 
 
-def _rho_cap(diag: float) -> float:
-    from ..batch import DEFAULT_RHO_CAP_REL
-
-    return DEFAULT_RHO_CAP_REL * diag
+def _rho_cap(opts) -> float:
+    """The ρ^U cap of the ρ^S searches: ``opts.rho_upper``, else none (inf: each grasp's
+    regular radius, :func:`conegrasp.problem2.rho_upper_cap`)."""
+    return math.inf if opts.rho_upper is None else float(opts.rho_upper)

@@ -129,6 +129,70 @@ def test_law_bracket_proven_radius_below_every_witness(shape, sections, mu, seed
     assert (tol.rho_s_lower_certified or 0.0) <= up * (1 + 1e-9)
 
 
+def _box_pinch_case(rng):
+    """A random box, a random pinch across one of its dimensions and its exact ρ^S.
+
+    Two soft pads on opposite faces (normals n and −n): an internal force of two contacts is
+    along the segment joining them (torsion about ±n cannot balance a moment about an axis
+    that is not perpendicular to n), and a grasp is force-closure iff an internal force lies
+    strictly inside the cones (Murray, Li & Sastry, Prop. 5.4). Regions of radius ρ tilt the
+    segment at most to (|δ0| + 2ρ)/h, so ρ_F = (μh − |δ0|)/2; the regions stay on the faces up
+    to ρ_reg, each pad's distance to its face's edges. ρ^S = min(ρ_F, ρ_reg) ≤ μL (L half the
+    pads' distance): no pinch of a box has ρ^S/L above μ."""
+    ext = rng.uniform(20.0, 80.0, 3)
+    k = int(rng.integers(3))
+    mu = float(rng.uniform(0.3, 0.8))
+    h = ext[k]
+    lat = [j for j in range(3) if j != k]
+    P = np.zeros((2, 3))
+    P[0, k], P[1, k] = h / 2, -h / 2
+    for i in range(2):
+        P[i, lat] = rng.uniform(-0.3, 0.3, 2) * ext[lat]
+    d0 = float(np.linalg.norm(P[0, lat] - P[1, lat]))
+    rho_f = (mu * h - d0) / 2
+    rho_reg = min(min(ext[j] / 2 - abs(P[i, j]) for j in lat) for i in range(2))
+    return trimesh.creation.box(extents=ext), P, mu, rho_f, rho_reg, d0, h
+
+
+@settings(max_examples=16, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10 ** 6), scale=st.sampled_from([1.0, 1e-3, 25.4]),
+       method=st.sampled_from(["bracket", "local"]))
+def test_law_box_pinches_have_their_closed_form_after_any_rigid_motion(seed, scale, method):
+    """Random pinches of random boxes, moved by a random rigid motion and scaled: the proven
+    lower end never above the exact ρ^S, every verified witness at or above it, the estimate
+    within 2 %; ρ^S/L never above μ."""
+    from _randgrasps import random_rotation
+
+    rng = np.random.default_rng(seed)
+    mesh, P, mu, rho_f, rho_reg, d0, h = _box_pinch_case(rng)
+    if rho_f <= 0.02 * h:                    # not force-closure, or nearly: nothing to bracket
+        return
+    exact = min(rho_f, rho_reg) * scale
+    T = np.eye(4)
+    T[:3, :3] = random_rotation(rng)
+    T[:3, 3] = rng.uniform(-100, 100, 3)
+    mesh.apply_transform(T)
+    mesh.apply_scale(scale)
+    Q = (P @ T[:3, :3].T + T[:3, 3]) * scale
+    prob = mesh_pinch(mesh, Q[0], Q[1], mu=mu, pad=8.0 * scale)
+    assert prob.rho_upper_regular() == pytest.approx(rho_reg * scale, rel=1e-6)
+    L = 0.5 * float(np.linalg.norm(Q[0] - Q[1]))
+    assert exact / L <= mu * (1 + 1e-12)
+    row = score_problem(prob, ScoreOptions(scores=("zeta0", "rho_s"), certify_time=5.0,
+                                           rho_method=method),
+                        empty_row(0), rho_cap=math.inf, eps_rho=None, rho_start=0.05 * exact)
+    lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
+    assert lo is not None and 0 < lo <= exact * (1 + 1e-9), row
+    assert up >= exact * (1 - 1e-9), row
+    assert row["rho_s"] == pytest.approx(exact, rel=0.02), row
+    if rho_f < rho_reg * 0.98:                   # the friction ends it: a witness closes it
+        assert math.isfinite(up) and lo >= 0.95 * exact, row
+    else:                                        # the face's edge ends it: no witness
+        assert row["rho_s_status"] == "force-closure up to rho^U", row
+    assert row["rho_s_rel"] <= mu * 1.02
+
+
 def test_bracket_is_unit_free():
     """The bracket scales with the object (mm → m): the same radii over 1000, the same status."""
     a = bracket_two(box_pinch(), top=12.0)

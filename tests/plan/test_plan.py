@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 trimesh = pytest.importorskip("trimesh")
 pq = pytest.importorskip("pyarrow.parquet")
@@ -191,6 +192,25 @@ def test_box_pinch_near_its_closed_form(meshes):
     assert r["plan_score"] <= closed * (1 + 1e-6) + 1e-9      # a proof never passes the truth
     assert r["plan_score"] >= 0.97 * closed                   # and is tight on a pinch
     assert r["plan_score"] >= 8.0                             # the planner found a near-centred one
+
+
+def test_no_rho_cap_finds_the_end_to_end_pinch_of_a_cylinder(meshes, tmp_path):
+    """Two pads on a 24-gon cylinder's flat ends (radius 15, 60 apart, μ = 0.5) tolerate up to
+    min(μ·30 − δ/2, the ends' inscribed radius 14.87 − the offset): far above the batch's cap
+    0.1 × diagonal = 7.35 that the planner had, which ranked them with the side pinches."""
+    diag = float(np.linalg.norm(trimesh.load(meshes / "cyl.stl").extents))
+    res = plan(meshes / "cyl.stl", None, seed=0, gripper=GRIP, n=1, n_candidates=150,
+               rho_candidates=6, certify_time=1.0, refine_steps=0, time_limit=120.0,
+               progress=False, emit_specs=tmp_path / "specs")
+    r = res.rows[0]
+    p = np.asarray(r["contact_positions"])
+    assert np.allclose(np.abs(p[:, 2]), 30)                       # on the ends
+    assert r["plan_score_source"] == "proven" and r["rho_s_certified"] > 0.1 * diag
+    assert "rho_upper" not in yaml.safe_load(open(r["spec"]))
+    capped = plan(meshes / "cyl.stl", None, seed=0, gripper=GRIP, n=1, n_candidates=150,
+                  rho_candidates=6, certify_time=1.0, refine_steps=0, time_limit=120.0,
+                  progress=False, rho_upper=5.0)
+    assert capped.rows[0]["rho_s"] <= 5.0 * (1 + 1e-12)
 
 
 def test_time_limit_is_respected(meshes):

@@ -37,6 +37,7 @@ def test_checked_resolves_the_gripper_units_and_counts():
     ("time_limit", 0), ("fingers", 1), ("mu", -1.0), ("gripper", "nope"), ("contact", "FPC"),
     ("n", 0), ("workers", -1), ("seed", 1.5), ("screen", "slow"), ("objective", "best"),
     ("fill_time", "yes"), ("certify_time", -1.0), ("rho_method", "global"),
+    ("rho_upper", 0.0), ("rho_upper", float("inf")), ("rho_upper", "big"),
 ])
 def test_a_bad_value_names_its_field(field, value):
     with pytest.raises(InputError) as e:
