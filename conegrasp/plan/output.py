@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import InputError
 
 PUBLIC = ("rank", "grasp", "stage", "hand", "status", "plan_score", "plan_score_source",
-          "screen_score", "rho_upper_regular",
+          "screen_score", "rho_nguyen", "rho_upper_regular",
           "pose", "width", "contact_positions", "contact_normals", "contact_faces",
           "contact_mu_s", "force_closure", "zeta0", "mu_min", "quality_normalized",
           "quality_length", "rank_score", "rho_s", "rho_s_rel", "rho_s_certified",
@@ -97,7 +97,8 @@ def _schema():
     lf = pa.list_(f64)
     llf = pa.list_(lf)
     types = {"rank": i64, "grasp": i64, "stage": s, "hand": s, "status": s, "plan_score": f64,
-             "plan_score_source": s, "screen_score": f64, "rho_upper_regular": f64, "pose": lf,
+             "plan_score_source": s, "screen_score": f64, "rho_nguyen": f64,
+             "rho_upper_regular": f64, "pose": lf,
              "width": f64, "contact_positions": llf,
              "contact_normals": llf, "contact_faces": pa.list_(i64), "contact_mu_s": lf,
              "force_closure": b, "zeta0": f64, "mu_min": f64, "quality_normalized": f64,

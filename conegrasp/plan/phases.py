@@ -14,10 +14,23 @@ from ..plan_candidates import (antipodal_candidates, contact_distance, fingertip
 from .options import (FINAL_PROOF_FACTOR, PHASES, REFINE_ANGLE_DEG, REFINE_GROW,
                       REFINE_SCALE, REFINE_SHIFT_REL, REFINE_SHRINK, REFINE_TOP, REFINE_TRIALS,
                       SCREENED_STEPS)
-from .scoring import Runner, fast_screening, screen_fast
+from .scoring import Runner, fast_screening, nguyen_radius, screen_fast
 
 RHO_SCORES = ["zeta0", "mu_min", "rho_s"]
 """The scores of a grasp whose ρ^S is proven (as the batch computes them)."""
+
+NGUYEN_POOL = 2
+"""Two pads: the Nguyen radius (:func:`~conegrasp.plan.scoring.nguyen_radius`) orders the ρ^S
+phase's candidates; it is computed for the best ``NGUYEN_POOL`` × ``rho_candidates`` by
+``screen_score`` and as many by the absolute predictor (the relative objective's screen_score
+under-rates long grasps: a cylinder's end pinches)."""
+
+NGUYEN_SHARE = 0.3
+"""The share of the ρ^S phase's time the Nguyen radii of its candidates may take."""
+
+NGUYEN_TRIALS = 2
+"""Two pads: a refinement step's perturbations whose Nguyen radius is computed (the best by
+the screening's predictor); the climb keeps a step whose Nguyen radius is larger."""
 
 RHO_START_MARGIN = 1.25
 """ρ^S's growing ρ^U starts at this × the row's known or predicted ρ^S (one run of Algorithm 2
@@ -221,13 +234,64 @@ class PlanRun:
                              f"({self.tried_text()})")
 
     def choose(self) -> list:
-        """Step 3's candidates: by ``screen_score``, the first ``n`` mutually distant ones
-        first (so that ``n`` diverse grasps are proven), then the others in order."""
+        """Step 3's candidates: by ``screen_score`` (two pads: by the Nguyen radius of the best
+        by the screening, :meth:`rank_by_nguyen`, then the others by ``screen_score``), the
+        first ``n`` mutually distant ones first (so that ``n`` diverse grasps are proven), then
+        the others in order."""
         fc = self.fc
         fc.sort(key=sort_key)
+        if self.nguyen:
+            fc = self.rank_by_nguyen(fc)
         first = diverse(fc, self.opts.n, self.opts.diversity)
         ids = {r["grasp"] for r in first}
         return (first + [r for r in fc if r["grasp"] not in ids])[:self.opts.rho_candidates]
+
+    @property
+    def nguyen(self) -> bool:
+        """Two soft pads with friction: Nguyen radii rank the candidates and the climbs."""
+        o = self.opts
+        return o.fingers is None and o.contact == "SFCe" and o.mu > 0 and (o.mu_s or 0) > 0
+
+    def nguyen_value(self, row) -> tuple:
+        """A two-pad row's value for the ρ^S phase's order and the climbs: its Nguyen radius
+        (over L when relative; computed once, kept on its candidate), then the screening's
+        predictor."""
+        cand = row["candidate"]
+        if "rho_nguyen" not in cand:
+            o = self.opts
+            cand["rho_nguyen"] = nguyen_radius(self.obj.surface, cand, o.contact, o.mu, o.mu_s,
+                                               self.obj.units, self.base["rho_cap"])
+        rn = cand["rho_nguyen"]
+        row["rho_nguyen"] = rn
+        L = float(row["quality_length"]) if self.opts.relative else 1.0
+        return (-math.inf if rn is None else rn / L,
+                _proxy(row, self.base["rho_cap"], self.opts.relative))
+
+    def rank_by_nguyen(self, fc: list) -> list:
+        """``fc`` (by ``screen_score``) with the best :data:`NGUYEN_POOL` × ``rho_candidates``
+        by it, and as many by the absolute predictor, first, by their Nguyen radius
+        (:meth:`nguyen_value`), within :data:`NGUYEN_SHARE` of the ρ^S phase's time."""
+        m = NGUYEN_POOL * self.opts.rho_candidates
+        by_abs = sorted(fc, key=lambda r: (-_proxy(r, self.base["rho_cap"], False), r["grasp"]))
+        pool, seen = [], set()
+        for r in fc[:m] + by_abs[:m]:
+            if r["grasp"] not in seen:
+                seen.add(r["grasp"])
+                pool.append(r)
+        now = time.perf_counter()
+        end = now + NGUYEN_SHARE * PHASES[2] * max(0.0, self.deadline - now)
+        bar = RateProgress("plan: Nguyen radii", len(pool), self.progress)
+        valued = []
+        for r in pool:
+            if time.perf_counter() >= end:
+                self.cut = True
+                break
+            valued.append((self.nguyen_value(r), r))
+            bar.update(1)
+        bar.update(0, force=True)
+        valued.sort(key=lambda vr: (-vr[0][0], -vr[0][1], vr[1]["grasp"]))
+        ids = {r["grasp"] for _, r in valued}
+        return [r for _, r in valued] + [r for r in fc if r["grasp"] not in ids]
 
     def refine(self) -> list:
         """Step 4: hill climbs from the best ρ^S rows (:meth:`climb`), then the end of each
@@ -333,14 +397,20 @@ class PlanRun:
                 row = self.step(best[k], scale[k], tried, row_out=True)
                 bar.update(1)
                 self.steps += 1
-                if row is not None and _proxy(row, self.base["rho_cap"], rel) > \
-                        _proxy(best[k], self.base["rho_cap"], rel):
+                if row is not None and self.climb_value(row) > self.climb_value(best[k]):
                     best[k] = row
                     scale[k] = min(REFINE_SCALE[1], scale[k] * REFINE_GROW)
                 else:
                     scale[k] = max(REFINE_SCALE[0], scale[k] * REFINE_SHRINK)
         bar.update(0, force=True)
         return best
+
+    def climb_value(self, row) -> tuple:
+        """What a screened climb maximises: the Nguyen radius (two soft pads), else the
+        screening's predictor."""
+        if self.nguyen:
+            return self.nguyen_value(row)
+        return (_proxy(row, self.base["rho_cap"], self.opts.relative),)
 
     def reserve(self, tops: list) -> float:
         """Seconds kept back from the climbs: a proof of each climb's end, and the final
@@ -369,7 +439,8 @@ class PlanRun:
             fc = [r for r in rows if r["force_closure"] and r["screen_score"] is not None]
             if not fc:
                 return None
-            top = max(fc, key=lambda r: _proxy(r, self.base["rho_cap"], opts.relative))
+            fc.sort(key=lambda r: -_proxy(r, self.base["rho_cap"], opts.relative))
+            top = (max(fc[:NGUYEN_TRIALS], key=self.nguyen_value) if self.nguyen else fc[0])
             cands = [top["candidate"]]
         cand = cands[0]
         cand["id"] = self.next_id

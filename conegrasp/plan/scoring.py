@@ -4,6 +4,7 @@ fast two-contact screening, into rows with the batch's columns."""
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import numpy as np
@@ -12,6 +13,9 @@ from ..errors import ConegraspError, InputError
 from .output import PUBLIC, round_mu_s
 
 _SURFACES: dict = {}
+
+NGUYEN_REL_TOL = 0.01
+"""Relative bracket of the planner's Nguyen radius (:func:`nguyen_radius`)."""
 
 
 def _surface(task) -> object:
@@ -64,6 +68,7 @@ def score_candidates(task: dict) -> list[dict]:
                 text = (str(exc).splitlines() or [""])[0]
                 row["status"], row["error"] = "error", f"{exc.__class__.__name__}: {text}"
             row["pose"], row["width"] = cand.get("pose"), cand.get("width")
+            row["rho_nguyen"] = cand.get("rho_nguyen")
             row["candidate"] = cand
             row["time"] = time.perf_counter() - t0
             rows.append(row)
@@ -93,6 +98,29 @@ def _score_one(surf, task: dict, opts, cand: dict, row: dict) -> None:
     if row.get("rank_score") is not None:
         q = float(row["rank_score"]) * float(row["quality_length"])
         row["screen_score"] = min(q, ru) if q > 0 else q
+
+
+def nguyen_radius(surface, cand: dict, contact: str, mu: float, mu_s: float, units: str,
+                  cap: float = math.inf, rel_tol: float = NGUYEN_REL_TOL) -> float | None:
+    """The largest radius (to ``rel_tol``, at most the contacts' regular radius and ``cap``) at
+    which Nguyen's condition holds on the regions' pieces of a two-pad candidate
+    (:func:`conegrasp.proof.nguyen.largest_radius`: no conic program, 10–50 ms on the
+    comparison's meshes); None where it does not apply (not two soft contacts). Below ρ^S, and
+    equal to it where the bracket route closes; Spearman 0.99–1.00 with the proven ρ^S over 30
+    random force-closure candidates on each of the comparison's five objects (the screening's
+    ``screen_score`` 0.83–0.93)."""
+    from ..proof import nguyen
+
+    problem = candidate_problem(surface, cand, contact, mu, mu_s, units, "nguyen")
+    g = problem.grasp
+    mus, muss = g.friction(1.0)
+    if not nguyen.applicable(g.types, mus, muss):
+        return None
+    top = min(problem.rho_upper_regular(), cap)
+    if not math.isfinite(top):
+        top = problem.default_rho_upper()
+    got = nguyen.largest_radius(problem, top, 1.0, rel_tol=rel_tol)
+    return None if got is None else float(got[0])
 
 
 def screen_fast(surface, cands: list, contact: str, mu: float, mu_s: float) -> list[dict]:

@@ -17,8 +17,10 @@ is a convex function, so its maximum over the Minkowski difference of two convex
 attained at a difference of vertices. The pieces' outer polygons (:mod:`.pieces`) contain the
 pieces, so checking all vertex pairs proves the condition for every placement of the product.
 A normal that turns by at most δ_i on its piece shrinks the half-angle to α_i = atan μ_i − δ_i.
-A curved piece (a patch cell) is known by its centre and radius: g is (1/cos α)-Lipschitz, so
-the slack at the centres' difference, less (s_1 + s_2)/cos α, bounds it over the cell pair.
+A face group is covered by the hull of its faces' clipped polygons (:func:`cover`); a curved
+piece (a patch cell) is known by its centre and radius: g is (1/cos α)-Lipschitz, so the slack
+at the centres' difference, less (s_1 + s_2)/cos α, bounds it over the cell pair (and any
+cover's slack s_i the same way).
 """
 
 from __future__ import annotations
@@ -42,6 +44,56 @@ def applicable(types, mu, mu_s) -> bool:
     return any(t.is_soft and s > 0 for t, s in zip(types, mu_s))
 
 
+HULL_POINTS = 5000
+"""A face group with more hull points than this is covered by its ball (centre and radius)."""
+
+
+def cover(piece) -> tuple[np.ndarray, float]:
+    """(V, s): points whose convex hull comes within s of every point of the piece.
+
+    A flat piece: its outer polygon (s = 0). A face group (:class:`~.pieces.FaceGroup`): the
+    vertices of the hull of its faces' clipped polygons (s = 0; a flat group's are found in
+    its plane, s then twice the corners' largest distance from that plane), which is exact
+    where the ball of its centre and radius loses up to 1/cos α − 1 (12 % of the radius at
+    μ = 0.5). Any other piece (a patch cell, a group past :data:`HULL_POINTS`): its centre,
+    s its radius. Computed once per piece."""
+    V = piece.points()
+    if V is not None:
+        return np.asarray(V, float).reshape(-1, 3), 0.0
+    got = getattr(piece, "_nguyen_cover", None)
+    if got is not None:
+        return got
+    hull = getattr(piece, "hull", None)
+    out = (np.asarray(piece.center, float).reshape(-1, 3), float(piece.radius))
+    if hull is not None and 0 < len(hull) <= HULL_POINTS:
+        out = _hull_vertices(np.asarray(hull, float)) or out
+    try:
+        object.__setattr__(piece, "_nguyen_cover", out)
+    except (AttributeError, TypeError):
+        pass
+    return out
+
+
+def _hull_vertices(V: np.ndarray):
+    """(the vertices of hull(V), slack) or None (see :func:`cover`)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(V) <= 4:
+        return V, 0.0
+    try:
+        return V[ConvexHull(V).vertices], 0.0
+    except (QhullError, ValueError):
+        pass
+    c = V.mean(axis=0)
+    _, sv, Wt = np.linalg.svd(V - c, full_matrices=False)
+    off = float(np.max(np.abs((V - c) @ Wt[2])))
+    try:
+        idx = ConvexHull((V - c) @ Wt[:2].T).vertices
+    except (QhullError, ValueError):
+        return None
+    return V[idx], 2.0 * off
+
+
 def margin(p1, p2, mu1: float, mu2: float) -> float:
     """The worst normalised cone slack over a product of two pieces (> 0: proven).
 
@@ -49,14 +101,8 @@ def margin(p1, p2, mu1: float, mu2: float) -> float:
     x = v_2 − v_1 for contact 1 and v_1 − v_2 for contact 2 (the sine-like margin of the
     segment inside the cone); −inf if a cone has no opening left after the normal's turn.
     """
-    V1, V2 = p1.points(), p2.points()
-    slack = 0.0
-    if V1 is None or V2 is None:
-        # a curved piece: only its centre and radius are known; g is (1/cos α)-Lipschitz
-        V1 = (p1.center if V1 is None else V1).reshape(-1, 3)
-        V2 = (p2.center if V2 is None else V2).reshape(-1, 3)
-        slack = (p1.radius if p1.points() is None else 0.0) + \
-            (p2.radius if p2.points() is None else 0.0)
+    (V1, s1), (V2, s2) = cover(p1), cover(p2)
+    slack = s1 + s2
     X = V2[None, :, :] - V1[:, None, :]                      # (k1, k2, 3)
     out = math.inf
     for x, piece, mu in ((X, p1, mu1), (-X, p2, mu2)):

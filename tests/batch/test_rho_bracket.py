@@ -53,6 +53,30 @@ def test_largest_radius_brackets_nguyens_radius():
     assert nguyen.largest_radius(pb, 5.0) == (5.0, 5.0, True)
 
 
+def test_face_groups_are_covered_by_their_hull_not_their_ball():
+    """Two pads at the centres of a 32-gon cylinder's flat ends (60 apart, μ = 0.5): Nguyen's
+    condition holds up to ρ = 15, beyond the ends' inscribed radius 14.93 (the regular radius).
+    Each end region (32 faces) is one face group; covered by its ball, the condition could be
+    proven only to 13.06 (the ball's Lipschitz bound loses 1/cos α); covered by the hull of its
+    faces' clipped polygons, it is proven at the regular radius, and the proof re-checks."""
+    from conegrasp.proof.branch import certify_regions
+    from conegrasp.proof.pieces import region_pieces
+
+    m = trimesh.creation.cylinder(radius=15, height=60, sections=32)
+    pb = mesh_pinch(m, [0, 0, 30], [0, 0, -30])
+    top = pb.rho_upper_regular()
+    assert top == pytest.approx(15 * math.cos(math.pi / 32))
+    assert [type(p).__name__ for p in region_pieces(0, pb.regions(14.0)[0])] == ["FaceGroup"]
+    assert nguyen.largest_radius(pb, top) == (top, top, True)
+    pr = certify_regions(pb, 0.999 * top, time_limit=20)
+    assert pr.proven and pr.verify()
+    # μ = 0.4, the pads 2 apart sideways: the segment leaves the cones at 2ρ = 0.4·60 − 2,
+    # ρ = 11, inside the regions' regular radius 13.93
+    off = mesh_pinch(m, [1, 0, 30], [-1, 0, -30], mu=0.4)
+    lo, hi, at_top = nguyen.largest_radius(off, off.rho_upper_regular(), rel_tol=2e-3)
+    assert not at_top and 11 * 0.99 <= lo <= hi <= 11 * (1 + 1e-9)
+
+
 def test_largest_radius_does_not_apply_beyond_two_soft_contacts():
     assert nguyen.largest_radius(random_plane_problem(3, m=3), 5.0) is None
     hard = mesh_pinch(BOX, [-20, 0, 0], [20, 5, 0], contact="PCwF")

@@ -119,9 +119,10 @@ def test_emitted_specs_load_check_and_rescore(box_plan, capsys, tmp_path):
     assert main(["check", r["spec"], "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["force_closure"] is True
-    # the spec is the problem the planner scored: the same fixed-contact numbers
-    assert d["zeta_star"] == pytest.approx(r["zeta0"], rel=1e-9, abs=1e-12)
-    assert d["quality_normalized"] == pytest.approx(r["quality_normalized"], rel=1e-9, abs=1e-12)
+    # the spec is the problem the planner scored: the same fixed-contact numbers (check closes
+    # the ζ* bracket to 1e-7 relative, zeta_star_bracket; the batch's ascent lies within it)
+    assert d["zeta_star"] == pytest.approx(r["zeta0"], rel=1e-7, abs=1e-12)
+    assert d["quality_normalized"] == pytest.approx(r["quality_normalized"], rel=1e-7, abs=1e-12)
     assert main(["tolerance", r["spec"], "--json", "--quiet"]) == 0
     t = json.loads(capsys.readouterr().out)
     # a verified witness of tolerance never lies below what the plan's proof proved
@@ -211,6 +212,23 @@ def test_no_rho_cap_finds_the_end_to_end_pinch_of_a_cylinder(meshes, tmp_path):
                   rho_candidates=6, certify_time=1.0, refine_steps=0, time_limit=120.0,
                   progress=False, rho_upper=5.0)
     assert capped.rows[0]["rho_s"] <= 5.0 * (1 + 1e-12)
+
+
+def test_relative_objective_ranks_by_nguyens_radius(meshes):
+    """With --objective relative the screening's predictor (rank_score) rates the cylinder's end
+    pinches (L = 30) below its side pinches (L = 15), though their ρ^S/L is larger; the Nguyen
+    radius orders the ρ^S phase, so the planner proves an end pinch. A Nguyen radius is never
+    above a verified witness."""
+    res = plan(meshes / "cyl.stl", None, seed=0, gripper=GRIP, n=3, n_candidates=150,
+               rho_candidates=6, certify_time=1.0, refine_steps=0, time_limit=120.0,
+               progress=False, objective="relative")
+    r = res.rows[0]
+    assert np.allclose(np.abs(np.asarray(r["contact_positions"])[:, 2]), 30)
+    assert r["plan_score"] > 0.3 and r["rho_nguyen"] is not None
+    for r in res.rows:
+        if r["rho_nguyen"] is not None:
+            assert r["rho_nguyen"] <= r["rho_s_upper_certified"] * (1 + 1e-9)
+            assert r["rho_nguyen"] <= r["rho_upper_regular"] * (1 + 1e-9)
 
 
 def test_time_limit_is_respected(meshes):
