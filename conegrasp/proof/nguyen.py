@@ -56,7 +56,11 @@ def cover(piece) -> tuple[np.ndarray, float]:
     its plane, s then twice the corners' largest distance from that plane), which is exact
     where the ball of its centre and radius loses up to 1/cos α − 1 (12 % of the radius at
     μ = 0.5). Any other piece (a patch cell, a group past :data:`HULL_POINTS`): its centre,
-    s its radius. Computed once per piece."""
+    s its radius. Computed once per piece. :func:`margin` tries the ball first (one point per
+    group) and the hull only where the ball does not prove: on 36 random antipodal pad pairs of
+    a capsule, a 32-gon cylinder and a box the proven radii are the same and bracket_two takes
+    5–18 % more CPU; on a cylinder's end pinch the hull proves the regular radius 14.93 where
+    the ball stopped at 13.06."""
     V = piece.points()
     if V is not None:
         return np.asarray(V, float).reshape(-1, 3), 0.0
@@ -101,7 +105,25 @@ def margin(p1, p2, mu1: float, mu2: float) -> float:
     x = v_2 − v_1 for contact 1 and v_1 − v_2 for contact 2 (the sine-like margin of the
     segment inside the cone); −inf if a cone has no opening left after the normal's turn.
     """
-    (V1, s1), (V2, s2) = cover(p1), cover(p2)
+    ball = _margin(p1, p2, mu1, mu2, _ball(p1), _ball(p2))
+    if ball > STRICT or (p1.points() is not None and p2.points() is not None):
+        return ball
+    # a face group's hull is exact where its ball is not (and costs its vertex pairs): both
+    # bound the slack from below, so the larger one does
+    return max(ball, _margin(p1, p2, mu1, mu2, cover(p1), cover(p2)))
+
+
+def _ball(piece) -> tuple[np.ndarray, float]:
+    """(V, s) of a piece's polygon (s = 0), else of its centre and radius."""
+    V = piece.points()
+    if V is not None:
+        return np.asarray(V, float).reshape(-1, 3), 0.0
+    return np.asarray(piece.center, float).reshape(-1, 3), float(piece.radius)
+
+
+def _margin(p1, p2, mu1: float, mu2: float, c1, c2) -> float:
+    """:func:`margin` over the covers (V, s) ``c1``, ``c2`` of the two pieces."""
+    (V1, s1), (V2, s2) = c1, c2
     slack = s1 + s2
     X = V2[None, :, :] - V1[:, None, :]                      # (k1, k2, 3)
     out = math.inf
