@@ -217,6 +217,33 @@ def test_law_box_pinches_have_their_closed_form_after_any_rigid_motion(seed, sca
     assert row["rho_s_rel"] <= mu * 1.02
 
 
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10 ** 6), sections=st.integers(17, 64),
+       method=st.sampled_from(["bracket", "local"]))
+def test_law_end_pinches_of_faceted_cylinders_have_the_closed_form(seed, sections, method):
+    """Two pads on a faceted cylinder's flat ends (each end a fan of more than 16 triangles:
+    one face group): the box's closed form, ρ^S = min((μh − |δ0|)/2, the regular radius)."""
+    rng = np.random.default_rng(seed)
+    R, h, mu = rng.uniform(10, 30), rng.uniform(20, 80), float(rng.uniform(0.3, 0.8))
+    m = trimesh.creation.cylinder(radius=R, height=h, sections=sections)
+    xy = rng.uniform(-0.35, 0.35, (2, 2)) * R
+    P = np.array([[*xy[0], h / 2], [*xy[1], -h / 2]])
+    prob = mesh_pinch(m, P[0], P[1], mu=mu)
+    rho_f = (mu * h - float(np.linalg.norm(xy[0] - xy[1]))) / 2
+    if rho_f <= 0.02 * h:
+        return
+    exact = min(rho_f, prob.rho_upper_regular())
+    row = score_problem(prob, ScoreOptions(scores=("zeta0", "rho_s"), certify_time=5.0,
+                                           rho_method=method),
+                        empty_row(0), rho_cap=math.inf, eps_rho=None, rho_start=0.05 * exact)
+    lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
+    assert lo is not None and 0 < lo <= exact * (1 + 1e-9), row
+    assert up >= exact * (1 - 1e-9), row
+    assert row["rho_s"] == pytest.approx(exact, rel=0.02), row
+    assert lo >= 0.95 * exact, row
+
+
 def test_bracket_is_unit_free():
     """The bracket scales with the object (mm → m): the same radii over 1000, the same status."""
     a = bracket_two(box_pinch(), top=12.0)

@@ -246,6 +246,8 @@ def test_time_limit_is_respected(meshes):
     (["--mu", "-1"], "mu"),
     (["--gripper", "nope"], "gripper"),
     (["--contact", "FPC"], "contact"),
+    (["--rho-upper", "0"], "rho_upper"),
+    (["--rho-upper", "nan"], "rho_upper"),
 ])
 def test_bad_options_one_line(meshes, tmp_path, capsys, argv, field):
     code = main(["plan", str(meshes / "box.stl"), "--out", str(tmp_path / "p.parquet"), *argv])
