@@ -269,12 +269,14 @@ class PlanRun:
 
     def rank_by_nguyen(self, fc: list) -> list:
         """``fc`` (by ``screen_score``) with the best :data:`NGUYEN_POOL` × ``rho_candidates``
-        by it, and as many by the absolute predictor, first, by their Nguyen radius
-        (:meth:`nguyen_value`), within :data:`NGUYEN_SHARE` of the ρ^S phase's time."""
+        by it, and as many by the absolute predictor (the two orders interleaved), first, by
+        their Nguyen radius (:meth:`nguyen_value`), within :data:`NGUYEN_SHARE` of the ρ^S
+        phase's time."""
         m = NGUYEN_POOL * self.opts.rho_candidates
         by_abs = sorted(fc, key=lambda r: (-_proxy(r, self.base["rho_cap"], False), r["grasp"]))
         pool, seen = [], set()
-        for r in fc[:m] + by_abs[:m]:
+        # the two orders interleaved, so that a time cut leaves some of both
+        for r in (r for pair in zip(fc[:m], by_abs[:m]) for r in pair):
             if r["grasp"] not in seen:
                 seen.add(r["grasp"])
                 pool.append(r)
