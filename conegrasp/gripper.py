@@ -500,7 +500,8 @@ def _close_pad(pad: _PadAt, model: _PadModel, mesh: _MeshRays, reach=None):
 
 
 SAMPLER_OFFSET = 1e-4
-"""Antipodal sampler: the exit ray starts this fraction of the object diagonal inside."""
+"""Antipodal sampler: the exit is the ray's first hit past this fraction of the object
+diagonal (:func:`first_exits`)."""
 
 SAMPLER_MIN_WIDTH = 1e-2
 """Antipodal sampler: pairs closer than this fraction of the diagonal are redrawn."""
@@ -547,11 +548,8 @@ def antipodal_poses(mesh, n: int, gripper: Gripper, rng=0, max_angle_deg: float 
         pts, faces = _sample_surface(mesh, m, rng)
         inward = -np.asarray(mesh.face_normals, float)[faces]
         axis = cone_sample(inward, cos_max, rng)
-        # start a little inside so that the first hit is where the ray leaves the object
-        start = pts + SAMPLER_OFFSET * diag * axis
-        tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
-                                               return_locations=True)
-        loc = np.asarray(loc, float).reshape(-1, 3)
+        # the first hit past SAMPLER_OFFSET along the ray: where it leaves the object
+        tri, ray, loc = first_exits(mesh, pts, axis, SAMPLER_OFFSET * diag)
         for r, f2, p2 in zip(ray, tri, loc):
             w = float(np.linalg.norm(p2 - pts[r]))
             if not (SAMPLER_MIN_WIDTH * diag < w < 2 * gripper.half_opening):
@@ -581,6 +579,33 @@ def _sample_surface(mesh, m, rng):
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
     pts = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
     return pts, faces
+
+
+def first_exits(mesh, origins, directions, min_dist: float):
+    """The first hit of each ray farther than ``min_dist`` along it: (face indices, ray
+    indices, locations), in the rays' order, rays with no such hit left out.
+
+    For rays cast into the object from points of its surface (where they leave it). trimesh
+    keeps hits up to 1e-6 *behind* a ray's origin (an absolute tolerance), so an origin moved
+    a fraction of the object's size inside does not hide the origin's own face on a small
+    mesh: on a box in metres (diagonal 0.078) 93 % of the planner's rays, started 1e-6 × the
+    diagonal inside, came back with that face (width 0) before this. The hits are filtered by
+    their distance along the ray instead, which does not depend on the unit."""
+    origins = np.asarray(origins, float).reshape(-1, 3)
+    directions = np.asarray(directions, float).reshape(-1, 3)
+    tri, ray, loc = mesh.ray.intersects_id(origins, directions, multiple_hits=True,
+                                           return_locations=True)
+    tri, ray = np.asarray(tri, int), np.asarray(ray, int)
+    loc = np.asarray(loc, float).reshape(-1, 3)
+    if len(ray) == 0:
+        return tri, ray, loc
+    d = np.einsum("ij,ij->i", loc - origins[ray], directions[ray])
+    keep = d > min_dist
+    tri, ray, loc, d = tri[keep], ray[keep], loc[keep], d[keep]
+    order = np.lexsort((d, ray))
+    tri, ray, loc = tri[order], ray[order], loc[order]
+    first = np.r_[True, ray[1:] != ray[:-1]] if len(ray) else np.zeros(0, bool)
+    return tri[first], ray[first], loc[first]
 
 
 def cone_sample(axes, cos_max, rng):

@@ -384,7 +384,7 @@ def pair_candidate(obj, gripper, body, pair, phase: float, tried) -> dict | None
 
 def antipodal_candidates(obj, opts, rng, deadline: float, tried: dict) -> list[dict]:
     """Parallel-jaw candidates (module docstring, step 1), at most ``opts.n_candidates``."""
-    from .gripper import cone_sample
+    from .gripper import cone_sample, first_exits
 
     mesh, grip = obj.mesh, opts.gripper
     body = hand_body(grip)
@@ -397,18 +397,17 @@ def antipodal_candidates(obj, opts, rng, deadline: float, tried: dict) -> list[d
         m = 4 * (opts.n_candidates - len(out)) + 16
         pts, faces = trimesh_sample(mesh, m, rng)
         axis = cone_sample(-fn[faces], cos_max, rng)
-        start = pts + 1e-6 * obj.diag * axis
-        tri, ray, loc = mesh.ray.intersects_id(start, axis, multiple_hits=False,
-                                               return_locations=True)
-        order = np.argsort(ray, kind="stable")
-        for r, f2, p2 in zip(np.asarray(ray)[order], np.asarray(tri)[order],
-                             np.asarray(loc, float).reshape(-1, 3)[order]):
+        tri, ray, loc = first_exits(mesh, pts, axis, 1e-6 * obj.diag)
+        for r, f2, p2 in zip(ray, tri, loc):
             if len(out) >= opts.n_candidates or time.perf_counter() >= deadline:
                 break
             _count(tried, "pairs")
             w = float(np.linalg.norm(p2 - pts[r]))
-            if not (1e-3 * obj.diag < w < 2 * grip.half_opening):
+            if not w < 2 * grip.half_opening:
                 _count(tried, "too wide for the opening")
+                continue
+            if not w > 1e-3 * obj.diag:
+                _count(tried, "thinner than 0.1 % of the diagonal")
                 continue
             if fn[f2] @ axis[r] < cos_max:   # the exit's cone must hold the squeeze as well
                 _count(tried, "exit outside its cone")

@@ -64,3 +64,40 @@ def test_spread_set_is_contact_distance(k):
             s.add(p)
             kept.append(p)
     assert 1 < len(kept) < len(sets)
+
+
+@pytest.mark.parametrize("name", ["box", "cylinder"])
+def test_antipodal_candidates_do_not_depend_on_the_unit(name, tmp_path):
+    """The same object in mm (franka-mm) and in m (franka) gives the same candidates, scaled:
+    trimesh keeps ray hits up to 1e-6 behind a ray's origin (absolute), which made 93 % of the
+    sampler's rays on a metre-scale box come back with their own face (width 0)."""
+    import time
+
+    from conegrasp.gripper import first_exits, torsional_friction
+    from conegrasp.plan import PlanOptions, load_plan_object
+    from conegrasp.plan_candidates import antipodal_candidates
+
+    m = _meshes()[name]
+    m.export(tmp_path / "mm.stl")
+    m.copy().apply_scale(1e-3).export(tmp_path / "m.stl")
+    got = {}
+    for f, grip, u in (("mm.stl", "franka-mm", "mm"), ("m.stl", "franka", "m")):
+        obj = load_plan_object(tmp_path / f, units=u)
+        g = get_gripper(grip)
+        opts = PlanOptions(gripper=g, mu=0.5, mu_s=torsional_friction(0.5, g.pad_radius), n=1,
+                           n_candidates=60, spread=0.0).checked().resolved(obj.diag)
+        tried = {}
+        cs = antipodal_candidates(obj, opts, np.random.default_rng(0),
+                                  time.perf_counter() + 60, tried)
+        got[u] = (cs, tried)
+    (a, ta), (b, tb) = got["mm"], got["m"]
+    assert ta == tb and len(a) == len(b) == 60
+    for x, y in zip(a, b):
+        # (STL stores float32: the two meshes differ by its round-off)
+        assert np.allclose(np.asarray(x["positions"]) * 1e-3, y["positions"], atol=1e-7)
+    # a ray cast from a surface point into a metre-scale box leaves it at the far face
+    box = _meshes()["box"].copy().apply_scale(1e-3)
+    p = np.array([[0.0, 0.0, 0.03]])
+    d = np.array([[0.3, 0.0, -1.0]]) / np.linalg.norm([0.3, 0.0, -1.0])
+    tri, ray, loc = first_exits(box, p, d, 1e-9)
+    assert list(ray) == [0] and loc[0][2] == pytest.approx(-0.03)
