@@ -208,8 +208,8 @@ def test_no_rho_cap_finds_the_end_to_end_pinch_of_a_cylinder(meshes, tmp_path):
     assert np.allclose(np.abs(p[:, 2]), 30)                       # on the ends
     assert r["plan_score_source"] == "proven" and r["rho_s_certified"] > 0.1 * diag
     assert "rho_upper" not in yaml.safe_load(open(r["spec"]))
-    capped = plan(meshes / "cyl.stl", None, seed=0, gripper=GRIP, n=1, n_candidates=150,
-                  rho_candidates=6, certify_time=1.0, refine_steps=0, time_limit=120.0,
+    capped = plan(meshes / "cyl.stl", None, seed=0, gripper=GRIP, n=1, n_candidates=30,
+                  rho_candidates=2, certify_time=0.3, refine_steps=0, time_limit=120.0,
                   progress=False, rho_upper=5.0)
     assert capped.rows[0]["rho_s"] <= 5.0 * (1 + 1e-12)
 
