@@ -178,6 +178,20 @@ def _box_pinch_case(rng):
     return trimesh.creation.box(extents=ext), P, mu, rho_f, rho_reg, d0, h
 
 
+def _scored_to_closed_form(prob, exact, method):
+    """The batch's row of ``prob`` (ρ^S with its proof by ``method``, no cap), checked against
+    the exact ρ^S: the proven end never above it, the witness never below, the estimate
+    within 2 %."""
+    row = score_problem(prob, ScoreOptions(scores=("zeta0", "rho_s"), certify_time=5.0,
+                                           rho_method=method),
+                        empty_row(0), rho_cap=math.inf, eps_rho=None, rho_start=0.05 * exact)
+    lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
+    assert lo is not None and 0 < lo <= exact * (1 + 1e-9), row
+    assert up >= exact * (1 - 1e-9), row
+    assert row["rho_s"] == pytest.approx(exact, rel=0.02), row
+    return row
+
+
 @settings(max_examples=16, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10 ** 6), scale=st.sampled_from([1.0, 1e-3, 25.4]),
@@ -203,13 +217,8 @@ def test_law_box_pinches_have_their_closed_form_after_any_rigid_motion(seed, sca
     assert prob.rho_upper_regular() == pytest.approx(rho_reg * scale, rel=1e-6)
     L = 0.5 * float(np.linalg.norm(Q[0] - Q[1]))
     assert exact / L <= mu * (1 + 1e-12)
-    row = score_problem(prob, ScoreOptions(scores=("zeta0", "rho_s"), certify_time=5.0,
-                                           rho_method=method),
-                        empty_row(0), rho_cap=math.inf, eps_rho=None, rho_start=0.05 * exact)
+    row = _scored_to_closed_form(prob, exact, method)
     lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
-    assert lo is not None and 0 < lo <= exact * (1 + 1e-9), row
-    assert up >= exact * (1 - 1e-9), row
-    assert row["rho_s"] == pytest.approx(exact, rel=0.02), row
     if rho_f < rho_reg * 0.98:                   # the friction ends it: a witness closes it
         assert math.isfinite(up) and lo >= 0.95 * exact, row
     else:                                        # the face's edge ends it: no witness
@@ -234,14 +243,8 @@ def test_law_end_pinches_of_faceted_cylinders_have_the_closed_form(seed, section
     if rho_f <= 0.02 * h:
         return
     exact = min(rho_f, prob.rho_upper_regular())
-    row = score_problem(prob, ScoreOptions(scores=("zeta0", "rho_s"), certify_time=5.0,
-                                           rho_method=method),
-                        empty_row(0), rho_cap=math.inf, eps_rho=None, rho_start=0.05 * exact)
-    lo, up = row["rho_s_certified"], row["rho_s_upper_certified"]
-    assert lo is not None and 0 < lo <= exact * (1 + 1e-9), row
-    assert up >= exact * (1 - 1e-9), row
-    assert row["rho_s"] == pytest.approx(exact, rel=0.02), row
-    assert lo >= 0.95 * exact, row
+    row = _scored_to_closed_form(prob, exact, method)
+    assert row["rho_s_certified"] >= 0.95 * exact, row
 
 
 def test_bracket_is_unit_free():
