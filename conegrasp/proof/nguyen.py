@@ -61,14 +61,13 @@ def cover(piece) -> tuple[np.ndarray, float]:
     a capsule, a 32-gon cylinder and a box the proven radii are the same and bracket_two takes
     5–18 % more CPU; on a cylinder's end pinch the hull proves the regular radius 14.93 where
     the ball stopped at 13.06."""
-    V = piece.points()
-    if V is not None:
-        return np.asarray(V, float).reshape(-1, 3), 0.0
+    if piece.points() is not None:
+        return _ball(piece)
     got = getattr(piece, "_nguyen_cover", None)
     if got is not None:
         return got
     hull = getattr(piece, "hull", None)
-    out = (np.asarray(piece.center, float).reshape(-1, 3), float(piece.radius))
+    out = _ball(piece)
     if hull is not None and 0 < len(hull) <= HULL_POINTS:
         out = _hull_vertices(np.asarray(hull, float)) or out
     try:
@@ -89,7 +88,7 @@ def _hull_vertices(V: np.ndarray):
     except (QhullError, ValueError):
         pass
     c = V.mean(axis=0)
-    _, sv, Wt = np.linalg.svd(V - c, full_matrices=False)
+    Wt = np.linalg.svd(V - c, full_matrices=False)[2]
     off = float(np.max(np.abs((V - c) @ Wt[2])))
     try:
         idx = ConvexHull((V - c) @ Wt[:2].T).vertices
