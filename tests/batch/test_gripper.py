@@ -258,6 +258,26 @@ def test_settle_turns_a_slipping_pinch_flush_and_keeps_one_that_sticks():
     assert abs(T[:3, 0] @ [1, 0, 0]) >= 1 / math.sqrt(1 + 0.25) - 1e-9
 
 
+@pytest.mark.parametrize("tilt", [70.0, 75.0])
+def test_settle_turns_a_thin_plate_pinched_nearly_edge_on_flush(tilt):
+    """A 5 mm plate pinched 70-75 degrees off its normal: the line between the contacts enters
+    the friction cones (mu = 0.5, 26.6 degrees) only after a turn of more than 45 degrees; the
+    squeeze turns the plate until it sits flush between the pads."""
+    from conegrasp.settle import SETTLE_MAX_ROTATION, settle, sticks
+
+    plate = trimesh.creation.box(extents=(0.005, 0.2, 0.2))
+    T0 = hand_pose(rot_y(math.radians(tilt)), (0, 0, 0))
+    first, = close_fingers(PRESETS["franka"], plate, T0[None])
+    assert first.miss is None and not sticks(first, 0.5)
+    T, jc = settle(PRESETS["franka"], plate, T0, 0.5)
+    assert sticks(jc, 0.5)
+    turned = np.degrees(np.linalg.norm(
+        Rotation.from_matrix(T[:3, :3] @ T0[:3, :3].T).as_rotvec()))
+    assert 45.0 < turned <= np.degrees(SETTLE_MAX_ROTATION) + 1e-9
+    # the pads sit on the plate's two large faces, pressing along their normals
+    assert np.allclose(np.abs(jc.normals[:, 0]), 1.0)
+
+
 def test_settle_is_unit_free():
     from conegrasp.settle import settle
 
