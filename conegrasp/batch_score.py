@@ -194,7 +194,8 @@ def _proof_columns(row: dict, res, seconds: float) -> None:
 
 def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | None,
                   eps_rho: float | None, mu_hint: float | None = None,
-                  rho_start: float | None = None, obj: ObjectMesh | None = None) -> dict:
+                  rho_start: float | None = None, obj: ObjectMesh | None = None,
+                  pad_fraction=None) -> dict:
     """Fill the score columns of ``row`` for one :class:`UncertainGrasp`.
 
     ``rho_cap``, ``eps_rho`` and ``rho_start`` bound the growing Algorithm 2
@@ -202,6 +203,8 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     :func:`~conegrasp.problem2.minimum_friction`. ``obj`` is the pose dataset's object: a
     mesh that failed validation (``obj.surface_error``) makes ``rho_s`` an error while the
     fixed-contact scores are still computed; the ``gravity`` score needs its centre of mass.
+    ``pad_fraction`` is the gripper's pads' touched shares, for ``rank_score``
+    (:func:`conegrasp.quality.rank_score`).
     """
     from .oracle import Oracle
     from .oracle.build import reset_programs
@@ -275,7 +278,7 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     from .quality import batch_scores   # quality_normalized, rho_s_rel, rank_score
 
     row.update(batch_scores(g, zeta="zeta0" in opts.scores, rho_s=row["rho_s"],
-                            gravity=row.get("gravity")))
+                            gravity=row.get("gravity"), pad_fraction=pad_fraction))
     return row
 
 
@@ -339,7 +342,8 @@ def _pose_task_rows(task: dict) -> list[dict]:
         problem = UncertainGrasp(Grasp(cs, f"grasp-{ids[k]}"), surf)
         hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
         score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps, mu_hint=hint,
-                      rho_start=DEFAULT_RHO_START_REL * obj.diag, obj=obj)
+                      rho_start=DEFAULT_RHO_START_REL * obj.diag, obj=obj,
+                      pad_fraction=jc.fraction)
 
     return _rows(ids, fill, task.get("row_errors"))
 

@@ -71,7 +71,8 @@ def normalized_zeta(grasp: Grasp, kappa: float = 1.0, placement=None, normals=No
     return q if math.isfinite(q) else None
 
 
-def rank_score(quality: float | None, gravity: float | None = None) -> float | None:
+def rank_score(quality: float | None, gravity: float | None = None,
+               pad_fraction=None) -> float | None:
     """The recommended ranking column (larger is better).
 
     Without the ``gravity`` score: ``−quality_normalized``, the radius of the
@@ -90,17 +91,39 @@ def rank_score(quality: float | None, gravity: float | None = None) -> float | N
     with a small patch. A grasp that is not force-closure keeps its
     negative −``quality_normalized``, below every force-closure grasp. Both
     parts are unit-free. None when ``quality`` is None.
+
+    With the pads' touched shares (``pad_fraction``, the batch's
+    ``pad_contact_fraction`` of a gripper's pads): a force-closure grasp's
+    value (``gravity``, else −``quality_normalized``) is multiplied by the
+    smaller share, so that of two grasps with equal margins the one whose
+    pads both sit on the object ranks first. The contact model takes a pad
+    touching with a sliver (a pad on a rim, a corner or a facet edge: an
+    edge–face contact with the pad's own normal, or a pad hanging over the
+    end of a face) at its word, and that is where it and the physics
+    disagree most: against the MuJoCo lift-and-shake labels of
+    ``experiments/score_vs_success.py`` the smaller touched share ranks the
+    force-closure grasps better than ``gravity`` on six of seven objects
+    (docs/batch.md). The factor is an empirical discount chosen on those
+    labels (seeds 0–3) and checked on held-out ones, not a mechanical
+    model; the verdict (the sign) is unchanged, and a grasp that is not
+    force-closure keeps its negative −``quality_normalized``.
     """
     if quality is None or not math.isfinite(quality):
         return None
     r = -float(quality)
-    if r > 0 and gravity is not None and math.isfinite(gravity):
-        return max(0.0, float(gravity))
+    if r <= 0:
+        return r
+    if gravity is not None and math.isfinite(gravity):
+        r = max(0.0, float(gravity))
+    if pad_fraction is not None:
+        f = np.asarray(pad_fraction, float)
+        if f.size and np.all(np.isfinite(f)):
+            r *= float(np.clip(f.min(), 0.0, 1.0))
     return r
 
 
 def batch_scores(grasp: Grasp, *, zeta: bool, rho_s: float | None = None,
-                 gravity: float | None = None) -> dict:
+                 gravity: float | None = None, pad_fraction=None) -> dict:
     """The unit- and origin-free batch columns of one grasp (see the module docstring).
 
     Parameters
@@ -113,13 +136,15 @@ def batch_scores(grasp: Grasp, *, zeta: bool, rho_s: float | None = None,
         ρ^S in the grasp's length unit, for ``rho_s_rel``.
     gravity : float, optional
         The ``gravity`` score, for ``rank_score``.
+    pad_fraction : sequence of float, optional
+        The pads' touched shares (``pad_contact_fraction``), for ``rank_score``.
     """
     _, L = normalization(grasp)
     out = {"quality_length": L}
     if zeta:
         q = normalized_zeta(grasp)
         out["quality_normalized"] = q
-        out["rank_score"] = rank_score(q, gravity)
+        out["rank_score"] = rank_score(q, gravity, pad_fraction)
     if rho_s is not None and math.isfinite(rho_s):
         out["rho_s_rel"] = float(rho_s) / L
     return out

@@ -64,9 +64,11 @@ def test_unit_free_columns_ignore_units_and_origin(tmp_path, mesh, poses):
             assert a[key] is not None
             assert b[key] == pytest.approx(a[key], rel=1e-9, abs=1e-12), key
             assert c[key] == pytest.approx(a[key], rel=1e-9, abs=1e-12), key
-        # the same sign as the verdict; the ranking column is minus it (no gravity asked)
+        # the same sign as the verdict; the ranking column is minus it (no gravity asked),
+        # times the smaller touched share of the pads for a force-closure grasp
         assert (a["quality_normalized"] < 0) == (a["zeta0"] < 0)
-        assert a["rank_score"] == -a["quality_normalized"]
+        share = min(a["pad_contact_fraction"]) if a["quality_normalized"] < 0 else 1.0
+        assert a["rank_score"] == pytest.approx(-a["quality_normalized"] * share, rel=1e-12)
         # the length is half the pads' distance, in the dataset's unit
         p = np.array(a["contact_positions"])
         assert a["quality_length"] == pytest.approx(0.5 * np.linalg.norm(p[1] - p[0]), rel=1e-12)
@@ -109,6 +111,17 @@ def test_quality_of_a_grasp_without_zeta_is_none_and_rank_score_rules():
     assert rank_score(-0.2, gravity=3.0) > rank_score(-0.3, gravity=2.0)
     assert rank_score(0.3, gravity=0.0) == -0.3                   # not force-closure: kept apart
     assert rank_score(0.3, gravity=0.0) < rank_score(-0.2, gravity=0.0) == 0.0
+    # the pads' touched shares discount a force-closure grasp by the smaller one
+    assert rank_score(-0.2, gravity=3.0, pad_fraction=[1.0, 0.25]) == pytest.approx(0.75)
+    assert rank_score(-0.2, pad_fraction=[0.5, 0.8]) == pytest.approx(0.1)
+    assert rank_score(-0.2, gravity=3.0, pad_fraction=[1.0, 1.0]) == 3.0
+    # a pad on a sliver ranks below the same margin held with the whole pads
+    assert rank_score(-0.2, 3.0, [1.0, 0.07]) < rank_score(-0.2, 2.0, [0.9, 0.9])
+    # the verdict is kept: a grasp that is not force-closure is not discounted
+    assert rank_score(0.3, gravity=0.0, pad_fraction=[0.1, 0.1]) == -0.3
+    # shares unknown (a miss, a spec file): no discount
+    assert rank_score(-0.2, gravity=3.0, pad_fraction=[float("nan"), 1.0]) == 3.0
+    assert rank_score(-0.2, gravity=3.0, pad_fraction=[]) == 3.0
 
 
 def test_normalization_of_two_contacts_is_half_their_distance():
