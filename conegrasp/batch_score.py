@@ -177,7 +177,8 @@ def empty_row(gid: int) -> dict:
             "time_zeta0": None, "time_mu_min": None, "time_rho_s": None,
             # unit-free columns (conegrasp.quality.batch_scores)
             "quality_normalized": None, "quality_length": None, "rho_s_rel": None,
-            "rank_score": None, "pad_contact_fraction": None, "pad_edge_contact": None,
+            "rank_score": None, "push_ratio": None,
+            "pad_contact_fraction": None, "pad_edge_contact": None,
             "gravity": None, "gravity_direction": None, "time_gravity": None}
 
 
@@ -195,7 +196,7 @@ def _proof_columns(row: dict, res, seconds: float) -> None:
 def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | None,
                   eps_rho: float | None, mu_hint: float | None = None,
                   rho_start: float | None = None, obj: ObjectMesh | None = None,
-                  pad_fraction=None) -> dict:
+                  pad_fraction=None, push_directions=None) -> dict:
     """Fill the score columns of ``row`` for one :class:`UncertainGrasp`.
 
     ``rho_cap``, ``eps_rho`` and ``rho_start`` bound the growing Algorithm 2
@@ -203,7 +204,8 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     :func:`~conegrasp.problem2.minimum_friction`. ``obj`` is the pose dataset's object: a
     mesh that failed validation (``obj.surface_error``) makes ``rho_s`` an error while the
     fixed-contact scores are still computed; the ``gravity`` score needs its centre of mass.
-    ``pad_fraction`` is the gripper's pads' touched shares, for ``rank_score``
+    ``pad_fraction`` is the gripper's pads' touched shares and ``push_directions`` the
+    directions its jaws push them, for ``rank_score`` and ``push_ratio``
     (:func:`conegrasp.quality.rank_score`).
     """
     from .oracle import Oracle
@@ -278,7 +280,8 @@ def score_problem(problem, opts: ScoreOptions, row: dict, *, rho_cap: float | No
     from .quality import batch_scores   # quality_normalized, rho_s_rel, rank_score
 
     row.update(batch_scores(g, zeta="zeta0" in opts.scores, rho_s=row["rho_s"],
-                            gravity=row.get("gravity"), pad_fraction=pad_fraction))
+                            gravity=row.get("gravity"), pad_fraction=pad_fraction,
+                            push_directions=push_directions))
     return row
 
 
@@ -319,11 +322,11 @@ def _pose_task_rows(task: dict) -> list[dict]:
             raise InputError("pose", bad[k])
         if k in failed:
             raise ConegraspError(failed[k])
-        jc = jaws[k]
+        jc, pose = jaws[k], poses[k]
         if gripper.settle and jc.miss is None:   # where the squeeze leaves the free object
             from .settle import settle
 
-            _, jc = settle(gripper, obj.mesh, poses[k], mu, None if half is None else half[k])
+            pose, jc = settle(gripper, obj.mesh, poses[k], mu, None if half is None else half[k])
         if jc.miss is not None:
             row["status"], row["error"] = "miss", jc.miss
             return
@@ -343,7 +346,8 @@ def _pose_task_rows(task: dict) -> list[dict]:
         hint = two_contact_mu_hint(pts, nrm) if ctype.is_soft and mu_s > 0 else None
         score_problem(problem, opts, row, rho_cap=cap, eps_rho=eps, mu_hint=hint,
                       rho_start=DEFAULT_RHO_START_REL * obj.diag, obj=obj,
-                      pad_fraction=jc.fraction)
+                      pad_fraction=jc.fraction,
+                      push_directions=gripper.pads(np.asarray(pose)[None])[1][0])
 
     return _rows(ids, fill, task.get("row_errors"))
 

@@ -56,7 +56,7 @@ def schema(labels: dict, kind: str, has_width: bool):
               ("rho_s_certificate", pa.string()), ("time_certificate", f64),
               ("time_zeta0", f64), ("time_mu_min", f64), ("time_rho_s", f64),
               ("quality_normalized", f64), ("quality_length", f64), ("rho_s_rel", f64),
-              ("rank_score", f64), ("pad_contact_fraction", pa.list_(f64)),
+              ("rank_score", f64), ("push_ratio", f64), ("pad_contact_fraction", pa.list_(f64)),
               ("pad_edge_contact", pa.list_(pa.bool_())), ("gravity", f64),
               ("gravity_direction", pa.list_(f64)), ("time_gravity", f64)]
     if kind == "poses":

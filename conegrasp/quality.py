@@ -71,8 +71,20 @@ def normalized_zeta(grasp: Grasp, kappa: float = 1.0, placement=None, normals=No
     return q if math.isfinite(q) else None
 
 
+def push_angles(grasp: Grasp, directions) -> np.ndarray:
+    """Each pad's angle (radians) between the direction the jaw pushes it (``directions``,
+    (m, 3) unit vectors, :meth:`conegrasp.gripper.Gripper.pads`) and its contact's inward
+    normal, over the contact's friction angle atan μ: a pad pushed within its friction cone
+    has a ratio below 1 (see :func:`rank_score`)."""
+    d = np.asarray(directions, float).reshape(-1, 3)
+    n = grasp.normals
+    cos = np.einsum("ij,ij->i", d, n) / (np.linalg.norm(d, axis=1) * np.linalg.norm(n, axis=1))
+    angle = np.arccos(np.clip(cos, -1.0, 1.0))
+    return angle / np.arctan(np.array([float(c.mu) for c in grasp.contacts]))
+
+
 def rank_score(quality: float | None, gravity: float | None = None,
-               pad_fraction=None) -> float | None:
+               pad_fraction=None, push_ratio=None) -> float | None:
     """The recommended ranking column (larger is better).
 
     Without the ``gravity`` score: ``−quality_normalized``, the radius of the
@@ -107,11 +119,29 @@ def rank_score(quality: float | None, gravity: float | None = None,
     labels (seeds 0–3) and checked on held-out ones, not a mechanical
     model; the verdict (the sign) is unchanged, and a grasp that is not
     force-closure keeps its negative −``quality_normalized``.
+
+    With the directions the jaws push the pads (``push_ratio``, the largest
+    of :func:`push_angles`): a grasp that is not force-closure ranks by
+    −``push_ratio``, the largest angle between a pad's push and its
+    contact's normal in units of the friction angle (below −1: some pad is
+    pushed outside its friction cone), instead of −``quality_normalized``.
+    The point-contact cones need the forces of two pads to meet along the
+    line between the contacts; a flat pad pressed on a patch also carries
+    couples about its own plane, and then a squeeze holds when each pad's
+    push lies in its cone, wherever under the pad the contact is. Among the
+    grasps of the MuJoCo test that are not force-closure, the ones just past
+    the friction limit that hold are told apart from the ones that squirt
+    out of the jaws by that angle better than by the distance to closure
+    (docs/batch.md). A ratio of exactly 0 falls back to
+    −``quality_normalized``, so that a grasp that is not force-closure stays
+    strictly below 0.
     """
     if quality is None or not math.isfinite(quality):
         return None
     r = -float(quality)
     if r <= 0:
+        if push_ratio is not None and math.isfinite(push_ratio) and push_ratio > 0:
+            return -float(push_ratio)
         return r
     if gravity is not None and math.isfinite(gravity):
         r = max(0.0, float(gravity))
@@ -123,7 +153,8 @@ def rank_score(quality: float | None, gravity: float | None = None,
 
 
 def batch_scores(grasp: Grasp, *, zeta: bool, rho_s: float | None = None,
-                 gravity: float | None = None, pad_fraction=None) -> dict:
+                 gravity: float | None = None, pad_fraction=None,
+                 push_directions=None) -> dict:
     """The unit- and origin-free batch columns of one grasp (see the module docstring).
 
     Parameters
@@ -138,13 +169,20 @@ def batch_scores(grasp: Grasp, *, zeta: bool, rho_s: float | None = None,
         The ``gravity`` score, for ``rank_score``.
     pad_fraction : sequence of float, optional
         The pads' touched shares (``pad_contact_fraction``), for ``rank_score``.
+    push_directions : (m, 3) float, optional
+        The directions the jaws push the pads, for ``push_ratio`` (the largest of
+        :func:`push_angles`) and ``rank_score``.
     """
     _, L = normalization(grasp)
     out = {"quality_length": L}
+    push = None
+    if push_directions is not None:
+        push = float(np.max(push_angles(grasp, push_directions)))
+        out["push_ratio"] = push
     if zeta:
         q = normalized_zeta(grasp)
         out["quality_normalized"] = q
-        out["rank_score"] = rank_score(q, gravity, pad_fraction)
+        out["rank_score"] = rank_score(q, gravity, pad_fraction, push)
     if rho_s is not None and math.isfinite(rho_s):
         out["rho_s_rel"] = float(rho_s) / L
     return out

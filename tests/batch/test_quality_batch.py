@@ -48,7 +48,7 @@ CYL = trimesh.creation.cylinder(radius=0.025, height=0.08, sections=32)
 CYL_POSES = [hand_pose(_rot_z(a) @ rot_y(t), (0.0, 0.0, z))
              for a, t, z in ((0.05, 0.0, 0.0), (0.4, 0.15, 0.01), (1.1, 0.3, -0.02), (0.2, 0.6, 0.0))]
 
-UNIT_FREE = ("quality_normalized", "rank_score")
+UNIT_FREE = ("quality_normalized", "rank_score", "push_ratio")
 
 
 @pytest.mark.parametrize("mesh,poses", [(BOX, BOX_POSES), (CYL, CYL_POSES)], ids=["box", "cylinder"])
@@ -67,8 +67,16 @@ def test_unit_free_columns_ignore_units_and_origin(tmp_path, mesh, poses):
         # the same sign as the verdict; the ranking column is minus it (no gravity asked),
         # times the smaller touched share of the pads for a force-closure grasp
         assert (a["quality_normalized"] < 0) == (a["zeta0"] < 0)
-        share = min(a["pad_contact_fraction"]) if a["quality_normalized"] < 0 else 1.0
-        assert a["rank_score"] == pytest.approx(-a["quality_normalized"] * share, rel=1e-12)
+        if a["quality_normalized"] < 0:
+            share = min(a["pad_contact_fraction"])
+            assert a["rank_score"] == pytest.approx(-a["quality_normalized"] * share, rel=1e-12)
+        else:   # not force-closure: minus the pads' largest push angle over atan(mu)
+            assert a["rank_score"] == -a["push_ratio"] < 0
+        # the pads' push angles: the closing axis against the contact normals
+        x = np.array(a["pose"]).reshape(4, 4)[:3, 0]
+        n = np.array(a["contact_normals"])
+        ang = np.arccos(np.clip([-(x @ n[0]), x @ n[1]], -1, 1)) / math.atan(0.5)
+        assert a["push_ratio"] == pytest.approx(ang.max(), rel=1e-9, abs=1e-12)
         # the length is half the pads' distance, in the dataset's unit
         p = np.array(a["contact_positions"])
         assert a["quality_length"] == pytest.approx(0.5 * np.linalg.norm(p[1] - p[0]), rel=1e-12)
@@ -119,6 +127,11 @@ def test_quality_of_a_grasp_without_zeta_is_none_and_rank_score_rules():
     assert rank_score(-0.2, 3.0, [1.0, 0.07]) < rank_score(-0.2, 2.0, [0.9, 0.9])
     # the verdict is kept: a grasp that is not force-closure is not discounted
     assert rank_score(0.3, gravity=0.0, pad_fraction=[0.1, 0.1]) == -0.3
+    # not force-closure with the jaws' push known: minus the largest push angle ratio
+    assert rank_score(0.3, gravity=3.0, pad_fraction=[0.1, 0.1], push_ratio=1.2) == -1.2
+    assert rank_score(0.3, push_ratio=0.5) > rank_score(0.01, push_ratio=2.0)
+    assert rank_score(0.3, push_ratio=0.0) == -0.3      # a zero angle: the distance to closure
+    assert rank_score(-0.2, gravity=3.0, push_ratio=5.0) == 3.0   # force-closure: no effect
     # shares unknown (a miss, a spec file): no discount
     assert rank_score(-0.2, gravity=3.0, pad_fraction=[float("nan"), 1.0]) == 3.0
     assert rank_score(-0.2, gravity=3.0, pad_fraction=[]) == 3.0
