@@ -42,9 +42,9 @@ Usage: python experiments/score_vs_success.py [--n 120] [--rho] [--n-rho 30] [--
        [--name NAME] [--no-settle]
 The recorded tables: ``--n 100 --rho --n-rho 20 --seed 0`` and ``--n 100 --seed 1 --name
 score_vs_success_seed1`` (held out), each ~40 min on the shared 2-core machine; seeds 2 and 3
-(``--n 200``); seeds 4–7 (``--n 150 --seed S --name score_vs_success_seedS``, ~12 min each, two
-at a time), held out from the choices of 2026-12-21 (the settle's quarter turn and
-``rank_score``'s pad-share discount, made on the random-half poses of seeds 0–3).
+(``--n 200``); seeds 4–11 (``--n 150 --seed S --name score_vs_success_seedS``, ~12 min each,
+two at a time): 4–7 after the settle's quarter turn and ``rank_score``'s pad-share discount,
+8–11 after ``push_ratio`` too, held out from all three (docs/batch.md).
 """
 
 from __future__ import annotations
