@@ -28,8 +28,10 @@ Batch columns built on it (:func:`batch_scores`)
     ``quality_normalized`` as above, at the planned contacts;
     ``rho_s_rel`` = ρ^S / L, the tolerated contact-position error as a
     fraction of the same length L (for two pads L is half the distance
-    between the contacts); ``rank_score`` (:func:`rank_score`), the
-    recommended column to sort by, best first.
+    between the contacts); ``push_ratio`` (:func:`push_angles`, pose datasets:
+    the largest angle between a pad's push and its contact's normal over the
+    friction angle); ``rank_score`` (:func:`rank_score`), the recommended
+    column to sort by, best first.
 """
 
 from __future__ import annotations
