@@ -82,7 +82,8 @@ def push_angles(grasp: Grasp, directions) -> np.ndarray:
     n = grasp.normals
     cos = np.einsum("ij,ij->i", d, n) / (np.linalg.norm(d, axis=1) * np.linalg.norm(n, axis=1))
     angle = np.arccos(np.clip(cos, -1.0, 1.0))
-    return angle / np.arctan(np.array([float(c.mu) for c in grasp.contacts]))
+    with np.errstate(divide="ignore", invalid="ignore"):   # μ = 0: inf (nan at angle 0)
+        return angle / np.arctan(np.array([float(c.mu) for c in grasp.contacts]))
 
 
 def rank_score(quality: float | None, gravity: float | None = None,
@@ -120,7 +121,7 @@ def rank_score(quality: float | None, gravity: float | None = None,
     (docs/batch.md). The factor is an empirical discount chosen on those
     labels (seeds 0–3) and checked on held-out ones, not a mechanical
     model; the verdict (the sign) is unchanged, and a grasp that is not
-    force-closure keeps its negative −``quality_normalized``.
+    force-closure is not discounted.
 
     With the directions the jaws push the pads (``push_ratio``, the largest
     of :func:`push_angles`): a grasp that is not force-closure ranks by
