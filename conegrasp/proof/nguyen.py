@@ -61,20 +61,17 @@ def cover(piece) -> tuple[np.ndarray, float]:
     a capsule, a 32-gon cylinder and a box the proven radii are the same and bracket_two takes
     5–18 % more CPU; on a cylinder's end pinch the hull proves the regular radius 14.93 where
     the ball stopped at 13.06."""
-    if piece.points() is not None:
+    hull = getattr(piece, "hull", None)   # only a face group has one
+    if hull is None or not 0 < len(hull) <= HULL_POINTS:
         return _ball(piece)
     got = getattr(piece, "_nguyen_cover", None)
-    if got is not None:
-        return got
-    hull = getattr(piece, "hull", None)
-    out = _ball(piece)
-    if hull is not None and 0 < len(hull) <= HULL_POINTS:
-        out = _hull_vertices(np.asarray(hull, float)) or out
-    try:
-        object.__setattr__(piece, "_nguyen_cover", out)
-    except (AttributeError, TypeError):
-        pass
-    return out
+    if got is None:
+        got = _hull_vertices(np.asarray(hull, float)) or _ball(piece)
+        try:
+            object.__setattr__(piece, "_nguyen_cover", got)
+        except (AttributeError, TypeError):
+            pass
+    return got
 
 
 def _hull_vertices(V: np.ndarray):
